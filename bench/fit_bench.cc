@@ -9,17 +9,19 @@
 //                   equations), all cores
 //   streaming-1t    the same on one thread
 //   streaming-fast  the same with looser tolerances (function 1e-8, parameter 1e-6)
+//   streaming-user-gauge
+//                   the same with every iteration in the user's attenuation gauge (a = 1)
+//                   instead of the centred one (FitOptions::centred_attenuation)
 //   autodiff        plain Ceres: autodiff, 100 samples a residual block, dense normal Cholesky,
 //                   2 threads, from the streaming fit's start (see fit/autodiff_fit.h)
 #include <sys/resource.h>
 
+#include <CLI/CLI.hpp>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string>
-
-#include <CLI/CLI.hpp>
 
 #include "autodiff_fit.h"
 #include "bench_data.h"
@@ -66,7 +68,8 @@ int Main(int argc, char** argv) {
   uint64_t seed = 1;
   bool header = false;
   app.add_option("--config", config)
-      ->check(CLI::IsMember({"streaming", "streaming-1t", "streaming-fast", "autodiff"}));
+      ->check(CLI::IsMember(
+          {"streaming", "streaming-1t", "streaming-fast", "streaming-user-gauge", "autodiff"}));
   app.add_option("--n", n, "samples");
   app.add_option("--noise", noise, "relative noise");
   app.add_option("--seed", seed);
@@ -80,6 +83,7 @@ int Main(int argc, char** argv) {
 
   FitOptions options;
   if (config == "streaming-1t") options.num_threads = 1;
+  if (config == "streaming-user-gauge") options.centred_attenuation = false;
   if (config == "streaming-fast") {
     options.function_tolerance = 1e-8;
     options.parameter_tolerance = 1e-6;

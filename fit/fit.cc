@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <memory>
 
@@ -56,9 +57,12 @@ double RobustSigma(const FitData& data, const double* theta) {
 }
 
 // Runs Levenberg-Marquardt from `theta` (updated in place) and adds its outcome to `result`.
+// With `centred`, θ is in the centred gauge (see CentredGauge): the attenuation polynomial is in
+// d − distance_origin and its linear coefficient is not bounded.
 void SolveWithCeres(const FitData& data, const ParameterPlan& plan, const ceres::LossFunction* loss,
-                    const FitOptions& options, int num_threads,
-                    std::array<double, kNumParameters>* theta, FitResult* result) {
+                    const FitOptions& options, int num_threads, bool centred,
+                    double distance_origin, std::array<double, kNumParameters>* theta,
+                    FitResult* result) {
   const std::vector<int> free = plan.FreeIndices();
   if (free.empty()) {
     result->termination = "every parameter is fixed: nothing to fit";
@@ -70,15 +74,16 @@ void SolveWithCeres(const FitData& data, const ParameterPlan& plan, const ceres:
   ceres::Problem::Options problem_options;
   problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
-  auto* cost = new SampleCostFunction(data, plan, loss, num_threads);
+  auto* cost = new SampleCostFunction(data, plan, loss, num_threads, distance_origin);
   problem.AddResidualBlock(cost, nullptr, x.data());
   for (size_t k = 0; k < free.size(); ++k) {
     if (free[k] == kLogShininess) {
       x[k] = std::clamp(x[k], std::log(kMinShininess), std::log(kMaxShininess));
       problem.SetParameterLowerBound(x.data(), k, std::log(kMinShininess));
       problem.SetParameterUpperBound(x.data(), k, std::log(kMaxShininess));
-    } else {
-      // Reflectances and attenuation coefficients are non-negative.
+    } else if (!(centred && free[k] == kAttLinear)) {
+      // Reflectances and attenuation coefficients are non-negative (in the centred gauge the
+      // linear coefficient has no bound of its own: see CentredGauge).
       problem.SetParameterLowerBound(x.data(), k, 0.0);
     }
   }
@@ -108,6 +113,151 @@ void SolveWithCeres(const FitData& data, const ParameterPlan& plan, const ceres:
   result->brief_report = summary.BriefReport();
   result->converged = summary.termination_type == ceres::CONVERGENCE && summary.IsSolutionUsable();
 }
+
+// The centred attenuation gauge. Over a narrow range of distances (one light, d from 4.4 to 6.4
+// say) 1/(a + b·d + c·d²) with a held at 1 is nearly a function of two numbers, its value and
+// slope at the distances seen, so kd, ks, b and c trade off along a long, curved valley of the
+// cost where Levenberg-Marquardt crawls (measured: 18 iterations at 1e7 samples against 5 at
+// 1e6, each step cut short by the bounds). Written around the mean distance d₀,
+//   a + b·d + c·d² = A·g(d),  g(d) = 1 + β·(d − d₀) + γ·(d − d₀)²,  A = a + b·d₀ + c·d₀²,
+// with kd' = kd/A and ks' = ks/A, the same model has value, slope and curvature at d₀ as its
+// coordinates: the valley becomes straight and nearly axis-aligned. The fit runs there (the
+// kernels take d − d₀ as the distance and α = 1 as the constant) and converts back:
+//   A = a/g(0),  b = A·(β − 2γ·d₀),  c = A·γ,  kd = A·kd',  ks = A·ks'.
+// The bounds a, b, c ≥ 0 are c ≥ 0 ⇔ γ ≥ 0 (a box bound) and b ≥ 0 ⇔ β ≥ 2γ·d₀, g(0) > 0 (not box
+// bounds: checked at the end; where they fail, the fit is finished in the user's gauge).
+class CentredGauge {
+ public:
+  // Whether `plan` can be fitted centred: a held at a positive value (the gauge), b free, c free
+  // or held at 0, and no kd or ks held at a non-zero value (kd' = kd/A would move with A).
+  static bool Applies(const ParameterPlan& plan) {
+    if (plan.free[kAttConstant] || !(plan.theta[kAttConstant] > 0.0)) return false;
+    if (!plan.free[kAttLinear]) return false;
+    if (!plan.free[kAttQuadratic] && plan.theta[kAttQuadratic] != 0.0) return false;
+    for (int k = kKd; k < kKs + 3; ++k) {
+      if (!plan.free[k] && plan.theta[k] != 0.0) return false;
+    }
+    return true;
+  }
+
+  // d₀: the mean distance of the point-light samples.
+  CentredGauge(const FitData& data, const ParameterPlan& plan)
+      : constant_(plan.theta[kAttConstant]) {
+    double sum = 0.0;
+    size_t count = 0;
+    for (size_t i = 0; i < data.size(); ++i) {
+      if (data.Directional(i)) continue;
+      sum += data.distance[i];
+      ++count;
+    }
+    origin_ = count > 0 ? sum / count : 0.0;
+  }
+
+  double origin() const { return origin_; }
+
+  // The plan in the centred gauge: α held at 1.
+  ParameterPlan Plan(const ParameterPlan& plan) const {
+    ParameterPlan centred = plan;
+    centred.theta[kAttConstant] = 1.0;
+    return centred;
+  }
+
+  std::array<double, kNumParameters> ToCentred(std::array<double, kNumParameters> theta) const {
+    const double a = theta[kAttConstant], b = theta[kAttLinear], c = theta[kAttQuadratic];
+    const double scale = a + b * origin_ + c * origin_ * origin_;  // A > 0: a > 0, b, c ≥ 0
+    theta[kAttConstant] = 1.0;
+    theta[kAttLinear] = (b + 2.0 * c * origin_) / scale;
+    theta[kAttQuadratic] = c / scale;
+    for (int k = kKd; k < kKs + 3; ++k) theta[k] /= scale;
+    return theta;
+  }
+
+  enum Mapping {
+    kValid,             // a, b, c ≥ 0
+    kNegativeLinear,    // g(0) > 0 but b < 0: *theta is the image, with b < 0
+    kNegativeConstant,  // g(0) ≤ 0: a would be ≤ 0; *theta is not set
+  };
+  // θ in the user's gauge.
+  Mapping FromCentred(std::array<double, kNumParameters> centred,
+                      std::array<double, kNumParameters>* theta) const {
+    const double beta = centred[kAttLinear], gamma = centred[kAttQuadratic];
+    const double at_zero = 1.0 + origin_ * (gamma * origin_ - beta);  // g(0)
+    const double scale = constant_ / at_zero;                         // A
+    // A beyond the doubles (g(0) at rounding level) is a = 0 for every purpose.
+    if (!(at_zero > 0.0) || !std::isfinite(scale)) return kNegativeConstant;
+    centred[kAttConstant] = constant_;
+    centred[kAttLinear] = scale * (beta - 2.0 * gamma * origin_);
+    centred[kAttQuadratic] = scale * gamma;
+    for (int k = kKd; k < kKs + 3; ++k) centred[k] *= scale;
+    *theta = centred;
+    return centred[kAttLinear] >= 0.0 ? kValid : kNegativeLinear;
+  }
+
+ private:
+  double constant_;  // the user's gauge: a held at this value
+  double origin_ = 0.0;
+};
+
+// Levenberg-Marquardt from `theta` (the user's gauge, updated in place): in the centred gauge
+// where the plan allows; where its optimum lies outside a, b, c ≥ 0, the constrained optimum is
+// on a bound and the fit finishes in the user's gauge (LM with bounds crawls where a bound cuts
+// its steps short, so the bound is held rather than left to the box constraints where it can).
+void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunction* loss,
+           const FitOptions& options, int num_threads, std::array<double, kNumParameters>* theta,
+           FitResult* result) {
+  if (options.centred_attenuation && CentredGauge::Applies(plan)) {
+    const CentredGauge gauge(data, plan);
+    std::array<double, kNumParameters> centred = gauge.ToCentred(*theta);
+    SolveWithCeres(data, gauge.Plan(plan), loss, options, num_threads, /*centred=*/true,
+                   gauge.origin(), &centred, result);
+    std::array<double, kNumParameters> user;
+    switch (gauge.FromCentred(centred, &user)) {
+      case CentredGauge::kValid:
+        *theta = user;
+        return;
+      case CentredGauge::kNegativeLinear: {
+        // The best polynomial over the distances has b < 0 (c ≥ 0 by its bound): the constrained
+        // optimum has b = 0 unless the gradient there says otherwise. Fitted with b held at 0
+        // (within this solve only: b is still a fitted parameter that ended on its bound).
+        ParameterPlan held = plan;
+        held.Fix(kAttLinear, 0.0, "");
+        user[kAttLinear] = 0.0;
+        SolveWithCeres(data, held, loss, options, num_threads, /*centred=*/false, 0.0, &user,
+                       result);
+        // Karush-Kuhn-Tucker: at a minimum on the bound b = 0, ∂cost/∂b = (Jᵀr)_b ≥ 0.
+        NormalEquations sums;
+        Accumulate(data, user.data(), loss, /*with_jacobian=*/true, num_threads, &sums);
+        *theta = user;
+        if (sums.jtr[kAttLinear] >= 0.0) return;
+        break;  // b wants to be positive after all: the bounded fit from here
+      }
+      case CentredGauge::kNegativeConstant:
+        result->warnings.push_back(
+            "the samples fall off with distance faster than 1/(a + b·d + c·d²) allows with "
+            "a, b, c ≥ 0 and a = 1: the best fit needs a < 0. Try --fix a=0 --fix c=1");
+        break;  // the bounded fit from the search's start
+    }
+  }
+  SolveWithCeres(data, plan, loss, options, num_threads, /*centred=*/false, 0.0, theta, result);
+}
+
+// Diagnostics for developers: with PHONGFIT_TRACE set, the seconds each stage of a fit took, on
+// standard error.
+class StageTrace {
+ public:
+  StageTrace() : enabled_(std::getenv("PHONGFIT_TRACE") != nullptr) {}
+  void Mark(const char* stage) {
+    if (!enabled_) return;
+    const auto now = std::chrono::steady_clock::now();
+    std::fprintf(stderr, "phongfit trace: %-28s %8.4f s\n", stage,
+                 std::chrono::duration<double>(now - last_).count());
+    last_ = now;
+  }
+
+ private:
+  bool enabled_;
+  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+};
 
 }  // namespace
 
@@ -201,6 +351,7 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
     throw InputError(message);
   }
   const auto start = std::chrono::steady_clock::now();
+  StageTrace trace;
   FitResult result;
   result.options = options;
   result.dropped = input.dropped;
@@ -208,6 +359,7 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
   // What the samples can tell: uninformative samples and tied channels (identifiability.h).
   if (input.size() == 0) PlanParameters(input, options);  // throws its message for no samples
   const PreparedData prepared = PrepareFitData(input, options);
+  trace.Mark("prepare data");
   const FitData& data = prepared.data();
   result.samples = data.size();
   result.skipped = prepared.skipped();
@@ -218,13 +370,21 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
   PlanObservability(data, &plan);
   if (prepared.tied()) TieChannels(&plan);
   const int num_threads = ResolveThreadCount(options.num_threads);
+  trace.Mark("plan");
 
   InitialGuess guess = FindInitialGuess(data, plan);
+  trace.Mark("search");
   if (PlanAttenuationSeparability(data, guess.theta, num_threads, &plan,
                                   prepared.distance_scale())) {
     guess = FindInitialGuess(data, plan);
   }
+  trace.Mark("separability");
   result.fixed = plan.fixed;
+  if (std::getenv("PHONGFIT_TRACE")) {
+    std::fprintf(stderr, "phongfit trace: start");
+    for (double t : guess.theta) std::fprintf(stderr, " %.6g", t);
+    std::fprintf(stderr, "\n");
+  }
   // The robust scale, where automatic, comes from the residuals at the current estimate; the
   // start is a least-squares fit that outliers have pulled, so the scale is re-estimated from the
   // robust fit and the fit repeated until the scale settles (within 5%, at most 4 rounds).
@@ -237,6 +397,7 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
 
   NormalEquations initial;
   Accumulate(data, guess.theta.data(), loss.get(), false, num_threads, &initial);
+  trace.Mark("initial cost");
   result.initial_cost = initial.cost;
 
   std::array<double, kNumParameters> theta = guess.theta;
@@ -245,7 +406,8 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
   for (int pass = 0;; ++pass) {
     constexpr int kMaxScaleRounds = 4;
     for (int round = 0; round < kMaxScaleRounds; ++round) {
-      SolveWithCeres(data, plan, loss.get(), options, num_threads, &theta, &result);
+      Solve(data, plan, loss.get(), options, num_threads, &theta, &result);
+      trace.Mark("levenberg-marquardt");
       if (!auto_scale) break;
       const double scale = k_scale * RobustSigma(data, theta.data());
       const bool settled = std::abs(scale - result.loss_scale) <= 0.05 * result.loss_scale;
@@ -266,6 +428,7 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
     result.uncertainty =
         EstimateUncertainty(data, theta.data(), plan.FreeIndices(), loss.get(),
                             ToString(options.loss), prepared.tied() ? 1 : 3, num_threads);
+    trace.Mark("uncertainty");
     std::string why;
     const int drop = InseparableAttenuation(result.uncertainty, theta, plan, &why);
     if (drop < 0 || pass >= 2) break;
@@ -288,6 +451,7 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
   double weight_sum = 0.0;
   for (size_t i = 0; i < data.size(); ++i) weight_sum += data.Weight(i);
   result.rmse = value_scale * std::sqrt(2.0 * channels * plain.cost / (3.0 * weight_sum));
+  trace.Mark("final cost, rmse");
 
   // A tied channel's copies share its uncertainty.
   if (prepared.tied()) {
@@ -331,6 +495,7 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
     result.termination += " (the final cost is not finite)";
   }
   result.usable = result.converged && !result.uncertainty.ambiguous;
+  trace.Mark("report");
   return result;
 }
 

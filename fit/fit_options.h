@@ -50,6 +50,12 @@ struct FitOptions {
   // units, so this is tiny on purpose: the two relative tolerances above decide).
   double gradient_tolerance = 1e-30;
 
+  // Fit the attenuation in the centred gauge where the plan allows (fit.cc, CentredGauge): the
+  // same minimum in far fewer iterations where the distances span little. false runs every
+  // iteration in the user's gauge: for tests and benchmarks that compare the two. Not recorded in
+  // ToJson(): it changes how the minimum is reached, not which.
+  bool centred_attenuation = true;
+
   // Threads for evaluating the residuals; 0: as many as the machine has. The result does not
   // depend on this: samples are summed in fixed chunks, in a fixed order.
   int num_threads = 0;

@@ -71,23 +71,37 @@ namespace {
 std::vector<size_t> ChooseSubset(const FitData& data, size_t highlight, size_t spread,
                                  size_t* num_highlight) {
   const size_t n = data.size();
-  std::vector<size_t> subset(n);
-  std::iota(subset.begin(), subset.end(), 0);
   *num_highlight = 0;
-  if (n <= highlight + spread) return subset;
-  std::nth_element(subset.begin(), subset.begin() + highlight, subset.end(),
-                   [&](size_t a, size_t b) {
-                     return data.spec_base[a] > data.spec_base[b] ||
-                            (data.spec_base[a] == data.spec_base[b] && a < b);
-                   });
-  std::vector<uint8_t> taken(n, 0);
-  std::vector<size_t> chosen(subset.begin(), subset.begin() + highlight);
+  if (n <= highlight + spread) {
+    std::vector<size_t> all(n);
+    std::iota(all.begin(), all.end(), 0);
+    return all;
+  }
+  // The `highlight` best samples, best = higher specular base, then lower index: one pass with a
+  // heap whose top is the worst kept (almost every sample is rejected by one comparison with it).
+  auto better = [&](size_t a, size_t b) {
+    return data.spec_base[a] > data.spec_base[b] ||
+           (data.spec_base[a] == data.spec_base[b] && a < b);
+  };
+  std::vector<size_t> chosen;
+  chosen.reserve(highlight + spread);
+  for (size_t i = 0; i < n; ++i) {
+    if (chosen.size() < highlight) {
+      chosen.push_back(i);
+      std::push_heap(chosen.begin(), chosen.end(), better);
+    } else if (highlight > 0 && better(i, chosen.front())) {
+      std::pop_heap(chosen.begin(), chosen.end(), better);
+      chosen.back() = i;
+      std::push_heap(chosen.begin(), chosen.end(), better);
+    }
+  }
   std::sort(chosen.begin(), chosen.end());
-  for (size_t i : chosen) taken[i] = 1;
   *num_highlight = chosen.size();
   for (size_t k = 0; k < spread; ++k) {
     const size_t i = k * n / spread;
-    if (!taken[i]) chosen.push_back(i);
+    if (!std::binary_search(chosen.begin(), chosen.begin() + *num_highlight, i)) {
+      chosen.push_back(i);
+    }
   }
   return chosen;
 }

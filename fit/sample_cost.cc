@@ -82,8 +82,9 @@ struct BlockBuffers {
 };
 
 PHONGFIT_KERNEL void AccumulateChunk(const FitData& data, const double* theta, double shininess,
-                                     const ceres::LossFunction* loss, bool with_jacobian,
-                                     size_t begin, size_t end, ChunkSums* sums) {
+                                     double origin, const ceres::LossFunction* loss,
+                                     bool with_jacobian, size_t begin, size_t end,
+                                     ChunkSums* sums) {
   sums->Clear();
   // JᵀJ is symmetric: only its lower triangle is summed.
   double lower[3][7][7] = {};
@@ -97,8 +98,8 @@ PHONGFIT_KERNEL void AccumulateChunk(const FitData& data, const double* theta, d
     for (int k = 0; k < count; ++k) {
       const size_t i = block + k;
       ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i], data.log_spec[i],
-                           data.distance[i], data.Directional(i), data.lighting[data.light[i]], rgb,
-                           with_jacobian ? partials : nullptr);
+                           data.distance[i] - origin, data.Directional(i),
+                           data.lighting[data.light[i]], rgb, with_jacobian ? partials : nullptr);
       const double w = data.Weight(i);
       for (int c = 0; c < 3; ++c) {
         const double r = rgb[c] - data.observed[i][c];
@@ -147,8 +148,8 @@ struct BasisBuffers {
 };
 
 PHONGFIT_KERNEL void AccumulateChunkPlain(const FitData& data, const double* theta,
-                                          double shininess, bool with_jacobian, size_t begin,
-                                          size_t end, ChunkSums* sums) {
+                                          double shininess, double origin, bool with_jacobian,
+                                          size_t begin, size_t end, ChunkSums* sums) {
   sums->Clear();
   const double att_a = theta[kAttConstant], att_b = theta[kAttLinear], att_c = theta[kAttQuadratic];
   double cost = 0.0;
@@ -199,7 +200,7 @@ PHONGFIT_KERNEL void AccumulateChunkPlain(const FitData& data, const double* the
     int count = 0;
     for (; count < kBlock && i + count < end && data.light[i + count] == run_light; ++count) {
       const size_t s = i + count;
-      const double d = data.distance[s];
+      const double d = data.distance[s] - origin;
       const double f_att = run_directional ? 1.0 : 1.0 / (att_a + att_b * d + att_c * d * d);
       ColourFreeBasis(shininess, data.n_dot_l[s], data.spec_base[s], data.log_spec[s], d, f_att,
                       phi);
@@ -236,49 +237,59 @@ PHONGFIT_KERNEL void AccumulateChunkPlain(const FitData& data, const double* the
 
 // One chunk, with the kernel for this loss, on the widest instruction set the processor has.
 void AccumulateChunkBaseline(const FitData& data, const double* theta, double shininess,
-                             const ceres::LossFunction* loss, bool with_jacobian, size_t begin,
-                             size_t end, ChunkSums* sums) {
+                             double origin, const ceres::LossFunction* loss, bool with_jacobian,
+                             size_t begin, size_t end, ChunkSums* sums) {
   if (loss == nullptr) {
-    AccumulateChunkPlain(data, theta, shininess, with_jacobian, begin, end, sums);
+    AccumulateChunkPlain(data, theta, shininess, origin, with_jacobian, begin, end, sums);
   } else {
-    AccumulateChunk(data, theta, shininess, loss, with_jacobian, begin, end, sums);
+    AccumulateChunk(data, theta, shininess, origin, loss, with_jacobian, begin, end, sums);
   }
 }
 
 #if PHONGFIT_HAVE_AVX2_KERNELS
 __attribute__((target("avx2,fma"))) void AccumulateChunkAvx2(const FitData& data,
                                                              const double* theta, double shininess,
+                                                             double origin,
                                                              const ceres::LossFunction* loss,
                                                              bool with_jacobian, size_t begin,
                                                              size_t end, ChunkSums* sums) {
   if (loss == nullptr) {
-    AccumulateChunkPlain(data, theta, shininess, with_jacobian, begin, end, sums);
+    AccumulateChunkPlain(data, theta, shininess, origin, with_jacobian, begin, end, sums);
   } else {
-    AccumulateChunk(data, theta, shininess, loss, with_jacobian, begin, end, sums);
+    AccumulateChunk(data, theta, shininess, origin, loss, with_jacobian, begin, end, sums);
   }
 }
 #endif
 
-void AccumulateOneChunk(const FitData& data, const double* theta, double shininess,
+void AccumulateOneChunk(const FitData& data, const double* theta, double shininess, double origin,
                         const ceres::LossFunction* loss, bool with_jacobian, size_t begin,
                         size_t end, ChunkSums* sums) {
 #if PHONGFIT_HAVE_AVX2_KERNELS
   static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  if (avx2)
-    return AccumulateChunkAvx2(data, theta, shininess, loss, with_jacobian, begin, end, sums);
+  if (avx2) {
+    return AccumulateChunkAvx2(data, theta, shininess, origin, loss, with_jacobian, begin, end,
+                               sums);
+  }
 #endif
-  AccumulateChunkBaseline(data, theta, shininess, loss, with_jacobian, begin, end, sums);
+  AccumulateChunkBaseline(data, theta, shininess, origin, loss, with_jacobian, begin, end, sums);
 }
 
 }  // namespace
 
 void Accumulate(const FitData& data, const double* theta, const ceres::LossFunction* loss,
                 bool with_jacobian, int num_threads, NormalEquations* out) {
+  Accumulate(data, theta, 0.0, loss, with_jacobian, num_threads, out);
+}
+
+void Accumulate(const FitData& data, const double* theta, double distance_origin,
+                const ceres::LossFunction* loss, bool with_jacobian, int num_threads,
+                NormalEquations* out) {
   const double shininess = std::exp(theta[kLogShininess]);
   const size_t num_chunks = (data.size() + kChunkSize - 1) / kChunkSize;
   std::vector<ChunkSums> chunks(num_chunks);
   ForEachChunk(data.size(), kChunkSize, num_threads, [&](size_t k, size_t begin, size_t end) {
-    AccumulateOneChunk(data, theta, shininess, loss, with_jacobian, begin, end, &chunks[k]);
+    AccumulateOneChunk(data, theta, shininess, distance_origin, loss, with_jacobian, begin, end,
+                       &chunks[k]);
   });
   *out = NormalEquations();
   // Reduce in chunk order: the same sums, bit for bit, whatever the thread count.
@@ -296,10 +307,36 @@ void Accumulate(const FitData& data, const double* theta, const ceres::LossFunct
 }
 
 SampleCostFunction::SampleCostFunction(const FitData& data, const ParameterPlan& plan,
-                                       const ceres::LossFunction* loss, int num_threads)
-    : data_(data), plan_(plan), free_(plan.FreeIndices()), loss_(loss), num_threads_(num_threads) {
+                                       const ceres::LossFunction* loss, int num_threads,
+                                       double distance_origin)
+    : data_(data),
+      plan_(plan),
+      free_(plan.FreeIndices()),
+      loss_(loss),
+      num_threads_(num_threads),
+      distance_origin_(distance_origin) {
   set_num_residuals(static_cast<int>(free_.size()) + 1);
   mutable_parameter_block_sizes()->push_back(static_cast<int>(free_.size()));
+  double lo = INFINITY, hi = -INFINITY;
+  for (size_t i = 0; i < data.size(); ++i) {
+    if (data.Directional(i)) continue;
+    lo = std::min(lo, data.distance[i] - distance_origin);
+    hi = std::max(hi, data.distance[i] - distance_origin);
+  }
+  if (lo <= hi) min_offset_ = lo, max_offset_ = hi;
+}
+
+bool SampleCostFunction::AttenuationPositive(const double* theta) const {
+  if (min_offset_ > max_offset_) return true;  // no point light: f_att is not evaluated
+  const double a = theta[kAttConstant], b = theta[kAttLinear], c = theta[kAttQuadratic];
+  auto g = [&](double t) { return a + b * t + c * t * t; };
+  double lowest = std::min(g(min_offset_), g(max_offset_));
+  // A convex polynomial's minimum may lie inside the range.
+  if (c > 0.0) {
+    const double vertex = -b / (2.0 * c);
+    if (vertex > min_offset_ && vertex < max_offset_) lowest = std::min(lowest, g(vertex));
+  }
+  return lowest > 0.0;
 }
 
 std::array<double, kNumParameters> SampleCostFunction::FullTheta(const double* x) const {
@@ -312,11 +349,18 @@ bool SampleCostFunction::Evaluate(double const* const* parameters, double* resid
                                   double** jacobians) const {
   const std::array<double, kNumParameters> theta = FullTheta(parameters[0]);
   const bool with_jacobian = jacobians != nullptr && jacobians[0] != nullptr;
-  NormalEquations sums;
-  Accumulate(data_, theta.data(), loss_, with_jacobian, num_threads_, &sums);
+  // Where the polynomial has a root among the distances the model has a pole: no valid point.
+  if (!AttenuationPositive(theta.data())) return false;
+  const int p = static_cast<int>(free_.size());
+  const double* x = parameters[0];
+  if (!std::equal(x, x + p, cached_x_.begin(), cached_x_.end())) {
+    Accumulate(data_, theta.data(), distance_origin_, loss_, /*with_jacobian=*/true, num_threads_,
+               &cached_sums_);
+    cached_x_.assign(x, x + p);
+  }
+  const NormalEquations& sums = cached_sums_;
   if (!std::isfinite(sums.cost)) return false;  // Ceres then shrinks the step
 
-  const int p = static_cast<int>(free_.size());
   const double total = 2.0 * sums.cost;  // |r|² of the full residual
   if (!with_jacobian) {
     // Only the cost is asked for: any residual of the right norm will do.

@@ -34,12 +34,21 @@ struct NormalEquations {
 // `with_jacobian` false only the cost is summed. Deterministic for any thread count.
 void Accumulate(const FitData& data, const double* theta, const ceres::LossFunction* loss,
                 bool with_jacobian, int num_threads, NormalEquations* out);
+// The same with the attenuation polynomial in d − distance_origin instead of d for point lights:
+// a + b·(d − d₀) + c·(d − d₀)². The fit runs in this centred gauge (see fit.cc).
+void Accumulate(const FitData& data, const double* theta, double distance_origin,
+                const ceres::LossFunction* loss, bool with_jacobian, int num_threads,
+                NormalEquations* out);
 
 class SampleCostFunction : public ceres::CostFunction {
  public:
-  // The parameter block holds the free entries of θ, in plan.FreeIndices() order.
+  // The parameter block holds the free entries of θ, in plan.FreeIndices() order. The
+  // attenuation is in d − distance_origin (see Accumulate); a θ whose attenuation polynomial is
+  // not positive over the samples' distances is rejected (Evaluate returns false, and Ceres
+  // shortens the step).
   SampleCostFunction(const FitData& data, const ParameterPlan& plan,
-                     const ceres::LossFunction* loss, int num_threads);
+                     const ceres::LossFunction* loss, int num_threads,
+                     double distance_origin = 0.0);
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
@@ -48,11 +57,23 @@ class SampleCostFunction : public ceres::CostFunction {
   std::array<double, kNumParameters> FullTheta(const double* x) const;
 
  private:
+  bool AttenuationPositive(const double* theta) const;
+
   const FitData& data_;
   const ParameterPlan plan_;
   const std::vector<int> free_;
   const ceres::LossFunction* loss_;
   const int num_threads_;
+  const double distance_origin_;
+  // The range of d − distance_origin over the point-light samples (empty: min > max).
+  double min_offset_ = 0.0, max_offset_ = -1.0;
+  // Ceres asks for the cost alone at a trial point and then, where it takes the step, for the
+  // Jacobian at the same point. Steps are almost always taken near a solution, so every pass sums
+  // the Jacobian too (1.7× the time of a cost-only pass, against 2.7× for the two passes) and
+  // keeps the sums for the second call. Ceres evaluates from one thread (num_threads = 1 in
+  // fit.cc), so the cache needs no lock.
+  mutable std::vector<double> cached_x_;
+  mutable NormalEquations cached_sums_;
 };
 
 }  // namespace phongfit

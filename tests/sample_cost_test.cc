@@ -144,5 +144,96 @@ TEST(SampleCostTest, NonFiniteCostIsRejected) {
   EXPECT_FALSE(cost.Evaluate(parameters, residuals.data(), nullptr));
 }
 
+TEST(SampleCostTest, DistanceOriginShiftsTheAttenuationPolynomial) {
+  const FitData data = NoisyData(40000, 7);
+  const double origin = 5.25;
+  FitData shifted = data;
+  for (size_t i = 0; i < shifted.size(); ++i) {
+    if (!shifted.Directional(i)) shifted.distance[i] -= origin;
+  }
+  // A centred θ: g(d) = 1 + 0.3·(d − d₀) + 0.02·(d − d₀)² is positive over the distances.
+  auto theta = MaterialToTheta(MakeMaterial(30.0, {1.0, 0.3, 0.02}));
+  const ceres::HuberLoss huber(0.01);
+  for (const ceres::LossFunction* loss : {static_cast<const ceres::LossFunction*>(nullptr),
+                                          static_cast<const ceres::LossFunction*>(&huber)}) {
+    NormalEquations with_origin, reference;
+    Accumulate(data, theta.data(), origin, loss, true, 2, &with_origin);
+    Accumulate(shifted, theta.data(), loss, true, 2, &reference);
+    // The kernels compute d − d₀ exactly as the shifted copy holds it: the same bits.
+    EXPECT_EQ(with_origin.cost, reference.cost);
+    for (int a = 0; a < kNumParameters; ++a) {
+      EXPECT_EQ(with_origin.jtr[a], reference.jtr[a]) << a;
+      for (int b = 0; b < kNumParameters; ++b)
+        EXPECT_EQ(with_origin.jtj[a][b], reference.jtj[a][b]);
+    }
+  }
+}
+
+TEST(SampleCostTest, PoleAmongTheDistancesIsRejected) {
+  const FitData data = NoisyData(2000, 8);
+  double d_min = INFINITY, d_max = 0.0;
+  for (size_t i = 0; i < data.size(); ++i) {
+    d_min = std::min(d_min, data.distance[i]);
+    d_max = std::max(d_max, data.distance[i]);
+  }
+  FitOptions options;
+  const ParameterPlan plan = PlanParameters(data, options);
+  const std::vector<int> free = plan.FreeIndices();
+  std::vector<double> residuals(free.size() + 1);
+  auto evaluate = [&](const SampleCostFunction& cost, double b, double c) {
+    auto theta = MaterialToTheta(MakeMaterial(30.0, {1.0, b, c}));
+    std::vector<double> x;
+    for (int index : free) x.push_back(theta[index]);
+    const double* parameters[] = {x.data()};
+    return cost.Evaluate(parameters, residuals.data(), nullptr);
+  };
+  const double mid = 0.5 * (d_min + d_max);
+  const SampleCostFunction user(data, plan, nullptr, 1);
+  EXPECT_TRUE(evaluate(user, 0.1, 0.05));
+  // 1 − d/mid vanishes at mid; 1 + b·d + c·d² with its minimum, −0.5, inside the range.
+  EXPECT_FALSE(evaluate(user, -1.0 / mid, 0.0));
+  EXPECT_FALSE(evaluate(user, -3.0 / mid, 1.5 / (mid * mid)));
+  // Negative coefficients that stay positive over the distances are valid points.
+  EXPECT_TRUE(evaluate(user, -0.5 / d_max, 0.0));
+  // Centred at mid: 1 + β·t has its root at t = −1/β.
+  const SampleCostFunction centred(data, plan, nullptr, 1, mid);
+  EXPECT_TRUE(evaluate(centred, 0.1, 0.0));
+  EXPECT_FALSE(evaluate(centred, 2.0 / (mid - d_min), 0.0));
+}
+
+TEST(SampleCostTest, CachedSumsFollowTheParameters) {
+  const FitData data = NoisyData(3000, 9);
+  const ParameterPlan plan = PlanParameters(data, FitOptions());
+  const std::vector<int> free = plan.FreeIndices();
+  const int p = static_cast<int>(free.size());
+  const SampleCostFunction cost(data, plan, nullptr, 1);
+  auto point = [&](double s) {
+    const auto theta = MaterialToTheta(MakeMaterial(s, {1.0, 0.2, 0.03}));
+    std::vector<double> x;
+    for (int index : free) x.push_back(theta[index]);
+    return x;
+  };
+  const std::vector<double> x1 = point(30.0), x2 = point(35.0);
+  std::vector<double> residuals(p + 1), jacobian((p + 1) * p);
+  double* jacobians[] = {jacobian.data()};
+  // Cost-only at x1 (filling the cache), then the Jacobian at x2, at x1, and the cost at x2.
+  for (const auto& [x, with_jacobian] :
+       {std::pair{x1, false}, std::pair{x2, true}, std::pair{x1, true}, std::pair{x2, false}}) {
+    const double* parameters[] = {x.data()};
+    ASSERT_TRUE(cost.Evaluate(parameters, residuals.data(), with_jacobian ? jacobians : nullptr));
+    NormalEquations reference;
+    ReferenceSums(data, cost.FullTheta(x.data()).data(), &reference);
+    double norm = 0.0;
+    for (double r : residuals) norm += r * r;
+    EXPECT_NEAR(0.5 * norm, reference.cost, 1e-12 * reference.cost);
+    if (!with_jacobian) continue;
+    for (int a = 0; a < p; ++a) {
+      double jtr = 0.0;
+      for (int k = 0; k <= p; ++k) jtr += jacobian[k * p + a] * residuals[k];
+      EXPECT_NEAR(jtr, reference.jtr[free[a]], 1e-9 * (1.0 + std::abs(reference.jtr[free[a]])));
+    }
+  }
+}
+
 }  // namespace
 }  // namespace phongfit
