@@ -445,9 +445,9 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
   NormalEquations final_sums;
   Accumulate(data, theta.data(), loss.get(), false, num_threads, &final_sums);
   result.cost = channels * final_sums.cost * value_scale * value_scale;
-  // rmse from plain residuals, whatever the loss.
-  NormalEquations plain;
-  Accumulate(data, theta.data(), nullptr, false, num_threads, &plain);
+  // rmse from plain residuals, whatever the loss (for plain least squares, the cost's).
+  NormalEquations plain = final_sums;
+  if (loss != nullptr) Accumulate(data, theta.data(), nullptr, false, num_threads, &plain);
   double weight_sum = 0.0;
   for (size_t i = 0; i < data.size(); ++i) weight_sum += data.Weight(i);
   result.rmse = value_scale * std::sqrt(2.0 * channels * plain.cost / (3.0 * weight_sum));

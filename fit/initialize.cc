@@ -1,6 +1,7 @@
 #include "initialize.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -106,29 +107,54 @@ std::vector<size_t> ChooseSubset(const FitData& data, size_t highlight, size_t s
   return chosen;
 }
 
-// The linear sub-problem at one point of the search.
+// The linear sub-problem at one point of the search. The subset's samples are copied into
+// contiguous arrays ordered by light; per light run, Solve sums the colour-free moments of
+// (1, f·N·L, f·spec^s) (the first row's do not change with θ and are summed once), and turns them
+// into each channel's 3×3 normal equations with that light's colours: 11 products a sample
+// instead of 30.
 class LinearSolver {
  public:
   LinearSolver(const FitData& data, const ParameterPlan& plan, std::vector<size_t> subset)
-      : data_(data),
-        plan_(plan),
-        subset_(std::move(subset)),
-        spec_pow_(subset_.size()),
-        f_att_(subset_.size()) {}
-
-  void SetShininess(double log_s) {
-    const double s = std::exp(log_s);
-    for (size_t k = 0; k < subset_.size(); ++k) {
-      const size_t i = subset_[k];
-      spec_pow_[k] = data_.spec_base[i] > 0.0 ? std::exp(s * data_.log_spec[i]) : 0.0;
+      : data_(data), plan_(plan) {
+    std::stable_sort(subset.begin(), subset.end(),
+                     [&](size_t a, size_t b) { return data.light[a] < data.light[b]; });
+    const size_t n = subset.size();
+    n_dot_l_.resize(n), log_spec_.resize(n), distance_.resize(n), weight_.resize(n);
+    for (auto& y : observed_) y.resize(n);
+    spec_pow_.assign(n, 0.0), f_att_.assign(n, 1.0);
+    for (size_t k = 0; k < n; ++k) {
+      const size_t i = subset[k];
+      if (runs_.empty() || runs_.back().light != data.light[i]) {
+        runs_.push_back(Run{data.light[i], k, k, {}});
+      }
+      Run& run = runs_.back();
+      run.end = k + 1;
+      n_dot_l_[k] = data.n_dot_l[i];
+      // −∞ marks "no highlight possible": exp(s·−∞) = 0 for every s > 0.
+      log_spec_[k] = data.spec_base[i] > 0.0 ? data.log_spec[i] : -INFINITY;
+      distance_[k] = data.distance[i];
+      weight_[k] = data.Weight(i);
+      run.constant[0] += weight_[k];
+      for (int c = 0; c < 3; ++c) {
+        observed_[c][k] = data.observed[i][c];
+        run.constant[1 + c] += weight_[k] * observed_[c][k];
+        run.constant[4 + c] += weight_[k] * observed_[c][k] * observed_[c][k];
+      }
     }
   }
 
+  void SetShininess(double log_s) {
+    const double s = std::exp(log_s);
+    for (size_t k = 0; k < spec_pow_.size(); ++k) spec_pow_[k] = std::exp(s * log_spec_[k]);
+  }
+
   void SetAttenuation(double a, double b, double c) {
-    for (size_t k = 0; k < subset_.size(); ++k) {
-      const size_t i = subset_[k];
-      const double d = data_.distance[i];
-      f_att_[k] = data_.Directional(i) ? 1.0 : 1.0 / (a + b * d + c * d * d);
+    for (const Run& run : runs_) {
+      const bool directional = data_.light_directional[run.light] != 0;
+      for (size_t k = run.begin; k < run.end; ++k) {
+        const double d = distance_[k];
+        f_att_[k] = directional ? 1.0 : 1.0 / (a + b * d + c * d * d);
+      }
     }
   }
 
@@ -136,21 +162,34 @@ class LinearSolver {
   // subset and writes the colour parameters into theta.
   double Solve(double* theta) const {
     double m[3][3][3] = {}, v[3][3] = {}, yy[3] = {};
-    for (size_t k = 0; k < subset_.size(); ++k) {
-      const size_t i = subset_[k];
-      const SampleLighting& lighting = data_.lighting[data_.light[i]];
-      const double w = data_.Weight(i);
-      const double lambert = f_att_[k] * data_.n_dot_l[i];
-      const double highlight = f_att_[k] * spec_pow_[k];
+    for (const Run& run : runs_) {
+      // Σw·λ, Σw·h, Σw·λ², Σw·λh, Σw·h², Σw·λ·y_c, Σw·h·y_c with λ = f·N·L, h = f·spec^s.
+      double l = 0.0, h = 0.0, ll = 0.0, lh = 0.0, hh = 0.0, ly[3] = {}, hy[3] = {};
+      const double* y0 = observed_[0].data();
+      const double* y1 = observed_[1].data();
+      const double* y2 = observed_[2].data();
+#pragma omp simd reduction(+ : l, h, ll, lh, hh, ly[:3], hy[:3])
+      for (size_t k = run.begin; k < run.end; ++k) {
+        const double lambert = f_att_[k] * n_dot_l_[k], highlight = f_att_[k] * spec_pow_[k];
+        const double wl = weight_[k] * lambert, wh = weight_[k] * highlight;
+        l += wl, h += wh;
+        ll += wl * lambert, lh += wl * highlight, hh += wh * highlight;
+        ly[0] += wl * y0[k], ly[1] += wl * y1[k], ly[2] += wl * y2[k];
+        hy[0] += wh * y0[k], hy[1] += wh * y1[k], hy[2] += wh * y2[k];
+      }
+      const SampleLighting& lighting = data_.lighting[run.light];
       for (int c = 0; c < 3; ++c) {
-        const double phi[3] = {lighting.ambient[c], lighting.diffuse[c] * lambert,
-                               lighting.specular[c] * highlight};
-        const double y = data_.observed[i][c];
-        for (int a = 0; a < 3; ++a) {
-          for (int b = 0; b <= a; ++b) m[c][a][b] += w * phi[a] * phi[b];
-          v[c][a] += w * phi[a] * y;
-        }
-        yy[c] += w * y * y;
+        const double la = lighting.ambient[c], id = lighting.diffuse[c], is = lighting.specular[c];
+        m[c][0][0] += la * la * run.constant[0];
+        m[c][1][0] += la * id * l;
+        m[c][2][0] += la * is * h;
+        m[c][1][1] += id * id * ll;
+        m[c][2][1] += id * is * lh;
+        m[c][2][2] += is * is * hh;
+        v[c][0] += la * run.constant[1 + c];
+        v[c][1] += id * ly[c];
+        v[c][2] += is * hy[c];
+        yy[c] += run.constant[4 + c];
       }
     }
     double total = 0.0;
@@ -190,8 +229,9 @@ class LinearSolver {
 
   double MedianPointDistance() const {
     std::vector<double> d;
-    for (size_t i : subset_) {
-      if (!data_.Directional(i)) d.push_back(data_.distance[i]);
+    for (const Run& run : runs_) {
+      if (data_.light_directional[run.light] != 0) continue;
+      d.insert(d.end(), distance_.begin() + run.begin, distance_.begin() + run.end);
     }
     if (d.empty()) return 1.0;
     std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
@@ -199,9 +239,17 @@ class LinearSolver {
   }
 
  private:
+  // Samples [begin, end) of one light; `constant`: Σw, Σw·y_c, Σw·y_c² (do not depend on θ).
+  struct Run {
+    int32_t light;
+    size_t begin, end;
+    std::array<double, 7> constant;
+  };
   const FitData& data_;
   const ParameterPlan& plan_;
-  std::vector<size_t> subset_;
+  std::vector<Run> runs_;
+  std::vector<double> n_dot_l_, log_spec_, distance_, weight_;
+  std::array<std::vector<double>, 3> observed_;
   std::vector<double> spec_pow_;
   std::vector<double> f_att_;
 };
