@@ -108,6 +108,8 @@ void SolveWithCeres(const FitData& data, const ParameterPlan& plan, const ceres:
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options, &problem, &summary);
   *theta = cost->FullTheta(x.data());
+  // The first solve's start is the fit's: its cost there is the fit's initial cost.
+  if (std::isnan(result->initial_cost)) result->initial_cost = summary.initial_cost;
   result->iterations += static_cast<int>(summary.iterations.size()) - 1;
   result->termination = summary.message;
   result->brief_report = summary.BriefReport();
@@ -395,10 +397,7 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
       auto_scale ? k_scale * RobustSigma(data, guess.theta.data()) : fit_options.loss_scale;
   std::unique_ptr<ceres::LossFunction> loss = MakeLoss(options.loss, result.loss_scale);
 
-  NormalEquations initial;
-  Accumulate(data, guess.theta.data(), loss.get(), false, num_threads, &initial);
-  trace.Mark("initial cost");
-  result.initial_cost = initial.cost;
+  result.initial_cost = NAN;  // set by the first solve (SolveWithCeres)
 
   std::array<double, kNumParameters> theta = guess.theta;
   // After the fit, an attenuation coefficient the data cannot tell from 0 is held there and the
@@ -437,6 +436,11 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
     result.fixed = plan.fixed;
   }
 
+  if (std::isnan(result.initial_cost)) {  // nothing was fitted: the start is the solution
+    NormalEquations initial;
+    Accumulate(data, guess.theta.data(), loss.get(), false, num_threads, &initial);
+    result.initial_cost = initial.cost;
+  }
   // A tied fit ran on one channel; the objective over three is three times its value. Values
   // in the data's units are value_scale times smaller, costs value_scale² times.
   const double value_scale = prepared.value_scale();

@@ -80,6 +80,26 @@ RobustSums AccumulateRobust(const FitData& data, const double* theta,
   return total;
 }
 
+// Σ w·|y|² over the samples, in chunks reduced in order (reproducible bits).
+double WeightedSquareSum(const FitData& data, int num_threads) {
+  const size_t num_chunks = (data.size() + kChunkSize - 1) / kChunkSize;
+  std::vector<double> chunks(num_chunks, 0.0);
+  ForEachChunk(data.size(), kChunkSize, num_threads, [&](size_t k, size_t begin, size_t end) {
+    double sum = 0.0;
+    const Rgb* y = data.observed.data();
+    const double* w = data.weight.empty() ? nullptr : data.weight.data();
+#pragma omp simd reduction(+ : sum)
+    for (size_t i = begin; i < end; ++i) {
+      sum +=
+          (w != nullptr ? w[i] : 1.0) * (y[i][0] * y[i][0] + y[i][1] * y[i][1] + y[i][2] * y[i][2]);
+    }
+    chunks[k] = sum;
+  });
+  double total = 0.0;
+  for (double sum : chunks) total += sum;
+  return total;
+}
+
 std::string Format(double x) {
   std::ostringstream out;
   out.precision(3);
@@ -140,12 +160,7 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
   // Columns with no effect on any prediction (e.g. log s where ks = 0). For log s, whose unit
   // step is a factor e in s, "no effect" is one below 1e-9 of the values' norm: under float32
   // rounding (6e-8), so that a ks at rounding level (1e-16) does not pass for a measured highlight.
-  double value_norm = 0.0;
-  for (size_t i = 0; i < data.size(); ++i) {
-    for (int c = 0; c < 3; ++c)
-      value_norm += data.Weight(i) * data.observed[i][c] * data.observed[i][c];
-  }
-  value_norm = std::sqrt(value_norm);
+  const double value_norm = std::sqrt(WeightedSquareSum(data, num_threads));
   std::vector<int> active;
   for (int j : free) {
     const bool no_effect = j == kLogShininess ? !(std::sqrt(curvature(j, j)) > 1e-9 * value_norm)
