@@ -92,6 +92,7 @@ int Main(int argc, char** argv) {
   std::array<double, kNumParameters> theta{};
   double solve_seconds = 0.0, cost = 0.0;
   int iterations = 0;
+  std::vector<std::pair<int, std::string>> fixed;  // by the fit's rules, for --export
   if (config == "autodiff") {
     const ParameterPlan plan = PlanParameters(data, options);
     theta = FindInitialGuess(data, plan).theta;
@@ -109,12 +110,16 @@ int Main(int argc, char** argv) {
     solve_seconds = result.seconds;
     cost = result.cost;
     iterations = result.iterations;
+    fixed = result.fixed;
   }
   const double total_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   if (!export_path.empty()) {
-    const ParameterPlan plan = PlanParameters(data, options);
+    // The problem the fit solved in the end: with what its rules held (b or c at 0 where the
+    // data cannot tell them from 0, issue 5), so that scipy solves the same one.
+    ParameterPlan plan = PlanParameters(data, options);
+    for (const auto& [index, why] : fixed) plan.Fix(index, theta[index], why);
     ExportData(data, plan, FindInitialGuess(data, plan).theta, export_path);
   }
 

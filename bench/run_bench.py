@@ -49,7 +49,8 @@ def main():
     rows = []
     scipy_rows = []
     for n in sizes + big:
-        configs = ["streaming"] if n in big else ["streaming", "streaming-1t", "streaming-fast"]
+        configs = (["streaming", "streaming-user-gauge"] if n in big else
+                   ["streaming", "streaming-1t", "streaming-fast", "streaming-user-gauge"])
         if n <= args.autodiff_max and n not in big:
             configs.append("autodiff")
         for config in configs:
@@ -87,6 +88,11 @@ def main():
                     print(f"scipy-{method:9s} n={n:9.0f} solve {r['scipy_s']:8.3f} s  "
                           f"(phongfit {r['phongfit_s']:.3f} s, ratio {r['ratio']:.1f}×)  "
                           f"cost difference {r['relative_cost_difference']:+.2e}", flush=True)
+
+    solve = {float(r["n"]): float(r["solve_s"]) for r in rows if r["config"] == "streaming"}
+    for n in big:
+        if n in solve and 1e6 in solve:
+            print(f"t({n:.0e}) / t(1e6) = {solve[n] / solve[1e6]:.1f}  (streaming, solve seconds)")
 
     with open(os.path.join(results, "fit_bench.csv"), "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0].keys()))

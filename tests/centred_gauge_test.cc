@@ -25,12 +25,7 @@ using testing::SphereScene;
 Scene NarrowScene() { return SphereScene({PointLight(2, 3, 4)}); }
 
 FitData Synth(const Material& truth, size_t n, double noise, uint64_t seed) {
-  const Scene scene = NarrowScene();
-  SynthOptions options;
-  options.num_samples = n;
-  options.noise = noise;
-  options.seed = seed;
-  return BuildFitData(scene, Synthesize(scene, truth, options), truth.model);
+  return testing::SynthFitData(NarrowScene(), truth, n, noise, seed);
 }
 
 // Samples whose values follow θ (any attenuation, also one no material can have) with relative

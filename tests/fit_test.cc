@@ -23,11 +23,7 @@ using testing::SphereScene;
 
 FitData Synth(const Scene& scene, const Material& truth, size_t n, double noise = 0.0,
               uint64_t seed = 1) {
-  SynthOptions options;
-  options.num_samples = n;
-  options.noise = noise;
-  options.seed = seed;
-  return BuildFitData(scene, Synthesize(scene, truth, options), truth.model);
+  return testing::SynthFitData(scene, truth, n, noise, seed);
 }
 
 double RelativeError(double fitted, double truth) {

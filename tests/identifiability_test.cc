@@ -21,12 +21,7 @@ using testing::DirectionalLight;
 using testing::MakeMaterial;
 using testing::PointLight;
 using testing::SphereScene;
-
-FitData Synth(const Scene& scene, const Material& truth, size_t n) {
-  SynthOptions options;
-  options.num_samples = n;
-  return BuildFitData(scene, Synthesize(scene, truth, options), truth.model);
-}
+using testing::SynthFitData;
 
 const std::string* ReasonFixed(const FitResult& result, int index) {
   for (const auto& [i, why] : result.fixed) {
@@ -45,7 +40,7 @@ Material Grey(Material m) {
 TEST(IdentifiabilityTest, GreyInputIsFittedAsOneChannel) {
   const Scene scene = SphereScene({PointLight(2, 3, 4)}, {0.2, 0.2, 0.2});
   const Material truth = Grey(MakeMaterial(40.0));
-  const FitData data = Synth(scene, truth, 4000);
+  const FitData data = SynthFitData(scene, truth, 4000);
   ASSERT_TRUE(ChannelsAreTied(data, FitOptions()));
   const FitResult result = FitMaterial(data, FitOptions());
   ASSERT_TRUE(result.usable) << result.UnusableReason();
@@ -99,21 +94,21 @@ TEST(IdentifiabilityTest, TiedCostEqualsUntiedCost) {
 
 TEST(IdentifiabilityTest, ColouredLightOrPerChannelFixPreventsTying) {
   const Scene grey = SphereScene({PointLight(2, 3, 4)}, {0.2, 0.2, 0.2});
-  const FitData data = Synth(grey, Grey(MakeMaterial(40.0)), 500);
+  const FitData data = SynthFitData(grey, Grey(MakeMaterial(40.0)), 500);
   FitOptions options;
   options.fixed[kKa] = 0.1;  // ka.r only
   EXPECT_FALSE(ChannelsAreTied(data, options));
   options.fixed[kKa + 1] = options.fixed[kKa + 2] = 0.1;
   EXPECT_TRUE(ChannelsAreTied(data, options));
   const Scene coloured = SphereScene({PointLight(2, 3, 4, {1.0, 0.9, 0.8})}, {0.2, 0.2, 0.2});
-  EXPECT_FALSE(ChannelsAreTied(Synth(coloured, Grey(MakeMaterial(40.0)), 500), FitOptions()));
+  EXPECT_FALSE(ChannelsAreTied(SynthFitData(coloured, Grey(MakeMaterial(40.0)), 500), FitOptions()));
 }
 
 TEST(IdentifiabilityTest, SamplesLitFromBehindWithoutAmbientAreDropped) {
   const Scene scene = SphereScene({DirectionalLight(1, 1, 2)}, {0.0, 0.0, 0.0});
   Material truth = MakeMaterial(40.0, {1.0, 0.0, 0.0});
   truth.ka = {0.0, 0.0, 0.0};
-  FitData data = Synth(scene, truth, 2000);
+  FitData data = SynthFitData(scene, truth, 2000);
   SampleGeometry behind;  // N·L ≤ 0: ComputeGeometry gives zeros
   for (int i = 0; i < 300; ++i) data.Add(behind, 0, {0.01, 0.02, 0.03}, 1.0);
   const FitResult result = FitMaterial(data, FitOptions());
@@ -181,7 +176,7 @@ TEST(IdentifiabilityTest, MissingLightColourFixesItsTerm) {
   light.specular = {1.0, 0.0, 1.0};  // no specular green
   light.diffuse = {0.0, 1.0, 1.0};   // no diffuse red
   const Scene scene = SphereScene({light}, {0.1, 0.1, 0.1});
-  const FitResult result = FitMaterial(Synth(scene, MakeMaterial(40.0), 4000), FitOptions());
+  const FitResult result = FitMaterial(SynthFitData(scene, MakeMaterial(40.0), 4000), FitOptions());
   ASSERT_NE(ReasonFixed(result, kKs + 1), nullptr);
   EXPECT_NE(ReasonFixed(result, kKs + 1)->find("Is = 0"), std::string::npos);
   ASSERT_NE(ReasonFixed(result, kKd + 0), nullptr);
@@ -192,7 +187,7 @@ TEST(IdentifiabilityTest, MissingLightColourFixesItsTerm) {
 // A sphere of radius 1 seen by a light at distance D: the relative spread of d is ~1/D.
 FitData FarLight(double distance, const Material& truth) {
   const Scene scene = SphereScene({PointLight(0.3 * distance, 0.4 * distance, 0.866 * distance)});
-  return Synth(scene, truth, 4000);
+  return SynthFitData(scene, truth, 4000);
 }
 
 TEST(IdentifiabilityTest, NarrowDistanceRangeFixesQuadraticAttenuation) {

@@ -187,9 +187,7 @@ Scene ScaledScene(double length) {
 }
 
 FitData SynthExact(const Scene& scene, const Material& truth, size_t n) {
-  SynthOptions options;
-  options.num_samples = n;
-  return BuildFitData(scene, Synthesize(scene, truth, options), truth.model);
+  return testing::SynthFitData(scene, truth, n);
 }
 
 TEST(StressTest, ValueScaleScalesReflectancesExactly) {

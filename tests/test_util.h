@@ -2,10 +2,13 @@
 #ifndef PHONGFIT_TESTS_TEST_UTIL_H_
 #define PHONGFIT_TESTS_TEST_UTIL_H_
 
+#include <cstdint>
 #include <vector>
 
+#include "fit_data.h"
 #include "model.h"
 #include "scene.h"
+#include "synth.h"
 
 namespace phongfit::testing {
 
@@ -43,6 +46,19 @@ inline Material MakeMaterial(double shininess, Attenuation att = {1.0, 0.1, 0.05
   m.shininess = shininess;
   m.attenuation = att;
   return m;
+}
+
+// n samples of `truth` in `scene` as the fit sees them, with `noise` (relative by default; 0:
+// exact values).
+inline FitData SynthFitData(const Scene& scene, const Material& truth, size_t n,
+                            double noise = 0.0, uint64_t seed = 1,
+                            NoiseMode mode = NoiseMode::kRelative) {
+  SynthOptions options;
+  options.num_samples = n;
+  options.noise = noise;
+  options.noise_mode = mode;
+  options.seed = seed;
+  return BuildFitData(scene, Synthesize(scene, truth, options), truth.model);
 }
 
 }  // namespace phongfit::testing

@@ -22,12 +22,7 @@ using testing::SphereScene;
 
 FitData SynthAbsolute(const Scene& scene, const Material& truth, size_t n, double sigma,
                       uint64_t seed) {
-  SynthOptions options;
-  options.num_samples = n;
-  options.noise = sigma;
-  options.noise_mode = NoiseMode::kAbsolute;
-  options.seed = seed;
-  return BuildFitData(scene, Synthesize(scene, truth, options), truth.model);
+  return testing::SynthFitData(scene, truth, n, sigma, seed, NoiseMode::kAbsolute);
 }
 
 // Coverage of the 95% interval θ̂ ± 1.96·SE over `replicates` noisy data sets, per parameter.
