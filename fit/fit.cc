@@ -130,9 +130,14 @@ void SolveWithCeres(const FitData& data, const ParameterPlan& plan, const ceres:
 // bounds: checked at the end; where they fail, the fit is finished in the user's gauge).
 class CentredGauge {
  public:
-  // Whether `plan` can be fitted centred: a held at a positive value (the gauge), b free, c free
-  // or held at 0, and no kd or ks held at a non-zero value (kd' = kd/A would move with A).
-  static bool Applies(const ParameterPlan& plan) {
+  // Whether `plan` can be fitted centred: every sample lit by a point light (a directional light's
+  // samples see kd and ks without attenuation, so folding A into kd and ks would change them), a
+  // held at a positive value (the gauge), b free, c free or held at 0, and no kd or ks held at a
+  // non-zero value (kd' = kd/A would move with A).
+  static bool Applies(const FitData& data, const ParameterPlan& plan) {
+    for (size_t i = 0; i < data.size(); ++i) {
+      if (data.Directional(i)) return false;
+    }
     if (plan.free[kAttConstant] || !(plan.theta[kAttConstant] > 0.0)) return false;
     if (!plan.free[kAttLinear]) return false;
     if (!plan.free[kAttQuadratic] && plan.theta[kAttQuadratic] != 0.0) return false;
@@ -142,17 +147,12 @@ class CentredGauge {
     return true;
   }
 
-  // d₀: the mean distance of the point-light samples.
+  // d₀: the mean distance of the samples.
   CentredGauge(const FitData& data, const ParameterPlan& plan)
       : constant_(plan.theta[kAttConstant]) {
     double sum = 0.0;
-    size_t count = 0;
-    for (size_t i = 0; i < data.size(); ++i) {
-      if (data.Directional(i)) continue;
-      sum += data.distance[i];
-      ++count;
-    }
-    origin_ = count > 0 ? sum / count : 0.0;
+    for (size_t i = 0; i < data.size(); ++i) sum += data.distance[i];
+    origin_ = data.size() > 0 ? sum / data.size() : 0.0;
   }
 
   double origin() const { return origin_; }
@@ -207,7 +207,7 @@ class CentredGauge {
 void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunction* loss,
            const FitOptions& options, int num_threads, std::array<double, kNumParameters>* theta,
            FitResult* result) {
-  if (options.centred_attenuation && CentredGauge::Applies(plan)) {
+  if (options.centred_attenuation && CentredGauge::Applies(data, plan)) {
     const CentredGauge gauge(data, plan);
     std::array<double, kNumParameters> centred = gauge.ToCentred(*theta);
     SolveWithCeres(data, gauge.Plan(plan), loss, options, num_threads, /*centred=*/true,

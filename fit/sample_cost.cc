@@ -77,8 +77,9 @@ PHONGFIT_KERNEL double Dot(const double* x, const double* y) {
 constexpr int kBlock = 64;
 
 struct BlockBuffers {
-  alignas(64) double partials[3][7][kBlock];  // √(w·ρ')·∂I_c/∂[ka_c, kd_c, ks_c, log s, a, b, c]
-  alignas(64) double residual[3][kBlock];  // √(w·ρ')·r_c
+  // √h·∂I_c/∂[ka_c, kd_c, ks_c, log s, a, b, c], h the curvature weight (AccumulateChunk)
+  alignas(64) double partials[3][7][kBlock];
+  alignas(64) double residual[3][kBlock];  // w·ρ'·r_c / √h
 };
 
 PHONGFIT_KERNEL void AccumulateChunk(const FitData& data, const double* theta, double shininess,
@@ -104,19 +105,34 @@ PHONGFIT_KERNEL void AccumulateChunk(const FitData& data, const double* theta, d
       for (int c = 0; c < 3; ++c) {
         const double r = rgb[c] - data.observed[i][c];
         const double sq = w * r * r;
-        double scale = w;  // ρ'(s)·w: the weight of this residual in JᵀJ and Jᵀr
+        double gradient = w;   // the weight of r·∂I in Jᵀr: w·ρ'(s), the exact gradient
+        double curvature = w;  // the weight of ∂I·∂Iᵀ in JᵀJ
         if (loss != nullptr) {
           double rho[3];
           loss->Evaluate(sq, rho);
           cost += rho[0];
-          scale *= rho[1];
+          gradient *= rho[1];
+          // The Gauss-Newton curvature of ρ(w·r²) is w·(ρ' + 2sρ'')·∂I∂Iᵀ. Weighting by ρ' alone
+          // (what Ceres does for ρ'' ≤ 0) overstates it beyond the loss's scale (Huber: ρ' + 2sρ''
+          // = 0 there), so every step falls short and Levenberg-Marquardt converges linearly
+          // (measured on DiLiGenT with Huber: 100 iterations at step ratio 1.9, not converged).
+          // Where ρ' + 2sρ'' is below 1e-3·ρ' (Huber's outliers, Cauchy's negative curvature) it
+          // is held there: JᵀJ stays positive definite, so the gradient of a parameter that only
+          // outliers see is still represented in the compressed residual, at a curvature
+          // 1e-3 of ρ'-weighting's.
+          curvature *= std::max(rho[1] + 2.0 * sq * rho[2], 1e-3 * rho[1]);
         } else {
           cost += sq;
         }
         if (!with_jacobian) continue;
-        const double root = scale == 1.0 ? 1.0 : std::sqrt(scale);
+        if (!(curvature > 0.0)) {  // ρ' = 0: the residual moves nothing
+          for (int j = 0; j < 7; ++j) buffers.partials[c][j][k] = 0.0;
+          buffers.residual[c][k] = 0.0;
+          continue;
+        }
+        const double root = curvature == 1.0 ? 1.0 : std::sqrt(curvature);
         for (int j = 0; j < 7; ++j) buffers.partials[c][j][k] = root * partials[c].d[j];
-        buffers.residual[c][k] = root * r;
+        buffers.residual[c][k] = gradient * r / root;
       }
     }
     if (!with_jacobian) continue;
@@ -397,8 +413,20 @@ bool SampleCostFunction::Evaluate(double const* const* parameters, double* resid
     }
     explained += residuals[k] * residuals[k];
   }
-  // |r'|² ≤ |r|² exactly (r' is r's projection onto J's range); rounding can make the difference
-  // a few ulps negative.
+  // For least squares |r'|² ≤ |r|² exactly (r' is r's projection onto J's range), and rounding
+  // can make the difference a few ulps negative. With a robust loss, r' = Λ^-½Qᵀg comes from a
+  // curvature that is not the residuals' own, and gᵀH⁻¹g (twice the decrease the model predicts)
+  // may exceed twice the cost. The cost must stay exact, so the model's curvature is then raised
+  // to κH, κ = |r'|²/|r|²: rows ×√κ, r' ÷√κ keep J'ᵀr' = g and make |r'|² = |r|² (a more
+  // cautious step, never a wrong cost).
+  if (explained > total && explained > 0.0) {
+    const double root_kappa = std::sqrt(explained / total);
+    for (int k = 0; k < p; ++k) {
+      residuals[k] /= root_kappa;
+      jacobian.row(k) *= root_kappa;
+    }
+    explained = total;
+  }
   residuals[p] = std::sqrt(std::max(total - explained, 0.0));
   jacobian.row(p).setZero();
   return true;

@@ -7,8 +7,9 @@
 // depends on), and hands Ceres an equivalent residual of P+1 entries: with JᵀJ = QΛQᵀ,
 //   J' = Λ^½Qᵀ,  r' = Λ^-½Qᵀ(Jᵀr),  and a last entry √(Σr² − |r'|²) with a zero Jacobian row,
 // so that J'ᵀJ' = JᵀJ, J'ᵀr' = Jᵀr and ½|r'|² = ½Σr²: every quantity Levenberg-Marquardt uses is
-// exactly that of the full problem. Robust losses are applied per residual as Ceres does (the
-// weight ρ'(r²), exact for losses with ρ'' ≤ 0 such as Huber and Cauchy).
+// exactly that of the full problem. With a robust loss ρ the cost and gradient are exact and JᵀJ
+// is the Gauss-Newton curvature Σ w·(ρ' + 2sρ'')·∂I∂Iᵀ, each term held at ≥ 1e-3·w·ρ' (see
+// AccumulateChunk).
 #ifndef PHONGFIT_FIT_SAMPLE_COST_H_
 #define PHONGFIT_FIT_SAMPLE_COST_H_
 

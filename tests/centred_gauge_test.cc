@@ -103,6 +103,15 @@ INSTANTIATE_TEST_SUITE_P(Attenuations, CentredGaugeTest,
                            return info.param.name;
                          });
 
+TEST(CentredGaugeTest, DirectionalLightsBesidePointLights) {
+  // A directional light's samples see kd and ks unattenuated: the centred gauge, which folds A
+  // into kd and ks, must not be used, and the fit is the user's gauge's.
+  const Scene scene = SphereScene({PointLight(2, 3, 4), testing::DirectionalLight(-1, 2, 3),
+                                   testing::DirectionalLight(3, -1, 2)});
+  const FitData data = testing::SynthFitData(scene, MakeMaterial(40.0), 20000, 0.02, 3);
+  ExpectSameMinimum(FitInGauge(data, true), Reference(data));
+}
+
 TEST(CentredGaugeTest, FewerIterationsAlongTheValley) {
   // What the gauge is for: in the user's gauge Levenberg-Marquardt crawls along the valley.
   const FitData data = Synth(MakeMaterial(40.0), 100000, 0.01, 1);

@@ -292,6 +292,29 @@ TEST(FitTest, RobustLossResistsOutliers) {
   }
 }
 
+TEST(FitTest, RobustLossesConvergeInFewIterations) {
+  // Blinn-Phong data fitted with Phong: a misfit, so many residuals lie beyond the loss's scale.
+  // There Huber's curvature ρ' + 2sρ'' is 0 and Cauchy's negative; weighting JᵀJ by ρ' alone
+  // overstates it, and Levenberg-Marquardt's steps fall short (measured with ρ'-weighting: 30
+  // iterations for Huber, 44 for Cauchy; with the Gauss-Newton curvature: 7 and 15).
+  const Scene scene =
+      SphereScene({PointLight(2, 3, 4), DirectionalLight(-1, 2, 3), DirectionalLight(3, -1, 2)});
+  SynthOptions synth;
+  synth.num_samples = 50000;
+  synth.noise = 0.02;
+  synth.seed = 3;
+  const FitData data =
+      BuildFitData(scene, Synthesize(scene, MakeMaterial(40.0), synth), ShadingModel::kPhong);
+  for (const auto& [loss, most] : {std::pair{LossType::kHuber, 12}, {LossType::kCauchy, 22}}) {
+    FitOptions options;
+    options.model = ShadingModel::kPhong;
+    options.loss = loss;
+    const FitResult result = FitMaterial(data, options);
+    ASSERT_TRUE(result.converged) << ToString(loss) << ": " << result.termination;
+    EXPECT_LE(result.iterations, most) << ToString(loss);
+  }
+}
+
 TEST(FitTest, OptionsCheckReportsEveryProblem) {
   FitOptions options;
   options.max_iterations = 0;

@@ -101,7 +101,8 @@ TEST(IdentifiabilityTest, ColouredLightOrPerChannelFixPreventsTying) {
   options.fixed[kKa + 1] = options.fixed[kKa + 2] = 0.1;
   EXPECT_TRUE(ChannelsAreTied(data, options));
   const Scene coloured = SphereScene({PointLight(2, 3, 4, {1.0, 0.9, 0.8})}, {0.2, 0.2, 0.2});
-  EXPECT_FALSE(ChannelsAreTied(SynthFitData(coloured, Grey(MakeMaterial(40.0)), 500), FitOptions()));
+  EXPECT_FALSE(
+      ChannelsAreTied(SynthFitData(coloured, Grey(MakeMaterial(40.0)), 500), FitOptions()));
 }
 
 TEST(IdentifiabilityTest, SamplesLitFromBehindWithoutAmbientAreDropped) {

@@ -221,8 +221,8 @@ TEST(ModelTest, AnalyticPartialsMatchAutodiff) {
 // coefficients times φ, for point and directional lights.
 TEST(ModelTest, BasisFactorisationMatchesPartials) {
   const SampleLighting lighting{{0.1, 0.2, 0.3}, {0.9, 0.8, 0.7}, {1.0, 0.6, 0.5}};
-  const double theta[kNumParameters] = {0.2, 0.1, 0.3, 0.5,           0.6, 0.4, 0.3,
-                                        0.2, 0.1, std::log(40.0), 1.0, 0.1, 0.05};
+  const double theta[kNumParameters] = {0.2, 0.1, 0.3, 0.5, 0.6, 0.4, 0.3, 0.2, 0.1, std::log(40.0),
+                                        1.0, 0.1, 0.05};
   for (bool directional : {false, true}) {
     for (double spec_base : {0.0, 0.4, 0.99}) {
       const double n_dot_l = 0.7, distance = 2.5;
@@ -231,7 +231,8 @@ TEST(ModelTest, BasisFactorisationMatchesPartials) {
       ChannelPartials partials[3];
       ShadeRgbWithPartials(theta, 40.0, n_dot_l, spec_base, log_spec, distance, directional,
                            lighting, rgb, partials);
-      const double f = directional ? 1.0 : 1.0 / (1.0 + 0.1 * distance + 0.05 * distance * distance);
+      const double f =
+          directional ? 1.0 : 1.0 / (1.0 + 0.1 * distance + 0.05 * distance * distance);
       double phi[kNumBasis];
       ColourFreeBasis(40.0, n_dot_l, spec_base, log_spec, distance, f, phi);
       BasisCoefficients coefficients;

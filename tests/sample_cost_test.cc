@@ -5,6 +5,7 @@
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
 #include <cmath>
 
 #include "autodiff_fit.h"
@@ -52,6 +53,22 @@ void ReferenceSums(const FitData& data, const double* theta, NormalEquations* ou
         for (int b = 0; b < kNumParameters; ++b) out->jtj[a][b] += w * rgb[c].v[a] * rgb[c].v[b];
       }
     }
+  }
+}
+
+// The compressed residual (p + 1 entries, its Jacobian row-major) has ½|r'|² = cost and
+// J'ᵀr' = gradient (over the free parameters).
+void ExpectCostAndGradient(const std::vector<double>& residuals,
+                           const std::vector<double>& jacobian, double cost,
+                           const std::vector<double>& gradient) {
+  const int p = static_cast<int>(gradient.size());
+  double norm = 0.0;
+  for (double r : residuals) norm += r * r;
+  EXPECT_NEAR(0.5 * norm, cost, 1e-12 * cost);
+  for (int a = 0; a < p; ++a) {
+    double jtr = 0.0;
+    for (int k = 0; k <= p; ++k) jtr += jacobian[k * p + a] * residuals[k];
+    EXPECT_NEAR(jtr, gradient[a], 1e-9 * (1.0 + std::abs(gradient[a]))) << "parameter " << a;
   }
 }
 
@@ -201,6 +218,36 @@ TEST(SampleCostTest, PoleAmongTheDistancesIsRejected) {
   EXPECT_FALSE(evaluate(centred, 2.0 / (mid - d_min), 0.0));
 }
 
+TEST(SampleCostTest, RobustCostStaysExactWhereTheModelWouldOvershoot) {
+  // A Huber scale far below every residual: each is beyond it, where the curvature is held at
+  // 1e-3·ρ', and the model's predicted decrease gᵀH⁻¹g/2 exceeds the cost itself. The residual
+  // handed to Ceres must still have exactly the cost and the gradient.
+  const FitData data = NoisyData(3000, 10);
+  const ParameterPlan plan = PlanParameters(data, FitOptions());
+  const std::vector<int> free = plan.FreeIndices();
+  const int p = static_cast<int>(free.size());
+  const ceres::HuberLoss huber(1e-6);
+  const auto theta = MaterialToTheta(MakeMaterial(30.0, {1.0, 0.2, 0.03}));
+  NormalEquations sums;
+  Accumulate(data, theta.data(), &huber, true, 1, &sums);
+  Eigen::MatrixXd h(p, p);
+  Eigen::VectorXd g(p);
+  for (int a = 0; a < p; ++a) {
+    g(a) = sums.jtr[free[a]];
+    for (int b = 0; b < p; ++b) h(a, b) = sums.jtj[free[a]][free[b]];
+  }
+  ASSERT_GT(g.dot(h.ldlt().solve(g)), 2.0 * sums.cost);  // the case this test is about
+
+  const SampleCostFunction cost(data, plan, &huber, 1);
+  std::vector<double> x;
+  for (int index : free) x.push_back(theta[index]);
+  std::vector<double> residuals(p + 1), jacobian((p + 1) * p);
+  const double* parameters[] = {x.data()};
+  double* jacobians[] = {jacobian.data()};
+  ASSERT_TRUE(cost.Evaluate(parameters, residuals.data(), jacobians));
+  ExpectCostAndGradient(residuals, jacobian, sums.cost, std::vector<double>(g.begin(), g.end()));
+}
+
 TEST(SampleCostTest, CachedSumsFollowTheParameters) {
   const FitData data = NoisyData(3000, 9);
   const ParameterPlan plan = PlanParameters(data, FitOptions());
@@ -227,11 +274,9 @@ TEST(SampleCostTest, CachedSumsFollowTheParameters) {
     for (double r : residuals) norm += r * r;
     EXPECT_NEAR(0.5 * norm, reference.cost, 1e-12 * reference.cost);
     if (!with_jacobian) continue;
-    for (int a = 0; a < p; ++a) {
-      double jtr = 0.0;
-      for (int k = 0; k <= p; ++k) jtr += jacobian[k * p + a] * residuals[k];
-      EXPECT_NEAR(jtr, reference.jtr[free[a]], 1e-9 * (1.0 + std::abs(reference.jtr[free[a]])));
-    }
+    std::vector<double> gradient;
+    for (int index : free) gradient.push_back(reference.jtr[index]);
+    ExpectCostAndGradient(residuals, jacobian, reference.cost, gradient);
   }
 }
 

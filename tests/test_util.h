@@ -50,9 +50,8 @@ inline Material MakeMaterial(double shininess, Attenuation att = {1.0, 0.1, 0.05
 
 // n samples of `truth` in `scene` as the fit sees them, with `noise` (relative by default; 0:
 // exact values).
-inline FitData SynthFitData(const Scene& scene, const Material& truth, size_t n,
-                            double noise = 0.0, uint64_t seed = 1,
-                            NoiseMode mode = NoiseMode::kRelative) {
+inline FitData SynthFitData(const Scene& scene, const Material& truth, size_t n, double noise = 0.0,
+                            uint64_t seed = 1, NoiseMode mode = NoiseMode::kRelative) {
   SynthOptions options;
   options.num_samples = n;
   options.noise = noise;
