@@ -419,7 +419,8 @@ bool SampleCostFunction::Evaluate(double const* const* parameters, double* resid
   // may exceed twice the cost. The cost must stay exact, so the model's curvature is then raised
   // to κH, κ = |r'|²/|r|²: rows ×√κ, r' ÷√κ keep J'ᵀr' = g and make |r'|² = |r|² (a more
   // cautious step, never a wrong cost).
-  if (explained > total && explained > 0.0) {
+  // (total > 0: a cost of exactly 0 means every r = 0, so g = 0 and nothing is explained.)
+  if (explained > total && total > 0.0) {
     const double root_kappa = std::sqrt(explained / total);
     for (int k = 0; k < p; ++k) {
       residuals[k] /= root_kappa;
