@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
+#include <optional>
 
 #include "error.h"
 #include "identifiability.h"
@@ -57,10 +58,11 @@ double RobustSigma(const FitData& data, const double* theta) {
 }
 
 // Runs Levenberg-Marquardt from `theta` (updated in place) and adds its outcome to `result`.
-// With `centred`, θ is in the centred gauge (see CentredGauge): the attenuation polynomial is in
-// d − distance_origin and its linear coefficient is not bounded.
+// The attenuation polynomial is in d − distance_origin (see CentredGauge); with
+// `bound_attenuation` false its coefficients b and c have no bounds (they are checked afterwards,
+// see Solve).
 void SolveWithCeres(const FitData& data, const ParameterPlan& plan, const ceres::LossFunction* loss,
-                    const FitOptions& options, int num_threads, bool centred,
+                    const FitOptions& options, int num_threads, bool bound_attenuation,
                     double distance_origin, std::array<double, kNumParameters>* theta,
                     FitResult* result) {
   const std::vector<int> free = plan.FreeIndices();
@@ -81,9 +83,8 @@ void SolveWithCeres(const FitData& data, const ParameterPlan& plan, const ceres:
       x[k] = std::clamp(x[k], std::log(kMinShininess), std::log(kMaxShininess));
       problem.SetParameterLowerBound(x.data(), k, std::log(kMinShininess));
       problem.SetParameterUpperBound(x.data(), k, std::log(kMaxShininess));
-    } else if (!(centred && free[k] == kAttLinear)) {
-      // Reflectances and attenuation coefficients are non-negative (in the centred gauge the
-      // linear coefficient has no bound of its own: see CentredGauge).
+    } else if (bound_attenuation || (free[k] != kAttLinear && free[k] != kAttQuadratic)) {
+      // Reflectances and attenuation coefficients are non-negative.
       problem.SetParameterLowerBound(x.data(), k, 0.0);
     }
   }
@@ -126,8 +127,10 @@ void SolveWithCeres(const FitData& data, const ParameterPlan& plan, const ceres:
 // coordinates: the valley becomes straight and nearly axis-aligned. The fit runs there (the
 // kernels take d − d₀ as the distance and α = 1 as the constant) and converts back:
 //   A = a/g(0),  b = A·(β − 2γ·d₀),  c = A·γ,  kd = A·kd',  ks = A·ks'.
-// The bounds a, b, c ≥ 0 are c ≥ 0 ⇔ γ ≥ 0 (a box bound) and b ≥ 0 ⇔ β ≥ 2γ·d₀, g(0) > 0 (not box
-// bounds: checked at the end; where they fail, the fit is finished in the user's gauge).
+// The bounds a, b, c ≥ 0 are γ ≥ 0, β ≥ 2γ·d₀ and g(0) > 0. They are checked after the fit, not
+// imposed on it (even γ ≥ 0, which would be a box bound: a bound that cuts every step short makes
+// Levenberg-Marquardt crawl), and where one fails the constrained optimum is found on the bound
+// (see Solve).
 class CentredGauge {
  public:
   // Whether `plan` can be fitted centred: every sample lit by a point light (a directional light's
@@ -176,7 +179,7 @@ class CentredGauge {
 
   enum Mapping {
     kValid,             // a, b, c ≥ 0
-    kNegativeLinear,    // g(0) > 0 but b < 0: *theta is the image, with b < 0
+    kNegative,          // g(0) > 0 but b < 0 or c < 0: *theta is the image
     kNegativeConstant,  // g(0) ≤ 0: a would be ≤ 0; *theta is not set
   };
   // θ in the user's gauge.
@@ -192,7 +195,7 @@ class CentredGauge {
     centred[kAttQuadratic] = scale * gamma;
     for (int k = kKd; k < kKs + 3; ++k) centred[k] *= scale;
     *theta = centred;
-    return centred[kAttLinear] >= 0.0 ? kValid : kNegativeLinear;
+    return centred[kAttLinear] >= 0.0 && centred[kAttQuadratic] >= 0.0 ? kValid : kNegative;
   }
 
  private:
@@ -200,47 +203,105 @@ class CentredGauge {
   double origin_ = 0.0;
 };
 
+// The fit with some attenuation coefficients held at 0, from the search's start for what is left
+// free: centred where the plan still allows it, else in the user's gauge (b held leaves at most c,
+// and no valley), in both without bounds on the attenuation. The outcome of the solve is in
+// `outcome`.
+struct BoundCandidate {
+  std::array<double, kNumParameters> theta{};
+  double cost = INFINITY;
+  bool feasible = false;  // a, b, c ≥ 0
+  bool kkt = false;       // every held coefficient's ∂cost/∂coefficient ≥ 0
+  FitResult outcome;
+};
+
+BoundCandidate SolveOnBounds(const FitData& data, const ParameterPlan& plan,
+                             const std::vector<int>& held, const ceres::LossFunction* loss,
+                             const FitOptions& options, int num_threads, double initial_cost) {
+  BoundCandidate candidate;
+  candidate.outcome.initial_cost = initial_cost;  // already set: the solves here do not change it
+  ParameterPlan active = plan;
+  for (int k : held) active.Fix(k, 0.0, "");
+  candidate.theta = FindInitialGuess(data, active).theta;
+  if (CentredGauge::Applies(data, active)) {
+    const CentredGauge gauge(data, active);
+    std::array<double, kNumParameters> centred = gauge.ToCentred(candidate.theta);
+    SolveWithCeres(data, gauge.Plan(active), loss, options, num_threads,
+                   /*bound_attenuation=*/false, gauge.origin(), &centred, &candidate.outcome);
+    candidate.feasible = gauge.FromCentred(centred, &candidate.theta) == CentredGauge::kValid;
+  } else {
+    // Unbounded too (a bound on c would make the fit crawl where c's optimum is 0): a c < 0 here
+    // is the candidate that holds both.
+    SolveWithCeres(data, active, loss, options, num_threads, /*bound_attenuation=*/false, 0.0,
+                   &candidate.theta, &candidate.outcome);
+    candidate.feasible =
+        candidate.theta[kAttLinear] >= 0.0 && candidate.theta[kAttQuadratic] >= 0.0;
+  }
+  if (!candidate.feasible) return candidate;
+  NormalEquations sums;
+  Accumulate(data, candidate.theta.data(), loss, /*with_jacobian=*/true, num_threads, &sums);
+  candidate.cost = sums.cost;
+  // Karush-Kuhn-Tucker: at a minimum on the bound 0, ∂cost/∂coefficient = (Jᵀr)_k ≥ 0.
+  candidate.kkt = std::all_of(held.begin(), held.end(), [&](int k) { return sums.jtr[k] >= 0.0; });
+  return candidate;
+}
+
 // Levenberg-Marquardt from `theta` (the user's gauge, updated in place): in the centred gauge
-// where the plan allows; where its optimum lies outside a, b, c ≥ 0, the constrained optimum is
-// on a bound and the fit finishes in the user's gauge (LM with bounds crawls where a bound cuts
-// its steps short, so the bound is held rather than left to the box constraints where it can).
+// where the plan allows. Where the centred optimum lies outside b, c ≥ 0, the constrained optimum
+// is on a bound: each way of holding the free ones of b and c at 0 ({c}, {b}, {b, c}) is fitted
+// and the best feasible one that satisfies the Karush-Kuhn-Tucker condition is taken; the held
+// coefficients stay fitted parameters that ended on their bound. Holding a bound instead of
+// leaving it to Ceres' box constraints matters: Levenberg-Marquardt crawls where a bound cuts
+// every step short (measured: 100 iterations, not converged, against 8), and which coefficient
+// belongs on its bound is not always the one the unconstrained optimum has negative (measured:
+// holding c where b belonged gave 27× the cost).
 void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunction* loss,
            const FitOptions& options, int num_threads, std::array<double, kNumParameters>* theta,
            FitResult* result) {
   if (options.centred_attenuation && CentredGauge::Applies(data, plan)) {
     const CentredGauge gauge(data, plan);
     std::array<double, kNumParameters> centred = gauge.ToCentred(*theta);
-    SolveWithCeres(data, gauge.Plan(plan), loss, options, num_threads, /*centred=*/true,
+    SolveWithCeres(data, gauge.Plan(plan), loss, options, num_threads, /*bound_attenuation=*/false,
                    gauge.origin(), &centred, result);
     std::array<double, kNumParameters> user;
-    switch (gauge.FromCentred(centred, &user)) {
-      case CentredGauge::kValid:
-        *theta = user;
-        return;
-      case CentredGauge::kNegativeLinear: {
-        // The best polynomial over the distances has b < 0 (c ≥ 0 by its bound): the constrained
-        // optimum has b = 0 unless the gradient there says otherwise. Fitted with b held at 0
-        // (within this solve only: b is still a fitted parameter that ended on its bound).
-        ParameterPlan held = plan;
-        held.Fix(kAttLinear, 0.0, "");
-        user[kAttLinear] = 0.0;
-        SolveWithCeres(data, held, loss, options, num_threads, /*centred=*/false, 0.0, &user,
-                       result);
-        // Karush-Kuhn-Tucker: at a minimum on the bound b = 0, ∂cost/∂b = (Jᵀr)_b ≥ 0.
-        NormalEquations sums;
-        Accumulate(data, user.data(), loss, /*with_jacobian=*/true, num_threads, &sums);
-        *theta = user;
-        if (sums.jtr[kAttLinear] >= 0.0) return;
-        break;  // b wants to be positive after all: the bounded fit from here
+    const CentredGauge::Mapping mapping = gauge.FromCentred(centred, &user);
+    if (mapping == CentredGauge::kValid) {
+      *theta = user;
+      return;
+    }
+    if (mapping == CentredGauge::kNegativeConstant) {
+      result->warnings.push_back(
+          "the samples fall off with distance faster than 1/(a + b·d + c·d²) allows with "
+          "a, b, c ≥ 0 and a = 1: the best fit needs a < 0. Try --fix a=0 --fix c=1");
+    } else {
+      std::vector<std::vector<int>> active_sets;
+      if (plan.free[kAttQuadratic]) active_sets.push_back({kAttQuadratic});
+      active_sets.push_back({kAttLinear});
+      if (plan.free[kAttQuadratic]) active_sets.push_back({kAttLinear, kAttQuadratic});
+      std::optional<BoundCandidate> best;
+      for (const std::vector<int>& held : active_sets) {
+        BoundCandidate candidate =
+            SolveOnBounds(data, plan, held, loss, options, num_threads, result->initial_cost);
+        result->iterations += candidate.outcome.iterations;
+        if (!candidate.feasible) continue;
+        // Fulfilling the condition first, then the lower cost.
+        if (!best || (candidate.kkt && !best->kkt) ||
+            (candidate.kkt == best->kkt && candidate.cost < best->cost)) {
+          best = std::move(candidate);
+        }
       }
-      case CentredGauge::kNegativeConstant:
-        result->warnings.push_back(
-            "the samples fall off with distance faster than 1/(a + b·d + c·d²) allows with "
-            "a, b, c ≥ 0 and a = 1: the best fit needs a < 0. Try --fix a=0 --fix c=1");
-        break;  // the bounded fit from the search's start
+      if (best) {
+        *theta = best->theta;
+        result->termination = best->outcome.termination;
+        result->brief_report = best->outcome.brief_report;
+        result->converged = best->outcome.converged;
+        if (best->kkt) return;
+        // A held coefficient wants to be positive: the bounded fit from the best point.
+      }
     }
   }
-  SolveWithCeres(data, plan, loss, options, num_threads, /*centred=*/false, 0.0, theta, result);
+  SolveWithCeres(data, plan, loss, options, num_threads, /*bound_attenuation=*/true, 0.0, theta,
+                 result);
 }
 
 // Diagnostics for developers: with PHONGFIT_TRACE set, the seconds each stage of a fit took, on
@@ -402,6 +463,13 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
   std::array<double, kNumParameters> theta = guess.theta;
   // After the fit, an attenuation coefficient the data cannot tell from 0 is held there and the
   // fit rerun (at most twice: b and c), see identifiability.h.
+  // The state before the last coefficient was held at 0, to go back to if the hold does not hold.
+  struct BeforeHold {
+    FitResult result;
+    std::array<double, kNumParameters> theta;
+    ParameterPlan plan;
+  };
+  std::optional<BeforeHold> before;
   for (int pass = 0;; ++pass) {
     constexpr int kMaxScaleRounds = 4;
     for (int round = 0; round < kMaxScaleRounds; ++round) {
@@ -428,9 +496,30 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
         EstimateUncertainty(data, theta.data(), plan.FreeIndices(), loss.get(),
                             ToString(options.loss), prepared.tied() ? 1 : 3, num_threads);
     trace.Mark("uncertainty");
+    if (before) {
+      // The hold's check by likelihood ratio: holding the coefficient at 0 must not raise twice the
+      // cost by more than σ̂² (the same threshold as "standard error above the value", |z| < 1,
+      // in the quadratic approximation; where b and c trade off along a curved valley the
+      // standard errors alone can call both negligible while holding one at 0 costs a
+      // real fit: measured 27× the cost). Both costs under the current loss.
+      NormalEquations held_sums, free_sums;
+      Accumulate(data, theta.data(), loss.get(), false, num_threads, &held_sums);
+      Accumulate(data, before->theta.data(), loss.get(), false, num_threads, &free_sums);
+      const double sigma = before->result.uncertainty.residual_sigma;
+      if (sigma > 0.0 && 2.0 * (held_sums.cost - free_sums.cost) > sigma * sigma) {
+        const int iterations = result.iterations;
+        result = before->result;
+        result.iterations = iterations;
+        theta = before->theta;
+        plan = before->plan;
+        loss = MakeLoss(options.loss, result.loss_scale);
+        break;
+      }
+    }
     std::string why;
     const int drop = InseparableAttenuation(result.uncertainty, theta, plan, &why);
     if (drop < 0 || pass >= 2) break;
+    before = BeforeHold{result, theta, plan};
     plan.Fix(drop, 0.0, why);
     theta[drop] = 0.0;
     result.fixed = plan.fixed;

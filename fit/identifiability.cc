@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "error.h"
+#include "initialize.h"
 #include "uncertainty.h"
 
 namespace phongfit {
@@ -267,6 +268,19 @@ bool PlanAttenuationSeparability(const FitData& data,
     for (int k = kAttConstant; k <= kAttQuadratic; ++k) {
       if (plan->free[k]) worst = k;
     }
+    // With b and c both free, either can carry the fall-off the distances show, and the data can
+    // still prefer one clearly (measured: one light 19 units away, d over ±2.5%, truth b = 0:
+    // holding c instead of b cost 2Δcost = 168 σ̂²). The search, with ka, kd, ks solved exactly,
+    // says which does without less; c goes where they tie.
+    if (worst == kAttQuadratic && plan->free[kAttLinear]) {
+      ParameterPlan without_b = *plan, without_c = *plan;
+      without_b.Fix(kAttLinear, 0.0, "");
+      without_c.Fix(kAttQuadratic, 0.0, "");
+      if (FindInitialGuess(data, without_b).subset_cost <
+          FindInitialGuess(data, without_c).subset_cost) {
+        worst = kAttLinear;
+      }
+    }
     std::string why;
     if (!(start[kKd] > 0.0 || start[kKd + 1] > 0.0 || start[kKd + 2] > 0.0 || start[kKs] > 0.0 ||
           start[kKs + 1] > 0.0 || start[kKs + 2] > 0.0)) {
@@ -276,7 +290,7 @@ bool PlanAttenuationSeparability(const FitData& data,
             Format(d_max * distance_unit) + ", spread " +
             Format((d_max - d_min) / (d_max + d_min)) +
             " relative) cannot separate the attenuation coefficients at the start of the fit (" +
-            reason + "): the highest power of d left free is held at 0";
+            reason + "): held at 0, as the one the search fits the samples better without";
     }
     bool positive = false;  // another coefficient keeps f_att finite
     for (int k = kAttConstant; k <= kAttQuadratic; ++k) {

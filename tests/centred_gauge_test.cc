@@ -5,8 +5,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "fit.h"
 #include "fit_data.h"
@@ -110,6 +112,57 @@ TEST(CentredGaugeTest, DirectionalLightsBesidePointLights) {
                                    testing::DirectionalLight(3, -1, 2)});
   const FitData data = testing::SynthFitData(scene, MakeMaterial(40.0), 20000, 0.02, 3);
   ExpectSameMinimum(FitInGauge(data, true), Reference(data));
+}
+
+// Random scenes of 1–3 point lights (with and without ambient light), attenuation with b or c
+// often 0, random shininess, noise and model: the fit's cost is no worse than the best of the
+// feasible fits without the centred gauge (free, b = 0, c = 0, both held), beyond what the rule
+// that holds an indistinguishable coefficient at 0 allows (σ̂²/2). Among these, with a fixed Huber
+// scale, is a scene (trial 12) where the unconstrained optimum has c < 0 but the constrained one
+// b = 0 and c > 0, and where holding c by its standard error alone gave 27× the cost.
+TEST(CentredGaugeTest, RandomScenesReachTheBestConstrainedMinimum) {
+  std::mt19937_64 random(17);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int trial = 0; trial < 16; ++trial) {
+    std::vector<Light> lights;
+    for (int l = 0; l < 1 + trial % 3; ++l) {
+      const double r = 2.0 + 20.0 * u(random), polar = 1.2 * u(random), azimuth = 6.28 * u(random);
+      const Rgb colour = {0.5 + u(random), 0.5 + u(random), 0.5 + u(random)};
+      lights.push_back(PointLight(r * std::sin(polar) * std::cos(azimuth),
+                                  r * std::sin(polar) * std::sin(azimuth), r * std::cos(polar),
+                                  colour));
+    }
+    const Scene scene = SphereScene(lights, trial % 4 == 0 ? Rgb{0, 0, 0} : Rgb{0.1, 0.1, 0.1});
+    const Attenuation attenuation{1.0, trial % 5 == 0 ? 0.0 : 0.5 * u(random),
+                                  trial % 7 == 0 ? 0.0 : 0.1 * u(random)};
+    const ShadingModel model = trial % 2 ? ShadingModel::kPhong : ShadingModel::kBlinnPhong;
+    const Material truth = MakeMaterial(std::exp(7.0 * u(random)), attenuation, model);
+    const double noise = 0.002 + 0.03 * u(random);
+    if (trial < 8) continue;  // the draws above keep the sequence; the fits take time
+    const FitData data =
+        testing::SynthFitData(scene, truth, 5000 + 2000 * (trial % 5), noise, trial);
+    for (const LossType loss : {LossType::kNone, LossType::kHuber}) {
+      FitOptions options;
+      options.model = model;
+      options.loss = loss;
+      options.loss_scale = loss == LossType::kNone ? 0.0 : 0.01;  // one objective for all fits
+      const FitResult centred = FitMaterial(data, options);
+      ASSERT_TRUE(centred.converged) << "trial " << trial << ": " << centred.termination;
+      double best = INFINITY;
+      options.centred_attenuation = false;
+      for (const auto& held : std::vector<std::map<int, double>>{
+               {},
+               {{kAttConstant, 1.0}, {kAttLinear, 0.0}},
+               {{kAttConstant, 1.0}, {kAttQuadratic, 0.0}},
+               {{kAttConstant, 1.0}, {kAttLinear, 0.0}, {kAttQuadratic, 0.0}}}) {
+        options.fixed = held;
+        best = std::min(best, FitMaterial(data, options).cost);
+      }
+      const double sigma = centred.uncertainty.residual_sigma;
+      EXPECT_LE(centred.cost, best * (1.0 + 1e-9) + 0.5 * sigma * sigma)
+          << "trial " << trial << ", loss " << ToString(loss);
+    }
+  }
 }
 
 TEST(CentredGaugeTest, FewerIterationsAlongTheValley) {

@@ -194,7 +194,8 @@ FitData FarLight(double distance, const Material& truth) {
 TEST(IdentifiabilityTest, NarrowDistanceRangeFixesQuadraticAttenuation) {
   // Light at 100 radii: d spans 99 … 100 (±0.5%). With kd's scale, f_att over that range has two
   // measurable shapes (level and slope), not three: the start's JᵀJ has a null direction
-  // (λ/λ_max ~ 2e-13 < 1e-12), so c, the curvature over d, is held at 0; b is still measured.
+  // (λ/λ_max ~ 2e-13 < 1e-12), so one of b and c is held at 0: c, which the truth lacks (the search
+  // fits the samples better without c than without b); b is still measured.
   const double d = 100.0;
   const FitData data = FarLight(d, MakeMaterial(40.0, {1.0, 1.0 / d, 0.0}));
   const FitResult result = FitMaterial(data, FitOptions());
@@ -206,6 +207,26 @@ TEST(IdentifiabilityTest, NarrowDistanceRangeFixesQuadraticAttenuation) {
   EXPECT_EQ(ReasonFixed(result, kAttLinear), nullptr) << *ReasonFixed(result, kAttLinear);
   // Noise-free: b to the accuracy the conditioning allows (κ ~ 3e7, so ~1e-8 of 1e-16·κ).
   EXPECT_NEAR(result.material.attenuation.linear, 1.0 / d, 1e-6 / d);
+}
+
+TEST(IdentifiabilityTest, NarrowDistanceRangeFixesTheCoefficientTheTruthLacks) {
+  // A light 19.3 radii away (d over ±2.6%), the fall-off in c and none in b, 2.7% noise: the
+  // start cannot separate a, b and c, but the samples clearly prefer c to b. b is held (holding c
+  // by rule, as before, costs 2Δcost ≈ 280 σ̂², measured).
+  const double d = 19.3;
+  const Scene scene = SphereScene({PointLight(0.3 * d, 0.4 * d, 0.866 * d)});
+  const FitData data =
+      SynthFitData(scene, MakeMaterial(30.0, {1.0, 0.0, 0.036}), 13000, 0.027, /*seed=*/1);
+  const FitResult result = FitMaterial(data, FitOptions());
+  ASSERT_TRUE(result.usable) << result.UnusableReason();
+  const std::string* why = ReasonFixed(result, kAttLinear);
+  ASSERT_NE(why, nullptr);
+  EXPECT_NE(why->find("cannot separate"), std::string::npos) << *why;
+  EXPECT_EQ(ReasonFixed(result, kAttQuadratic), nullptr) << *ReasonFixed(result, kAttQuadratic);
+  FitOptions without_c;
+  without_c.fixed = {{kAttConstant, 1.0}, {kAttQuadratic, 0.0}};
+  const double sigma = result.uncertainty.residual_sigma;
+  EXPECT_LT(result.cost, FitMaterial(data, without_c).cost - sigma * sigma);
 }
 
 TEST(IdentifiabilityTest, VeryNarrowDistanceRangeFixesBothCoefficients) {
