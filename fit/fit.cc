@@ -497,16 +497,13 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
                             ToString(options.loss), prepared.tied() ? 1 : 3, num_threads);
     trace.Mark("uncertainty");
     if (before) {
-      // The hold's check by likelihood ratio: holding the coefficient at 0 must not raise twice the
-      // cost by more than σ̂² (the same threshold as "standard error above the value", |z| < 1,
-      // in the quadratic approximation; where b and c trade off along a curved valley the
-      // standard errors alone can call both negligible while holding one at 0 costs a
-      // real fit: measured 27× the cost). Both costs under the current loss.
+      // The hold's check by likelihood ratio (kHoldRejected, identifiability.h), both costs under
+      // the current loss.
       NormalEquations held_sums, free_sums;
       Accumulate(data, theta.data(), loss.get(), false, num_threads, &held_sums);
       Accumulate(data, before->theta.data(), loss.get(), false, num_threads, &free_sums);
       const double sigma = before->result.uncertainty.residual_sigma;
-      if (sigma > 0.0 && 2.0 * (held_sums.cost - free_sums.cost) > sigma * sigma) {
+      if (sigma > 0.0 && 2.0 * (held_sums.cost - free_sums.cost) > kHoldRejected * sigma * sigma) {
         const int iterations = result.iterations;
         result = before->result;
         result.iterations = iterations;

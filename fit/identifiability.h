@@ -46,6 +46,12 @@ constexpr double kStartNullDirectionRatio = kNullDirectionRatio;
 // of 1e12 from scale alone hides real directions. Within a factor 16 it adds at most 16⁴ ≈ 7e4.
 constexpr double kRescaleBeyond = 16.0;
 
+// A coefficient held at 0 by InseparableAttenuation is let go again where the samples reject 0:
+// where holding it raises twice the cost by more than this many σ̂² (the likelihood-ratio test at
+// the 5% level, χ²₁(0.95) = 3.84). The standard-error rule alone misjudges where b and c trade
+// off along a curved valley: it once held a coefficient at 27× the cost.
+constexpr double kHoldRejected = 3.84;
+
 // The data a fit runs on: the input itself, or a reduced copy where something was left out.
 class PreparedData {
  public:

@@ -12,6 +12,7 @@
 
 #include "fit.h"
 #include "fit_data.h"
+#include "identifiability.h"
 #include "synth.h"
 #include "test_util.h"
 
@@ -117,9 +118,10 @@ TEST(CentredGaugeTest, DirectionalLightsBesidePointLights) {
 // Random scenes of 1–3 point lights (with and without ambient light), attenuation with b or c
 // often 0, random shininess, noise and model: the fit's cost is no worse than the best of the
 // feasible fits without the centred gauge (free, b = 0, c = 0, both held), beyond what the rule
-// that holds an indistinguishable coefficient at 0 allows (σ̂²/2). Among these, with a fixed Huber
-// scale, is a scene (trial 12) where the unconstrained optimum has c < 0 but the constrained one
-// b = 0 and c > 0, and where holding c by its standard error alone gave 27× the cost.
+// that holds an indistinguishable coefficient at 0 allows (kHoldRejected). Among these, with a
+// fixed Huber scale, is a scene (trial 12) where the unconstrained optimum has c < 0 but the
+// constrained one b = 0 and c > 0, and where holding c by its standard error alone gave 27× the
+// cost.
 TEST(CentredGaugeTest, RandomScenesReachTheBestConstrainedMinimum) {
   std::mt19937_64 random(17);
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -159,7 +161,8 @@ TEST(CentredGaugeTest, RandomScenesReachTheBestConstrainedMinimum) {
         best = std::min(best, FitMaterial(data, options).cost);
       }
       const double sigma = centred.uncertainty.residual_sigma;
-      EXPECT_LE(centred.cost, best * (1.0 + 1e-9) + 0.5 * sigma * sigma)
+      // Two holds at most, each raising the cost by at most kHoldRejected·σ̂²/2.
+      EXPECT_LE(centred.cost, best * (1.0 + 1e-9) + kHoldRejected * sigma * sigma)
           << "trial " << trial << ", loss " << ToString(loss);
     }
   }
