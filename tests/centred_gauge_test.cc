@@ -56,8 +56,8 @@ FitResult FitInGauge(const FitData& data, bool centred) {
 // The constrained minimum found without the centred gauge: the better of the fit in the user's
 // gauge and the fit on the bound b = 0 (a = 1, b = 0 held: no valley left, so no crawl). In the
 // user's gauge alone Levenberg-Marquardt with bounds can stop short of a minimum on the bound
-// b = 0, where every step is cut by the bound (measured: 76 iterations, cost 7.8e-9 above the
-// minimum); both are feasible points, so the constrained minimum is at most the lower.
+// b = 0, where every step is cut by the bound (measured: 76 iterations, cost 7.8e-9 relative above
+// the minimum); both are feasible points, so the constrained minimum is at most the lower.
 FitResult Reference(const FitData& data) {
   FitResult user = FitInGauge(data, false);
   FitOptions options;
