@@ -6,6 +6,7 @@
 #include <cmath>
 #include <vector>
 
+#include "bench_data.h"
 #include "model.h"
 #include "samples.h"
 #include "scene.h"
@@ -31,13 +32,8 @@ Scene SceneWithLights(int num_lights) {
 }
 
 Material BenchMaterial(ShadingModel model) {
-  Material m;
+  Material m = bench::BenchMaterial();
   m.model = model;
-  m.ka = {0.2, 0.15, 0.1};
-  m.kd = {0.6, 0.4, 0.3};
-  m.ks = {0.5, 0.5, 0.45};
-  m.shininess = 40.0;
-  m.attenuation = {1.0, 0.1, 0.05};
   return m;
 }
 

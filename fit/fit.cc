@@ -133,13 +133,14 @@ void SolveWithCeres(const FitData& data, const ParameterPlan& plan, const ceres:
 // (see Solve).
 class CentredGauge {
  public:
-  // Whether `plan` can be fitted centred: every sample lit by a point light (a directional light's
-  // samples see kd and ks without attenuation, so folding A into kd and ks would change them), a
+  // Whether `plan` can be fitted centred: every light a point light (a directional light's
+  // samples see kd and ks without attenuation, so folding A into kd and ks would change them; a
+  // directional light that lights no sample also turns the gauge off, which costs only speed), a
   // held at a positive value (the gauge), b free, c free or held at 0, and no kd or ks held at a
   // non-zero value (kd' = kd/A would move with A).
   static bool Applies(const FitData& data, const ParameterPlan& plan) {
-    for (size_t i = 0; i < data.size(); ++i) {
-      if (data.Directional(i)) return false;
+    for (uint8_t directional : data.light_directional) {
+      if (directional != 0) return false;
     }
     if (plan.free[kAttConstant] || !(plan.theta[kAttConstant] > 0.0)) return false;
     if (!plan.free[kAttLinear]) return false;
@@ -316,6 +317,12 @@ class StageTrace {
                  std::chrono::duration<double>(now - last_).count());
     last_ = now;
   }
+  void Print(const char* what, const std::array<double, kNumParameters>& theta) const {
+    if (!enabled_) return;
+    std::fprintf(stderr, "phongfit trace: %s", what);
+    for (double t : theta) std::fprintf(stderr, " %.6g", t);
+    std::fprintf(stderr, "\n");
+  }
 
  private:
   bool enabled_;
@@ -443,11 +450,7 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
   }
   trace.Mark("separability");
   result.fixed = plan.fixed;
-  if (std::getenv("PHONGFIT_TRACE")) {
-    std::fprintf(stderr, "phongfit trace: start");
-    for (double t : guess.theta) std::fprintf(stderr, " %.6g", t);
-    std::fprintf(stderr, "\n");
-  }
+  trace.Print("start", guess.theta);
   // The robust scale, where automatic, comes from the residuals at the current estimate; the
   // start is a least-squares fit that outliers have pulled, so the scale is re-estimated from the
   // robust fit and the fit repeated until the scale settles (within 5%, at most 4 rounds).

@@ -212,7 +212,7 @@ TEST(IdentifiabilityTest, NarrowDistanceRangeFixesQuadraticAttenuation) {
 TEST(IdentifiabilityTest, NarrowDistanceRangeFixesTheCoefficientTheTruthLacks) {
   // A light 19.3 radii away (d over ±2.6%), the fall-off in c and none in b, 2.7% noise: the
   // start cannot separate a, b and c, but the samples clearly prefer c to b. b is held (holding c
-  // by rule, as before, costs 2Δcost ≈ 280 σ̂², measured).
+  // by rule, as before, costs 2Δcost ≈ 270 σ̂², measured).
   const double d = 19.3;
   const Scene scene = SphereScene({PointLight(0.3 * d, 0.4 * d, 0.866 * d)});
   const FitData data =
