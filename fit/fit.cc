@@ -305,6 +305,40 @@ void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunc
                  result);
 }
 
+// The start of the fit, by multi-start: the local solver runs from the search's best point and
+// from each alternative (InitialGuess::alternatives: other basins of the shininess), and the
+// lowest cost wins. The search compares points with the attenuation on its grid, where a wrong
+// shininess can absorb the misfit; the local solver frees both (measured on random noise-free
+// scenes: about 1 fit in 40 started in a wrong basin, to a wrong s or no highlight at all). Small
+// sets are solved whole; larger ones on the weighted subset of PresolveSubset, whose cost
+// estimates the full cost, so that the extra starts cost little beside the full solve. Plain
+// least squares: the robust loss's scale is not known yet.
+std::array<double, kNumParameters> ChooseStart(const FitData& data, const ParameterPlan& plan,
+                                               const InitialGuess& guess, const FitOptions& options,
+                                               int num_threads) {
+  if (guess.alternatives.empty()) return guess.theta;
+  constexpr size_t kSolvedWhole = 20000;
+  std::optional<FitData> subset;
+  if (data.size() > kSolvedWhole) subset = PresolveSubset(data, 2048, 16384);
+  const FitData& on = subset ? *subset : data;
+  std::vector<std::array<double, kNumParameters>> candidates{guess.theta};
+  candidates.insert(candidates.end(), guess.alternatives.begin(), guess.alternatives.end());
+  std::array<double, kNumParameters> best = guess.theta;
+  double best_cost = INFINITY;
+  for (std::array<double, kNumParameters> theta : candidates) {
+    FitResult scratch;
+    scratch.initial_cost = NAN;
+    Solve(on, plan, nullptr, options, num_threads, &theta, &scratch);
+    if (!std::all_of(theta.begin(), theta.end(), [](double x) { return std::isfinite(x); })) {
+      continue;
+    }
+    NormalEquations sums;
+    Accumulate(on, theta.data(), nullptr, false, num_threads, &sums);
+    if (sums.cost < best_cost) best_cost = sums.cost, best = theta;
+  }
+  return best;
+}
+
 // Diagnostics for developers: with PHONGFIT_TRACE set, the seconds each stage of a fit took, on
 // standard error.
 class StageTrace {
@@ -449,6 +483,8 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
     guess = FindInitialGuess(data, plan);
   }
   trace.Mark("separability");
+  guess.theta = ChooseStart(data, plan, guess, options, num_threads);
+  trace.Mark("multi-start");
   result.fixed = plan.fixed;
   trace.Print("start", guess.theta);
   // The robust scale, where automatic, comes from the residuals at the current estimate; the
@@ -531,13 +567,15 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
     result.initial_cost = initial.cost;
   }
   // A tied fit ran on one channel; the objective over three is three times its value. Values
-  // in the data's units are value_scale times smaller, costs value_scale² times.
+  // in the data's units are value_scale times smaller, weights weight_scale times, costs
+  // value_scale²·weight_scale times.
   const double value_scale = prepared.value_scale();
+  const double cost_scale = prepared.ResidualScale() * prepared.ResidualScale();
   const double channels = prepared.tied() ? 3.0 : 1.0;
-  result.initial_cost *= channels * value_scale * value_scale;
+  result.initial_cost *= channels * cost_scale;
   NormalEquations final_sums;
   Accumulate(data, theta.data(), loss.get(), false, num_threads, &final_sums);
-  result.cost = channels * final_sums.cost * value_scale * value_scale;
+  result.cost = channels * final_sums.cost * cost_scale;
   // rmse from plain residuals, whatever the loss (for plain least squares, the cost's).
   NormalEquations plain = final_sums;
   if (loss != nullptr) Accumulate(data, theta.data(), nullptr, false, num_threads, &plain);
@@ -570,8 +608,8 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
   for (auto& [index, se] : result.uncertainty.standard_error) {
     se = prepared.UnscaleStandardError(index, se);
   }
-  result.uncertainty.residual_sigma *= value_scale;
-  result.loss_scale *= value_scale;
+  result.uncertainty.residual_sigma *= prepared.ResidualScale();
+  result.loss_scale *= prepared.ResidualScale();
   result.unconstrained = result.uncertainty.unconstrained;
   for (const auto& [index, why] : result.unconstrained) {
     result.warnings.push_back(ParameterName(index) + " is not determined by the data: " + why);

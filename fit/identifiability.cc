@@ -75,11 +75,49 @@ bool ChannelsAreTied(const FitData& data, const FitOptions& options) {
 namespace {
 
 // 2^round(log2 x), or 1 where x is within kRescaleBeyond of 1 (or not a positive number).
-double PowerOfTwoScale(double x) {
+// With `even`, an even power of 2 (a power of 4), whose square root is a power of 2 too.
+double PowerOfTwoScale(double x, bool even = false) {
   if (!(x > 0.0) || !std::isfinite(x) || (x < kRescaleBeyond && x > 1.0 / kRescaleBeyond)) {
     return 1.0;
   }
-  return std::ldexp(1.0, static_cast<int>(std::lround(std::log2(x))));
+  const double log2 = std::log2(x);
+  const long exponent = even ? 2 * std::lround(log2 / 2.0) : std::lround(log2);
+  return std::ldexp(1.0, static_cast<int>(exponent));
+}
+
+// The root mean square of the values, computed so that it neither overflows nor underflows
+// wherever each value is a finite double (Σv² of values of 1e155 is Inf, of 1e-170 is 0): the
+// values are divided by the largest magnitude first.
+double RootMeanSquare(const FitData& data, const std::vector<uint8_t>& used) {
+  double largest = 0.0;
+  size_t count = 0;
+  for (size_t i = 0; i < data.size(); ++i) {
+    if (!used[i]) continue;
+    ++count;
+    for (double v : data.observed[i]) largest = std::max(largest, std::abs(v));
+  }
+  if (!(largest > 0.0) || count == 0) return 0.0;
+  double sum = 0.0;
+  for (size_t i = 0; i < data.size(); ++i) {
+    if (!used[i]) continue;
+    for (double v : data.observed[i]) sum += (v / largest) * (v / largest);
+  }
+  return largest * std::sqrt(sum / (3.0 * static_cast<double>(count)));
+}
+
+// The mean weight, likewise safe from overflow (weights up to the largest double).
+double MeanWeight(const FitData& data, const std::vector<uint8_t>& used) {
+  if (data.weight.empty()) return 1.0;
+  double largest = 0.0, sum = 0.0;
+  size_t count = 0;
+  for (size_t i = 0; i < data.size(); ++i) {
+    if (used[i]) largest = std::max(largest, data.weight[i]), ++count;
+  }
+  if (!(largest > 0.0)) return 1.0;
+  for (size_t i = 0; i < data.size(); ++i) {
+    if (used[i]) sum += data.weight[i] / largest;
+  }
+  return largest * (sum / static_cast<double>(count));
 }
 
 }  // namespace
@@ -87,13 +125,14 @@ double PowerOfTwoScale(double x) {
 PreparedData PrepareFitData(const FitData& data, const FitOptions& options) {
   PreparedData prepared;
   size_t uninformative = 0;
-  double sum_sq = 0.0, d_min = INFINITY, d_max = 0.0;
+  double d_min = INFINITY, d_max = 0.0;
+  std::vector<uint8_t> used(data.size(), 1);
   for (size_t i = 0; i < data.size(); ++i) {
     if (CarriesNoInformation(data, i)) {
       ++uninformative;
+      used[i] = 0;
       continue;
     }
-    for (double v : data.observed[i]) sum_sq += v * v;
     if (!data.Directional(i)) {
       d_min = std::min(d_min, data.distance[i]);
       d_max = std::max(d_max, data.distance[i]);
@@ -104,20 +143,45 @@ PreparedData PrepareFitData(const FitData& data, const FitOptions& options) {
                      " are lit from behind (N·L ≤ 0) or by a black light, in a scene without "
                      "ambient light, so every material predicts 0 for them");
   }
-  const size_t used = data.size() - uninformative;
-  prepared.value_scale_ = PowerOfTwoScale(std::sqrt(sum_sq / (3.0 * std::max<size_t>(used, 1))));
+  prepared.value_scale_ = PowerOfTwoScale(RootMeanSquare(data, used));
   prepared.distance_scale_ = d_max > 0.0 ? PowerOfTwoScale(std::sqrt(d_min * d_max)) : 1.0;
+  prepared.weight_scale_ = PowerOfTwoScale(MeanWeight(data, used), /*even=*/true);
+  // Each light colour (ambient, diffuse, specular; per channel) in units of its largest value
+  // over the lights, so that ka, kd and ks are of the values' size whatever the lights' units:
+  // light × K and material × 1/K is then one problem for the solver, not a K² spread of JᵀJ.
+  bool lights_rescaled = false;
+  for (int term = 0; term < 3; ++term) {
+    for (int c = 0; c < 3; ++c) {
+      double largest = 0.0;
+      for (const SampleLighting& lighting : data.lighting) {
+        const Rgb& colour =
+            term == 0 ? lighting.ambient : term == 1 ? lighting.diffuse : lighting.specular;
+        largest = std::max(largest, std::abs(colour[c]));
+      }
+      const double light_scale = PowerOfTwoScale(largest);
+      lights_rescaled = lights_rescaled || light_scale != 1.0;
+      prepared.light_scale_[3 * term + c] = light_scale;
+    }
+  }
   const bool tied = data.size() > 0 && ChannelsAreTied(data, options);
   prepared.input_ = &data;
-  const bool rescaled = prepared.value_scale_ != 1.0 || prepared.distance_scale_ != 1.0;
+  const bool rescaled = prepared.value_scale_ != 1.0 || prepared.distance_scale_ != 1.0 ||
+                        prepared.weight_scale_ != 1.0 || lights_rescaled;
   if (uninformative == 0 && !tied && !rescaled) return prepared;
   FitData& out = prepared.reduced_.emplace();
   out.model = data.model;
   out.lighting = data.lighting;
+  for (SampleLighting& lighting : out.lighting) {
+    for (int c = 0; c < 3; ++c) {
+      lighting.ambient[c] /= prepared.light_scale_[c];
+      lighting.diffuse[c] /= prepared.light_scale_[3 + c];
+      lighting.specular[c] /= prepared.light_scale_[6 + c];
+    }
+  }
   out.light_directional = data.light_directional;
   out.dropped = data.dropped;
   for (size_t i = 0; i < data.size(); ++i) {
-    if (CarriesNoInformation(data, i)) continue;
+    if (!used[i]) continue;
     SampleGeometry g;
     g.n_dot_l = data.n_dot_l[i];
     g.spec_base = data.spec_base[i];
@@ -126,7 +190,7 @@ PreparedData PrepareFitData(const FitData& data, const FitOptions& options) {
     Rgb value = data.observed[i];
     for (double& v : value) v /= prepared.value_scale_;
     if (tied) value[1] = value[2] = 0.0;
-    out.Add(g, data.light[i], value, data.Weight(i));
+    out.Add(g, data.light[i], value, data.Weight(i) / prepared.weight_scale_);
   }
   if (uninformative > 0) {
     prepared.skipped_.emplace_back(
@@ -151,19 +215,25 @@ PreparedData PrepareFitData(const FitData& data, const FitOptions& options) {
   return prepared;
 }
 
+double PreparedData::ResidualScale() const {
+  // Weighted residuals √w·r: w is weight_scale times smaller (a power of 4, so its root is exact).
+  return value_scale_ * std::sqrt(weight_scale_);
+}
+
 FitOptions PreparedData::ScaledOptions(const FitOptions& options) const {
   FitOptions scaled = options;
   for (auto& [index, value] : scaled.fixed) {
-    if (index < kLogShininess) value /= value_scale_;
+    if (index < kLogShininess) value /= value_scale_ / light_scale_[index];
     if (index == kAttLinear) value *= distance_scale_;
     if (index == kAttQuadratic) value *= distance_scale_ * distance_scale_;
   }
-  scaled.loss_scale /= value_scale_;
+  // The loss compares w·r² with its scale²: in units of √w·r.
+  scaled.loss_scale /= ResidualScale();
   return scaled;
 }
 
 double PreparedData::UnscaleStandardError(int index, double se) const {
-  if (index < kLogShininess) return se * value_scale_;
+  if (index < kLogShininess) return se * (value_scale_ / light_scale_[index]);
   if (index == kAttLinear) return se / distance_scale_;
   if (index == kAttQuadratic) return se / (distance_scale_ * distance_scale_);
   return se;

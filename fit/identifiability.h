@@ -63,8 +63,17 @@ class PreparedData {
   // value_data = value / value_scale, distance_data = distance / distance_scale.
   double value_scale() const { return value_scale_; }
   double distance_scale() const { return distance_scale_; }
-  // `options` in the data's units (fixed ka, kd, ks and the loss scale / value_scale, fixed b ×
-  // distance_scale, c × distance_scale²).
+  // Weights likewise (a power of 4): weight_data = weight / weight_scale. Costs in the data's
+  // units are value_scale²·weight_scale times smaller.
+  double weight_scale() const { return weight_scale_; }
+  // The unit of the weighted residuals √w·r (σ̂, the loss scale): value_scale·√weight_scale.
+  double ResidualScale() const;
+  // Light colours likewise, per θ index of the reflectance they multiply (La for ka, Id for kd,
+  // Is for ks; per channel): colour_data = colour / light_scale, and so
+  // reflectance_data = reflectance · light_scale / value_scale.
+  double light_scale(int index) const { return light_scale_[index]; }
+  // `options` in the data's units (fixed ka, kd, ks × light_scale / value_scale, the loss scale
+  // / ResidualScale(), fixed b × distance_scale, c × distance_scale²).
   FitOptions ScaledOptions(const FitOptions& options) const;
   // θ (and a standard error of θ) from the data's units back to the input's.
   void Unscale(std::array<double, kNumParameters>* theta) const;
@@ -77,6 +86,8 @@ class PreparedData {
   bool tied_ = false;
   double value_scale_ = 1.0;
   double distance_scale_ = 1.0;
+  double weight_scale_ = 1.0;
+  std::array<double, kLogShininess> light_scale_{1, 1, 1, 1, 1, 1, 1, 1, 1};
   std::vector<std::pair<std::string, std::string>> skipped_;
 };
 

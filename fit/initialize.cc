@@ -406,11 +406,13 @@ InitialGuess FindInitialGuess(const FitData& data, const ParameterPlan& plan) {
   // Coordinate search: shininess, then attenuation, twice. s and the attenuation shape different
   // features (the highlight's width, the fall-off over distance), so they barely interact.
   const bool att_free = att_grid[0].size() * att_grid[1].size() * att_grid[2].size() > 1;
+  // The cost over the shininess grid in the last sweep, at that sweep's attenuation.
+  std::vector<double> profile(log_s_grid.size());
   for (int round = 0; round < 2; ++round) {
     solver.SetAttenuation(att[0], att[1], att[2]);
-    for (double candidate : log_s_grid) {
-      solver.SetShininess(candidate);
-      try_point(candidate, att);
+    for (size_t k = 0; k < log_s_grid.size(); ++k) {
+      solver.SetShininess(log_s_grid[k]);
+      profile[k] = try_point(log_s_grid[k], att);
     }
     log_s = best.theta[kLogShininess];
     for (int k = 0; k < 3; ++k) att[k] = best.theta[kAttConstant + k];
@@ -443,16 +445,6 @@ InitialGuess FindInitialGuess(const FitData& data, const ParameterPlan& plan) {
   std::vector<size_t> all(refine_data.size());
   std::iota(all.begin(), all.end(), 0);
   LinearSolver refine(refine_data, plan, all);
-  std::vector<double> x0, step;
-  for (int index : coordinates) {
-    x0.push_back(best.theta[index]);
-    const int power = index - kAttConstant;
-    // Half a grid step in log s; for a coefficient, half its value or a twentieth of the grid's
-    // unit where it is 0.
-    step.push_back(index == kLogShininess
-                       ? std::log(10.0) / 8.0
-                       : std::max(0.5 * best.theta[index], 0.05 / std::pow(d_ref, power)));
-  }
   std::array<double, kNumParameters> trial = best.theta;
   auto reduced_cost = [&](const std::vector<double>& x) {
     for (size_t k = 0; k < coordinates.size(); ++k) trial[coordinates[k]] = x[k];
@@ -473,13 +465,50 @@ InitialGuess FindInitialGuess(const FitData& data, const ParameterPlan& plan) {
     refine.SetAttenuation(a[0], a[1], a[2]);
     return refine.Solve(trial.data());
   };
-  // 1e-9: the subset's cost is known to far better than the full fit will move it.
-  const std::vector<double> x = NelderMead(reduced_cost, x0, step, 400, 1e-9);
-  const double cost = reduced_cost(x);
-  if (cost < reduced_cost(x0)) {
+  // Every local minimum of the grid's shininess profile is refined, the best few by their grid
+  // cost, and the best refined one is the start. Where few samples see a narrow highlight, the
+  // grid point nearest the true s can cost more than a far one (a lobe too wide misfits the few
+  // highlight samples; a much narrower one with a larger ks fits the brightest alone), and
+  // refining only the grid's best point then starts the fit in the wrong basin (measured on
+  // random scenes: 1 in 30 noise-free fits ended at a wrong s).
+  std::vector<size_t> minima;
+  for (size_t k = 0; k < profile.size(); ++k) {
+    const bool left = k == 0 || profile[k] <= profile[k - 1];
+    const bool right = k + 1 == profile.size() || profile[k] <= profile[k + 1];
+    if (left && right && std::isfinite(profile[k])) minima.push_back(k);
+  }
+  std::sort(minima.begin(), minima.end(),
+            [&](size_t i, size_t j) { return profile[i] < profile[j]; });
+  constexpr size_t kMaxRefinedMinima = 3;
+  if (minima.size() > kMaxRefinedMinima) minima.resize(kMaxRefinedMinima);
+  std::vector<double> starts{best.theta[kLogShininess]};
+  for (size_t k : minima) {
+    if (log_s_grid[k] != starts.front()) starts.push_back(log_s_grid[k]);
+  }
+  const std::array<double, kNumParameters> grid_best = best.theta;
+  double best_refined = std::numeric_limits<double>::infinity();
+  for (double start : starts) {
+    std::vector<double> x0{start};
+    // Half a grid step in log s.
+    const std::vector<double> step{std::log(10.0) / 8.0};
+    trial = grid_best;
+    // 1e-9: the subset's cost is known to far better than the full fit will move it.
+    const std::vector<double> x = NelderMead(reduced_cost, x0, step, 400, 1e-9);
+    const double cost = std::min(reduced_cost(x0), reduced_cost(x));
+    reduced_cost(reduced_cost(x) <= reduced_cost(x0) ? x : x0);  // leaves `trial` there
+    best.alternatives.push_back(trial);
+    if (!(cost < best_refined)) continue;
+    best_refined = cost;
     best.theta = trial;
-    reduced_cost(x);  // leaves `trial` at x with its colours
-    best.theta = trial;
+  }
+  // Starts a decade apart in s (1 … 1e5, the range of published fits), colours solved exactly at
+  // the best attenuation, for the local solver to try (see InitialGuess::alternatives): a profile
+  // taken at the grid's attenuation can miss the true s's basin altogether where the attenuation
+  // is far from every grid point.
+  for (int decade = 0; decade <= 5; ++decade) {
+    trial = grid_best;
+    const std::vector<double> x{std::log(10.0) * decade};
+    if (std::isfinite(reduced_cost(x))) best.alternatives.push_back(trial);
   }
   return best;
 }

@@ -6,6 +6,7 @@
 #define PHONGFIT_FIT_INITIALIZE_H_
 
 #include <array>
+#include <vector>
 
 #include "fit.h"
 #include "fit_data.h"
@@ -15,6 +16,10 @@ namespace phongfit {
 struct InitialGuess {
   std::array<double, kNumParameters> theta{};
   double subset_cost = 0.0;  // the objective on the search subset
+  // Other starts in other basins of the shininess (each refined local minimum of the search's
+  // profile over s, and one a decade of s apart over 1 … 1e5), for a multi-start: the search's
+  // best point is not always in the global minimum's basin (fit.cc, ChooseStart).
+  std::vector<std::array<double, kNumParameters>> alternatives;
 };
 
 InitialGuess FindInitialGuess(const FitData& data, const ParameterPlan& plan);

@@ -392,12 +392,27 @@ bool SampleCostFunction::Evaluate(double const* const* parameters, double* resid
     for (int b = 0; b < p; ++b) jtj(a, b) = sums.jtj[free_[a]][free_[b]];
   }
   if (!jtj.allFinite() || !jtr.allFinite()) return false;
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(jtj);
+  // The decomposition runs on the column-scaled matrix M = D⁻¹·JᵀJ·D⁻¹, D = diag(JᵀJ)^½, so
+  // that which directions count as determined does not depend on the parameters' units (kd of
+  // 1e-6 under lights of 1e6 is the same problem as kd of 1 under lights of 1; unscaled, its
+  // eigenvalues sat 1e24 below the attenuation's and were dropped as rounding). With
+  // M = Q·Λ·Qᵀ the compressed rows are Λ^½·Qᵀ·D and r' = Λ^-½·Qᵀ·D⁻¹·Jᵀr: J'ᵀJ' = JᵀJ and
+  // J'ᵀr' = Jᵀr on the directions kept. A column of zeros (a parameter no sample moves) keeps
+  // D = 1: its row of M is zero and its direction is dropped.
+  Eigen::VectorXd column_scale(p);
+  for (int a = 0; a < p; ++a) {
+    column_scale(a) = jtj(a, a) > 0.0 ? std::sqrt(jtj(a, a)) : 1.0;
+  }
+  const Eigen::MatrixXd scaled =
+      column_scale.cwiseInverse().asDiagonal() * jtj * column_scale.cwiseInverse().asDiagonal();
+  const Eigen::VectorXd scaled_jtr = jtr.cwiseQuotient(column_scale);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(scaled);
   const Eigen::VectorXd& lambda = eigen.eigenvalues();
   const Eigen::MatrixXd& q = eigen.eigenvectors();
   // Directions with eigenvalues below this fraction of the largest are at the rounding level of
   // the sums: they carry no curvature the data determines, and dividing by their root would only
-  // amplify rounding. Their rows get zero (the gradient has no component there either).
+  // amplify rounding. Their rows get zero (the gradient has no component there either). M's
+  // diagonal is 1, so its largest eigenvalue lies in [1, p].
   const double floor = 1e-15 * std::max(lambda.maxCoeff(), 0.0);
   double explained = 0.0;
   Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> jacobian(
@@ -405,8 +420,8 @@ bool SampleCostFunction::Evaluate(double const* const* parameters, double* resid
   for (int k = 0; k < p; ++k) {
     if (lambda(k) > floor && lambda(k) > 0.0) {
       const double root = std::sqrt(lambda(k));
-      residuals[k] = q.col(k).dot(jtr) / root;
-      jacobian.row(k) = root * q.col(k).transpose();
+      residuals[k] = q.col(k).dot(scaled_jtr) / root;
+      jacobian.row(k) = root * q.col(k).transpose().cwiseProduct(column_scale.transpose());
     } else {
       residuals[k] = 0.0;
       jacobian.row(k).setZero();

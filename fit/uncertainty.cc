@@ -175,6 +175,25 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
           j, "changes no predicted value at the solution (its derivative is 0 for every sample)");
     }
   }
+  // Where the fitted highlight vanishes (log s changes no value), ks is not determined either:
+  // a narrower lobe (a larger s, which the data cannot tell) hides any ks from every sample, so
+  // ks ≈ 0 is one of many equally good answers, not a measurement of "no highlight". Those
+  // channels get no standard error; the values predicted do not depend on which is chosen.
+  const bool no_highlight = std::any_of(out.unconstrained.begin(), out.unconstrained.end(),
+                                        [](const auto& u) { return u.first == kLogShininess; });
+  if (no_highlight) {
+    std::vector<int> kept;
+    for (int j : active) {
+      if (j >= kKs && j < kKs + 3) {
+        out.unconstrained.emplace_back(
+            j, "no sample shows a highlight at the solution (ks ≈ 0 in every channel): a narrower "
+               "lobe would hide any ks, so the data do not determine it");
+      } else {
+        kept.push_back(j);
+      }
+    }
+    active = kept;
+  }
   const int q = static_cast<int>(active.size());
   if (q == 0) {
     out.note = "no free parameter changes a predicted value";

@@ -1,0 +1,280 @@
+// Never a confident wrong answer. Random valid scenes with noise-free samples (1–8 point and
+// directional lights, coloured lights with their own specular colours, light intensities
+// 10^U(−8, 8) with the material scaled inversely, distance units 1e-3 / 1 / 1e3, ambient light or
+// none, Phong and Blinn-Phong, shininess log-uniform in 1…1e5, ks channels and whole ks exactly 0,
+// b and c 0 or not, point or directional viewer, weights of any scale): each fit is either exact
+// (every parameter within 1e-6 relative, rmse ≤ 1e-9 of the typical value) or names every
+// parameter that differs in fit.fixed, fit.unconstrained or fit.warnings — and then a usable fit
+// may only differ where its plan left a parameter out on purpose (fit.fixed).
+//
+// The seeds change from run to run (a base seed from the clock); every failure prints its seed.
+// PHONGFIT_RANDOM_SEED=S replays trials S, S+1, …; PHONGFIT_RANDOM_SCENES=N sets how many (300 by
+// default). Every failure found is kept in kRegressionSeeds and runs every time.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <glm/geometric.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "error.h"
+#include "fit.h"
+#include "fit_data.h"
+#include "synth.h"
+#include "test_util.h"
+
+namespace phongfit {
+namespace {
+
+// Seeds of trials that once failed (kept so that they are rerun every time).
+constexpr uint64_t kRegressionSeeds[] = {0};
+
+struct Trial {
+  Scene scene;
+  Material truth;
+  SampleSet samples;
+  double light_scale = 1.0;     // K: lights × K, material × 1/K
+  double distance_unit = 1.0;   // L: positions × L, b × 1/L, c × 1/L²
+  double weight_scale = 0.0;    // 0: no weights
+  std::string description;
+};
+
+glm::dvec3 RandomDirection(Random* random) {
+  const double z = 2.0 * random->Uniform() - 1.0;
+  const double phi = 2.0 * M_PI * random->Uniform();
+  const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
+  return {r * std::cos(phi), r * std::sin(phi), z};
+}
+
+double LogUniform(Random* random, double lo, double hi) {
+  return std::exp(std::log(lo) + (std::log(hi) - std::log(lo)) * random->Uniform());
+}
+
+Rgb RandomColour(Random* random, double lo, double hi) {
+  return {lo + (hi - lo) * random->Uniform(), lo + (hi - lo) * random->Uniform(),
+          lo + (hi - lo) * random->Uniform()};
+}
+
+// One random valid scene, material and noise-free samples. Returns false where the scene turned
+// out invalid (a light that lights no point the viewer sees): the caller draws another.
+bool MakeTrial(uint64_t seed, Trial* trial) {
+  Random random(seed);
+  const double light_scale = std::pow(10.0, -8.0 + 16.0 * random.Uniform());
+  const double units[] = {1e-3, 1.0, 1e3};
+  const double unit = units[std::min(2, static_cast<int>(3.0 * random.Uniform()))];
+  Scene& scene = trial->scene;
+  scene = Scene{};
+  scene.sphere = SphereGeometry{{0.0, 0.0, 0.0}, unit};
+  const glm::dvec3 view_direction = RandomDirection(&random);
+  const bool directional_viewer = random.Uniform() < 0.25;
+  if (directional_viewer) {
+    scene.viewer.position = glm::dvec4(view_direction, 0.0);
+  } else {
+    scene.viewer.position = glm::dvec4(view_direction * (unit * (2.5 + 17.5 * random.Uniform())), 1.0);
+  }
+  const bool ambient = random.Uniform() < 0.5;
+  scene.ambient = ambient ? RandomColour(&random, 0.05, 0.5) : Rgb{0.0, 0.0, 0.0};
+  const int num_lights = 1 + std::min(7, static_cast<int>(8.0 * random.Uniform()));
+  int point_lights = 0;
+  for (int i = 0; i < num_lights; ++i) {
+    // Towards the viewer's side, so that the light lights some of what the viewer sees.
+    glm::dvec3 direction = RandomDirection(&random);
+    if (glm::dot(direction, view_direction) < 0.0) direction -= 1.2 * glm::dot(direction, view_direction) * view_direction;
+    direction = glm::normalize(direction);
+    Light light;
+    const bool directional = random.Uniform() < 0.3;
+    if (directional) {
+      light.position = glm::dvec4(direction, 0.0);
+    } else {
+      light.position = glm::dvec4(direction * (unit * (1.5 + 18.5 * random.Uniform())), 1.0);
+      ++point_lights;
+    }
+    light.diffuse = RandomColour(&random, 0.2, 1.0);
+    light.specular = random.Uniform() < 0.5 ? light.diffuse : RandomColour(&random, 0.2, 1.0);
+    scene.lights.push_back(light);
+  }
+  for (Light& light : scene.lights) {
+    for (double& x : light.diffuse) x *= light_scale;
+    for (double& x : light.specular) x *= light_scale;
+  }
+  for (double& x : scene.ambient) x *= light_scale;
+
+  Material& m = trial->truth;
+  m = Material{};
+  m.model = random.Uniform() < 0.5 ? ShadingModel::kBlinnPhong : ShadingModel::kPhong;
+  m.ka = RandomColour(&random, 0.05, 0.5);
+  m.kd = RandomColour(&random, 0.05, 1.0);
+  m.ks = RandomColour(&random, 0.05, 1.0);
+  const double ks_zero = random.Uniform();
+  if (ks_zero < 0.1) {
+    m.ks = {0.0, 0.0, 0.0};
+  } else if (ks_zero < 0.3) {
+    m.ks[std::min(2, static_cast<int>(3.0 * random.Uniform()))] = 0.0;
+  }
+  m.shininess = LogUniform(&random, 1.0, 1e5);
+  m.attenuation.constant = 1.0;
+  m.attenuation.linear = random.Uniform() < 0.3 ? 0.0 : LogUniform(&random, 1e-2, 1.0) / unit;
+  m.attenuation.quadratic =
+      random.Uniform() < 0.3 ? 0.0 : LogUniform(&random, 1e-3, 0.3) / (unit * unit);
+  for (Rgb* k : {&m.ka, &m.kd, &m.ks}) {
+    for (double& x : *k) x /= light_scale;
+  }
+  if (!ambient) m.ka = {0.0, 0.0, 0.0};
+
+  SynthOptions options;
+  options.num_samples = 3000;
+  options.seed = seed;
+  try {
+    trial->samples = Synthesize(scene, m, options);
+  } catch (const InputError&) {
+    return false;
+  }
+  trial->weight_scale = 0.0;
+  if (random.Uniform() < 0.5) {
+    trial->weight_scale = std::pow(10.0, -30.0 + 60.0 * random.Uniform());
+    trial->samples.weight.resize(trial->samples.size());
+    for (double& w : trial->samples.weight) w = trial->weight_scale * (0.5 + 1.5 * random.Uniform());
+  }
+  trial->light_scale = light_scale;
+  trial->distance_unit = unit;
+  std::ostringstream d;
+  d << num_lights << " lights (" << point_lights << " point), K = " << light_scale
+    << ", L = " << unit << (ambient ? ", ambient" : ", no ambient")
+    << (directional_viewer ? ", directional viewer" : ", point viewer") << ", "
+    << (m.model == ShadingModel::kPhong ? "Phong" : "Blinn-Phong") << ", s = " << m.shininess
+    << ", ks = (" << m.ks[0] << ", " << m.ks[1] << ", " << m.ks[2] << "), b = "
+    << m.attenuation.linear << ", c = " << m.attenuation.quadratic
+    << ", weights ×" << trial->weight_scale;
+  trial->description = d.str();
+  return true;
+}
+
+// Where the fit names parameter `index`: in fit.fixed (the plan left it out, with a reason), in
+// fit.unconstrained (the data do not determine it), in a warning, or nowhere.
+enum class Naming { kNowhere, kWarning, kUnconstrained, kFixed };
+
+Naming Named(const FitResult& result, int index) {
+  for (const auto& [i, why] : result.fixed) {
+    if (i == index) return Naming::kFixed;
+  }
+  for (const auto& [i, why] : result.unconstrained) {
+    if (i == index) return Naming::kUnconstrained;
+  }
+  const std::string name = ParameterName(index);
+  for (const std::string& w : result.warnings) {
+    if (w.find(name) != std::string::npos) return Naming::kWarning;
+  }
+  return Naming::kNowhere;
+}
+
+// "" where the fit is exact or honest about what differs; else what is wrong. Exact: every
+// parameter the fit says it determined within 1e-6 relative and the rmse within 1e-9 of the
+// typical value. Honest: every parameter that differs is named; a usable fit may differ only in
+// parameters it did not determine (fit.unconstrained: they change no value) or left out on
+// purpose (fit.fixed, with the reason).
+std::string Judge(const Trial& trial, const FitResult& result) {
+  const auto fitted = MaterialToTheta(result.material);
+  const auto truth = MaterialToTheta(trial.truth);
+  // A zero truth is judged against the size its group has: reflectances against the largest
+  // reflectance, b and c against what they add to a at the scene's distances.
+  double reflectance = 0.0;
+  for (int k = kKa; k < kLogShininess; ++k) reflectance = std::max(reflectance, truth[k]);
+  const double unit = trial.distance_unit;
+  std::ostringstream wrong;
+  bool explained_by_plan = false;
+  for (int k = 0; k < kNumParameters; ++k) {
+    double f = fitted[k], t = truth[k];
+    if (k == kLogShininess) f = std::exp(f), t = std::exp(t);
+    double reference = std::abs(t);
+    if (k < kLogShininess) reference = std::max(reference, reflectance);
+    if (k == kAttLinear) reference = std::max(reference, 1.0 / unit);
+    if (k == kAttQuadratic) reference = std::max(reference, 1.0 / (unit * unit));
+    if (k == kAttConstant) reference = 1.0;
+    const double error = std::abs(f - t) / reference;
+    if (!(error > 1e-6)) continue;
+    const Naming naming = Named(result, k);
+    explained_by_plan = explained_by_plan || naming == Naming::kFixed;
+    if (naming == Naming::kNowhere) {
+      wrong << " " << ParameterName(k) << " " << f << " (truth " << t << ") not named;";
+    } else if (result.usable && naming == Naming::kWarning) {
+      wrong << " " << ParameterName(k) << " " << f << " (truth " << t
+            << ") usable though only warned about;";
+    }
+  }
+  double sum_sq = 0.0;
+  for (const Rgb& v : trial.samples.value) {
+    for (double x : v) sum_sq += (x / trial.light_scale) * (x / trial.light_scale);
+  }
+  const double typical = trial.light_scale * std::sqrt(sum_sq / (3.0 * trial.samples.size()));
+  if (result.usable && !explained_by_plan && !(result.rmse <= 1e-9 * typical)) {
+    wrong << " usable with rmse " << result.rmse / typical << " of the typical value;";
+  }
+  if (!std::isfinite(result.cost) || !std::isfinite(result.rmse)) wrong << " non-finite cost;";
+  return wrong.str();
+}
+
+uint64_t EnvOr(const char* name, uint64_t fallback) {
+  const char* text = std::getenv(name);
+  return text != nullptr ? std::strtoull(text, nullptr, 10) : fallback;
+}
+
+// Runs one seed's trial; returns "" on success, else a message with the seed.
+std::string RunTrial(uint64_t seed, bool* valid) {
+  Trial trial;
+  *valid = MakeTrial(seed, &trial);
+  if (!*valid) return "";
+  FitOptions options;
+  options.num_threads = 1;
+  FitResult result;
+  try {
+    result = FitMaterial(BuildFitData(trial.scene, trial.samples, trial.truth.model), options);
+  } catch (const std::exception& e) {
+    return "seed " + std::to_string(seed) + ": threw " + e.what() + "\n  " + trial.description;
+  }
+  const std::string wrong = Judge(trial, result);
+  if (wrong.empty()) return "";
+  std::ostringstream out;
+  out << "seed " << seed << (result.usable ? " (usable)" : " (not usable)") << ":" << wrong
+      << "\n  " << trial.description << "\n  rmse " << result.rmse << ", termination "
+      << result.termination;
+  for (const std::string& w : result.warnings) out << "\n  warning: " << w;
+  return out.str();
+}
+
+TEST(RandomScenesTest, RegressionSeedsAreExactOrSayWhyNot) {
+  for (uint64_t seed : kRegressionSeeds) {
+    bool valid = false;
+    const std::string failure = RunTrial(seed, &valid);
+    EXPECT_TRUE(failure.empty()) << failure;
+  }
+}
+
+TEST(RandomScenesTest, NoConfidentWrongFits) {
+  const uint64_t clock = static_cast<uint64_t>(
+      std::chrono::system_clock::now().time_since_epoch().count() / 1000 % 1000000000);
+  const uint64_t base = EnvOr("PHONGFIT_RANDOM_SEED", clock * 1000);
+  const uint64_t count = EnvOr("PHONGFIT_RANDOM_SCENES", 300);
+  std::printf("random scenes: seeds from %llu (replay with PHONGFIT_RANDOM_SEED=%llu)\n",
+              static_cast<unsigned long long>(base), static_cast<unsigned long long>(base));
+  uint64_t fitted = 0, failed = 0;
+  for (uint64_t seed = base; fitted < count && seed < base + 10 * count; ++seed) {
+    bool valid = false;
+    const std::string failure = RunTrial(seed, &valid);
+    if (!valid) continue;
+    ++fitted;
+    if (!failure.empty()) {
+      ++failed;
+      ADD_FAILURE() << failure;
+    }
+  }
+  EXPECT_EQ(fitted, count) << "too few valid scenes drawn";
+  std::printf("random scenes: %llu fitted, %llu wrong\n", static_cast<unsigned long long>(fitted),
+              static_cast<unsigned long long>(failed));
+}
+
+}  // namespace
+}  // namespace phongfit
