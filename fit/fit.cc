@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
+#include <numeric>
 #include <optional>
 
 #include "error.h"
@@ -55,6 +56,50 @@ double RobustSigma(const FitData& data, const double* theta) {
   // A perfect start (noise-free data) has σ = 0, which would make the loss degenerate; a floor
   // at rounding level of the data keeps it a valid, effectively quadratic-then-linear loss.
   return std::max(1.4826 * *mid, 1e-12 * std::max(scale, 1e-300));
+}
+
+// Whether a fit without a highlight missed one: the samples nearest the mirror direction (the
+// largest specular bases, 1% of the samples and at least 10) under-predicted in some channel by
+// more than kMissedHighlight robust standard errors of their mean. Where a few samples see a
+// narrow highlight, the local solver can settle in a minimum that gives up the highlight and
+// bends the attenuation towards the rest instead (measured on random noise-free scenes: 1 in 150
+// such fits, rmse 1e-7 of the values, kd 10⁵ times too large). `why` says by how much.
+bool MissedHighlight(const FitData& data, const double* theta, const std::vector<int>& free,
+                     std::string* why) {
+  const size_t n = data.size();
+  if (n == 0) return false;
+  const size_t count = std::min(n, std::max<size_t>(10, n / 100));
+  std::vector<size_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::nth_element(order.begin(), order.begin() + (count - 1), order.end(),
+                   [&](size_t i, size_t j) { return data.spec_base[i] > data.spec_base[j]; });
+  const double sigma = RobustSigma(data, theta);
+  const double shininess = std::exp(theta[kLogShininess]);
+  double sum[3] = {0.0, 0.0, 0.0};
+  for (size_t k = 0; k < count; ++k) {
+    const size_t i = order[k];
+    double rgb[3];
+    ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i], data.log_spec[i],
+                         data.distance[i], data.Directional(i), data.lighting[data.light[i]], rgb,
+                         nullptr);
+    for (int c = 0; c < 3; ++c) sum[c] += std::sqrt(data.Weight(i)) * (data.observed[i][c] - rgb[c]);
+  }
+  // A t statistic: the mean residual over its standard error σ/√count.
+  constexpr double kMissedHighlight = 5.0;
+  for (int c = 0; c < 3; ++c) {
+    const double t = sum[c] / (sigma * std::sqrt(static_cast<double>(count)));
+    if (t > kMissedHighlight) {
+      std::string names;
+      for (int k : free) names += (names.empty() ? "" : ", ") + ParameterName(k);
+      *why = "the fit has no highlight, yet the " + std::to_string(count) +
+             " samples nearest the mirror direction are under-predicted by " + FormatShort(t) +
+             " standard errors of their mean: a highlight was missed (a local minimum), and " +
+             names + " fitted without it are biased. Try --fix s=VALUE with a guess of the "
+             "shininess";
+      return true;
+    }
+  }
+  return false;
 }
 
 // Runs Levenberg-Marquardt from `theta` (updated in place) and adds its outcome to `result`.
@@ -309,31 +354,53 @@ void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunc
 // from each alternative (InitialGuess::alternatives: other basins of the shininess), and the
 // lowest cost wins. The search compares points with the attenuation on its grid, where a wrong
 // shininess can absorb the misfit; the local solver frees both (measured on random noise-free
-// scenes: about 1 fit in 40 started in a wrong basin, to a wrong s or no highlight at all). Small
-// sets are solved whole; larger ones on the weighted subset of PresolveSubset, whose cost
-// estimates the full cost, so that the extra starts cost little beside the full solve. Plain
-// least squares: the robust loss's scale is not known yet.
+// scenes: about 1 fit in 40 started in a wrong basin, to a wrong s or no highlight at all). Each
+// start first fits everything but s with s held at the start's value, then everything: freed at
+// once, a shininess whose highlight a few samples show is pulled to a lobe that absorbs the
+// attenuation's misfit instead (measured: from s = 1e4 to the bound 0.01, truth 1.7e4). Small sets
+// are solved whole; larger ones on the weighted subset of PresolveSubset, whose cost estimates
+// the full cost, so that the extra starts cost little beside the full solve. Plain least squares:
+// the robust loss's scale is not known yet. Starts within a quarter decade of s of one already
+// tried add nothing and are skipped.
 std::array<double, kNumParameters> ChooseStart(const FitData& data, const ParameterPlan& plan,
                                                const InitialGuess& guess, const FitOptions& options,
                                                int num_threads) {
-  if (guess.alternatives.empty()) return guess.theta;
+  if (!options.multi_start || guess.alternatives.empty() || !plan.free[kLogShininess]) {
+    return guess.theta;
+  }
   constexpr size_t kSolvedWhole = 20000;
   std::optional<FitData> subset;
   if (data.size() > kSolvedWhole) subset = PresolveSubset(data, 2048, 16384);
   const FitData& on = subset ? *subset : data;
   std::vector<std::array<double, kNumParameters>> candidates{guess.theta};
-  candidates.insert(candidates.end(), guess.alternatives.begin(), guess.alternatives.end());
+  for (const auto& alternative : guess.alternatives) {
+    const bool tried = std::any_of(candidates.begin(), candidates.end(), [&](const auto& c) {
+      return std::abs(c[kLogShininess] - alternative[kLogShininess]) < std::log(10.0) / 4.0;
+    });
+    if (!tried) candidates.push_back(alternative);
+  }
+  // Enough to reach a basin's floor, not to converge in it: the full solve follows.
+  FitOptions quick = options;
+  quick.max_iterations = std::min(options.max_iterations, 20);
   std::array<double, kNumParameters> best = guess.theta;
   double best_cost = INFINITY;
-  for (std::array<double, kNumParameters> theta : candidates) {
+  for (const std::array<double, kNumParameters>& start : candidates) {
+    std::array<double, kNumParameters> theta = start;
     FitResult scratch;
     scratch.initial_cost = NAN;
-    Solve(on, plan, nullptr, options, num_threads, &theta, &scratch);
+    ParameterPlan held = plan;
+    held.Fix(kLogShininess, start[kLogShininess], "");
+    Solve(on, held, nullptr, quick, num_threads, &theta, &scratch);
+    Solve(on, plan, nullptr, quick, num_threads, &theta, &scratch);
     if (!std::all_of(theta.begin(), theta.end(), [](double x) { return std::isfinite(x); })) {
       continue;
     }
     NormalEquations sums;
     Accumulate(on, theta.data(), nullptr, false, num_threads, &sums);
+    if (std::getenv("PHONGFIT_TRACE")) {
+      std::fprintf(stderr, "phongfit trace: start s = %.6g → s = %.6g: cost %.6g\n",
+                   std::exp(start[kLogShininess]), std::exp(theta[kLogShininess]), sums.cost);
+    }
     if (sums.cost < best_cost) best_cost = sums.cost, best = theta;
   }
   return best;
@@ -378,6 +445,13 @@ void ParameterPlan::Fix(int index, double value, std::string reason) {
   free[index] = false;
   theta[index] = value;
   fixed.emplace_back(index, std::move(reason));
+}
+
+void ParameterPlan::Release(int index) {
+  free[index] = true;
+  fixed.erase(std::remove_if(fixed.begin(), fixed.end(),
+                             [index](const auto& entry) { return entry.first == index; }),
+              fixed.end());
 }
 
 ParameterPlan PlanParameters(const FitData& data, const FitOptions& options) {
@@ -478,8 +552,13 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
 
   InitialGuess guess = FindInitialGuess(data, plan);
   trace.Mark("search");
+  const ParameterPlan before_separability = plan;
+  std::vector<int> start_holds;  // attenuation coefficients held at the start, to check after
   if (PlanAttenuationSeparability(data, guess.theta, num_threads, &plan,
                                   prepared.distance_scale())) {
+    for (int k = kAttConstant; k <= kAttQuadratic; ++k) {
+      if (before_separability.free[k] && !plan.free[k]) start_holds.push_back(k);
+    }
     guess = FindInitialGuess(data, plan);
   }
   trace.Mark("separability");
@@ -561,6 +640,88 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
     result.fixed = plan.fixed;
   }
 
+  // A hold made at the start (PlanAttenuationSeparability) is judged from a grid point, where
+  // the columns of b and c can look dependent though the data separate them at the solution
+  // (measured: b held at 0 where its truth was 0.72, c invented to 0.0043, kd and ks 83% low,
+  // on noise-free data). Each is checked like the holds after the fit: by the cost on the full
+  // data, freed where the samples reject it (the likelihood ratio, kHoldRejected), with σ̂ from
+  // the freed fit.
+  for (int k : start_holds) {
+    ParameterPlan released = plan;
+    released.Release(k);
+    std::array<double, kNumParameters> free_theta = theta;
+    FitResult free_result = result;
+    Solve(data, released, loss.get(), options, num_threads, &free_theta, &free_result);
+    if (!std::all_of(free_theta.begin(), free_theta.end(),
+                     [](double x) { return std::isfinite(x); })) {
+      continue;
+    }
+    NormalEquations held_sums, free_sums;
+    Accumulate(data, theta.data(), loss.get(), false, num_threads, &held_sums);
+    Accumulate(data, free_theta.data(), loss.get(), false, num_threads, &free_sums);
+    const FitUncertainty free_uncertainty =
+        EstimateUncertainty(data, free_theta.data(), released.FreeIndices(), loss.get(),
+                            ToString(options.loss), prepared.tied() ? 1 : 3, num_threads);
+    const double sigma = free_uncertainty.residual_sigma;
+    const double excess = 2.0 * (held_sums.cost - free_sums.cost);
+    // A coefficient the freed fit cannot determine either (a null direction at its solution)
+    // stays held: the hold then costs nothing the data resolve.
+    const bool determined =
+        std::none_of(free_uncertainty.unconstrained.begin(), free_uncertainty.unconstrained.end(),
+                     [k](const auto& u) { return u.first == k; });
+    if (!determined || !(excess > kHoldRejected * sigma * sigma) || !(excess > 0.0)) continue;
+    result = free_result;  // a copy of result with the freed solve's iterations added
+    result.uncertainty = free_uncertainty;
+    theta = free_theta;
+    plan = released;
+    result.fixed = plan.fixed;
+  }
+
+  // A fit that did not converge is not at a minimum, and a user must know which values to
+  // distrust: a few more iterations from where it stopped show the parameters still moving
+  // (measured on random noise-free scenes: where one or two samples see a narrow highlight, ks
+  // and s crawl along their valley for hundreds of iterations while the rest is exact).
+  if (!result.converged && !plan.FreeIndices().empty()) {
+    constexpr int kProbeIterations = 25;
+    std::array<double, kNumParameters> probe = theta;
+    FitOptions more = options;
+    more.max_iterations = kProbeIterations;
+    FitResult scratch;
+    scratch.initial_cost = 0.0;
+    Solve(data, plan, loss.get(), more, num_threads, &probe, &scratch);
+    double reflectance = 0.0;  // changes of ka, kd, ks are judged against the largest of them
+    for (int k = kKa; k < kLogShininess; ++k) reflectance = std::max(reflectance, theta[k]);
+    std::string moving;
+    for (int k : plan.FreeIndices()) {
+      const double reference = k == kLogShininess ? 1.0
+                               : k < kLogShininess ? reflectance
+                                                   : std::max(std::abs(theta[k]), std::abs(probe[k]));
+      const double change = std::abs(probe[k] - theta[k]) / reference;
+      // 1e-6: the precision asked of an exact fit; below it a value is as good as converged.
+      if (!(change <= 1e-6)) {
+        moving += (moving.empty() ? "" : ", ") + ParameterName(k) + " (by " + FormatShort(change) +
+                  (k == kLogShininess ? " in log s)" : " relative)");
+      }
+    }
+    if (!moving.empty()) {
+      result.warnings.push_back(
+          "the fit did not converge, so these values are not at a minimum: in " +
+          std::to_string(kProbeIterations) + " more iterations " + moving + " still changed");
+    }
+  }
+
+  const bool no_highlight =
+      plan.free[kLogShininess] &&
+      std::any_of(result.uncertainty.unconstrained.begin(), result.uncertainty.unconstrained.end(),
+                  [](const auto& u) { return u.first == kLogShininess; });
+  if (no_highlight) {
+    std::string why;
+    if (MissedHighlight(data, theta.data(), plan.FreeIndices(), &why)) {
+      result.warnings.push_back(why);
+      result.distrust.push_back(why);
+    }
+  }
+
   if (std::isnan(result.initial_cost)) {  // nothing was fitted: the start is the solution
     NormalEquations initial;
     Accumulate(data, guess.theta.data(), loss.get(), false, num_threads, &initial);
@@ -625,7 +786,7 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
     result.converged = false;
     result.termination += " (the final cost is not finite)";
   }
-  result.usable = result.converged && !result.uncertainty.ambiguous;
+  result.usable = result.converged && !result.uncertainty.ambiguous && result.distrust.empty();
   trace.Mark("report");
   return result;
 }
@@ -633,6 +794,7 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
 std::string FitResult::UnusableReason() const {
   if (!converged) return termination;
   if (usable) return "";
+  if (!distrust.empty()) return distrust.front();
   std::string names;
   for (const auto& [index, why] : unconstrained) {
     names += (names.empty() ? "" : ", ") + ParameterName(index);

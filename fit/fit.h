@@ -43,6 +43,8 @@ struct ParameterPlan {
 
   std::vector<int> FreeIndices() const;
   void Fix(int index, double value, std::string reason);
+  // Frees a parameter held by Fix (its reason is removed).
+  void Release(int index);
 };
 
 // Decides what is fitted (see the file comment). Throws InputError if the data cannot support a
@@ -71,7 +73,10 @@ struct FitResult {
   FitUncertainty uncertainty;
   // Everything a user should know before trusting the values.
   std::vector<std::string> warnings;
-  // Converged, finite, and no unconstrained parameter changes a predicted value.
+  // Why the values cannot be trusted although the fit converged and every parameter is
+  // determined (e.g. a highlight the fit missed); each is also a warning.
+  std::vector<std::string> distrust;
+  // Converged, finite, no unconstrained parameter changes a predicted value, nothing to distrust.
   bool usable = false;
   FitOptions options;
 

@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <sstream>
 
 namespace phongfit {
 
@@ -22,6 +23,13 @@ std::optional<LossType> ParseLossType(std::string_view name) {
   if (name == "huber") return LossType::kHuber;
   if (name == "cauchy") return LossType::kCauchy;
   return std::nullopt;
+}
+
+std::string FormatShort(double x) {
+  std::ostringstream out;
+  out.precision(3);
+  out << x;
+  return out.str();
 }
 
 std::string ParameterName(int index) {

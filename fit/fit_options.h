@@ -22,6 +22,9 @@ std::optional<LossType> ParseLossType(std::string_view name);
 // "attenuation.quadratic": the names of θ's entries (see model.h ParameterIndex).
 std::string ParameterName(int index);
 
+// A number with 3 significant digits, for messages.
+std::string FormatShort(double x);
+
 struct FitOptions {
   // The shading model fitted.
   ShadingModel model = ShadingModel::kBlinnPhong;
@@ -55,6 +58,12 @@ struct FitOptions {
   // iteration in the user's gauge: for tests and benchmarks that compare the two. Not recorded in
   // ToJson(): it changes how the minimum is reached, not which.
   bool centred_attenuation = true;
+
+  // Start the fit from the best of several local solves on the data (or a subset of it), one
+  // from each basin of the shininess the search found (fit.cc, ChooseStart). false starts from
+  // the search's best point: for tests and benchmarks that measure the solver from one start.
+  // Not recorded in ToJson(), like centred_attenuation.
+  bool multi_start = true;
 
   // Threads for evaluating the residuals; 0: as many as the machine has. The result does not
   // depend on this: samples are summed in fixed chunks, in a fixed order.

@@ -13,13 +13,6 @@ namespace phongfit {
 
 namespace {
 
-std::string Format(double x) {
-  std::ostringstream out;
-  out.precision(3);
-  out << x;
-  return out.str();
-}
-
 bool IsGrey(const Rgb& rgb) { return rgb[0] == rgb[1] && rgb[1] == rgb[2]; }
 
 // True if sample i predicts 0 in every channel for every θ: no ambient light, and neither a lit
@@ -304,7 +297,7 @@ void PlanObservability(const FitData& data, ParameterPlan* plan) {
   }
   if (max_spec > 0.0 && max_spec < kNegligibleHighlight) {
     const std::string why = "no sample is near a highlight: the largest specular base is " +
-                            Format(max_spec) + ", so spec^s ≤ " + Format(max_spec) +
+                            FormatShort(max_spec) + ", so spec^s ≤ " + FormatShort(max_spec) +
                             " of the peak for every plausible s (≥ 1)";
     for (int c = 0; c < 3; ++c) plan->Fix(kKs + c, 0.0, why);
     plan->Fix(kLogShininess, 0.0, why);
@@ -356,9 +349,9 @@ bool PlanAttenuationSeparability(const FitData& data,
           start[kKs + 1] > 0.0 || start[kKs + 2] > 0.0)) {
       why = "no light is reflected at the start: the fall-off with distance is not observable";
     } else {
-      why = "the distances (" + Format(d_min * distance_unit) + " … " +
-            Format(d_max * distance_unit) + ", spread " +
-            Format((d_max - d_min) / (d_max + d_min)) +
+      why = "the distances (" + FormatShort(d_min * distance_unit) + " … " +
+            FormatShort(d_max * distance_unit) + ", spread " +
+            FormatShort((d_max - d_min) / (d_max + d_min)) +
             " relative) cannot separate the attenuation coefficients at the start of the fit (" +
             reason + "): held at 0, as the one the search fits the samples better without";
     }
@@ -396,7 +389,7 @@ int InseparableAttenuation(const FitUncertainty& uncertainty,
       // A coefficient at its bound 0 is what the data chose; holding it there changes nothing.
       if (index != j || theta[j] == 0.0 || !(se > theta[j])) continue;
       ratio = se / theta[j];
-      reason = "its standard error is " + Format(se / theta[j]) + " times its value";
+      reason = "its standard error is " + FormatShort(se / theta[j]) + " times its value";
     }
     if (ratio > worst_ratio) worst = j, worst_ratio = ratio, *why = reason;
   }

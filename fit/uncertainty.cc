@@ -100,13 +100,6 @@ double WeightedSquareSum(const FitData& data, int num_threads) {
   return total;
 }
 
-std::string Format(double x) {
-  std::ostringstream out;
-  out.precision(3);
-  out << x;
-  return out.str();
-}
-
 }  // namespace
 
 FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
@@ -244,7 +237,7 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
     if (!in_null[a]) continue;
     out.unconstrained.emplace_back(active[a], "the data do not separate " + names +
                                                   " (a null direction of the Jacobian: λ/λ_max = " +
-                                                  Format(null_lambda) + ")");
+                                                  FormatShort(null_lambda) + ")");
     out.ambiguous = true;
   }
 
@@ -255,7 +248,14 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
     return out;
   }
   const double dof = static_cast<double>(out.residuals - out.parameters);
-  out.residual_sigma = std::sqrt(2.0 * cost / dof);
+  // No residual is known below the rounding of its own computation: a dozen or so operations,
+  // each off by up to ε of the value (16ε·rms, rms the root mean square of √w·y). On exact data
+  // σ̂ would otherwise be the rounding of one fit's sums, and the intervals would claim more
+  // digits than double precision resolves along the worst-determined directions (measured: ks
+  // 1e-5 off where a single sample sees a highlight of s ≈ 1e5, with intervals of 1e-9).
+  const double rounding_sigma = 16.0 * std::numeric_limits<double>::epsilon() * value_norm /
+                                std::sqrt(static_cast<double>(out.residuals));
+  out.residual_sigma = std::max(std::sqrt(2.0 * cost / dof), rounding_sigma);
   Eigen::MatrixXd covariance;  // in scaled units
   if (loss == nullptr) {
     covariance = out.residual_sigma * out.residual_sigma * pseudo_inverse;
@@ -271,7 +271,7 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
     if (!std::isfinite(se)) continue;
     if (j == kLogShininess && se > kMaxLogShininessError) {
       out.unconstrained.emplace_back(
-          j, "the highlight's width is not measured: the standard error of log s is " + Format(se) +
+          j, "the highlight's width is not measured: the standard error of log s is " + FormatShort(se) +
                  " (s is not known to within a factor e)");
       out.ambiguous = true;
       continue;
@@ -281,8 +281,31 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
       out.shininess_standard_error = std::exp(theta[j]) * se;
     } else if (theta[j] > 0.0 && se > theta[j]) {
       out.warnings.push_back(ParameterName(j) + " is poorly determined: its standard error is " +
-                             Format(se / theta[j]) + " times its value");
+                             FormatShort(se / theta[j]) + " times its value");
     }
+  }
+  // ks and s describe one highlight: where its width is not determined (s in a null direction,
+  // or not measured), neither is any ks channel, whatever share of the null direction its column
+  // carries: a change of s moves every channel's ks with it (measured on random scenes where one
+  // or two samples see a narrow highlight: the null direction held ks.r and s, while ks.g, with
+  // a larger column, stayed "determined" and 50× off).
+  const bool width_unknown =
+      std::any_of(out.unconstrained.begin(), out.unconstrained.end(),
+                  [](const auto& u) { return u.first == kLogShininess; }) &&
+      std::any_of(out.standard_error.begin(), out.standard_error.end(),
+                  [](const auto& e) { return e.first >= kKs && e.first < kKs + 3; });
+  if (width_unknown && !no_highlight) {
+    std::vector<std::pair<int, double>> kept;
+    for (const auto& [j, se] : out.standard_error) {
+      if (j >= kKs && j < kKs + 3) {
+        out.unconstrained.emplace_back(
+            j, "the highlight's width (shininess) is not determined, and ks changes with it");
+        out.ambiguous = true;
+      } else {
+        kept.emplace_back(j, se);
+      }
+    }
+    out.standard_error = kept;
   }
   std::sort(out.standard_error.begin(), out.standard_error.end());
   return out;

@@ -169,9 +169,15 @@ TEST(CentredGaugeTest, RandomScenesReachTheBestConstrainedMinimum) {
 }
 
 TEST(CentredGaugeTest, FewerIterationsAlongTheValley) {
-  // What the gauge is for: in the user's gauge Levenberg-Marquardt crawls along the valley.
+  // What the gauge is for: in the user's gauge Levenberg-Marquardt crawls along the valley. Both
+  // from the search's start: the multi-start's local solves would take either most of the way.
   const FitData data = Synth(MakeMaterial(40.0), 100000, 0.01, 1);
-  const FitResult centred = FitInGauge(data, true), user = FitInGauge(data, false);
+  FitOptions options;
+  options.multi_start = false;
+  options.centred_attenuation = true;
+  const FitResult centred = FitMaterial(data, options);
+  options.centred_attenuation = false;
+  const FitResult user = FitMaterial(data, options);
   ExpectSameMinimum(centred, user);
   EXPECT_LE(2 * centred.iterations, user.iterations)
       << "centred " << centred.iterations << ", user's gauge " << user.iterations;

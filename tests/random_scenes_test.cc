@@ -196,6 +196,15 @@ std::string Judge(const Trial& trial, const FitResult& result) {
     if (k == kAttConstant) reference = 1.0;
     const double error = std::abs(f - t) / reference;
     if (!(error > 1e-6)) continue;
+    // Beyond 1e-6 yet within 5 of the fit's standard errors: determined only that well in
+    // double precision (the standard errors have a floor at the rounding of the residuals,
+    // uncertainty.cc), and the fit says so.
+    double se = INFINITY;
+    for (const auto& [i, e] : result.uncertainty.standard_error) {
+      if (i == k) se = e;
+    }
+    const double off = k == kLogShininess ? std::abs(fitted[k] - truth[k]) : std::abs(f - t);
+    if (off <= 5.0 * se) continue;
     const Naming naming = Named(result, k);
     explained_by_plan = explained_by_plan || naming == Naming::kFixed;
     if (naming == Naming::kNowhere) {
@@ -241,6 +250,9 @@ std::string RunTrial(uint64_t seed, bool* valid) {
   out << "seed " << seed << (result.usable ? " (usable)" : " (not usable)") << ":" << wrong
       << "\n  " << trial.description << "\n  rmse " << result.rmse << ", termination "
       << result.termination;
+  for (const auto& [index, why] : result.fixed) {
+    out << "\n  fixed: " << ParameterName(index) << ": " << why;
+  }
   for (const std::string& w : result.warnings) out << "\n  warning: " << w;
   return out.str();
 }
