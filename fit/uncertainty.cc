@@ -100,6 +100,33 @@ double WeightedSquareSum(const FitData& data, int num_threads) {
   return total;
 }
 
+// The samples whose fitted highlight, ks·Is·f_att·spec^s in some channel, exceeds
+// kVisibleHighlight of the value predicted there.
+size_t SamplesShowingHighlight(const FitData& data, const double* theta) {
+  const double shininess = std::exp(theta[kLogShininess]);
+  size_t count = 0;
+  for (size_t i = 0; i < data.size(); ++i) {
+    if (!(data.spec_base[i] > 0.0)) continue;
+    const double spec = std::exp(shininess * data.log_spec[i]);
+    const double d = data.distance[i];
+    const double f_att =
+        data.Directional(i)
+            ? 1.0
+            : 1.0 / (theta[kAttConstant] + theta[kAttLinear] * d + theta[kAttQuadratic] * d * d);
+    double rgb[3];
+    ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i], data.log_spec[i],
+                         d, data.Directional(i), data.lighting[data.light[i]], rgb, nullptr);
+    for (int c = 0; c < 3; ++c) {
+      const double highlight = theta[kKs + c] * data.lighting[data.light[i]].specular[c] * f_att * spec;
+      if (highlight > kVisibleHighlight * std::abs(rgb[c])) {
+        ++count;
+        break;
+      }
+    }
+  }
+  return count;
+}
+
 }  // namespace
 
 FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
@@ -168,19 +195,47 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
           j, "changes no predicted value at the solution (its derivative is 0 for every sample)");
     }
   }
+  // A highlight's width needs the highlight in several samples: one sample fixes only ks·spec^s
+  // there (ks and s trade freely along it), two at nearly equal specular bases barely more.
+  // Where fewer than kMinHighlightSamples show the fitted highlight above kVisibleHighlight of
+  // their value, the width is not measured and neither is ks (measured on random noise-free
+  // scenes with s ≈ 2e4 … 1e5: fits exact to 1e-14 with s 2× and ks 500× off the truth). None
+  // at all is a fit without a highlight (below); a few, a trade-off the data leave open.
+  const bool shininess_active = std::find(active.begin(), active.end(), kLogShininess) != active.end();
+  if (shininess_active) {
+    const size_t showing = SamplesShowingHighlight(data, theta);
+    if (showing < kMinHighlightSamples) {
+      active.erase(std::find(active.begin(), active.end(), kLogShininess));
+      if (showing == 0) {
+        out.unconstrained.emplace_back(
+            kLogShininess, "ks ≈ 0 at the solution: no sample shows the fitted highlight above " +
+                               FormatShort(kVisibleHighlight) +
+                               " of its value, so the shininess changes no value");
+      } else {
+        out.unconstrained.emplace_back(
+            kLogShininess, "only " + std::to_string(showing) +
+                               " sample(s) show the fitted highlight above " +
+                               FormatShort(kVisibleHighlight) +
+                               " of their value: the highlight's width is not measured");
+        out.ambiguous = true;
+      }
+    }
+  }
   // Where the fitted highlight vanishes (log s changes no value), ks is not determined either:
   // a narrower lobe (a larger s, which the data cannot tell) hides any ks from every sample, so
   // ks ≈ 0 is one of many equally good answers, not a measurement of "no highlight". Those
   // channels get no standard error; the values predicted do not depend on which is chosen.
-  const bool no_highlight = std::any_of(out.unconstrained.begin(), out.unconstrained.end(),
-                                        [](const auto& u) { return u.first == kLogShininess; });
+  const bool no_highlight =
+      std::any_of(out.unconstrained.begin(), out.unconstrained.end(),
+                  [](const auto& u) { return u.first == kLogShininess; }) &&
+      !out.ambiguous;
   if (no_highlight) {
     std::vector<int> kept;
     for (int j : active) {
       if (j >= kKs && j < kKs + 3) {
         out.unconstrained.emplace_back(
-            j, "no sample shows a highlight at the solution (ks ≈ 0 in every channel): a narrower "
-               "lobe would hide any ks, so the data do not determine it");
+            j, "no sample shows a highlight at the solution: a narrower lobe would hide any ks, "
+               "so the data do not determine it");
       } else {
         kept.push_back(j);
       }

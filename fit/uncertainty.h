@@ -36,6 +36,12 @@ constexpr double kNullDirectionRatio = 1e-12;
 // A shininess whose log has a standard error above this is not known to within a factor e at one
 // standard deviation (a factor ~7 for a 95% interval): the highlight's width is not measured.
 constexpr double kMaxLogShininessError = 1.0;
+// A fitted highlight below this fraction of a sample's value is invisible there: the precision
+// asked of an exact fit, and far below any camera's noise.
+constexpr double kVisibleHighlight = 1e-6;
+// The fewest samples that must show the highlight for its width to count as measured: one fixes
+// only ks·spec^s, two at nearly equal specular bases little more.
+constexpr size_t kMinHighlightSamples = 3;
 
 struct FitUncertainty {
   // False where no standard error can be given (see `note`).
