@@ -388,8 +388,12 @@ ParameterPlan PlanParameters(const FitData& data, const FitOptions& options) {
     plan.Fix(kAttLinear, 0.0, why);
     plan.Fix(kAttQuadratic, 0.0, why);
   } else {
-    const bool user_pinned =
-        !plan.free[kAttConstant] || !plan.free[kAttLinear] || !plan.free[kAttQuadratic];
+    // Only a coefficient held at a non-zero value fixes the scale: λ·0 = 0, so a hold at 0 (c = 0
+    // for linear fall-off) leaves the gauge as free as before, and a = 1 is still held.
+    bool user_pinned = false;
+    for (int k = kAttConstant; k <= kAttQuadratic; ++k) {
+      user_pinned = user_pinned || (!plan.free[k] && plan.theta[k] != 0.0);
+    }
     if (!user_pinned) {
       plan.Fix(kAttConstant, 1.0,
                "gauge: scaling kd, ks and a, b, c together changes no value, so one coefficient "
@@ -408,6 +412,13 @@ ParameterPlan PlanParameters(const FitData& data, const FitOptions& options) {
         plan.Fix(k, positive ? 0.0 : 1.0, why);
         positive = true;
       }
+    }
+    // λ·(kd, ks, a, b, c) renders the same: only a value held away from 0 among them fixes λ.
+    // Not so where the user held a at 0 and nothing else at a non-zero value (--fix a=0 alone).
+    plan.scale_pinned = false;
+    for (int k = kKd; k <= kAttQuadratic; ++k) {
+      if (k == kLogShininess) continue;
+      plan.scale_pinned = plan.scale_pinned || (!plan.free[k] && plan.theta[k] != 0.0);
     }
   }
   return plan;
@@ -576,6 +587,14 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
   for (const auto& [index, why] : result.unconstrained) {
     result.warnings.push_back(ParameterName(index) + " is not determined by the data: " + why);
   }
+  if (!plan.scale_pinned && result.uncertainty.ambiguous) {
+    // The null direction above is the gauge, not a lack of data: say so, and how to pin it.
+    result.unpinned_scale =
+        "no scale is pinned: a is held at 0 and none of kd, ks, a, b, c at a non-zero value, so "
+        "scaling them together changes no value and the data cannot fix it; hold one at a "
+        "non-zero value, e.g. --fix c=1 (inverse-square fall-off)";
+    result.warnings.push_back(result.unpinned_scale);
+  }
   for (const std::string& w : result.uncertainty.warnings) result.warnings.push_back(w);
   if (!result.uncertainty.note.empty()) {
     result.warnings.push_back("uncertainty: " + result.uncertainty.note);
@@ -595,6 +614,7 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
 std::string FitResult::UnusableReason() const {
   if (!converged) return termination;
   if (usable) return "";
+  if (!unpinned_scale.empty()) return unpinned_scale;
   std::string names;
   for (const auto& [index, why] : unconstrained) {
     names += (names.empty() ? "" : ", ") + ParameterName(index);

@@ -4,7 +4,7 @@
 // squares, over θ = [ka, kd, ks (RGB), log s, a, b, c] less the parameters held fixed:
 //  - by the user (FitOptions::fixed);
 //  - by the gauge: scaling (kd, ks) and (a, b, c) by the same λ changes no pixel, so a = 1 is held
-//    unless the user holds one of a, b, c;
+//    unless the user holds one of a, b, c at a non-zero value (a hold at 0 fixes no scale);
 //  - by what the scene cannot show: ka where the ambient light is 0, all attenuation where no
 //    sample is lit by a point light, b and c where every sample is at one distance, ks and s where
 //    no sample can show a highlight.
@@ -40,6 +40,9 @@ struct ParameterPlan {
   std::array<double, kNumParameters> theta{};  // fixed values; log s at kLogShininess
   std::array<bool, kNumParameters> free{};
   std::vector<std::pair<int, std::string>> fixed;  // θ index, why it is not fitted
+  // false: point lights, and none of kd, ks, a, b, c held at a non-zero value, so their common
+  // scale is free (the user held a = 0 and no other coefficient): the fit cannot be usable.
+  bool scale_pinned = true;
 
   std::vector<int> FreeIndices() const;
   void Fix(int index, double value, std::string reason);
@@ -69,6 +72,9 @@ struct FitResult {
   // Parameters the data do not determine at the solution, and why (uncertainty.h).
   std::vector<std::pair<int, std::string>> unconstrained;
   FitUncertainty uncertainty;
+  // Why no hold fixes the common scale of kd, ks and a, b, c ("" if one does; see
+  // ParameterPlan::scale_pinned): then the data cannot determine them, whatever they hold.
+  std::string unpinned_scale;
   // Everything a user should know before trusting the values.
   std::vector<std::string> warnings;
   // Converged, finite, and no unconstrained parameter changes a predicted value.

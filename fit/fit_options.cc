@@ -122,21 +122,36 @@ bool ParseFixSpec(std::string_view spec, FitOptions* options, std::string* error
     if (comma == std::string_view::npos) break;
     start = comma + 1;
   }
+  // Holds θ entries first..first+count-1 at `values` (one for all, or one each). A second --fix
+  // of the same entry at another value is refused, not resolved by order: either choice would
+  // fit a material the user did not ask for without a word (kd=0.5 then kd.r=0.6, say).
+  auto hold = [&](int first, int count) {
+    for (int k = 0; k < count; ++k) {
+      const double value = values[values.size() == 1 ? 0 : k];
+      const auto it = options->fixed.find(first + k);
+      if (it != options->fixed.end() && it->second != value) {
+        *error = "--fix " + std::string(spec) + ": " + ParameterName(first + k) +
+                 " is already held at " + nlohmann::json(it->second).dump() +
+                 " by an earlier --fix";
+        return false;
+      }
+    }
+    for (int k = 0; k < count; ++k) options->fixed[first + k] = values[values.size() == 1 ? 0 : k];
+    return true;
+  };
   auto colour = [&](int base) {
     if (values.size() != 1 && values.size() != 3) {
       *error = "--fix " + std::string(spec) + ": give one value or three (r,g,b)";
       return false;
     }
-    for (int c = 0; c < 3; ++c) options->fixed[base + c] = values[values.size() == 3 ? c : 0];
-    return true;
+    return hold(base, 3);
   };
   auto scalar = [&](int index) {
     if (values.size() != 1) {
       *error = "--fix " + std::string(spec) + ": expected a single value";
       return false;
     }
-    options->fixed[index] = values[0];
-    return true;
+    return hold(index, 1);
   };
   if (name == "ka") return colour(kKa);
   if (name == "kd") return colour(kKd);

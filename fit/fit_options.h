@@ -27,7 +27,8 @@ struct FitOptions {
   ShadingModel model = ShadingModel::kBlinnPhong;
 
   // Parameters held at a given value instead of fitted: θ index → value, shininess as s (not
-  // log s). Unless one of a, b, c is held here, a = 1 is held to pin the gauge (see fit.h).
+  // log s). Unless one of a, b, c is held here at a non-zero value, a = 1 is held to pin the
+  // gauge (see fit.h).
   std::map<int, double> fixed;
 
   // The loss applied to each residual; kNone is plain least squares.

@@ -281,6 +281,17 @@ bool PlanAttenuationSeparability(const FitData& data,
         worst = kAttLinear;
       }
     }
+    bool positive = false;  // another coefficient keeps f_att finite
+    for (int k = kAttConstant; k <= kAttQuadratic; ++k) {
+      if (k == worst) continue;
+      positive =
+          positive || (!plan->free[k] && plan->theta[k] > 0.0) || (plan->free[k] && start[k] > 0.0);
+    }
+    // Held at its start value, `worst` would fix the scale no hold fixes (--fix a=0 alone) at an
+    // arbitrary value and the fit would look determined: the null direction is left to the
+    // report instead (fit.cc, "no scale is pinned").
+    if (!positive && !plan->scale_pinned) break;
+    const std::string held = positive ? "held at 0" : "held at the search's value";
     std::string why;
     if (!(start[kKd] > 0.0 || start[kKd + 1] > 0.0 || start[kKd + 2] > 0.0 || start[kKs] > 0.0 ||
           start[kKs + 1] > 0.0 || start[kKs + 2] > 0.0)) {
@@ -290,13 +301,7 @@ bool PlanAttenuationSeparability(const FitData& data,
             Format(d_max * distance_unit) + ", spread " +
             Format((d_max - d_min) / (d_max + d_min)) +
             " relative) cannot separate the attenuation coefficients at the start of the fit (" +
-            reason + "): held at 0, as the one the search fits the samples better without";
-    }
-    bool positive = false;  // another coefficient keeps f_att finite
-    for (int k = kAttConstant; k <= kAttQuadratic; ++k) {
-      if (k == worst) continue;
-      positive =
-          positive || (!plan->free[k] && plan->theta[k] > 0.0) || (plan->free[k] && start[k] > 0.0);
+            reason + "): " + held + ", as the one the search fits the samples better without";
     }
     plan->Fix(worst, positive ? 0.0 : start[worst], why);
     changed = true;

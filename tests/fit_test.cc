@@ -176,6 +176,40 @@ TEST(FitTest, UserFixOfAttenuationReplacesGauge) {
   for (const auto& [index, why] : result.fixed) EXPECT_EQ(why, "fixed by --fix");
 }
 
+TEST(FitTest, HoldAtZeroPinsNoScale) {
+  // Linear fall-off (c = 0) held by the user: λ·0 = 0 fixes no scale, so a = 1 is still held as
+  // the gauge and b is fitted. (It was taken for the gauge: a went free, b was held at an
+  // arbitrary value reported as "held at 0", and the output had a = 0.)
+  const Scene scene = SphereScene({PointLight(2, 3, 4), PointLight(-4, 1, 6, {0.9, 0.7, 0.5})});
+  const Material truth = MakeMaterial(40.0, {1.0, 0.2, 0.0});
+  FitOptions options;
+  std::string error;
+  ASSERT_TRUE(ParseFixSpec("c=0", &options, &error)) << error;
+  const FitResult result = FitMaterial(Synth(scene, truth, 4000), options);
+  ASSERT_TRUE(result.IsUsable()) << result.UnusableReason();
+  ExpectRecovered(result, truth, 1e-6);
+  bool gauge = false;
+  for (const auto& [index, why] : result.fixed) {
+    EXPECT_NE(index, kAttLinear) << why;
+    gauge = gauge || (index == kAttConstant && why.find("gauge") != std::string::npos);
+  }
+  EXPECT_TRUE(gauge);
+}
+
+TEST(FitTest, ConstantHeldAtZeroAloneSaysNoScaleIsPinned) {
+  // --fix a=0 alone pins nothing: the fit is unusable, and says why (not "the data do not
+  // determine kd…", which blames the data for a choice of gauge).
+  const Scene scene = SphereScene({PointLight(2, 3, 4), PointLight(-4, 1, 6, {0.9, 0.7, 0.5})});
+  FitOptions options;
+  std::string error;
+  ASSERT_TRUE(ParseFixSpec("a=0", &options, &error)) << error;
+  const FitResult result = FitMaterial(Synth(scene, MakeMaterial(40.0), 4000), options);
+  EXPECT_FALSE(result.IsUsable());
+  EXPECT_NE(result.UnusableReason().find("no scale is pinned"), std::string::npos)
+      << result.UnusableReason();
+  EXPECT_NE(result.UnusableReason().find("--fix c=1"), std::string::npos);
+}
+
 TEST(FitTest, GaugeEquivalentTruthIsRecoveredInTheGauge) {
   // The truth (kd, ks, a, b, c) = λ·(…) for λ = 2 renders the same: the fit returns a = 1.
   const Scene scene = SphereScene({PointLight(2, 3, 4)});
@@ -343,6 +377,25 @@ TEST(FitTest, ParseFixSpec) {
   EXPECT_NE(error.find("gloss"), std::string::npos);
   EXPECT_FALSE(ParseFixSpec("kd", &options, &error));
   EXPECT_FALSE(ParseFixSpec("s=abc", &options, &error));
+}
+
+TEST(FitTest, ParseFixSpecRefusesConflictingHolds) {
+  FitOptions options;
+  std::string error;
+  ASSERT_TRUE(ParseFixSpec("kd=0.5", &options, &error)) << error;
+  EXPECT_FALSE(ParseFixSpec("kd=0.6", &options, &error));
+  EXPECT_NE(error.find("kd.r is already held at 0.5"), std::string::npos) << error;
+  EXPECT_FALSE(ParseFixSpec("kd.g=0.6", &options, &error));
+  EXPECT_NE(error.find("--fix kd.g=0.6"), std::string::npos) << error;
+  EXPECT_EQ(options.fixed[kKd + 1], 0.5);  // a refused spec changes nothing
+  // The same value twice is no conflict; a single channel then the colour neither.
+  EXPECT_TRUE(ParseFixSpec("kd.b=0.5", &options, &error)) << error;
+  EXPECT_TRUE(ParseFixSpec("c=0", &options, &error)) << error;
+  EXPECT_FALSE(ParseFixSpec("quadratic=1", &options, &error));
+  FitOptions channel_first;
+  ASSERT_TRUE(ParseFixSpec("ks.r=0.2", &channel_first, &error)) << error;
+  EXPECT_FALSE(ParseFixSpec("ks=0.3", &channel_first, &error));
+  EXPECT_EQ(channel_first.fixed.count(kKs + 1), 0u);
 }
 
 TEST(FitTest, NoSamplesIsAnError) {
