@@ -1,8 +1,9 @@
-// phongfit check: reads a scene, its samples and optionally a material, and reports every input
-// error as fit and render would, without fitting or writing anything.
+// phongfit check: reads a scene, its samples or images and optionally a material, and reports
+// every input error as fit and render would, without fitting or writing anything.
 #include <chrono>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "commands.h"
@@ -23,9 +24,14 @@ int RunCheck(const CheckConfig& config) {
   const auto start = std::chrono::steady_clock::now();
   Scene scene = ReadScene(config.scene);
   if (!config.material.empty()) ReadMaterial(config.material);
+  // The samples and the images (views, masks, geometry) read by fit's own code, so that check
+  // finds whatever fit would, short of fitting; a scene that names neither is checked alone (a
+  // scene for synth or render).
   size_t num_samples = 0;
-  if (scene.samples || !config.samples.empty()) {
-    num_samples = ReadSceneSamples(&scene, config.samples, config.quiet).size();
+  std::optional<ImageLoadStats> image_stats;
+  if (scene.samples || scene.images || !config.samples.empty()) {
+    BuildSceneFitData(&scene, config.samples, ShadingModel::kBlinnPhong, "-", /*num_threads=*/0,
+                      &image_stats, &num_samples, config.quiet);
   }
   if (!config.quiet) {
     const double seconds =
@@ -33,6 +39,10 @@ int RunCheck(const CheckConfig& config) {
     std::fprintf(stderr, "%s: ok: %zu light(s)", config.scene.c_str(), scene.lights.size());
     if (scene.samples)
       std::fprintf(stderr, "; %s: %zu samples", scene.samples->c_str(), num_samples);
+    if (image_stats) {
+      std::fprintf(stderr, "; %zu view(s): %zu samples from images", image_stats->views,
+                   image_stats->total.samples);
+    }
     if (!config.material.empty()) std::fprintf(stderr, "; %s: ok", config.material.c_str());
     std::fprintf(stderr, " (%.3f s)\n", seconds);
   }
@@ -45,7 +55,8 @@ Command AddCheckCommand(CLI::App& parent) {
   auto config_ptr = std::make_shared<CheckConfig>();
   CheckConfig& config = *config_ptr;
   CLI::App* cmd = parent.add_subcommand(
-      "check", "Read a scene, its samples and a material and report what is wrong with them");
+      "check",
+      "Read a scene, its samples or images and a material and report what is wrong with them");
   cmd->add_option("scene", config.scene, "scene.json")->required()->check(CLI::ExistingFile);
   cmd->add_option("--samples", config.samples, "samples.csv (instead of the one the scene names)")
       ->check(CLI::ExistingFile);

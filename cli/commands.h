@@ -46,11 +46,13 @@ std::vector<std::string> WriteExport(const Material& material, ExportFormat form
                                      const ExportOptions& options,
                                      const std::filesystem::path& output, const std::string& label);
 // A scene's fit data: its samples CSV (`samples_override` if given) and its images, whichever it
-// has; `image_stats` is set where it has images. Throws InputError where it has neither, or
-// where `output` names one of the inputs. (cli/image_data.cc)
+// has; `image_stats` is set where it has images, `csv_rows` (if given) to the CSV's rows. Throws
+// InputError where it has neither, or where `output` names one of the inputs. `check` calls it
+// too, so that it reads a scene exactly as fit does. (cli/image_data.cc)
 FitData BuildSceneFitData(Scene* scene, const std::string& samples_override, ShadingModel model,
                           const std::string& output, int num_threads,
-                          std::optional<ImageLoadStats>* image_stats);
+                          std::optional<ImageLoadStats>* image_stats, size_t* csv_rows = nullptr,
+                          bool quiet = false);
 // render for an image scene: writes every view as OUT_NNN.ext (cli/render_images.cc).
 struct RenderImagesConfig {
   std::string output;       // OUT.exr or OUT.png: the views go to OUT_000.exr, OUT_001.exr, …

@@ -9,7 +9,8 @@ namespace phongfit {
 
 FitData BuildSceneFitData(Scene* scene, const std::string& samples_override, ShadingModel model,
                           const std::string& output, int num_threads,
-                          std::optional<ImageLoadStats>* image_stats) {
+                          std::optional<ImageLoadStats>* image_stats, size_t* csv_rows,
+                          bool quiet) {
   const bool csv = !samples_override.empty() || scene->samples.has_value();
   if (!csv && !scene->images) {
     throw InputError(scene->file.string() +
@@ -18,7 +19,8 @@ FitData BuildSceneFitData(Scene* scene, const std::string& samples_override, Sha
   FitData data;
   data.model = model;
   if (csv) {
-    const SampleSet samples = ReadSceneSamples(scene, samples_override);
+    const SampleSet samples = ReadSceneSamples(scene, samples_override, quiet);
+    if (csv_rows != nullptr) *csv_rows = samples.size();
     CheckNotSameFile(output, *scene->samples);
     data = BuildFitData(*scene, samples, model);
   }

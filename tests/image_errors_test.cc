@@ -1,5 +1,5 @@
 // Image inputs that cannot be used get a message naming the file and what is wrong, exit code 2,
-// and no output: a view of the wrong size, a truncated file, a missing one.
+// and no output: a view of the wrong size, a truncated file, a missing one; check finds the same.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -40,13 +40,24 @@ class ImageErrorsTest : public ::testing::Test {
 
   // Runs fit on `scene`; returns the exit code and leaves stderr in err_.
   int Fit(const fs::path& scene) {
+    return Run("fit " + scene.string() + " -q -o " + (dir_ / "out.json").string());
+  }
+  // Runs check on `scene` (which reads it as fit does, without fitting): the same.
+  int Check(const fs::path& scene) { return Run("check -q " + scene.string()); }
+
+  int Run(const std::string& args) {
     const fs::path err = dir_ / "stderr.txt";
-    const std::string command = std::string(PHONGFIT_BINARY) + " fit " + scene.string() +
-                                " -q -o " + (dir_ / "out.json").string() + " 2>" + err.string();
+    const std::string command = std::string(PHONGFIT_BINARY) + " " + args + " 2>" + err.string();
     const int status = std::system(command.c_str());
     std::ifstream in(err);
     err_.assign(std::istreambuf_iterator<char>(in), {});
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+
+  // The line phongfit printed for the error (OpenCV may have printed its own, time-stamped).
+  std::string ErrorLine() const {
+    const size_t begin = err_.find("phongfit: error:");
+    return begin == std::string::npos ? "" : err_.substr(begin, err_.find('\n', begin) - begin);
   }
 
   void WritePng(const std::string& name, int width, int height) {
@@ -83,6 +94,24 @@ TEST_F(ImageErrorsTest, MissingFileIsReported) {
   EXPECT_EQ(Fit(Scene("nowhere.png")), 2);
   EXPECT_NE(err_.find("nowhere.png"), std::string::npos) << err_;
   EXPECT_EQ(err_.find("scene.json:"), std::string::npos) << err_;  // not a scene error
+}
+
+TEST_F(ImageErrorsTest, CheckReadsTheImagesAsFitDoes) {
+  // A view missing, of the wrong size, cut short: check refuses each with fit's message.
+  WritePng("small.png", 8, 8);
+  WritePng("whole.png", 16, 16);
+  std::ifstream in(dir_ / "whole.png", std::ios::binary);
+  const std::string bytes(std::istreambuf_iterator<char>(in), {});
+  std::ofstream(dir_ / "cut.png", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  for (const std::string view : {"nowhere.png", "small.png", "cut.png"}) {
+    const fs::path scene = Scene(view);
+    ASSERT_EQ(Fit(scene), 2) << view;
+    const std::string fit_error = ErrorLine();
+    EXPECT_EQ(Check(scene), 2) << view << ": " << err_;
+    EXPECT_EQ(ErrorLine(), fit_error);
+    EXPECT_NE(fit_error.find(view), std::string::npos) << fit_error;
+  }
+  EXPECT_EQ(Check(Scene("whole.png")), 0) << err_;
 }
 
 }  // namespace
