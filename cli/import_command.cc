@@ -1,5 +1,6 @@
 // phongfit import diligent DIR -o scene.json: writes an image scene for a DiLiGenT object
-// directory (diligent.h); the scene names the images by path, it copies nothing.
+// directory (diligent.h); the scene names the images by path and copies none: it writes only the
+// normal map converted from normal_gt.txt.
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -18,6 +19,7 @@ struct ImportConfig {
   std::string dir;
   std::string output;
   std::string views = "all";
+  std::string geometry;  // "" : the data set's normals where it has them (diligent.h)
   std::string normals_out;
 };
 
@@ -26,13 +28,19 @@ int RunImport(const ImportConfig& config) {
   options.views = config.views == "odd"    ? DiligentImportOptions::Views::kOdd
                   : config.views == "even" ? DiligentImportOptions::Views::kEven
                                            : DiligentImportOptions::Views::kAll;
+  if (!config.geometry.empty()) {
+    options.geometry = config.geometry == "sphere" ? DiligentImportOptions::Geometry::kSphere
+                                                   : DiligentImportOptions::Geometry::kNormals;
+  }
   if (!config.normals_out.empty()) {
     if (!IsExrPath(config.normals_out)) {
       throw InputError("--normals-out: " + config.normals_out + ": expected an .exr file");
     }
+    if (options.geometry == DiligentImportOptions::Geometry::kSphere) {
+      throw InputError("--normals-out is for --geometry normals, not sphere");
+    }
     CheckNotSameFile(config.normals_out, config.output);
-    WriteExr(config.normals_out, ReadDiligentNormals(config.dir));
-    options.normal_map = config.normals_out;
+    options.normals_out = config.normals_out;
   }
   const nlohmann::json scene = ImportDiligent(config.dir, config.output, options);
   const std::string text = scene.dump(2) + "\n";
@@ -58,9 +66,13 @@ Command AddImportCommand(CLI::App& parent) {
                   "which views by 1-based number: all, odd or even (cross-validation)")
       ->check(CLI::IsMember({"all", "odd", "even"}))
       ->capture_default_str();
+  cmd->add_option("--geometry", config.geometry,
+                  "normals: the data set's (normal_gt.txt or Normal_gt.png; the default where "
+                  "the folder has them); sphere: one fitted to the mask, which must be a disc")
+      ->check(CLI::IsMember({"normals", "sphere"}));
   cmd->add_option("--normals-out", config.normals_out,
-                  "write normal_gt.txt as this OpenEXR normal map and use it instead of the "
-                  "sphere fitted to the mask");
+                  "where to write normal_gt.txt as an OpenEXR normal map for the scene "
+                  "(default: beside the scene, <stem>.normals.exr)");
   return {cmd, [config_ptr] { return RunImport(*config_ptr); }};
 }
 

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Reproduces the DiLiGenT "ball" numbers of docs/diligent.md: imports the data (all, odd and even
-# views), fits both models with each loss on the odd views, predicts the even ones, and writes
-# error pictures. Usage: docs/diligent.sh [DATA_DIR] [OUT_DIR]
+# views) with its ground-truth normals, fits both models with each loss on the odd views, predicts
+# the even ones, and writes error pictures; then the same for Blinn-Phong with a sphere fitted to
+# the mask (--geometry sphere). Usage: docs/diligent.sh [DATA_DIR] [OUT_DIR]
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 data="${1:-$root/../shared/data/diligent-ball}"
@@ -20,3 +21,9 @@ for model in blinn-phong phong; do
       -o "$out/pictures/$model-$loss.png" 2>&1 | tail -n 1
   done
 done
+for views in odd even; do
+  "$phongfit" import diligent "$data" --views "$views" --geometry sphere -o "$out/sphere-$views.json"
+done
+"$phongfit" fit "$out/sphere-odd.json" -o "$out/sphere-blinn-phong-none-odd.json"
+"$phongfit" compare --scene "$out/sphere-even.json" -m "$out/sphere-blinn-phong-none-odd.json" \
+  --metrics "$out/sphere-blinn-phong-none-even-errors.json" -o "$out/pictures/sphere.png" 2>&1 | tail -n 1

@@ -59,24 +59,100 @@ std::string RelativeTo(const fs::path& path, const fs::path& scene_file) {
   return rel.generic_string();
 }
 
+// Throws, naming the file and both fractions, where a sphere cannot stand for the object in
+// `mask_file`: its mask is not a disc (kMinDiscOverlap).
+void CheckDisc(const fs::path& mask_file, const MaskCircle& circle) {
+  if (circle.mask_inside >= kMinDiscOverlap && circle.circle_inside >= kMinDiscOverlap) return;
+  std::ostringstream out;
+  out.precision(4);
+  out << mask_file.string() << ": the mask is not a disc, so a sphere fitted to it is not the "
+      << "object's geometry: " << circle.mask_inside << " of its pixels lie inside the circle "
+      << "fitted to it (centre " << circle.u << ", " << circle.v << " px, radius " << circle.radius
+      << " px) and " << circle.circle_inside << " of the circle's pixels inside the mask (both "
+      << "must be at least " << kMinDiscOverlap << "); give the object's normals instead";
+  throw InputError(out.str());
+}
+
+// images.geometry for the options (see DiligentImportOptions::geometry).
+json ImportGeometry(const fs::path& dir, const fs::path& scene_file,
+                    const DiligentImportOptions& options) {
+  using Geometry = DiligentImportOptions::Geometry;
+  const fs::path mask_file = dir / "mask.png";
+  json geometry;
+  if (options.geometry == Geometry::kSphere) {
+    const MaskCircle circle = FitCircleToMask(mask_file);
+    CheckDisc(mask_file, circle);
+    geometry["sphere"] = {{"center_px", {circle.u, circle.v}}, {"radius_px", circle.radius}};
+    return geometry;
+  }
+  const fs::path text = dir / "normal_gt.txt";
+  const fs::path png = dir / "Normal_gt.png";
+  const fs::path mat = dir / "Normal_gt.mat";
+  if (fs::exists(text)) {
+    // Float normals, more precise than the PNG's codes: converted for the scene to read.
+    fs::path out = options.normals_out.value_or(scene_file);
+    if (!options.normals_out) out.replace_extension(".normals.exr");
+    WriteExr(out, ReadDiligentNormals(dir));
+    geometry["maps"]["normal"] = RelativeTo(out, scene_file);
+  } else if (fs::exists(png)) {
+    if (options.normals_out) {
+      throw InputError(png.string() +
+                       ": the scene names this normal map as it is, so there is "
+                       "no normal_gt.txt to write as " +
+                       options.normals_out->string());
+    }
+    geometry["maps"]["normal"] = RelativeTo(png, scene_file);
+  } else if (fs::exists(mat)) {
+    throw InputError(mat.string() + ": a MATLAB file, which phongfit does not read; convert it " +
+                     "to " + text.string() + " (one line \"row col nx ny nz\" per mask pixel, " +
+                     "row and column 0-based from the top left; docs/diligent.md shows how) or " +
+                     "to a 16-bit " + png.filename().string() + " coding n as (n + 1)/2");
+  } else if (options.geometry == Geometry::kNormals) {
+    throw InputError(dir.string() + ": no ground-truth normals (normal_gt.txt, Normal_gt.png) " +
+                     "for --geometry normals");
+  } else {
+    throw InputError(dir.string() + ": no ground-truth normals (normal_gt.txt, Normal_gt.png, " +
+                     "Normal_gt.mat): pass --geometry sphere to use a sphere fitted to the mask, " +
+                     "right only for a spherical object");
+  }
+  return geometry;
+}
+
 }  // namespace
 
 MaskCircle FitCircleToMask(const fs::path& mask_path) {
   const ImageRgb mask = ReadImage(mask_path);
+  auto in_mask = [&](long row, long col) {
+    if (row < 0 || col < 0 || row >= mask.height || col >= mask.width) return false;
+    const float* m = mask.Pixel(static_cast<size_t>(row) * mask.width + col);
+    return m[0] > 0.0f || m[1] > 0.0f || m[2] > 0.0f;
+  };
   double sum_u = 0.0, sum_v = 0.0;
   size_t count = 0;
   for (int row = 0; row < mask.height; ++row) {
     for (int col = 0; col < mask.width; ++col) {
-      const float* m = mask.Pixel(static_cast<size_t>(row) * mask.width + col);
-      if (m[0] > 0.0f || m[1] > 0.0f || m[2] > 0.0f) {
-        sum_u += col;
-        sum_v += row;
-        ++count;
-      }
+      if (!in_mask(row, col)) continue;
+      sum_u += col;
+      sum_v += row;
+      ++count;
     }
   }
   if (count == 0) throw InputError(mask_path.string() + ": the mask is empty");
-  return {sum_u / count, sum_v / count, std::sqrt(count / M_PI)};
+  MaskCircle circle{sum_u / count, sum_v / count, std::sqrt(count / M_PI)};
+  // The circle's pixels, over its bounding box whether in the image or not.
+  size_t in_circle = 0, in_both = 0;
+  const long row_end = std::lround(circle.v + circle.radius) + 1;
+  const long col_end = std::lround(circle.u + circle.radius) + 1;
+  for (long row = std::lround(circle.v - circle.radius) - 1; row <= row_end; ++row) {
+    for (long col = std::lround(circle.u - circle.radius) - 1; col <= col_end; ++col) {
+      if (std::hypot(col - circle.u, row - circle.v) > circle.radius) continue;
+      ++in_circle;
+      if (in_mask(row, col)) ++in_both;
+    }
+  }
+  circle.mask_inside = static_cast<double>(in_both) / count;
+  circle.circle_inside = in_circle > 0 ? static_cast<double>(in_both) / in_circle : 0.0;
+  return circle;
 }
 
 ImageRgb ReadDiligentNormals(const fs::path& dir) {
@@ -155,13 +231,7 @@ json ImportDiligent(const fs::path& dir, const fs::path& scene_file,
   json images;
   images["views"] = views;
   images["camera"]["orthographic"] = {{"direction", {0, 0, 1}}, {"up", {0, 1, 0}}};
-  if (options.normal_map) {
-    images["geometry"]["maps"]["normal"] = RelativeTo(*options.normal_map, scene_file);
-  } else {
-    const MaskCircle circle = FitCircleToMask(mask_file);
-    images["geometry"]["sphere"] = {{"center_px", {circle.u, circle.v}},
-                                    {"radius_px", circle.radius}};
-  }
+  images["geometry"] = ImportGeometry(dir, scene_file, options);
   images["mask"] = RelativeTo(mask_file, scene_file);
   images["encoding"] = "linear";
   scene["images"] = images;

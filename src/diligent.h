@@ -5,8 +5,12 @@
 // the camera orthographic along (0, 0, 1). Each view's observed value is
 // (pixel / 65535) / intensity_c: "encoding": "linear" and "scale" 1/intensity.
 //
-// The geometry is an analytic sphere fitted to the mask (centre: the mask's centroid; radius:
-// √(area/π)), which suits the "ball" object; `normal_map` replaces it by a given normal map.
+// The geometry is the normals the data set provides: normal_gt.txt (a crop's text form of
+// DiLiGenT's Normal_gt.mat), converted to an OpenEXR normal map the scene names, or else
+// Normal_gt.png, which the scene names as it is (DiLiGenT codes n as (n + 1)/2 per channel, R G B =
+// x y z in the lights' frame: the scene's coded-map convention). A sphere fitted to the mask is
+// used only when asked for, and only where the mask is a disc: on any other object it is the wrong
+// geometry, and the fit would not say so.
 #ifndef PHONGFIT_SRC_DILIGENT_H_
 #define PHONGFIT_SRC_DILIGENT_H_
 
@@ -23,22 +27,41 @@ struct DiligentImportOptions {
   // (for cross-validation: fit on one half, predict the other).
   enum class Views { kAll, kOdd, kEven };
   Views views = Views::kAll;
-  // A normal map (OpenEXR, world space) to use instead of the sphere fitted to the mask.
-  std::optional<std::filesystem::path> normal_map;
+  // kNormals: the data set's normals (see the file comment). kSphere: a sphere fitted to the mask
+  // (FitCircleToMask), which must be a disc (kMinDiscOverlap). Unset: kNormals where the folder
+  // has normals; where it has none, an error that asks for kSphere (a guess is not a default).
+  enum class Geometry { kNormals, kSphere };
+  std::optional<Geometry> geometry;
+  // Where normal_gt.txt is written as an OpenEXR normal map for the scene to name. Unset: beside
+  // the scene file, as <scene stem>.normals.exr.
+  std::optional<std::filesystem::path> normals_out;
 };
 
+// The sphere is used only where both fractions of MaskCircle reach this. Measured: the ball's mask
+// (r = 71 px) 0.9992 and 0.9996, a rasterised disc of radius 8 px 1 and 0.995 (5 px: 0.976), an
+// ellipse of axis ratio 0.95 0.984, of 0.9 0.966, a square 0.909: the rim's pixels pass, a shape
+// whose normals would be off by more than a few degrees does not.
+constexpr double kMinDiscOverlap = 0.98;
+
 // The scene JSON for the object in `dir`, to be written at `scene_file` (its paths are relative
-// to that file's directory). Reads only the text files and the mask. Throws InputError naming the
-// file and line of anything malformed.
+// to that file's directory). Reads the text files, the mask and the normals, and writes the
+// normal map converted from normal_gt.txt (DiligentImportOptions::normals_out). Throws InputError
+// naming the file and line of anything malformed, and where the geometry cannot be trusted: no
+// normals and no geometry asked for, only Normal_gt.mat (not read: how to convert it is in the
+// message), a sphere asked for on a mask that is not a disc.
 nlohmann::json ImportDiligent(const std::filesystem::path& dir,
                               const std::filesystem::path& scene_file,
                               const DiligentImportOptions& options);
 
-// The sphere fitted to a mask: centre (column, row) and radius, in pixels.
+// The sphere fitted to a mask: centre (column, row) and radius, in pixels (the mask's centroid
+// and √(area/π)), and how well the mask is that disc: pixel centres at distance ≤ radius count
+// as inside the circle, circle pixels beyond the image as outside the mask.
 struct MaskCircle {
   double u = 0.0;
   double v = 0.0;
   double radius = 0.0;
+  double mask_inside = 0.0;    // fraction of the mask's pixels inside the circle
+  double circle_inside = 0.0;  // fraction of the circle's pixels inside the mask
 };
 MaskCircle FitCircleToMask(const std::filesystem::path& mask);
 

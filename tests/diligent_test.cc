@@ -1,7 +1,8 @@
 // Tests of src/diligent on the real DiLiGenT "ball" data (read from ../shared/data/diligent-ball
-// beside the project, never copied into it; skipped where absent): the import, the sphere fitted
-// to the mask against the ground-truth normals, the saturated pixels, and the held-out error of
-// a Blinn-Phong fit (odd views fitted, even views predicted).
+// beside the project, never copied into it; skipped where absent): the import, its default
+// geometry (the data set's normals), the sphere fitted to the mask against the ground-truth
+// normals, the saturated pixels, and the held-out error of a Blinn-Phong fit (odd views fitted,
+// even views predicted). The geometry's choices and refusals run on small folders written here.
 #include "diligent.h"
 
 #include <gtest/gtest.h>
@@ -10,11 +11,13 @@
 #include <filesystem>
 #include <fstream>
 #include <glm/geometric.hpp>
+#include <optional>
 #include <sstream>
 
 #include "error.h"
 #include "fit.h"
 #include "fit_data.h"
+#include "image_io.h"
 #include "image_scene.h"
 #include "prediction_error.h"
 #include "scene.h"
@@ -32,13 +35,49 @@ const fs::path kData = fs::path(PHONGFIT_SOURCE_DIR "/../shared/data/diligent-ba
                  << " (see /work/shared/data/diligent-ball/README.md)";  \
   }
 
-Scene ImportScene(DiligentImportOptions::Views views, const std::string& name) {
+Scene ImportScene(DiligentImportOptions::Views views, const std::string& name,
+                  std::optional<DiligentImportOptions::Geometry> geometry = std::nullopt) {
   const fs::path dir = fs::temp_directory_path() / "phongfit_diligent_test";
   fs::create_directories(dir);
   DiligentImportOptions options;
   options.views = views;
+  options.geometry = geometry;
   const fs::path file = dir / (name + ".json");
   return SceneFromJson(ImportDiligent(kData, file, options), file);
+}
+
+// A DiLiGenT folder of one view (not written: the import reads only the text files, the mask and
+// the normals) whose mask is `mask(row, col)` on a 64×64 image.
+template <typename Mask>
+fs::path MakeFolder(const std::string& name, Mask mask) {
+  const fs::path dir = fs::temp_directory_path() / "phongfit_diligent_test" / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::ofstream(dir / "filenames.txt") << "001.png\n";
+  std::ofstream(dir / "light_directions.txt") << "0 0 1\n";
+  std::ofstream(dir / "light_intensities.txt") << "1 1 1\n";
+  ImageRgb image;
+  image.Resize(64, 64);
+  for (int row = 0; row < 64; ++row) {
+    for (int col = 0; col < 64; ++col) {
+      if (!mask(row, col)) continue;
+      float* p = image.Pixel(static_cast<size_t>(row) * 64 + col);
+      p[0] = p[1] = p[2] = 1.0f;
+    }
+  }
+  WriteIntegerImage(dir / "mask.png", image, 8);
+  return dir;
+}
+
+bool Disc(int row, int col) { return std::hypot(row - 31.5, col - 31.5) <= 25.0; }
+
+std::string ImportError(const fs::path& dir, const DiligentImportOptions& options) {
+  try {
+    ImportDiligent(dir, dir / "scene.json", options);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
 }
 
 TEST(DiligentTest, ImportsLightsViewsAndRadiometry) {
@@ -59,6 +98,25 @@ TEST(DiligentTest, ImportsLightsViewsAndRadiometry) {
   EXPECT_THROW(ImportDiligent(kData / "nothing", "s.json", {}), InputError);
 }
 
+TEST(DiligentTest, DefaultGeometryIsTheDataSetsNormals) {
+  SKIP_WITHOUT_DATA();
+  // Not a sphere fitted to the mask: on any object but the ball that is the wrong geometry.
+  const fs::path file = fs::temp_directory_path() / "phongfit_diligent_test" / "default.json";
+  fs::create_directories(file.parent_path());
+  const nlohmann::json scene = ImportDiligent(kData, file, {});
+  ASSERT_TRUE(scene["images"]["geometry"].contains("maps")) << scene["images"]["geometry"];
+  EXPECT_FALSE(scene["images"]["geometry"].contains("sphere"));
+  EXPECT_EQ(scene["images"]["geometry"]["maps"]["normal"], "default.normals.exr");
+  // The map holds normal_gt.txt: the scene sees exactly its normals, on every mask pixel.
+  const ImageRgb truth = ReadDiligentNormals(kData);
+  const ImageRgb written = ReadImage(file.parent_path() / "default.normals.exr");
+  ASSERT_EQ(written.rgb.size(), truth.rgb.size());
+  for (size_t i = 0; i < truth.rgb.size(); ++i) ASSERT_EQ(written.rgb[i], truth.rgb[i]) << i;
+  const Scene loaded = SceneFromJson(scene, file);
+  const PixelGeometry g = ComputePixelGeometry(*loaded.images, truth.width, truth.height);
+  EXPECT_EQ(g.size(), 15791u);  // README.md: 15,791 mask pixels
+}
+
 TEST(DiligentTest, MaskSphereMatchesTheGroundTruthNormals) {
   SKIP_WITHOUT_DATA();
   const MaskCircle circle = FitCircleToMask(kData / "mask.png");
@@ -66,7 +124,12 @@ TEST(DiligentTest, MaskSphereMatchesTheGroundTruthNormals) {
   EXPECT_NEAR(circle.u, 75.86, 0.01);
   EXPECT_NEAR(circle.v, 75.88, 0.01);
   EXPECT_NEAR(circle.radius, 70.9, 0.01);
-  const Scene scene = ImportScene(DiligentImportOptions::Views::kAll, "all");
+  // The ball's mask is a disc (measured: 0.9992 and 0.9996), so the sphere is allowed.
+  EXPECT_GE(circle.mask_inside, 0.999);
+  EXPECT_GE(circle.circle_inside, 0.998);
+  const Scene scene = ImportScene(DiligentImportOptions::Views::kAll, "sphere",
+                                  DiligentImportOptions::Geometry::kSphere);
+  ASSERT_EQ(scene.images->geometry.type, ImageGeometry::Type::kSphere);
   const ImageRgb truth = ReadDiligentNormals(kData);
   const PixelGeometry g = ComputePixelGeometry(*scene.images, truth.width, truth.height);
   double sum_angle = 0.0;
@@ -83,6 +146,70 @@ TEST(DiligentTest, MaskSphereMatchesTheGroundTruthNormals) {
   // sphere fitted to the mask is within 0.186° on average (measured; its rim pixels, where a
   // pixel spans degrees of normal, weigh most).
   EXPECT_LT(sum_angle / count * 180.0 / M_PI, 0.2);
+}
+
+TEST(DiligentTest, WithoutNormalsTheGeometryMustBeAskedFor) {
+  const fs::path dir = MakeFolder("no_normals", Disc);
+  const std::string error = ImportError(dir, {});
+  EXPECT_NE(error.find("no ground-truth normals"), std::string::npos) << error;
+  EXPECT_NE(error.find("--geometry sphere"), std::string::npos) << error;
+  DiligentImportOptions normals;
+  normals.geometry = DiligentImportOptions::Geometry::kNormals;
+  EXPECT_NE(ImportError(dir, normals).find("for --geometry normals"), std::string::npos);
+  DiligentImportOptions sphere;
+  sphere.geometry = DiligentImportOptions::Geometry::kSphere;
+  const nlohmann::json scene = ImportDiligent(dir, dir / "scene.json", sphere);
+  EXPECT_NEAR(scene["images"]["geometry"]["sphere"]["radius_px"].get<double>(), 25.0, 0.1);
+}
+
+TEST(DiligentTest, OnlyTheMatlabNormalsSayHowToConvertThem) {
+  const fs::path dir = MakeFolder("mat_only", Disc);
+  std::ofstream(dir / "Normal_gt.mat") << "MATLAB 5.0 MAT-file";
+  const std::string error = ImportError(dir, {});
+  EXPECT_NE(error.find((dir / "Normal_gt.mat").string() + ": a MATLAB file"), std::string::npos)
+      << error;
+  EXPECT_NE(error.find("normal_gt.txt"), std::string::npos) << error;
+}
+
+TEST(DiligentTest, NormalGtPngIsNamedAsItIs) {
+  const fs::path dir = MakeFolder("png_normals", Disc);
+  // DiLiGenT's coding, (n + 1)/2: the scene reads n = (0, 0, 1) where the mask is.
+  ImageRgb normals;
+  normals.Resize(64, 64);
+  for (size_t i = 0; i < normals.NumPixels(); ++i) {
+    normals.Pixel(i)[0] = normals.Pixel(i)[1] = 0.5f;
+    normals.Pixel(i)[2] = 1.0f;
+  }
+  WriteIntegerImage(dir / "Normal_gt.png", normals, 16);
+  const nlohmann::json scene = ImportDiligent(dir, dir / "scene.json", {});
+  EXPECT_EQ(scene["images"]["geometry"]["maps"]["normal"], "Normal_gt.png");
+  const Scene loaded = SceneFromJson(scene, dir / "scene.json");
+  const PixelGeometry g = ComputePixelGeometry(*loaded.images, 64, 64);
+  ASSERT_GT(g.size(), 0u);
+  EXPECT_NEAR(g.normal[0].z, 1.0, 1e-4);
+  // There is no normal_gt.txt to write elsewhere.
+  DiligentImportOptions out;
+  out.normals_out = dir / "n.exr";
+  EXPECT_NE(ImportError(dir, out).find("as it is"), std::string::npos);
+}
+
+TEST(DiligentTest, SphereOnAMaskThatIsNotADiscIsRefused) {
+  // A square: the fitted circle leaves its corners out and bulges past its sides.
+  const fs::path dir = MakeFolder(
+      "square", [](int row, int col) { return row >= 10 && row < 54 && col >= 10 && col < 54; });
+  DiligentImportOptions sphere;
+  sphere.geometry = DiligentImportOptions::Geometry::kSphere;
+  const std::string error = ImportError(dir, sphere);
+  EXPECT_NE(error.find((dir / "mask.png").string() + ": the mask is not a disc"), std::string::npos)
+      << error;
+  const MaskCircle circle = FitCircleToMask(dir / "mask.png");
+  EXPECT_LT(circle.mask_inside, kMinDiscOverlap);
+  EXPECT_LT(circle.circle_inside, kMinDiscOverlap);
+  // An ellipse of axis ratio 0.9 neither.
+  const fs::path ellipse = MakeFolder("ellipse", [](int row, int col) {
+    return std::hypot((row - 31.5) / 0.9, col - 31.5) <= 25.0;
+  });
+  EXPECT_NE(ImportError(ellipse, sphere).find("not a disc"), std::string::npos);
 }
 
 TEST(DiligentTest, SaturatedPixelsAreExcludedInEveryView) {
@@ -110,11 +237,12 @@ TEST(DiligentTest, HeldOutErrorOfABlinnPhongFit) {
   const PredictionError error =
       ComputePredictionError(test.samples, PredictSamples(test.scene, test.samples, fit.material));
   EXPECT_EQ(error.samples, test.samples.size());
-  // Measured (docs/diligent.md): held-out relative RMS 0.0895, median per-pixel relative error
-  // 0.0394. The bounds leave 3% for other platforms' rounding; a worse fit (wrong radiometry or
-  // channel order, a shifted sphere, saturated pixels kept) exceeds them by far.
-  EXPECT_LT(error.relative_rms, 0.092);
-  EXPECT_LT(error.median_relative, 0.041);
+  // Measured (docs/diligent.md), on the ground-truth normals: held-out relative RMS 0.0884, median
+  // per-pixel relative error 0.0384. The bounds leave 3% for other platforms' rounding; a worse
+  // fit (wrong radiometry or channel order, wrong normals, saturated pixels kept) exceeds them by
+  // far.
+  EXPECT_LT(error.relative_rms, 0.091);
+  EXPECT_LT(error.median_relative, 0.0396);
 }
 
 }  // namespace

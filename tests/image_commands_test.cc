@@ -3,11 +3,14 @@
 // the exclusion counts in the output, compare, and the errors a user sees.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+
+#include "image_io.h"
 
 namespace {
 
@@ -82,6 +85,43 @@ TEST_F(ImageCommandsTest, UserErrorsExitWithTwo) {
             2);  // neither -o nor --into-scene
   EXPECT_EQ(RunPhongfit("import diligent " + dir_.string() + " -o " + (dir_ / "s.json").string()),
             2);
+}
+
+TEST_F(ImageCommandsTest, ImportTakesTheDataSetsNormalsAndAsksForASphere) {
+  // A DiLiGenT folder without normals: the import refuses to guess a sphere, and makes one only
+  // when asked (the views need not exist to import).
+  const fs::path folder = dir_ / "no_normals";
+  fs::create_directories(folder);
+  std::ofstream(folder / "filenames.txt") << "001.png\n";
+  std::ofstream(folder / "light_directions.txt") << "0 0 1\n";
+  std::ofstream(folder / "light_intensities.txt") << "1 1 1\n";
+  phongfit::ImageRgb mask;
+  mask.Resize(64, 64);
+  for (int row = 0; row < 64; ++row) {
+    for (int col = 0; col < 64; ++col) {
+      if (std::hypot(row - 31.5, col - 31.5) > 25.0) continue;
+      float* p = mask.Pixel(static_cast<size_t>(row) * 64 + col);
+      p[0] = p[1] = p[2] = 1.0f;
+    }
+  }
+  phongfit::WriteIntegerImage(folder / "mask.png", mask, 8);
+  const fs::path scene = dir_ / "imported.json";
+  EXPECT_EQ(RunPhongfit("import diligent " + folder.string() + " -o " + scene.string()), 2);
+  EXPECT_FALSE(fs::exists(scene));
+  ASSERT_EQ(
+      RunPhongfit("import diligent " + folder.string() + " --geometry sphere -o " + scene.string()),
+      0);
+  EXPECT_TRUE(ReadJson(scene)["images"]["geometry"].contains("sphere"));
+
+  const fs::path ball = fs::path(PHONGFIT_SOURCE_DIR "/../shared/data/diligent-ball");
+  if (!fs::exists(ball / "normal_gt.txt")) {
+    GTEST_SKIP() << "DiLiGenT ball data not found at " << ball.string()
+                 << " (see /work/shared/data/diligent-ball/README.md)";
+  }
+  ASSERT_EQ(RunPhongfit("import diligent " + ball.string() + " -o " + scene.string()), 0);
+  const nlohmann::json geometry = ReadJson(scene)["images"]["geometry"];
+  EXPECT_EQ(geometry["maps"]["normal"], "imported.normals.exr") << geometry;
+  EXPECT_TRUE(fs::exists(dir_ / "imported.normals.exr"));
 }
 
 }  // namespace
