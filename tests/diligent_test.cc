@@ -10,6 +10,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <glm/geometric.hpp>
 #include <optional>
 #include <sstream>
@@ -21,6 +22,7 @@
 #include "image_scene.h"
 #include "prediction_error.h"
 #include "scene.h"
+#include "test_util.h"
 
 namespace phongfit {
 namespace {
@@ -46,26 +48,10 @@ Scene ImportScene(DiligentImportOptions::Views views, const std::string& name,
   return SceneFromJson(ImportDiligent(kData, file, options), file);
 }
 
-// A DiLiGenT folder of one view (not written: the import reads only the text files, the mask and
-// the normals) whose mask is `mask(row, col)` on a 64×64 image.
-template <typename Mask>
-fs::path MakeFolder(const std::string& name, Mask mask) {
+// A DiLiGenT folder (testing::WriteDiligentFolder) in this test's temporary directory.
+fs::path MakeFolder(const std::string& name, const std::function<bool(int, int)>& mask) {
   const fs::path dir = fs::temp_directory_path() / "phongfit_diligent_test" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  std::ofstream(dir / "filenames.txt") << "001.png\n";
-  std::ofstream(dir / "light_directions.txt") << "0 0 1\n";
-  std::ofstream(dir / "light_intensities.txt") << "1 1 1\n";
-  ImageRgb image;
-  image.Resize(64, 64);
-  for (int row = 0; row < 64; ++row) {
-    for (int col = 0; col < 64; ++col) {
-      if (!mask(row, col)) continue;
-      float* p = image.Pixel(static_cast<size_t>(row) * 64 + col);
-      p[0] = p[1] = p[2] = 1.0f;
-    }
-  }
-  WriteIntegerImage(dir / "mask.png", image, 8);
+  testing::WriteDiligentFolder(dir, mask);
   return dir;
 }
 

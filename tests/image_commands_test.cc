@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "image_io.h"
+#include "test_util.h"
 
 namespace {
 
@@ -91,20 +91,8 @@ TEST_F(ImageCommandsTest, ImportTakesTheDataSetsNormalsAndAsksForASphere) {
   // A DiLiGenT folder without normals: the import refuses to guess a sphere, and makes one only
   // when asked (the views need not exist to import).
   const fs::path folder = dir_ / "no_normals";
-  fs::create_directories(folder);
-  std::ofstream(folder / "filenames.txt") << "001.png\n";
-  std::ofstream(folder / "light_directions.txt") << "0 0 1\n";
-  std::ofstream(folder / "light_intensities.txt") << "1 1 1\n";
-  phongfit::ImageRgb mask;
-  mask.Resize(64, 64);
-  for (int row = 0; row < 64; ++row) {
-    for (int col = 0; col < 64; ++col) {
-      if (std::hypot(row - 31.5, col - 31.5) > 25.0) continue;
-      float* p = mask.Pixel(static_cast<size_t>(row) * 64 + col);
-      p[0] = p[1] = p[2] = 1.0f;
-    }
-  }
-  phongfit::WriteIntegerImage(folder / "mask.png", mask, 8);
+  phongfit::testing::WriteDiligentFolder(
+      folder, [](int row, int col) { return std::hypot(row - 31.5, col - 31.5) <= 25.0; });
   const fs::path scene = dir_ / "imported.json";
   EXPECT_EQ(RunPhongfit("import diligent " + folder.string() + " -o " + scene.string()), 2);
   EXPECT_FALSE(fs::exists(scene));

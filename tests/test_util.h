@@ -3,9 +3,13 @@
 #define PHONGFIT_TESTS_TEST_UTIL_H_
 
 #include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <functional>
 #include <vector>
 
 #include "fit_data.h"
+#include "image_io.h"
 #include "model.h"
 #include "scene.h"
 #include "synth.h"
@@ -58,6 +62,28 @@ inline FitData SynthFitData(const Scene& scene, const Material& truth, size_t n,
   options.noise_mode = mode;
   options.seed = seed;
   return BuildFitData(scene, Synthesize(scene, truth, options), truth.model);
+}
+
+// Writes a DiLiGenT folder of one view lit from the camera in `dir` (created, emptied first):
+// its text files and a 64×64 mask.png, true where `mask(row, col)`. Not the view itself: the
+// import reads only the text files, the mask and the normals.
+inline void WriteDiligentFolder(const std::filesystem::path& dir,
+                                const std::function<bool(int row, int col)>& mask) {
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "filenames.txt") << "001.png\n";
+  std::ofstream(dir / "light_directions.txt") << "0 0 1\n";
+  std::ofstream(dir / "light_intensities.txt") << "1 1 1\n";
+  ImageRgb image;
+  image.Resize(64, 64);
+  for (int row = 0; row < 64; ++row) {
+    for (int col = 0; col < 64; ++col) {
+      if (!mask(row, col)) continue;
+      float* p = image.Pixel(static_cast<size_t>(row) * 64 + col);
+      p[0] = p[1] = p[2] = 1.0f;
+    }
+  }
+  WriteIntegerImage(dir / "mask.png", image, 8);
 }
 
 }  // namespace phongfit::testing
