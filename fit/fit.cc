@@ -34,8 +34,11 @@ std::unique_ptr<ceres::LossFunction> MakeLoss(LossType type, double scale) {
 }
 
 // σ of the residuals at θ from their median absolute value (robust to the outliers a robust loss
-// is for): σ = 1.4826·median|r|, exact for Gaussian residuals.
-double RobustSigma(const FitData& data, const double* theta) {
+// is for): σ = 1.4826·median|r|, exact for Gaussian residuals. Over the first `channels` channels:
+// where the channels are tied (1) channels g and b are 0 in the data and in the fit, and their
+// residuals, exactly 0, would be two thirds of the median's sample (measured on grey data: σ at
+// the 1e-12 floor, every residual down-weighted, Cauchy's kd 4.7× off).
+double RobustSigma(const FitData& data, const double* theta, int channels) {
   const double shininess = std::exp(theta[kLogShininess]);
   std::vector<double> abs_residuals;
   abs_residuals.reserve(3 * data.size());
@@ -45,7 +48,7 @@ double RobustSigma(const FitData& data, const double* theta) {
     ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i], data.log_spec[i],
                          data.distance[i], data.Directional(i), data.lighting[data.light[i]], rgb,
                          nullptr);
-    for (int c = 0; c < 3; ++c) {
+    for (int c = 0; c < channels; ++c) {
       abs_residuals.push_back(std::sqrt(data.Weight(i)) * std::abs(rgb[c] - data.observed[i][c]));
       scale = std::max(scale, std::abs(data.observed[i][c]));
     }
@@ -457,8 +460,9 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
   const bool auto_scale = options.loss != LossType::kNone && options.loss_scale == 0.0;
   // Huber's and Cauchy's 95%-efficiency constants.
   const double k_scale = options.loss == LossType::kHuber ? 1.345 : 2.385;
-  result.loss_scale =
-      auto_scale ? k_scale * RobustSigma(data, guess.theta.data()) : fit_options.loss_scale;
+  const int channels_fitted = prepared.tied() ? 1 : 3;
+  result.loss_scale = auto_scale ? k_scale * RobustSigma(data, guess.theta.data(), channels_fitted)
+                                 : fit_options.loss_scale;
   std::unique_ptr<ceres::LossFunction> loss = MakeLoss(options.loss, result.loss_scale);
 
   result.initial_cost = NAN;  // set by the first solve (SolveWithCeres)
@@ -479,7 +483,7 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
       Solve(data, plan, loss.get(), options, num_threads, &theta, &result);
       trace.Mark("levenberg-marquardt");
       if (!auto_scale) break;
-      const double scale = k_scale * RobustSigma(data, theta.data());
+      const double scale = k_scale * RobustSigma(data, theta.data(), channels_fitted);
       const bool settled = std::abs(scale - result.loss_scale) <= 0.05 * result.loss_scale;
       if (settled) break;
       result.loss_scale = scale;

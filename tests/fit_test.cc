@@ -292,6 +292,33 @@ TEST(FitTest, RobustLossResistsOutliers) {
   }
 }
 
+TEST(FitTest, RobustLossOnGreyDataScalesFromTheFittedChannel) {
+  // Grey values are fitted as one channel (identifiability.h); the robust scale must come from
+  // that channel's residuals, not from the two others', which are exactly 0 (measured: the scale
+  // at its 1e-12 floor, every residual down-weighted, Cauchy's kd 4.7× off).
+  const Scene scene =
+      SphereScene({PointLight(1.2, 1.6, 2.0), PointLight(-4, 1, 6)}, {0.3, 0.3, 0.3});
+  Material truth = MakeMaterial(20.0, {1.0, 0.3, 0.2});
+  truth.ka = {0.2, 0.2, 0.2};
+  truth.kd = {0.5, 0.5, 0.5};
+  truth.ks = {0.4, 0.4, 0.4};
+  FitData data = Synth(scene, truth, 2000, 0.005, 1);
+  for (Rgb& value : data.observed) value[1] = value[2] = value[0];
+  for (LossType loss : {LossType::kHuber, LossType::kCauchy}) {
+    FitOptions options;
+    options.loss = loss;
+    const FitResult result = FitMaterial(data, options);
+    ASSERT_EQ(result.skipped.size(), 1u) << ToString(loss) << ": the channels are not tied";
+    EXPECT_TRUE(result.usable) << ToString(loss) << ": " << result.UnusableReason();
+    // σ ≈ 0.005 × the median value (~0.2).
+    EXPECT_GT(result.loss_scale, 1e-4) << ToString(loss);
+    EXPECT_LT(result.loss_scale, 1e-2) << ToString(loss);
+    EXPECT_LT(RelativeError(result.material.kd[0], truth.kd[0]), 0.05) << ToString(loss);
+    EXPECT_LT(RelativeError(result.material.attenuation.linear, truth.attenuation.linear), 0.2)
+        << ToString(loss);
+  }
+}
+
 TEST(FitTest, RobustLossesConvergeInFewIterations) {
   // Blinn-Phong data fitted with Phong: a misfit, so many residuals lie beyond the loss's scale.
   // There Huber's curvature ρ' + 2sρ'' is 0 and Cauchy's negative; weighting JᵀJ by ρ' alone
