@@ -308,6 +308,46 @@ void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunc
                  result);
 }
 
+// Reflectances (ka, kd, ks) that ended on their bound 0 were stopped there by Ceres' box
+// constraint, which cuts Levenberg-Marquardt's steps short along the bound: measured, with ks.r
+// pulled below 0, 51 iterations that stopped on the parameter tolerance 2Δcost = 150 σ̂² above the
+// optimum on the bound (b 5 standard errors off). As for the attenuation's bounds (Solve), the
+// fit is rerun with them held at 0 and kept where it lowers the cost and the data still pull
+// each below 0 (Karush-Kuhn-Tucker: ∂cost/∂θ_k ≥ 0); they stay fitted parameters on their bound.
+// Returns true if `theta` changed.
+bool RefitOnReflectanceBounds(const FitData& data, const ParameterPlan& plan,
+                              const ceres::LossFunction* loss, const FitOptions& options,
+                              int num_threads, std::array<double, kNumParameters>* theta,
+                              FitResult* result) {
+  ParameterPlan held = plan;
+  std::vector<int> indices;
+  for (const auto& [index, why] : result->uncertainty.at_bound) {
+    if (index >= kLogShininess || !plan.free[index]) continue;
+    held.Fix(index, 0.0, "");
+    indices.push_back(index);
+  }
+  if (indices.empty()) return false;
+  std::array<double, kNumParameters> candidate = *theta;
+  for (int k : indices) candidate[k] = 0.0;
+  FitResult outcome;
+  outcome.initial_cost = result->initial_cost;  // already set: this solve does not change it
+  Solve(data, held, loss, options, num_threads, &candidate, &outcome);
+  result->iterations += outcome.iterations;
+  NormalEquations before, after;
+  Accumulate(data, theta->data(), loss, /*with_jacobian=*/false, num_threads, &before);
+  Accumulate(data, candidate.data(), loss, /*with_jacobian=*/true, num_threads, &after);
+  const bool kkt =
+      std::all_of(indices.begin(), indices.end(), [&](int k) { return after.jtr[k] >= 0.0; });
+  const bool finite =
+      std::all_of(candidate.begin(), candidate.end(), [](double x) { return std::isfinite(x); });
+  if (!finite || !kkt || !outcome.converged || !(after.cost < before.cost)) return false;
+  *theta = candidate;
+  result->termination = outcome.termination;
+  result->brief_report = outcome.brief_report;
+  result->converged = outcome.converged;
+  return true;
+}
+
 // Diagnostics for developers: with PHONGFIT_TRACE set, the seconds each stage of a fit took, on
 // standard error.
 class StageTrace {
@@ -529,6 +569,12 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
     result.fixed = plan.fixed;
   }
 
+  if (RefitOnReflectanceBounds(data, plan, loss.get(), options, num_threads, &theta, &result)) {
+    result.uncertainty =
+        EstimateUncertainty(data, theta.data(), plan.FreeIndices(), loss.get(),
+                            ToString(options.loss), prepared.tied() ? 1 : 3, num_threads);
+    trace.Mark("refit on reflectance bounds");
+  }
   if (std::isnan(result.initial_cost)) {  // nothing was fitted: the start is the solution
     NormalEquations initial;
     Accumulate(data, guess.theta.data(), loss.get(), false, num_threads, &initial);
@@ -550,35 +596,45 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
   result.rmse = value_scale * std::sqrt(2.0 * channels * plain.cost / (3.0 * weight_sum));
   trace.Mark("final cost, rmse");
 
+  // The robust scale the fit ended with, as a σ (RobustSigma).
+  if (loss != nullptr) {
+    result.uncertainty.robust_sigma =
+        value_scale * RobustSigma(data, theta.data(), channels_fitted);
+  }
   // A tied channel's copies share its uncertainty.
   if (prepared.tied()) {
     CopyTiedChannels(&theta);
-    for (auto* list : {&result.uncertainty.standard_error}) {
+    const auto copy_channel = [](auto* list) {
       const auto copy = *list;
-      for (const auto& [index, se] : copy) {
+      for (const auto& [index, value] : copy) {
         if (index >= kLogShininess || index % 3 != 0) continue;
-        list->emplace_back(index + 1, se);
-        list->emplace_back(index + 2, se);
+        list->emplace_back(index + 1, value);
+        list->emplace_back(index + 2, value);
       }
       std::sort(list->begin(), list->end());
-    }
-    const auto copy = result.uncertainty.unconstrained;
-    for (const auto& [index, why] : copy) {
-      if (index >= kLogShininess || index % 3 != 0) continue;
-      result.uncertainty.unconstrained.emplace_back(index + 1, why);
-      result.uncertainty.unconstrained.emplace_back(index + 2, why);
-    }
+    };
+    copy_channel(&result.uncertainty.standard_error);
+    copy_channel(&result.uncertainty.bound_limit);
+    copy_channel(&result.uncertainty.unconstrained);
+    copy_channel(&result.uncertainty.at_bound);
   }
   // Back to the input's units.
   prepared.Unscale(&theta);
-  for (auto& [index, se] : result.uncertainty.standard_error) {
-    se = prepared.UnscaleStandardError(index, se);
+  for (auto* list : {&result.uncertainty.standard_error, &result.uncertainty.bound_limit}) {
+    for (auto& [index, value] : *list) value = prepared.UnscaleStandardError(index, value);
   }
   result.uncertainty.residual_sigma *= value_scale;
   result.loss_scale *= value_scale;
   result.unconstrained = result.uncertainty.unconstrained;
   for (const auto& [index, why] : result.unconstrained) {
     result.warnings.push_back(ParameterName(index) + " is not determined by the data: " + why);
+  }
+  for (const auto& [index, why] : result.uncertainty.at_bound) {
+    result.warnings.push_back(ParameterName(index) + " is " + why +
+                              ": no symmetric interval is given (see fit.uncertainty.at_bound)");
+  }
+  if (!result.uncertainty.untrustworthy.empty()) {
+    result.warnings.push_back("not usable: " + result.uncertainty.untrustworthy);
   }
   for (const std::string& w : result.uncertainty.warnings) result.warnings.push_back(w);
   if (!result.uncertainty.note.empty()) {
@@ -591,7 +647,8 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
     result.converged = false;
     result.termination += " (the final cost is not finite)";
   }
-  result.usable = result.converged && !result.uncertainty.ambiguous;
+  result.usable =
+      result.converged && !result.uncertainty.ambiguous && result.uncertainty.untrustworthy.empty();
   trace.Mark("report");
   return result;
 }
@@ -599,6 +656,7 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
 std::string FitResult::UnusableReason() const {
   if (!converged) return termination;
   if (usable) return "";
+  if (!uncertainty.ambiguous) return uncertainty.untrustworthy;
   std::string names;
   for (const auto& [index, why] : unconstrained) {
     names += (names.empty() ? "" : ", ") + ParameterName(index);
@@ -637,6 +695,24 @@ nlohmann::json UncertaintyToJson(const FitResult& result) {
     }
   }
   out["standard_error"] = se;
+  if (!u.noise_model.empty()) out["noise_model"] = u.noise_model;
+  if (u.noise_model == "relative") out["relative_sigma"] = u.relative_sigma;
+  nlohmann::json at_bound = nlohmann::json::object();
+  for (const auto& [index, why] : u.at_bound) at_bound[ParameterName(index)] = why;
+  out["at_bound"] = at_bound;
+  nlohmann::json limit = nlohmann::json::object();
+  for (const auto& [index, value] : u.bound_limit) {
+    limit[ParameterName(index)] = index == kLogShininess ? std::exp(value) : value;
+  }
+  out["one_sided_95"] = limit;
+  if (result.options.loss != LossType::kNone) {
+    out["robust_sigma"] = u.robust_sigma;
+    out["downweighted_fraction"] = u.downweighted_fraction;
+    if (u.outlier_shift_parameter >= 0) {
+      out["outlier_shift"] = {{"parameter", ParameterName(u.outlier_shift_parameter)},
+                              {"standard_errors", u.outlier_shift}};
+    }
+  }
   return out;
 }
 

@@ -6,6 +6,7 @@
 #include <limits>
 #include <sstream>
 
+#include "fit.h"
 #include "fit_options.h"
 #include "parallel.h"
 #include "sample_cost.h"
@@ -27,57 +28,83 @@ struct RobustSums {
   Matrix13 hessian = Matrix13::Zero();  // A = Σ (ρ' + 2sρ'')·w·g gᵀ
   Matrix13 ceres = Matrix13::Zero();    // Σ ρ'·w·g gᵀ, what Ceres' solver used
   Matrix13 meat = Matrix13::Zero();     // B = Σ (ρ'·w·r)²·g gᵀ
-  double cost = 0.0;                    // ½Σρ(s)
+  Eigen::Matrix<double, kNumParameters, 1> gradient =
+      Eigen::Matrix<double, kNumParameters, 1>::Zero();  // Σ ρ'·w·r·g, the cost's gradient
+  double cost = 0.0;                                     // ½Σρ(s)
+  size_t downweighted = 0;                               // residuals with ρ' ≤ ½
+  // Plain least squares over the residuals kept (ρ' > ½): Σ w·g gᵀ and Σ w·r·g.
+  Matrix13 kept = Matrix13::Zero();
+  Eigen::Matrix<double, kNumParameters, 1> kept_gradient =
+      Eigen::Matrix<double, kNumParameters, 1>::Zero();
+
+  RobustSums& operator+=(const RobustSums& other) {
+    hessian += other.hessian;
+    ceres += other.ceres;
+    meat += other.meat;
+    gradient += other.gradient;
+    cost += other.cost;
+    downweighted += other.downweighted;
+    kept += other.kept;
+    kept_gradient += other.kept_gradient;
+    return *this;
+  }
 };
 
 // Samples a chunk, as in sample_cost.cc: sums are reduced in chunk order (reproducible bits).
 constexpr size_t kChunkSize = 16384;
 
+// add(sums, begin, end) over the chunks of `size` samples, each chunk into its own Sums, the
+// chunks then added in order (Sums::operator+=): the same bits for any thread count.
+template <typename Sums, typename AddChunk>
+Sums SumOverChunks(size_t size, int num_threads, const AddChunk& add) {
+  std::vector<Sums> chunks((size + kChunkSize - 1) / kChunkSize);
+  ForEachChunk(size, kChunkSize, num_threads,
+               [&](size_t k, size_t begin, size_t end) { add(chunks[k], begin, end); });
+  Sums total;
+  for (const Sums& chunk : chunks) total += chunk;
+  return total;
+}
+
 RobustSums AccumulateRobust(const FitData& data, const double* theta,
                             const ceres::LossFunction& loss, int num_threads) {
   const double shininess = std::exp(theta[kLogShininess]);
-  const size_t num_chunks = (data.size() + kChunkSize - 1) / kChunkSize;
-  std::vector<RobustSums> chunks(num_chunks);
-  ForEachChunk(data.size(), kChunkSize, num_threads, [&](size_t k, size_t begin, size_t end) {
-    RobustSums& sums = chunks[k];
-    double rgb[3];
-    ChannelPartials partials[3];
-    for (size_t i = begin; i < end; ++i) {
-      ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i], data.log_spec[i],
-                           data.distance[i], data.Directional(i), data.lighting[data.light[i]], rgb,
-                           partials);
-      const double w = data.Weight(i);
-      for (int c = 0; c < 3; ++c) {
-        const double r = rgb[c] - data.observed[i][c];
-        const double s = w * r * r;
-        double rho[3];
-        loss.Evaluate(s, rho);
-        sums.cost += 0.5 * rho[0];
-        const double curvature = (rho[1] + 2.0 * s * rho[2]) * w;
-        const double gradient = rho[1] * w * r;
-        for (int a = 0; a < 7; ++a) {
-          const double ga = partials[c].d[a];
-          if (ga == 0.0) continue;
-          const int ia = PartialIndex(c, a);
-          for (int b = 0; b < 7; ++b) {
-            const double gab = ga * partials[c].d[b];
-            const int ib = PartialIndex(c, b);
-            sums.hessian(ia, ib) += curvature * gab;
-            sums.ceres(ia, ib) += rho[1] * w * gab;
-            sums.meat(ia, ib) += gradient * gradient * gab;
+  return SumOverChunks<RobustSums>(
+      data.size(), num_threads, [&](RobustSums& sums, size_t begin, size_t end) {
+        double rgb[3];
+        ChannelPartials partials[3];
+        for (size_t i = begin; i < end; ++i) {
+          ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i],
+                               data.log_spec[i], data.distance[i], data.Directional(i),
+                               data.lighting[data.light[i]], rgb, partials);
+          const double w = data.Weight(i);
+          for (int c = 0; c < 3; ++c) {
+            const double r = rgb[c] - data.observed[i][c];
+            const double s = w * r * r;
+            double rho[3];
+            loss.Evaluate(s, rho);
+            sums.cost += 0.5 * rho[0];
+            const bool kept = rho[1] > 0.5;
+            sums.downweighted += !kept;
+            const double curvature = (rho[1] + 2.0 * s * rho[2]) * w;
+            const double gradient = rho[1] * w * r;
+            for (int a = 0; a < 7; ++a) {
+              const double ga = partials[c].d[a];
+              if (ga == 0.0) continue;
+              const int ia = PartialIndex(c, a);
+              sums.gradient(ia) += gradient * ga;
+              if (kept) sums.kept_gradient(ia) += w * r * ga;
+              for (int b = 0; b < 7; ++b) {
+                const double gab = ga * partials[c].d[b];
+                const int ib = PartialIndex(c, b);
+                sums.hessian(ia, ib) += curvature * gab;
+                sums.ceres(ia, ib) += rho[1] * w * gab;
+                sums.meat(ia, ib) += gradient * gradient * gab;
+                if (kept) sums.kept(ia, ib) += w * gab;
+              }
+            }
           }
         }
-      }
-    }
-  });
-  RobustSums total;
-  for (const RobustSums& chunk : chunks) {
-    total.hessian += chunk.hessian;
-    total.ceres += chunk.ceres;
-    total.meat += chunk.meat;
-    total.cost += chunk.cost;
-  }
-  return total;
+      });
 }
 
 // Σ w·|y|² over the samples, in chunks reduced in order (reproducible bits).
@@ -98,6 +125,49 @@ double WeightedSquareSum(const FitData& data, int num_threads) {
   double total = 0.0;
   for (double sum : chunks) total += sum;
   return total;
+}
+
+// The sums that compare equal variance with relative noise (variance τ²μ², μ the prediction)
+// over the weighted residuals e = √w·r of the first `channels` channels.
+struct NoiseModelSums {
+  double squares = 0.0;           // Σ e²
+  double relative_squares = 0.0;  // Σ e²/μ²
+  double log_prediction = 0.0;    // Σ log μ²
+  size_t count = 0;
+
+  NoiseModelSums& operator+=(const NoiseModelSums& other) {
+    squares += other.squares;
+    relative_squares += other.relative_squares;
+    log_prediction += other.log_prediction;
+    count += other.count;
+    return *this;
+  }
+};
+
+// Residuals whose prediction is within `min_prediction` of 0 are left out: at μ = 0 the relative
+// model has variance 0, a certainty about one value that no measurement supports.
+NoiseModelSums AccumulateNoiseModel(const FitData& data, const double* theta, int channels,
+                                    double min_prediction, int num_threads) {
+  const double shininess = std::exp(theta[kLogShininess]);
+  return SumOverChunks<NoiseModelSums>(
+      data.size(), num_threads, [&](NoiseModelSums& sums, size_t begin, size_t end) {
+        double rgb[3];
+        for (size_t i = begin; i < end; ++i) {
+          ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i],
+                               data.log_spec[i], data.distance[i], data.Directional(i),
+                               data.lighting[data.light[i]], rgb, nullptr);
+          for (int c = 0; c < channels; ++c) {
+            if (!(std::abs(rgb[c]) > min_prediction)) continue;
+            const double e2 =
+                data.Weight(i) * (rgb[c] - data.observed[i][c]) * (rgb[c] - data.observed[i][c]);
+            const double mu2 = rgb[c] * rgb[c];
+            sums.squares += e2;
+            sums.relative_squares += e2 / mu2;
+            sums.log_prediction += std::log(mu2);
+            ++sums.count;
+          }
+        }
+      });
 }
 
 std::string Format(double x) {
@@ -123,6 +193,11 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
 
   // The curvature A (and for a robust loss B) over all 13 parameters.
   Matrix13 curvature, meat;
+  Eigen::Matrix<double, kNumParameters, 1> gradient;  // of the cost, ∂cost/∂θ
+  // A robust loss: least squares over the residuals it keeps (RobustSums::kept).
+  Matrix13 kept = Matrix13::Zero();
+  Eigen::Matrix<double, kNumParameters, 1> kept_gradient =
+      Eigen::Matrix<double, kNumParameters, 1>::Zero();
   double cost = 0.0;
   if (loss == nullptr) {
     out.method = "least squares";
@@ -130,6 +205,7 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
     Accumulate(data, theta, nullptr, /*with_jacobian=*/true, num_threads, &sums);
     for (int a = 0; a < kNumParameters; ++a) {
       for (int b = 0; b < kNumParameters; ++b) curvature(a, b) = sums.jtj[a][b];
+      gradient(a) = sums.jtr[a];
     }
     cost = sums.cost;
   } else {
@@ -137,7 +213,21 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
     const RobustSums sums = AccumulateRobust(data, theta, *loss, num_threads);
     curvature = sums.hessian;
     meat = sums.meat;
+    gradient = sums.gradient;
+    kept = sums.kept;
+    kept_gradient = sums.kept_gradient;
     cost = sums.cost;
+    out.downweighted_fraction = static_cast<double>(sums.downweighted) /
+                                static_cast<double>(std::max<size_t>(out.residuals, 1));
+    if (out.downweighted_fraction > kBreakdownFraction) {
+      out.untrustworthy =
+          Format(100.0 * out.downweighted_fraction) +
+          "% of the residuals are down-weighted by the " + std::string(loss_name) +
+          " loss (given at most half their least-squares weight): beyond " +
+          Format(100.0 * kBreakdownFraction) +
+          "% the robust estimate may have broken down (its bias can exceed the standard errors "
+          "many times); clean the outliers from the samples or fit them with --fix";
+    }
     // A must be positive definite over the free parameters to be a Hessian at a minimum; Cauchy's
     // ρ'' < 0 can break that where many residuals are large. Ceres' form is then the safe choice.
     Eigen::MatrixXd free_block(free.size(), free.size());
@@ -183,12 +273,9 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
 
   Eigen::VectorXd scale(q);
   for (int a = 0; a < q; ++a) scale(a) = std::sqrt(curvature(active[a], active[a]));
-  Eigen::MatrixXd s(q, q), b_scaled(q, q);
+  Eigen::MatrixXd s(q, q);
   for (int a = 0; a < q; ++a) {
-    for (int b = 0; b < q; ++b) {
-      s(a, b) = curvature(active[a], active[b]) / (scale(a) * scale(b));
-      if (loss != nullptr) b_scaled(a, b) = meat(active[a], active[b]) / (scale(a) * scale(b));
-    }
+    for (int b = 0; b < q; ++b) s(a, b) = curvature(active[a], active[b]) / (scale(a) * scale(b));
   }
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(s);
   const Eigen::VectorXd& lambda = eigen.eigenvalues();  // ascending
@@ -229,6 +316,42 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
     out.ambiguous = true;
   }
 
+  // Parameters at a bound of the fit, among those the data determine. Within rounding: a
+  // reflectance or attenuation coefficient whose contribution to the predictions, θ_j·√A_jj, is
+  // below 1e-9 of the values' norm (the rule for log s above), log s within 1e-9 (a relative 1e-9
+  // in s) of a shininess bound. The Karush-Kuhn-Tucker sign of ∂cost/∂θ_j says whether the data
+  // pull it beyond the bound or only agree with it (a truth on the bound, exact data).
+  std::vector<uint8_t> at_bound(q, 0);
+  for (int a = 0; a < q; ++a) {
+    if (in_null[a]) continue;
+    const int j = active[a];
+    // The pull, in units of the residuals' norm: |∂cost/∂θ_j| / √A_jj above rounding.
+    const double pull = gradient(j) / scale(a);
+    const bool pulled_down = pull > 1e-9 * value_norm, pulled_up = pull < -1e-9 * value_norm;
+    std::string why;
+    if (j == kLogShininess) {
+      if (theta[j] <= std::log(kMinShininess) + 1e-9) {
+        why = std::string("at its lower bound ") + Format(kMinShininess) +
+              (pulled_down ? ": the data pull it below" : "") +
+              " (a lobe that broad is nearly constant: ks trades with ka and kd)";
+      } else if (theta[j] >= std::log(kMaxShininess) - 1e-9) {
+        why = std::string("at its upper bound ") + Format(kMaxShininess) +
+              (pulled_up ? ": the data pull it above" : "") +
+              " (a highlight narrower than the samples resolve: ks is not measured)";
+      }
+      if (!why.empty()) {
+        out.untrustworthy +=
+            std::string(out.untrustworthy.empty() ? "" : "; ") + "the shininess is " + why;
+      }
+    } else if (theta[j] * scale(a) <= 1e-9 * value_norm) {
+      why = std::string("at its lower bound 0") +
+            (pulled_down ? ": the data pull it below" : ": the data agree with 0");
+    }
+    if (why.empty()) continue;
+    at_bound[a] = 1;
+    out.at_bound.emplace_back(j, why);
+  }
+
   if (out.residuals <= out.parameters) {
     out.note = "no residual degrees of freedom (" + std::to_string(out.residuals) +
                " residuals for " + std::to_string(out.parameters) +
@@ -237,18 +360,94 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
   }
   const double dof = static_cast<double>(out.residuals - out.parameters);
   out.residual_sigma = std::sqrt(2.0 * cost / dof);
-  Eigen::MatrixXd covariance;  // in scaled units
-  if (loss == nullptr) {
-    covariance = out.residual_sigma * out.residual_sigma * pseudo_inverse;
-  } else {
-    covariance =
-        (static_cast<double>(out.residuals) / dof) * pseudo_inverse * b_scaled * pseudo_inverse;
+
+  // Least squares: equal variance or relative noise (kRelativeNoiseEvidence), judged where the
+  // residuals are above rounding (σ̂ above 1e-9 of the values' rms, as for log s above). With
+  // σ̂², τ̂² their maximum-likelihood values over the n residuals compared,
+  //   2·(log L_relative − log L_equal) = n·(log σ̂² − log τ̂²) − Σ log μ².
+  bool sandwich = loss != nullptr;
+  if (loss == nullptr &&
+      out.residual_sigma > 1e-9 * value_norm / std::sqrt(static_cast<double>(out.residuals))) {
+    // Predictions below 1e-6 of the values' rms are left out (AccumulateNoiseModel).
+    const double min_prediction = 1e-6 * value_norm / std::sqrt(static_cast<double>(out.residuals));
+    const NoiseModelSums noise =
+        AccumulateNoiseModel(data, theta, residuals_per_sample, min_prediction, num_threads);
+    out.noise_model = "constant";
+    if (noise.count > out.parameters && noise.squares > 0.0) {
+      const double n = static_cast<double>(noise.count);
+      const double evidence =
+          n * (std::log(noise.squares / n) - std::log(noise.relative_squares / n)) -
+          noise.log_prediction;
+      if (evidence > kRelativeNoiseEvidence) {
+        out.noise_model = "relative";
+        out.relative_sigma =
+            std::sqrt(noise.relative_squares / (n - static_cast<double>(out.parameters)));
+        out.method = "sandwich (relative noise)";
+        const ceres::TrivialLoss plain;
+        meat = AccumulateRobust(data, theta, plain, num_threads).meat;
+        sandwich = meat.allFinite();
+      }
+    }
+  }
+  Eigen::MatrixXd b_scaled(q, q);
+  if (sandwich) {
+    for (int a = 0; a < q; ++a) {
+      for (int b = 0; b < q; ++b)
+        b_scaled(a, b) = meat(active[a], active[b]) / (scale(a) * scale(b));
+    }
+  }
+  // Cov = σ̂²·P (least squares) or m/(m − p)·P B P (a sandwich), P a pseudo-inverse of S.
+  const auto covariance_of = [&](const Eigen::MatrixXd& p, const Eigen::MatrixXd& b) {
+    if (!sandwich) return Eigen::MatrixXd(out.residual_sigma * out.residual_sigma * p);
+    return Eigen::MatrixXd((static_cast<double>(out.residuals) / dof) * p * b * p);
+  };
+  Eigen::MatrixXd covariance = covariance_of(pseudo_inverse, b_scaled);  // in scaled units
+  // With parameters at a bound, the others' covariance is the one with those held there: over
+  // the rows and columns of the rest, with the null directions of that block left out as above.
+  Eigen::MatrixXd conditional = covariance;
+  std::vector<int> rest;  // positions in `active` not at a bound
+  for (int a = 0; a < q; ++a) {
+    if (!at_bound[a]) rest.push_back(a);
+  }
+  if (!out.at_bound.empty() && !rest.empty()) {
+    const int r = static_cast<int>(rest.size());
+    Eigen::MatrixXd s_rest(r, r), b_rest = Eigen::MatrixXd::Zero(r, r);
+    for (int a = 0; a < r; ++a) {
+      for (int b = 0; b < r; ++b) {
+        s_rest(a, b) = s(rest[a], rest[b]);
+        if (sandwich) b_rest(a, b) = b_scaled(rest[a], rest[b]);
+      }
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen_rest(s_rest);
+    const double rest_max =
+        std::max(eigen_rest.eigenvalues()(r - 1), std::numeric_limits<double>::min());
+    Eigen::MatrixXd p_rest = Eigen::MatrixXd::Zero(r, r);
+    for (int k = 0; k < r; ++k) {
+      const double lambda_k = eigen_rest.eigenvalues()(k);
+      if (lambda_k < null_direction_ratio * rest_max) continue;
+      p_rest += eigen_rest.eigenvectors().col(k) * eigen_rest.eigenvectors().col(k).transpose() /
+                lambda_k;
+    }
+    const Eigen::MatrixXd c_rest = covariance_of(p_rest, b_rest);
+    conditional = Eigen::MatrixXd::Zero(q, q);
+    for (int a = 0; a < r; ++a) {
+      for (int b = 0; b < r; ++b) conditional(rest[a], rest[b]) = c_rest(a, b);
+    }
   }
   out.available = true;
   for (int a = 0; a < q; ++a) {
     if (in_null[a]) continue;
     const int j = active[a];
-    const double se = std::sqrt(std::max(covariance(a, a), 0.0)) / scale(a);
+    if (at_bound[a]) {
+      // The one-sided limit from the unconditional standard error: were the truth beyond it, an
+      // estimate this close to the bound would happen less than 5% of the time.
+      const double se = std::sqrt(std::max(covariance(a, a), 0.0)) / scale(a);
+      if (!std::isfinite(se)) continue;
+      const bool upper = j == kLogShininess && theta[j] >= std::log(kMaxShininess) - 1e-9;
+      out.bound_limit.emplace_back(j, upper ? theta[j] - 1.645 * se : theta[j] + 1.645 * se);
+      continue;
+    }
+    const double se = std::sqrt(std::max(conditional(a, a), 0.0)) / scale(a);
     if (!std::isfinite(se)) continue;
     if (j == kLogShininess && se > kMaxLogShininessError) {
       out.unconstrained.emplace_back(
@@ -266,6 +465,47 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
     }
   }
   std::sort(out.standard_error.begin(), out.standard_error.end());
+
+  // A robust loss: does what it down-weights still move the estimate? One Gauss-Newton step of
+  // plain least squares over the residuals it keeps (ρ' > ½), Δ = −K⁻¹·Σ_kept w·r·g, measured in
+  // standard errors: the robust and the trimmed fit should agree. Where outliers pull one way,
+  // the loss's bounded but non-zero pull on each adds up (Huber) or the fit has settled between
+  // inliers and outliers (Cauchy), and Δ is many standard errors (kOutlierShift).
+  if (loss != nullptr && !rest.empty()) {
+    std::vector<int> shown;  // positions in `active` with a standard error
+    for (int a : rest) {
+      if (!in_null[a] && conditional(a, a) > 0.0) shown.push_back(a);
+    }
+    const int r = static_cast<int>(shown.size());
+    Eigen::MatrixXd k_scaled(r, r);
+    Eigen::VectorXd g_scaled(r);
+    for (int a = 0; a < r; ++a) {
+      g_scaled(a) = kept_gradient(active[shown[a]]) / scale(shown[a]);
+      for (int b = 0; b < r; ++b) {
+        k_scaled(a, b) =
+            kept(active[shown[a]], active[shown[b]]) / (scale(shown[a]) * scale(shown[b]));
+      }
+    }
+    const Eigen::LDLT<Eigen::MatrixXd> solver(k_scaled);
+    if (r > 0 && solver.info() == Eigen::Success && solver.isPositive()) {
+      const Eigen::VectorXd step = -solver.solve(g_scaled);
+      for (int a = 0; a < r; ++a) {
+        const double z = std::abs(step(a)) / std::sqrt(conditional(shown[a], shown[a]));
+        if (std::isfinite(z) && z > out.outlier_shift) {
+          out.outlier_shift = z;
+          out.outlier_shift_parameter = active[shown[a]];
+        }
+      }
+    }
+    if (out.outlier_shift > kOutlierShift) {
+      out.untrustworthy += std::string(out.untrustworthy.empty() ? "" : "; ") +
+                           "the residuals the " + std::string(loss_name) +
+                           " loss down-weights still move the fit: least squares on the others "
+                           "moves " +
+                           ParameterName(out.outlier_shift_parameter) + " by " +
+                           Format(out.outlier_shift) + " standard errors";
+    }
+  }
   return out;
 }
 

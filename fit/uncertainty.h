@@ -8,6 +8,15 @@
 //    M-estimator's Hessian, s = w·r²) and B = Σ (ρ'·w·r)²·g gᵀ (the gradient's spread), g = ∂I/∂θ.
 //    Where A is not positive definite (Cauchy's ρ'' < 0 on large residuals) Ceres' A = Σ ρ'·w·g gᵀ
 //    is used instead.
+//  - least squares on residuals whose variance grows with the prediction (relative noise, as
+//    `phongfit synth` adds by default): σ̂²(JᵀJ)⁻¹ assumes equal variance and is too narrow where
+//    the values are large. The noise model is chosen by likelihood (kRelativeNoiseEvidence) and,
+//    where relative, the heteroscedasticity-consistent sandwich m/(m − p)·A⁻¹BA⁻¹ with
+//    A = JᵀJ, B = Σ (w·r)²·g gᵀ is used (the robust sandwich with ρ(s) = s).
+// Parameters at a bound of the fit (ka, kd, ks, a, b, c at 0, s at kMinShininess or
+// kMaxShininess) get no standard error: the estimate's distribution is cut there, so θ̂ ± 1.96·SE
+// would claim a coverage it does not have. They are listed with a one-sided 95% limit, and the
+// other parameters' covariance is the one conditional on them held at the bound.
 // Identifiability is read from the column-scaled matrix S = D⁻¹AD⁻¹, D = diag(√A_jj), whose
 // diagonal is 1 and whose eigenvalues λ measure how well each combination of parameters, in units
 // of its own effect on the predictions, is determined; the condition number is λ_max/λ_min.
@@ -36,6 +45,30 @@ constexpr double kNullDirectionRatio = 1e-12;
 // A shininess whose log has a standard error above this is not known to within a factor e at one
 // standard deviation (a factor ~7 for a 95% interval): the highlight's width is not measured.
 constexpr double kMaxLogShininessError = 1.0;
+// Relative noise (variance τ²·μ², μ the prediction) is taken over equal variance where it makes
+// the residuals more likely by 2·Δlog L above this: 2·ln 1000, a likelihood ratio of 1000. Both
+// models have one parameter, so no penalty for size is due; where the predictions vary (a lit
+// sphere: by a factor 10 or more) the wrong model loses by thousands (measured: 2·Δlog L from
+// −2900 to −3200 under absolute and from +2700 to +4900 under relative noise, 6000 residuals), so
+// the margin only decides where the two models are nearly one (predictions nearly constant) and
+// either formula is right.
+constexpr double kRelativeNoiseEvidence = 13.8;
+// A robust fit in which more than this fraction of the residuals get at most half their
+// least-squares weight (ρ' ≤ ½) is not trusted. Under Gaussian noise that happens to 0.7% of the
+// residuals with Huber (|r| ≥ 2·1.345σ) and 1.7% with Cauchy (|r| ≥ 2.385σ); relative noise adds
+// the bright samples, large against a scale from the median (measured: 6–8% on a lit sphere);
+// at 20% a fifth of the data is treated as outliers, where an M-estimator's bias (for one-sided
+// outliers growing with the contaminated fraction ε as ε/(1 − ε) times the scale, and unbounded
+// for a redescending loss that settles between inliers and outliers) can exceed the standard
+// errors many times over. Measured on 2000 samples, 1% relative noise: 5% outliers down-weight
+// 11–13% and leave every parameter within 5%; 30% down-weight 23% (Huber: b 100% off) and 30%
+// (Cauchy: b 1900× off), which were reported usable before this rule.
+constexpr double kBreakdownFraction = 0.2;
+// A robust fit whose trimmed least-squares step (FitUncertainty::outlier_shift) moves a parameter
+// by more than this many standard errors is not trusted: the down-weighted residuals still bias it
+// beyond what its intervals allow. Measured as above: 0.5–1.75 standard errors at 5% outliers,
+// 9 (Huber) and 17 (Cauchy) at 30%; without outliers no fit of 100 replicates exceeds it.
+constexpr double kOutlierShift = 3.0;
 
 struct FitUncertainty {
   // False where no standard error can be given (see `note`).
@@ -55,6 +88,29 @@ struct FitUncertainty {
   std::vector<std::pair<int, std::string>> unconstrained;
   // Parameters that are determined but poorly: the standard error exceeds the value.
   std::vector<std::string> warnings;
+  // Least squares: "constant" (equal variance) or "relative" (variance ∝ prediction²: the
+  // sandwich is used, method "sandwich (relative noise)"); "" where not examined (a robust loss,
+  // no residual degrees of freedom, residuals at rounding level).
+  std::string noise_model;
+  double relative_sigma = 0.0;  // τ̂ where relative: the residuals' σ over the prediction
+  // θ index → why it sits on a bound of the fit; no standard error is given for it, and the
+  // others' are conditional on it held there.
+  std::vector<std::pair<int, std::string>> at_bound;
+  // θ index → the one-sided 95% limit of a parameter at a bound, θ̂ + 1.645·SE at a lower bound
+  // (an upper limit), θ̂ − 1.645·SE at an upper one, SE the unconditional standard error; in
+  // θ's units (log s at kLogShininess).
+  std::vector<std::pair<int, double>> bound_limit;
+  // A robust loss: the fraction of the m residuals with ρ' ≤ ½ (down-weighted to at most half).
+  double downweighted_fraction = 0.0;
+  double robust_sigma = 0.0;  // set by FitMaterial: 1.4826·median|√w·r| at the solution
+  // A robust loss: the largest move, in standard errors, of one least-squares step over the
+  // residuals the loss keeps (ρ' > ½), and the θ index it moves (−1: none).
+  double outlier_shift = 0.0;
+  int outlier_shift_parameter = -1;
+  // Why the values should not be trusted although the data determine them ("" where nothing is
+  // wrong): a shininess at its bound, a robust fit past breakdown (kBreakdownFraction,
+  // kOutlierShift).
+  std::string untrustworthy;
   // True if an unconstrained parameter changes the predictions (a trade-off between parameters, or
   // a shininess not measured): the values returned are then one of many equally good ones.
   bool ambiguous = false;

@@ -109,7 +109,13 @@ TEST_F(CliTest, SynthFitRenderRoundTrip) {
 }
 
 TEST_F(CliTest, FitToStandardOutputWithOptions) {
-  ASSERT_EQ(Phongfit("synth --scene " + Example("scene.json") + " -m " + Example("material.json") +
+  // The example material as Phong, the model fitted: fitting Blinn-Phong samples with Phong is a
+  // misfit that Huber hides by down-weighting the highlight, which makes the fit not usable
+  // (kOutlierShift, uncertainty.h).
+  nlohmann::json phong = nlohmann::json::parse(std::ifstream(Example("material.json")));
+  phong["model"] = "phong";
+  std::ofstream(Path("phong.json")) << phong.dump();
+  ASSERT_EQ(Phongfit("synth --scene " + Example("scene.json") + " -m " + Path("phong.json") +
                      " -n 2000 --noise 0.01 -o " + Path("samples.csv"))
                 .exit_code,
             0);

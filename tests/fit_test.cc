@@ -313,6 +313,7 @@ TEST(FitTest, RobustLossOnGreyDataScalesFromTheFittedChannel) {
     // σ ≈ 0.005 × the median value (~0.2).
     EXPECT_GT(result.loss_scale, 1e-4) << ToString(loss);
     EXPECT_LT(result.loss_scale, 1e-2) << ToString(loss);
+    EXPECT_LT(result.uncertainty.downweighted_fraction, 0.2) << ToString(loss);
     EXPECT_LT(RelativeError(result.material.kd[0], truth.kd[0]), 0.05) << ToString(loss);
     EXPECT_LT(RelativeError(result.material.attenuation.linear, truth.attenuation.linear), 0.2)
         << ToString(loss);

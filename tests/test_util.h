@@ -2,9 +2,12 @@
 #ifndef PHONGFIT_TESTS_TEST_UTIL_H_
 #define PHONGFIT_TESTS_TEST_UTIL_H_
 
+#include <cmath>
 #include <cstdint>
+#include <map>
 #include <vector>
 
+#include "fit.h"
 #include "fit_data.h"
 #include "model.h"
 #include "scene.h"
@@ -36,6 +39,17 @@ inline Scene SphereScene(std::vector<Light> lights, Rgb ambient = {0.1, 0.1, 0.1
   return scene;
 }
 
+// Samples built by hand (FitData::Add) under one directional light of white colour and the given
+// ambient light.
+inline FitData DirectionalLightData(Rgb ambient) {
+  FitData data;
+  SampleLighting lighting;
+  lighting.ambient = ambient;
+  data.lighting.push_back(lighting);
+  data.light_directional.push_back(1);
+  return data;
+}
+
 inline Material MakeMaterial(double shininess, Attenuation att = {1.0, 0.1, 0.05},
                              ShadingModel model = ShadingModel::kBlinnPhong) {
   Material m;
@@ -58,6 +72,44 @@ inline FitData SynthFitData(const Scene& scene, const Material& truth, size_t n,
   options.noise_mode = mode;
   options.seed = seed;
   return BuildFitData(scene, Synthesize(scene, truth, options), truth.model);
+}
+
+// How often the 95% interval θ̂ ± 1.96·SE covers the truth over noisy replicates of one scene.
+struct Coverage {
+  std::map<int, int> covered, seen;  // θ index → replicates covering / giving a standard error
+  int pooled_covered = 0, pooled_seen = 0;
+  int replicates = 0, converged = 0, available = 0;
+  int relative_noise = 0;  // replicates whose noise model was found relative
+  int usable = 0;
+
+  double Pooled() const { return pooled_seen > 0 ? double(pooled_covered) / pooled_seen : 0.0; }
+};
+
+// Fits `replicates` data sets of n samples of `truth` with `noise` (`mode`), seeds first_seed,
+// first_seed + 1, …, and counts the intervals of the parameters given a standard error.
+inline Coverage MeasureCoverage(const Scene& scene, const Material& truth, size_t n, double noise,
+                                NoiseMode mode, const FitOptions& options, int replicates,
+                                uint64_t first_seed) {
+  Coverage coverage;
+  coverage.replicates = replicates;
+  const auto theta = MaterialToTheta(truth);
+  for (int r = 0; r < replicates; ++r) {
+    const FitData data = SynthFitData(scene, truth, n, noise, first_seed + r, mode);
+    const FitResult result = FitMaterial(data, options);
+    coverage.converged += result.converged;
+    coverage.available += result.uncertainty.available;
+    coverage.relative_noise += result.uncertainty.noise_model == "relative";
+    coverage.usable += result.usable;
+    const auto fitted = MaterialToTheta(result.material);
+    for (const auto& [index, se] : result.uncertainty.standard_error) {
+      const bool in = std::abs(fitted[index] - theta[index]) <= 1.96 * se;
+      coverage.covered[index] += in;
+      ++coverage.seen[index];
+      coverage.pooled_covered += in;
+      ++coverage.pooled_seen;
+    }
+  }
+  return coverage;
 }
 
 }  // namespace phongfit::testing

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <string>
 
@@ -34,34 +36,22 @@ void ExpectCalibrated(const Scene& scene, const Material& truth, size_t n, doubl
                       const FitOptions& options) {
   constexpr int kReplicates = 200;
   constexpr int kLow = 181, kHigh = 199;
-  const auto theta = MaterialToTheta(truth);
-  std::map<int, int> covered, seen;
-  int pooled_covered = 0, pooled_seen = 0;
-  for (int r = 0; r < kReplicates; ++r) {
-    const FitData data = SynthAbsolute(scene, truth, n, sigma, 1000 + r);
-    const FitResult result = FitMaterial(data, options);
-    ASSERT_TRUE(result.converged) << result.termination;
-    ASSERT_TRUE(result.uncertainty.available) << result.uncertainty.note;
-    const auto fitted = MaterialToTheta(result.material);
-    for (const auto& [index, se] : result.uncertainty.standard_error) {
-      const bool in = std::abs(fitted[index] - theta[index]) <= 1.96 * se;
-      covered[index] += in;
-      ++seen[index];
-      pooled_covered += in;
-      ++pooled_seen;
-    }
-  }
-  for (const auto& [index, count] : seen) {
+  const testing::Coverage coverage = testing::MeasureCoverage(
+      scene, truth, n, sigma, NoiseMode::kAbsolute, options, kReplicates, /*first_seed=*/1000);
+  ASSERT_EQ(coverage.converged, kReplicates);
+  ASSERT_EQ(coverage.available, kReplicates);
+  // Every replicate is usable: without outliers neither breakdown rule of a robust loss fires.
+  EXPECT_EQ(coverage.usable, kReplicates);
+  for (const auto& [index, count] : coverage.seen) {
     EXPECT_EQ(count, kReplicates) << ParameterName(index) << " lacked a standard error";
-    EXPECT_GE(covered[index], kLow) << ParameterName(index);
-    EXPECT_LE(covered[index], kHigh) << ParameterName(index);
+    EXPECT_GE(coverage.covered.at(index), kLow) << ParameterName(index);
+    EXPECT_LE(coverage.covered.at(index), kHigh) << ParameterName(index);
   }
   // Pooled over the parameters (correlated, so only a looser check of the overall level): the
   // mean coverage is within 2.5 points of 95%.
-  const double pooled = static_cast<double>(pooled_covered) / pooled_seen;
-  EXPECT_NEAR(pooled, 0.95, 0.025);
-  std::printf("coverage pooled over %d intervals: %.4f\n", pooled_seen, pooled);
-  for (const auto& [index, count] : covered) {
+  EXPECT_NEAR(coverage.Pooled(), 0.95, 0.025);
+  std::printf("coverage pooled over %d intervals: %.4f\n", coverage.pooled_seen, coverage.Pooled());
+  for (const auto& [index, count] : coverage.covered) {
     std::printf("  %-22s %d/%d\n", ParameterName(index).c_str(), count, kReplicates);
   }
 }
@@ -86,6 +76,46 @@ TEST(UncertaintyTest, SandwichIntervalsAreCalibratedForHuber) {
   FitOptions options;
   options.loss = LossType::kHuber;
   ExpectCalibrated(scene, MakeMaterial(20.0, {1.0, 0.0, 0.0}), 300, 0.01, options);
+}
+
+// Coverage of the intervals under the noise `phongfit synth` adds by default (relative: σ ∝ the
+// value) and under absolute noise, on a scene with every kind of parameter free (two point lights
+// at different distances: b and c determined). Pooled over the parameters, the 95% intervals must
+// cover the truth 92…98% of the time (issue 11). The noise model must be found: relative in every
+// replicate of relative noise, in none of absolute noise (whose path is then the unchanged
+// σ̂²(JᵀJ)⁻¹).
+void ExpectCoverage(NoiseMode mode, double noise, uint64_t first_seed) {
+  // 400 replicates of 2000 samples: ~6 s in Release. The 12 intervals of a replicate are
+  // correlated, so the pooled coverage varies like that of between 400 and 4800 independent
+  // ones: its standard deviation is at most √(0.95·0.05/400) = 1.1 points, and 92…98 is at least
+  // 2.7 of them from 95%. PHONGFIT_REPLICATES changes the count (1000 for the README's figures).
+  const char* replicates = std::getenv("PHONGFIT_REPLICATES");
+  const int num_replicates = replicates != nullptr ? std::atoi(replicates) : 400;
+  const Scene scene =
+      SphereScene({PointLight(1.2, 1.6, 2.0), PointLight(-4, 1, 6)}, {0.3, 0.3, 0.3});
+  const Material truth = MakeMaterial(20.0, {1.0, 0.3, 0.2});
+  std::printf("seeds %llu … %llu\n", static_cast<unsigned long long>(first_seed),
+              static_cast<unsigned long long>(first_seed + num_replicates - 1));
+  const testing::Coverage coverage = testing::MeasureCoverage(
+      scene, truth, 2000, noise, mode, FitOptions(), num_replicates, first_seed);
+  EXPECT_EQ(coverage.converged, num_replicates);
+  EXPECT_EQ(coverage.available, num_replicates);
+  std::printf("coverage pooled over %d intervals: %.4f; relative noise found in %d of %d\n",
+              coverage.pooled_seen, coverage.Pooled(), coverage.relative_noise, num_replicates);
+  for (const auto& [index, count] : coverage.covered) {
+    std::printf("  %-22s %d/%d\n", ParameterName(index).c_str(), count, coverage.seen.at(index));
+  }
+  EXPECT_GE(coverage.Pooled(), 0.92);
+  EXPECT_LE(coverage.Pooled(), 0.98);
+  EXPECT_EQ(coverage.relative_noise, mode == NoiseMode::kRelative ? num_replicates : 0);
+}
+
+TEST(UncertaintyTest, IntervalsCoverUnderRelativeNoise) {
+  ExpectCoverage(NoiseMode::kRelative, 0.01, /*first_seed=*/5000);
+}
+
+TEST(UncertaintyTest, IntervalsCoverUnderAbsoluteNoise) {
+  ExpectCoverage(NoiseMode::kAbsolute, 0.003, /*first_seed=*/6000);
 }
 
 TEST(UncertaintyTest, StandardErrorScalesWithNoise) {
@@ -113,11 +143,7 @@ TEST(UncertaintyTest, StandardErrorScalesWithNoise) {
 TEST(UncertaintyTest, NullDirectionIsReportedAndMakesTheFitUnusable) {
   // Every sample has the same geometry: ka·La + kd·Id·N·L + ks·Is·spec^s is one number per
   // channel, so ka, kd and ks trade off freely.
-  FitData data;
-  SampleLighting lighting;
-  lighting.ambient = {0.2, 0.2, 0.3};
-  data.lighting.push_back(lighting);
-  data.light_directional.push_back(1);
+  FitData data = testing::DirectionalLightData({0.2, 0.2, 0.3});
   SampleGeometry g;
   g.n_dot_l = 0.7;
   g.spec_base = 0.9;
@@ -152,6 +178,171 @@ TEST(UncertaintyTest, MatteMaterialReportsShininessButStaysUsable) {
   for (const auto& [index, why] : result.unconstrained) shininess |= index == kLogShininess;
   EXPECT_TRUE(shininess);
   EXPECT_TRUE(result.usable) << result.UnusableReason();
+}
+
+// Issue 11, item 6: a parameter on a bound gets no symmetric interval, and says so.
+TEST(UncertaintyTest, ParameterAtItsLowerBoundIsReportedAndTheRestIsConditional) {
+  // Rendered with ks.r = −0.05, the samples pull ks.r below its bound 0, where the fit holds it.
+  const Scene scene =
+      SphereScene({PointLight(1.2, 1.6, 2.0), PointLight(-4, 1, 6)}, {0.3, 0.3, 0.3});
+  Material truth = MakeMaterial(20.0, {1.0, 0.3, 0.2});
+  truth.ks[0] = -0.05;
+  const FitData data = SynthAbsolute(scene, truth, 2000, 0.003, 1);
+  const FitResult result = FitMaterial(data, FitOptions());
+  ASSERT_TRUE(result.converged) << result.termination;
+  EXPECT_EQ(result.material.ks[0], 0.0);
+  std::map<int, std::string> at_bound(result.uncertainty.at_bound.begin(),
+                                      result.uncertainty.at_bound.end());
+  EXPECT_EQ(at_bound.count(kKs), 1u);
+  EXPECT_NE(at_bound[kKs].find("pull it below"), std::string::npos) << at_bound[kKs];
+  EXPECT_EQ(at_bound.size(), 1u);
+  std::map<int, double> se(result.uncertainty.standard_error.begin(),
+                           result.uncertainty.standard_error.end());
+  EXPECT_EQ(se.count(kKs), 0u) << "a symmetric interval for a parameter on its bound";
+  bool warned = false;
+  for (const std::string& w : result.warnings) warned |= w.find("ks.r is at its lower") == 0;
+  EXPECT_TRUE(warned);
+  // A bound of a reflectance is a constraint of the model, not a failure: the fit stays usable.
+  EXPECT_TRUE(result.usable) << result.UnusableReason();
+  const nlohmann::json u = FitResultToJson(result)["fit"]["uncertainty"];
+  EXPECT_TRUE(u["at_bound"].contains("ks.r"));
+  EXPECT_FALSE(u["standard_error"].contains("ks.r"));
+  ASSERT_TRUE(u["one_sided_95"].contains("ks.r"));
+  EXPECT_GE(u["one_sided_95"]["ks.r"].get<double>(), 0.0);
+  EXPECT_LT(u["one_sided_95"]["ks.r"].get<double>(), 0.05);
+  // The others' standard errors are those with ks.r held at 0 (the fit with --fix ks.r=0, whose
+  // p is one less: σ̂ differs by √((m − p)/(m − p + 1)), 1e-4 here).
+  FitOptions held;
+  held.fixed[kKs] = 0.0;
+  const FitResult conditional = FitMaterial(data, held);
+  // The same optimum: a bound reached through Ceres' box constraint once stopped 2Δcost = 150 σ̂²
+  // above it (RefitOnReflectanceBounds, fit.cc).
+  EXPECT_LE(result.cost, conditional.cost * (1.0 + 1e-9));
+  ASSERT_EQ(conditional.uncertainty.standard_error.size(), se.size());
+  for (const auto& [index, value] : conditional.uncertainty.standard_error) {
+    ASSERT_EQ(se.count(index), 1u) << ParameterName(index);
+    EXPECT_NEAR(se[index] / value, 1.0, 1e-3) << ParameterName(index);
+  }
+}
+
+TEST(UncertaintyTest, ExactZeroIsReportedAtItsBoundWithoutPull) {
+  // Exact data whose truth has ks.g = 0: the fit finds 0, on the bound, and the data agree.
+  const Scene scene = SphereScene({DirectionalLight(2, 3, 4)}, {0.3, 0.3, 0.3});
+  Material truth = MakeMaterial(20.0, {1.0, 0.0, 0.0});
+  truth.ks[1] = 0.0;
+  const FitResult result = FitMaterial(testing::SynthFitData(scene, truth, 2000), FitOptions());
+  std::map<int, std::string> at_bound(result.uncertainty.at_bound.begin(),
+                                      result.uncertainty.at_bound.end());
+  EXPECT_EQ(at_bound.count(kKs + 1), 1u) << result.material.ks[1];
+  EXPECT_EQ(at_bound[kKs + 1].find("pull"), std::string::npos) << at_bound[kKs + 1];
+  EXPECT_TRUE(result.usable) << result.UnusableReason();
+}
+
+TEST(UncertaintyTest, ShininessAtItsUpperBoundMakesTheFitUnusable) {
+  // A highlight only where spec = 1 exactly: at spec = 1 − 1e-6 even s = 1e7 predicts e^−10 of
+  // it, where the samples show none, so the data pull s above its bound 1e7. ks is then set by
+  // the few samples at the mirror direction, and by nothing that tells a highlight's shape.
+  FitData data = testing::DirectionalLightData({0.2, 0.2, 0.2});
+  Random random(3);
+  for (int i = 0; i < 600; ++i) {
+    SampleGeometry g;
+    g.n_dot_l = 0.05 + 0.95 * random.Uniform();
+    const int kind = i % 6;
+    g.spec_base = kind == 0 ? 1.0 : kind == 1 ? 1.0 - 1e-6 : random.Uniform();
+    const double value = 0.2 * 0.2 + 0.5 * g.n_dot_l + (kind == 0 ? 0.4 : 0.0);
+    data.Add(g, 0, {value, value * 0.8, value * 0.6}, 1.0);
+  }
+  const FitResult result = FitMaterial(data, FitOptions());
+  EXPECT_GE(result.material.shininess, 0.999 * kMaxShininess);
+  std::map<int, std::string> at_bound(result.uncertainty.at_bound.begin(),
+                                      result.uncertainty.at_bound.end());
+  EXPECT_EQ(at_bound.count(kLogShininess), 1u);
+  EXPECT_FALSE(result.usable);
+  EXPECT_NE(result.UnusableReason().find("shininess"), std::string::npos)
+      << result.UnusableReason();
+  const nlohmann::json u = FitResultToJson(result)["fit"]["uncertainty"];
+  EXPECT_FALSE(u["standard_error"].contains("shininess"));
+  EXPECT_TRUE(u["at_bound"].contains("shininess"));
+}
+
+// Issue 11, item 7: samples of which `fraction` are gross outliers, each channel of the sample
+// multiplied by 2 … 6 (a specular glint, a saturated pixel, a mismatched pixel).
+FitData WithOutliers(const Scene& scene, const Material& truth, size_t n, double fraction,
+                     uint64_t seed) {
+  FitData data = testing::SynthFitData(scene, truth, n, 0.01, seed);
+  Random random(seed + 1);
+  for (Rgb& value : data.observed) {
+    if (random.Uniform() >= fraction) continue;
+    for (double& x : value) x *= 2.0 + 4.0 * random.Uniform();
+  }
+  return data;
+}
+
+// Either the robust fit recovers the truth (every parameter within 10%) or it says it cannot
+// be trusted.
+void ExpectRobustHonest(LossType loss, double fraction, bool expect_breakdown) {
+  const Scene scene =
+      SphereScene({PointLight(1.2, 1.6, 2.0), PointLight(-4, 1, 6)}, {0.3, 0.3, 0.3});
+  const Material truth = MakeMaterial(20.0, {1.0, 0.3, 0.2});
+  FitOptions options;
+  options.loss = loss;
+  const FitResult result = FitMaterial(WithOutliers(scene, truth, 2000, fraction, 11), options);
+  const auto theta = MaterialToTheta(truth), fitted = MaterialToTheta(result.material);
+  double worst = 0.0;
+  std::string worst_name;
+  for (int k = 0; k < kNumParameters; ++k) {
+    if (k == kAttConstant) continue;
+    const double error = std::abs(fitted[k] - theta[k]) / std::abs(theta[k]);
+    if (error > worst) worst = error, worst_name = ParameterName(k);
+  }
+  std::printf(
+      "%s, %.0f%% outliers: down-weighted %.3f, robust σ %.4g, shift %.3g SE, worst %s %.1f%% off, "
+      "%s\n",
+      std::string(ToString(loss)).c_str(), 100.0 * fraction,
+      result.uncertainty.downweighted_fraction, result.uncertainty.robust_sigma,
+      result.uncertainty.outlier_shift, worst_name.c_str(), 100.0 * worst,
+      result.usable ? "usable" : "not usable");
+  EXPECT_GT(result.uncertainty.robust_sigma, 0.0);
+  const nlohmann::json u = FitResultToJson(result)["fit"]["uncertainty"];
+  EXPECT_TRUE(u.contains("downweighted_fraction"));
+  EXPECT_TRUE(u.contains("robust_sigma"));
+  if (result.usable) {
+    EXPECT_LT(worst, 0.1) << worst_name << " is off and the fit says it is usable";
+  }
+  bool warned = false;
+  for (const std::string& w : result.warnings) warned |= w.find("broken down") != std::string::npos;
+  EXPECT_EQ(warned, expect_breakdown);
+  EXPECT_EQ(!result.usable, expect_breakdown) << result.UnusableReason();
+}
+
+TEST(UncertaintyTest, HuberWithThirtyPercentOutliersSaysItMayHaveBrokenDown) {
+  ExpectRobustHonest(LossType::kHuber, 0.3, /*expect_breakdown=*/true);
+}
+
+TEST(UncertaintyTest, CauchyWithThirtyPercentOutliersSaysItMayHaveBrokenDown) {
+  ExpectRobustHonest(LossType::kCauchy, 0.3, /*expect_breakdown=*/true);
+}
+
+TEST(UncertaintyTest, RobustLossesWithFivePercentOutliersRecoverTheTruth) {
+  ExpectRobustHonest(LossType::kHuber, 0.05, /*expect_breakdown=*/false);
+  ExpectRobustHonest(LossType::kCauchy, 0.05, /*expect_breakdown=*/false);
+}
+
+TEST(UncertaintyTest, RobustLossesUnderRelativeNoiseAloneAreTrusted) {
+  // Relative noise makes the bright samples' residuals large against a scale from the median:
+  // the loss down-weights them (~6% here), symmetrically, which must not pass for a breakdown.
+  const Scene scene =
+      SphereScene({PointLight(1.2, 1.6, 2.0), PointLight(-4, 1, 6)}, {0.3, 0.3, 0.3});
+  const Material truth = MakeMaterial(20.0, {1.0, 0.3, 0.2});
+  for (LossType loss : {LossType::kHuber, LossType::kCauchy}) {
+    FitOptions options;
+    options.loss = loss;
+    const testing::Coverage coverage = testing::MeasureCoverage(
+        scene, truth, 2000, 0.01, NoiseMode::kRelative, options, 100, /*first_seed=*/7000);
+    EXPECT_EQ(coverage.usable, 100) << ToString(loss);
+    std::printf("%s: usable %d/100, coverage %.4f\n", std::string(ToString(loss)).c_str(),
+                coverage.usable, coverage.Pooled());
+  }
 }
 
 TEST(UncertaintyTest, JsonHasNoNonFiniteNumbers) {
