@@ -238,22 +238,26 @@ TEST(UncertaintyTest, ExactZeroIsReportedAtItsBoundWithoutPull) {
   EXPECT_TRUE(result.usable) << result.UnusableReason();
 }
 
-TEST(UncertaintyTest, ShininessAtItsUpperBoundMakesTheFitUnusable) {
-  // A highlight only where spec = 1 exactly: at spec = 1 − 1e-6 even s = 1e7 predicts e^−10 of
-  // it, where the samples show none, so the data pull s above its bound 1e7. ks is then set by
-  // the few samples at the mirror direction, and by nothing that tells a highlight's shape.
+// 600 samples by hand under one directional light: ka = 0.2 (La = 0.2), kd = 0.5 and a
+// "highlight" of 0.4 where `highlight(i)`, at the specular base `spec(i, u)` (u uniform in [0, 1)).
+template <typename Spec, typename Highlight>
+FitData HandBuiltHighlight(const Spec& spec, const Highlight& highlight) {
   FitData data = testing::DirectionalLightData({0.2, 0.2, 0.2});
   Random random(3);
   for (int i = 0; i < 600; ++i) {
     SampleGeometry g;
     g.n_dot_l = 0.05 + 0.95 * random.Uniform();
-    const int kind = i % 6;
-    g.spec_base = kind == 0 ? 1.0 : kind == 1 ? 1.0 - 1e-6 : random.Uniform();
-    const double value = 0.2 * 0.2 + 0.5 * g.n_dot_l + (kind == 0 ? 0.4 : 0.0);
+    g.spec_base = spec(i, random.Uniform());
+    const double value = 0.2 * 0.2 + 0.5 * g.n_dot_l + (highlight(i, g.spec_base) ? 0.4 : 0.0);
     data.Add(g, 0, {value, value * 0.8, value * 0.6}, 1.0);
   }
+  return data;
+}
+
+// The shininess on `bound` is reported, gets no standard error, and the fit is not usable.
+void ExpectShininessOnItsBound(const FitData& data, double bound) {
   const FitResult result = FitMaterial(data, FitOptions());
-  EXPECT_GE(result.material.shininess, 0.999 * kMaxShininess);
+  EXPECT_NEAR(result.material.shininess / bound, 1.0, 1e-6);
   std::map<int, std::string> at_bound(result.uncertainty.at_bound.begin(),
                                       result.uncertainty.at_bound.end());
   EXPECT_EQ(at_bound.count(kLogShininess), 1u);
@@ -263,6 +267,28 @@ TEST(UncertaintyTest, ShininessAtItsUpperBoundMakesTheFitUnusable) {
   const nlohmann::json u = FitResultToJson(result)["fit"]["uncertainty"];
   EXPECT_FALSE(u["standard_error"].contains("shininess"));
   EXPECT_TRUE(u["at_bound"].contains("shininess"));
+  EXPECT_TRUE(u["one_sided_95"].contains("shininess"));
+}
+
+TEST(UncertaintyTest, ShininessAtItsUpperBoundMakesTheFitUnusable) {
+  // A highlight only where spec = 1 exactly: at spec = 1 − 1e-6 even s = 1e7 predicts e^−10 of
+  // it, where the samples show none, so the data pull s above its bound 1e7. ks is then set by
+  // the few samples at the mirror direction, and by nothing that tells a highlight's shape.
+  ExpectShininessOnItsBound(HandBuiltHighlight(
+                                [](int i, double u) {
+                                  return i % 6 == 0 ? 1.0 : i % 6 == 1 ? 1.0 - 1e-6 : u;
+                                },
+                                [](int i, double) { return i % 6 == 0; }),
+                            kMaxShininess);
+}
+
+TEST(UncertaintyTest, ShininessAtItsLowerBoundMakesTheFitUnusable) {
+  // The same "highlight" wherever one is possible (spec > 0), at every angle: flatter than any
+  // lobe spec^s, so the data pull s below its bound 1e-2.
+  ExpectShininessOnItsBound(
+      HandBuiltHighlight([](int i, double u) { return i % 3 == 0 ? 0.0 : 1e-3 + 0.999 * u; },
+                         [](int, double spec) { return spec > 0.0; }),
+      kMinShininess);
 }
 
 // Issue 11, item 7: samples of which `fraction` are gross outliers, each channel of the sample
