@@ -35,8 +35,11 @@ std::unique_ptr<ceres::LossFunction> MakeLoss(LossType type, double scale) {
 }
 
 // σ of the residuals at θ from their median absolute value (robust to the outliers a robust loss
-// is for): σ = 1.4826·median|r|, exact for Gaussian residuals.
-double RobustSigma(const FitData& data, const double* theta) {
+// is for): σ = 1.4826·median|r|, exact for Gaussian residuals. Over the first `channels` channels:
+// where the channels are tied (1) channels g and b are 0 in the data and in the fit, and their
+// residuals, exactly 0, would be two thirds of the median's sample (measured on grey data: σ at
+// the 1e-12 floor, every residual down-weighted, Cauchy's kd 4.7× off).
+double RobustSigma(const FitData& data, const double* theta, int channels) {
   const double shininess = std::exp(theta[kLogShininess]);
   std::vector<double> abs_residuals;
   abs_residuals.reserve(3 * data.size());
@@ -46,7 +49,7 @@ double RobustSigma(const FitData& data, const double* theta) {
     ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i], data.log_spec[i],
                          data.distance[i], data.Directional(i), data.lighting[data.light[i]], rgb,
                          nullptr);
-    for (int c = 0; c < 3; ++c) {
+    for (int c = 0; c < channels; ++c) {
       abs_residuals.push_back(std::sqrt(data.Weight(i)) * std::abs(rgb[c] - data.observed[i][c]));
       scale = std::max(scale, std::abs(data.observed[i][c]));
     }
@@ -65,7 +68,7 @@ double RobustSigma(const FitData& data, const double* theta) {
 // bends the attenuation towards the rest instead (measured on random noise-free scenes: 1 in 150
 // such fits, rmse 1e-7 of the values, kd 10⁵ times too large). `why` says by how much.
 bool MissedHighlight(const FitData& data, const double* theta, const std::vector<int>& free,
-                     std::string* why) {
+                     int channels, std::string* why) {
   const size_t n = data.size();
   if (n == 0) return false;
   const size_t count = std::min(n, std::max<size_t>(10, n / 100));
@@ -73,7 +76,7 @@ bool MissedHighlight(const FitData& data, const double* theta, const std::vector
   std::iota(order.begin(), order.end(), 0);
   std::nth_element(order.begin(), order.begin() + (count - 1), order.end(),
                    [&](size_t i, size_t j) { return data.spec_base[i] > data.spec_base[j]; });
-  const double sigma = RobustSigma(data, theta);
+  const double sigma = RobustSigma(data, theta, channels);
   const double shininess = std::exp(theta[kLogShininess]);
   double sum[3] = {0.0, 0.0, 0.0};
   for (size_t k = 0; k < count; ++k) {
@@ -406,6 +409,46 @@ std::array<double, kNumParameters> ChooseStart(const FitData& data, const Parame
   return best;
 }
 
+// Reflectances (ka, kd, ks) that ended on their bound 0 were stopped there by Ceres' box
+// constraint, which cuts Levenberg-Marquardt's steps short along the bound: measured, with ks.r
+// pulled below 0, 51 iterations that stopped on the parameter tolerance 2Δcost = 150 σ̂² above the
+// optimum on the bound (b 5 standard errors off). As for the attenuation's bounds (Solve), the
+// fit is rerun with them held at 0 and kept where it lowers the cost and the data still pull
+// each below 0 (Karush-Kuhn-Tucker: ∂cost/∂θ_k ≥ 0); they stay fitted parameters on their bound.
+// Returns true if `theta` changed.
+bool RefitOnReflectanceBounds(const FitData& data, const ParameterPlan& plan,
+                              const ceres::LossFunction* loss, const FitOptions& options,
+                              int num_threads, std::array<double, kNumParameters>* theta,
+                              FitResult* result) {
+  ParameterPlan held = plan;
+  std::vector<int> indices;
+  for (const auto& [index, why] : result->uncertainty.at_bound) {
+    if (index >= kLogShininess || !plan.free[index]) continue;
+    held.Fix(index, 0.0, "");
+    indices.push_back(index);
+  }
+  if (indices.empty()) return false;
+  std::array<double, kNumParameters> candidate = *theta;
+  for (int k : indices) candidate[k] = 0.0;
+  FitResult outcome;
+  outcome.initial_cost = result->initial_cost;  // already set: this solve does not change it
+  Solve(data, held, loss, options, num_threads, &candidate, &outcome);
+  result->iterations += outcome.iterations;
+  NormalEquations before, after;
+  Accumulate(data, theta->data(), loss, /*with_jacobian=*/false, num_threads, &before);
+  Accumulate(data, candidate.data(), loss, /*with_jacobian=*/true, num_threads, &after);
+  const bool kkt =
+      std::all_of(indices.begin(), indices.end(), [&](int k) { return after.jtr[k] >= 0.0; });
+  const bool finite =
+      std::all_of(candidate.begin(), candidate.end(), [](double x) { return std::isfinite(x); });
+  if (!finite || !kkt || !outcome.converged || !(after.cost < before.cost)) return false;
+  *theta = candidate;
+  result->termination = outcome.termination;
+  result->brief_report = outcome.brief_report;
+  result->converged = outcome.converged;
+  return true;
+}
+
 // Diagnostics for developers: with PHONGFIT_TRACE set, the seconds each stage of a fit took, on
 // standard error.
 class StageTrace {
@@ -583,8 +626,9 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
   const bool auto_scale = options.loss != LossType::kNone && options.loss_scale == 0.0;
   // Huber's and Cauchy's 95%-efficiency constants.
   const double k_scale = options.loss == LossType::kHuber ? 1.345 : 2.385;
-  result.loss_scale =
-      auto_scale ? k_scale * RobustSigma(data, guess.theta.data()) : fit_options.loss_scale;
+  const int channels_fitted = prepared.tied() ? 1 : 3;
+  result.loss_scale = auto_scale ? k_scale * RobustSigma(data, guess.theta.data(), channels_fitted)
+                                 : fit_options.loss_scale;
   std::unique_ptr<ceres::LossFunction> loss = MakeLoss(options.loss, result.loss_scale);
 
   result.initial_cost = NAN;  // set by the first solve (SolveWithCeres)
@@ -605,7 +649,7 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
       Solve(data, plan, loss.get(), options, num_threads, &theta, &result);
       trace.Mark("levenberg-marquardt");
       if (!auto_scale) break;
-      const double scale = k_scale * RobustSigma(data, theta.data());
+      const double scale = k_scale * RobustSigma(data, theta.data(), channels_fitted);
       const bool settled = std::abs(scale - result.loss_scale) <= 0.05 * result.loss_scale;
       if (settled) break;
       result.loss_scale = scale;
@@ -688,6 +732,13 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
     result.fixed = plan.fixed;
   }
 
+  if (RefitOnReflectanceBounds(data, plan, loss.get(), options, num_threads, &theta, &result)) {
+    result.uncertainty =
+        EstimateUncertainty(data, theta.data(), plan.FreeIndices(), loss.get(),
+                            ToString(options.loss), prepared.tied() ? 1 : 3, num_threads);
+    trace.Mark("refit on reflectance bounds");
+  }
+
   // A fit that did not converge is not at a minimum, and a user must know which values to
   // distrust: a few more iterations from where it stopped show the parameters still moving
   // (measured on random noise-free scenes: where one or two samples see a narrow highlight, ks
@@ -727,7 +778,7 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
                   [](const auto& u) { return u.first == kLogShininess; });
   if (no_highlight) {
     std::string why;
-    if (MissedHighlight(data, theta.data(), plan.FreeIndices(), &why)) {
+    if (MissedHighlight(data, theta.data(), plan.FreeIndices(), prepared.tied() ? 1 : 3, &why)) {
       result.warnings.push_back(why);
       result.distrust.push_back(why);
     }
@@ -756,29 +807,32 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
   result.rmse = value_scale * std::sqrt(2.0 * channels * plain.cost / (3.0 * weight_sum));
   trace.Mark("final cost, rmse");
 
+  // The robust scale the fit ended with, as a σ (RobustSigma).
+  if (loss != nullptr) {
+    result.uncertainty.robust_sigma =
+        value_scale * RobustSigma(data, theta.data(), channels_fitted);
+  }
   // A tied channel's copies share its uncertainty.
   if (prepared.tied()) {
     CopyTiedChannels(&theta);
-    for (auto* list : {&result.uncertainty.standard_error}) {
+    const auto copy_channel = [](auto* list) {
       const auto copy = *list;
-      for (const auto& [index, se] : copy) {
+      for (const auto& [index, value] : copy) {
         if (index >= kLogShininess || index % 3 != 0) continue;
-        list->emplace_back(index + 1, se);
-        list->emplace_back(index + 2, se);
+        list->emplace_back(index + 1, value);
+        list->emplace_back(index + 2, value);
       }
       std::sort(list->begin(), list->end());
-    }
-    const auto copy = result.uncertainty.unconstrained;
-    for (const auto& [index, why] : copy) {
-      if (index >= kLogShininess || index % 3 != 0) continue;
-      result.uncertainty.unconstrained.emplace_back(index + 1, why);
-      result.uncertainty.unconstrained.emplace_back(index + 2, why);
-    }
+    };
+    copy_channel(&result.uncertainty.standard_error);
+    copy_channel(&result.uncertainty.bound_limit);
+    copy_channel(&result.uncertainty.unconstrained);
+    copy_channel(&result.uncertainty.at_bound);
   }
   // Back to the input's units.
   prepared.Unscale(&theta);
-  for (auto& [index, se] : result.uncertainty.standard_error) {
-    se = prepared.UnscaleStandardError(index, se);
+  for (auto* list : {&result.uncertainty.standard_error, &result.uncertainty.bound_limit}) {
+    for (auto& [index, value] : *list) value = prepared.UnscaleStandardError(index, value);
   }
   result.uncertainty.residual_sigma *= prepared.ResidualScale();
   result.loss_scale *= prepared.ResidualScale();
@@ -794,6 +848,13 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
         "non-zero value, e.g. --fix c=1 (inverse-square fall-off)";
     result.warnings.push_back(result.unpinned_scale);
   }
+  for (const auto& [index, why] : result.uncertainty.at_bound) {
+    result.warnings.push_back(ParameterName(index) + " is " + why +
+                              ": no symmetric interval is given (see fit.uncertainty.at_bound)");
+  }
+  if (!result.uncertainty.untrustworthy.empty()) {
+    result.warnings.push_back("not usable: " + result.uncertainty.untrustworthy);
+  }
   for (const std::string& w : result.uncertainty.warnings) result.warnings.push_back(w);
   if (!result.uncertainty.note.empty()) {
     result.warnings.push_back("uncertainty: " + result.uncertainty.note);
@@ -805,7 +866,8 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
     result.converged = false;
     result.termination += " (the final cost is not finite)";
   }
-  result.usable = result.converged && !result.uncertainty.ambiguous && result.distrust.empty();
+  result.usable = result.converged && !result.uncertainty.ambiguous &&
+                  result.uncertainty.untrustworthy.empty() && result.distrust.empty();
   trace.Mark("report");
   return result;
 }
@@ -815,6 +877,9 @@ std::string FitResult::UnusableReason() const {
   if (usable) return "";
   if (!unpinned_scale.empty()) return unpinned_scale;
   if (!distrust.empty()) return distrust.front();
+  if (!uncertainty.ambiguous && !uncertainty.untrustworthy.empty()) {
+    return uncertainty.untrustworthy;
+  }
   std::string names;
   for (const auto& [index, why] : unconstrained) {
     names += (names.empty() ? "" : ", ") + ParameterName(index);
@@ -853,6 +918,24 @@ nlohmann::json UncertaintyToJson(const FitResult& result) {
     }
   }
   out["standard_error"] = se;
+  if (!u.noise_model.empty()) out["noise_model"] = u.noise_model;
+  if (u.noise_model == "relative") out["relative_sigma"] = u.relative_sigma;
+  nlohmann::json at_bound = nlohmann::json::object();
+  for (const auto& [index, why] : u.at_bound) at_bound[ParameterName(index)] = why;
+  out["at_bound"] = at_bound;
+  nlohmann::json limit = nlohmann::json::object();
+  for (const auto& [index, value] : u.bound_limit) {
+    limit[ParameterName(index)] = index == kLogShininess ? std::exp(value) : value;
+  }
+  out["one_sided_95"] = limit;
+  if (result.options.loss != LossType::kNone) {
+    out["robust_sigma"] = u.robust_sigma;
+    out["downweighted_fraction"] = u.downweighted_fraction;
+    if (u.outlier_shift_parameter >= 0) {
+      out["outlier_shift"] = {{"parameter", ParameterName(u.outlier_shift_parameter)},
+                              {"standard_errors", u.outlier_shift}};
+    }
+  }
   return out;
 }
 
