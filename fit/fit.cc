@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <memory>
 #include <numeric>
 #include <optional>
@@ -85,7 +86,8 @@ bool MissedHighlight(const FitData& data, const double* theta, const std::vector
     ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i], data.log_spec[i],
                          data.distance[i], data.Directional(i), data.lighting[data.light[i]], rgb,
                          nullptr);
-    for (int c = 0; c < 3; ++c) sum[c] += std::sqrt(data.Weight(i)) * (data.observed[i][c] - rgb[c]);
+    for (int c = 0; c < 3; ++c)
+      sum[c] += std::sqrt(data.Weight(i)) * (data.observed[i][c] - rgb[c]);
   }
   // A t statistic: the mean residual over its standard error σ/√count.
   constexpr double kMissedHighlight = 5.0;
@@ -97,7 +99,8 @@ bool MissedHighlight(const FitData& data, const double* theta, const std::vector
       *why = "the fit has no highlight, yet the " + std::to_string(count) +
              " samples nearest the mirror direction are under-predicted by " + FormatShort(t) +
              " standard errors of their mean: a highlight was missed (a local minimum), and " +
-             names + " fitted without it are biased. Try --fix s=VALUE with a guess of the "
+             names +
+             " fitted without it are biased. Try --fix s=VALUE with a guess of the "
              "shininess";
       return true;
     }
@@ -595,6 +598,10 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
   const FitData& data = prepared.data();
   result.samples = data.size();
   result.skipped = prepared.skipped();
+  result.warnings = prepared.warnings();
+  // Under plain least squares a sample that decides the fit alone makes it untrustworthy; a
+  // robust loss is the remedy the warning names.
+  if (options.loss == LossType::kNone) result.distrust = prepared.warnings();
   // Everything below runs in the data's units (PreparedData::value_scale / distance_scale) and is
   // converted back at the end.
   const FitOptions fit_options = prepared.ScaledOptions(options);
@@ -756,8 +763,9 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
     std::string moving;
     for (int k : plan.FreeIndices()) {
       const double reference = k == kLogShininess ? 1.0
-                               : k < kLogShininess ? reflectance
-                                                   : std::max(std::abs(theta[k]), std::abs(probe[k]));
+                               : k < kLogShininess
+                                   ? reflectance
+                                   : std::max(std::abs(theta[k]), std::abs(probe[k]));
       const double change = std::abs(probe[k] - theta[k]) / reference;
       // 1e-6: the precision asked of an exact fit; below it a value is as good as converged.
       if (!(change <= 1e-6)) {
@@ -793,12 +801,24 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
   // in the data's units are value_scale times smaller, weights weight_scale times, costs
   // value_scale²·weight_scale times.
   const double value_scale = prepared.value_scale();
-  const double cost_scale = prepared.ResidualScale() * prepared.ResidualScale();
+  // In the input's units a cost can exceed the largest double where the data's cost does not
+  // (values of 1e155: squares of 1e310): multiplied factor by factor, left to right, so that only
+  // a cost truly beyond the doubles overflows, and such a cost is reported as the largest double,
+  // with a warning (never as null). The fit itself ran in the data's units and is not affected.
+  const double residual_scale = prepared.ResidualScale();
+  const auto to_input_units = [&](double cost) {
+    const double scaled = cost * residual_scale * residual_scale;
+    if (std::isfinite(scaled) || !std::isfinite(cost)) return scaled;
+    result.warnings.push_back("the cost in the values' units exceeds the largest double (" +
+                              FormatShort(cost) + " · " + FormatShort(residual_scale) +
+                              "²): reported as " + FormatShort(std::numeric_limits<double>::max()));
+    return std::numeric_limits<double>::max();
+  };
   const double channels = prepared.tied() ? 3.0 : 1.0;
-  result.initial_cost *= channels * cost_scale;
+  result.initial_cost = to_input_units(channels * result.initial_cost);
   NormalEquations final_sums;
   Accumulate(data, theta.data(), loss.get(), false, num_threads, &final_sums);
-  result.cost = channels * final_sums.cost * cost_scale;
+  result.cost = to_input_units(channels * final_sums.cost);
   // rmse from plain residuals, whatever the loss (for plain least squares, the cost's).
   NormalEquations plain = final_sums;
   if (loss != nullptr) Accumulate(data, theta.data(), nullptr, false, num_threads, &plain);

@@ -137,6 +137,30 @@ PreparedData PrepareFitData(const FitData& data, const FitOptions& options) {
                      "ambient light, so every material predicts 0 for them");
   }
   prepared.value_scale_ = PowerOfTwoScale(RootMeanSquare(data, used));
+  // A sample carrying most of Σ w·y² decides a least-squares fit alone: say so (a cell of 1e308
+  // among values of 1 is a typo or a broken pixel far more often than a measurement).
+  {
+    double total = 0.0, largest = 0.0;
+    size_t where = 0;
+    const double scale = RootMeanSquare(data, used);
+    for (size_t i = 0; scale > 0.0 && i < data.size(); ++i) {
+      if (!used[i]) continue;
+      double sum = 0.0;
+      for (double v : data.observed[i]) sum += data.Weight(i) * (v / scale) * (v / scale);
+      total += sum;
+      if (sum > largest) largest = sum, where = i;
+    }
+    constexpr double kDominant = 0.5;
+    if (total > 0.0 && largest > kDominant * total && used.size() > 1) {
+      const Rgb& v = data.observed[where];
+      prepared.warnings_.push_back(
+          "one sample (row " + std::to_string(where) + " of those used, value " +
+          FormatShort(v[0]) + ", " + FormatShort(v[1]) + ", " + FormatShort(v[2]) + ") carries " +
+          FormatShort(100.0 * largest / total) +
+          "% of the weighted sum of squares, so it alone decides the fit: an outlier? (try "
+          "--loss huber)");
+    }
+  }
   prepared.distance_scale_ = d_max > 0.0 ? PowerOfTwoScale(std::sqrt(d_min * d_max)) : 1.0;
   prepared.weight_scale_ = PowerOfTwoScale(MeanWeight(data, used), /*even=*/true);
   // Each light colour (ambient, diffuse, specular; per channel) in units of its largest value
@@ -147,8 +171,9 @@ PreparedData PrepareFitData(const FitData& data, const FitOptions& options) {
     for (int c = 0; c < 3; ++c) {
       double largest = 0.0;
       for (const SampleLighting& lighting : data.lighting) {
-        const Rgb& colour =
-            term == 0 ? lighting.ambient : term == 1 ? lighting.diffuse : lighting.specular;
+        const Rgb& colour = term == 0   ? lighting.ambient
+                            : term == 1 ? lighting.diffuse
+                                        : lighting.specular;
         largest = std::max(largest, std::abs(colour[c]));
       }
       const double light_scale = PowerOfTwoScale(largest);

@@ -72,6 +72,8 @@ class PreparedData {
   // Is for ks; per channel): colour_data = colour / light_scale, and so
   // reflectance_data = reflectance · light_scale / value_scale.
   double light_scale(int index) const { return light_scale_[index]; }
+  // What a user should know about the data before trusting a fit of them.
+  const std::vector<std::string>& warnings() const { return warnings_; }
   // `options` in the data's units (fixed ka, kd, ks × light_scale / value_scale, the loss scale
   // / ResidualScale(), fixed b × distance_scale, c × distance_scale²).
   FitOptions ScaledOptions(const FitOptions& options) const;
@@ -89,6 +91,7 @@ class PreparedData {
   double weight_scale_ = 1.0;
   std::array<double, kLogShininess> light_scale_{1, 1, 1, 1, 1, 1, 1, 1, 1};
   std::vector<std::pair<std::string, std::string>> skipped_;
+  std::vector<std::string> warnings_;
 };
 
 // Uninformative samples dropped, grey input reduced to one channel, values and distances far from

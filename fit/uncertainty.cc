@@ -141,10 +141,11 @@ size_t SamplesShowingHighlight(const FitData& data, const double* theta) {
             ? 1.0
             : 1.0 / (theta[kAttConstant] + theta[kAttLinear] * d + theta[kAttQuadratic] * d * d);
     double rgb[3];
-    ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i], data.log_spec[i],
-                         d, data.Directional(i), data.lighting[data.light[i]], rgb, nullptr);
+    ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i], data.log_spec[i], d,
+                         data.Directional(i), data.lighting[data.light[i]], rgb, nullptr);
     for (int c = 0; c < 3; ++c) {
-      const double highlight = theta[kKs + c] * data.lighting[data.light[i]].specular[c] * f_att * spec;
+      const double highlight =
+          theta[kKs + c] * data.lighting[data.light[i]].specular[c] * f_att * spec;
       if (highlight > kVisibleHighlight * std::abs(rgb[c])) {
         ++count;
         break;
@@ -291,7 +292,8 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
   // their value, the width is not measured and neither is ks (measured on random noise-free
   // scenes with s ≈ 2e4 … 1e5: fits exact to 1e-14 with s 2× and ks 500× off the truth). None
   // at all is a fit without a highlight (below); a few, a trade-off the data leave open.
-  const bool shininess_active = std::find(active.begin(), active.end(), kLogShininess) != active.end();
+  const bool shininess_active =
+      std::find(active.begin(), active.end(), kLogShininess) != active.end();
   if (shininess_active) {
     const size_t showing = SamplesShowingHighlight(data, theta);
     if (showing < kMinHighlightSamples) {
@@ -315,17 +317,17 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
   // a narrower lobe (a larger s, which the data cannot tell) hides any ks from every sample, so
   // ks ≈ 0 is one of many equally good answers, not a measurement of "no highlight". Those
   // channels get no standard error; the values predicted do not depend on which is chosen.
-  const bool no_highlight =
-      std::any_of(out.unconstrained.begin(), out.unconstrained.end(),
-                  [](const auto& u) { return u.first == kLogShininess; }) &&
-      !out.ambiguous;
+  const bool no_highlight = std::any_of(out.unconstrained.begin(), out.unconstrained.end(),
+                                        [](const auto& u) { return u.first == kLogShininess; }) &&
+                            !out.ambiguous;
   if (no_highlight) {
     std::vector<int> kept;
     for (int j : active) {
       if (j >= kKs && j < kKs + 3) {
         out.unconstrained.emplace_back(
-            j, "no sample shows a highlight at the solution: a narrower lobe would hide any ks, "
-               "so the data do not determine it");
+            j,
+            "no sample shows a highlight at the solution: a narrower lobe would hide any ks, "
+            "so the data do not determine it");
       } else {
         kept.push_back(j);
       }
@@ -525,8 +527,8 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
     if (!std::isfinite(se)) continue;
     if (j == kLogShininess && se > kMaxLogShininessError) {
       out.unconstrained.emplace_back(
-          j, "the highlight's width is not measured: the standard error of log s is " + FormatShort(se) +
-                 " (s is not known to within a factor e)");
+          j, "the highlight's width is not measured: the standard error of log s is " +
+                 FormatShort(se) + " (s is not known to within a factor e)");
       out.ambiguous = true;
       continue;
     }

@@ -37,9 +37,9 @@ struct Trial {
   Scene scene;
   Material truth;
   SampleSet samples;
-  double light_scale = 1.0;     // K: lights × K, material × 1/K
-  double distance_unit = 1.0;   // L: positions × L, b × 1/L, c × 1/L²
-  double weight_scale = 0.0;    // 0: no weights
+  double light_scale = 1.0;    // K: lights × K, material × 1/K
+  double distance_unit = 1.0;  // L: positions × L, b × 1/L, c × 1/L²
+  double weight_scale = 0.0;   // 0: no weights
   std::string description;
 };
 
@@ -74,7 +74,8 @@ bool MakeTrial(uint64_t seed, Trial* trial) {
   if (directional_viewer) {
     scene.viewer.position = glm::dvec4(view_direction, 0.0);
   } else {
-    scene.viewer.position = glm::dvec4(view_direction * (unit * (2.5 + 17.5 * random.Uniform())), 1.0);
+    scene.viewer.position =
+        glm::dvec4(view_direction * (unit * (2.5 + 17.5 * random.Uniform())), 1.0);
   }
   const bool ambient = random.Uniform() < 0.5;
   scene.ambient = ambient ? RandomColour(&random, 0.05, 0.5) : Rgb{0.0, 0.0, 0.0};
@@ -83,7 +84,8 @@ bool MakeTrial(uint64_t seed, Trial* trial) {
   for (int i = 0; i < num_lights; ++i) {
     // Towards the viewer's side, so that the light lights some of what the viewer sees.
     glm::dvec3 direction = RandomDirection(&random);
-    if (glm::dot(direction, view_direction) < 0.0) direction -= 1.2 * glm::dot(direction, view_direction) * view_direction;
+    if (glm::dot(direction, view_direction) < 0.0)
+      direction -= 1.2 * glm::dot(direction, view_direction) * view_direction;
     direction = glm::normalize(direction);
     Light light;
     const bool directional = random.Uniform() < 0.3;
@@ -137,7 +139,8 @@ bool MakeTrial(uint64_t seed, Trial* trial) {
   if (random.Uniform() < 0.5) {
     trial->weight_scale = std::pow(10.0, -30.0 + 60.0 * random.Uniform());
     trial->samples.weight.resize(trial->samples.size());
-    for (double& w : trial->samples.weight) w = trial->weight_scale * (0.5 + 1.5 * random.Uniform());
+    for (double& w : trial->samples.weight)
+      w = trial->weight_scale * (0.5 + 1.5 * random.Uniform());
   }
   trial->light_scale = light_scale;
   trial->distance_unit = unit;
@@ -146,9 +149,9 @@ bool MakeTrial(uint64_t seed, Trial* trial) {
     << ", L = " << unit << (ambient ? ", ambient" : ", no ambient")
     << (directional_viewer ? ", directional viewer" : ", point viewer") << ", "
     << (m.model == ShadingModel::kPhong ? "Phong" : "Blinn-Phong") << ", s = " << m.shininess
-    << ", ks = (" << m.ks[0] << ", " << m.ks[1] << ", " << m.ks[2] << "), b = "
-    << m.attenuation.linear << ", c = " << m.attenuation.quadratic
-    << ", weights ×" << trial->weight_scale;
+    << ", ks = (" << m.ks[0] << ", " << m.ks[1] << ", " << m.ks[2]
+    << "), b = " << m.attenuation.linear << ", c = " << m.attenuation.quadratic << ", weights ×"
+    << trial->weight_scale;
   trial->description = d.str();
   return true;
 }
@@ -286,6 +289,180 @@ TEST(RandomScenesTest, NoConfidentWrongFits) {
   EXPECT_EQ(fitted, count) << "too few valid scenes drawn";
   std::printf("random scenes: %llu fitted, %llu wrong\n", static_cast<unsigned long long>(fitted),
               static_cast<unsigned long long>(failed));
+}
+
+}  // namespace
+}  // namespace phongfit
+
+namespace phongfit {
+namespace {
+
+// The trial with lights × k (the material × 1/k) and distances × l (b × 1/l, c × 1/l²): the
+// values do not change, so neither may the fit, beyond those factors.
+Trial Rescaled(const Trial& trial, double k, double l) {
+  Trial out = trial;
+  out.scene.ambient = {trial.scene.ambient[0] * k, trial.scene.ambient[1] * k,
+                       trial.scene.ambient[2] * k};
+  for (Light& light : out.scene.lights) {
+    for (double& x : light.diffuse) x *= k;
+    for (double& x : light.specular) x *= k;
+    if (!light.IsDirectional()) {
+      light.position = glm::dvec4(glm::dvec3(light.position) * l, 1.0);
+    }
+  }
+  if (!out.scene.viewer.IsDirectional()) {
+    out.scene.viewer.position = glm::dvec4(glm::dvec3(out.scene.viewer.position) * l, 1.0);
+  }
+  for (glm::dvec3& p : out.samples.position) p *= l;
+  for (Rgb* m : {&out.truth.ka, &out.truth.kd, &out.truth.ks}) {
+    for (double& x : *m) x /= k;
+  }
+  out.truth.attenuation.linear /= l;
+  out.truth.attenuation.quadratic /= l * l;
+  out.distance_unit *= l;
+  out.light_scale *= k;
+  return out;
+}
+
+FitResult FitTrial(const Trial& trial) {
+  FitOptions options;
+  options.num_threads = 1;
+  return FitMaterial(BuildFitData(trial.scene, trial.samples, trial.truth.model), options);
+}
+
+TEST(RandomScenesTest, ScalingLightsOrDistancesScalesTheFit) {
+  const uint64_t base =
+      EnvOr("PHONGFIT_RANDOM_SEED",
+            static_cast<uint64_t>(std::chrono::system_clock::now().time_since_epoch().count() /
+                                  1000 % 1000000000) *
+                1000) +
+      500000;
+  std::printf("scale equivariance: seeds from %llu\n", static_cast<unsigned long long>(base));
+  Random random(base);
+  int compared = 0;
+  for (uint64_t seed = base; compared < 12 && seed < base + 200; ++seed) {
+    Trial trial;
+    if (!MakeTrial(seed, &trial)) continue;
+    const FitResult reference = FitTrial(trial);
+    if (!reference.usable) continue;
+    ++compared;
+    const auto expected = MaterialToTheta(reference.material);
+    for (int round = 0; round < 2; ++round) {
+      const double k = std::pow(10.0, -8.0 + 16.0 * random.Uniform());
+      const double l = std::pow(10.0, -3.0 + 6.0 * random.Uniform());
+      const Trial scaled = Rescaled(trial, round == 0 ? k : 1.0, round == 0 ? 1.0 : l);
+      const FitResult result = FitTrial(scaled);
+      ASSERT_TRUE(result.usable) << "seed " << seed << ", K " << k << ", L " << l;
+      const auto fitted = MaterialToTheta(result.material);
+      double reflectance = 0.0;
+      for (int j = kKa; j < kLogShininess; ++j) reflectance = std::max(reflectance, expected[j]);
+      for (int j = 0; j < kNumParameters; ++j) {
+        if (Named(result, j) == Naming::kUnconstrained) continue;
+        double want = expected[j], got = fitted[j], reference_size = std::abs(want);
+        if (j < kLogShininess) {
+          const double factor = round == 0 ? 1.0 / k : 1.0;
+          want *= factor;
+          reference_size = reflectance * factor;
+        }
+        if (j == kAttLinear && round == 1) want /= l;
+        if (j == kAttQuadratic && round == 1) want /= l * l;
+        if (j >= kAttLinear) {
+          const double unit = scaled.distance_unit;
+          reference_size =
+              std::max(std::abs(want), j == kAttLinear ? 1.0 / unit : 1.0 / (unit * unit));
+        }
+        if (j == kLogShininess || j == kAttConstant) reference_size = 1.0;
+        EXPECT_LE(std::abs(got - want), 1e-9 * reference_size)
+            << "seed " << seed << ", " << ParameterName(j) << ": " << got << " against " << want
+            << " (K " << (round == 0 ? k : 1.0) << ", L " << (round == 1 ? l : 1.0) << ")";
+      }
+    }
+  }
+  EXPECT_GE(compared, 6);
+}
+
+}  // namespace
+}  // namespace phongfit
+
+// The reproductions of the issue that asked for the tests above, each as it was reported.
+namespace phongfit {
+namespace {
+
+using testing::MakeMaterial;
+using testing::PointLight;
+using testing::SphereScene;
+using testing::SynthFitData;
+
+void ExpectExact(const FitResult& result, const Material& truth, double tolerance = 1e-6) {
+  ASSERT_TRUE(result.usable) << result.UnusableReason();
+  const auto fitted = MaterialToTheta(result.material), expected = MaterialToTheta(truth);
+  for (int k = 0; k < kNumParameters; ++k) {
+    EXPECT_LE(std::abs(fitted[k] - expected[k]), tolerance * std::max(1e-3, std::abs(expected[k])))
+        << ParameterName(k) << ": " << fitted[k] << " against " << expected[k];
+  }
+}
+
+TEST(IssueReproductionTest, LightsOfAMillionWithTinyReflectances) {
+  Scene scene = SphereScene({PointLight(2, 3, 4, {1e6, 1e6, 1e6})}, {0.0, 0.0, 0.0});
+  Material truth = MakeMaterial(40.0);
+  truth.ka = {0.0, 0.0, 0.0};
+  truth.kd = {6e-7, 4e-7, 3e-7};
+  truth.ks = {5e-7, 5e-7, 4.5e-7};
+  ExpectExact(FitMaterial(SynthFitData(scene, truth, 20000), FitOptions()), truth);
+}
+
+TEST(IssueReproductionTest, AttenuationHoldTheDataReject) {
+  Light light = PointLight(-12.6, 6.18, 2.32, {0.48, 0.63, 0.32});
+  Scene scene = SphereScene({light}, {0.0, 0.0, 0.0});
+  scene.viewer.position = {10.55, -14.24, 0.62, 1.0};
+  Material truth = MakeMaterial(19.5, {1.0, 0.722, 0.0});
+  truth.ka = {0.0, 0.0, 0.0};
+  truth.kd = {0.234, 0.240, 0.873};
+  truth.ks = {0.911, 0.885, 0.0};
+  const FitResult result = FitMaterial(SynthFitData(scene, truth, 20000), FitOptions());
+  ASSERT_TRUE(result.usable) << result.UnusableReason();
+  const auto fitted = MaterialToTheta(result.material), expected = MaterialToTheta(truth);
+  for (int k : {int{kKd}, kKd + 1, kKd + 2, int{kKs}, kKs + 1, int{kAttLinear}}) {
+    EXPECT_NEAR(fitted[k], expected[k], 1e-6 * expected[k]) << ParameterName(k);
+  }
+}
+
+FitData Example(double value_factor, double weight) {
+  const Scene scene = SphereScene({PointLight(2, 3, 4)});
+  FitData data = SynthFitData(scene, MakeMaterial(40.0), 20000);
+  for (Rgb& v : data.observed) {
+    for (double& x : v) x *= value_factor;
+  }
+  if (weight != 1.0) data.weight.assign(data.size(), weight);
+  return data;
+}
+
+TEST(IssueReproductionTest, TinyWeightsChangeNothing) {
+  ExpectExact(FitMaterial(Example(1.0, 1e-20), FitOptions()), MakeMaterial(40.0));
+}
+
+TEST(IssueReproductionTest, TinyAndHugeValuesScaleTheFitExactly) {
+  for (double factor : {1e-170, 1e155}) {
+    const FitResult result = FitMaterial(Example(factor, 1.0), FitOptions());
+    Material truth = MakeMaterial(40.0);
+    for (Rgb* m : {&truth.ka, &truth.kd, &truth.ks}) {
+      for (double& x : *m) x *= factor;
+    }
+    ExpectExact(result, truth);
+    EXPECT_TRUE(std::isfinite(result.cost) && std::isfinite(result.initial_cost)) << factor;
+    EXPECT_EQ(FitResultToJson(result).dump().find("null"), std::string::npos) << factor;
+  }
+}
+
+TEST(IssueReproductionTest, OneHugeCellIsNamedAndNeverNull) {
+  FitData data = Example(1.0, 1.0);
+  data.observed[5][0] = 1e308;
+  const FitResult result = FitMaterial(data, FitOptions());
+  EXPECT_FALSE(result.usable);
+  EXPECT_EQ(FitResultToJson(result).dump().find("null"), std::string::npos);
+  bool named = false;
+  for (const std::string& w : result.warnings) named = named || w.find("one sample") == 0;
+  EXPECT_TRUE(named);
 }
 
 }  // namespace
