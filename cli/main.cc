@@ -1,5 +1,7 @@
 // phongfit: the command line, a table of subcommands (see commands.h). User errors are InputError
 // exceptions, caught once here and turned into a one-line message and kExitBadInput.
+#include <glog/logging.h>
+
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <string>
@@ -51,6 +53,10 @@ int Main(int argc, char** argv) {
 
 int main(int argc, char** argv) {
   phongfit::RemoveTemporariesOnSignal();
+  // Ceres' own log lines (glog warnings such as "Residual and Jacobian evaluation failed") are for
+  // Ceres' developers: every outcome of a fit is reported by phongfit itself, in its result and
+  // its messages, and -q must mean quiet. Errors and fatal checks still print.
+  FLAGS_minloglevel = google::GLOG_ERROR;
   try {
     return phongfit::Main(argc, argv);
   } catch (const phongfit::InputError& e) {

@@ -322,9 +322,13 @@ void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunc
       return;
     }
     if (mapping == CentredGauge::kNegativeConstant) {
+      // The suggestion keeps what the plan holds: with c held at 0 (by --fix c=0, say) the
+      // steepest fall-off left is 1/(b·d).
+      const bool c_held = !plan.free[kAttQuadratic];
       result->warnings.push_back(
-          "the samples fall off with distance faster than 1/(a + b·d + c·d²) allows with "
-          "a, b, c ≥ 0 and a = 1: the best fit needs a < 0. Try --fix a=0 --fix c=1");
+          std::string("the samples fall off with distance faster than 1/(a + b·d + c·d²) allows "
+                      "with a, b, c ≥ 0 and a = 1: the best fit needs a < 0. Try ") +
+          (c_held ? "--fix a=0 --fix b=1" : "--fix a=0 --fix c=1"));
     } else {
       std::vector<std::vector<int>> active_sets;
       if (plan.free[kAttQuadratic]) active_sets.push_back({kAttQuadratic});
