@@ -267,14 +267,21 @@ struct BoundCandidate {
   FitResult outcome;
 };
 
+// `start`, where given, is the start (its held coefficients set to 0) instead of a search.
 BoundCandidate SolveOnBounds(const FitData& data, const ParameterPlan& plan,
                              const std::vector<int>& held, const ceres::LossFunction* loss,
-                             const FitOptions& options, int num_threads, double initial_cost) {
+                             const FitOptions& options, int num_threads, double initial_cost,
+                             const std::array<double, kNumParameters>* start = nullptr) {
   BoundCandidate candidate;
   candidate.outcome.initial_cost = initial_cost;  // already set: the solves here do not change it
   ParameterPlan active = plan;
   for (int k : held) active.Fix(k, 0.0, "");
-  candidate.theta = FindInitialGuess(data, active).theta;
+  if (start != nullptr) {
+    candidate.theta = *start;
+    for (int k : held) candidate.theta[k] = 0.0;
+  } else {
+    candidate.theta = FindInitialGuess(data, active).theta;
+  }
   if (CentredGauge::Applies(data, active)) {
     const CentredGauge gauge(data, active);
     std::array<double, kNumParameters> centred = gauge.ToCentred(candidate.theta);
@@ -306,10 +313,13 @@ BoundCandidate SolveOnBounds(const FitData& data, const ParameterPlan& plan,
 // leaving it to Ceres' box constraints matters: Levenberg-Marquardt crawls where a bound cuts
 // every step short (measured: 100 iterations, not converged, against 8), and which coefficient
 // belongs on its bound is not always the one the unconstrained optimum has negative (measured:
-// holding c where b belonged gave 27× the cost).
+// holding c where b belonged gave 27× the cost). Each active set starts from a search of its own,
+// or, without `search_on_bounds`, from the entry's θ with the held coefficients at 0 (for the
+// multi-start's short solves, where a search for each would cost more than the solves).
 void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunction* loss,
            const FitOptions& options, int num_threads, std::array<double, kNumParameters>* theta,
-           FitResult* result) {
+           FitResult* result, bool search_on_bounds = true) {
+  const std::array<double, kNumParameters> entry = *theta;  // the start, for the bounds
   if (options.centred_attenuation && CentredGauge::Applies(data, plan)) {
     const CentredGauge gauge(data, plan);
     std::array<double, kNumParameters> centred = gauge.ToCentred(*theta);
@@ -337,7 +347,8 @@ void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunc
       std::optional<BoundCandidate> best;
       for (const std::vector<int>& held : active_sets) {
         BoundCandidate candidate =
-            SolveOnBounds(data, plan, held, loss, options, num_threads, result->initial_cost);
+            SolveOnBounds(data, plan, held, loss, options, num_threads, result->initial_cost,
+                          search_on_bounds ? nullptr : &entry);
         result->iterations += candidate.outcome.iterations;
         if (!candidate.feasible) continue;
         // Fulfilling the condition first, then the lower cost.
@@ -369,7 +380,8 @@ void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunc
 // once, a shininess whose highlight a few samples show is pulled to a lobe that absorbs the
 // attenuation's misfit instead (measured: from s = 1e4 to the bound 0.01, truth 1.7e4). Small sets
 // are solved whole; larger ones on the weighted subset of PresolveSubset, whose cost estimates
-// the full cost, so that the extra starts cost little beside the full solve. Plain least squares:
+// the full cost (1024 near a highlight, 4096 spread), so that the extra starts cost little beside
+// the full solve. Plain least squares:
 // the robust loss's scale is not known yet. Starts within a quarter decade of s of one already
 // tried add nothing and are skipped.
 std::array<double, kNumParameters> ChooseStart(const FitData& data, const ParameterPlan& plan,
@@ -380,7 +392,7 @@ std::array<double, kNumParameters> ChooseStart(const FitData& data, const Parame
   }
   constexpr size_t kSolvedWhole = 20000;
   std::optional<FitData> subset;
-  if (data.size() > kSolvedWhole) subset = PresolveSubset(data, 2048, 16384);
+  if (data.size() > kSolvedWhole) subset = PresolveSubset(data, 1024, 4096);
   const FitData& on = subset ? *subset : data;
   std::vector<std::array<double, kNumParameters>> candidates{guess.theta};
   for (const auto& alternative : guess.alternatives) {
@@ -391,7 +403,7 @@ std::array<double, kNumParameters> ChooseStart(const FitData& data, const Parame
   }
   // Enough to reach a basin's floor, not to converge in it: the full solve follows.
   FitOptions quick = options;
-  quick.max_iterations = std::min(options.max_iterations, 20);
+  quick.max_iterations = std::min(options.max_iterations, 10);
   std::array<double, kNumParameters> best = guess.theta;
   double best_cost = INFINITY;
   for (const std::array<double, kNumParameters>& start : candidates) {
@@ -400,8 +412,8 @@ std::array<double, kNumParameters> ChooseStart(const FitData& data, const Parame
     scratch.initial_cost = NAN;
     ParameterPlan held = plan;
     held.Fix(kLogShininess, start[kLogShininess], "");
-    Solve(on, held, nullptr, quick, num_threads, &theta, &scratch);
-    Solve(on, plan, nullptr, quick, num_threads, &theta, &scratch);
+    Solve(on, held, nullptr, quick, num_threads, &theta, &scratch, /*search_on_bounds=*/false);
+    Solve(on, plan, nullptr, quick, num_threads, &theta, &scratch, /*search_on_bounds=*/false);
     if (!std::all_of(theta.begin(), theta.end(), [](double x) { return std::isfinite(x); })) {
       continue;
     }
@@ -730,12 +742,13 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
                             ToString(options.loss), prepared.tied() ? 1 : 3, num_threads);
     const double sigma = free_uncertainty.residual_sigma;
     const double excess = 2.0 * (held_sums.cost - free_sums.cost);
-    // A coefficient the freed fit cannot determine either (a null direction at its solution)
-    // stays held: the hold then costs nothing the data resolve.
-    const bool determined =
-        std::none_of(free_uncertainty.unconstrained.begin(), free_uncertainty.unconstrained.end(),
-                     [k](const auto& u) { return u.first == k; });
-    if (!determined || !(excess > kHoldRejected * sigma * sigma) || !(excess > 0.0)) continue;
+    // Rejected, the hold goes, even where the freed coefficient is not determined: the freed
+    // fit is then not usable and names what trades with it (fit.unconstrained), where the hold
+    // would have been a confident wrong answer (measured on random noise-free scenes: one light,
+    // distances over ±1.7%, b held where its truth added 9 to a: kd 5× low, rmse 3e-7 of the
+    // values, 2Δcost = 9e21 σ̂² against the freed fit).
+    const bool rejected = excess > kHoldRejected * sigma * sigma && excess > 0.0;
+    if (!rejected) continue;
     result = free_result;  // a copy of result with the freed solve's iterations added
     result.uncertainty = free_uncertainty;
     theta = free_theta;

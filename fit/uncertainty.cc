@@ -128,8 +128,10 @@ double WeightedSquareSum(const FitData& data, int num_threads) {
 }
 
 // The samples whose fitted highlight, ks·Is·f_att·spec^s in some channel, exceeds
-// kVisibleHighlight of the value predicted there.
-size_t SamplesShowingHighlight(const FitData& data, const double* theta) {
+// kVisibleHighlight of the value predicted there, counted up to `enough` (the count is only
+// compared with kMinHighlightSamples, and where the highlight is broad the first few samples
+// show it: one pass over 1e6 samples would cost more than the rest of the analysis).
+size_t SamplesShowingHighlight(const FitData& data, const double* theta, size_t enough) {
   const double shininess = std::exp(theta[kLogShininess]);
   size_t count = 0;
   for (size_t i = 0; i < data.size(); ++i) {
@@ -151,8 +153,50 @@ size_t SamplesShowingHighlight(const FitData& data, const double* theta) {
         break;
       }
     }
+    if (count >= enough) break;
   }
   return count;
+}
+
+// B = Σ (w·r)²·g gᵀ alone: the sandwich's meat for plain least squares, in one pass that updates
+// one matrix (AccumulateRobust updates five: 4× the time at 1e6 samples).
+Matrix13 AccumulateMeat(const FitData& data, const double* theta, int num_threads) {
+  struct Meat {
+    Matrix13 sum = Matrix13::Zero();
+    Meat& operator+=(const Meat& other) {
+      sum += other.sum;
+      return *this;
+    }
+  };
+  const double shininess = std::exp(theta[kLogShininess]);
+  Matrix13 meat =
+      SumOverChunks<Meat>(data.size(), num_threads, [&](Meat& sums, size_t begin, size_t end) {
+        double rgb[3];
+        ChannelPartials partials[3];
+        for (size_t i = begin; i < end; ++i) {
+          ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i],
+                               data.log_spec[i], data.distance[i], data.Directional(i),
+                               data.lighting[data.light[i]], rgb, partials);
+          const double w = data.Weight(i);
+          for (int c = 0; c < 3; ++c) {
+            const double e = w * (rgb[c] - data.observed[i][c]);
+            const double e2 = e * e;
+            for (int a = 0; a < 7; ++a) {
+              const double ga = partials[c].d[a];
+              if (ga == 0.0) continue;
+              const int ia = PartialIndex(c, a);
+              for (int b = 0; b <= a; ++b) {
+                sums.sum(ia, PartialIndex(c, b)) += e2 * ga * partials[c].d[b];
+              }
+            }
+          }
+        }
+      }).sum;
+  // Only the entries (ia, ib) with b ≤ a were summed; PartialIndex keeps a channel's order, and
+  // the shared parameters (log s, a, b, c) come after every colour, so each pair sits on one side
+  // of the diagonal: the matrix is its two triangles added, less the diagonal counted twice.
+  const Matrix13 full = meat + meat.transpose();
+  return full - Matrix13(meat.diagonal().asDiagonal());
 }
 
 // The sums that compare equal variance with relative noise (variance τ²μ², μ the prediction)
@@ -174,13 +218,18 @@ struct NoiseModelSums {
 
 // Residuals whose prediction is within `min_prediction` of 0 are left out: at μ = 0 the relative
 // model has variance 0, a certainty about one value that no measurement supports.
+// Beyond 2^17 samples every stride-th is used: the test's evidence grows with the count (±3000
+// at 6000 residuals, against a threshold of 13.8), so a sample of 2^17 decides as surely as 1e7,
+// for a fiftieth of the time at 1e6.
 NoiseModelSums AccumulateNoiseModel(const FitData& data, const double* theta, int channels,
                                     double min_prediction, int num_threads) {
   const double shininess = std::exp(theta[kLogShininess]);
+  const size_t stride = std::max<size_t>(1, data.size() >> 17);
   return SumOverChunks<NoiseModelSums>(
       data.size(), num_threads, [&](NoiseModelSums& sums, size_t begin, size_t end) {
         double rgb[3];
         for (size_t i = begin; i < end; ++i) {
+          if (i % stride != 0) continue;
           ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i],
                                data.log_spec[i], data.distance[i], data.Directional(i),
                                data.lighting[data.light[i]], rgb, nullptr);
@@ -295,7 +344,7 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
   const bool shininess_active =
       std::find(active.begin(), active.end(), kLogShininess) != active.end();
   if (shininess_active) {
-    const size_t showing = SamplesShowingHighlight(data, theta);
+    const size_t showing = SamplesShowingHighlight(data, theta, kMinHighlightSamples);
     if (showing < kMinHighlightSamples) {
       active.erase(std::find(active.begin(), active.end(), kLogShininess));
       if (showing == 0) {
@@ -459,8 +508,7 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
         out.relative_sigma =
             std::sqrt(noise.relative_squares / (n - static_cast<double>(out.parameters)));
         out.method = "sandwich (relative noise)";
-        const ceres::TrivialLoss plain;
-        meat = AccumulateRobust(data, theta, plain, num_threads).meat;
+        meat = AccumulateMeat(data, theta, num_threads);
         sandwich = meat.allFinite();
       }
     }

@@ -231,15 +231,31 @@ TEST(IdentifiabilityTest, NarrowDistanceRangeFixesTheCoefficientTheTruthLacks) {
 
 TEST(IdentifiabilityTest, VeryNarrowDistanceRangeFixesBothCoefficients) {
   // At 1e5 radii (±5e-6) even the slope is a null direction (λ/λ_max ~ 1e-13): only the gauge's
-  // a remains, and kd, ks absorb the constant 1/(1 + b·d) of the truth.
+  // a remains, and kd, ks absorb the constant 1/(1 + b·d) of the truth. Under noise (here 1e-4
+  // relative, far above the slope's 5e-6 effect) the samples cannot reject the holds.
   const double d = 1e5;
   const Material truth = MakeMaterial(40.0, {1.0, 1.0 / d, 0.0});
-  const FitResult result = FitMaterial(FarLight(d, truth), FitOptions());
+  const Scene scene = SphereScene({PointLight(0.3 * d, 0.4 * d, 0.866 * d)});
+  const FitResult result = FitMaterial(SynthFitData(scene, truth, 4000, 1e-4), FitOptions());
   ASSERT_NE(ReasonFixed(result, kAttLinear), nullptr);
   ASSERT_NE(ReasonFixed(result, kAttQuadratic), nullptr);
   ASSERT_TRUE(result.usable) << result.UnusableReason();
-  // f_att ≈ 1/2 over the range: the fitted kd is half the truth's, to the spread of f (±5e-6).
+  // f_att ≈ 1/2 over the range: the fitted kd is half the truth's, to the spread of f (±5e-6)
+  // and the noise (1e-4 over 4000 samples).
   EXPECT_NEAR(result.material.kd[0], 0.5 * truth.kd[0], 1e-4 * truth.kd[0]);
+}
+
+TEST(IdentifiabilityTest, VeryNarrowDistanceRangeOnExactDataSaysTheSlopeIsNotDetermined) {
+  // The same on exact data: there the samples reject holding b at 0 (its slope of 5e-6 is far
+  // above their rounding), so b is freed, and freed it trades with kd and ks along a direction
+  // double precision does not resolve: the fit says so instead of returning the held answer.
+  const double d = 1e5;
+  const Material truth = MakeMaterial(40.0, {1.0, 1.0 / d, 0.0});
+  const FitResult result = FitMaterial(FarLight(d, truth), FitOptions());
+  EXPECT_FALSE(result.usable);
+  bool named = false;
+  for (const auto& [index, why] : result.unconstrained) named = named || index == kAttLinear;
+  EXPECT_TRUE(named) << result.UnusableReason();
 }
 
 TEST(IdentifiabilityTest, WideDistanceRangeKeepsEveryCoefficient) {
