@@ -11,6 +11,7 @@
 #include <memory>
 #include <numeric>
 #include <optional>
+#include <tuple>
 
 #include "error.h"
 #include "identifiability.h"
@@ -267,42 +268,54 @@ struct BoundCandidate {
   FitResult outcome;
 };
 
-// `start`, where given, is the start (its held coefficients set to 0) instead of a search.
+// From `entry` (its held coefficients set to 0) and, with `search`, from a search of the reduced
+// plan's own; the better of the two (feasible, then Karush-Kuhn-Tucker, then cost). The search
+// alone can land in another basin than the one the entry was chosen in (measured on random
+// scenes: the multi-start's start at cost 1e-22 of exact data, the bound's search at 1e-7).
 BoundCandidate SolveOnBounds(const FitData& data, const ParameterPlan& plan,
                              const std::vector<int>& held, const ceres::LossFunction* loss,
                              const FitOptions& options, int num_threads, double initial_cost,
-                             const std::array<double, kNumParameters>* start = nullptr) {
-  BoundCandidate candidate;
-  candidate.outcome.initial_cost = initial_cost;  // already set: the solves here do not change it
+                             const std::array<double, kNumParameters>& entry, bool search) {
   ParameterPlan active = plan;
   for (int k : held) active.Fix(k, 0.0, "");
-  if (start != nullptr) {
-    candidate.theta = *start;
+  const auto solve_from = [&](const std::array<double, kNumParameters>& start) {
+    BoundCandidate candidate;
+    candidate.outcome.initial_cost = initial_cost;  // already set: these solves do not change it
+    candidate.theta = start;
     for (int k : held) candidate.theta[k] = 0.0;
-  } else {
-    candidate.theta = FindInitialGuess(data, active).theta;
+    if (CentredGauge::Applies(data, active)) {
+      const CentredGauge gauge(data, active);
+      std::array<double, kNumParameters> centred = gauge.ToCentred(candidate.theta);
+      SolveWithCeres(data, gauge.Plan(active), loss, options, num_threads,
+                     /*bound_attenuation=*/false, gauge.origin(), &centred, &candidate.outcome);
+      candidate.feasible = gauge.FromCentred(centred, &candidate.theta) == CentredGauge::kValid;
+    } else {
+      // Unbounded too (a bound on c would make the fit crawl where c's optimum is 0): a c < 0
+      // here is the candidate that holds both.
+      SolveWithCeres(data, active, loss, options, num_threads, /*bound_attenuation=*/false, 0.0,
+                     &candidate.theta, &candidate.outcome);
+      candidate.feasible =
+          candidate.theta[kAttLinear] >= 0.0 && candidate.theta[kAttQuadratic] >= 0.0;
+    }
+    if (!candidate.feasible) return candidate;
+    NormalEquations sums;
+    Accumulate(data, candidate.theta.data(), loss, /*with_jacobian=*/true, num_threads, &sums);
+    candidate.cost = sums.cost;
+    // Karush-Kuhn-Tucker: at a minimum on the bound 0, ∂cost/∂coefficient = (Jᵀr)_k ≥ 0.
+    candidate.kkt =
+        std::all_of(held.begin(), held.end(), [&](int k) { return sums.jtr[k] >= 0.0; });
+    return candidate;
+  };
+  BoundCandidate best = solve_from(entry);
+  if (!search) return best;
+  BoundCandidate searched = solve_from(FindInitialGuess(data, active).theta);
+  searched.outcome.iterations += best.outcome.iterations;
+  const auto rank = [](const BoundCandidate& c) { return std::make_tuple(!c.feasible, !c.kkt); };
+  if (rank(searched) < rank(best) || (rank(searched) == rank(best) && searched.cost < best.cost)) {
+    return searched;
   }
-  if (CentredGauge::Applies(data, active)) {
-    const CentredGauge gauge(data, active);
-    std::array<double, kNumParameters> centred = gauge.ToCentred(candidate.theta);
-    SolveWithCeres(data, gauge.Plan(active), loss, options, num_threads,
-                   /*bound_attenuation=*/false, gauge.origin(), &centred, &candidate.outcome);
-    candidate.feasible = gauge.FromCentred(centred, &candidate.theta) == CentredGauge::kValid;
-  } else {
-    // Unbounded too (a bound on c would make the fit crawl where c's optimum is 0): a c < 0 here
-    // is the candidate that holds both.
-    SolveWithCeres(data, active, loss, options, num_threads, /*bound_attenuation=*/false, 0.0,
-                   &candidate.theta, &candidate.outcome);
-    candidate.feasible =
-        candidate.theta[kAttLinear] >= 0.0 && candidate.theta[kAttQuadratic] >= 0.0;
-  }
-  if (!candidate.feasible) return candidate;
-  NormalEquations sums;
-  Accumulate(data, candidate.theta.data(), loss, /*with_jacobian=*/true, num_threads, &sums);
-  candidate.cost = sums.cost;
-  // Karush-Kuhn-Tucker: at a minimum on the bound 0, ∂cost/∂coefficient = (Jᵀr)_k ≥ 0.
-  candidate.kkt = std::all_of(held.begin(), held.end(), [&](int k) { return sums.jtr[k] >= 0.0; });
-  return candidate;
+  best.outcome.iterations = searched.outcome.iterations;
+  return best;
 }
 
 // Levenberg-Marquardt from `theta` (the user's gauge, updated in place): in the centred gauge
@@ -313,9 +326,9 @@ BoundCandidate SolveOnBounds(const FitData& data, const ParameterPlan& plan,
 // leaving it to Ceres' box constraints matters: Levenberg-Marquardt crawls where a bound cuts
 // every step short (measured: 100 iterations, not converged, against 8), and which coefficient
 // belongs on its bound is not always the one the unconstrained optimum has negative (measured:
-// holding c where b belonged gave 27× the cost). Each active set starts from a search of its own,
-// or, without `search_on_bounds`, from the entry's θ with the held coefficients at 0 (for the
-// multi-start's short solves, where a search for each would cost more than the solves).
+// holding c where b belonged gave 27× the cost). Each active set starts from the entry's θ with
+// the held coefficients at 0 and, with `search_on_bounds`, also from a search of its own (not for
+// the multi-start's short solves, where a search for each would cost more than the solves).
 void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunction* loss,
            const FitOptions& options, int num_threads, std::array<double, kNumParameters>* theta,
            FitResult* result, bool search_on_bounds = true) {
@@ -346,9 +359,8 @@ void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunc
       if (plan.free[kAttQuadratic]) active_sets.push_back({kAttLinear, kAttQuadratic});
       std::optional<BoundCandidate> best;
       for (const std::vector<int>& held : active_sets) {
-        BoundCandidate candidate =
-            SolveOnBounds(data, plan, held, loss, options, num_threads, result->initial_cost,
-                          search_on_bounds ? nullptr : &entry);
+        BoundCandidate candidate = SolveOnBounds(data, plan, held, loss, options, num_threads,
+                                                 result->initial_cost, entry, search_on_bounds);
         result->iterations += candidate.outcome.iterations;
         if (!candidate.feasible) continue;
         // Fulfilling the condition first, then the lower cost.
@@ -406,24 +418,44 @@ std::array<double, kNumParameters> ChooseStart(const FitData& data, const Parame
   quick.max_iterations = std::min(options.max_iterations, 10);
   std::array<double, kNumParameters> best = guess.theta;
   double best_cost = INFINITY;
+  // At most a few thousand samples: one thread, whose passes cost less than starting two.
+  const int threads = on.size() <= 8192 ? 1 : num_threads;
+  const auto cost_at = [&](const std::array<double, kNumParameters>& theta) -> double {
+    if (!std::all_of(theta.begin(), theta.end(), [](double x) { return std::isfinite(x); })) {
+      return INFINITY;
+    }
+    NormalEquations sums;
+    Accumulate(on, theta.data(), nullptr, false, threads, &sums);
+    return sums.cost;
+  };
+  // Every start with s held; the two best then with s free (a start whose s-held cost is far
+  // behind is in no better basin once s moves: measured over the random scenes, the winner was
+  // always among the two best).
+  std::vector<std::pair<double, std::array<double, kNumParameters>>> held_fits;
   for (const std::array<double, kNumParameters>& start : candidates) {
     std::array<double, kNumParameters> theta = start;
     FitResult scratch;
     scratch.initial_cost = NAN;
     ParameterPlan held = plan;
     held.Fix(kLogShininess, start[kLogShininess], "");
-    Solve(on, held, nullptr, quick, num_threads, &theta, &scratch, /*search_on_bounds=*/false);
-    Solve(on, plan, nullptr, quick, num_threads, &theta, &scratch, /*search_on_bounds=*/false);
-    if (!std::all_of(theta.begin(), theta.end(), [](double x) { return std::isfinite(x); })) {
-      continue;
-    }
-    NormalEquations sums;
-    Accumulate(on, theta.data(), nullptr, false, num_threads, &sums);
+    Solve(on, held, nullptr, quick, threads, &theta, &scratch, /*search_on_bounds=*/false);
+    held_fits.emplace_back(cost_at(theta), theta);
+  }
+  std::sort(held_fits.begin(), held_fits.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  constexpr size_t kFreed = 2;
+  for (size_t k = 0; k < std::min(kFreed, held_fits.size()); ++k) {
+    std::array<double, kNumParameters> theta = held_fits[k].second;
+    FitResult scratch;
+    scratch.initial_cost = NAN;
+    Solve(on, plan, nullptr, quick, threads, &theta, &scratch, /*search_on_bounds=*/false);
+    const double cost = cost_at(theta);
     if (std::getenv("PHONGFIT_TRACE")) {
       std::fprintf(stderr, "phongfit trace: start s = %.6g → s = %.6g: cost %.6g\n",
-                   std::exp(start[kLogShininess]), std::exp(theta[kLogShininess]), sums.cost);
+                   std::exp(held_fits[k].second[kLogShininess]), std::exp(theta[kLogShininess]),
+                   cost);
     }
-    if (sums.cost < best_cost) best_cost = sums.cost, best = theta;
+    if (cost < best_cost) best_cost = cost, best = theta;
   }
   return best;
 }
@@ -890,7 +922,11 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
                               ": no symmetric interval is given (see fit.uncertainty.at_bound)");
   }
   if (!result.uncertainty.untrustworthy.empty()) {
-    result.warnings.push_back("not usable: " + result.uncertainty.untrustworthy);
+    // The cause biases the whole fit, not one parameter: every fitted value is named.
+    std::string names;
+    for (int k : plan.FreeIndices()) names += (names.empty() ? "" : ", ") + ParameterName(k);
+    result.warnings.push_back("not usable: " + result.uncertainty.untrustworthy +
+                              "; so none of the fitted values (" + names + ") can be trusted");
   }
   for (const std::string& w : result.uncertainty.warnings) result.warnings.push_back(w);
   if (!result.uncertainty.note.empty()) {

@@ -136,13 +136,14 @@ PreparedData PrepareFitData(const FitData& data, const FitOptions& options) {
                      " are lit from behind (N·L ≤ 0) or by a black light, in a scene without "
                      "ambient light, so every material predicts 0 for them");
   }
-  prepared.value_scale_ = PowerOfTwoScale(RootMeanSquare(data, used));
+  const double rms = RootMeanSquare(data, used);
+  prepared.value_scale_ = PowerOfTwoScale(rms);
   // A sample carrying most of Σ w·y² decides a least-squares fit alone: say so (a cell of 1e308
   // among values of 1 is a typo or a broken pixel far more often than a measurement).
   {
     double total = 0.0, largest = 0.0;
     size_t where = 0;
-    const double scale = RootMeanSquare(data, used);
+    const double scale = rms;
     for (size_t i = 0; scale > 0.0 && i < data.size(); ++i) {
       if (!used[i]) continue;
       double sum = 0.0;
@@ -343,7 +344,7 @@ bool PlanAttenuationSeparability(const FitData& data,
     // The same analysis as after the fit (uncertainty.h), at the start.
     const FitUncertainty at_start =
         EstimateUncertainty(data, start.data(), plan->FreeIndices(), nullptr, "", 3, num_threads,
-                            kStartNullDirectionRatio);
+                            kStartNullDirectionRatio, /*test_noise_model=*/false);
     // Where a null direction involves the attenuation, f_att has one degree of freedom more than
     // the distances show; the highest power of d free goes first, whichever coefficient dominates
     // the direction: c needs the curvature of f_att over d, b only its slope.

@@ -159,8 +159,13 @@ size_t SamplesShowingHighlight(const FitData& data, const double* theta, size_t 
 }
 
 // B = Σ (w·r)²·g gᵀ alone: the sandwich's meat for plain least squares, in one pass that updates
-// one matrix (AccumulateRobust updates five: 4× the time at 1e6 samples).
+// one matrix (AccumulateRobust updates five: 4× the time at 1e6 samples). Beyond 2^18 samples
+// every stride-th is summed and the sum scaled by the count: B's relative error from the sample
+// is about 2/√m (e² varies like χ²₁, g² besides), so at m ≥ 2^18 the standard errors move by
+// ≤ 0.2%, against the ≥ 0.1% that their own estimate from 1e6 samples carries, for a quarter of
+// the pass at 1e6 and a fortieth at 1e7.
 Matrix13 AccumulateMeat(const FitData& data, const double* theta, int num_threads) {
+  const size_t stride = std::max<size_t>(1, data.size() >> 18);
   struct Meat {
     Matrix13 sum = Matrix13::Zero();
     Meat& operator+=(const Meat& other) {
@@ -174,6 +179,7 @@ Matrix13 AccumulateMeat(const FitData& data, const double* theta, int num_thread
         double rgb[3];
         ChannelPartials partials[3];
         for (size_t i = begin; i < end; ++i) {
+          if (i % stride != 0) continue;
           ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i],
                                data.log_spec[i], data.distance[i], data.Directional(i),
                                data.lighting[data.light[i]], rgb, partials);
@@ -196,7 +202,9 @@ Matrix13 AccumulateMeat(const FitData& data, const double* theta, int num_thread
   // the shared parameters (log s, a, b, c) come after every colour, so each pair sits on one side
   // of the diagonal: the matrix is its two triangles added, less the diagonal counted twice.
   const Matrix13 full = meat + meat.transpose();
-  return full - Matrix13(meat.diagonal().asDiagonal());
+  const double summed = static_cast<double>((data.size() + stride - 1) / stride);
+  const double scale = static_cast<double>(data.size()) / std::max(summed, 1.0);
+  return scale * (full - Matrix13(meat.diagonal().asDiagonal()));
 }
 
 // The sums that compare equal variance with relative noise (variance τ²μ², μ the prediction)
@@ -252,7 +260,8 @@ NoiseModelSums AccumulateNoiseModel(const FitData& data, const double* theta, in
 FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
                                    const std::vector<int>& free, const ceres::LossFunction* loss,
                                    std::string_view loss_name, int residuals_per_sample,
-                                   int num_threads, double null_direction_ratio) {
+                                   int num_threads, double null_direction_ratio,
+                                   bool test_noise_model) {
   FitUncertainty out;
   out.parameters = free.size();
   out.residuals = static_cast<size_t>(residuals_per_sample) * data.size();
@@ -491,7 +500,7 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
   // σ̂², τ̂² their maximum-likelihood values over the n residuals compared,
   //   2·(log L_relative − log L_equal) = n·(log σ̂² − log τ̂²) − Σ log μ².
   bool sandwich = loss != nullptr;
-  if (loss == nullptr &&
+  if (loss == nullptr && test_noise_model &&
       out.residual_sigma > 1e-9 * value_norm / std::sqrt(static_cast<double>(out.residuals))) {
     // Predictions below 1e-6 of the values' rms are left out (AccumulateNoiseModel).
     const double min_prediction = 1e-6 * value_norm / std::sqrt(static_cast<double>(out.residuals));

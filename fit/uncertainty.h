@@ -125,12 +125,15 @@ struct FitUncertainty {
 // Analyses the fit at `theta` over the `free` θ indices. `residuals_per_sample` is the number of
 // independent residuals a sample contributes (3, or 1 where the channels are tied). `loss` may be
 // null (plain least squares). `null_direction_ratio` is the λ/λ_max below which a direction is
-// reported as not constrained.
+// reported as not constrained. Without `test_noise_model` equal variance is assumed (for the
+// start's analysis, which asks only which directions are constrained: a pass over the samples
+// less).
 FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
                                    const std::vector<int>& free, const ceres::LossFunction* loss,
                                    std::string_view loss_name, int residuals_per_sample,
                                    int num_threads,
-                                   double null_direction_ratio = kNullDirectionRatio);
+                                   double null_direction_ratio = kNullDirectionRatio,
+                                   bool test_noise_model = true);
 
 }  // namespace phongfit
 

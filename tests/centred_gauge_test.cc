@@ -191,7 +191,9 @@ TEST(CentredGaugeTest, NegativeLinearCoefficientEndsOnTheBound) {
   const FitResult centred = FitInGauge(data, true);
   ExpectSameMinimum(centred, Reference(data));
   EXPECT_EQ(centred.material.attenuation.linear, 0.0);
-  EXPECT_LE(centred.iterations, 10);
+  // Each active set is solved from two starts (the entry and its own search, SolveOnBounds),
+  // at most 10 iterations each: the crawl along a bound took 100.
+  EXPECT_LE(centred.iterations, 20);
 }
 
 TEST(CentredGaugeTest, NegativeConstantIsReportedWithAWayOut) {

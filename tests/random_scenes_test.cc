@@ -31,8 +31,9 @@ namespace phongfit {
 namespace {
 
 // Seeds of trials that once failed (kept so that they are rerun every time).
-constexpr uint64_t kRegressionSeeds[] = {1003, 1009, 1024, 1037, 1056, 1061, 1078, 1099, 1147,
-                                         1210, 1214, 1221, 1298, 5231, 5293, 9009, 9184, 22468};
+constexpr uint64_t kRegressionSeeds[] = {1003, 1009, 1024, 1037,  1056,  1061, 1078,
+                                         1099, 1147, 1210, 1214,  1221,  1298, 5231,
+                                         5293, 9009, 9184, 20557, 22468, 40209};
 
 struct Trial {
   Scene scene;
