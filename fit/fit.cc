@@ -391,18 +391,17 @@ void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunc
 // start first fits everything but s with s held at the start's value, then everything: freed at
 // once, a shininess whose highlight a few samples show is pulled to a lobe that absorbs the
 // attenuation's misfit instead (measured: from s = 1e4 to the bound 0.01, truth 1.7e4). Small sets
-// are solved whole; larger ones on the weighted subset of PresolveSubset, whose cost estimates
-// the full cost (1024 near a highlight, 4096 spread), so that the extra starts cost little beside
-// the full solve. Plain least squares:
-// the robust loss's scale is not known yet. Starts within a quarter decade of s of one already
-// tried add nothing and are skipped.
+// are solved whole (up to 8192 samples); larger ones on the weighted subset of PresolveSubset,
+// whose cost estimates the full cost (1024 near a highlight, 4096 spread), so that the extra starts
+// cost little beside the full solve. Plain least squares: the robust loss's scale is not known yet.
+// Starts within a quarter decade of s of one already tried add nothing and are skipped.
 std::array<double, kNumParameters> ChooseStart(const FitData& data, const ParameterPlan& plan,
                                                const InitialGuess& guess, const FitOptions& options,
                                                int num_threads) {
   if (!options.multi_start || guess.alternatives.empty() || !plan.free[kLogShininess]) {
     return guess.theta;
   }
-  constexpr size_t kSolvedWhole = 20000;
+  constexpr size_t kSolvedWhole = 8192;
   std::optional<FitData> subset;
   if (data.size() > kSolvedWhole) subset = PresolveSubset(data, 1024, 4096);
   const FitData& on = subset ? *subset : data;

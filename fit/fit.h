@@ -59,10 +59,12 @@ struct FitResult {
   double initial_cost = 0.0;  // at the start the search found
   double cost = 0.0;          // the objective at the solution
   double rmse = 0.0;          // √(Σ w·r² / (3·Σ w)): plain residuals, whatever the loss
-  int iterations = 0;         // Levenberg-Marquardt iterations
-  double seconds = 0.0;       // the search and the solve, without reading or writing files
-  size_t samples = 0;         // rows used
-  size_t dropped = 0;         // rows given but unusable (see FitData::dropped)
+  // Levenberg-Marquardt iterations over the data (0 where the start is already the minimum: the
+  // multi-start's short solves, fit.cc ChooseStart, are not counted)
+  int iterations = 0;
+  double seconds = 0.0;  // the search and the solve, without reading or writing files
+  size_t samples = 0;    // rows used
+  size_t dropped = 0;    // rows given but unusable (see FitData::dropped)
   bool converged = false;
   std::string termination;  // Ceres' message
   std::string brief_report;
