@@ -9,7 +9,8 @@
 //
 // The seeds change from run to run (a base seed from the clock); every failure prints its seed.
 // PHONGFIT_RANDOM_SEED=S replays trials S, S+1, …; PHONGFIT_RANDOM_SCENES=N sets how many (300 by
-// default). Every failure found is kept in kRegressionSeeds and runs every time.
+// default), PHONGFIT_RANDOM_SAMPLES=M the samples a scene (3000). Every failure found is kept in
+// kRegressionSeeds and runs every time.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -59,6 +60,11 @@ double LogUniform(Random* random, double lo, double hi) {
 Rgb RandomColour(Random* random, double lo, double hi) {
   return {lo + (hi - lo) * random->Uniform(), lo + (hi - lo) * random->Uniform(),
           lo + (hi - lo) * random->Uniform()};
+}
+
+uint64_t EnvOr(const char* name, uint64_t fallback) {
+  const char* text = std::getenv(name);
+  return text != nullptr ? std::strtoull(text, nullptr, 10) : fallback;
 }
 
 // One random valid scene, material and noise-free samples. Returns false where the scene turned
@@ -130,7 +136,7 @@ bool MakeTrial(uint64_t seed, Trial* trial) {
   if (!ambient) m.ka = {0.0, 0.0, 0.0};
 
   SynthOptions options;
-  options.num_samples = 3000;
+  options.num_samples = EnvOr("PHONGFIT_RANDOM_SAMPLES", 3000);
   options.seed = seed;
   try {
     trial->samples = Synthesize(scene, m, options);
@@ -231,10 +237,6 @@ std::string Judge(const Trial& trial, const FitResult& result) {
   return wrong.str();
 }
 
-uint64_t EnvOr(const char* name, uint64_t fallback) {
-  const char* text = std::getenv(name);
-  return text != nullptr ? std::strtoull(text, nullptr, 10) : fallback;
-}
 
 // Runs one seed's trial; returns "" on success, else a message with the seed.
 std::string RunTrial(uint64_t seed, bool* valid) {
