@@ -237,7 +237,6 @@ std::string Judge(const Trial& trial, const FitResult& result) {
   return wrong.str();
 }
 
-
 // Runs one seed's trial; returns "" on success, else a message with the seed.
 std::string RunTrial(uint64_t seed, bool* valid) {
   Trial trial;
