@@ -814,6 +814,8 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
                                : k < kLogShininess
                                    ? reflectance
                                    : std::max(std::abs(theta[k]), std::abs(probe[k]));
+      // A coefficient at 0 that stays there did not move (0/0 would say it did).
+      if (probe[k] == theta[k]) continue;
       const double change = std::abs(probe[k] - theta[k]) / reference;
       // 1e-6: the precision asked of an exact fit; below it a value is as good as converged.
       if (!(change <= 1e-6)) {

@@ -56,7 +56,7 @@ ParameterPlan PlanParameters(const FitData& data, const FitOptions& options);
 
 struct FitResult {
   Material material;
-  double initial_cost = 0.0;  // at the start the search found
+  double initial_cost = 0.0;  // at the start the multi-start chose
   double cost = 0.0;          // the objective at the solution
   double rmse = 0.0;          // √(Σ w·r² / (3·Σ w)): plain residuals, whatever the loss
   // Levenberg-Marquardt iterations over the data (0 where the start is already the minimum: the

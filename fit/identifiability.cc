@@ -155,7 +155,7 @@ PreparedData PrepareFitData(const FitData& data, const FitOptions& options) {
     if (total > 0.0 && largest > kDominant * total && used.size() > 1) {
       const Rgb& v = data.observed[where];
       prepared.warnings_.push_back(
-          "one sample (row " + std::to_string(where) + " of those used, value " +
+          "one sample (of light " + std::to_string(data.light[where]) + ", value " +
           FormatShort(v[0]) + ", " + FormatShort(v[1]) + ", " + FormatShort(v[2]) + ") carries " +
           FormatShort(100.0 * largest / total) +
           "% of the weighted sum of squares, so it alone decides the fit: an outlier? (try "

@@ -134,29 +134,27 @@ double WeightedSquareSum(const FitData& data, int num_threads) {
 size_t SamplesShowingHighlight(const FitData& data, const double* theta, size_t enough) {
   const double shininess = std::exp(theta[kLogShininess]);
   size_t count = 0;
-  for (size_t i = 0; i < data.size(); ++i) {
+  double rgb[3];
+  ChannelPartials partials[3];
+  for (size_t i = 0; i < data.size() && count < enough; ++i) {
     if (!(data.spec_base[i] > 0.0)) continue;
-    const double spec = std::exp(shininess * data.log_spec[i]);
-    const double d = data.distance[i];
-    const double f_att =
-        data.Directional(i)
-            ? 1.0
-            : 1.0 / (theta[kAttConstant] + theta[kAttLinear] * d + theta[kAttQuadratic] * d * d);
-    double rgb[3];
-    ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i], data.log_spec[i], d,
-                         data.Directional(i), data.lighting[data.light[i]], rgb, nullptr);
+    ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i], data.log_spec[i],
+                         data.distance[i], data.Directional(i), data.lighting[data.light[i]], rgb,
+                         partials);
+    // ∂I_c/∂ks_c = f_att·Is_c·spec^s: the highlight is ks_c times it.
     for (int c = 0; c < 3; ++c) {
-      const double highlight =
-          theta[kKs + c] * data.lighting[data.light[i]].specular[c] * f_att * spec;
-      if (highlight > kVisibleHighlight * std::abs(rgb[c])) {
+      if (theta[kKs + c] * partials[c].d[2] > kVisibleHighlight * std::abs(rgb[c])) {
         ++count;
         break;
       }
     }
-    if (count >= enough) break;
   }
   return count;
 }
+
+// The first multiple of `stride` at or after `begin`: strided passes visit the same samples
+// whatever the chunks.
+size_t FirstMultiple(size_t begin, size_t stride) { return (begin + stride - 1) / stride * stride; }
 
 // B = Σ (w·r)²·g gᵀ alone: the sandwich's meat for plain least squares, in one pass that updates
 // one matrix (AccumulateRobust updates five: 4× the time at 1e6 samples). Beyond 2^18 samples
@@ -178,8 +176,7 @@ Matrix13 AccumulateMeat(const FitData& data, const double* theta, int num_thread
       SumOverChunks<Meat>(data.size(), num_threads, [&](Meat& sums, size_t begin, size_t end) {
         double rgb[3];
         ChannelPartials partials[3];
-        for (size_t i = begin; i < end; ++i) {
-          if (i % stride != 0) continue;
+        for (size_t i = FirstMultiple(begin, stride); i < end; i += stride) {
           ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i],
                                data.log_spec[i], data.distance[i], data.Directional(i),
                                data.lighting[data.light[i]], rgb, partials);
@@ -236,8 +233,7 @@ NoiseModelSums AccumulateNoiseModel(const FitData& data, const double* theta, in
   return SumOverChunks<NoiseModelSums>(
       data.size(), num_threads, [&](NoiseModelSums& sums, size_t begin, size_t end) {
         double rgb[3];
-        for (size_t i = begin; i < end; ++i) {
-          if (i % stride != 0) continue;
+        for (size_t i = FirstMultiple(begin, stride); i < end; i += stride) {
           ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i],
                                data.log_spec[i], data.distance[i], data.Directional(i),
                                data.lighting[data.light[i]], rgb, nullptr);
