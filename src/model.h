@@ -105,6 +105,9 @@ enum ParameterIndex : int {
   kNumParameters = 13,
 };
 
+// The parameters one colour channel's value depends on: ka_c, kd_c, ks_c, log s, a, b, c.
+constexpr int kChannelParameters = 7;
+
 // The light colours a sample sees: the scene's ambient light La and its light's Id and Is.
 struct SampleLighting {
   Rgb ambient{0.0, 0.0, 0.0};
