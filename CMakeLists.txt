@@ -33,6 +33,14 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 find_package(OpenEXR 3 REQUIRED CONFIG)
 find_package(OpenCVSplit REQUIRED)
 
+# Below everything: threads and number formatting, on the standard library alone.
+add_library(phongfit_util src/util/format.cc)
+target_include_directories(phongfit_util PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>
+  $<INSTALL_INTERFACE:include/phongfit>)
+target_link_libraries(phongfit_util PUBLIC Threads::Threads)
+target_compile_options(phongfit_util PRIVATE -Wall -Wextra)
+
 # The library: model, samples, I/O. Knows nothing of Ceres or the command line.
 add_library(phongfit_core
   src/export.cc
@@ -55,7 +63,7 @@ add_library(phongfit_core
 target_include_directories(phongfit_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>
   $<INSTALL_INTERFACE:include/phongfit>)
-target_link_libraries(phongfit_core PUBLIC glm::glm nlohmann_json::nlohmann_json)
+target_link_libraries(phongfit_core PUBLIC phongfit_util glm::glm nlohmann_json::nlohmann_json)
 # Image codecs stay behind src/image_io.h: nothing public includes their headers.
 target_link_libraries(phongfit_core PRIVATE OpenEXR::OpenEXR OpenCV::imgcodecs OpenCV::imgproc
   OpenCV::core Threads::Threads)
@@ -67,6 +75,7 @@ add_library(phongfit_fit
   fit/fit.cc
   fit/fit_data.cc
   fit/fit_options.cc
+  fit/fit_scene.cc
   fit/identifiability.cc
   fit/initialize.cc
   fit/sample_cost.cc
@@ -81,23 +90,28 @@ add_library(phongfit INTERFACE)
 target_link_libraries(phongfit INTERFACE phongfit_core phongfit_fit)
 add_library(phongfit::phongfit ALIAS phongfit)
 
-# The command line.
-add_executable(phongfit_cli
+# The command line: its commands as a library (not installed) that the tests link too, and main.
+add_library(phongfit_commands STATIC
   cli/check_command.cc
+  cli/cli_flags.cc
   cli/commands.cc
   cli/export_command.cc
   cli/fit_batch.cc
   cli/compare_command.cc
   cli/fit_command.cc
+  cli/fit_output.cc
   cli/gallery_command.cc
-  cli/image_data.cc
   cli/import_command.cc
-  cli/main.cc
   cli/render_command.cc
   cli/render_images.cc
   cli/synth_command.cc)
+target_include_directories(phongfit_commands PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+target_link_libraries(phongfit_commands PUBLIC phongfit::phongfit CLI11::CLI11)
+target_compile_definitions(phongfit_commands PRIVATE PHONGFIT_VERSION="${PROJECT_VERSION}")
+target_compile_options(phongfit_commands PRIVATE -Wall -Wextra)
+add_executable(phongfit_cli cli/main.cc)
 set_target_properties(phongfit_cli PROPERTIES OUTPUT_NAME phongfit)
-target_link_libraries(phongfit_cli PRIVATE phongfit::phongfit CLI11::CLI11)
+target_link_libraries(phongfit_cli PRIVATE phongfit_commands)
 target_compile_definitions(phongfit_cli PRIVATE PHONGFIT_VERSION="${PROJECT_VERSION}")
 target_compile_options(phongfit_cli PRIVATE -Wall -Wextra)
 
@@ -108,10 +122,14 @@ include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 target_include_directories(phongfit INTERFACE $<INSTALL_INTERFACE:include>)
 # The static libraries may end up in a consumer's shared library.
-set_target_properties(phongfit_core phongfit_fit PROPERTIES POSITION_INDEPENDENT_CODE ON)
+set_target_properties(phongfit_util phongfit_core phongfit_fit PROPERTIES
+  POSITION_INDEPENDENT_CODE ON)
 file(GLOB PHONGFIT_PUBLIC_HEADERS CONFIGURE_DEPENDS src/*.h fit/*.h)
 install(FILES ${PHONGFIT_PUBLIC_HEADERS} DESTINATION include/phongfit)
-install(TARGETS phongfit_core phongfit_fit phongfit EXPORT phongfitTargets
+# Included as "util/x.h" (see phongfit_util's include directories).
+file(GLOB PHONGFIT_UTIL_HEADERS CONFIGURE_DEPENDS src/util/*.h)
+install(FILES ${PHONGFIT_UTIL_HEADERS} DESTINATION include/phongfit/util)
+install(TARGETS phongfit_util phongfit_core phongfit_fit phongfit EXPORT phongfitTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS phongfit_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

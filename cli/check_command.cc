@@ -8,6 +8,7 @@
 
 #include "commands.h"
 #include "error.h"
+#include "fit_scene.h"
 #include "material_io.h"
 
 namespace phongfit {
@@ -30,8 +31,12 @@ int RunCheck(const CheckConfig& config) {
   size_t num_samples = 0;
   std::optional<ImageLoadStats> image_stats;
   if (scene.samples || scene.images || !config.samples.empty()) {
-    BuildSceneFitData(&scene, config.samples, ShadingModel::kBlinnPhong, "-", /*num_threads=*/0,
-                      &image_stats, &num_samples, config.quiet);
+    const std::optional<SampleSet> samples =
+        ReadSceneInputs(&scene, config.samples, "-", config.quiet);
+    if (samples) num_samples = samples->size();
+    image_stats = BuildSceneFitData(scene, samples ? &*samples : nullptr, ShadingModel::kBlinnPhong,
+                                    /*num_threads=*/0)
+                      .image_stats;
   }
   if (!config.quiet) {
     const double seconds =

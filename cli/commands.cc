@@ -4,6 +4,7 @@
 #include <system_error>
 
 #include "error.h"
+#include "file_util.h"
 #include "progress.h"
 #include "samples.h"
 
@@ -29,6 +30,24 @@ SampleSet ReadSceneSamples(Scene* scene, const std::string& override_path, bool 
   }
   ProgressBar progress("reading " + scene->samples->string(), !quiet);
   return ReadSamplesCsv(*scene->samples, scene->lights.size(), progress.Callback());
+}
+
+std::optional<SampleSet> ReadSceneInputs(Scene* scene, const std::string& samples_override,
+                                         const std::string& output, bool quiet) {
+  const bool csv = !samples_override.empty() || scene->samples.has_value();
+  if (!csv && !scene->images) {
+    throw InputError(scene->file.string() +
+                     ": the scene names neither samples nor images (give --samples)");
+  }
+  std::optional<SampleSet> samples;
+  if (csv) {
+    samples = ReadSceneSamples(scene, samples_override, quiet);
+    CheckNotSameFile(output, *scene->samples);
+  }
+  if (scene->images) {
+    for (const ImageView& view : scene->images->views) CheckNotSameFile(output, view.file);
+  }
+  return samples;
 }
 
 }  // namespace phongfit

@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "cli_flags.h"
 #include "export.h"
-#include "fit_data.h"
 #include "image_scene.h"
 #include "model.h"
 #include "samples.h"
@@ -24,6 +24,9 @@ namespace phongfit {
 struct Command {
   CLI::App* app = nullptr;   // the subcommand, owned by its parent
   std::function<int()> run;  // called when the subcommand was given
+  // How the library's references to option fields read in this command's flags (cli_flags.h):
+  // main() rewrites the messages of the errors `run` throws with it.
+  const FlagTable* flags = &CommonFlags();
 };
 
 Command AddSynthCommand(CLI::App& parent);
@@ -41,18 +44,18 @@ std::string JoinErrors(const std::vector<std::string>& errors);
 // Shows a progress bar while reading unless `quiet` (or standard error is not a terminal).
 SampleSet ReadSceneSamples(Scene* scene, const std::string& override_path, bool quiet = false);
 // Exports `material` to `output` atomically; returns the format's warnings as lines for standard
-// error, each naming `label` (the file exported) and the format.
+// error, each naming `label` (the file exported) and the format, in `flags`' words.
 std::vector<std::string> WriteExport(const Material& material, ExportFormat format,
                                      const ExportOptions& options,
-                                     const std::filesystem::path& output, const std::string& label);
-// A scene's fit data: its samples CSV (`samples_override` if given) and its images, whichever it
-// has; `image_stats` is set where it has images, `csv_rows` (if given) to the CSV's rows. Throws
-// InputError where it has neither, or where `output` names one of the inputs. `check` calls it
-// too, so that it reads a scene exactly as fit does. (cli/image_data.cc)
-FitData BuildSceneFitData(Scene* scene, const std::string& samples_override, ShadingModel model,
-                          const std::string& output, int num_threads,
-                          std::optional<ImageLoadStats>* image_stats, size_t* csv_rows = nullptr,
-                          bool quiet = false);
+                                     const std::filesystem::path& output, const std::string& label,
+                                     const FlagTable& flags);
+// What fit and check read of a scene before the library builds its fit data (fit_scene.h): the
+// samples CSV (`samples_override` if given, else the one the scene names; none where it names
+// none), read by ReadSceneSamples, and a check that `output` is none of the inputs (the CSV, the
+// views). Throws InputError where the scene names neither samples nor images, or where `output`
+// names an input.
+std::optional<SampleSet> ReadSceneInputs(Scene* scene, const std::string& samples_override,
+                                         const std::string& output, bool quiet);
 // render for an image scene: writes every view as OUT_NNN.ext (cli/render_images.cc).
 struct RenderImagesConfig {
   std::string output;       // OUT.exr or OUT.png: the views go to OUT_000.exr, OUT_001.exr, …

@@ -33,8 +33,9 @@ int RunExport(const ExportConfig& config) {
   if (!errors.empty()) throw InputError(JoinErrors(errors));
   CheckNotSameFile(config.output, config.material);
   const Material material = ReadMaterial(config.material);
-  const std::vector<std::string> warnings = WriteExport(material, *ParseExportFormat(config.format),
-                                                        options, config.output, config.material);
+  const std::vector<std::string> warnings =
+      WriteExport(material, *ParseExportFormat(config.format), options, config.output,
+                  config.material, ExportFlags());
   if (!config.quiet) {
     for (const std::string& line : warnings) std::fprintf(stderr, "%s\n", line.c_str());
   }
@@ -45,14 +46,14 @@ int RunExport(const ExportConfig& config) {
 
 std::vector<std::string> WriteExport(const Material& material, ExportFormat format,
                                      const ExportOptions& options,
-                                     const std::filesystem::path& output,
-                                     const std::string& label) {
+                                     const std::filesystem::path& output, const std::string& label,
+                                     const FlagTable& flags) {
   const ExportResult result = ExportMaterial(material, format, options);
   WriteFileAtomically(output, [&](std::ostream& out) { out << result.text; });
   std::vector<std::string> lines;
   for (const std::string& warning : result.warnings) {
     lines.push_back("phongfit: warning: " + label + ": " + std::string(ToString(format)) + ": " +
-                    warning);
+                    ToFlags(warning, flags));
   }
   return lines;
 }
@@ -77,7 +78,7 @@ Command AddExportCommand(CLI::App& parent) {
       ->capture_default_str();
   cmd->add_flag("-q,--quiet", config.quiet,
                 "no warnings on standard error (they stay in the file's comments)");
-  return {cmd, [config_ptr] { return RunExport(*config_ptr); }};
+  return {cmd, [config_ptr] { return RunExport(*config_ptr); }, &ExportFlags()};
 }
 
 }  // namespace phongfit

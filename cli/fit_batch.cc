@@ -3,21 +3,20 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
-#include <charconv>
 #include <cstdio>
 #include <map>
 #include <mutex>
 #include <sstream>
 #include <system_error>
-#include <thread>
 
 #include "commands.h"
 #include "error.h"
 #include "file_util.h"
-#include "fit_data.h"
+#include "fit_output.h"
+#include "fit_scene.h"
 #include "material_io.h"
-#include "parallel.h"
+#include "util/format.h"
+#include "util/parallel.h"
 
 namespace phongfit {
 namespace fs = std::filesystem;
@@ -27,12 +26,6 @@ namespace {
 bool EndsWith(const std::string& text, std::string_view suffix) {
   return text.size() >= suffix.size() &&
          text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
-
-std::string FormatNumber(double x) {
-  char buffer[32];
-  const auto [end, ec] = std::to_chars(buffer, buffer + sizeof(buffer), x);  // shortest exact
-  return std::string(buffer, end);
 }
 
 std::string CsvField(const std::string& text) {
@@ -50,28 +43,19 @@ SceneOutcome FitOneScene(const fs::path& scene_path, const fs::path& output,
   outcome.output = output;
   try {
     Scene scene = ReadScene(scene_path);
-    std::optional<ImageLoadStats> image_stats;
-    const FitData data = BuildSceneFitData(&scene, "", options.model, output.string(),
-                                           options.num_threads, &image_stats);
-    const FitResult result = FitMaterial(data, options);
-    nlohmann::json json = FitResultToJson(result);
-    if (image_stats) json["fit"]["images"] = ImageLoadStatsToJson(*image_stats, *scene.images);
-    const std::string text = json.dump(2) + "\n";
-    WriteFileAtomically(output, [&](std::ostream& out) { out << text; });
-    for (ExportFormat format : config.exports) {
-      const std::vector<std::string> lines =
-          WriteExport(result.material, format, config.export_options, ExportPathFor(output, format),
-                      scene_path.string());
-      outcome.warnings.insert(outcome.warnings.end(), lines.begin(), lines.end());
-    }
-    outcome.fit = result;
-    if (!result.IsUsable()) {
-      outcome.exit_code = kExitFitUnusable;
-      outcome.message = "the fit is not usable: " + result.UnusableReason();
-    }
+    // One bar for the whole batch (Progress below), none per CSV read.
+    const std::optional<SampleSet> samples =
+        ReadSceneInputs(&scene, "", output.string(), /*quiet=*/true);
+    const SceneFit fit = FitScene(scene, samples ? &*samples : nullptr, options);
+    const WrittenFit written =
+        WriteSceneFit(fit, scene, output, config.output, scene_path.string());
+    outcome.warnings = written.export_warnings;
+    outcome.exit_code = written.exit_code;
+    outcome.message = written.message;
+    outcome.fit = fit.result;
   } catch (const InputError& e) {
     outcome.exit_code = kExitBadInput;
-    outcome.message = e.what();
+    outcome.message = ToFlags(e.what(), *config.output.flags);
   } catch (const std::exception& e) {
     outcome.exit_code = kExitInternal;
     outcome.message = std::string("internal error: ") + e.what();
@@ -193,13 +177,6 @@ fs::path BatchOutputPath(const fs::path& output_dir, const fs::path& scene) {
   return output_dir / (scene.stem().string() + ".material.json");
 }
 
-fs::path ExportPathFor(const fs::path& output, ExportFormat format) {
-  fs::path path = output;
-  path.replace_extension();
-  path += std::string(FileExtension(format));
-  return path;
-}
-
 std::string_view StatusName(int exit_code) {
   switch (exit_code) {
     case kExitOk:
@@ -224,14 +201,16 @@ std::string SummaryCsv(const std::vector<SceneOutcome>& outcomes) {
     if (o.fit) {
       const FitResult& f = *o.fit;
       const Material& m = f.material;
-      out << f.samples << "," << f.dropped << "," << f.iterations << "," << FormatNumber(f.seconds)
-          << "," << FormatNumber(f.rmse) << "," << FormatNumber(f.cost) << ","
-          << (f.converged ? "true" : "false") << "," << ToString(m.model);
+      out << f.samples << "," << f.dropped << "," << f.iterations << ","
+          << FormatShortest(f.seconds) << "," << FormatShortest(f.rmse) << ","
+          << FormatShortest(f.cost) << "," << (f.converged ? "true" : "false") << ","
+          << ToString(m.model);
       for (const Rgb* rgb : {&m.ka, &m.kd, &m.ks}) {
-        for (int c = 0; c < 3; ++c) out << "," << FormatNumber((*rgb)[c]);
+        for (int c = 0; c < 3; ++c) out << "," << FormatShortest((*rgb)[c]);
       }
-      out << "," << FormatNumber(m.shininess) << "," << FormatNumber(m.attenuation.constant) << ","
-          << FormatNumber(m.attenuation.linear) << "," << FormatNumber(m.attenuation.quadratic);
+      out << "," << FormatShortest(m.shininess) << "," << FormatShortest(m.attenuation.constant)
+          << "," << FormatShortest(m.attenuation.linear) << ","
+          << FormatShortest(m.attenuation.quadratic);
     } else {
       out << std::string(20, ',');  // 21 empty fields, samples … attenuation_quadratic
     }
@@ -287,17 +266,11 @@ int RunFitBatch(const BatchConfig& config, const FitOptions& options) {
   std::vector<SceneOutcome> outcomes(scenes.size());
   Progress progress(scenes.size(), config.progress, config.quiet);
   progress.Start();
-  std::atomic<size_t> next{0};
-  auto worker = [&] {
-    for (size_t i = next++; i < scenes.size(); i = next++) {
-      outcomes[i] = FitOneScene(scenes[i], outputs[i], per_fit, config);
-      progress.Finished(outcomes[i]);
-    }
-  };
-  std::vector<std::thread> threads;
-  for (int t = 1; t < jobs; ++t) threads.emplace_back(worker);
-  worker();
-  for (std::thread& thread : threads) thread.join();
+  // FitOneScene throws nothing: a scene's failure is its outcome.
+  ParallelFor(scenes.size(), jobs, [&](size_t i) {
+    outcomes[i] = FitOneScene(scenes[i], outputs[i], per_fit, config);
+    progress.Finished(outcomes[i]);
+  });
   progress.Done();
 
   int exit_code = kExitOk;

@@ -17,18 +17,18 @@
 #include "export.h"
 #include "fit.h"
 #include "fit_options.h"
+#include "fit_output.h"
 
 namespace phongfit {
 
 struct BatchConfig {
   std::vector<std::string> inputs;  // scene files and folders of them
   std::filesystem::path output_dir;
-  std::string summary;  // CSV to write; "" none, "-" standard output
-  int jobs = 0;         // scenes fitted at once; 0: one per thread of the budget
-  std::vector<ExportFormat> exports;
-  ExportOptions export_options;
-  bool quiet = false;     // nothing but errors
-  bool progress = false;  // draw a progress bar on standard error
+  std::string summary;      // CSV to write; "" none, "-" standard output
+  int jobs = 0;             // scenes fitted at once; 0: one per thread of the budget
+  FitOutputOptions output;  // the exports beside each material.json, and the messages' words
+  bool quiet = false;       // nothing but errors
+  bool progress = false;    // draw a progress bar on standard error
 };
 
 // The scenes the inputs name, in order: a file is itself; a folder gives its *.json files
@@ -39,9 +39,6 @@ std::vector<std::filesystem::path> ExpandSceneInputs(const std::vector<std::stri
 // <output_dir>/<stem>.material.json.
 std::filesystem::path BatchOutputPath(const std::filesystem::path& output_dir,
                                       const std::filesystem::path& scene);
-
-// `output` with its extension replaced by the format's: out.json → out.mtl.
-std::filesystem::path ExportPathFor(const std::filesystem::path& output, ExportFormat format);
 
 struct SceneOutcome {
   std::filesystem::path scene;

@@ -15,7 +15,8 @@
 #include "file_util.h"
 #include "fit.h"
 #include "fit_batch.h"
-#include "fit_data.h"
+#include "fit_output.h"
+#include "fit_scene.h"
 #include "material_io.h"
 
 #ifndef PHONGFIT_VERSION
@@ -64,35 +65,36 @@ void PrintComparison(const Material& truth, const Material& fitted) {
   row("attenuation.quadratic", truth.attenuation.quadratic, fitted.attenuation.quadratic);
 }
 
-bool IsFinite(const Material& m) {
-  bool finite = std::isfinite(m.shininess) && std::isfinite(m.attenuation.constant) &&
-                std::isfinite(m.attenuation.linear) && std::isfinite(m.attenuation.quadratic);
-  for (int c = 0; c < 3; ++c) {
-    finite = finite && std::isfinite(m.ka[c]) && std::isfinite(m.kd[c]) && std::isfinite(m.ks[c]);
-  }
-  return finite;
-}
+// What the command line asks for, checked: the fit's options and what is written beside it.
+struct FitPlan {
+  FitOptions options;
+  FitOutputOptions output;
+  bool batch = false;  // several scenes (fit_batch.h)
+};
 
-int RunFit(const FitConfig& config) {
-  FitOptions options = config.options;
+// Every problem with the command line at once, as one InputError, before anything is read.
+FitPlan CheckFitConfig(const FitConfig& config) {
+  FitPlan plan;
+  plan.options = config.options;
   std::vector<std::string> errors;
-  options.model = *ParseShadingModel(config.model);
-  options.loss = *ParseLossType(config.loss);
+  plan.options.model = *ParseShadingModel(config.model);
+  plan.options.loss = *ParseLossType(config.loss);
   for (const std::string& spec : config.fix) {
     std::string error;
-    if (!ParseFixSpec(spec, &options, &error)) errors.push_back(error);
+    if (!ParseFixSpec(spec, &plan.options, &error)) errors.push_back(error);
   }
-  options.Check(&errors);
-  std::vector<ExportFormat> exports;
-  for (const std::string& name : config.exports) exports.push_back(*ParseExportFormat(name));
-  ExportOptions export_options;
-  export_options.name = config.export_name;
-  export_options.generator = std::string("phongfit ") + PHONGFIT_VERSION;
-  if (!exports.empty()) export_options.Check(&errors);
+  plan.options.Check(&errors);
+  for (const std::string& name : config.exports) {
+    plan.output.exports.push_back(*ParseExportFormat(name));
+  }
+  plan.output.export_options.name = config.export_name;
+  plan.output.export_options.generator = std::string("phongfit ") + PHONGFIT_VERSION;
+  plan.output.flags = &FitFlags();
+  if (!plan.output.exports.empty()) plan.output.export_options.Check(&errors);
 
-  const bool batch = config.scenes.size() > 1 || !config.output_dir.empty() ||
-                     std::filesystem::is_directory(config.scenes[0]);
-  if (batch) {
+  plan.batch = config.scenes.size() > 1 || !config.output_dir.empty() ||
+               std::filesystem::is_directory(config.scenes[0]);
+  if (plan.batch) {
     if (config.output_dir.empty()) errors.push_back("several scenes need --output-dir");
     if (config.output_given) {
       errors.push_back("-o is for one scene; several write to --output-dir");
@@ -101,78 +103,73 @@ int RunFit(const FitConfig& config) {
     if (!config.truth.empty()) errors.push_back("--truth is for one scene");
   } else {
     if (!config.summary.empty()) errors.push_back("--summary is for several scenes");
-    if (!exports.empty() && config.output == "-") {
+    if (!plan.output.exports.empty() && config.output == "-") {
       errors.push_back("--export writes beside the material: give -o FILE");
     }
   }
-  if (!errors.empty()) throw InputError(JoinErrors(errors));
-  if (batch) {
-    BatchConfig batch_config;
-    batch_config.inputs = config.scenes;
-    batch_config.output_dir = config.output_dir;
-    batch_config.summary = config.summary;
-    batch_config.jobs = config.jobs;
-    batch_config.exports = exports;
-    batch_config.export_options = export_options;
-    batch_config.quiet = config.quiet;
-    // A bar only where someone watches it: not in logs, pipes or CI.
-    batch_config.progress = !config.quiet && ::isatty(STDERR_FILENO);
-    return RunFitBatch(batch_config, options);
-  }
+  if (!errors.empty()) throw InputError(ToFlags(JoinErrors(errors), *plan.output.flags));
+  return plan;
+}
 
+// The lines a person reads after one scene's fit: what the images gave, how the fit went, its
+// warnings and, with --truth, the errors of every parameter.
+void PrintFitReport(const std::string& scene_path, const SceneFit& fit,
+                    const std::optional<Material>& truth, const FlagTable& flags) {
+  const FitResult& result = fit.result;
+  if (fit.image_stats) {
+    const ImageLoadStats& s = *fit.image_stats;
+    std::fprintf(stderr,
+                 "%s: %zu views, %zu samples from images (excluded: %zu saturated, %zu dark, "
+                 "%zu NaN; %zu pixels masked, %zu without geometry), read in %.3f s\n",
+                 scene_path.c_str(), s.views, s.total.samples, s.total.saturated, s.total.dark,
+                 s.total.nan, s.masked, s.no_geometry, s.seconds);
+  }
+  std::fprintf(stderr, "%s: %zu samples, %d iterations, %.3f s, rmse %.6g, %s\n",
+               scene_path.c_str(), result.samples, result.iterations, result.seconds, result.rmse,
+               result.converged ? "converged" : "NOT converged");
+  for (const std::string& warning : result.warnings) {
+    std::fprintf(stderr, "warning: %s\n", ToFlags(warning, flags).c_str());
+  }
+  if (truth) PrintComparison(*truth, result.material);
+}
+
+int RunFitOne(const FitConfig& config, const FitPlan& plan) {
   const std::string& scene_path = config.scenes[0];
   Scene scene = ReadScene(scene_path);
   std::optional<Material> truth;
   if (!config.truth.empty()) truth = ReadMaterial(config.truth);
   CheckNotSameFile(config.output, scene_path);
   if (!config.truth.empty()) CheckNotSameFile(config.output, config.truth);
-  // Samples from the scene's CSV and/or its images; the image loader's exclusion counts go into
-  // the output's fit block.
-  std::optional<ImageLoadStats> image_stats;
-  const FitData data = BuildSceneFitData(&scene, config.samples, options.model, config.output,
-                                         options.num_threads, &image_stats);
-  const FitResult result = FitMaterial(data, options);
-
-  // No NaN or infinity leaves the tool (JSON would print them as null).
-  if (!IsFinite(result.material)) {
-    std::fprintf(stderr,
-                 "phongfit: the fit is not usable: it ended at non-finite parameters (%s)\n",
-                 result.termination.c_str());
-    return kExitFitUnusable;
-  }
-  nlohmann::json output = FitResultToJson(result);
-  if (image_stats) output["fit"]["images"] = ImageLoadStatsToJson(*image_stats, *scene.images);
-  const std::string text = output.dump(2) + "\n";
-  WriteFileAtomically(config.output, [&](std::ostream& out) { out << text; });
-  for (ExportFormat format : exports) {
-    const std::vector<std::string> warnings =
-        WriteExport(result.material, format, export_options, ExportPathFor(config.output, format),
-                    config.output);
-    if (config.quiet) continue;
-    for (const std::string& line : warnings) std::fprintf(stderr, "%s\n", line.c_str());
+  const std::optional<SampleSet> samples =
+      ReadSceneInputs(&scene, config.samples, config.output, /*quiet=*/false);
+  const SceneFit fit = FitScene(scene, samples ? &*samples : nullptr, plan.options);
+  const WrittenFit written = WriteSceneFit(fit, scene, config.output, plan.output, config.output);
+  if (!written.written) {
+    std::fprintf(stderr, "phongfit: %s\n", written.message.c_str());
+    return written.exit_code;
   }
   if (!config.quiet) {
-    if (image_stats) {
-      const ImageLoadStats& s = *image_stats;
-      std::fprintf(stderr,
-                   "%s: %zu views, %zu samples from images (excluded: %zu saturated, %zu dark, "
-                   "%zu NaN; %zu pixels masked, %zu without geometry), read in %.3f s\n",
-                   scene_path.c_str(), s.views, s.total.samples, s.total.saturated, s.total.dark,
-                   s.total.nan, s.masked, s.no_geometry, s.seconds);
-    }
-    std::fprintf(stderr, "%s: %zu samples, %d iterations, %.3f s, rmse %.6g, %s\n",
-                 scene_path.c_str(), result.samples, result.iterations, result.seconds, result.rmse,
-                 result.converged ? "converged" : "NOT converged");
-    for (const std::string& warning : result.warnings) {
-      std::fprintf(stderr, "warning: %s\n", warning.c_str());
-    }
-    if (truth) PrintComparison(*truth, result.material);
+    for (const std::string& line : written.export_warnings)
+      std::fprintf(stderr, "%s\n", line.c_str());
+    PrintFitReport(scene_path, fit, truth, *plan.output.flags);
   }
-  if (!result.IsUsable()) {
-    std::fprintf(stderr, "phongfit: the fit is not usable: %s\n", result.UnusableReason().c_str());
-    return kExitFitUnusable;
-  }
-  return kExitOk;
+  if (written.exit_code != kExitOk) std::fprintf(stderr, "phongfit: %s\n", written.message.c_str());
+  return written.exit_code;
+}
+
+int RunFit(const FitConfig& config) {
+  const FitPlan plan = CheckFitConfig(config);
+  if (!plan.batch) return RunFitOne(config, plan);
+  BatchConfig batch;
+  batch.inputs = config.scenes;
+  batch.output_dir = config.output_dir;
+  batch.summary = config.summary;
+  batch.jobs = config.jobs;
+  batch.output = plan.output;
+  batch.quiet = config.quiet;
+  // A bar only where someone watches it: not in logs, pipes or CI.
+  batch.progress = !config.quiet && ::isatty(STDERR_FILENO);
+  return RunFitBatch(batch, plan.options);
 }
 
 }  // namespace
@@ -231,10 +228,12 @@ Command AddFitCommand(CLI::App& parent) {
       ->check(CLI::IsMember({"mtl", "gl", "gltf"}));
   cmd->add_option("--export-name", config.export_name, "material name in the exported files")
       ->capture_default_str();
-  return {cmd, [config_ptr, output] {
+  return {cmd,
+          [config_ptr, output] {
             config_ptr->output_given = output->count() > 0;
             return RunFit(*config_ptr);
-          }};
+          },
+          &FitFlags()};
 }
 
 }  // namespace phongfit

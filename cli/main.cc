@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_flags.h"
 #include "commands.h"
 #include "error.h"
 #include "file_util.h"
@@ -43,7 +44,13 @@ int Main(int argc, char** argv) {
     return app.exit(e) == 0 ? kExitOk : kExitBadInput;
   }
   for (const Command& command : commands) {
-    if (command.app->parsed()) return command.run();
+    if (!command.app->parsed()) continue;
+    try {
+      return command.run();
+    } catch (const InputError& e) {
+      // The library names its option fields; the user gave flags (cli_flags.h).
+      throw InputError(ToFlags(e.what(), *command.flags));
+    }
   }
   return kExitBadInput;
 }

@@ -65,7 +65,7 @@ Command AddSynthCommand(CLI::App& parent) {
   cmd->add_option("--seed", config.options.seed, "random seed (same seed, same samples)")
       ->capture_default_str();
   cmd->add_option("-o,--output", config.output, "samples.csv to write")->required();
-  return {cmd, [config_ptr] { return RunSynth(*config_ptr); }};
+  return {cmd, [config_ptr] { return RunSynth(*config_ptr); }, &SynthFlags()};
 }
 
 }  // namespace phongfit

@@ -17,8 +17,8 @@
 #include "identifiability.h"
 #include "initialize.h"
 #include "material_io.h"
-#include "parallel.h"
 #include "sample_cost.h"
+#include "util/parallel.h"
 
 namespace phongfit {
 

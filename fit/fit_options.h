@@ -11,6 +11,8 @@
 #include <vector>
 
 #include "model.h"
+// FormatShort, which fit/'s messages use beside ParameterName.
+#include "util/format.h"
 
 namespace phongfit {
 
@@ -21,9 +23,6 @@ std::optional<LossType> ParseLossType(std::string_view name);
 // "ka.r", …, "ks.b", "shininess", "attenuation.constant", "attenuation.linear",
 // "attenuation.quadratic": the names of θ's entries (see model.h ParameterIndex).
 std::string ParameterName(int index);
-
-// A number with 3 significant digits, for messages.
-std::string FormatShort(double x);
 
 struct FitOptions {
   // The shading model fitted.
@@ -74,11 +73,6 @@ struct FitOptions {
   bool Check(std::vector<std::string>* errors) const;
   nlohmann::json ToJson() const;
 };
-
-// Parses "NAME=VALUE" for --fix into `options->fixed`. NAME is ka, kd, ks (VALUE one number for
-// all channels, or "r,g,b"), ka.r … ks.b, shininess (or s), a / b / c (or constant / linear /
-// quadratic, or attenuation.constant …). Returns false and sets `error` on a malformed spec.
-bool ParseFixSpec(std::string_view spec, FitOptions* options, std::string* error);
 
 }  // namespace phongfit
 

@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "parallel.h"
+#include "util/parallel.h"
 
 // The per-sample kernels are compiled twice on x86-64: for AVX2 + FMA (4-wide dot products, about
 // half the instructions of the baseline) and for the baseline; Accumulate picks the one the

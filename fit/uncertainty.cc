@@ -8,8 +8,8 @@
 
 #include "fit.h"
 #include "fit_options.h"
-#include "parallel.h"
 #include "sample_cost.h"
+#include "util/parallel.h"
 
 namespace phongfit {
 

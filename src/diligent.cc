@@ -109,10 +109,13 @@ json ImportGeometry(const fs::path& dir, const fs::path& scene_file,
                      "to a 16-bit " + png.filename().string() + " coding n as (n + 1)/2");
   } else if (options.geometry == Geometry::kNormals) {
     throw InputError(dir.string() + ": no ground-truth normals (normal_gt.txt, Normal_gt.png) " +
-                     "for --geometry normals");
+                     "for DiligentImportOptions::geometry = "
+                     "DiligentImportOptions::Geometry::kNormals");
   } else {
     throw InputError(dir.string() + ": no ground-truth normals (normal_gt.txt, Normal_gt.png, " +
-                     "Normal_gt.mat): pass --geometry sphere to use a sphere fitted to the mask, " +
+                     "Normal_gt.mat): pass "
+                     "DiligentImportOptions::geometry = DiligentImportOptions::Geometry::kSphere "
+                     "to use a sphere fitted to the mask, " +
                      "right only for a spherical object");
   }
   return geometry;

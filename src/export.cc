@@ -2,34 +2,26 @@
 
 #include <algorithm>
 #include <cctype>
-#include <charconv>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "material_io.h"
+#include "util/format.h"
 
 namespace phongfit {
 namespace {
 
-// The shortest decimal that reads back to the same double (or, for GL, the same float).
-std::string FormatDouble(double x) {
-  char buffer[32];
-  const auto [end, ec] = std::to_chars(buffer, buffer + sizeof(buffer), x);
-  return std::string(buffer, end);
-}
-
+// The shortest decimal that reads back to the same float: GL takes floats.
 std::string FormatGlFloat(double x) {
-  char buffer[32];
-  const auto [end, ec] = std::to_chars(buffer, buffer + sizeof(buffer), static_cast<float>(x));
-  std::string text(buffer, end);
+  std::string text = FormatShortest(static_cast<float>(x));
   // "1f" is not a C literal: a float literal needs a '.' or an exponent.
   if (text.find_first_of(".e") == std::string::npos) text += ".0";
   return text + "f";
 }
 
 std::string FormatRgb(const Rgb& rgb) {
-  return FormatDouble(rgb[0]) + " " + FormatDouble(rgb[1]) + " " + FormatDouble(rgb[2]);
+  return FormatShortest(rgb[0]) + " " + FormatShortest(rgb[1]) + " " + FormatShortest(rgb[2]);
 }
 
 bool IsUnitAttenuation(const Attenuation& att) {
@@ -46,7 +38,7 @@ std::string FoldConstantAttenuation(Material* m) {
     m->ks[c] /= att.constant;
   }
   const std::string note = "the fitted attenuation is the constant 1/" +
-                           FormatDouble(att.constant) +
+                           FormatShortest(att.constant) +
                            ", folded into the diffuse and specular "
                            "colours (exact)";
   att = Attenuation{};
@@ -54,8 +46,8 @@ std::string FoldConstantAttenuation(Material* m) {
 }
 
 std::string AttenuationText(const Attenuation& att) {
-  return "1/(a + b*d + c*d^2) with a = " + FormatDouble(att.constant) +
-         ", b = " + FormatDouble(att.linear) + ", c = " + FormatDouble(att.quadratic);
+  return "1/(a + b*d + c*d^2) with a = " + FormatShortest(att.constant) +
+         ", b = " + FormatShortest(att.linear) + ", c = " + FormatShortest(att.quadratic);
 }
 
 // A Phong (R·V) fit exported to a format whose highlight uses the half vector (N·H).
@@ -64,7 +56,8 @@ void WarnIfPhong(const Material& m, std::string_view format, std::vector<std::st
   warnings->push_back(
       "the fit is Phong (R.V) but " + std::string(format) +
       " uses the half vector (N.H): the same exponent gives a wider highlight (about 4x the "
-      "exponent matches its width near the mirror direction); refit with --model blinn-phong "
+      "exponent matches its width near the mirror direction); refit with FitOptions::model = "
+      "ShadingModel::kBlinnPhong "
       "for a faithful export");
 }
 
@@ -120,7 +113,7 @@ std::string_view FileExtension(ExportFormat format) {
 bool ExportOptions::Check(std::vector<std::string>* errors) const {
   const size_t before = errors->size();
   if (!IsIdentifier(name)) {
-    errors->push_back("--name '" + name +
+    errors->push_back("ExportOptions::name = '" + name +
                       "': use letters, digits and '_', not starting with a digit (it names the "
                       "MTL material and the GL functions)");
   }
@@ -154,7 +147,7 @@ ExportResult ExportMtl(const Material& material, const ExportOptions& options) {
                        "renderer's lights that falloff");
   }
   if (m.shininess > kMtlMaxShininess) {
-    warnings.push_back("Ns = " + FormatDouble(m.shininess) +
+    warnings.push_back("Ns = " + FormatShortest(m.shininess) +
                        " is above 1000, where many MTL readers clamp it (written unclamped)");
   }
   const char* clamp_why = "many MTL readers clamp colours to [0, 1] (written unclamped)";
@@ -174,7 +167,7 @@ ExportResult ExportMtl(const Material& material, const ExportOptions& options) {
       << "Ka " << FormatRgb(m.ka) << "\n"
       << "Kd " << FormatRgb(m.kd) << "\n"
       << "Ks " << FormatRgb(m.ks) << "\n"
-      << "Ns " << FormatDouble(m.shininess) << "\n"
+      << "Ns " << FormatShortest(m.shininess) << "\n"
       << "illum 2\n";
   result.text = out.str();
   return result;
@@ -190,7 +183,7 @@ ExportResult ExportGl(const Material& material, const ExportOptions& options) {
   const double shininess = std::min(m.shininess, kGlMaxShininess);
   if (m.shininess > kGlMaxShininess) {
     warnings.push_back("GL_SHININESS is limited to [0, 128]: the fitted " +
-                       FormatDouble(m.shininess) +
+                       FormatShortest(m.shininess) +
                        " is clamped to 128, a wider highlight (use a shader for more)");
   }
 

@@ -1,16 +1,14 @@
 #include "image_scene.h"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <exception>
 #include <glm/geometric.hpp>
 #include <limits>
 #include <string>
-#include <thread>
 
 #include "error.h"
+#include "util/parallel.h"
 
 namespace phongfit {
 
@@ -26,32 +24,6 @@ void CheckSize(const fs::path& path, const ImageRgb& image, int width, int heigh
   if (image.width != width || image.height != height) {
     throw InputError(path.string() + ": the image is " + SizeText(image.width, image.height) +
                      ", the scene's views are " + SizeText(width, height));
-  }
-}
-
-// Calls fn(i) for i in [0, n) on up to `num_threads` threads, and rethrows the exception of the
-// lowest i that threw (so the message does not depend on the threads' timing).
-template <typename Fn>
-void ParallelFor(size_t n, int num_threads, const Fn& fn) {
-  const size_t workers = std::min<size_t>(
-      n, num_threads > 0 ? num_threads : std::max(1u, std::thread::hardware_concurrency()));
-  std::vector<std::exception_ptr> errors(n);
-  std::atomic<size_t> next{0};
-  auto work = [&] {
-    for (size_t i = next++; i < n; i = next++) {
-      try {
-        fn(i);
-      } catch (...) {
-        errors[i] = std::current_exception();
-      }
-    }
-  };
-  std::vector<std::thread> threads;
-  for (size_t t = 1; t < workers; ++t) threads.emplace_back(work);
-  if (workers > 0) work();
-  for (std::thread& thread : threads) thread.join();
-  for (const std::exception_ptr& error : errors) {
-    if (error) std::rethrow_exception(error);
   }
 }
 

@@ -17,6 +17,7 @@
 
 #include "error.h"
 #include "file_util.h"
+#include "util/format.h"
 
 namespace phongfit {
 
@@ -388,16 +389,6 @@ SampleSet ReadSamplesCsv(const fs::path& path, size_t num_lights,
   return ParseCsv(stream, path.string(), num_lights, ec ? 0 : size, progress);
 }
 
-namespace {
-
-void AppendNumber(std::string* out, double x) {
-  char buffer[32];
-  const auto [end, ec] = std::to_chars(buffer, buffer + sizeof(buffer), x);  // shortest exact
-  out->append(buffer, end);
-}
-
-}  // namespace
-
 void WriteSamplesCsv(const fs::path& path, const SampleSet& samples) {
   // No NaN or infinity leaves the tool: refuse before anything is written.
   for (size_t i = 0; i < samples.size(); ++i) {
@@ -421,7 +412,7 @@ void WriteSamplesCsv(const fs::path& path, const SampleSet& samples) {
       line += std::to_string(samples.light[i]);
       auto add = [&](double x) {
         line += ',';
-        AppendNumber(&line, x);
+        AppendShortest(&line, x);  // shortest exact
       };
       const glm::dvec3& p = samples.position[i];
       const glm::dvec3& n = samples.normal[i];

@@ -25,9 +25,11 @@ double Random::Normal() {
 
 bool SynthOptions::Check(std::vector<std::string>* errors) const {
   const size_t before = errors->size();
-  if (num_samples == 0) errors->push_back("-n: the number of samples must be positive");
+  if (num_samples == 0)
+    errors->push_back("SynthOptions::num_samples: the number of samples must be positive");
   if (!(noise >= 0.0) || !std::isfinite(noise)) {
-    errors->push_back("--noise: must be a finite number >= 0, got " + std::to_string(noise));
+    errors->push_back("SynthOptions::noise: must be a finite number >= 0, got " +
+                      std::to_string(noise));
   }
   return errors->size() == before;
 }

@@ -133,6 +133,44 @@ TEST_F(CliTest, FitToStandardOutputWithOptions) {
   EXPECT_EQ(fit["fit"]["options"]["fix"]["attenuation.constant"], 1.0);
 }
 
+// The library names option fields (FitOptions::loss_scale, FitOptions::fixed[…] = …); whatever
+// the command line prints or writes says the flags instead (cli/cli_flags.h).
+TEST_F(CliTest, MessagesAndOutputsNameFlags) {
+  CommandRun run = Phongfit("fit " + Example("scene.json") + " --fix kd=-1,0.5,0.5");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--fix kd.r=-1: must be >= 0"), std::string::npos) << run.err;
+  EXPECT_EQ(run.err.find("FitOptions::"), std::string::npos) << run.err;
+
+  // fit's flag for the exported name is --export-name (export's is --name).
+  run = Phongfit("fit " + Example("scene.json") + " --export mtl --export-name 'two words' -o " +
+                 Path("m.json"));
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--export-name 'two words'"), std::string::npos) << run.err;
+  run = Phongfit("export " + Example("material.json") + " --name 'two words' -o " + Path("m.mtl"));
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--name 'two words'"), std::string::npos) << run.err;
+
+  nlohmann::json phong = nlohmann::json::parse(std::ifstream(Example("material.json")));
+  phong["model"] = "phong";
+  std::ofstream(Path("phong.json")) << phong.dump();
+  run = Phongfit("export " + Path("phong.json") + " -f mtl -o " + Path("phong.mtl"));
+  EXPECT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.err.find("refit with --model blinn-phong"), std::string::npos) << run.err;
+
+  // A fit that pins no scale: the reason, in material.json and on standard error, names --fix.
+  ASSERT_EQ(Phongfit("synth --scene " + Example("scene.json") + " -m " + Example("material.json") +
+                     " -n 2000 --noise 0.01 -o " + Path("samples.csv"))
+                .exit_code,
+            0);
+  run = Phongfit("fit " + Example("scene.json") + " --samples " + Path("samples.csv") +
+                 " --fix a=0 -o " + Path("a0.json"));
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.err.find("e.g. --fix c=1"), std::string::npos) << run.err;
+  const std::string json = Slurp(Path("a0.json"));
+  EXPECT_NE(json.find("e.g. --fix c=1"), std::string::npos);
+  EXPECT_EQ(json.find("FitOptions::"), std::string::npos);
+}
+
 TEST_F(CliTest, VersionAndHelp) {
   CommandRun run = Phongfit("--version");
   EXPECT_EQ(run.exit_code, 0);

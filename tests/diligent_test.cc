@@ -138,10 +138,17 @@ TEST(DiligentTest, WithoutNormalsTheGeometryMustBeAskedFor) {
   const fs::path dir = MakeFolder("no_normals", Disc);
   const std::string error = ImportError(dir, {});
   EXPECT_NE(error.find("no ground-truth normals"), std::string::npos) << error;
-  EXPECT_NE(error.find("--geometry sphere"), std::string::npos) << error;
+  // The library names the option; `phongfit import` says --geometry sphere (cli_flags_test.cc).
+  EXPECT_NE(
+      error.find("DiligentImportOptions::geometry = DiligentImportOptions::Geometry::kSphere"),
+      std::string::npos)
+      << error;
   DiligentImportOptions normals;
   normals.geometry = DiligentImportOptions::Geometry::kNormals;
-  EXPECT_NE(ImportError(dir, normals).find("for --geometry normals"), std::string::npos);
+  EXPECT_NE(ImportError(dir, normals)
+                .find("for DiligentImportOptions::geometry = "
+                      "DiligentImportOptions::Geometry::kNormals"),
+            std::string::npos);
   DiligentImportOptions sphere;
   sphere.geometry = DiligentImportOptions::Geometry::kSphere;
   const nlohmann::json scene = ImportDiligent(dir, dir / "scene.json", sphere);

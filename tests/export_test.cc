@@ -51,7 +51,7 @@ TEST(ExportOptions, NameMustBeAnIdentifier) {
     errors.clear();
     EXPECT_FALSE(options.Check(&errors)) << bad;
     ASSERT_EQ(errors.size(), 1u);
-    EXPECT_NE(errors[0].find("--name"), std::string::npos);
+    EXPECT_EQ(errors[0].find("ExportOptions::name = '" + std::string(bad) + "'"), 0u) << errors[0];
   }
 }
 
@@ -126,7 +126,8 @@ TEST(ExportMtl, WarnsForPhongFits) {
   const Material m = MakeMaterial(40.0, {1.0, 0.0, 0.0}, ShadingModel::kPhong);
   const ExportResult r = ExportMtl(m, Options());
   ASSERT_EQ(r.warnings.size(), 1u);
-  EXPECT_TRUE(HasWarning(r, "--model blinn-phong"));
+  // In the library's words; the command line says --model blinn-phong (cli_flags_test.cc).
+  EXPECT_TRUE(HasWarning(r, "FitOptions::model = ShadingModel::kBlinnPhong"));
   EXPECT_NE(r.text.find("# shiny: phong material"), std::string::npos);
 }
 

@@ -164,9 +164,8 @@ TEST(FitTest, UserFixOfAttenuationReplacesGauge) {
   Material truth = MakeMaterial(40.0, {0.0, 0.2, 1.0});
   const FitData data = Synth(scene, truth, 4000);
   FitOptions options;
-  std::string error;
-  ASSERT_TRUE(ParseFixSpec("a=0", &options, &error)) << error;
-  ASSERT_TRUE(ParseFixSpec("c=1", &options, &error)) << error;
+  options.fixed[kAttConstant] = 0.0;
+  options.fixed[kAttQuadratic] = 1.0;
   const FitResult result = FitMaterial(data, options);
   ASSERT_TRUE(result.converged);
   EXPECT_EQ(result.material.attenuation.constant, 0.0);
@@ -183,8 +182,7 @@ TEST(FitTest, HoldAtZeroPinsNoScale) {
   const Scene scene = SphereScene({PointLight(2, 3, 4), PointLight(-4, 1, 6, {0.9, 0.7, 0.5})});
   const Material truth = MakeMaterial(40.0, {1.0, 0.2, 0.0});
   FitOptions options;
-  std::string error;
-  ASSERT_TRUE(ParseFixSpec("c=0", &options, &error)) << error;
+  options.fixed[kAttQuadratic] = 0.0;
   const FitResult result = FitMaterial(Synth(scene, truth, 4000), options);
   ASSERT_TRUE(result.IsUsable()) << result.UnusableReason();
   ExpectRecovered(result, truth, 1e-6);
@@ -201,8 +199,7 @@ TEST(FitTest, ConstantHeldAtZeroAloneSaysNoScaleIsPinned) {
   // determine kd…", which blames the data for a choice of gauge).
   const Scene scene = SphereScene({PointLight(2, 3, 4), PointLight(-4, 1, 6, {0.9, 0.7, 0.5})});
   FitOptions options;
-  std::string error;
-  ASSERT_TRUE(ParseFixSpec("a=0", &options, &error)) << error;
+  options.fixed[kAttConstant] = 0.0;
   const FitResult result = FitMaterial(Synth(scene, MakeMaterial(40.0), 4000), options);
   EXPECT_FALSE(result.IsUsable());
   EXPECT_NE(result.UnusableReason().find("no scale is pinned"), std::string::npos)
@@ -226,8 +223,7 @@ TEST(FitTest, FixedShininessIsHonoured) {
   const Scene scene = SphereScene({PointLight(2, 3, 4)});
   const Material truth = MakeMaterial(40.0);
   FitOptions options;
-  std::string error;
-  ASSERT_TRUE(ParseFixSpec("shininess=40", &options, &error));
+  options.fixed[kLogShininess] = 40.0;  // as s, not log s
   const FitResult result = FitMaterial(Synth(scene, truth, 4000), options);
   EXPECT_EQ(result.material.shininess, 40.0);
   ExpectRecovered(result, truth, 1e-6);
@@ -387,43 +383,12 @@ TEST(FitTest, OptionsCheckReportsEveryProblem) {
   options.fixed[kKd] = -1.0;
   std::vector<std::string> errors;
   EXPECT_FALSE(options.Check(&errors));
-  EXPECT_EQ(errors.size(), 4u);
-}
-
-TEST(FitTest, ParseFixSpec) {
-  FitOptions options;
-  std::string error;
-  EXPECT_TRUE(ParseFixSpec("kd=0.1,0.2,0.3", &options, &error));
-  EXPECT_EQ(options.fixed[kKd + 2], 0.3);
-  EXPECT_TRUE(ParseFixSpec("ks.g=0.5", &options, &error));
-  EXPECT_EQ(options.fixed[kKs + 1], 0.5);
-  EXPECT_TRUE(ParseFixSpec("quadratic=2", &options, &error));
-  EXPECT_EQ(options.fixed[kAttQuadratic], 2.0);
-  EXPECT_FALSE(ParseFixSpec("kd=0.1,0.2", &options, &error));
-  EXPECT_NE(error.find("three"), std::string::npos);
-  EXPECT_FALSE(ParseFixSpec("gloss=3", &options, &error));
-  EXPECT_NE(error.find("gloss"), std::string::npos);
-  EXPECT_FALSE(ParseFixSpec("kd", &options, &error));
-  EXPECT_FALSE(ParseFixSpec("s=abc", &options, &error));
-}
-
-TEST(FitTest, ParseFixSpecRefusesConflictingHolds) {
-  FitOptions options;
-  std::string error;
-  ASSERT_TRUE(ParseFixSpec("kd=0.5", &options, &error)) << error;
-  EXPECT_FALSE(ParseFixSpec("kd=0.6", &options, &error));
-  EXPECT_NE(error.find("kd.r is already held at 0.5"), std::string::npos) << error;
-  EXPECT_FALSE(ParseFixSpec("kd.g=0.6", &options, &error));
-  EXPECT_NE(error.find("--fix kd.g=0.6"), std::string::npos) << error;
-  EXPECT_EQ(options.fixed[kKd + 1], 0.5);  // a refused spec changes nothing
-  // The same value twice is no conflict; a single channel then the colour neither.
-  EXPECT_TRUE(ParseFixSpec("kd.b=0.5", &options, &error)) << error;
-  EXPECT_TRUE(ParseFixSpec("c=0", &options, &error)) << error;
-  EXPECT_FALSE(ParseFixSpec("quadratic=1", &options, &error));
-  FitOptions channel_first;
-  ASSERT_TRUE(ParseFixSpec("ks.r=0.2", &channel_first, &error)) << error;
-  EXPECT_FALSE(ParseFixSpec("ks=0.3", &channel_first, &error));
-  EXPECT_EQ(channel_first.fixed.count(kKs + 1), 0u);
+  ASSERT_EQ(errors.size(), 4u);
+  // The library names its fields; the command line maps them to flags (cli/cli_flags.h).
+  EXPECT_EQ(errors[0], "FitOptions::fixed[kd.r] = -1: must be >= 0");
+  EXPECT_NE(errors[1].find("FitOptions::fixed: a = b = c = 0"), std::string::npos) << errors[1];
+  EXPECT_EQ(errors[2], "FitOptions::loss_scale: must be >= 0 (0 = automatic), got -1");
+  EXPECT_EQ(errors[3], "FitOptions::max_iterations: must be at least 1, got 0");
 }
 
 TEST(FitTest, NoSamplesIsAnError) {

@@ -1,0 +1,59 @@
+#include "fit_output.h"
+
+#include <cmath>
+
+#include "commands.h"
+#include "error.h"
+#include "file_util.h"
+
+namespace phongfit {
+namespace {
+
+bool IsFinite(const Material& m) {
+  bool finite = std::isfinite(m.shininess) && std::isfinite(m.attenuation.constant) &&
+                std::isfinite(m.attenuation.linear) && std::isfinite(m.attenuation.quadratic);
+  for (int c = 0; c < 3; ++c) {
+    finite = finite && std::isfinite(m.ka[c]) && std::isfinite(m.kd[c]) && std::isfinite(m.ks[c]);
+  }
+  return finite;
+}
+
+}  // namespace
+
+std::filesystem::path ExportPathFor(const std::filesystem::path& output, ExportFormat format) {
+  std::filesystem::path path = output;
+  path.replace_extension();
+  path += std::string(FileExtension(format));
+  return path;
+}
+
+WrittenFit WriteSceneFit(const SceneFit& fit, const Scene& scene,
+                         const std::filesystem::path& output, const FitOutputOptions& options,
+                         const std::string& label) {
+  const FitResult& result = fit.result;
+  WrittenFit out;
+  if (!IsFinite(result.material)) {
+    out.exit_code = kExitFitUnusable;
+    out.message = "the fit is not usable: it ended at non-finite parameters (" +
+                  ToFlags(result.termination, *options.flags) + ")";
+    return out;
+  }
+  nlohmann::json json = SceneFitToJson(fit, scene);
+  ToFlagsInPlace(&json, *options.flags);
+  const std::string text = json.dump(2) + "\n";
+  WriteFileAtomically(output, [&](std::ostream& stream) { stream << text; });
+  for (ExportFormat format : options.exports) {
+    const std::vector<std::string> lines =
+        WriteExport(result.material, format, options.export_options, ExportPathFor(output, format),
+                    label, *options.flags);
+    out.export_warnings.insert(out.export_warnings.end(), lines.begin(), lines.end());
+  }
+  out.written = true;
+  if (!result.IsUsable()) {
+    out.exit_code = kExitFitUnusable;
+    out.message = "the fit is not usable: " + ToFlags(result.UnusableReason(), *options.flags);
+  }
+  return out;
+}
+
+}  // namespace phongfit

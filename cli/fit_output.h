@@ -1,0 +1,44 @@
+// A scene's fit written as `phongfit fit` writes it, one function for one scene and for several
+// (fit_batch.h): checked, material.json with the image statistics, the exports beside it.
+#ifndef PHONGFIT_CLI_FIT_OUTPUT_H_
+#define PHONGFIT_CLI_FIT_OUTPUT_H_
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "cli_flags.h"
+#include "export.h"
+#include "fit_scene.h"
+#include "scene.h"
+
+namespace phongfit {
+
+struct FitOutputOptions {
+  std::vector<ExportFormat> exports;  // written beside material.json (ExportPathFor)
+  ExportOptions export_options;
+  const FlagTable* flags = &FitFlags();  // the words of every message and of material.json
+};
+
+struct WrittenFit {
+  bool written = false;  // material.json (and the exports) written
+  int exit_code = 0;     // kExitOk, or kExitFitUnusable (error.h)
+  std::string message;   // why the fit is not usable, as "the fit is not usable: …"; "" if it is
+  std::vector<std::string> export_warnings;  // lines for standard error (WriteExport)
+};
+
+// Writes `fit` of `scene` to `output` atomically, then each export; `label` names the scene in
+// the exports' warnings. A fit that ended at a non-finite parameter is refused before anything
+// is written: JSON would print it as null, and no reader could tell a value from a hole.
+// material.json's messages (warnings, reasons) are in the flags' words: whoever reads it ran the
+// command line, and `FitOptions::fixed[attenuation.constant] = 0` means nothing there.
+WrittenFit WriteSceneFit(const SceneFit& fit, const Scene& scene,
+                         const std::filesystem::path& output, const FitOutputOptions& options,
+                         const std::string& label);
+
+// `output` with its extension replaced by the format's: out.json → out.mtl.
+std::filesystem::path ExportPathFor(const std::filesystem::path& output, ExportFormat format);
+
+}  // namespace phongfit
+
+#endif  // PHONGFIT_CLI_FIT_OUTPUT_H_

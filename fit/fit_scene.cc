@@ -1,0 +1,47 @@
+#include "fit_scene.h"
+
+#include "error.h"
+
+namespace phongfit {
+
+SceneFitData BuildSceneFitData(const Scene& scene, const SampleSet* samples, ShadingModel model,
+                               int num_threads) {
+  if (samples == nullptr && !scene.images) {
+    throw InputError(scene.file.string() + ": the scene names neither samples nor images");
+  }
+  SceneFitData out;
+  out.data.model = model;
+  if (samples != nullptr) out.data = BuildFitData(scene, *samples, model);
+  if (scene.images) {
+    ImageLoadOptions options;
+    options.num_threads = num_threads;
+    const ImageSamples images = LoadImageSamples(scene, options);
+    // The image rows see the camera as their viewer (images.scene), the CSV rows the scene's.
+    const FitData image_data = BuildFitData(images.scene, images.samples, model);
+    if (samples != nullptr) {
+      out.data.Append(image_data);
+    } else {
+      out.data = image_data;
+    }
+    out.image_stats = images.stats;
+  }
+  return out;
+}
+
+SceneFit FitScene(const Scene& scene, const SampleSet* samples, const FitOptions& options) {
+  const SceneFitData input = BuildSceneFitData(scene, samples, options.model, options.num_threads);
+  SceneFit out;
+  out.result = FitMaterial(input.data, options);
+  out.image_stats = input.image_stats;
+  return out;
+}
+
+nlohmann::json SceneFitToJson(const SceneFit& fit, const Scene& scene) {
+  nlohmann::json out = FitResultToJson(fit.result);
+  if (fit.image_stats && scene.images) {
+    out["fit"]["images"] = ImageLoadStatsToJson(*fit.image_stats, *scene.images);
+  }
+  return out;
+}
+
+}  // namespace phongfit

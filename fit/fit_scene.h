@@ -1,0 +1,48 @@
+// A scene's fit, from whatever the scene holds: the rows of a samples CSV (read by the caller, so
+// that it can show its own progress; in the scene's frame, seen by its viewer), its image views
+// (loaded here, every row seen by the camera: ImageSamples::scene), or both, appended in that
+// order. The one place that turns a scene into FitData: `phongfit fit` on one scene or several
+// and `phongfit check` all go through it.
+#ifndef PHONGFIT_FIT_FIT_SCENE_H_
+#define PHONGFIT_FIT_FIT_SCENE_H_
+
+#include <nlohmann/json.hpp>
+#include <optional>
+
+#include "fit.h"
+#include "fit_data.h"
+#include "fit_options.h"
+#include "image_scene.h"
+#include "model.h"
+#include "samples.h"
+#include "scene.h"
+
+namespace phongfit {
+
+struct SceneFitData {
+  FitData data;
+  // What loading the images kept and excluded, and its time; absent where the scene has none.
+  std::optional<ImageLoadStats> image_stats;
+};
+
+// The fit data of `samples` (null: none) followed by those of the scene's images, if it has any,
+// for `model`; the images are decoded on up to `num_threads` threads (0: all cores). Throws
+// InputError where there is neither, or for an image that cannot be read (image_scene.h).
+SceneFitData BuildSceneFitData(const Scene& scene, const SampleSet* samples, ShadingModel model,
+                               int num_threads);
+
+struct SceneFit {
+  FitResult result;
+  std::optional<ImageLoadStats> image_stats;  // as SceneFitData's
+};
+
+// BuildSceneFitData for options.model and options.num_threads, then FitMaterial.
+SceneFit FitScene(const Scene& scene, const SampleSet* samples, const FitOptions& options);
+
+// FitResultToJson(fit.result) with the image statistics, where there are any, in "fit.images"
+// (ImageLoadStatsToJson: `scene` names the views' files).
+nlohmann::json SceneFitToJson(const SceneFit& fit, const Scene& scene);
+
+}  // namespace phongfit
+
+#endif  // PHONGFIT_FIT_FIT_SCENE_H_
