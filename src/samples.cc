@@ -225,16 +225,24 @@ NumberStatus ParseNumber(std::string_view cell, double* x) {
   return NumberStatus::kOk;
 }
 
-SampleSet ParseCsv(std::istream& in, const std::string& name, size_t num_lights,
-                   uint64_t total_bytes, const ProgressCallback& progress) {
-  const CsvContext context(name);
-  LineReader reader(in, context, total_bytes, progress);
+// Where each known column is in the file, from its header line.
+struct CsvHeader {
+  std::array<int, kNumColumns> position_of;  // the column's cell index; -1 where absent
+  size_t num_cells = 0;                      // every row has as many
+  size_t line_number = 0;
+  size_t bytes = 0;  // the header line with its '\n', for sizing the arrays
+  bool has_viewer = false;
+  bool has_weight = false;
+};
+
+// Skips leading blank and comment lines to the header and maps its columns: every required
+// column once, the viewer's three together or none, nothing unknown.
+CsvHeader ReadHeader(LineReader* reader, const CsvContext& context, const std::string& name,
+                     std::vector<std::string_view>* cells) {
   std::string_view line;
   bool terminated = true;
-  std::vector<std::string_view> cells;
-  // Skip leading blank and comment lines to the header.
   bool has_header = false;
-  while (reader.Next(&line, &terminated)) {
+  while (reader->Next(&line, &terminated)) {
     const std::string_view trimmed = Trim(line);
     if (!trimmed.empty() && trimmed.front() != '#') {
       has_header = true;
@@ -244,124 +252,155 @@ SampleSet ParseCsv(std::istream& in, const std::string& name, size_t num_lights,
   if (!has_header) {
     throw InputError(name + ": empty file: expected a header line (light,px,py,pz,nx,ny,nz,r,g,b)");
   }
-  const size_t header_line = reader.line_number();
+  CsvHeader header;
+  header.line_number = reader->line_number();
   if (line.substr(0, 2) == "\xFF\xFE" || line.substr(0, 2) == "\xFE\xFF") {
-    context.Fail(header_line, "the file is UTF-16 encoded: save it as UTF-8 (or ASCII)");
+    context.Fail(header.line_number, "the file is UTF-16 encoded: save it as UTF-8 (or ASCII)");
   }
-  const size_t header_bytes = line.size() + 1;
+  header.bytes = line.size() + 1;
 
-  // Map each column of the file to a known column.
-  SplitCells(line, header_line, context, &cells);
-  std::array<int, kNumColumns> position_of;
-  position_of.fill(-1);
-  for (size_t i = 0; i < cells.size(); ++i) {
+  SplitCells(line, header.line_number, context, cells);
+  header.position_of.fill(-1);
+  for (size_t i = 0; i < cells->size(); ++i) {
+    const std::string_view cell = (*cells)[i];
     int found = -1;
     for (int c = 0; c < kNumColumns; ++c) {
-      if (cells[i] == kColumnNames[c]) found = c;
+      if (cell == kColumnNames[c]) found = c;
     }
     if (found < 0) {
-      context.FailCell(header_line, i, cells[i],
+      context.FailCell(header.line_number, i, cell,
                        "unknown column in header (known: light, px, "
                        "py, pz, nx, ny, nz, r, g, b, vx, vy, vz, weight)",
-                       cells[i]);
+                       cell);
     }
-    if (position_of[found] >= 0)
-      context.FailCell(header_line, i, cells[i], "duplicate column", cells[i]);
-    position_of[found] = static_cast<int>(i);
+    if (header.position_of[found] >= 0)
+      context.FailCell(header.line_number, i, cell, "duplicate column", cell);
+    header.position_of[found] = static_cast<int>(i);
   }
   for (int c = 0; c < kNumRequired; ++c) {
-    if (position_of[c] < 0) {
-      context.Fail(header_line,
+    if (header.position_of[c] < 0) {
+      context.Fail(header.line_number,
                    "header lacks the required column '" + std::string(kColumnNames[c]) + "'");
     }
   }
-  const int num_viewer =
-      (position_of[kVx] >= 0) + (position_of[kVy] >= 0) + (position_of[kVz] >= 0);
+  const int num_viewer = (header.position_of[kVx] >= 0) + (header.position_of[kVy] >= 0) +
+                         (header.position_of[kVz] >= 0);
   if (num_viewer != 0 && num_viewer != 3) {
-    context.Fail(header_line, "header has some but not all of the columns vx, vy, vz");
+    context.Fail(header.line_number, "header has some but not all of the columns vx, vy, vz");
   }
-  const bool has_viewer = num_viewer == 3;
-  const bool has_weight = position_of[kWeight] >= 0;
-  const size_t num_cells = cells.size();
+  header.has_viewer = num_viewer == 3;
+  header.has_weight = header.position_of[kWeight] >= 0;
+  header.num_cells = cells->size();
+  return header;
+}
 
+// Reserves for the whole file from the length of its first row, so the arrays never grow by
+// copying (which would hold them twice); over-reserving costs address space only, as pages never
+// written are never resident. Rows are at least 20 bytes ("0,0,0,0,0,0,1,0,0,0").
+void ReserveRows(const CsvHeader& header, std::string_view first_row, uint64_t total_bytes,
+                 SampleSet* samples) {
+  const uint64_t row_bytes = std::max<uint64_t>(first_row.size() + 1, 20);
+  const uint64_t rows =
+      (total_bytes - std::min(total_bytes, uint64_t{header.bytes})) / row_bytes * 5 / 4 + 16;
+  samples->Reserve(rows);
+  if (header.has_viewer) samples->viewer.reserve(rows);
+  if (header.has_weight) samples->weight.reserve(rows);
+}
+
+// The row's cells as numbers, by known column, into `row`: as many cells as the header, each a
+// finite number.
+void ParseRowCells(std::string_view line, size_t line_number, bool terminated,
+                   const CsvHeader& header, const CsvContext& context,
+                   std::vector<std::string_view>* cells, std::array<double, kNumColumns>* row) {
+  SplitCells(line, line_number, context, cells);
+  if (cells->size() != header.num_cells) {
+    context.Fail(line_number,
+                 "expected " + std::to_string(header.num_cells) + " cells as in the header, got " +
+                     std::to_string(cells->size()) +
+                     (terminated ? "" : " (the last line is incomplete: is the file truncated?)") +
+                     (line.find(';') == std::string_view::npos
+                          ? ""
+                          : " (cells are separated by ',' and decimals written with '.')"));
+  }
+  for (int c = 0; c < kNumColumns; ++c) {
+    const int i = header.position_of[c];
+    if (i < 0) continue;
+    const std::string_view cell = (*cells)[i];
+    switch (ParseNumber(cell, &(*row)[c])) {
+      case NumberStatus::kOk:
+        break;
+      case NumberStatus::kNotANumber:
+        context.FailCell(line_number, i, kColumnNames[c],
+                         cell.empty() ? "empty cell: expected a number" : "expected a number",
+                         cell);
+      case NumberStatus::kOutOfRange:
+        context.FailCell(line_number, i, kColumnNames[c], "number out of the range of a double",
+                         cell);
+    }
+    if (!std::isfinite((*row)[c]))
+      context.FailCell(line_number, i, kColumnNames[c], "expected a finite number", cell);
+  }
+}
+
+// Checks what a row's numbers mean (a light of the scene, a normal that has a direction, a
+// weight not below 0) and appends it.
+void AppendRow(const std::array<double, kNumColumns>& row, size_t line_number,
+               const CsvHeader& header, size_t num_lights, const CsvContext& context,
+               const std::vector<std::string_view>& cells, SampleSet* samples) {
+  const std::array<int, kNumColumns>& position_of = header.position_of;
+  const double light = row[kLight];
+  if (light < 0 || light != std::floor(light) || light >= static_cast<double>(num_lights)) {
+    context.FailCell(line_number, position_of[kLight], "light",
+                     num_lights == 0
+                         ? "the scene has no lights"
+                         : "expected a light index from 0 to " + std::to_string(num_lights - 1) +
+                               " (the scene's lights, counted from 0)",
+                     cells[position_of[kLight]]);
+  }
+  const glm::dvec3 n(row[kNx], row[kNy], row[kNz]);
+  const double n_length = glm::length(n);
+  // A normal shorter than this carries no direction we could trust after normalisation.
+  if (!(n_length > 1e-12) || !std::isfinite(n_length)) {
+    context.Fail(line_number, "normal (" + Printable(cells[position_of[kNx]], 30) + ", " +
+                                  Printable(cells[position_of[kNy]], 30) + ", " +
+                                  Printable(cells[position_of[kNz]], 30) +
+                                  ") cannot be normalised");
+  }
+  // Observed values may be slightly negative (dark-frame subtraction, noise): least squares
+  // takes them as they are.
+  if (header.has_weight && row[kWeight] < 0.0) {
+    context.FailCell(line_number, position_of[kWeight], "weight", "expected a non-negative weight",
+                     cells[position_of[kWeight]]);
+  }
+  samples->light.push_back(static_cast<int32_t>(light));
+  samples->position.emplace_back(row[kPx], row[kPy], row[kPz]);
+  samples->normal.push_back(n / n_length);
+  samples->value.push_back({row[kR], row[kG], row[kB]});
+  if (header.has_viewer) samples->viewer.emplace_back(row[kVx], row[kVy], row[kVz]);
+  if (header.has_weight) samples->weight.push_back(row[kWeight]);
+}
+
+SampleSet ParseCsv(std::istream& in, const std::string& name, size_t num_lights,
+                   uint64_t total_bytes, const ProgressCallback& progress) {
+  const CsvContext context(name);
+  LineReader reader(in, context, total_bytes, progress);
+  std::vector<std::string_view> cells;
+  const CsvHeader header = ReadHeader(&reader, context, name, &cells);
   SampleSet samples;
   bool reserved = total_bytes == 0;
   std::array<double, kNumColumns> row{};
+  std::string_view line;
+  bool terminated = true;
   while (reader.Next(&line, &terminated)) {
     const size_t line_number = reader.line_number();
     const std::string_view trimmed = Trim(line);
     if (trimmed.empty() || trimmed.front() == '#') continue;
     if (!reserved) {
-      // Reserve for the whole file from the length of the first row, so the arrays never grow
-      // by copying (which would hold them twice); over-reserving costs address space only, as
-      // pages never written are never resident. Rows are at least 20 bytes ("0,0,0,0,0,0,1,0,0,0").
-      const uint64_t row_bytes = std::max<uint64_t>(line.size() + 1, 20);
-      const uint64_t rows =
-          (total_bytes - std::min(total_bytes, uint64_t{header_bytes})) / row_bytes * 5 / 4 + 16;
-      samples.Reserve(rows);
-      if (has_viewer) samples.viewer.reserve(rows);
-      if (has_weight) samples.weight.reserve(rows);
+      ReserveRows(header, line, total_bytes, &samples);
       reserved = true;
     }
-    SplitCells(line, line_number, context, &cells);
-    if (cells.size() != num_cells) {
-      context.Fail(
-          line_number,
-          "expected " + std::to_string(num_cells) + " cells as in the header, got " +
-              std::to_string(cells.size()) +
-              (terminated ? "" : " (the last line is incomplete: is the file truncated?)") +
-              (line.find(';') == std::string_view::npos
-                   ? ""
-                   : " (cells are separated by ',' and decimals written with '.')"));
-    }
-    for (int c = 0; c < kNumColumns; ++c) {
-      const int i = position_of[c];
-      if (i < 0) continue;
-      const std::string_view cell = cells[i];
-      switch (ParseNumber(cell, &row[c])) {
-        case NumberStatus::kOk:
-          break;
-        case NumberStatus::kNotANumber:
-          context.FailCell(line_number, i, kColumnNames[c],
-                           cell.empty() ? "empty cell: expected a number" : "expected a number",
-                           cell);
-        case NumberStatus::kOutOfRange:
-          context.FailCell(line_number, i, kColumnNames[c], "number out of the range of a double",
-                           cell);
-      }
-      if (!std::isfinite(row[c]))
-        context.FailCell(line_number, i, kColumnNames[c], "expected a finite number", cell);
-    }
-    const double light = row[kLight];
-    if (light < 0 || light != std::floor(light) || light >= static_cast<double>(num_lights)) {
-      context.FailCell(line_number, position_of[kLight], "light",
-                       num_lights == 0
-                           ? "the scene has no lights"
-                           : "expected a light index from 0 to " + std::to_string(num_lights - 1) +
-                                 " (the scene's lights, counted from 0)",
-                       cells[position_of[kLight]]);
-    }
-    const glm::dvec3 n(row[kNx], row[kNy], row[kNz]);
-    const double n_length = glm::length(n);
-    // A normal shorter than this carries no direction we could trust after normalisation.
-    if (!(n_length > 1e-12) || !std::isfinite(n_length)) {
-      context.Fail(line_number, "normal (" + Printable(cells[position_of[kNx]], 30) + ", " +
-                                    Printable(cells[position_of[kNy]], 30) + ", " +
-                                    Printable(cells[position_of[kNz]], 30) +
-                                    ") cannot be normalised");
-    }
-    // Observed values may be slightly negative (dark-frame subtraction, noise): least squares
-    // takes them as they are.
-    if (has_weight && row[kWeight] < 0.0) {
-      context.FailCell(line_number, position_of[kWeight], "weight",
-                       "expected a non-negative weight", cells[position_of[kWeight]]);
-    }
-    samples.light.push_back(static_cast<int32_t>(light));
-    samples.position.emplace_back(row[kPx], row[kPy], row[kPz]);
-    samples.normal.push_back(n / n_length);
-    samples.value.push_back({row[kR], row[kG], row[kB]});
-    if (has_viewer) samples.viewer.emplace_back(row[kVx], row[kVy], row[kVz]);
-    if (has_weight) samples.weight.push_back(row[kWeight]);
+    ParseRowCells(line, line_number, terminated, header, context, &cells, &row);
+    AppendRow(row, line_number, header, num_lights, context, cells, &samples);
   }
   if (samples.size() == 0) {
     context.Fail(reader.line_number(), "no samples: the file has a header but no rows");
