@@ -21,6 +21,7 @@ phongfit_test(initialize_test)
 phongfit_test(sample_cost_test)
 phongfit_test(centred_gauge_test)
 phongfit_test(random_scenes_test)
+phongfit_test(golden_fits_test)
 phongfit_test(cli_test)
 add_dependencies(cli_test phongfit_cli)
 

@@ -25,144 +25,21 @@
 #include "error.h"
 #include "fit.h"
 #include "fit_data.h"
+#include "random_trial.h"
 #include "synth.h"
 #include "test_util.h"
 
 namespace phongfit {
 namespace {
 
+using testing::EnvOr;
+using testing::MakeTrial;
+using testing::Trial;
+
 // Seeds of trials that once failed (kept so that they are rerun every time).
 constexpr uint64_t kRegressionSeeds[] = {1003, 1009, 1024, 1037,  1056,  1061, 1078,
                                          1099, 1147, 1210, 1214,  1221,  1298, 5231,
                                          5293, 9009, 9184, 20557, 22468, 40209};
-
-struct Trial {
-  Scene scene;
-  Material truth;
-  SampleSet samples;
-  double light_scale = 1.0;    // K: lights × K, material × 1/K
-  double distance_unit = 1.0;  // L: positions × L, b × 1/L, c × 1/L²
-  double weight_scale = 0.0;   // 0: no weights
-  std::string description;
-};
-
-glm::dvec3 RandomDirection(Random* random) {
-  const double z = 2.0 * random->Uniform() - 1.0;
-  const double phi = 2.0 * M_PI * random->Uniform();
-  const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
-  return {r * std::cos(phi), r * std::sin(phi), z};
-}
-
-double LogUniform(Random* random, double lo, double hi) {
-  return std::exp(std::log(lo) + (std::log(hi) - std::log(lo)) * random->Uniform());
-}
-
-Rgb RandomColour(Random* random, double lo, double hi) {
-  return {lo + (hi - lo) * random->Uniform(), lo + (hi - lo) * random->Uniform(),
-          lo + (hi - lo) * random->Uniform()};
-}
-
-uint64_t EnvOr(const char* name, uint64_t fallback) {
-  const char* text = std::getenv(name);
-  return text != nullptr ? std::strtoull(text, nullptr, 10) : fallback;
-}
-
-// One random valid scene, material and noise-free samples. Returns false where the scene turned
-// out invalid (a light that lights no point the viewer sees): the caller draws another.
-bool MakeTrial(uint64_t seed, Trial* trial) {
-  Random random(seed);
-  const double light_scale = std::pow(10.0, -8.0 + 16.0 * random.Uniform());
-  const double units[] = {1e-3, 1.0, 1e3};
-  const double unit = units[std::min(2, static_cast<int>(3.0 * random.Uniform()))];
-  Scene& scene = trial->scene;
-  scene = Scene{};
-  scene.sphere = SphereGeometry{{0.0, 0.0, 0.0}, unit};
-  const glm::dvec3 view_direction = RandomDirection(&random);
-  const bool directional_viewer = random.Uniform() < 0.25;
-  if (directional_viewer) {
-    scene.viewer.position = glm::dvec4(view_direction, 0.0);
-  } else {
-    scene.viewer.position =
-        glm::dvec4(view_direction * (unit * (2.5 + 17.5 * random.Uniform())), 1.0);
-  }
-  const bool ambient = random.Uniform() < 0.5;
-  scene.ambient = ambient ? RandomColour(&random, 0.05, 0.5) : Rgb{0.0, 0.0, 0.0};
-  const int num_lights = 1 + std::min(7, static_cast<int>(8.0 * random.Uniform()));
-  int point_lights = 0;
-  for (int i = 0; i < num_lights; ++i) {
-    // Towards the viewer's side, so that the light lights some of what the viewer sees.
-    glm::dvec3 direction = RandomDirection(&random);
-    if (glm::dot(direction, view_direction) < 0.0)
-      direction -= 1.2 * glm::dot(direction, view_direction) * view_direction;
-    direction = glm::normalize(direction);
-    Light light;
-    const bool directional = random.Uniform() < 0.3;
-    if (directional) {
-      light.position = glm::dvec4(direction, 0.0);
-    } else {
-      light.position = glm::dvec4(direction * (unit * (1.5 + 18.5 * random.Uniform())), 1.0);
-      ++point_lights;
-    }
-    light.diffuse = RandomColour(&random, 0.2, 1.0);
-    light.specular = random.Uniform() < 0.5 ? light.diffuse : RandomColour(&random, 0.2, 1.0);
-    scene.lights.push_back(light);
-  }
-  for (Light& light : scene.lights) {
-    for (double& x : light.diffuse) x *= light_scale;
-    for (double& x : light.specular) x *= light_scale;
-  }
-  for (double& x : scene.ambient) x *= light_scale;
-
-  Material& m = trial->truth;
-  m = Material{};
-  m.model = random.Uniform() < 0.5 ? ShadingModel::kBlinnPhong : ShadingModel::kPhong;
-  m.ka = RandomColour(&random, 0.05, 0.5);
-  m.kd = RandomColour(&random, 0.05, 1.0);
-  m.ks = RandomColour(&random, 0.05, 1.0);
-  const double ks_zero = random.Uniform();
-  if (ks_zero < 0.1) {
-    m.ks = {0.0, 0.0, 0.0};
-  } else if (ks_zero < 0.3) {
-    m.ks[std::min(2, static_cast<int>(3.0 * random.Uniform()))] = 0.0;
-  }
-  m.shininess = LogUniform(&random, 1.0, 1e5);
-  m.attenuation.constant = 1.0;
-  m.attenuation.linear = random.Uniform() < 0.3 ? 0.0 : LogUniform(&random, 1e-2, 1.0) / unit;
-  m.attenuation.quadratic =
-      random.Uniform() < 0.3 ? 0.0 : LogUniform(&random, 1e-3, 0.3) / (unit * unit);
-  for (Rgb* k : {&m.ka, &m.kd, &m.ks}) {
-    for (double& x : *k) x /= light_scale;
-  }
-  if (!ambient) m.ka = {0.0, 0.0, 0.0};
-
-  SynthOptions options;
-  options.num_samples = EnvOr("PHONGFIT_RANDOM_SAMPLES", 3000);
-  options.seed = seed;
-  try {
-    trial->samples = Synthesize(scene, m, options);
-  } catch (const InputError&) {
-    return false;
-  }
-  trial->weight_scale = 0.0;
-  if (random.Uniform() < 0.5) {
-    trial->weight_scale = std::pow(10.0, -30.0 + 60.0 * random.Uniform());
-    trial->samples.weight.resize(trial->samples.size());
-    for (double& w : trial->samples.weight)
-      w = trial->weight_scale * (0.5 + 1.5 * random.Uniform());
-  }
-  trial->light_scale = light_scale;
-  trial->distance_unit = unit;
-  std::ostringstream d;
-  d << num_lights << " lights (" << point_lights << " point), K = " << light_scale
-    << ", L = " << unit << (ambient ? ", ambient" : ", no ambient")
-    << (directional_viewer ? ", directional viewer" : ", point viewer") << ", "
-    << (m.model == ShadingModel::kPhong ? "Phong" : "Blinn-Phong") << ", s = " << m.shininess
-    << ", ks = (" << m.ks[0] << ", " << m.ks[1] << ", " << m.ks[2]
-    << "), b = " << m.attenuation.linear << ", c = " << m.attenuation.quadratic << ", weights ×"
-    << trial->weight_scale;
-  trial->description = d.str();
-  return true;
-}
 
 // Where the fit names parameter `index`: in fit.fixed (the plan left it out, with a reason), in
 // fit.unconstrained (the data do not determine it), in a warning, or nowhere.
@@ -240,7 +117,7 @@ std::string Judge(const Trial& trial, const FitResult& result) {
 // Runs one seed's trial; returns "" on success, else a message with the seed.
 std::string RunTrial(uint64_t seed, bool* valid) {
   Trial trial;
-  *valid = MakeTrial(seed, &trial);
+  *valid = MakeTrial(seed, EnvOr("PHONGFIT_RANDOM_SAMPLES", 3000), &trial);
   if (!*valid) return "";
   FitOptions options;
   options.num_threads = 1;
@@ -300,6 +177,10 @@ TEST(RandomScenesTest, NoConfidentWrongFits) {
 namespace phongfit {
 namespace {
 
+using testing::EnvOr;
+using testing::MakeTrial;
+using testing::Trial;
+
 // The trial with lights × k (the material × 1/k) and distances × l (b × 1/l, c × 1/l²): the
 // values do not change, so neither may the fit, beyond those factors.
 Trial Rescaled(const Trial& trial, double k, double l) {
@@ -345,7 +226,7 @@ TEST(RandomScenesTest, ScalingLightsOrDistancesScalesTheFit) {
   int compared = 0;
   for (uint64_t seed = base; compared < 12 && seed < base + 200; ++seed) {
     Trial trial;
-    if (!MakeTrial(seed, &trial)) continue;
+    if (!MakeTrial(seed, EnvOr("PHONGFIT_RANDOM_SAMPLES", 3000), &trial)) continue;
     const FitResult reference = FitTrial(trial);
     if (!reference.usable) continue;
     ++compared;
