@@ -25,6 +25,8 @@
 #include <thread>
 #include <vector>
 
+#include "process_util.h"
+
 namespace phongfit {
 namespace {
 
@@ -46,73 +48,10 @@ void WriteFile(const fs::path& path, const std::string& text) {
   out << text;
 }
 
-struct RunResult {
-  int exit_code = -1;  // -1 if killed by a signal
-  int signal = 0;      // the signal that killed it, or 0
-  std::string out;
-  std::string err;
-};
-
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool kAddressSanitizer = true;
-#else
-constexpr bool kAddressSanitizer = false;
-#endif
-
-struct RunOptions {
-  fs::path cwd;  // empty: the test's own
-  // Allocations larger than this fail in the child (RLIMIT_AS; under AddressSanitizer, which
-  // needs a vast address space, its own allocation limit instead).
-  std::optional<size_t> memory_limit_mb;
-  std::function<void(pid_t)> while_alive;  // called once the child runs, before waiting
-};
-
-// Runs the phongfit binary with `args` (without the program name), capturing its output.
-RunResult RunPhongfit(const std::vector<std::string>& args, const RunOptions& options = {}) {
-  char out_name[] = "/tmp/phongfit_out_XXXXXX";
-  char err_name[] = "/tmp/phongfit_err_XXXXXX";
-  const int out_fd = ::mkstemp(out_name);
-  const int err_fd = ::mkstemp(err_name);
-  std::vector<std::string> argv_strings = {PHONGFIT_BINARY};
-  argv_strings.insert(argv_strings.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& a : argv_strings) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    ::dup2(out_fd, STDOUT_FILENO);
-    ::dup2(err_fd, STDERR_FILENO);
-    const int null_fd = ::open("/dev/null", O_RDONLY);
-    ::dup2(null_fd, STDIN_FILENO);
-    if (!options.cwd.empty() && ::chdir(options.cwd.c_str()) != 0) ::_exit(126);
-    // The signals a test sends must do what they do by default, whatever ctest inherited.
-    for (const int s : {SIGINT, SIGTERM, SIGHUP}) std::signal(s, SIG_DFL);
-    if (options.memory_limit_mb && kAddressSanitizer) {
-      const std::string asan = "allocator_may_return_null=1:max_allocation_size_mb=" +
-                               std::to_string(*options.memory_limit_mb);
-      ::setenv("ASAN_OPTIONS", asan.c_str(), 1);
-    } else if (options.memory_limit_mb) {
-      const rlim_t bytes = rlim_t{*options.memory_limit_mb} << 20;
-      const rlimit limit{bytes, bytes};
-      ::setrlimit(RLIMIT_AS, &limit);
-    }
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  if (options.while_alive) options.while_alive(pid);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  RunResult result;
-  if (WIFEXITED(status)) result.exit_code = WEXITSTATUS(status);
-  if (WIFSIGNALED(status)) result.signal = WTERMSIG(status);
-  ::close(out_fd);
-  ::close(err_fd);
-  result.out = ReadFile(out_name);
-  result.err = ReadFile(err_name);
-  ::unlink(out_name);
-  ::unlink(err_name);
-  return result;
-}
+using testing::kAddressSanitizer;
+using testing::RunOptions;
+using testing::RunPhongfit;
+using testing::RunResult;
 
 // A fresh directory for one test, removed afterwards.
 class TempDir {

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "process_util.h"
 #include "samples.h"
 
 namespace phongfit {
@@ -16,11 +17,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct CommandRun {
-  int exit_code = -1;
-  std::string out;  // standard output
-  std::string err;  // standard error
-};
+using CommandRun = testing::RunResult;
 
 class CliTest : public ::testing::Test {
  protected:
@@ -33,17 +30,7 @@ class CliTest : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  CommandRun Phongfit(const std::string& args) {
-    const std::string out = (dir_ / "stdout.txt").string(), err = (dir_ / "stderr.txt").string();
-    const std::string command =
-        std::string(PHONGFIT_BINARY) + " " + args + " >" + out + " 2>" + err;
-    const int status = std::system(command.c_str());
-    CommandRun run;
-    run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    run.out = Slurp(out);
-    run.err = Slurp(err);
-    return run;
-  }
+  CommandRun Phongfit(const std::string& args) { return testing::RunPhongfitShell(dir_, args); }
 
   static std::string Slurp(const fs::path& path) {
     std::ifstream in(path);

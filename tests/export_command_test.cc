@@ -16,7 +16,7 @@ namespace phongfit {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::RunPhongfit;
+using testing::RunPhongfitShell;
 using testing::ScratchDir;
 
 void WriteMaterial(const fs::path& path, const Material& m) {
@@ -34,7 +34,8 @@ TEST(ExportCommand, WritesWhatTheLibraryExports) {
   options.name = "steel";
   for (ExportFormat format : {ExportFormat::kMtl, ExportFormat::kGl}) {
     const std::string f(ToString(format));
-    const auto run = RunPhongfit(dir, "export m.json --name steel -f " + f + " -o m." + f);
+    const auto run =
+        RunPhongfitShell(dir.path(), "export m.json --name steel -f " + f + " -o m." + f);
     ASSERT_EQ(run.exit_code, 0) << run.err;
     const ExportResult expected = ExportMaterial(m, format, options);
     EXPECT_EQ(Body(ReadTextFile(dir / ("m." + f))), Body(expected.text)) << f;
@@ -50,7 +51,7 @@ TEST(ExportCommand, WritesWhatTheLibraryExports) {
 TEST(ExportCommand, StandardOutputByDefaultAndQuiet) {
   ScratchDir dir;
   WriteMaterial(dir / "m.json", testing::MakeMaterial(40.0));
-  const auto run = RunPhongfit(dir, "export m.json --format gltf -q");
+  const auto run = RunPhongfitShell(dir.path(), "export m.json --format gltf -q");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_EQ(run.err, "");
   const nlohmann::json gltf = nlohmann::json::parse(run.out);
@@ -62,20 +63,20 @@ TEST(ExportCommand, StandardOutputByDefaultAndQuiet) {
 TEST(ExportCommand, BadInputExitsWithTwo) {
   ScratchDir dir;
   WriteMaterial(dir / "m.json", testing::MakeMaterial(40.0));
-  auto run = RunPhongfit(dir, "export m.json --name 'two words' -o m.mtl");
+  auto run = RunPhongfitShell(dir.path(), "export m.json --name 'two words' -o m.mtl");
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("--name 'two words'"), std::string::npos) << run.err;
   EXPECT_FALSE(fs::exists(dir / "m.mtl"));
 
-  run = RunPhongfit(dir, "export m.json -o m.json");
+  run = RunPhongfitShell(dir.path(), "export m.json -o m.json");
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("refusing to overwrite the input"), std::string::npos) << run.err;
 
-  run = RunPhongfit(dir, "export m.json --format obj");
+  run = RunPhongfitShell(dir.path(), "export m.json --format obj");
   EXPECT_EQ(run.exit_code, 2);
 
   std::ofstream(dir / "bad.json") << R"({"kd": [0.5, -1, 0.5]})";
-  run = RunPhongfit(dir, "export bad.json");
+  run = RunPhongfitShell(dir.path(), "export bad.json");
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("bad.json"), std::string::npos) << run.err;
 }

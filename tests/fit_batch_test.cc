@@ -20,7 +20,7 @@ namespace phongfit {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::RunPhongfit;
+using testing::RunPhongfitShell;
 using testing::ScratchDir;
 
 // Writes <dir>/<name>.json naming <name>.csv, with noise-free samples of a material of the given
@@ -69,8 +69,9 @@ TEST(FitBatch, FitsEachSceneAndReportsTheWorstExitCode) {
   WriteScene(dir.path(), "dull", 8.0);
   WriteScene(dir.path(), "shiny", 120.0);
   WriteText(dir / "broken.json", R"({"lights": 3})");
-  const auto run = RunPhongfit(
-      dir, "fit shiny.json broken.json dull.json --output-dir out --summary out/summary.csv");
+  const auto run = RunPhongfitShell(
+      dir.path(),
+      "fit shiny.json broken.json dull.json --output-dir out --summary out/summary.csv");
   EXPECT_EQ(run.exit_code, 2) << run.err;  // bad input in one scene
   EXPECT_TRUE(fs::exists(dir / "out/shiny.material.json"));
   EXPECT_TRUE(fs::exists(dir / "out/dull.material.json"));
@@ -101,13 +102,13 @@ TEST(FitBatch, ResultsAreThoseOfSingleFits) {
   ScratchDir dir;
   for (double s : {5.0, 40.0, 300.0}) WriteScene(dir.path(), "s" + std::to_string(int(s)), s);
   // Two scenes at once with one thread each, against one scene alone with three threads.
-  const auto batch = RunPhongfit(
-      dir, "fit s5.json s40.json s300.json --output-dir out --jobs 2 --threads 2 --quiet");
+  const auto batch = RunPhongfitShell(
+      dir.path(), "fit s5.json s40.json s300.json --output-dir out --jobs 2 --threads 2 --quiet");
   ASSERT_EQ(batch.exit_code, 0) << batch.err;
   EXPECT_EQ(batch.err, "");  // --quiet and every fit usable
   for (const char* name : {"s5", "s40", "s300"}) {
-    const auto single = RunPhongfit(
-        dir, std::string("fit ") + name + ".json -o " + name + ".single.json --threads 3 -q");
+    const auto single = RunPhongfitShell(dir.path(), std::string("fit ") + name + ".json -o " +
+                                                         name + ".single.json --threads 3 -q");
     ASSERT_EQ(single.exit_code, 0) << single.err;
     const nlohmann::json a = ReadJson(dir / (std::string(name) + ".single.json"));
     const nlohmann::json b = ReadJson(dir / "out" / (std::string(name) + ".material.json"));
@@ -123,7 +124,7 @@ TEST(FitBatch, FolderGivesItsScenesButNotOutputs) {
   WriteScene(dir / "scenes", "a", 60.0);
   // What an earlier run wrote beside the scenes is not a scene.
   WriteText(dir / "scenes/old.material.json", "{}");
-  const auto run = RunPhongfit(dir, "fit scenes --output-dir scenes --summary - -q");
+  const auto run = RunPhongfitShell(dir.path(), "fit scenes --output-dir scenes --summary - -q");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const auto rows = CsvRows(run.out);  // --summary - is standard output
   ASSERT_EQ(rows.size(), 2u);
@@ -138,8 +139,8 @@ TEST(FitBatch, UnusableFitsExitWithOne) {
   WriteScene(dir.path(), "a", 30.0);
   WriteScene(dir.path(), "b", 90.0);
   // One iteration cannot converge from the start the search finds.
-  const auto run =
-      RunPhongfit(dir, "fit a.json b.json --output-dir out --summary out/s.csv --max-iterations 1");
+  const auto run = RunPhongfitShell(
+      dir.path(), "fit a.json b.json --output-dir out --summary out/s.csv --max-iterations 1");
   EXPECT_EQ(run.exit_code, 1) << run.err;
   const auto rows = CsvRows(ReadTextFile(dir / "out/s.csv"));
   ASSERT_EQ(rows.size(), 2u);
@@ -153,7 +154,7 @@ TEST(FitBatch, CommandLineProblemsAreReportedTogetherBeforeAnyFit) {
   ScratchDir dir;
   WriteScene(dir.path(), "a", 30.0);
   WriteScene(dir.path(), "b", 90.0);
-  auto run = RunPhongfit(dir, "fit a.json b.json -o x.json --truth a.json");
+  auto run = RunPhongfitShell(dir.path(), "fit a.json b.json -o x.json --truth a.json");
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("several scenes need --output-dir"), std::string::npos) << run.err;
   EXPECT_NE(run.err.find("-o is for one scene"), std::string::npos) << run.err;
@@ -163,7 +164,7 @@ TEST(FitBatch, CommandLineProblemsAreReportedTogetherBeforeAnyFit) {
   // Two scenes with one stem would overwrite each other's output.
   fs::create_directory(dir / "other");
   WriteScene(dir / "other", "a", 10.0);
-  run = RunPhongfit(dir, "fit a.json other/a.json --output-dir out");
+  run = RunPhongfitShell(dir.path(), "fit a.json other/a.json --output-dir out");
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("would both write out/a.material.json"), std::string::npos) << run.err;
   EXPECT_FALSE(fs::exists(dir / "out"));
@@ -172,25 +173,25 @@ TEST(FitBatch, CommandLineProblemsAreReportedTogetherBeforeAnyFit) {
 TEST(FitBatch, SingleSceneBehaviourIsUnchanged) {
   ScratchDir dir;
   WriteScene(dir.path(), "a", 30.0);
-  const auto run = RunPhongfit(dir, "fit a.json");  // -o - by default
+  const auto run = RunPhongfitShell(dir.path(), "fit a.json");  // -o - by default
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const Material m = MaterialFromJson(nlohmann::json::parse(run.out), "stdout");
   EXPECT_NEAR(m.shininess, 30.0, 1e-6);
   EXPECT_NE(run.err.find("a.json: 800 samples"), std::string::npos) << run.err;
-  EXPECT_EQ(RunPhongfit(dir, "fit a.json --summary s.csv").exit_code, 2);
+  EXPECT_EQ(RunPhongfitShell(dir.path(), "fit a.json --summary s.csv").exit_code, 2);
 }
 
 TEST(FitExport, WritesEachFormatBesideTheMaterial) {
   ScratchDir dir;
   WriteScene(dir.path(), "a", 300.0);
-  const auto run =
-      RunPhongfit(dir, "fit a.json -o a.out.json --export mtl --export gl --export gltf");
+  const auto run = RunPhongfitShell(
+      dir.path(), "fit a.json -o a.out.json --export mtl --export gl --export gltf");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const std::string mtl = ReadTextFile(dir / "a.out.mtl");
   const std::string gl = ReadTextFile(dir / "a.out.gl.h");
   EXPECT_TRUE(fs::exists(dir / "a.out.gltf"));
   // The same text `phongfit export` writes from the material file.
-  const auto exported = RunPhongfit(dir, "export a.out.json --format mtl");
+  const auto exported = RunPhongfitShell(dir.path(), "export a.out.json --format mtl");
   ASSERT_EQ(exported.exit_code, 0) << exported.err;
   EXPECT_EQ(exported.out, mtl);
   // s = 300 is above GL's 128: clamped, and said so on stderr and in the file.
@@ -201,7 +202,7 @@ TEST(FitExport, WritesEachFormatBesideTheMaterial) {
   EXPECT_NE(run.err.find("a.out.json: mtl: MTL has no light attenuation"), std::string::npos);
 
   // Exports need a file to sit beside.
-  const auto to_stdout = RunPhongfit(dir, "fit a.json --export mtl");
+  const auto to_stdout = RunPhongfitShell(dir.path(), "fit a.json --export mtl");
   EXPECT_EQ(to_stdout.exit_code, 2);
   EXPECT_NE(to_stdout.err.find("--export writes beside the material"), std::string::npos);
 }
@@ -210,7 +211,8 @@ TEST(FitExport, BatchExportsEveryScene) {
   ScratchDir dir;
   WriteScene(dir.path(), "a", 30.0);
   WriteScene(dir.path(), "b", 90.0);
-  const auto run = RunPhongfit(dir, "fit a.json b.json --output-dir out --export gltf -q");
+  const auto run =
+      RunPhongfitShell(dir.path(), "fit a.json b.json --output-dir out --export gltf -q");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_EQ(run.err, "");  // --quiet: the export warnings stay in the files
   for (const char* name : {"a", "b"}) {

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "image_io.h"
+#include "process_util.h"
 
 namespace phongfit {
 namespace {
@@ -17,10 +18,9 @@ namespace fs = std::filesystem;
 TEST(GalleryCommandTest, RowsOfAmbientColumnsOfShininess) {
   const fs::path out = fs::temp_directory_path() / "phongfit_gallery_test.png";
   fs::remove(out);
-  const std::string command =
-      std::string(PHONGFIT_BINARY) + " gallery --size 32 -o " + out.string();
-  const int status = std::system(command.c_str());
-  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << command;
+  const testing::RunResult run =
+      testing::RunPhongfit({"gallery", "--size", "32", "-o", out.string()});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
   const ImageRgb image = ReadImage(out);
   ASSERT_EQ(image.width, 6 * 32);
   ASSERT_EQ(image.height, 3 * 32);

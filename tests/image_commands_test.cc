@@ -1,5 +1,5 @@
 // Tests of the image commands (cli/render_images.cc, cli/compare_command.cc,
-// cli/import_command.cc, cli/image_data.cc) through the binary: render views, fit from them with
+// cli/import_command.cc, fit/fit_scene.cc) through the binary: render views, fit from them with
 // the exclusion counts in the output, compare, and the errors a user sees.
 #include <gtest/gtest.h>
 
@@ -10,16 +10,20 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "process_util.h"
 #include "test_util.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-int RunPhongfit(const std::string& args) {
-  const std::string command = std::string(PHONGFIT_BINARY) + " " + args + " 2>/dev/null";
-  const int status = std::system(command.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+// The exit code of `phongfit args`; what it printed is in last_err.
+std::string last_err;
+int ExitCodeOf(const std::string& args) {
+  const phongfit::testing::RunResult run =
+      phongfit::testing::RunPhongfitShell(fs::current_path(), args);
+  last_err = run.err;
+  return run.exit_code;
 }
 
 nlohmann::json ReadJson(const fs::path& path) {
@@ -47,18 +51,18 @@ class ImageCommandsTest : public ::testing::Test {
 
 TEST_F(ImageCommandsTest, RenderFitCompare) {
   const std::string scene = (dir_ / "scene.json").string();
-  ASSERT_EQ(RunPhongfit("render --scene " + scene + " -m " + material_ + " --into-scene"), 0);
+  ASSERT_EQ(ExitCodeOf("render --scene " + scene + " -m " + material_ + " --into-scene"), 0);
   EXPECT_TRUE(fs::exists(dir_ / "view_0.exr"));
   EXPECT_TRUE(fs::exists(dir_ / "view_5.png"));
-  ASSERT_EQ(RunPhongfit("render --scene " + scene + " -m " + material_ + " -o " +
-                        (dir_ / "out.png").string()),
+  ASSERT_EQ(ExitCodeOf("render --scene " + scene + " -m " + material_ + " -o " +
+                       (dir_ / "out.png").string()),
             0);
   EXPECT_TRUE(fs::exists(dir_ / "out_000.png"));
   EXPECT_TRUE(fs::exists(dir_ / "out_005.png"));
   EXPECT_FALSE(fs::exists(dir_ / "out_006.png"));
 
   const fs::path fit = dir_ / "fit.json";
-  ASSERT_EQ(RunPhongfit("fit " + scene + " -q -o " + fit.string()), 0);
+  ASSERT_EQ(ExitCodeOf("fit " + scene + " -q -o " + fit.string()), 0);
   const nlohmann::json result = ReadJson(fit);
   const nlohmann::json& images = result["fit"]["images"];
   EXPECT_EQ(images["views"], 6);
@@ -68,8 +72,8 @@ TEST_F(ImageCommandsTest, RenderFitCompare) {
   EXPECT_NEAR(result["shininess"].get<double>(), 40.0, 0.4);
 
   const fs::path metrics = dir_ / "metrics.json";
-  ASSERT_EQ(RunPhongfit("compare --scene " + scene + " -m " + fit.string() + " -o " +
-                        (dir_ / "cmp.png").string() + " --metrics " + metrics.string()),
+  ASSERT_EQ(ExitCodeOf("compare --scene " + scene + " -m " + fit.string() + " -o " +
+                       (dir_ / "cmp.png").string() + " --metrics " + metrics.string()),
             0);
   EXPECT_TRUE(fs::exists(dir_ / "cmp_000.png"));
   const nlohmann::json m = ReadJson(metrics);
@@ -79,11 +83,11 @@ TEST_F(ImageCommandsTest, RenderFitCompare) {
 TEST_F(ImageCommandsTest, UserErrorsExitWithTwo) {
   const std::string scene = (dir_ / "scene.json").string();
   // The views do not exist yet: fitting names a missing file.
-  EXPECT_EQ(RunPhongfit("fit " + scene + " -q -o " + (dir_ / "fit.json").string()), 2);
+  EXPECT_EQ(ExitCodeOf("fit " + scene + " -q -o " + (dir_ / "fit.json").string()), 2);
   EXPECT_FALSE(fs::exists(dir_ / "fit.json"));
-  EXPECT_EQ(RunPhongfit("render --scene " + scene + " -m " + material_),
+  EXPECT_EQ(ExitCodeOf("render --scene " + scene + " -m " + material_),
             2);  // neither -o nor --into-scene
-  EXPECT_EQ(RunPhongfit("import diligent " + dir_.string() + " -o " + (dir_ / "s.json").string()),
+  EXPECT_EQ(ExitCodeOf("import diligent " + dir_.string() + " -o " + (dir_ / "s.json").string()),
             2);
 }
 
@@ -94,10 +98,13 @@ TEST_F(ImageCommandsTest, ImportTakesTheDataSetsNormalsAndAsksForASphere) {
   phongfit::testing::WriteDiligentFolder(
       folder, [](int row, int col) { return std::hypot(row - 31.5, col - 31.5) <= 25.0; });
   const fs::path scene = dir_ / "imported.json";
-  EXPECT_EQ(RunPhongfit("import diligent " + folder.string() + " -o " + scene.string()), 2);
+  EXPECT_EQ(ExitCodeOf("import diligent " + folder.string() + " -o " + scene.string()), 2);
   EXPECT_FALSE(fs::exists(scene));
+  // The importer names its option; the command line says which flag sets it.
+  EXPECT_NE(last_err.find("pass --geometry sphere"), std::string::npos) << last_err;
+  EXPECT_EQ(last_err.find("DiligentImportOptions"), std::string::npos) << last_err;
   ASSERT_EQ(
-      RunPhongfit("import diligent " + folder.string() + " --geometry sphere -o " + scene.string()),
+      ExitCodeOf("import diligent " + folder.string() + " --geometry sphere -o " + scene.string()),
       0);
   EXPECT_TRUE(ReadJson(scene)["images"]["geometry"].contains("sphere"));
 
@@ -106,7 +113,7 @@ TEST_F(ImageCommandsTest, ImportTakesTheDataSetsNormalsAndAsksForASphere) {
     GTEST_SKIP() << "DiLiGenT ball data not found at " << ball.string()
                  << " (see /work/shared/data/diligent-ball/README.md)";
   }
-  ASSERT_EQ(RunPhongfit("import diligent " + ball.string() + " -o " + scene.string()), 0);
+  ASSERT_EQ(ExitCodeOf("import diligent " + ball.string() + " -o " + scene.string()), 0);
   const nlohmann::json geometry = ReadJson(scene)["images"]["geometry"];
   EXPECT_EQ(geometry["maps"]["normal"], "imported.normals.exr") << geometry;
   EXPECT_TRUE(fs::exists(dir_ / "imported.normals.exr"));

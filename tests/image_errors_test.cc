@@ -9,6 +9,7 @@
 #include <string>
 
 #include "image_io.h"
+#include "process_util.h"
 
 namespace phongfit {
 namespace {
@@ -46,12 +47,9 @@ class ImageErrorsTest : public ::testing::Test {
   int Check(const fs::path& scene) { return Run("check -q " + scene.string()); }
 
   int Run(const std::string& args) {
-    const fs::path err = dir_ / "stderr.txt";
-    const std::string command = std::string(PHONGFIT_BINARY) + " " + args + " 2>" + err.string();
-    const int status = std::system(command.c_str());
-    std::ifstream in(err);
-    err_.assign(std::istreambuf_iterator<char>(in), {});
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    const testing::RunResult run = testing::RunPhongfitShell(dir_, args);
+    err_ = run.err;
+    return run.exit_code;
   }
 
   // The line phongfit printed for the error (OpenCV may have printed its own, time-stamped).

@@ -1,15 +1,24 @@
-// Helpers for the tests that run the real command line: a scratch folder and a way to run
-// `phongfit ARGS` in it, capturing the exit code and both output streams.
+// Helpers for the tests that run the real command line: a scratch folder and one way to run
+// `phongfit ARGS`, capturing the exit code (or the signal that ended it) and both output streams.
+// Standard input is /dev/null and standard error a file, never a terminal (bad_input_test.cc
+// runs it on a pseudo-terminal itself).
 #ifndef PHONGFIT_TESTS_PROCESS_UTIL_H_
 #define PHONGFIT_TESTS_PROCESS_UTIL_H_
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <stdlib.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "file_util.h"
 
@@ -38,23 +47,84 @@ class ScratchDir {
 };
 
 struct RunResult {
-  int exit_code = -1;
-  std::string out;  // standard output
-  std::string err;  // standard error
+  int exit_code = -1;  // -1 if killed by a signal
+  int signal = 0;      // the signal that killed it, or 0
+  std::string out;     // standard output
+  std::string err;     // standard error
 };
 
-// Runs `phongfit args` with the working directory `dir` (args go through the shell: quote paths
-// with spaces). Standard error is a file, never a terminal.
-inline RunResult RunPhongfit(const ScratchDir& dir, const std::string& args) {
-  const std::filesystem::path out = dir / ".stdout", err = dir / ".stderr";
-  const std::string command = "cd '" + dir.path().string() + "' && '" PHONGFIT_BINARY "' " + args +
-                              " >'" + out.string() + "' 2>'" + err.string() + "' </dev/null";
-  const int status = std::system(command.c_str());
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAddressSanitizer = true;
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+
+struct RunOptions {
+  std::filesystem::path cwd;  // empty: the test's own
+  // Allocations larger than this fail in the child (RLIMIT_AS; under AddressSanitizer, which
+  // needs a vast address space, its own allocation limit instead).
+  std::optional<size_t> memory_limit_mb;
+  std::function<void(pid_t)> while_alive;  // called once the child runs, before waiting
+};
+
+// Runs `argv` (argv[0] the program's path), capturing its output.
+inline RunResult RunProcess(std::vector<std::string> argv_strings, const RunOptions& options) {
+  char out_name[] = "/tmp/phongfit_out_XXXXXX";
+  char err_name[] = "/tmp/phongfit_err_XXXXXX";
+  const int out_fd = ::mkstemp(out_name);
+  const int err_fd = ::mkstemp(err_name);
+  std::vector<char*> argv;
+  for (std::string& a : argv_strings) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::dup2(out_fd, STDOUT_FILENO);
+    ::dup2(err_fd, STDERR_FILENO);
+    const int null_fd = ::open("/dev/null", O_RDONLY);
+    ::dup2(null_fd, STDIN_FILENO);
+    if (!options.cwd.empty() && ::chdir(options.cwd.c_str()) != 0) ::_exit(126);
+    // The signals a test sends must do what they do by default, whatever ctest inherited.
+    for (const int s : {SIGINT, SIGTERM, SIGHUP}) std::signal(s, SIG_DFL);
+    if (options.memory_limit_mb && kAddressSanitizer) {
+      const std::string asan = "allocator_may_return_null=1:max_allocation_size_mb=" +
+                               std::to_string(*options.memory_limit_mb);
+      ::setenv("ASAN_OPTIONS", asan.c_str(), 1);
+    } else if (options.memory_limit_mb) {
+      const rlim_t bytes = rlim_t{*options.memory_limit_mb} << 20;
+      const rlimit limit{bytes, bytes};
+      ::setrlimit(RLIMIT_AS, &limit);
+    }
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  if (options.while_alive) options.while_alive(pid);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
   RunResult result;
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  result.out = ReadTextFile(out);
-  result.err = ReadTextFile(err);
+  if (WIFEXITED(status)) result.exit_code = WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) result.signal = WTERMSIG(status);
+  ::close(out_fd);
+  ::close(err_fd);
+  result.out = ReadTextFile(out_name);
+  result.err = ReadTextFile(err_name);
+  ::unlink(out_name);
+  ::unlink(err_name);
   return result;
+}
+
+// Runs `phongfit args` (without the program name; no shell between).
+inline RunResult RunPhongfit(const std::vector<std::string>& args, const RunOptions& options = {}) {
+  std::vector<std::string> argv = {PHONGFIT_BINARY};
+  argv.insert(argv.end(), args.begin(), args.end());
+  return RunProcess(std::move(argv), options);
+}
+
+// Runs `phongfit ARGS` in `cwd` with ARGS one command line, as a shell splits it (quote paths
+// with spaces): for the tests that write their commands as text.
+inline RunResult RunPhongfitShell(const std::filesystem::path& cwd, const std::string& args) {
+  RunOptions options;
+  options.cwd = cwd;
+  return RunProcess({"/bin/sh", "-c", "exec '" PHONGFIT_BINARY "' " + args}, options);
 }
 
 }  // namespace phongfit::testing
