@@ -4,8 +4,8 @@
 // scenes' (0 all fits usable, 1 some fit unusable, 2 some scene's input bad, 3 internal error).
 //
 // Threads: the --threads budget T is split between J = min(--jobs or T, scenes) concurrent fits
-// of max(1, T/J) threads each. A fit's result does not depend on its thread count (parallel.h),
-// so every material is the one `phongfit fit scene.json` writes alone.
+// of max(1, T/J) threads each. A fit's result does not depend on its thread count
+// (util/parallel.h), so every material is the one `phongfit fit scene.json` writes alone.
 #ifndef PHONGFIT_CLI_FIT_BATCH_H_
 #define PHONGFIT_CLI_FIT_BATCH_H_
 

@@ -117,6 +117,47 @@ TEST(FitBatch, ResultsAreThoseOfSingleFits) {
   }
 }
 
+// One scene through the batch path writes what the single path writes (cli/fit_output.cc serves
+// both): an image scene's statistics and its export, and an unusable fit's reasons in flags.
+TEST(FitBatch, ABatchOfOneWritesWhatTheSingleFitWrites) {
+  ScratchDir dir;
+  for (const fs::directory_entry& entry :
+       fs::directory_iterator(fs::path(PHONGFIT_SOURCE_DIR) / "data" / "images")) {
+    fs::copy_file(entry.path(), dir / entry.path().filename().string());
+  }
+  auto without_timing = [](nlohmann::json json) {
+    json["fit"]["images"].erase("seconds");
+    return WithoutTiming(json);
+  };
+  const auto single = RunPhongfitShell(dir.path(), "fit scene.json -o one.json --export mtl -q");
+  ASSERT_EQ(single.exit_code, 0) << single.err;
+  const auto batch =
+      RunPhongfitShell(dir.path(), "fit scene.json --output-dir out --export mtl -q");
+  ASSERT_EQ(batch.exit_code, 0) << batch.err;
+  const nlohmann::json one = ReadJson(dir / "one.json");
+  ASSERT_TRUE(one["fit"].contains("images"));
+  EXPECT_EQ(without_timing(one), without_timing(ReadJson(dir / "out/scene.material.json")));
+  EXPECT_EQ(ReadTextFile(dir / "one.mtl"), ReadTextFile(dir / "out/scene.material.mtl"));
+
+  // a = 0 alone pins no scale: not usable, the same file and the same reason either way.
+  WriteScene(dir.path(), "a0", 40.0);
+  const auto unusable_single = RunPhongfitShell(dir.path(), "fit a0.json --fix a=0 -o a0.out.json");
+  const auto unusable_batch =
+      RunPhongfitShell(dir.path(), "fit a0.json --fix a=0 --output-dir out -q");
+  ASSERT_EQ(unusable_single.exit_code, 1) << unusable_single.err;
+  ASSERT_EQ(unusable_batch.exit_code, 1) << unusable_batch.err;
+  EXPECT_EQ(WithoutTiming(ReadJson(dir / "a0.out.json")),
+            WithoutTiming(ReadJson(dir / "out/a0.material.json")));
+  const std::string reason = "the fit is not usable: no scale is pinned";
+  const size_t at = unusable_single.err.find("phongfit: " + reason);
+  ASSERT_NE(at, std::string::npos) << unusable_single.err;
+  const std::string line = unusable_single.err.substr(at, unusable_single.err.find('\n', at) - at);
+  EXPECT_NE(line.find("--fix c=1"), std::string::npos) << line;
+  EXPECT_NE(unusable_batch.err.find(line.substr(std::string("phongfit: ").size())),
+            std::string::npos)
+      << unusable_batch.err;
+}
+
 TEST(FitBatch, FolderGivesItsScenesButNotOutputs) {
   ScratchDir dir;
   fs::create_directory(dir / "scenes");
