@@ -141,7 +141,7 @@ int RunFitOne(const FitConfig& config, const FitPlan& plan) {
   CheckNotSameFile(config.output, scene_path);
   if (!config.truth.empty()) CheckNotSameFile(config.output, config.truth);
   const std::optional<SampleSet> samples =
-      ReadSceneInputs(&scene, config.samples, config.output, /*quiet=*/false);
+      ReadSceneInputs(&scene, config.samples, config.output, config.quiet);
   const SceneFit fit = FitScene(scene, samples ? &*samples : nullptr, plan.options);
   const WrittenFit written = WriteSceneFit(fit, scene, config.output, plan.output, config.output);
   if (!written.written) {

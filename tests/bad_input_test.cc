@@ -628,6 +628,10 @@ TEST(ProgressTest, ShownOnATerminalOnly) {
   const std::string quiet = RunOnTerminal({"check", scene, "--samples", samples, "--quiet"});
   EXPECT_EQ(quiet.find("samples.csv ["), std::string::npos) << quiet;
   EXPECT_EQ(quiet.find('%'), std::string::npos) << quiet;
+  // fit -q reads the same CSV without a bar too (it showed one).
+  const std::string quiet_fit =
+      RunOnTerminal({"fit", scene, "--samples", samples, "-q", "-o", (tmp / "fit.json").string()});
+  EXPECT_EQ(quiet_fit.find("samples.csv ["), std::string::npos) << quiet_fit;
 
   const RunResult piped = RunPhongfit({"check", scene, "--samples", samples});
   EXPECT_EQ(piped.exit_code, 0);
