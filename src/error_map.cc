@@ -42,15 +42,12 @@ std::string Label(double v) {
   return text;
 }
 
-}  // namespace
-
-Comparison ComposeComparison(const ImageRgb& observed, const ImageRgb& predicted,
-                             const std::vector<uint8_t>& status, const ComparisonOptions& options) {
-  const int w = observed.width, h = observed.height;
+// The per-pixel error (the mean over channels of fit − input, relative where asked) of the used
+// pixels, and the scales the picture shows it at (out->error_range, out->exposure).
+std::vector<double> PixelErrors(const ImageRgb& observed, const ImageRgb& predicted,
+                                const std::vector<uint8_t>& status,
+                                const ComparisonOptions& options, Comparison* out) {
   const size_t n = observed.NumPixels();
-  Comparison out;
-
-  // The per-pixel error and the scales.
   std::vector<double> error(n, 0.0), abs_error, brightest;
   for (size_t i = 0; i < n; ++i) {
     if (status[i] != kPixelUsed) continue;
@@ -66,59 +63,89 @@ Comparison ComposeComparison(const ImageRgb& observed, const ImageRgb& predicted
     abs_error.push_back(std::abs(e));
     brightest.push_back(std::max({o[0], o[1], o[2]}));
   }
-  out.error_range = options.error_range > 0.0 ? options.error_range : Quantile(abs_error, 0.99);
+  out->error_range = options.error_range > 0.0 ? options.error_range : Quantile(abs_error, 0.99);
   // A perfect fit has range 0; any positive range then shows it as white.
-  if (!(out.error_range > 0.0)) out.error_range = 1e-12;
-  out.exposure = options.exposure > 0.0 ? options.exposure : Quantile(brightest, 0.995);
-  if (!(out.exposure > 0.0)) out.exposure = 1.0;  // nothing lit: show values as they are
+  if (!(out->error_range > 0.0)) out->error_range = 1e-12;
+  out->exposure = options.exposure > 0.0 ? options.exposure : Quantile(brightest, 0.995);
+  if (!(out->exposure > 0.0)) out->exposure = 1.0;  // nothing lit: show values as they are
+  return error;
+}
 
-  // Layout: small images are magnified (nearest neighbour) so the labels stay legible.
-  const int zoom = std::max(1, 256 / std::max(1, h));
-  const int pw = w * zoom, ph = h * zoom;
-  const int gap = 4, header = 18, bar = 14, labels = 64;
-  const int width = 3 * pw + 3 * gap + bar + labels;
-  const int height = header + ph;
-  cv::Mat canvas(height, width, CV_8UC3, cv::Scalar(0, 0, 0));
-  const int x_input = 0, x_fit = pw + gap, x_error = 2 * (pw + gap), x_bar = 3 * (pw + gap);
+// Where the picture's parts are. Small images are magnified (nearest neighbour) so the labels
+// stay legible.
+struct Layout {
+  explicit Layout(int w, int h)
+      : zoom(std::max(1, 256 / std::max(1, h))), pw(w * zoom), ph(h * zoom) {}
+  int zoom, pw, ph;
+  static constexpr int kGap = 4, kHeader = 18, kBar = 14, kLabels = 64;
+  int x_input() const { return 0; }
+  int x_fit() const { return pw + kGap; }
+  int x_error() const { return 2 * (pw + kGap); }
+  int x_bar() const { return 3 * (pw + kGap); }
+  int width() const { return 3 * pw + 3 * kGap + kBar + kLabels; }
+  int height() const { return kHeader + ph; }
+};
 
+// The three panels: the input, the fit, the error on the diverging scale (grey: excluded).
+void DrawPanels(const ImageRgb& observed, const ImageRgb& predicted,
+                const std::vector<uint8_t>& status, const std::vector<double>& error,
+                const Comparison& scales, const Layout& layout, cv::Mat* canvas) {
   auto display = [&](const float* v) {
-    return ToByte(LinearToSrgb(std::clamp(v[0] / out.exposure, 0.0, 1.0)),
-                  LinearToSrgb(std::clamp(v[1] / out.exposure, 0.0, 1.0)),
-                  LinearToSrgb(std::clamp(v[2] / out.exposure, 0.0, 1.0)));
+    return ToByte(LinearToSrgb(std::clamp(v[0] / scales.exposure, 0.0, 1.0)),
+                  LinearToSrgb(std::clamp(v[1] / scales.exposure, 0.0, 1.0)),
+                  LinearToSrgb(std::clamp(v[2] / scales.exposure, 0.0, 1.0)));
   };
-  for (int row = 0; row < ph; ++row) {
-    for (int col = 0; col < pw; ++col) {
-      const size_t i = static_cast<size_t>(row / zoom) * w + col / zoom;
-      cv::Vec3b* line = canvas.ptr<cv::Vec3b>(header + row);
-      line[x_input + col] = display(observed.Pixel(i));
-      if (status[i] != kPixelUnused) line[x_fit + col] = display(predicted.Pixel(i));
+  for (int row = 0; row < layout.ph; ++row) {
+    for (int col = 0; col < layout.pw; ++col) {
+      const size_t i = static_cast<size_t>(row / layout.zoom) * observed.width + col / layout.zoom;
+      cv::Vec3b* line = canvas->ptr<cv::Vec3b>(Layout::kHeader + row);
+      line[layout.x_input() + col] = display(observed.Pixel(i));
+      if (status[i] != kPixelUnused) line[layout.x_fit() + col] = display(predicted.Pixel(i));
       if (status[i] == kPixelUsed) {
-        line[x_error + col] = Diverging(error[i] / out.error_range);
+        line[layout.x_error() + col] = Diverging(error[i] / scales.error_range);
       } else if (status[i] == kPixelExcluded) {
-        line[x_error + col] = cv::Vec3b(128, 128, 128);
+        line[layout.x_error() + col] = cv::Vec3b(128, 128, 128);
       }
     }
   }
-  // The colour scale: +range at the top, −range at the bottom.
+}
+
+// The colour scale (+range at the top, −range at the bottom) and the labels.
+void DrawScaleAndLabels(const ComparisonOptions& options, double error_range, const Layout& layout,
+                        cv::Mat* canvas) {
+  const int header = Layout::kHeader, ph = layout.ph, x_bar = layout.x_bar();
   for (int row = 0; row < ph; ++row) {
     const double t = 1.0 - 2.0 * row / std::max(1, ph - 1);
-    for (int col = 0; col < bar; ++col) {
-      canvas.at<cv::Vec3b>(header + row, x_bar + col) = Diverging(t);
+    for (int col = 0; col < Layout::kBar; ++col) {
+      canvas->at<cv::Vec3b>(header + row, x_bar + col) = Diverging(t);
     }
   }
   const cv::Scalar white(255, 255, 255);
   const int font = cv::FONT_HERSHEY_SIMPLEX;
   const double font_scale = 0.4;
-  cv::putText(canvas, "input", {x_input + 2, 13}, font, font_scale, white, 1, cv::LINE_AA);
-  cv::putText(canvas, "fit", {x_fit + 2, 13}, font, font_scale, white, 1, cv::LINE_AA);
-  cv::putText(canvas, options.relative ? "(fit-input)/input" : "fit-input", {x_error + 2, 13}, font,
-              font_scale, white, 1, cv::LINE_AA);
-  const int x_label = x_bar + bar + 3;
-  cv::putText(canvas, Label(out.error_range), {x_label, header + 10}, font, font_scale, white, 1,
-              cv::LINE_AA);
-  cv::putText(canvas, "0", {x_label, header + ph / 2 + 4}, font, font_scale, white, 1, cv::LINE_AA);
-  cv::putText(canvas, Label(-out.error_range), {x_label, header + ph - 2}, font, font_scale, white,
-              1, cv::LINE_AA);
+  auto text = [&](const std::string& label, int x, int y) {
+    cv::putText(*canvas, label, {x, y}, font, font_scale, white, 1, cv::LINE_AA);
+  };
+  text("input", layout.x_input() + 2, 13);
+  text("fit", layout.x_fit() + 2, 13);
+  text(options.relative ? "(fit-input)/input" : "fit-input", layout.x_error() + 2, 13);
+  const int x_label = x_bar + Layout::kBar + 3;
+  text(Label(error_range), x_label, header + 10);
+  text("0", x_label, header + ph / 2 + 4);
+  text(Label(-error_range), x_label, header + ph - 2);
+}
+
+}  // namespace
+
+Comparison ComposeComparison(const ImageRgb& observed, const ImageRgb& predicted,
+                             const std::vector<uint8_t>& status, const ComparisonOptions& options) {
+  Comparison out;
+  const std::vector<double> error = PixelErrors(observed, predicted, status, options, &out);
+  const Layout layout(observed.width, observed.height);
+  const int width = layout.width(), height = layout.height();
+  cv::Mat canvas(height, width, CV_8UC3, cv::Scalar(0, 0, 0));
+  DrawPanels(observed, predicted, status, error, out, layout, &canvas);
+  DrawScaleAndLabels(options, out.error_range, layout, &canvas);
 
   out.image.Resize(width, height);
   out.image.bits = 8;
