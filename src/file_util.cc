@@ -1,5 +1,6 @@
 #include "file_util.h"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <array>
@@ -10,6 +11,7 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <random>
 #include <sstream>
 #include <system_error>
 
@@ -19,14 +21,6 @@ namespace phongfit {
 namespace fs = std::filesystem;
 
 namespace {
-
-fs::path TemporaryPathFor(const fs::path& target) {
-  // Beside the target, so the final rename stays on one file system and is atomic; the process id
-  // keeps concurrent runs (batch fitting) from sharing a temporary.
-  fs::path tmp = target;
-  tmp += ".tmp." + std::to_string(::getpid());
-  return tmp;
-}
 
 // The temporaries being written, for the signal handler: a fixed table of pointers to their
 // names, as a handler may neither allocate nor lock. An output that finds the table full is still
@@ -47,6 +41,48 @@ void UnregisterTemporary(const char* name) {
   }
 }
 
+// Creates a new, empty temporary beside `target` (so that the final rename stays on one file
+// system and is atomic) under a name no other process can predict or share: the process id and 64
+// random bits, opened with O_EXCL (so a file or link planted under that name is never written
+// through). Mode 0666 less the umask, as the output itself would get (mkstemp's 0600 would make
+// every output private). The name is registered for the signal handler before the file exists, so
+// no signal finds a temporary it does not know. Returns the open descriptor; throws InputError
+// with errno's message.
+int CreateTemporary(const fs::path& target, fs::path* temporary) {
+  std::random_device entropy;
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    char suffix[40];
+    std::snprintf(suffix, sizeof suffix, ".tmp.%ld.%08x%08x", static_cast<long>(::getpid()),
+                  entropy(), entropy());
+    *temporary = target;
+    *temporary += suffix;
+    RegisterTemporary(temporary->c_str());
+    const int fd = ::open(temporary->c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd >= 0) return fd;
+    const int error = errno;
+    UnregisterTemporary(temporary->c_str());
+    if (error != EEXIST) {
+      throw InputError(target.string() + ": cannot open for writing: " + std::strerror(error));
+    }
+  }
+  throw InputError(target.string() + ": cannot create a temporary file beside it");
+}
+
+// Makes the directory entry of a rename durable (the data are already: Commit syncs the file).
+void SyncDirectory(const fs::path& target) {
+  const fs::path parent = target.parent_path().empty() ? fs::path(".") : target.parent_path();
+  const int fd = ::open(parent.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return;  // a directory we may not open: the rename stands, only its durability waits
+  ::fsync(fd);
+  ::close(fd);
+}
+
+void CheckOutputPath(const fs::path& path) {
+  if (path.empty()) {
+    throw InputError("the output file name is empty: give a file name, or - for standard output");
+  }
+}
+
 extern "C" void RemoveTemporariesAndDie(int signal_number) {
   for (auto& slot : live_temporaries) {
     if (const char* name = slot.exchange(nullptr)) ::unlink(name);  // async-signal-safe
@@ -58,7 +94,10 @@ extern "C" void RemoveTemporariesAndDie(int signal_number) {
 }  // namespace
 
 void RemoveTemporariesOnSignal() {
-  for (const int signal_number : {SIGINT, SIGTERM, SIGHUP}) {
+  // Every signal whose default action ends the process and that a run may meet: interrupts and
+  // kills (INT, TERM, HUP, QUIT), a closed pipe downstream (PIPE), the file size limit (XFSZ) and
+  // a timeout's alarm (ALRM).
+  for (const int signal_number : {SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGPIPE, SIGXFSZ, SIGALRM}) {
     // A signal ignored from the start (nohup, a background job) stays ignored.
     if (std::signal(signal_number, RemoveTemporariesAndDie) == SIG_IGN) {
       std::signal(signal_number, SIG_IGN);
@@ -66,7 +105,26 @@ void RemoveTemporariesOnSignal() {
   }
 }
 
+namespace {
+
+// Writes `write` to `stream` opened on `path`; throws InputError naming `name` and errno's reason.
+void WriteStream(const fs::path& path, const std::string& name,
+                 const std::function<void(std::ostream&)>& write) {
+  std::ofstream stream(path, std::ios::binary | std::ios::trunc);
+  if (!stream) throw InputError(name + ": cannot open for writing: " + std::strerror(errno));
+  errno = 0;
+  write(stream);
+  stream.flush();
+  if (!stream) {
+    throw InputError(name + ": write failed" +
+                     (errno != 0 ? std::string(": ") + std::strerror(errno) : std::string()));
+  }
+}
+
+}  // namespace
+
 void WriteFileAtomically(const fs::path& path, const std::function<void(std::ostream&)>& write) {
+  CheckOutputPath(path);
   if (path == "-") {
     write(std::cout);
     std::cout.flush();
@@ -77,26 +135,16 @@ void WriteFileAtomically(const fs::path& path, const std::function<void(std::ost
   if (fs::exists(path, ec) && !fs::is_regular_file(path, ec) && !fs::is_directory(path, ec)) {
     // A device or pipe (/dev/null, /dev/stdout, a FIFO): renaming a temporary onto it would
     // replace the device by a regular file, so write to it directly.
-    std::ofstream stream(path, std::ios::binary);
-    if (!stream) throw InputError(path.string() + ": cannot open for writing");
-    write(stream);
-    stream.flush();
-    if (!stream) throw InputError(path.string() + ": write failed");
+    WriteStream(path, path.string(), write);
     return;
   }
   AtomicOutputPath out(path);
-  {
-    std::ofstream stream(out.temporary(), std::ios::binary | std::ios::trunc);
-    if (!stream) throw InputError(path.string() + ": cannot open for writing");
-    write(stream);
-    stream.flush();
-    if (!stream) throw InputError(path.string() + ": write failed");
-  }
+  WriteStream(out.temporary(), path.string(), write);
   out.Commit();
 }
 
-AtomicOutputPath::AtomicOutputPath(fs::path target)
-    : target_(std::move(target)), temporary_(TemporaryPathFor(target_)) {
+AtomicOutputPath::AtomicOutputPath(fs::path target) : target_(std::move(target)) {
+  CheckOutputPath(target_);
   std::error_code ec;
   if (fs::is_directory(target_, ec)) {
     throw InputError(target_.string() + ": is a directory; expected a file name to write");
@@ -109,22 +157,70 @@ AtomicOutputPath::AtomicOutputPath(fs::path target)
   if (!parent.empty() && !fs::is_directory(parent)) {
     throw InputError(target_.string() + ": directory " + parent.string() + " does not exist");
   }
-  RegisterTemporary(temporary_.c_str());
+  fd_ = CreateTemporary(target_, &temporary_);
 }
 
 AtomicOutputPath::~AtomicOutputPath() {
-  UnregisterTemporary(temporary_.c_str());
+  if (fd_ >= 0) ::close(fd_);
   if (!committed_) {
     std::error_code ignored;
     fs::remove(temporary_, ignored);
   }
+  UnregisterTemporary(temporary_.c_str());  // after the removal: a signal meanwhile unlinks it
 }
 
 void AtomicOutputPath::Commit() {
+  // The data reach the disk before the name does: after a power cut the target is the old file or
+  // the whole new one, never a truncated one. The writers (ofstream, OpenEXR, OpenCV) reopen the
+  // temporary by name and truncate it in place, so this descriptor still refers to their file.
+  if (::fsync(fd_) != 0) {
+    throw InputError(target_.string() + ": write failed: " + std::strerror(errno));
+  }
+  ::close(fd_);
+  fd_ = -1;
   std::error_code ec;
   fs::rename(temporary_, target_, ec);
   if (ec) throw InputError(target_.string() + ": cannot rename into place: " + ec.message());
   committed_ = true;
+  SyncDirectory(target_);
+}
+
+void OutputSet::Add(const fs::path& path, const std::function<void(std::ostream&)>& write) {
+  CheckOutputPath(path);
+  if (path == "-") {
+    std::ostringstream text;
+    write(text);
+    standard_output_ += text.str();
+    return;
+  }
+  std::error_code ec;
+  if (fs::exists(path, ec) && !fs::is_regular_file(path, ec) && !fs::is_directory(path, ec)) {
+    devices_.emplace_back(path, write);  // written at Commit (see WriteFileAtomically)
+    return;
+  }
+  auto out = std::make_unique<AtomicOutputPath>(path);
+  WriteStream(out->temporary(), path.string(), write);
+  files_.push_back(std::move(out));
+}
+
+AtomicOutputPath& OutputSet::AddPath(const fs::path& path) {
+  files_.push_back(std::make_unique<AtomicOutputPath>(path));
+  return *files_.back();
+}
+
+void OutputSet::Commit() {
+  // Every temporary is complete before the first rename; the renames themselves fail only where
+  // the directory changes under the run.
+  for (auto& [path, write] : devices_) WriteStream(path, path.string(), write);
+  for (auto& file : files_) file->Commit();
+  files_.clear();
+  devices_.clear();
+  if (!standard_output_.empty()) {
+    std::cout << standard_output_;
+    std::cout.flush();
+    standard_output_.clear();
+    if (!std::cout) throw InputError("cannot write to standard output");
+  }
 }
 
 std::string ReadTextFile(const fs::path& path) {

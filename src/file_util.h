@@ -1,19 +1,24 @@
 // Files written so that nothing is lost: every output goes to a temporary file beside its target
-// and is renamed into place only once it is complete, so a failed or interrupted run never leaves
-// a truncated file and never replaces a good one.
+// (created exclusively, under a name no other process can predict) and is renamed into place only
+// once it is complete and synced to disk, so a failed or interrupted run, or a power cut, never
+// leaves a truncated file and never replaces a good one.
 #ifndef PHONGFIT_SRC_FILE_UTIL_H_
 #define PHONGFIT_SRC_FILE_UTIL_H_
 
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <ostream>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace phongfit {
 
-// Calls write(stream) on a temporary file beside `path`, then renames it to `path`. The path "-"
-// writes to standard output instead. Throws InputError (naming the path) when the file cannot be
-// written (its directory is missing, it is a directory, the disk is full); an exception thrown by
+// Calls write(stream) on a temporary file beside `path`, syncs it to disk, then renames it to
+// `path`. The path "-" writes to standard output instead. Throws InputError (naming the path and,
+// where the system gave one, its reason: "cannot open for writing: Permission denied", "write
+// failed: No space left on device") when the file cannot be written; an exception thrown by
 // `write` leaves `path` as it was.
 void WriteFileAtomically(const std::filesystem::path& path,
                          const std::function<void(std::ostream&)>& write);
@@ -28,17 +33,37 @@ class AtomicOutputPath {
   AtomicOutputPath& operator=(const AtomicOutputPath&) = delete;
 
   const std::filesystem::path& temporary() const { return temporary_; }
+  // Syncs the temporary to disk, renames it into place and syncs the directory; throws InputError
+  // naming the target and errno's reason.
   void Commit();
 
  private:
   std::filesystem::path target_;
   std::filesystem::path temporary_;
+  int fd_ = -1;  // the temporary, created with O_EXCL, kept open to sync it
   bool committed_ = false;
 };
 
-// Makes SIGINT, SIGTERM and SIGHUP remove the temporary files of the outputs being written before
-// the process dies of the signal as it would have, so an interrupted run leaves neither a partial
-// output nor a stray temporary. For main(): the library installs no handler by itself.
+// Several outputs of one command that land together or not at all: each is written to its
+// temporary when added (an error then leaves every target as it was), and Commit() renames them
+// into place only once all are complete. Standard output ("-") is written at Commit too.
+class OutputSet {
+ public:
+  void Add(const std::filesystem::path& path, const std::function<void(std::ostream&)>& write);
+  // A temporary for writers that need a file name (image encoders), renamed at Commit().
+  AtomicOutputPath& AddPath(const std::filesystem::path& path);
+  void Commit();
+
+ private:
+  std::vector<std::unique_ptr<AtomicOutputPath>> files_;
+  std::vector<std::pair<std::filesystem::path, std::function<void(std::ostream&)>>> devices_;
+  std::string standard_output_;
+};
+
+// Makes SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGPIPE, SIGXFSZ and SIGALRM remove the temporary files
+// of the outputs being written before the process dies of the signal as it would have, so an
+// interrupted run leaves neither a partial output nor a stray temporary. For main(): the library
+// installs no handler by itself.
 void RemoveTemporariesOnSignal();
 
 // Reads a whole text file; throws InputError naming the path if it cannot.

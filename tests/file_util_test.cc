@@ -1,6 +1,7 @@
 #include "file_util.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -101,6 +102,95 @@ TEST_F(FileUtilTest, SameFileUnderAnotherName) {
   EXPECT_THROW(CheckNotSameFile(dir_ / "link.csv", input), InputError);
   EXPECT_NO_THROW(CheckNotSameFile(dir_ / "out.csv", input));
   EXPECT_NO_THROW(CheckNotSameFile("-", input));
+}
+
+TEST_F(FileUtilTest, TemporariesAreExclusiveAndUnpredictable) {
+  const fs::path target = dir_ / "out.json";
+  AtomicOutputPath a(target), b(target);
+  EXPECT_NE(a.temporary(), b.temporary());
+  EXPECT_TRUE(fs::exists(a.temporary()));  // created (O_EXCL) at once, not when first written
+  EXPECT_NE(a.temporary().string().find("out.json.tmp."), std::string::npos) << a.temporary();
+  // Beyond the process id: a name another process could not have guessed.
+  EXPECT_NE(a.temporary().string(), target.string() + ".tmp." + std::to_string(::getpid()));
+}
+
+TEST_F(FileUtilTest, OutputsGetTheUmasksModeNotAPrivateOne) {
+  const mode_t previous = ::umask(022);
+  WriteFileAtomically(dir_ / "out.txt", [](std::ostream& out) { out << "x"; });
+  ::umask(previous);
+  EXPECT_EQ(fs::status(dir_ / "out.txt").permissions() & fs::perms::all,
+            fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read |
+                fs::perms::others_read);
+}
+
+TEST_F(FileUtilTest, AnEmptyFileNameIsAClearError) {
+  try {
+    WriteFileAtomically("", [](std::ostream& out) { out << "x"; });
+    FAIL() << "wrote to an empty name";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("output file name is empty"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(AtomicOutputPath(""), InputError);
+}
+
+TEST_F(FileUtilTest, AFailedWriteNamesTheSystemsReason) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full on this machine";
+  try {
+    WriteFileAtomically("/dev/full", [](std::ostream& out) { out << std::string(1 << 20, 'x'); });
+    FAIL() << "a write to /dev/full succeeded";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("write failed: No space left on device"),
+              std::string::npos)
+        << e.what();
+  }
+  const fs::path locked = dir_ / "locked";
+  fs::create_directory(locked);
+  fs::permissions(locked, fs::perms::owner_read | fs::perms::owner_exec);
+  if (::geteuid() != 0) {  // root writes anywhere
+    try {
+      WriteFileAtomically(locked / "out.txt", [](std::ostream& out) { out << "x"; });
+      FAIL() << "wrote into a read-only directory";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("cannot open for writing: Permission denied"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  fs::permissions(locked, fs::perms::owner_all);
+}
+
+TEST_F(FileUtilTest, AnOutputSetLandsWhollyOrNotAtAll) {
+  const fs::path a = dir_ / "a.json", b = dir_ / "b.mtl";
+  WriteFileAtomically(a, [](std::ostream& out) { out << "old a"; });
+  {
+    OutputSet set;
+    set.Add(a, [](std::ostream& out) { out << "new a"; });
+    EXPECT_THROW(set.Add(b,
+                         [](std::ostream& out) {
+                           out << "half";
+                           throw InputError("the second output failed");
+                         }),
+                 InputError);
+  }  // never committed
+  EXPECT_EQ(Read(a), "old a");
+  EXPECT_FALSE(fs::exists(b));
+  EXPECT_EQ(NumFiles(), 1u);  // no temporary left
+  {
+    OutputSet set;
+    set.Add(a, [](std::ostream& out) { out << "new a"; });
+    EXPECT_THROW(set.Add(dir_ / "missing" / "b.mtl", [](std::ostream& out) { out << "b"; }),
+                 InputError);
+  }
+  EXPECT_EQ(Read(a), "old a");
+  OutputSet set;
+  set.Add(a, [](std::ostream& out) { out << "new a"; });
+  set.Add(b, [](std::ostream& out) { out << "new b"; });
+  EXPECT_EQ(Read(a), "old a");  // nothing lands before Commit
+  set.Commit();
+  EXPECT_EQ(Read(a), "new a");
+  EXPECT_EQ(Read(b), "new b");
+  EXPECT_EQ(NumFiles(), 2u);
 }
 
 }  // namespace

@@ -52,7 +52,9 @@ TEST(ImageIoTest, ExrRoundTripIsExact) {
   for (size_t i = 0; i < image.rgb.size(); ++i) {
     EXPECT_EQ(back.rgb[i], i == 4 ? 0.0f : image.rgb[i]) << i;
   }
-  EXPECT_FALSE(fs::exists(dir / ("a.exr.tmp." + std::to_string(::getpid()))));
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    EXPECT_EQ(entry.path().string().find(".tmp."), std::string::npos) << entry.path();
+  }
 }
 
 TEST(ImageIoTest, IntegerRoundTripKeepsCodes) {
