@@ -14,6 +14,7 @@
 
 #include "cli_flags.h"
 #include "export.h"
+#include "file_util.h"
 #include "image_scene.h"
 #include "model.h"
 #include "samples.h"
@@ -43,12 +44,13 @@ std::string JoinErrors(const std::vector<std::string>& errors);
 // A scene's samples: `override_path` if given, else the file the scene names (which it records).
 // Shows a progress bar while reading unless `quiet` (or standard error is not a terminal).
 SampleSet ReadSceneSamples(Scene* scene, const std::string& override_path, bool quiet = false);
-// Exports `material` to `output` atomically; returns the format's warnings as lines for standard
-// error, each naming `label` (the file exported) and the format, in `flags`' words.
-std::vector<std::string> WriteExport(const Material& material, ExportFormat format,
-                                     const ExportOptions& options,
-                                     const std::filesystem::path& output, const std::string& label,
-                                     const FlagTable& flags);
+// Exports `material` to `output`, written when `outputs` commits; returns the format's warnings
+// as lines for standard error, each naming `label` (the file exported) and the format, in
+// `flags`' words.
+std::vector<std::string> AddExport(const Material& material, ExportFormat format,
+                                   const ExportOptions& options,
+                                   const std::filesystem::path& output, const std::string& label,
+                                   const FlagTable& flags, OutputSet* outputs);
 // What fit and check read of a scene before the library builds its fit data (fit_scene.h): the
 // samples CSV (`samples_override` if given, else the one the scene names; none where it names
 // none), read by ReadSceneSamples, and a check that `output` is none of the inputs (the CSV, the

@@ -33,9 +33,11 @@ int RunExport(const ExportConfig& config) {
   if (!errors.empty()) throw InputError(JoinErrors(errors));
   CheckNotSameFile(config.output, config.material);
   const Material material = ReadMaterial(config.material);
+  OutputSet outputs;
   const std::vector<std::string> warnings =
-      WriteExport(material, *ParseExportFormat(config.format), options, config.output,
-                  config.material, ExportFlags());
+      AddExport(material, *ParseExportFormat(config.format), options, config.output,
+                config.material, ExportFlags(), &outputs);
+  outputs.Commit();
   if (!config.quiet) {
     for (const std::string& line : warnings) std::fprintf(stderr, "%s\n", line.c_str());
   }
@@ -44,12 +46,13 @@ int RunExport(const ExportConfig& config) {
 
 }  // namespace
 
-std::vector<std::string> WriteExport(const Material& material, ExportFormat format,
-                                     const ExportOptions& options,
-                                     const std::filesystem::path& output, const std::string& label,
-                                     const FlagTable& flags) {
+std::vector<std::string> AddExport(const Material& material, ExportFormat format,
+                                   const ExportOptions& options,
+                                   const std::filesystem::path& output, const std::string& label,
+                                   const FlagTable& flags, OutputSet* outputs) {
   const ExportResult result = ExportMaterial(material, format, options);
-  WriteFileAtomically(output, [&](std::ostream& out) { out << result.text; });
+  // By value: standard output ("-") is written at Commit, after this returns.
+  outputs->Add(output, [text = result.text](std::ostream& out) { out << text; });
   std::vector<std::string> lines;
   for (const std::string& warning : result.warnings) {
     lines.push_back("phongfit: warning: " + label + ": " + std::string(ToString(format)) + ": " +

@@ -41,13 +41,16 @@ WrittenFit WriteSceneFit(const SceneFit& fit, const Scene& scene,
   nlohmann::json json = SceneFitToJson(fit, scene);
   ToFlagsInPlace(&json, *options.flags);
   const std::string text = json.dump(2) + "\n";
-  WriteFileAtomically(output, [&](std::ostream& stream) { stream << text; });
+  // material.json and its exports land together or not at all.
+  OutputSet outputs;
+  outputs.Add(output, [&](std::ostream& stream) { stream << text; });
   for (ExportFormat format : options.exports) {
     const std::vector<std::string> lines =
-        WriteExport(result.material, format, options.export_options, ExportPathFor(output, format),
-                    label, *options.flags);
+        AddExport(result.material, format, options.export_options, ExportPathFor(output, format),
+                  label, *options.flags, &outputs);
     out.export_warnings.insert(out.export_warnings.end(), lines.begin(), lines.end());
   }
+  outputs.Commit();
   out.written = true;
   if (!result.IsUsable()) {
     out.exit_code = kExitFitUnusable;

@@ -24,12 +24,12 @@ struct WrittenFit {
   bool written = false;  // material.json (and the exports) written
   int exit_code = 0;     // kExitOk, or kExitFitUnusable (error.h)
   std::string message;   // why the fit is not usable, as "the fit is not usable: …"; "" if it is
-  std::vector<std::string> export_warnings;  // lines for standard error (WriteExport)
+  std::vector<std::string> export_warnings;  // lines for standard error (AddExport)
 };
 
-// Writes `fit` of `scene` to `output` atomically, then each export; `label` names the scene in
-// the exports' warnings. A fit that ended at a non-finite parameter is refused before anything
-// is written: JSON would print it as null, and no reader could tell a value from a hole.
+// Writes `fit` of `scene` to `output` and each export beside it, all or none; `label` names the
+// scene in the exports' warnings. A fit that ended at a non-finite parameter is refused before
+// anything is written: JSON would print it as null, and no reader could tell a value from a hole.
 // material.json's messages (warnings, reasons) are in the flags' words: whoever reads it ran the
 // command line, and `FitOptions::fixed[attenuation.constant] = 0` means nothing there.
 WrittenFit WriteSceneFit(const SceneFit& fit, const Scene& scene,
