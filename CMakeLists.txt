@@ -67,9 +67,13 @@ add_library(phongfit_fit
   fit/fit.cc
   fit/fit_data.cc
   fit/fit_options.cc
+  fit/fit_report.cc
   fit/identifiability.cc
   fit/initialize.cc
+  fit/multi_start.cc
+  fit/parameter_plan.cc
   fit/sample_cost.cc
+  fit/solve.cc
   fit/uncertainty.cc)
 target_include_directories(phongfit_fit PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/fit>

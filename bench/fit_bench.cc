@@ -20,6 +20,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <string>
 
@@ -82,6 +83,7 @@ int Main(int argc, char** argv) {
   const FitData data = MakeBenchData(scene, truth, static_cast<size_t>(n), noise, seed);
 
   FitOptions options;
+  options.trace = std::getenv("PHONGFIT_TRACE") != nullptr;  // each stage's seconds (README)
   if (config == "streaming-1t") options.num_threads = 1;
   if (config == "streaming-user-gauge") options.centred_attenuation = false;
   if (config == "streaming-fast") {

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -78,6 +79,7 @@ int RunFit(const FitConfig& config) {
   std::vector<std::string> errors;
   options.model = *ParseShadingModel(config.model);
   options.loss = *ParseLossType(config.loss);
+  options.trace = std::getenv("PHONGFIT_TRACE") != nullptr;  // diagnostics for developers
   for (const std::string& spec : config.fix) {
     std::string error;
     if (!ParseFixSpec(spec, &options, &error)) errors.push_back(error);

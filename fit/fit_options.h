@@ -31,7 +31,7 @@ struct FitOptions {
 
   // Parameters held at a given value instead of fitted: θ index → value, shininess as s (not
   // log s). Unless one of a, b, c is held here at a non-zero value, a = 1 is held to pin the
-  // gauge (see fit.h).
+  // gauge (see parameter_plan.h).
   std::map<int, double> fixed;
 
   // The loss applied to each residual; kNone is plain least squares.
@@ -54,17 +54,22 @@ struct FitOptions {
   // units, so this is tiny on purpose: the two relative tolerances above decide).
   double gradient_tolerance = 1e-30;
 
-  // Fit the attenuation in the centred gauge where the plan allows (fit.cc, CentredGauge): the
+  // Fit the attenuation in the centred gauge where the plan allows (solve.cc, CentredGauge): the
   // same minimum in far fewer iterations where the distances span little. false runs every
   // iteration in the user's gauge: for tests and benchmarks that compare the two. Not recorded in
   // ToJson(): it changes how the minimum is reached, not which.
   bool centred_attenuation = true;
 
   // Start the fit from the best of several local solves on the data (or a subset of it), one
-  // from each basin of the shininess the search found (fit.cc, ChooseStart). false starts from
-  // the search's best point: for tests and benchmarks that measure the solver from one start.
+  // from each basin of the shininess the search found (multi_start.h, ChooseStart). false starts
+  // from the search's best point: for tests and benchmarks that measure the solver from one start.
   // Not recorded in ToJson(), like centred_attenuation.
   bool multi_start = true;
+
+  // Diagnostics for developers: Ceres' per-iteration table on standard output, the multi-start's
+  // starts and each stage's seconds on standard error. Not recorded in ToJson(), like
+  // multi_start: it changes what is printed, not the fit.
+  bool trace = false;
 
   // Threads for evaluating the residuals; 0: as many as the machine has. The result does not
   // depend on this: samples are summed in fixed chunks, in a fixed order.

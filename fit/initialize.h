@@ -8,8 +8,9 @@
 #include <array>
 #include <vector>
 
-#include "fit.h"
 #include "fit_data.h"
+#include "model.h"
+#include "parameter_plan.h"
 
 namespace phongfit {
 
@@ -18,7 +19,7 @@ struct InitialGuess {
   double subset_cost = 0.0;  // the objective on the search subset
   // Other starts in other basins of the shininess (each refined local minimum of the search's
   // profile over s, and one a decade of s apart over 1 … 1e5), for a multi-start: the search's
-  // best point is not always in the global minimum's basin (fit.cc, ChooseStart).
+  // best point is not always in the global minimum's basin (multi_start.h, ChooseStart).
   std::vector<std::array<double, kNumParameters>> alternatives;
 };
 

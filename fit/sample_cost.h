@@ -36,7 +36,7 @@ struct NormalEquations {
 void Accumulate(const FitData& data, const double* theta, const ceres::LossFunction* loss,
                 bool with_jacobian, int num_threads, NormalEquations* out);
 // The same with the attenuation polynomial in d − distance_origin instead of d for point lights:
-// a + b·(d − d₀) + c·(d − d₀)². The fit runs in this centred gauge (see fit.cc).
+// a + b·(d − d₀) + c·(d − d₀)². The fit runs in this centred gauge (see solve.cc).
 void Accumulate(const FitData& data, const double* theta, double distance_origin,
                 const ceres::LossFunction* loss, bool with_jacobian, int num_threads,
                 NormalEquations* out);
@@ -71,8 +71,8 @@ class SampleCostFunction : public ceres::CostFunction {
   // Ceres asks for the cost alone at a trial point and then, where it takes the step, for the
   // Jacobian at the same point. Steps are almost always taken near a solution, so every pass sums
   // the Jacobian too (1.7× the time of a cost-only pass, against 2.7× for the two passes) and
-  // keeps the sums for the second call. Ceres evaluates from one thread (num_threads = 1 in
-  // fit.cc), so the cache needs no lock.
+  // keeps the sums for the second call. Ceres evaluates from one thread (num_threads = 1, set and
+  // asserted in solve.cc SolveWithCeres), so the cache needs no lock.
   mutable std::vector<double> cached_x_;
   mutable NormalEquations cached_sums_;
 };

@@ -1,4 +1,4 @@
-// The fit runs in the centred attenuation gauge (fit.cc, CentredGauge) and must reach the same
+// The fit runs in the centred attenuation gauge (solve.cc, CentredGauge) and must reach the same
 // minimum as a fit in the user's gauge: with the truth inside the bounds, on a bound, and where
 // the data's best attenuation has no valid counterpart (a, b, c ≥ 0), where the fit finishes in
 // the user's gauge.
@@ -13,6 +13,7 @@
 #include "fit.h"
 #include "fit_data.h"
 #include "identifiability.h"
+#include "parameter_plan.h"
 #include "synth.h"
 #include "test_util.h"
 
@@ -206,7 +207,9 @@ TEST(CentredGaugeTest, NegativeConstantIsReportedWithAWayOut) {
   EXPECT_FALSE(centred.usable);
   bool warned = false;
   for (const std::string& w : centred.warnings) {
-    warned = warned || w.find("--fix a=0 --fix c=1") != std::string::npos;
+    warned = warned || w.find(
+                           "FitOptions::fixed[attenuation.constant] = 0 and "
+                           "FitOptions::fixed[attenuation.quadratic] = 1") != std::string::npos;
   }
   EXPECT_TRUE(warned);
   for (double x : MaterialToTheta(centred.material)) EXPECT_TRUE(std::isfinite(x));

@@ -9,6 +9,7 @@
 
 #include "error.h"
 #include "fit_data.h"
+#include "parameter_plan.h"
 #include "shading.h"
 #include "synth.h"
 #include "test_util.h"
@@ -173,7 +174,7 @@ TEST(FitTest, UserFixOfAttenuationReplacesGauge) {
   EXPECT_EQ(result.material.attenuation.quadratic, 1.0);
   ExpectRecovered(result, truth, 1e-6);
   // No gauge entry: the user's pins did it.
-  for (const auto& [index, why] : result.fixed) EXPECT_EQ(why, "fixed by --fix");
+  for (const auto& [index, why] : result.fixed) EXPECT_EQ(why, "fixed by FitOptions::fixed");
 }
 
 TEST(FitTest, HoldAtZeroPinsNoScale) {
@@ -207,7 +208,8 @@ TEST(FitTest, ConstantHeldAtZeroAloneSaysNoScaleIsPinned) {
   EXPECT_FALSE(result.IsUsable());
   EXPECT_NE(result.UnusableReason().find("no scale is pinned"), std::string::npos)
       << result.UnusableReason();
-  EXPECT_NE(result.UnusableReason().find("--fix c=1"), std::string::npos);
+  EXPECT_NE(result.UnusableReason().find("FitOptions::fixed[attenuation.quadratic] = 1"),
+            std::string::npos);
 }
 
 TEST(FitTest, GaugeEquivalentTruthIsRecoveredInTheGauge) {

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "fit_data.h"
+#include "parameter_plan.h"
 #include "synth.h"
 #include "test_util.h"
 

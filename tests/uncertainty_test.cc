@@ -11,6 +11,7 @@
 
 #include "fit.h"
 #include "fit_data.h"
+#include "parameter_plan.h"
 #include "synth.h"
 #include "test_util.h"
 

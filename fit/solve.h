@@ -1,0 +1,51 @@
+// The local solve: Levenberg-Marquardt (Ceres) over the free parameters of a plan, from a given
+// θ, with the attenuation fitted in a centred gauge where the plan allows it and the bounds
+// a, b, c ≥ 0 met by fitting on them (see Solve). Below the pipeline (fit.cc) and the multi-start
+// (multi_start.cc); the search (initialize.h) is the only fit file it calls.
+#ifndef PHONGFIT_FIT_SOLVE_H_
+#define PHONGFIT_FIT_SOLVE_H_
+
+#include <ceres/loss_function.h>
+
+#include <array>
+#include <memory>
+
+#include "fit.h"
+#include "fit_data.h"
+#include "fit_options.h"
+#include "model.h"
+#include "parameter_plan.h"
+
+namespace phongfit {
+
+// The loss of FitOptions::loss at `scale`; null for plain least squares.
+std::unique_ptr<ceres::LossFunction> MakeLoss(LossType type, double scale);
+
+// σ of the residuals at θ from their median absolute value (robust to the outliers a robust loss
+// is for): σ = 1.4826·median|r|, exact for Gaussian residuals. Over the first `channels` channels:
+// where the channels are tied (1) channels g and b are 0 in the data and in the fit, and their
+// residuals, exactly 0, would be two thirds of the median's sample (measured on grey data: σ at
+// the 1e-12 floor, every residual down-weighted, Cauchy's kd 4.7× off).
+double RobustSigma(const FitData& data, const double* theta, int channels);
+
+// Levenberg-Marquardt from `theta` (the user's gauge, updated in place), its outcome added to
+// `result` (iterations, termination, convergence, a warning where the samples need a < 0; the
+// initial cost where it is still NaN): in the centred gauge where the plan allows. Where the
+// centred optimum lies outside b, c ≥ 0, the constrained optimum is on a bound: each way of
+// holding the free ones of b and c at 0 ({c}, {b}, {b, c}) is fitted and the best feasible one
+// that satisfies the Karush-Kuhn-Tucker condition is taken; the held coefficients stay fitted
+// parameters that ended on their bound. Holding a bound instead of leaving it to Ceres' box
+// constraints matters: Levenberg-Marquardt crawls where a bound cuts every step short (measured:
+// 100 iterations, not converged, against 8), and which coefficient belongs on its bound is not
+// always the one the unconstrained optimum has negative (measured: holding c where b belonged
+// gave 27× the cost). Each active set starts from the entry's θ with the held coefficients at 0
+// and, with `search_on_bounds`, also from a search of its own (not for the multi-start's short
+// solves, where a search for each would cost more than the solves). `options` are in the data's
+// units (PreparedData::ScaledOptions); `loss` may be null.
+void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunction* loss,
+           const FitOptions& options, int num_threads, std::array<double, kNumParameters>* theta,
+           FitResult* result, bool search_on_bounds = true);
+
+}  // namespace phongfit
+
+#endif  // PHONGFIT_FIT_SOLVE_H_
