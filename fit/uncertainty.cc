@@ -6,9 +6,9 @@
 #include <limits>
 #include <sstream>
 
-#include "fit.h"
 #include "fit_options.h"
 #include "parallel.h"
+#include "parameter_plan.h"
 #include "sample_cost.h"
 
 namespace phongfit {
@@ -87,13 +87,13 @@ RobustSums AccumulateRobust(const FitData& data, const double* theta,
             sums.downweighted += !kept;
             const double curvature = (rho[1] + 2.0 * s * rho[2]) * w;
             const double gradient = rho[1] * w * r;
-            for (int a = 0; a < 7; ++a) {
+            for (int a = 0; a < kChannelParameters; ++a) {
               const double ga = partials[c].d[a];
               if (ga == 0.0) continue;
               const int ia = PartialIndex(c, a);
               sums.gradient(ia) += gradient * ga;
               if (kept) sums.kept_gradient(ia) += w * r * ga;
-              for (int b = 0; b < 7; ++b) {
+              for (int b = 0; b < kChannelParameters; ++b) {
                 const double gab = ga * partials[c].d[b];
                 const int ib = PartialIndex(c, b);
                 sums.hessian(ia, ib) += curvature * gab;
@@ -184,7 +184,7 @@ Matrix13 AccumulateMeat(const FitData& data, const double* theta, int num_thread
           for (int c = 0; c < 3; ++c) {
             const double e = w * (rgb[c] - data.observed[i][c]);
             const double e2 = e * e;
-            for (int a = 0; a < 7; ++a) {
+            for (int a = 0; a < kChannelParameters; ++a) {
               const double ga = partials[c].d[a];
               if (ga == 0.0) continue;
               const int ia = PartialIndex(c, a);
@@ -251,300 +251,356 @@ NoiseModelSums AccumulateNoiseModel(const FitData& data, const double* theta, in
       });
 }
 
-}  // namespace
+// EstimateUncertainty's steps, in the order Run() takes them, over the state they share. A step
+// after which no standard error can be given says why in FitUncertainty::note and returns false.
+class UncertaintyAnalysis {
+ public:
+  UncertaintyAnalysis(const FitData& data, const double* theta, const std::vector<int>& free,
+                      const ceres::LossFunction* loss, std::string_view loss_name,
+                      int residuals_per_sample, int num_threads, double null_direction_ratio,
+                      bool test_noise_model)
+      : data_(data),
+        theta_(theta),
+        free_(free),
+        loss_(loss),
+        loss_name_(loss_name),
+        residuals_per_sample_(residuals_per_sample),
+        num_threads_(num_threads),
+        null_direction_ratio_(null_direction_ratio),
+        test_noise_model_(test_noise_model) {}
 
-FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
-                                   const std::vector<int>& free, const ceres::LossFunction* loss,
-                                   std::string_view loss_name, int residuals_per_sample,
-                                   int num_threads, double null_direction_ratio,
-                                   bool test_noise_model) {
-  FitUncertainty out;
-  out.parameters = free.size();
-  out.residuals = static_cast<size_t>(residuals_per_sample) * data.size();
-  if (free.empty()) {
-    out.note = "every parameter is fixed";
-    return out;
+  FitUncertainty Run() {
+    out_.parameters = free_.size();
+    out_.residuals = static_cast<size_t>(residuals_per_sample_) * data_.size();
+    if (free_.empty()) {
+      out_.note = "every parameter is fixed";
+      return out_;
+    }
+    if (!SumCurvature()) return out_;
+    if (!FindActive()) return out_;
+    AnalyseSpectrum();
+    FindBounds();
+    if (!EstimateSigma()) return out_;
+    ChooseNoiseModel();
+    ComputeCovariance();
+    ReportStandardErrors();
+    CheckOutlierShift();
+    return out_;
   }
 
-  // The curvature A (and for a robust loss B) over all 13 parameters.
-  Matrix13 curvature, meat;
-  Eigen::Matrix<double, kNumParameters, 1> gradient;  // of the cost, ∂cost/∂θ
-  // A robust loss: least squares over the residuals it keeps (RobustSums::kept).
-  Matrix13 kept = Matrix13::Zero();
-  Eigen::Matrix<double, kNumParameters, 1> kept_gradient =
-      Eigen::Matrix<double, kNumParameters, 1>::Zero();
-  double cost = 0.0;
-  if (loss == nullptr) {
-    out.method = "least squares";
-    NormalEquations sums;
-    Accumulate(data, theta, nullptr, /*with_jacobian=*/true, num_threads, &sums);
-    for (int a = 0; a < kNumParameters; ++a) {
-      for (int b = 0; b < kNumParameters; ++b) curvature(a, b) = sums.jtj[a][b];
-      gradient(a) = sums.jtr[a];
+ private:
+  // The curvature A (and for a robust loss B) over all 13 parameters; false where not finite.
+  bool SumCurvature() {
+    if (loss_ == nullptr) {
+      out_.method = "least squares";
+      NormalEquations sums;
+      Accumulate(data_, theta_, nullptr, /*with_jacobian=*/true, num_threads_, &sums);
+      for (int a = 0; a < kNumParameters; ++a) {
+        for (int b = 0; b < kNumParameters; ++b) curvature_(a, b) = sums.jtj[a][b];
+        gradient_(a) = sums.jtr[a];
+      }
+      cost_ = sums.cost;
+    } else {
+      SumRobustCurvature();
     }
-    cost = sums.cost;
-  } else {
-    out.method = "sandwich (" + std::string(loss_name) + ")";
-    const RobustSums sums = AccumulateRobust(data, theta, *loss, num_threads);
-    curvature = sums.hessian;
-    meat = sums.meat;
-    gradient = sums.gradient;
-    kept = sums.kept;
-    kept_gradient = sums.kept_gradient;
-    cost = sums.cost;
-    out.downweighted_fraction = static_cast<double>(sums.downweighted) /
-                                static_cast<double>(std::max<size_t>(out.residuals, 1));
-    if (out.downweighted_fraction > kBreakdownFraction) {
-      out.untrustworthy =
-          FormatShort(100.0 * out.downweighted_fraction) +
-          "% of the residuals are down-weighted by the " + std::string(loss_name) +
+    if (!curvature_.allFinite() || !std::isfinite(cost_) ||
+        (loss_ != nullptr && !meat_.allFinite())) {
+      out_.note = "the Jacobian at the solution is not finite";
+      return false;
+    }
+    return true;
+  }
+
+  // A robust loss: the sandwich's matrices, the down-weighted fraction (kBreakdownFraction), and
+  // least squares over the residuals the loss keeps (RobustSums::kept).
+  void SumRobustCurvature() {
+    out_.method = "sandwich (" + std::string(loss_name_) + ")";
+    const RobustSums sums = AccumulateRobust(data_, theta_, *loss_, num_threads_);
+    curvature_ = sums.hessian;
+    meat_ = sums.meat;
+    gradient_ = sums.gradient;
+    kept_ = sums.kept;
+    kept_gradient_ = sums.kept_gradient;
+    cost_ = sums.cost;
+    out_.downweighted_fraction = static_cast<double>(sums.downweighted) /
+                                 static_cast<double>(std::max<size_t>(out_.residuals, 1));
+    if (out_.downweighted_fraction > kBreakdownFraction) {
+      out_.untrustworthy =
+          FormatShort(100.0 * out_.downweighted_fraction) +
+          "% of the residuals are down-weighted by the " + std::string(loss_name_) +
           " loss (given at most half their least-squares weight): beyond " +
           FormatShort(100.0 * kBreakdownFraction) +
           "% the robust estimate may have broken down (its bias can exceed the standard errors "
-          "many times); clean the outliers from the samples or fit them with --fix";
+          "many times); clean the outliers from the samples or fit them with FitOptions::fixed";
     }
     // A must be positive definite over the free parameters to be a Hessian at a minimum; Cauchy's
     // ρ'' < 0 can break that where many residuals are large. Ceres' form is then the safe choice.
-    Eigen::MatrixXd free_block(free.size(), free.size());
-    for (size_t a = 0; a < free.size(); ++a) {
-      for (size_t b = 0; b < free.size(); ++b) free_block(a, b) = curvature(free[a], free[b]);
+    Eigen::MatrixXd free_block(free_.size(), free_.size());
+    for (size_t a = 0; a < free_.size(); ++a) {
+      for (size_t b = 0; b < free_.size(); ++b) free_block(a, b) = curvature_(free_[a], free_[b]);
     }
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> check(free_block, Eigen::EigenvaluesOnly);
     if (!(check.eigenvalues().minCoeff() > 0.0)) {
-      curvature = sums.ceres;
-      out.note =
+      curvature_ = sums.ceres;
+      out_.note =
           "the loss's Hessian is not positive definite at the solution: Ceres' "
           "ρ'-weighted Gauss-Newton matrix is used as the sandwich's bread";
     }
   }
-  if (!curvature.allFinite() || !std::isfinite(cost) || (loss != nullptr && !meat.allFinite())) {
-    out.note = "the Jacobian at the solution is not finite";
-    return out;
+
+  // The free parameters that change some predicted value (`active_`); the others are
+  // unconstrained. False where none is left.
+  bool FindActive() {
+    // Columns with no effect on any prediction (e.g. log s where ks = 0). For log s, whose unit
+    // step is a factor e in s, "no effect" is one below 1e-9 of the values' norm: under float32
+    // rounding (6e-8), so that a ks at rounding level (1e-16) does not pass for a measured
+    // highlight.
+    value_norm_ = std::sqrt(WeightedSquareSum(data_, num_threads_));
+    for (int j : free_) {
+      const bool no_effect = j == kLogShininess
+                                 ? !(std::sqrt(curvature_(j, j)) > 1e-9 * value_norm_)
+                                 : !(curvature_(j, j) > 0.0);
+      if (!no_effect) {
+        active_.push_back(j);
+      } else if (j == kLogShininess) {
+        out_.unconstrained.emplace_back(
+            j, "ks ≈ 0 at the solution: no highlight is fitted, so the shininess changes no value");
+      } else {
+        out_.unconstrained.emplace_back(
+            j, "changes no predicted value at the solution (its derivative is 0 for every sample)");
+      }
+    }
+    CheckHighlightSamples();
+    // Where the fitted highlight vanishes (log s changes no value), ks is not determined either:
+    // a narrower lobe (a larger s, which the data cannot tell) hides any ks from every sample, so
+    // ks ≈ 0 is one of many equally good answers, not a measurement of "no highlight". Those
+    // channels get no standard error; the values predicted do not depend on which is chosen.
+    no_highlight_ = std::any_of(out_.unconstrained.begin(), out_.unconstrained.end(),
+                                [](const auto& u) { return u.first == kLogShininess; }) &&
+                    !out_.ambiguous;
+    if (no_highlight_) {
+      std::vector<int> kept;
+      for (int j : active_) {
+        if (j >= kKs && j < kKs + 3) {
+          out_.unconstrained.emplace_back(
+              j,
+              "no sample shows a highlight at the solution: a narrower lobe would hide any ks, "
+              "so the data do not determine it");
+        } else {
+          kept.push_back(j);
+        }
+      }
+      active_ = kept;
+    }
+    q_ = static_cast<int>(active_.size());
+    if (q_ == 0) {
+      out_.note = "no free parameter changes a predicted value";
+      return false;
+    }
+    return true;
   }
 
-  // Columns with no effect on any prediction (e.g. log s where ks = 0). For log s, whose unit
-  // step is a factor e in s, "no effect" is one below 1e-9 of the values' norm: under float32
-  // rounding (6e-8), so that a ks at rounding level (1e-16) does not pass for a measured highlight.
-  const double value_norm = std::sqrt(WeightedSquareSum(data, num_threads));
-  std::vector<int> active;
-  for (int j : free) {
-    const bool no_effect = j == kLogShininess ? !(std::sqrt(curvature(j, j)) > 1e-9 * value_norm)
-                                              : !(curvature(j, j) > 0.0);
-    if (!no_effect) {
-      active.push_back(j);
-    } else if (j == kLogShininess) {
-      out.unconstrained.emplace_back(
-          j, "ks ≈ 0 at the solution: no highlight is fitted, so the shininess changes no value");
-    } else {
-      out.unconstrained.emplace_back(
-          j, "changes no predicted value at the solution (its derivative is 0 for every sample)");
-    }
-  }
   // A highlight's width needs the highlight in several samples: one sample fixes only ks·spec^s
   // there (ks and s trade freely along it), two at nearly equal specular bases barely more.
   // Where fewer than kMinHighlightSamples show the fitted highlight above kVisibleHighlight of
   // their value, the width is not measured and neither is ks (measured on random noise-free
   // scenes with s ≈ 2e4 … 1e5: fits exact to 1e-14 with s 2× and ks 500× off the truth). None
-  // at all is a fit without a highlight (below); a few, a trade-off the data leave open.
-  const bool shininess_active =
-      std::find(active.begin(), active.end(), kLogShininess) != active.end();
-  if (shininess_active) {
-    const size_t showing = SamplesShowingHighlight(data, theta, kMinHighlightSamples);
-    if (showing < kMinHighlightSamples) {
-      active.erase(std::find(active.begin(), active.end(), kLogShininess));
-      if (showing == 0) {
-        out.unconstrained.emplace_back(
-            kLogShininess, "ks ≈ 0 at the solution: no sample shows the fitted highlight above " +
-                               FormatShort(kVisibleHighlight) +
-                               " of its value, so the shininess changes no value");
-      } else {
-        out.unconstrained.emplace_back(
-            kLogShininess, "only " + std::to_string(showing) +
-                               " sample(s) show the fitted highlight above " +
-                               FormatShort(kVisibleHighlight) +
-                               " of their value: the highlight's width is not measured");
-        out.ambiguous = true;
-      }
-    }
-  }
-  // Where the fitted highlight vanishes (log s changes no value), ks is not determined either:
-  // a narrower lobe (a larger s, which the data cannot tell) hides any ks from every sample, so
-  // ks ≈ 0 is one of many equally good answers, not a measurement of "no highlight". Those
-  // channels get no standard error; the values predicted do not depend on which is chosen.
-  const bool no_highlight = std::any_of(out.unconstrained.begin(), out.unconstrained.end(),
-                                        [](const auto& u) { return u.first == kLogShininess; }) &&
-                            !out.ambiguous;
-  if (no_highlight) {
-    std::vector<int> kept;
-    for (int j : active) {
-      if (j >= kKs && j < kKs + 3) {
-        out.unconstrained.emplace_back(
-            j,
-            "no sample shows a highlight at the solution: a narrower lobe would hide any ks, "
-            "so the data do not determine it");
-      } else {
-        kept.push_back(j);
-      }
-    }
-    active = kept;
-  }
-  const int q = static_cast<int>(active.size());
-  if (q == 0) {
-    out.note = "no free parameter changes a predicted value";
-    return out;
-  }
-
-  Eigen::VectorXd scale(q);
-  for (int a = 0; a < q; ++a) scale(a) = std::sqrt(curvature(active[a], active[a]));
-  Eigen::MatrixXd s(q, q);
-  for (int a = 0; a < q; ++a) {
-    for (int b = 0; b < q; ++b) s(a, b) = curvature(active[a], active[b]) / (scale(a) * scale(b));
-  }
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(s);
-  const Eigen::VectorXd& lambda = eigen.eigenvalues();  // ascending
-  const Eigen::MatrixXd& v = eigen.eigenvectors();
-  const double lambda_max = std::max(lambda(q - 1), std::numeric_limits<double>::min());
-  // Rounding in the sums cannot resolve eigenvalues below ε·λ_max: the floor keeps κ finite.
-  const double lambda_floor = std::numeric_limits<double>::epsilon() * lambda_max;
-  out.condition_number = lambda_max / std::max(lambda(0), lambda_floor);
-
-  // The null space: directions with λ below the threshold. A parameter is not constrained where
-  // at least 10% of its unit vector lies in it (|component| ≥ 0.32): it can move that far along
-  // directions the data do not see. Per parameter, not per direction: where several λ vanish,
-  // the eigenvectors within the null space are arbitrary, their span is not.
-  Eigen::MatrixXd pseudo_inverse = Eigen::MatrixXd::Zero(q, q);
-  Eigen::VectorXd null_weight = Eigen::VectorXd::Zero(q);
-  double null_lambda = INFINITY;
-  for (int k = 0; k < q; ++k) {
-    if (lambda(k) >= null_direction_ratio * lambda_max) {
-      pseudo_inverse += v.col(k) * v.col(k).transpose() / lambda(k);
+  // at all is a fit without a highlight (FindActive); a few, a trade-off the data leave open.
+  void CheckHighlightSamples() {
+    const bool shininess_active =
+        std::find(active_.begin(), active_.end(), kLogShininess) != active_.end();
+    if (!shininess_active) return;
+    const size_t showing = SamplesShowingHighlight(data_, theta_, kMinHighlightSamples);
+    if (showing >= kMinHighlightSamples) return;
+    active_.erase(std::find(active_.begin(), active_.end(), kLogShininess));
+    if (showing == 0) {
+      out_.unconstrained.emplace_back(
+          kLogShininess, "ks ≈ 0 at the solution: no sample shows the fitted highlight above " +
+                             FormatShort(kVisibleHighlight) +
+                             " of its value, so the shininess changes no value");
     } else {
-      null_weight += v.col(k).cwiseAbs2();
-      null_lambda = std::min(null_lambda, std::max(lambda(k), 0.0) / lambda_max);
+      out_.unconstrained.emplace_back(kLogShininess,
+                                      "only " + std::to_string(showing) +
+                                          " sample(s) show the fitted highlight above " +
+                                          FormatShort(kVisibleHighlight) +
+                                          " of their value: the highlight's width is not measured");
+      out_.ambiguous = true;
     }
   }
-  constexpr double kInNullSpace = 0.1;
-  std::vector<uint8_t> in_null(q, 0);
-  std::string names;
-  for (int a = 0; a < q; ++a) {
-    if (null_weight(a) < kInNullSpace) continue;
-    in_null[a] = 1;
-    names += (names.empty() ? "" : ", ") + ParameterName(active[a]);
-  }
-  for (int a = 0; a < q; ++a) {
-    if (!in_null[a]) continue;
-    out.unconstrained.emplace_back(active[a], "the data do not separate " + names +
-                                                  " (a null direction of the Jacobian: λ/λ_max = " +
-                                                  FormatShort(null_lambda) + ")");
-    out.ambiguous = true;
+
+  // The column-scaled S, its condition number and its null space.
+  void AnalyseSpectrum() {
+    const int q = q_;
+    scale_.resize(q);
+    for (int a = 0; a < q; ++a) scale_(a) = std::sqrt(curvature_(active_[a], active_[a]));
+    s_.resize(q, q);
+    for (int a = 0; a < q; ++a) {
+      for (int b = 0; b < q; ++b) {
+        s_(a, b) = curvature_(active_[a], active_[b]) / (scale_(a) * scale_(b));
+      }
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(s_);
+    const Eigen::VectorXd& lambda = eigen.eigenvalues();  // ascending
+    const Eigen::MatrixXd& v = eigen.eigenvectors();
+    const double lambda_max = std::max(lambda(q - 1), std::numeric_limits<double>::min());
+    // Rounding in the sums cannot resolve eigenvalues below ε·λ_max: the floor keeps κ finite.
+    const double lambda_floor = std::numeric_limits<double>::epsilon() * lambda_max;
+    out_.condition_number = lambda_max / std::max(lambda(0), lambda_floor);
+
+    // The null space: directions with λ below the threshold. A parameter is not constrained where
+    // at least 10% of its unit vector lies in it (|component| ≥ 0.32): it can move that far along
+    // directions the data do not see. Per parameter, not per direction: where several λ vanish,
+    // the eigenvectors within the null space are arbitrary, their span is not.
+    pseudo_inverse_ = Eigen::MatrixXd::Zero(q, q);
+    Eigen::VectorXd null_weight = Eigen::VectorXd::Zero(q);
+    double null_lambda = INFINITY;
+    for (int k = 0; k < q; ++k) {
+      if (lambda(k) >= null_direction_ratio_ * lambda_max) {
+        pseudo_inverse_ += v.col(k) * v.col(k).transpose() / lambda(k);
+      } else {
+        null_weight += v.col(k).cwiseAbs2();
+        null_lambda = std::min(null_lambda, std::max(lambda(k), 0.0) / lambda_max);
+      }
+    }
+    constexpr double kInNullSpace = 0.1;
+    in_null_.assign(q, 0);
+    std::string names;
+    for (int a = 0; a < q; ++a) {
+      if (null_weight(a) < kInNullSpace) continue;
+      in_null_[a] = 1;
+      names += (names.empty() ? "" : ", ") + ParameterName(active_[a]);
+    }
+    for (int a = 0; a < q; ++a) {
+      if (!in_null_[a]) continue;
+      out_.unconstrained.emplace_back(
+          active_[a],
+          "the data do not separate " + names +
+              " (a null direction of the Jacobian: λ/λ_max = " + FormatShort(null_lambda) + ")");
+      out_.ambiguous = true;
+    }
   }
 
   // Parameters at a bound of the fit, among those the data determine. Within rounding: a
   // reflectance or attenuation coefficient whose contribution to the predictions, θ_j·√A_jj, is
-  // below 1e-9 of the values' norm (the rule for log s above), log s within 1e-9 (a relative 1e-9
-  // in s) of a shininess bound. The Karush-Kuhn-Tucker sign of ∂cost/∂θ_j says whether the data
-  // pull it beyond the bound or only agree with it (a truth on the bound, exact data).
-  std::vector<uint8_t> at_bound(q, 0);
-  for (int a = 0; a < q; ++a) {
-    if (in_null[a]) continue;
-    const int j = active[a];
-    // The pull, in units of the residuals' norm: |∂cost/∂θ_j| / √A_jj above rounding.
-    const double pull = gradient(j) / scale(a);
-    const bool pulled_down = pull > 1e-9 * value_norm, pulled_up = pull < -1e-9 * value_norm;
-    std::string why;
-    if (j == kLogShininess) {
-      if (theta[j] <= std::log(kMinShininess) + 1e-9) {
-        why = std::string("at its lower bound ") + FormatShort(kMinShininess) +
-              (pulled_down ? ": the data pull it below" : "") +
-              " (a lobe that broad is nearly constant: ks trades with ka and kd)";
-      } else if (theta[j] >= std::log(kMaxShininess) - 1e-9) {
-        why = std::string("at its upper bound ") + FormatShort(kMaxShininess) +
-              (pulled_up ? ": the data pull it above" : "") +
-              " (a highlight narrower than the samples resolve: ks is not measured)";
+  // below 1e-9 of the values' norm (the rule for log s in FindActive), log s within 1e-9 (a
+  // relative 1e-9 in s) of a shininess bound. The Karush-Kuhn-Tucker sign of ∂cost/∂θ_j says
+  // whether the data pull it beyond the bound or only agree with it (a truth on the bound, exact
+  // data).
+  void FindBounds() {
+    at_bound_.assign(q_, 0);
+    for (int a = 0; a < q_; ++a) {
+      if (in_null_[a]) continue;
+      const int j = active_[a];
+      // The pull, in units of the residuals' norm: |∂cost/∂θ_j| / √A_jj above rounding.
+      const double pull = gradient_(j) / scale_(a);
+      const bool pulled_down = pull > 1e-9 * value_norm_, pulled_up = pull < -1e-9 * value_norm_;
+      std::string why;
+      if (j == kLogShininess) {
+        if (theta_[j] <= std::log(kMinShininess) + 1e-9) {
+          why = std::string("at its lower bound ") + FormatShort(kMinShininess) +
+                (pulled_down ? ": the data pull it below" : "") +
+                " (a lobe that broad is nearly constant: ks trades with ka and kd)";
+        } else if (theta_[j] >= std::log(kMaxShininess) - 1e-9) {
+          why = std::string("at its upper bound ") + FormatShort(kMaxShininess) +
+                (pulled_up ? ": the data pull it above" : "") +
+                " (a highlight narrower than the samples resolve: ks is not measured)";
+        }
+        if (!why.empty()) {
+          out_.untrustworthy +=
+              std::string(out_.untrustworthy.empty() ? "" : "; ") + "the shininess is " + why;
+        }
+      } else if (theta_[j] * scale_(a) <= 1e-9 * value_norm_) {
+        why = std::string("at its lower bound 0") +
+              (pulled_down ? ": the data pull it below" : ": the data agree with 0");
       }
-      if (!why.empty()) {
-        out.untrustworthy +=
-            std::string(out.untrustworthy.empty() ? "" : "; ") + "the shininess is " + why;
-      }
-    } else if (theta[j] * scale(a) <= 1e-9 * value_norm) {
-      why = std::string("at its lower bound 0") +
-            (pulled_down ? ": the data pull it below" : ": the data agree with 0");
+      if (why.empty()) continue;
+      at_bound_[a] = 1;
+      out_.at_bound.emplace_back(j, why);
     }
-    if (why.empty()) continue;
-    at_bound[a] = 1;
-    out.at_bound.emplace_back(j, why);
   }
 
-  if (out.residuals <= out.parameters) {
-    out.note = "no residual degrees of freedom (" + std::to_string(out.residuals) +
-               " residuals for " + std::to_string(out.parameters) +
-               " parameters): standard errors cannot be estimated";
-    return out;
+  // σ̂ over the residual degrees of freedom; false where there are none.
+  bool EstimateSigma() {
+    if (out_.residuals <= out_.parameters) {
+      out_.note = "no residual degrees of freedom (" + std::to_string(out_.residuals) +
+                  " residuals for " + std::to_string(out_.parameters) +
+                  " parameters): standard errors cannot be estimated";
+      return false;
+    }
+    dof_ = static_cast<double>(out_.residuals - out_.parameters);
+    // No residual is known below the rounding of its own computation: a dozen or so operations,
+    // each off by up to ε of the value (16ε·rms, rms the root mean square of √w·y). On exact data
+    // σ̂ would otherwise be the rounding of one fit's sums, and the intervals would claim more
+    // digits than double precision resolves along the worst-determined directions (measured: ks
+    // 1e-5 off where a single sample sees a highlight of s ≈ 1e5, with intervals of 1e-9).
+    const double rounding_sigma = 16.0 * std::numeric_limits<double>::epsilon() * value_norm_ /
+                                  std::sqrt(static_cast<double>(out_.residuals));
+    out_.residual_sigma = std::max(std::sqrt(2.0 * cost_ / dof_), rounding_sigma);
+    return true;
   }
-  const double dof = static_cast<double>(out.residuals - out.parameters);
-  // No residual is known below the rounding of its own computation: a dozen or so operations,
-  // each off by up to ε of the value (16ε·rms, rms the root mean square of √w·y). On exact data
-  // σ̂ would otherwise be the rounding of one fit's sums, and the intervals would claim more
-  // digits than double precision resolves along the worst-determined directions (measured: ks
-  // 1e-5 off where a single sample sees a highlight of s ≈ 1e5, with intervals of 1e-9).
-  const double rounding_sigma = 16.0 * std::numeric_limits<double>::epsilon() * value_norm /
-                                std::sqrt(static_cast<double>(out.residuals));
-  out.residual_sigma = std::max(std::sqrt(2.0 * cost / dof), rounding_sigma);
 
   // Least squares: equal variance or relative noise (kRelativeNoiseEvidence), judged where the
-  // residuals are above rounding (σ̂ above 1e-9 of the values' rms, as for log s above). With
-  // σ̂², τ̂² their maximum-likelihood values over the n residuals compared,
+  // residuals are above rounding (σ̂ above 1e-9 of the values' rms, as for log s in FindActive).
+  // With σ̂², τ̂² their maximum-likelihood values over the n residuals compared,
   //   2·(log L_relative − log L_equal) = n·(log σ̂² − log τ̂²) − Σ log μ².
-  bool sandwich = loss != nullptr;
-  if (loss == nullptr && test_noise_model &&
-      out.residual_sigma > 1e-9 * value_norm / std::sqrt(static_cast<double>(out.residuals))) {
-    // Predictions below 1e-6 of the values' rms are left out (AccumulateNoiseModel).
-    const double min_prediction = 1e-6 * value_norm / std::sqrt(static_cast<double>(out.residuals));
-    const NoiseModelSums noise =
-        AccumulateNoiseModel(data, theta, residuals_per_sample, min_prediction, num_threads);
-    out.noise_model = "constant";
-    if (noise.count > out.parameters && noise.squares > 0.0) {
-      const double n = static_cast<double>(noise.count);
-      const double evidence =
-          n * (std::log(noise.squares / n) - std::log(noise.relative_squares / n)) -
-          noise.log_prediction;
-      if (evidence > kRelativeNoiseEvidence) {
-        out.noise_model = "relative";
-        out.relative_sigma =
-            std::sqrt(noise.relative_squares / (n - static_cast<double>(out.parameters)));
-        out.method = "sandwich (relative noise)";
-        meat = AccumulateMeat(data, theta, num_threads);
-        sandwich = meat.allFinite();
+  // Sets whether the covariance is a sandwich, and its meat B.
+  void ChooseNoiseModel() {
+    sandwich_ = loss_ != nullptr;
+    if (loss_ == nullptr && test_noise_model_ &&
+        out_.residual_sigma > 1e-9 * value_norm_ / std::sqrt(static_cast<double>(out_.residuals))) {
+      // Predictions below 1e-6 of the values' rms are left out (AccumulateNoiseModel).
+      const double min_prediction =
+          1e-6 * value_norm_ / std::sqrt(static_cast<double>(out_.residuals));
+      const NoiseModelSums noise =
+          AccumulateNoiseModel(data_, theta_, residuals_per_sample_, min_prediction, num_threads_);
+      out_.noise_model = "constant";
+      if (noise.count > out_.parameters && noise.squares > 0.0) {
+        const double n = static_cast<double>(noise.count);
+        const double evidence =
+            n * (std::log(noise.squares / n) - std::log(noise.relative_squares / n)) -
+            noise.log_prediction;
+        if (evidence > kRelativeNoiseEvidence) {
+          out_.noise_model = "relative";
+          out_.relative_sigma =
+              std::sqrt(noise.relative_squares / (n - static_cast<double>(out_.parameters)));
+          out_.method = "sandwich (relative noise)";
+          meat_ = AccumulateMeat(data_, theta_, num_threads_);
+          sandwich_ = meat_.allFinite();
+        }
+      }
+    }
+    b_scaled_.resize(q_, q_);
+    if (sandwich_) {
+      for (int a = 0; a < q_; ++a) {
+        for (int b = 0; b < q_; ++b)
+          b_scaled_(a, b) = meat_(active_[a], active_[b]) / (scale_(a) * scale_(b));
       }
     }
   }
-  Eigen::MatrixXd b_scaled(q, q);
-  if (sandwich) {
-    for (int a = 0; a < q; ++a) {
-      for (int b = 0; b < q; ++b)
-        b_scaled(a, b) = meat(active[a], active[b]) / (scale(a) * scale(b));
-    }
-  }
+
   // Cov = σ̂²·P (least squares) or m/(m − p)·P B P (a sandwich), P a pseudo-inverse of S.
-  const auto covariance_of = [&](const Eigen::MatrixXd& p, const Eigen::MatrixXd& b) {
-    if (!sandwich) return Eigen::MatrixXd(out.residual_sigma * out.residual_sigma * p);
-    return Eigen::MatrixXd((static_cast<double>(out.residuals) / dof) * p * b * p);
-  };
-  Eigen::MatrixXd covariance = covariance_of(pseudo_inverse, b_scaled);  // in scaled units
-  // With parameters at a bound, the others' covariance is the one with those held there: over
-  // the rows and columns of the rest, with the null directions of that block left out as above.
-  Eigen::MatrixXd conditional = covariance;
-  std::vector<int> rest;  // positions in `active` not at a bound
-  for (int a = 0; a < q; ++a) {
-    if (!at_bound[a]) rest.push_back(a);
+  Eigen::MatrixXd CovarianceOf(const Eigen::MatrixXd& p, const Eigen::MatrixXd& b) const {
+    if (!sandwich_) return Eigen::MatrixXd(out_.residual_sigma * out_.residual_sigma * p);
+    return Eigen::MatrixXd((static_cast<double>(out_.residuals) / dof_) * p * b * p);
   }
-  if (!out.at_bound.empty() && !rest.empty()) {
-    const int r = static_cast<int>(rest.size());
+
+  // The covariance in scaled units, and the one conditional on the parameters at a bound.
+  void ComputeCovariance() {
+    covariance_ = CovarianceOf(pseudo_inverse_, b_scaled_);  // in scaled units
+    // With parameters at a bound, the others' covariance is the one with those held there: over
+    // the rows and columns of the rest, with the null directions of that block left out as in
+    // AnalyseSpectrum.
+    conditional_ = covariance_;
+    for (int a = 0; a < q_; ++a) {
+      if (!at_bound_[a]) rest_.push_back(a);
+    }
+    if (out_.at_bound.empty() || rest_.empty()) return;
+    const int r = static_cast<int>(rest_.size());
     Eigen::MatrixXd s_rest(r, r), b_rest = Eigen::MatrixXd::Zero(r, r);
     for (int a = 0; a < r; ++a) {
       for (int b = 0; b < r; ++b) {
-        s_rest(a, b) = s(rest[a], rest[b]);
-        if (sandwich) b_rest(a, b) = b_scaled(rest[a], rest[b]);
+        s_rest(a, b) = s_(rest_[a], rest_[b]);
+        if (sandwich_) b_rest(a, b) = b_scaled_(rest_[a], rest_[b]);
       }
     }
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen_rest(s_rest);
@@ -553,112 +609,169 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
     Eigen::MatrixXd p_rest = Eigen::MatrixXd::Zero(r, r);
     for (int k = 0; k < r; ++k) {
       const double lambda_k = eigen_rest.eigenvalues()(k);
-      if (lambda_k < null_direction_ratio * rest_max) continue;
+      if (lambda_k < null_direction_ratio_ * rest_max) continue;
       p_rest += eigen_rest.eigenvectors().col(k) * eigen_rest.eigenvectors().col(k).transpose() /
                 lambda_k;
     }
-    const Eigen::MatrixXd c_rest = covariance_of(p_rest, b_rest);
-    conditional = Eigen::MatrixXd::Zero(q, q);
+    const Eigen::MatrixXd c_rest = CovarianceOf(p_rest, b_rest);
+    conditional_ = Eigen::MatrixXd::Zero(q_, q_);
     for (int a = 0; a < r; ++a) {
-      for (int b = 0; b < r; ++b) conditional(rest[a], rest[b]) = c_rest(a, b);
+      for (int b = 0; b < r; ++b) conditional_(rest_[a], rest_[b]) = c_rest(a, b);
     }
   }
-  out.available = true;
-  for (int a = 0; a < q; ++a) {
-    if (in_null[a]) continue;
-    const int j = active[a];
-    if (at_bound[a]) {
-      // The one-sided limit from the unconditional standard error: were the truth beyond it, an
-      // estimate this close to the bound would happen less than 5% of the time.
-      const double se = std::sqrt(std::max(covariance(a, a), 0.0)) / scale(a);
+
+  // Standard errors, one-sided limits at the bounds, and the width's verdict on ks.
+  void ReportStandardErrors() {
+    out_.available = true;
+    for (int a = 0; a < q_; ++a) {
+      if (in_null_[a]) continue;
+      const int j = active_[a];
+      if (at_bound_[a]) {
+        // The one-sided limit from the unconditional standard error: were the truth beyond it, an
+        // estimate this close to the bound would happen less than 5% of the time.
+        const double se = std::sqrt(std::max(covariance_(a, a), 0.0)) / scale_(a);
+        if (!std::isfinite(se)) continue;
+        const bool upper = j == kLogShininess && theta_[j] >= std::log(kMaxShininess) - 1e-9;
+        out_.bound_limit.emplace_back(j, upper ? theta_[j] - 1.645 * se : theta_[j] + 1.645 * se);
+        continue;
+      }
+      const double se = std::sqrt(std::max(conditional_(a, a), 0.0)) / scale_(a);
       if (!std::isfinite(se)) continue;
-      const bool upper = j == kLogShininess && theta[j] >= std::log(kMaxShininess) - 1e-9;
-      out.bound_limit.emplace_back(j, upper ? theta[j] - 1.645 * se : theta[j] + 1.645 * se);
-      continue;
-    }
-    const double se = std::sqrt(std::max(conditional(a, a), 0.0)) / scale(a);
-    if (!std::isfinite(se)) continue;
-    if (j == kLogShininess && se > kMaxLogShininessError) {
-      out.unconstrained.emplace_back(
-          j, "the highlight's width is not measured: the standard error of log s is " +
-                 FormatShort(se) + " (s is not known to within a factor e)");
-      out.ambiguous = true;
-      continue;
-    }
-    out.standard_error.emplace_back(j, se);
-    if (j == kLogShininess) {
-      out.shininess_standard_error = std::exp(theta[j]) * se;
-    } else if (theta[j] > 0.0 && se > theta[j]) {
-      out.warnings.push_back(ParameterName(j) + " is poorly determined: its standard error is " +
-                             FormatShort(se / theta[j]) + " times its value");
-    }
-  }
-  // ks and s describe one highlight: where its width is not determined (s in a null direction,
-  // or not measured), neither is any ks channel, whatever share of the null direction its column
-  // carries: a change of s moves every channel's ks with it (measured on random scenes where one
-  // or two samples see a narrow highlight: the null direction held ks.r and s, while ks.g, with
-  // a larger column, stayed "determined" and 50× off).
-  const bool width_unknown =
-      std::any_of(out.unconstrained.begin(), out.unconstrained.end(),
-                  [](const auto& u) { return u.first == kLogShininess; }) &&
-      std::any_of(out.standard_error.begin(), out.standard_error.end(),
-                  [](const auto& e) { return e.first >= kKs && e.first < kKs + 3; });
-  if (width_unknown && !no_highlight) {
-    std::vector<std::pair<int, double>> kept;
-    for (const auto& [j, se] : out.standard_error) {
-      if (j >= kKs && j < kKs + 3) {
-        out.unconstrained.emplace_back(
-            j, "the highlight's width (shininess) is not determined, and ks changes with it");
-        out.ambiguous = true;
-      } else {
-        kept.emplace_back(j, se);
+      if (j == kLogShininess && se > kMaxLogShininessError) {
+        out_.unconstrained.emplace_back(
+            j, "the highlight's width is not measured: the standard error of log s is " +
+                   FormatShort(se) + " (s is not known to within a factor e)");
+        out_.ambiguous = true;
+        continue;
+      }
+      out_.standard_error.emplace_back(j, se);
+      if (j == kLogShininess) {
+        out_.shininess_standard_error = std::exp(theta_[j]) * se;
+      } else if (theta_[j] > 0.0 && se > theta_[j]) {
+        out_.warnings.push_back(ParameterName(j) + " is poorly determined: its standard error is " +
+                                FormatShort(se / theta_[j]) + " times its value");
       }
     }
-    out.standard_error = kept;
+    // ks and s describe one highlight: where its width is not determined (s in a null direction,
+    // or not measured), neither is any ks channel, whatever share of the null direction its
+    // column carries: a change of s moves every channel's ks with it (measured on random scenes
+    // where one or two samples see a narrow highlight: the null direction held ks.r and s, while
+    // ks.g, with a larger column, stayed "determined" and 50× off).
+    const bool width_unknown =
+        std::any_of(out_.unconstrained.begin(), out_.unconstrained.end(),
+                    [](const auto& u) { return u.first == kLogShininess; }) &&
+        std::any_of(out_.standard_error.begin(), out_.standard_error.end(),
+                    [](const auto& e) { return e.first >= kKs && e.first < kKs + 3; });
+    if (width_unknown && !no_highlight_) {
+      std::vector<std::pair<int, double>> kept;
+      for (const auto& [j, se] : out_.standard_error) {
+        if (j >= kKs && j < kKs + 3) {
+          out_.unconstrained.emplace_back(
+              j, "the highlight's width (shininess) is not determined, and ks changes with it");
+          out_.ambiguous = true;
+        } else {
+          kept.emplace_back(j, se);
+        }
+      }
+      out_.standard_error = kept;
+    }
+    std::sort(out_.standard_error.begin(), out_.standard_error.end());
   }
-  std::sort(out.standard_error.begin(), out.standard_error.end());
 
   // A robust loss: does what it down-weights still move the estimate? One Gauss-Newton step of
   // plain least squares over the residuals it keeps (ρ' > ½), Δ = −K⁻¹·Σ_kept w·r·g, measured in
   // standard errors: the robust and the trimmed fit should agree. Where outliers pull one way,
   // the loss's bounded but non-zero pull on each adds up (Huber) or the fit has settled between
   // inliers and outliers (Cauchy), and Δ is many standard errors (kOutlierShift).
-  if (loss != nullptr && !rest.empty()) {
-    std::vector<int> shown;  // positions in `active` with a standard error
-    for (int a : rest) {
-      if (!in_null[a] && conditional(a, a) > 0.0) shown.push_back(a);
+  void CheckOutlierShift() {
+    if (loss_ == nullptr || rest_.empty()) return;
+    std::vector<int> shown;  // positions in `active_` with a standard error
+    for (int a : rest_) {
+      if (!in_null_[a] && conditional_(a, a) > 0.0) shown.push_back(a);
     }
     const int r = static_cast<int>(shown.size());
     Eigen::MatrixXd k_scaled(r, r);
     Eigen::VectorXd g_scaled(r);
     for (int a = 0; a < r; ++a) {
-      g_scaled(a) = kept_gradient(active[shown[a]]) / scale(shown[a]);
+      g_scaled(a) = kept_gradient_(active_[shown[a]]) / scale_(shown[a]);
       for (int b = 0; b < r; ++b) {
         k_scaled(a, b) =
-            kept(active[shown[a]], active[shown[b]]) / (scale(shown[a]) * scale(shown[b]));
+            kept_(active_[shown[a]], active_[shown[b]]) / (scale_(shown[a]) * scale_(shown[b]));
       }
     }
     const Eigen::LDLT<Eigen::MatrixXd> solver(k_scaled);
     if (r > 0 && solver.info() == Eigen::Success && solver.isPositive()) {
       const Eigen::VectorXd step = -solver.solve(g_scaled);
       for (int a = 0; a < r; ++a) {
-        const double z = std::abs(step(a)) / std::sqrt(conditional(shown[a], shown[a]));
-        if (std::isfinite(z) && z > out.outlier_shift) {
-          out.outlier_shift = z;
-          out.outlier_shift_parameter = active[shown[a]];
+        const double z = std::abs(step(a)) / std::sqrt(conditional_(shown[a], shown[a]));
+        if (std::isfinite(z) && z > out_.outlier_shift) {
+          out_.outlier_shift = z;
+          out_.outlier_shift_parameter = active_[shown[a]];
         }
       }
     }
-    if (out.outlier_shift > kOutlierShift) {
-      out.untrustworthy += std::string(out.untrustworthy.empty() ? "" : "; ") +
-                           "the residuals the " + std::string(loss_name) +
-                           " loss down-weights still move the fit: least squares on the others "
-                           "moves " +
-                           ParameterName(out.outlier_shift_parameter) + " by " +
-                           FormatShort(out.outlier_shift) + " standard errors";
+    if (out_.outlier_shift > kOutlierShift) {
+      out_.untrustworthy += std::string(out_.untrustworthy.empty() ? "" : "; ") +
+                            "the residuals the " + std::string(loss_name_) +
+                            " loss down-weights still move the fit: least squares on the others "
+                            "moves " +
+                            ParameterName(out_.outlier_shift_parameter) + " by " +
+                            FormatShort(out_.outlier_shift) + " standard errors";
     }
   }
-  return out;
+
+  // The inputs.
+  const FitData& data_;
+  const double* theta_;
+  const std::vector<int>& free_;
+  const ceres::LossFunction* loss_;
+  std::string_view loss_name_;
+  int residuals_per_sample_;
+  int num_threads_;
+  double null_direction_ratio_;
+  bool test_noise_model_;
+
+  FitUncertainty out_;
+  // SumCurvature: A, B (for a robust loss), ∂cost/∂θ and the cost; a robust loss's least squares
+  // over the residuals it keeps (RobustSums::kept).
+  Matrix13 curvature_ = Matrix13::Zero(), meat_ = Matrix13::Zero();
+  Eigen::Matrix<double, kNumParameters, 1> gradient_ =
+      Eigen::Matrix<double, kNumParameters, 1>::Zero();
+  Matrix13 kept_ = Matrix13::Zero();
+  Eigen::Matrix<double, kNumParameters, 1> kept_gradient_ =
+      Eigen::Matrix<double, kNumParameters, 1>::Zero();
+  double cost_ = 0.0;
+  // FindActive: √Σw·|y|², the θ indices analysed and their count, whether no highlight is fitted.
+  double value_norm_ = 0.0;
+  std::vector<int> active_;
+  int q_ = 0;
+  bool no_highlight_ = false;
+  // AnalyseSpectrum, per position in `active_`: √A_jj, S, S's pseudo-inverse over the directions
+  // the data constrain, membership of the null space.
+  Eigen::VectorXd scale_;
+  Eigen::MatrixXd s_, pseudo_inverse_;
+  std::vector<uint8_t> in_null_;
+  std::vector<uint8_t> at_bound_;  // FindBounds
+  double dof_ = 0.0;               // EstimateSigma: m − p
+  // ChooseNoiseModel: whether the covariance is a sandwich, and B in scaled units.
+  bool sandwich_ = false;
+  Eigen::MatrixXd b_scaled_;
+  // ComputeCovariance: in scaled units, unconditional and conditional on the parameters at a
+  // bound; the positions in `active_` not at a bound.
+  Eigen::MatrixXd covariance_, conditional_;
+  std::vector<int> rest_;
+};
+
+}  // namespace
+
+FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
+                                   const std::vector<int>& free, const ceres::LossFunction* loss,
+                                   std::string_view loss_name, int residuals_per_sample,
+                                   int num_threads, double null_direction_ratio,
+                                   bool test_noise_model) {
+  return UncertaintyAnalysis(data, theta, free, loss, loss_name, residuals_per_sample, num_threads,
+                             null_direction_ratio, test_noise_model)
+      .Run();
 }
 
 }  // namespace phongfit
