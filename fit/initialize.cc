@@ -161,7 +161,34 @@ class LinearSolver {
   // Solves ka, kd, ks per channel at the current s and attenuation; returns the objective on the
   // subset and writes the colour parameters into theta.
   double Solve(double* theta) const {
-    double m[3][3][3] = {}, v[3][3] = {}, yy[3] = {};
+    ChannelEquations equations[3] = {};
+    SumNormalEquations(equations);
+    double total = 0.0;
+    for (int c = 0; c < 3; ++c) total += SolveChannel(c, &equations[c], theta);
+    return total;
+  }
+
+  double MedianPointDistance() const {
+    std::vector<double> d;
+    for (const Run& run : runs_) {
+      if (data_.light_directional[run.light] != 0) continue;
+      d.insert(d.end(), distance_.begin() + run.begin, distance_.begin() + run.end);
+    }
+    if (d.empty()) return 1.0;
+    std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+    return d[d.size() / 2];
+  }
+
+ private:
+  // One channel's normal equations over (ka, kd, ks), the lower triangle of m summed, and Σw·y².
+  struct ChannelEquations {
+    double m[3][3];
+    double v[3];
+    double yy;
+  };
+
+  // The normal equations of every channel at the current s and attenuation.
+  void SumNormalEquations(ChannelEquations equations[3]) const {
     for (const Run& run : runs_) {
       // Σw·λ, Σw·h, Σw·λ², Σw·λh, Σw·h², Σw·λ·y_c, Σw·h·y_c with λ = f·N·L, h = f·spec^s.
       double l = 0.0, h = 0.0, ll = 0.0, lh = 0.0, hh = 0.0, ly[3] = {}, hy[3] = {};
@@ -180,65 +207,56 @@ class LinearSolver {
       const SampleLighting& lighting = data_.lighting[run.light];
       for (int c = 0; c < 3; ++c) {
         const double la = lighting.ambient[c], id = lighting.diffuse[c], is = lighting.specular[c];
-        m[c][0][0] += la * la * run.constant[0];
-        m[c][1][0] += la * id * l;
-        m[c][2][0] += la * is * h;
-        m[c][1][1] += id * id * ll;
-        m[c][2][1] += id * is * lh;
-        m[c][2][2] += is * is * hh;
-        v[c][0] += la * run.constant[1 + c];
-        v[c][1] += id * ly[c];
-        v[c][2] += is * hy[c];
-        yy[c] += run.constant[4 + c];
+        ChannelEquations& e = equations[c];
+        e.m[0][0] += la * la * run.constant[0];
+        e.m[1][0] += la * id * l;
+        e.m[2][0] += la * is * h;
+        e.m[1][1] += id * id * ll;
+        e.m[2][1] += id * is * lh;
+        e.m[2][2] += is * is * hh;
+        e.v[0] += la * run.constant[1 + c];
+        e.v[1] += id * ly[c];
+        e.v[2] += is * hy[c];
+        e.yy += run.constant[4 + c];
       }
     }
-    double total = 0.0;
-    for (int c = 0; c < 3; ++c) {
-      for (int a = 0; a < 3; ++a) {
-        for (int b = a + 1; b < 3; ++b) m[c][a][b] = m[c][b][a];
-      }
-      const int index[3] = {kKa + c, kKd + c, kKs + c};
-      // Move the fixed parameters' contribution to the right-hand side and the constant.
-      int free[3], num_free = 0;
-      double constant = 0.5 * yy[c];
-      for (int a = 0; a < 3; ++a) {
-        if (plan_.free[index[a]]) {
-          free[num_free++] = a;
-        } else {
-          const double xa = plan_.theta[index[a]];
-          constant -= v[c][a] * xa;
-          for (int b = 0; b < 3; ++b) {
-            if (!plan_.free[index[b]]) constant += 0.5 * xa * m[c][a][b] * plan_.theta[index[b]];
-          }
-        }
-      }
-      double mf[3][3] = {}, vf[3] = {}, x[3];
-      for (int a = 0; a < num_free; ++a) {
-        vf[a] = v[c][free[a]];
+  }
+
+  // Channel c's ka, kd, ks into theta (the plan's values where held, the non-negative least
+  // squares solution where free); returns the channel's objective.
+  double SolveChannel(int c, ChannelEquations* e, double* theta) const {
+    for (int a = 0; a < 3; ++a) {
+      for (int b = a + 1; b < 3; ++b) e->m[a][b] = e->m[b][a];
+    }
+    const int index[3] = {kKa + c, kKd + c, kKs + c};
+    // Move the fixed parameters' contribution to the right-hand side and the constant.
+    int free[3], num_free = 0;
+    double constant = 0.5 * e->yy;
+    for (int a = 0; a < 3; ++a) {
+      if (plan_.free[index[a]]) {
+        free[num_free++] = a;
+      } else {
+        const double xa = plan_.theta[index[a]];
+        constant -= e->v[a] * xa;
         for (int b = 0; b < 3; ++b) {
-          if (!plan_.free[index[b]]) vf[a] -= m[c][free[a]][b] * plan_.theta[index[b]];
+          if (!plan_.free[index[b]]) constant += 0.5 * xa * e->m[a][b] * plan_.theta[index[b]];
         }
-        for (int b = 0; b < num_free; ++b) mf[a][b] = m[c][free[a]][free[b]];
       }
-      total += constant + SolveNonNegative3(mf, vf, num_free, x);
-      for (int a = 0; a < 3; ++a) theta[index[a]] = plan_.theta[index[a]];
-      for (int a = 0; a < num_free; ++a) theta[index[free[a]]] = x[a];
     }
-    return total;
+    double mf[3][3] = {}, vf[3] = {}, x[3];
+    for (int a = 0; a < num_free; ++a) {
+      vf[a] = e->v[free[a]];
+      for (int b = 0; b < 3; ++b) {
+        if (!plan_.free[index[b]]) vf[a] -= e->m[free[a]][b] * plan_.theta[index[b]];
+      }
+      for (int b = 0; b < num_free; ++b) mf[a][b] = e->m[free[a]][free[b]];
+    }
+    const double objective = constant + SolveNonNegative3(mf, vf, num_free, x);
+    for (int a = 0; a < 3; ++a) theta[index[a]] = plan_.theta[index[a]];
+    for (int a = 0; a < num_free; ++a) theta[index[free[a]]] = x[a];
+    return objective;
   }
 
-  double MedianPointDistance() const {
-    std::vector<double> d;
-    for (const Run& run : runs_) {
-      if (data_.light_directional[run.light] != 0) continue;
-      d.insert(d.end(), distance_.begin() + run.begin, distance_.begin() + run.end);
-    }
-    if (d.empty()) return 1.0;
-    std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-    return d[d.size() / 2];
-  }
-
- private:
   // Samples [begin, end) of one light; `constant`: Σw, Σw·y_c, Σw·y_c² (do not depend on θ).
   struct Run {
     int32_t light;
@@ -348,37 +366,44 @@ FitData PresolveSubset(const FitData& data, size_t highlight, size_t spread) {
   return out;
 }
 
-InitialGuess FindInitialGuess(const FitData& data, const ParameterPlan& plan) {
-  // All samples up to 8192, else 2048 near a highlight and 2048 spread.
-  size_t num_highlight;
-  LinearSolver solver(data, plan, ChooseSubset(data, 2048, 2048, &num_highlight));
+namespace {
 
-  // Shininess: four points a decade over 0.1 … 1e6, which covers published fits of measured
-  // materials (about 1 to 1e5) with a margin.
-  std::vector<double> log_s_grid;
+// The search's grid. Shininess: four points a decade over 0.1 … 1e6, which covers published fits
+// of measured materials (about 1 to 1e5) with a margin. Attenuation: each free coefficient over
+// {0, 0.03 … 100} in units of the median distance `d_ref` (b·d̄, c·d̄² dimensionless), so the grid
+// is independent of the scene's scale. A parameter the plan holds has its held value alone.
+struct SearchGrid {
+  std::vector<double> log_s;
+  std::vector<double> att[3];
+};
+
+SearchGrid MakeGrid(const ParameterPlan& plan, double d_ref) {
+  SearchGrid grid;
   if (plan.free[kLogShininess]) {
-    for (int k = -4; k <= 24; ++k) log_s_grid.push_back(std::log(10.0) * k / 4.0);
+    for (int k = -4; k <= 24; ++k) grid.log_s.push_back(std::log(10.0) * k / 4.0);
   } else {
-    log_s_grid.push_back(plan.theta[kLogShininess]);
+    grid.log_s.push_back(plan.theta[kLogShininess]);
   }
-
-  // Attenuation: each free coefficient over {0, 0.03 … 100} in units of the median distance
-  // (b·d̄, c·d̄² dimensionless), so the grid is independent of the scene's scale.
-  const double d_ref = solver.MedianPointDistance();
   const double kUnits[] = {0.0, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0};
-  std::vector<double> att_grid[3];
   for (int k = 0; k < 3; ++k) {
     const int index = kAttConstant + k;
     if (plan.free[index]) {
-      for (double u : kUnits) att_grid[k].push_back(u / std::pow(d_ref, k));
+      for (double u : kUnits) grid.att[k].push_back(u / std::pow(d_ref, k));
     } else {
-      att_grid[k].push_back(plan.theta[index]);
+      grid.att[k].push_back(plan.theta[index]);
     }
   }
+  return grid;
+}
 
-  InitialGuess best;
-  best.theta = plan.theta;
-  best.subset_cost = std::numeric_limits<double>::infinity();
+// Coordinate search: shininess, then attenuation, twice. s and the attenuation shape different
+// features (the highlight's width, the fall-off over distance), so they barely interact. The best
+// point goes to `best`; returns the cost over the shininess grid in the last sweep, at that
+// sweep's attenuation.
+std::vector<double> CoordinateSearch(const ParameterPlan& plan, const SearchGrid& grid,
+                                     double d_ref, LinearSolver* solver, InitialGuess* best) {
+  best->theta = plan.theta;
+  best->subset_cost = std::numeric_limits<double>::infinity();
   std::array<double, kNumParameters> theta = plan.theta;
   // Start from OpenGL's default attenuation (1, 0, 0) where free, else the nearest valid point.
   double att[3];
@@ -390,62 +415,87 @@ InitialGuess FindInitialGuess(const FitData& data, const ParameterPlan& plan) {
       if (plan.free[kAttConstant + k]) att[k] = 1.0 / std::pow(d_ref, k);
     }
   }
-  double log_s = log_s_grid[log_s_grid.size() / 2];
+  double log_s = grid.log_s[grid.log_s.size() / 2];
 
   auto try_point = [&](double log_s_try, const double* att_try) {
     theta[kLogShininess] = log_s_try;
     for (int k = 0; k < 3; ++k) theta[kAttConstant + k] = att_try[k];
-    const double cost = solver.Solve(theta.data());
-    if (cost < best.subset_cost) {
-      best.subset_cost = cost;
-      best.theta = theta;
+    const double cost = solver->Solve(theta.data());
+    if (cost < best->subset_cost) {
+      best->subset_cost = cost;
+      best->theta = theta;
     }
     return cost;
   };
 
-  // Coordinate search: shininess, then attenuation, twice. s and the attenuation shape different
-  // features (the highlight's width, the fall-off over distance), so they barely interact.
-  const bool att_free = att_grid[0].size() * att_grid[1].size() * att_grid[2].size() > 1;
-  // The cost over the shininess grid in the last sweep, at that sweep's attenuation.
-  std::vector<double> profile(log_s_grid.size());
+  const bool att_free = grid.att[0].size() * grid.att[1].size() * grid.att[2].size() > 1;
+  std::vector<double> profile(grid.log_s.size());
   for (int round = 0; round < 2; ++round) {
-    solver.SetAttenuation(att[0], att[1], att[2]);
-    for (size_t k = 0; k < log_s_grid.size(); ++k) {
-      solver.SetShininess(log_s_grid[k]);
-      profile[k] = try_point(log_s_grid[k], att);
+    solver->SetAttenuation(att[0], att[1], att[2]);
+    for (size_t k = 0; k < grid.log_s.size(); ++k) {
+      solver->SetShininess(grid.log_s[k]);
+      profile[k] = try_point(grid.log_s[k], att);
     }
-    log_s = best.theta[kLogShininess];
-    for (int k = 0; k < 3; ++k) att[k] = best.theta[kAttConstant + k];
+    log_s = best->theta[kLogShininess];
+    for (int k = 0; k < 3; ++k) att[k] = best->theta[kAttConstant + k];
     if (!att_free) break;
-    solver.SetShininess(log_s);
-    for (double a : att_grid[0]) {
-      for (double b : att_grid[1]) {
-        for (double c : att_grid[2]) {
+    solver->SetShininess(log_s);
+    for (double a : grid.att[0]) {
+      for (double b : grid.att[1]) {
+        for (double c : grid.att[2]) {
           if (!(a > 0.0 || b > 0.0 || c > 0.0)) continue;  // f_att would be infinite
           const double candidate[3] = {a, b, c};
-          solver.SetAttenuation(a, b, c);
+          solver->SetAttenuation(a, b, c);
           try_point(log_s, candidate);
         }
       }
     }
-    for (int k = 0; k < 3; ++k) att[k] = best.theta[kAttConstant + k];
+    for (int k = 0; k < 3; ++k) att[k] = best->theta[kAttConstant + k];
   }
+  return profile;
+}
 
-  // Refine the shininess: the grid's best point lies within a grid step of the reduced problem's
-  // optimum in log s (the cost with ka, kd, ks solved exactly). Nelder-Mead finds it on a weighted
-  // subset of up to 18432 samples. The attenuation is left at the grid's point: where one light's
-  // distances span little, the split between a, b and c is barely determined, and the subset's
-  // noise alone carries a refinement far along that flat valley (b, c → ∞), from where the local
-  // solver crawls back; from the grid's point it needs far fewer iterations (measured: 6 against
-  // 23 on the 1e6-sample benchmark).
-  std::vector<int> coordinates;
-  if (plan.free[kLogShininess]) coordinates.push_back(kLogShininess);
-  if (coordinates.empty()) return best;
+// The starts of the shininess's refinement: the grid's best point and every local minimum of
+// the grid's shininess profile, the best few by their grid cost. Where few samples see a narrow
+// highlight, the grid point nearest the true s can cost more than a far one (a lobe too wide
+// misfits the few highlight samples; a much narrower one with a larger ks fits the brightest
+// alone), and refining only the grid's best point then starts the fit in the wrong basin
+// (measured on random scenes: 1 in 30 noise-free fits ended at a wrong s).
+std::vector<double> RefinementStarts(const std::vector<double>& log_s_grid,
+                                     const std::vector<double>& profile, double best_log_s) {
+  std::vector<size_t> minima;
+  for (size_t k = 0; k < profile.size(); ++k) {
+    const bool left = k == 0 || profile[k] <= profile[k - 1];
+    const bool right = k + 1 == profile.size() || profile[k] <= profile[k + 1];
+    if (left && right && std::isfinite(profile[k])) minima.push_back(k);
+  }
+  std::sort(minima.begin(), minima.end(),
+            [&](size_t i, size_t j) { return profile[i] < profile[j]; });
+  constexpr size_t kMaxRefinedMinima = 3;
+  if (minima.size() > kMaxRefinedMinima) minima.resize(kMaxRefinedMinima);
+  std::vector<double> starts{best_log_s};
+  for (size_t k : minima) {
+    if (log_s_grid[k] != starts.front()) starts.push_back(log_s_grid[k]);
+  }
+  return starts;
+}
+
+// Refine the shininess: the grid's best point lies within a grid step of the reduced problem's
+// optimum in log s (the cost with ka, kd, ks solved exactly). Nelder-Mead finds it on a weighted
+// subset of up to 18432 samples, from each of RefinementStarts; the best refined point is the
+// start, every refined one an alternative. The attenuation is left at the grid's point: where one
+// light's distances span little, the split between a, b and c is barely determined, and the
+// subset's noise alone carries a refinement far along that flat valley (b, c → ∞), from where the
+// local solver crawls back; from the grid's point it needs far fewer iterations (measured: 6
+// against 23 on the 1e6-sample benchmark).
+void RefineShininess(const FitData& data, const ParameterPlan& plan, const SearchGrid& grid,
+                     const std::vector<double>& profile, InitialGuess* best) {
+  const std::vector<int> coordinates{kLogShininess};
   const FitData refine_data = PresolveSubset(data, 2048, 16384);
   std::vector<size_t> all(refine_data.size());
   std::iota(all.begin(), all.end(), 0);
   LinearSolver refine(refine_data, plan, all);
-  std::array<double, kNumParameters> trial = best.theta;
+  std::array<double, kNumParameters> trial = best->theta;
   auto reduced_cost = [&](const std::vector<double>& x) {
     for (size_t k = 0; k < coordinates.size(); ++k) trial[coordinates[k]] = x[k];
     const double log_s_trial = trial[kLogShininess];
@@ -459,33 +509,15 @@ InitialGuess FindInitialGuess(const FitData& data, const ParameterPlan& plan) {
       // and c is barely determined, and the subset's noise alone could carry the simplex off
       // towards a → 0 (b, c → ∞), far from the full data's optimum. The local solver is not
       // bounded above and goes beyond the range where the data says so.
-      if (a[k] < 0.0 || a[k] > att_grid[k].back()) return std::numeric_limits<double>::infinity();
+      if (a[k] < 0.0 || a[k] > grid.att[k].back()) return std::numeric_limits<double>::infinity();
     }
     refine.SetShininess(log_s_trial);
     refine.SetAttenuation(a[0], a[1], a[2]);
     return refine.Solve(trial.data());
   };
-  // Every local minimum of the grid's shininess profile is refined, the best few by their grid
-  // cost, and the best refined one is the start. Where few samples see a narrow highlight, the
-  // grid point nearest the true s can cost more than a far one (a lobe too wide misfits the few
-  // highlight samples; a much narrower one with a larger ks fits the brightest alone), and
-  // refining only the grid's best point then starts the fit in the wrong basin (measured on
-  // random scenes: 1 in 30 noise-free fits ended at a wrong s).
-  std::vector<size_t> minima;
-  for (size_t k = 0; k < profile.size(); ++k) {
-    const bool left = k == 0 || profile[k] <= profile[k - 1];
-    const bool right = k + 1 == profile.size() || profile[k] <= profile[k + 1];
-    if (left && right && std::isfinite(profile[k])) minima.push_back(k);
-  }
-  std::sort(minima.begin(), minima.end(),
-            [&](size_t i, size_t j) { return profile[i] < profile[j]; });
-  constexpr size_t kMaxRefinedMinima = 3;
-  if (minima.size() > kMaxRefinedMinima) minima.resize(kMaxRefinedMinima);
-  std::vector<double> starts{best.theta[kLogShininess]};
-  for (size_t k : minima) {
-    if (log_s_grid[k] != starts.front()) starts.push_back(log_s_grid[k]);
-  }
-  const std::array<double, kNumParameters> grid_best = best.theta;
+  const std::vector<double> starts =
+      RefinementStarts(grid.log_s, profile, best->theta[kLogShininess]);
+  const std::array<double, kNumParameters> grid_best = best->theta;
   double best_refined = std::numeric_limits<double>::infinity();
   for (double start : starts) {
     std::vector<double> x0{start};
@@ -496,10 +528,10 @@ InitialGuess FindInitialGuess(const FitData& data, const ParameterPlan& plan) {
     const std::vector<double> x = NelderMead(reduced_cost, x0, step, 400, 1e-9);
     const double cost = std::min(reduced_cost(x0), reduced_cost(x));
     reduced_cost(reduced_cost(x) <= reduced_cost(x0) ? x : x0);  // leaves `trial` there
-    best.alternatives.push_back(trial);
+    best->alternatives.push_back(trial);
     if (!(cost < best_refined)) continue;
     best_refined = cost;
-    best.theta = trial;
+    best->theta = trial;
   }
   // Starts a decade apart in s (1 … 1e5, the range of published fits), colours solved exactly at
   // the best attenuation, for the local solver to try (see InitialGuess::alternatives): a profile
@@ -508,8 +540,21 @@ InitialGuess FindInitialGuess(const FitData& data, const ParameterPlan& plan) {
   for (int decade = 0; decade <= 5; ++decade) {
     trial = grid_best;
     const std::vector<double> x{std::log(10.0) * decade};
-    if (std::isfinite(reduced_cost(x))) best.alternatives.push_back(trial);
+    if (std::isfinite(reduced_cost(x))) best->alternatives.push_back(trial);
   }
+}
+
+}  // namespace
+
+InitialGuess FindInitialGuess(const FitData& data, const ParameterPlan& plan) {
+  // All samples up to 8192, else 2048 near a highlight and 2048 spread.
+  size_t num_highlight;
+  LinearSolver solver(data, plan, ChooseSubset(data, 2048, 2048, &num_highlight));
+  const double d_ref = solver.MedianPointDistance();
+  const SearchGrid grid = MakeGrid(plan, d_ref);
+  InitialGuess best;
+  const std::vector<double> profile = CoordinateSearch(plan, grid, d_ref, &solver, &best);
+  if (plan.free[kLogShininess]) RefineShininess(data, plan, grid, profile, &best);
   return best;
 }
 
