@@ -72,6 +72,7 @@ add_library(phongfit_fit
   fit/initialize.cc
   fit/multi_start.cc
   fit/parameter_plan.cc
+  fit/post_fit_checks.cc
   fit/sample_cost.cc
   fit/solve.cc
   fit/uncertainty.cc)

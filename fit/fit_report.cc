@@ -1,12 +1,154 @@
-// The result of a fit as JSON, and why it is not usable (fit.h).
+// The report of a fit: the stage that turns the fit's state into a FitResult in the input's
+// units (fit_stages.h), the result as JSON, and why it is not usable (fit.h).
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "fit.h"
+#include "fit_stages.h"
 #include "material_io.h"
+#include "solve.h"
 
 namespace phongfit {
+
+namespace pipeline {
+
+namespace {
+
+// The report's costs in the input's units: the initial and final cost, the rmse, the robust σ.
+void ReportCosts(const FitContext& fit, const PreparedData& prepared,
+                 const std::array<double, kNumParameters>& start, FitState* state) {
+  const FitData& data = fit.data;
+  FitResult& result = state->result;
+  if (std::isnan(result.initial_cost)) {  // nothing was fitted: the start is the solution
+    result.initial_cost = CostAt(fit, *state, start);
+  }
+  // A tied fit ran on one channel; the objective over three is three times its value. Values
+  // in the data's units are value_scale times smaller, weights weight_scale times, costs
+  // value_scale²·weight_scale times.
+  const double value_scale = prepared.value_scale();
+  // In the input's units a cost can exceed the largest double where the data's cost does not
+  // (values of 1e155: squares of 1e310): multiplied factor by factor, left to right, so that only
+  // a cost truly beyond the doubles overflows, and such a cost is reported as the largest double,
+  // with a warning (never as null). The fit itself ran in the data's units and is not affected.
+  const double residual_scale = prepared.ResidualScale();
+  const auto to_input_units = [&](double cost) {
+    const double scaled = cost * residual_scale * residual_scale;
+    if (std::isfinite(scaled) || !std::isfinite(cost)) return scaled;
+    result.warnings.push_back("the cost in the values' units exceeds the largest double (" +
+                              FormatShort(cost) + " · " + FormatShort(residual_scale) +
+                              "²): reported as " + FormatShort(std::numeric_limits<double>::max()));
+    return std::numeric_limits<double>::max();
+  };
+  const double channels = fit.channels_fitted == 1 ? 3.0 : 1.0;
+  result.initial_cost = to_input_units(channels * result.initial_cost);
+  NormalEquations final_sums;
+  Accumulate(data, state->theta.data(), state->loss.get(), false, fit.num_threads, &final_sums);
+  result.cost = to_input_units(channels * final_sums.cost);
+  // rmse from plain residuals, whatever the loss (for plain least squares, the cost's).
+  NormalEquations plain = final_sums;
+  if (state->loss != nullptr) {
+    Accumulate(data, state->theta.data(), nullptr, false, fit.num_threads, &plain);
+  }
+  double weight_sum = 0.0;
+  for (size_t i = 0; i < data.size(); ++i) weight_sum += data.Weight(i);
+  result.rmse = value_scale * std::sqrt(2.0 * channels * plain.cost / (3.0 * weight_sum));
+  fit.trace->Mark("final cost, rmse");
+
+  // The robust scale the fit ended with, as a σ (RobustSigma).
+  if (state->loss != nullptr) {
+    result.uncertainty.robust_sigma =
+        value_scale * RobustSigma(data, state->theta.data(), fit.channels_fitted);
+  }
+}
+
+// θ and the uncertainty for every channel and in the input's units.
+void ReportInInputUnits(const PreparedData& prepared, FitState* state) {
+  FitUncertainty& uncertainty = state->result.uncertainty;
+  // A tied channel's copies share its uncertainty.
+  if (prepared.tied()) {
+    CopyTiedChannels(&state->theta);
+    const auto copy_channel = [](auto* list) {
+      const auto copy = *list;
+      for (const auto& [index, value] : copy) {
+        if (index >= kLogShininess || index % 3 != 0) continue;
+        list->emplace_back(index + 1, value);
+        list->emplace_back(index + 2, value);
+      }
+      std::sort(list->begin(), list->end());
+    };
+    copy_channel(&uncertainty.standard_error);
+    copy_channel(&uncertainty.bound_limit);
+    copy_channel(&uncertainty.unconstrained);
+    copy_channel(&uncertainty.at_bound);
+  }
+  // Back to the input's units.
+  prepared.Unscale(&state->theta);
+  for (auto* list : {&uncertainty.standard_error, &uncertainty.bound_limit}) {
+    for (auto& [index, value] : *list) value = prepared.UnscaleStandardError(index, value);
+  }
+  uncertainty.residual_sigma *= prepared.ResidualScale();
+  state->result.loss_scale *= prepared.ResidualScale();
+}
+
+// What the analysis found, as warnings a user reads before trusting the values.
+void ReportFindings(const ParameterPlan& plan, FitResult* result) {
+  const FitUncertainty& uncertainty = result->uncertainty;
+  result->unconstrained = uncertainty.unconstrained;
+  for (const auto& [index, why] : result->unconstrained) {
+    result->warnings.push_back(ParameterName(index) + " is not determined by the data: " + why);
+  }
+  if (!plan.scale_pinned && uncertainty.ambiguous) {
+    // The null direction above is the gauge, not a lack of data: say so, and how to pin it.
+    result->unpinned_scale =
+        "no scale is pinned: a is held at 0 and none of kd, ks, a, b, c at a non-zero value, so "
+        "scaling them together changes no value and the data cannot fix it; hold one at a "
+        "non-zero value, e.g. FitOptions::fixed[attenuation.quadratic] = 1 (inverse-square "
+        "fall-off)";
+    result->warnings.push_back(result->unpinned_scale);
+  }
+  for (const auto& [index, why] : uncertainty.at_bound) {
+    result->warnings.push_back(ParameterName(index) + " is " + why +
+                               ": no symmetric interval is given (see fit.uncertainty.at_bound)");
+  }
+  if (!uncertainty.untrustworthy.empty()) {
+    // The cause biases the whole fit, not one parameter: every fitted value is named.
+    std::string names;
+    for (int k : plan.FreeIndices()) names += (names.empty() ? "" : ", ") + ParameterName(k);
+    result->warnings.push_back("not usable: " + uncertainty.untrustworthy +
+                               "; so none of the fitted values (" + names + ") can be trusted");
+  }
+  for (const std::string& w : uncertainty.warnings) result->warnings.push_back(w);
+  if (!uncertainty.note.empty()) result->warnings.push_back("uncertainty: " + uncertainty.note);
+}
+
+}  // namespace
+
+FitResult Report(const FitContext& fit, const PreparedData& prepared, const FitOptions& options,
+                 const std::array<double, kNumParameters>& start,
+                 std::chrono::steady_clock::time_point began, FitState* state) {
+  ReportCosts(fit, prepared, start, state);
+  ReportInInputUnits(prepared, state);
+  FitResult& result = state->result;
+  ReportFindings(state->plan, &result);
+  result.options = options;
+  result.dropped = fit.data.dropped;
+  result.material = ThetaToMaterial(state->theta.data(), fit.data.model);
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
+  if (!std::isfinite(result.cost) || !std::isfinite(result.rmse)) {
+    result.converged = false;
+    result.termination += " (the final cost is not finite)";
+  }
+  result.usable = result.converged && !result.uncertainty.ambiguous &&
+                  result.uncertainty.untrustworthy.empty() && result.distrust.empty();
+  fit.trace->Mark("report");
+  return std::move(result);
+}
+
+}  // namespace pipeline
 
 std::string FitResult::UnusableReason() const {
   if (!converged) return termination;

@@ -1,0 +1,164 @@
+// Stage "post-fit checks" of a fit (fit_stages.h): what the solution is checked for before it
+// is reported.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numeric>
+#include <string>
+#include <vector>
+
+#include "fit_stages.h"
+#include "solve.h"
+
+namespace phongfit::pipeline {
+
+namespace {
+
+// Reflectances (ka, kd, ks) that ended on their bound 0 were stopped there by Ceres' box
+// constraint, which cuts Levenberg-Marquardt's steps short along the bound: measured, with ks.r
+// pulled below 0, 51 iterations that stopped on the parameter tolerance 2Δcost = 150 σ̂² above the
+// optimum on the bound (b 5 standard errors off). As for the attenuation's bounds (Solve), the
+// fit is rerun with them held at 0 and kept where it lowers the cost and the data still pull
+// each below 0 (Karush-Kuhn-Tucker: ∂cost/∂θ_k ≥ 0); they stay fitted parameters on their bound;
+// the uncertainty is then estimated anew.
+void RefitOnReflectanceBounds(const FitContext& fit, FitState* state) {
+  const ParameterPlan& plan = state->plan;
+  FitResult* result = &state->result;
+  ParameterPlan held = plan;
+  std::vector<int> indices;
+  for (const auto& [index, why] : result->uncertainty.at_bound) {
+    if (index >= kLogShininess || !plan.free[index]) continue;
+    held.Fix(index, 0.0, "");
+    indices.push_back(index);
+  }
+  if (indices.empty()) return;
+  std::array<double, kNumParameters> candidate = state->theta;
+  for (int k : indices) candidate[k] = 0.0;
+  FitResult outcome;
+  outcome.initial_cost = result->initial_cost;  // already set: this solve does not change it
+  Solve(fit.data, held, state->loss.get(), fit.options, fit.num_threads, &candidate, &outcome);
+  result->iterations += outcome.iterations;
+  NormalEquations before, after;
+  Accumulate(fit.data, state->theta.data(), state->loss.get(), /*with_jacobian=*/false,
+             fit.num_threads, &before);
+  Accumulate(fit.data, candidate.data(), state->loss.get(), /*with_jacobian=*/true, fit.num_threads,
+             &after);
+  const bool kkt =
+      std::all_of(indices.begin(), indices.end(), [&](int k) { return after.jtr[k] >= 0.0; });
+  if (!AllFinite(candidate) || !kkt || !outcome.converged || !(after.cost < before.cost)) return;
+  state->theta = candidate;
+  result->termination = outcome.termination;
+  result->brief_report = outcome.brief_report;
+  result->converged = outcome.converged;
+  result->uncertainty = Uncertainty(fit, *state, state->plan, state->theta);
+  fit.trace->Mark("refit on reflectance bounds");
+}
+
+// A fit that did not converge is not at a minimum, and a user must know which values to
+// distrust: a few more iterations from where it stopped show the parameters still moving
+// (measured on random noise-free scenes: where one or two samples see a narrow highlight, ks
+// and s crawl along their valley for hundreds of iterations while the rest is exact).
+void ProbeNonConvergence(const FitContext& fit, FitState* state) {
+  const ParameterPlan& plan = state->plan;
+  const std::array<double, kNumParameters>& theta = state->theta;
+  if (state->result.converged || plan.FreeIndices().empty()) return;
+  constexpr int kProbeIterations = 25;
+  std::array<double, kNumParameters> probe = theta;
+  FitOptions more = fit.options;
+  more.max_iterations = kProbeIterations;
+  FitResult scratch;
+  scratch.initial_cost = 0.0;
+  Solve(fit.data, plan, state->loss.get(), more, fit.num_threads, &probe, &scratch);
+  double reflectance = 0.0;  // changes of ka, kd, ks are judged against the largest of them
+  for (int k = kKa; k < kLogShininess; ++k) reflectance = std::max(reflectance, theta[k]);
+  std::string moving;
+  for (int k : plan.FreeIndices()) {
+    const double reference = k == kLogShininess  ? 1.0
+                             : k < kLogShininess ? reflectance
+                                                 : std::max(std::abs(theta[k]), std::abs(probe[k]));
+    // A coefficient at 0 that stays there did not move (0/0 would say it did).
+    if (probe[k] == theta[k]) continue;
+    const double change = std::abs(probe[k] - theta[k]) / reference;
+    // 1e-6: the precision asked of an exact fit; below it a value is as good as converged.
+    if (!(change <= 1e-6)) {
+      moving += (moving.empty() ? "" : ", ") + ParameterName(k) + " (by " + FormatShort(change) +
+                (k == kLogShininess ? " in log s)" : " relative)");
+    }
+  }
+  if (!moving.empty()) {
+    state->result.warnings.push_back(
+        "the fit did not converge, so these values are not at a minimum: in " +
+        std::to_string(kProbeIterations) + " more iterations " + moving + " still changed");
+  }
+}
+
+// Whether a fit without a highlight missed one: the samples nearest the mirror direction (the
+// largest specular bases, 1% of the samples and at least 10) under-predicted in some channel by
+// more than kMissedHighlight robust standard errors of their mean. Where a few samples see a
+// narrow highlight, the local solver can settle in a minimum that gives up the highlight and
+// bends the attenuation towards the rest instead (measured on random noise-free scenes: 1 in 150
+// such fits, rmse 1e-7 of the values, kd 10⁵ times too large). `why` says by how much.
+bool MissedHighlight(const FitData& data, const double* theta, const std::vector<int>& free,
+                     int channels, std::string* why) {
+  const size_t n = data.size();
+  if (n == 0) return false;
+  const size_t count = std::min(n, std::max<size_t>(10, n / 100));
+  std::vector<size_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::nth_element(order.begin(), order.begin() + (count - 1), order.end(),
+                   [&](size_t i, size_t j) { return data.spec_base[i] > data.spec_base[j]; });
+  const double sigma = RobustSigma(data, theta, channels);
+  const double shininess = std::exp(theta[kLogShininess]);
+  double sum[3] = {0.0, 0.0, 0.0};
+  for (size_t k = 0; k < count; ++k) {
+    const size_t i = order[k];
+    double rgb[3];
+    ShadeRgbWithPartials(theta, shininess, data.n_dot_l[i], data.spec_base[i], data.log_spec[i],
+                         data.distance[i], data.Directional(i), data.lighting[data.light[i]], rgb,
+                         nullptr);
+    for (int c = 0; c < 3; ++c)
+      sum[c] += std::sqrt(data.Weight(i)) * (data.observed[i][c] - rgb[c]);
+  }
+  // A t statistic: the mean residual over its standard error σ/√count.
+  constexpr double kMissedHighlight = 5.0;
+  for (int c = 0; c < 3; ++c) {
+    const double t = sum[c] / (sigma * std::sqrt(static_cast<double>(count)));
+    if (t > kMissedHighlight) {
+      std::string names;
+      for (int k : free) names += (names.empty() ? "" : ", ") + ParameterName(k);
+      *why = "the fit has no highlight, yet the " + std::to_string(count) +
+             " samples nearest the mirror direction are under-predicted by " + FormatShort(t) +
+             " standard errors of their mean: a highlight was missed (a local minimum), and " +
+             names +
+             " fitted without it are biased. Try FitOptions::fixed[shininess] = VALUE with a "
+             "guess of the shininess";
+      return true;
+    }
+  }
+  return false;
+}
+
+// A fit that ended without a highlight (s unconstrained) is checked for one it missed.
+void CheckMissedHighlight(const FitContext& fit, FitState* state) {
+  const bool no_highlight = state->plan.free[kLogShininess] &&
+                            std::any_of(state->result.uncertainty.unconstrained.begin(),
+                                        state->result.uncertainty.unconstrained.end(),
+                                        [](const auto& u) { return u.first == kLogShininess; });
+  if (!no_highlight) return;
+  std::string why;
+  if (MissedHighlight(fit.data, state->theta.data(), state->plan.FreeIndices(), fit.channels_fitted,
+                      &why)) {
+    state->result.warnings.push_back(why);
+    state->result.distrust.push_back(why);
+  }
+}
+
+}  // namespace
+
+void CheckSolution(const FitContext& fit, FitState* state) {
+  RefitOnReflectanceBounds(fit, state);
+  ProbeNonConvergence(fit, state);
+  CheckMissedHighlight(fit, state);
+}
+
+}  // namespace phongfit::pipeline
