@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -79,6 +80,7 @@ FitPlan CheckFitConfig(const FitConfig& config) {
   std::vector<std::string> errors;
   plan.options.model = *ParseShadingModel(config.model);
   plan.options.loss = *ParseLossType(config.loss);
+  plan.options.trace = std::getenv("PHONGFIT_TRACE") != nullptr;  // diagnostics for developers
   for (const std::string& spec : config.fix) {
     std::string error;
     if (!ParseFixSpec(spec, &plan.options, &error)) errors.push_back(error);
