@@ -67,6 +67,7 @@ add_library(phongfit_fit
   fit/fit.cc
   fit/fit_data.cc
   fit/fit_options.cc
+  fit/generic_fit.cc
   fit/identifiability.cc
   fit/initialize.cc
   fit/sample_cost.cc

@@ -8,6 +8,7 @@
 
 #include "bench_data.h"
 #include "model.h"
+#include "phong_kernel.h"
 #include "samples.h"
 #include "scene.h"
 #include "shading.h"

@@ -192,7 +192,7 @@ Command AddFitCommand(CLI::App& parent) {
                                         "material.json to write (- for standard output)")
                             ->capture_default_str();
   cmd->add_option("--model", config.model, "shading model")
-      ->check(CLI::IsMember({"blinn-phong", "phong"}))
+      ->check(CLI::IsMember(ShadingModelNames()))
       ->capture_default_str();
   cmd->add_option("--fix", config.fix,
                   "hold a parameter: NAME=VALUE with NAME ka, kd, ks (one value or r,g,b), "

@@ -90,7 +90,7 @@ Command AddGalleryCommand(CLI::App& parent) {
   cmd->add_option("-o,--output", config.output, "PNG to write")->required();
   cmd->add_option("--size", config.size, "pixels a sphere")->capture_default_str();
   cmd->add_option("--model", config.model, "shading model")
-      ->check(CLI::IsMember({"blinn-phong", "phong"}))
+      ->check(CLI::IsMember(ShadingModelNames()))
       ->capture_default_str();
   return {cmd, [config_ptr] { return RunGallery(*config_ptr); }};
 }

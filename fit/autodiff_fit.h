@@ -1,5 +1,6 @@
 // A plain Ceres fit for reference: one autodiff residual block per sample (3 residuals), the
-// templated ShadeRgb() differentiated by Jets, Ceres storing the whole Jacobian. It is what a
+// model descriptor's templated Shade() differentiated by Jets (model_residual.h), Ceres storing
+// the whole Jacobian. It is what a
 // straightforward use of Ceres looks like; tests check that the streaming fit (fit.h) reaches the
 // same minimum, and bench/ compares their speed and memory.
 #ifndef PHONGFIT_FIT_AUTODIFF_FIT_H_

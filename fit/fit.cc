@@ -14,6 +14,7 @@
 #include <tuple>
 
 #include "error.h"
+#include "generic_fit.h"
 #include "identifiability.h"
 #include "initialize.h"
 #include "material_io.h"
@@ -626,6 +627,9 @@ ParameterPlan PlanParameters(const FitData& data, const FitOptions& options) {
 }
 
 FitResult FitMaterial(const FitData& input, const FitOptions& options) {
+  // The model is the data's (BuildFitData's); one without an analytic kernel is fitted from its
+  // descriptor alone.
+  if (!HasFastKernel(input.model)) return FitGeneric(input, options);
   std::vector<std::string> errors;
   if (!options.Check(&errors)) {
     std::string message = "invalid fit options:";

@@ -1,7 +1,8 @@
 // What the fit needs of each sample, computed once from the scene and the samples: the
-// colour-free terms of the model (N·L, the specular base and its logarithm, the distance) in flat
-// arrays, beside the observed values, weights and the light each sample saw. Nothing here changes
-// during a fit; no term depends on a colour channel.
+// colour-free terms of the model (its descriptor's Geometry(): N·L, the specular base, the
+// distance; and the logarithm of the base, which the Phong family's kernel reads) in flat arrays,
+// beside the observed values, weights and the light each sample saw. Nothing here changes during
+// a fit; no term depends on a colour channel.
 #ifndef PHONGFIT_FIT_FIT_DATA_H_
 #define PHONGFIT_FIT_FIT_DATA_H_
 
@@ -15,6 +16,7 @@
 namespace phongfit {
 
 struct FitData {
+  // The model the terms were computed for, and the one the fit fits (FitMaterial reads it here).
   ShadingModel model = ShadingModel::kBlinnPhong;
   // Per sample.
   std::vector<double> n_dot_l;
@@ -33,6 +35,15 @@ struct FitData {
   size_t size() const { return light.size(); }
   double Weight(size_t i) const { return weight.empty() ? 1.0 : weight[i]; }
   bool Directional(size_t i) const { return light_directional[light[i]] != 0; }
+  // Sample i's terms as its model's descriptor takes them (Shade<T>).
+  SampleGeometry Geometry(size_t i) const {
+    SampleGeometry g;
+    g.n_dot_l = n_dot_l[i];
+    g.spec_base = spec_base[i];
+    g.distance = distance[i];
+    g.directional = Directional(i);
+    return g;
+  }
   void Add(const SampleGeometry& g, int32_t light_index, const Rgb& value, double w);
   // Appends another set's samples; both must be of one scene (same lights) and model.
   void Append(const FitData& other);

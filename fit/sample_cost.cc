@@ -154,8 +154,8 @@ PHONGFIT_KERNEL void AccumulateChunk(const FitData& data, const double* theta, d
   }
 }
 
-// Plain least squares (no robust loss), through the colour-free basis of model.h: per light run,
-// Σ w·φφᵀ (55 products) and Σ w·φ·r_c (30) are summed once per sample, and turned into the
+// Plain least squares (no robust loss), through the colour-free basis of phong_kernel.h: per light
+// run, Σ w·φφᵀ (55 products) and Σ w·φ·r_c (30) are summed once per sample, and turned into the
 // per-channel JᵀJ and Jᵀr (T·M·Tᵀ, T·v) once per run. The samples are sorted by light
 // (BuildFitData), so runs are long.
 struct BasisBuffers {

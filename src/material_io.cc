@@ -26,7 +26,13 @@ Material MaterialFromJson(const json& value, const std::string& file) {
   if (root.Has("model")) {
     const JsonNode node = root["model"];
     const auto model = ParseShadingModel(node.String());
-    if (!model) node.Fail("expected \"blinn-phong\" or \"phong\"");
+    if (!model) {
+      std::string names;
+      for (const std::string& name : ShadingModelNames()) {
+        names += (names.empty() ? "\"" : ", \"") + name + "\"";
+      }
+      node.Fail("expected one of " + names);
+    }
     m.model = *model;
   }
   m.ka = root.Has("ka") ? root["ka"].NonNegativeRgb() : Rgb{0.0, 0.0, 0.0};

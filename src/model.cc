@@ -2,16 +2,45 @@
 
 #include <glm/geometric.hpp>
 
+#include "shading_models.h"
+
 namespace phongfit {
 
+namespace {
+
+// Every descriptor has its own ShadingModel value (VisitModel finds a model by it).
+template <size_t... I>
+constexpr bool ModelsDistinct(std::index_sequence<I...>) {
+  constexpr ShadingModel models[] = {std::tuple_element_t<I, ShadingModels>::kModel...};
+  for (size_t a = 0; a < sizeof...(I); ++a) {
+    for (size_t b = 0; b < a; ++b) {
+      if (models[a] == models[b]) return false;
+    }
+  }
+  return true;
+}
+static_assert(ModelsDistinct(std::make_index_sequence<std::tuple_size_v<ShadingModels>>()),
+              "two descriptors in ShadingModels share a ShadingModel value");
+
+}  // namespace
+
 std::string_view ToString(ShadingModel model) {
-  return model == ShadingModel::kPhong ? "phong" : "blinn-phong";
+  return VisitModel(model, [](auto descriptor) { return decltype(descriptor)::kName; });
 }
 
 std::optional<ShadingModel> ParseShadingModel(std::string_view name) {
-  if (name == "blinn-phong" || name == "blinn") return ShadingModel::kBlinnPhong;
-  if (name == "phong") return ShadingModel::kPhong;
-  return std::nullopt;
+  if (name == "blinn") return ShadingModel::kBlinnPhong;  // an older spelling, still read
+  std::optional<ShadingModel> found;
+  ForEachModel([&](auto descriptor) {
+    if (decltype(descriptor)::kName == name) found = decltype(descriptor)::kModel;
+  });
+  return found;
+}
+
+std::vector<std::string> ShadingModelNames() {
+  std::vector<std::string> names;
+  ForEachModel([&](auto descriptor) { names.emplace_back(decltype(descriptor)::kName); });
+  return names;
 }
 
 bool DirectionToLight(const Light& light, const glm::dvec3& p, glm::dvec3* l, double* distance) {
@@ -43,6 +72,14 @@ bool DirectionToViewer(const Viewer& viewer, const glm::dvec3& p, glm::dvec3* v)
 
 SampleGeometry ComputeGeometry(ShadingModel model, const glm::dvec3& n, const glm::dvec3& l,
                                const glm::dvec3& v, double distance, bool directional) {
+  return VisitModel(model, [&](auto descriptor) {
+    return decltype(descriptor)::Geometry(n, l, v, distance, directional);
+  });
+}
+
+SampleGeometry ComputePhongFamilyGeometry(bool half_vector, const glm::dvec3& n,
+                                          const glm::dvec3& l, const glm::dvec3& v, double distance,
+                                          bool directional) {
   SampleGeometry g;
   g.distance = distance;
   g.directional = directional;
@@ -50,7 +87,7 @@ SampleGeometry ComputeGeometry(ShadingModel model, const glm::dvec3& n, const gl
   // A light behind the surface gives neither diffuse light nor a highlight.
   if (!(n_dot_l > 0.0)) return g;
   g.n_dot_l = n_dot_l;
-  if (model == ShadingModel::kBlinnPhong) {
+  if (half_vector) {
     const glm::dvec3 half = l + v;
     const double half_len = glm::length(half);
     // H is undefined for L = −V (light exactly opposite the viewer); with N·L > 0 the viewer
@@ -95,10 +132,13 @@ Material ThetaToMaterial(const double* theta, ShadingModel model) {
 }
 
 Rgb Shade(const Material& material, const SampleGeometry& g, const SampleLighting& lighting) {
-  const auto theta = MaterialToTheta(material);
-  Rgb rgb;
-  ShadeRgb(theta.data(), g, lighting, rgb.data());
-  return rgb;
+  return VisitModel(material.model, [&](auto descriptor) {
+    using Model = decltype(descriptor);
+    const auto theta = Model::ToTheta(material);
+    Rgb rgb;
+    Model::Shade(theta.data(), g, lighting, rgb.data());
+    return rgb;
+  });
 }
 
 }  // namespace phongfit

@@ -13,6 +13,8 @@ function(phongfit_test name)
 endfunction()
 
 phongfit_test(model_test)
+phongfit_test(phong_kernel_test)
+phongfit_test(generic_fit_test)
 phongfit_test(samples_test)
 phongfit_test(scene_test)
 phongfit_test(synth_test)

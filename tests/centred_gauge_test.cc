@@ -13,6 +13,7 @@
 #include "fit.h"
 #include "fit_data.h"
 #include "identifiability.h"
+#include "phong_kernel.h"
 #include "synth.h"
 #include "test_util.h"
 

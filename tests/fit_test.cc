@@ -9,6 +9,7 @@
 
 #include "error.h"
 #include "fit_data.h"
+#include "phong_kernel.h"
 #include "shading.h"
 #include "synth.h"
 #include "test_util.h"
