@@ -51,7 +51,7 @@ SceneOutcome FitOneScene(const fs::path& scene_path, const fs::path& output,
   try {
     Scene scene = ReadScene(scene_path);
     std::optional<ImageLoadStats> image_stats;
-    const FitData data = BuildSceneFitData(&scene, "", options.model, output.string(),
+    const FitData data = BuildSceneFitData(&scene, "", config.model, output.string(),
                                            options.num_threads, &image_stats);
     const FitResult result = FitMaterial(data, options);
     nlohmann::json json = FitResultToJson(result);

@@ -25,6 +25,7 @@ struct BatchConfig {
   std::filesystem::path output_dir;
   std::string summary;  // CSV to write; "" none, "-" standard output
   int jobs = 0;         // scenes fitted at once; 0: one per thread of the budget
+  ShadingModel model = ShadingModel::kBlinnPhong;  // every scene's (--model)
   std::vector<ExportFormat> exports;
   ExportOptions export_options;
   bool quiet = false;     // nothing but errors

@@ -76,7 +76,6 @@ bool IsFinite(const Material& m) {
 int RunFit(const FitConfig& config) {
   FitOptions options = config.options;
   std::vector<std::string> errors;
-  options.model = *ParseShadingModel(config.model);
   options.loss = *ParseLossType(config.loss);
   for (const std::string& spec : config.fix) {
     std::string error;
@@ -112,6 +111,7 @@ int RunFit(const FitConfig& config) {
     batch_config.output_dir = config.output_dir;
     batch_config.summary = config.summary;
     batch_config.jobs = config.jobs;
+    batch_config.model = *ParseShadingModel(config.model);
     batch_config.exports = exports;
     batch_config.export_options = export_options;
     batch_config.quiet = config.quiet;
@@ -129,7 +129,7 @@ int RunFit(const FitConfig& config) {
   // Samples from the scene's CSV and/or its images; the image loader's exclusion counts go into
   // the output's fit block.
   std::optional<ImageLoadStats> image_stats;
-  const FitData data = BuildSceneFitData(&scene, config.samples, options.model, config.output,
+  const FitData data = BuildSceneFitData(&scene, config.samples, *ParseShadingModel(config.model), config.output,
                                          options.num_threads, &image_stats);
   const FitResult result = FitMaterial(data, options);
 

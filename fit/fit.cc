@@ -1044,6 +1044,7 @@ nlohmann::json FitResultToJson(const FitResult& result) {
   fit["uncertainty"] = UncertaintyToJson(result);
   fit["warnings"] = result.warnings;
   fit["options"] = result.options.ToJson();
+  fit["options"]["model"] = std::string(ToString(result.material.model));  // the data's model
   if (result.options.loss != LossType::kNone) fit["options"]["loss_scale"] = result.loss_scale;
   out["fit"] = fit;
   ReplaceNonFinite(&out);

@@ -86,7 +86,6 @@ bool FitOptions::Check(std::vector<std::string>* errors) const {
 
 nlohmann::json FitOptions::ToJson() const {
   nlohmann::json out;
-  out["model"] = std::string(ToString(model));
   out["loss"] = std::string(ToString(loss));
   out["loss_scale"] = loss_scale;
   nlohmann::json fixed_json = nlohmann::json::object();

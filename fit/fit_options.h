@@ -26,8 +26,7 @@ std::string ParameterName(int index);
 std::string FormatShort(double x);
 
 struct FitOptions {
-  // The shading model fitted.
-  ShadingModel model = ShadingModel::kBlinnPhong;
+  // (The model fitted is the FitData's, from BuildFitData: it is given once.)
 
   // Parameters held at a given value instead of fitted: θ index → value, shininess as s (not
   // log s). Unless one of a, b, c is held here at a non-zero value, a = 1 is held to pin the

@@ -146,7 +146,6 @@ TEST(CentredGaugeTest, RandomScenesReachTheBestConstrainedMinimum) {
         testing::SynthFitData(scene, truth, 5000 + 2000 * (trial % 5), noise, trial);
     for (const LossType loss : {LossType::kNone, LossType::kHuber}) {
       FitOptions options;
-      options.model = model;
       options.loss = loss;
       options.loss_scale = loss == LossType::kNone ? 0.0 : 0.01;  // one objective for all fits
       const FitResult centred = FitMaterial(data, options);

@@ -218,7 +218,7 @@ TEST(DiligentTest, HeldOutErrorOfABlinnPhongFit) {
       LoadImageSamples(ImportScene(DiligentImportOptions::Views::kEven, "even"));
   FitOptions options;
   const FitResult fit =
-      FitMaterial(BuildFitData(train.scene, train.samples, options.model), options);
+      FitMaterial(BuildFitData(train.scene, train.samples, ShadingModel::kBlinnPhong), options);
   ASSERT_TRUE(fit.IsUsable()) << fit.termination;
   const PredictionError error =
       ComputePredictionError(test.samples, PredictSamples(test.scene, test.samples, fit.material));

@@ -69,7 +69,6 @@ TEST_P(NoiseFreeRoundTrip, RecoversEveryParameter) {
   const Material truth = MakeMaterial(param.shininess, {1.0, 0.1, 0.05}, param.model);
   const FitData data = Synth(scene, truth, param.samples);
   FitOptions options;
-  options.model = param.model;
   const FitResult result = FitMaterial(data, options);
   ASSERT_TRUE(result.converged) << result.termination;
   EXPECT_EQ(result.samples, param.samples);
@@ -370,7 +369,6 @@ TEST(FitTest, RobustLossesConvergeInFewIterations) {
       BuildFitData(scene, Synthesize(scene, MakeMaterial(40.0), synth), ShadingModel::kPhong);
   for (const auto& [loss, most] : {std::pair{LossType::kHuber, 12}, {LossType::kCauchy, 22}}) {
     FitOptions options;
-    options.model = ShadingModel::kPhong;
     options.loss = loss;
     const FitResult result = FitMaterial(data, options);
     ASSERT_TRUE(result.converged) << ToString(loss) << ": " << result.termination;

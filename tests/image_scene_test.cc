@@ -283,7 +283,6 @@ FitResult RoundTrip(const std::string& ext, const Material& truth) {
   EXPECT_EQ(images.stats.total.saturated, 0u);  // the material stays below 1 everywhere
   EXPECT_EQ(images.stats.total.samples, 6 * geometry.size());
   FitOptions options;
-  options.model = truth.model;
   return FitMaterial(BuildFitData(images.scene, images.samples, truth.model), options);
 }
 
