@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "material_io.h"
+#include "normalized_blinn_phong.h"
 
 namespace phongfit {
 namespace {
@@ -56,6 +57,17 @@ std::string FoldConstantAttenuation(Material* m) {
 std::string AttenuationText(const Attenuation& att) {
   return "1/(a + b*d + c*d^2) with a = " + FormatDouble(att.constant) +
          ", b = " + FormatDouble(att.linear) + ", c = " + FormatDouble(att.quadratic);
+}
+
+// A normalised Blinn-Phong fit, for formats that know only Blinn-Phong: at a fixed s its
+// normalisation (s + 8)/(8π) is a constant factor of ks, so the plain Blinn-Phong material with
+// that factor in ks renders the same values. Returns the note saying so, or "".
+std::string NormalisationFoldedIntoKs(Material* m) {
+  if (m->model != ShadingModel::kNormalizedBlinnPhong) return "";
+  const double factor = NormalizedBlinnPhongModel::Normalisation(m->shininess);
+  *m = NormalizedBlinnPhongModel::ToBlinnPhong(*m);
+  return "the normalized Blinn-Phong lobe's factor (s + 8)/(8 pi) = " + FormatDouble(factor) +
+         " is folded into the specular colour (exact)";
 }
 
 // A Phong (R·V) fit exported to a format whose highlight uses the half vector (N·H).
@@ -143,6 +155,7 @@ double RoughnessToShininess(double roughness) {
 
 ExportResult ExportMtl(const Material& material, const ExportOptions& options) {
   Material m = material;
+  const std::string normalised = NormalisationFoldedIntoKs(&m);
   const std::string folded = FoldConstantAttenuation(&m);
   ExportResult result;
   std::vector<std::string>& warnings = result.warnings;
@@ -168,6 +181,7 @@ ExportResult ExportMtl(const Material& material, const ExportOptions& options) {
       << "# MTL illum 2: color = Ka*Ia + sum_j (Kd*(N.L_j) + Ks*(N.H_j)^Ns)*I_j. Its highlight\n"
       << "# is not gated by N.L (a light behind the surface can still add Ks) and it has no\n"
       << "# light attenuation.\n";
+  if (!normalised.empty()) out << "# note: " << normalised << "\n";
   if (!folded.empty()) out << "# note: " << folded << "\n";
   for (const std::string& w : warnings) out << "# warning: " << w << "\n";
   out << "newmtl " << options.name << "\n"
@@ -181,7 +195,8 @@ ExportResult ExportMtl(const Material& material, const ExportOptions& options) {
 }
 
 ExportResult ExportGl(const Material& material, const ExportOptions& options) {
-  const Material& m = material;
+  Material m = material;
+  const std::string normalised = NormalisationFoldedIntoKs(&m);
   ExportResult result;
   std::vector<std::string>& warnings = result.warnings;
   WarnIfPhong(m, "OpenGL", &warnings);
@@ -200,11 +215,12 @@ ExportResult ExportGl(const Material& material, const ExportOptions& options) {
   };
   const std::string& name = options.name;
   std::ostringstream out;
-  out << "/* " << name << ": " << ToString(m.model)
+  out << "/* " << name << ": " << ToString(material.model)
       << " material for OpenGL 1.x fixed-function lighting (" << options.generator << ").\n"
       << " *\n";
+  if (!normalised.empty()) out << " * note: " << normalised << "\n";
   for (const std::string& w : warnings) out << " * warning: " << w << "\n";
-  if (!warnings.empty()) out << " *\n";
+  if (!warnings.empty() || !normalised.empty()) out << " *\n";
   out << " * The model's ambient term is ka*La, La the scene's ambient light, not attenuated: "
          "give\n"
       << " * La to GL_LIGHT_MODEL_AMBIENT and set each light's GL_AMBIENT to 0 (GL attenuates a\n"

@@ -32,10 +32,10 @@ namespace phongfit {
 using Rgb = std::array<double, 3>;
 
 // One value per descriptor in shading_models.h (ShadingModels lists them).
-enum class ShadingModel { kBlinnPhong, kPhong };
+enum class ShadingModel { kBlinnPhong, kPhong, kNormalizedBlinnPhong };
 
 // The names used in files and on the command line: the descriptors' kName ("blinn-phong",
-// "phong"; "blinn" is read as "blinn-phong").
+// "phong", "normalized-blinn-phong"; "blinn" is read as "blinn-phong").
 std::string_view ToString(ShadingModel model);
 std::optional<ShadingModel> ParseShadingModel(std::string_view name);
 // Every model's name, in ShadingModels order (for --model's choices and messages).

@@ -17,8 +17,8 @@
 //   ToTheta(material), FromTheta(θ)
 //                             θ ↔ Material
 //
-// Adding a model: a header with its descriptor, an entry in shading_models.h's ShadingModels and a
-// value of the ShadingModel enum (model.h).
+// Adding a model: a header with its descriptor (normalized_blinn_phong.h is the example), an
+// entry in shading_models.h's ShadingModels and a value of the ShadingModel enum (model.h).
 #ifndef PHONGFIT_SRC_MODEL_DESCRIPTOR_H_
 #define PHONGFIT_SRC_MODEL_DESCRIPTOR_H_
 

@@ -10,10 +10,11 @@
 #include <utility>
 
 #include "model_descriptor.h"
+#include "normalized_blinn_phong.h"
 
 namespace phongfit {
 
-using ShadingModels = std::tuple<BlinnPhongModel, PhongModel>;
+using ShadingModels = std::tuple<BlinnPhongModel, PhongModel, NormalizedBlinnPhongModel>;
 
 // f(Descriptor{}) for `model`'s descriptor; f returns the same type for every descriptor.
 template <size_t I = 0, typename F>

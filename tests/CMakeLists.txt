@@ -14,6 +14,8 @@ endfunction()
 
 phongfit_test(model_test)
 phongfit_test(phong_kernel_test)
+phongfit_test(normalized_blinn_phong_test)
+add_dependencies(normalized_blinn_phong_test phongfit_cli)
 phongfit_test(generic_fit_test)
 phongfit_test(samples_test)
 phongfit_test(scene_test)

@@ -342,7 +342,8 @@ const std::vector<BadCase>& Cases() {
        {"material_missing_kd.json: kd: required field is missing"}},
       {"material_model.json",
        CheckMaterial(),
-       {"material_model.json: model: expected one of \"blinn-phong\", \"phong\" (got "
+       {"material_model.json: model: expected one of \"blinn-phong\", \"phong\", "
+        "\"normalized-blinn-phong\" (got "
         "\"cook-torrance\")"}},
       {"material_shininess_zero.json",
        CheckMaterial(),

@@ -33,6 +33,49 @@ void ExpectRecovered(const Material& fitted, const Material& truth, double toler
   }
 }
 
+struct GenericCase {
+  std::string name;
+  double shininess;
+  int num_lights;
+  size_t samples;
+};
+
+class NormalizedRoundTrip : public ::testing::TestWithParam<GenericCase> {};
+
+// Synthesised without noise, fitted through FitMaterial (which sends the model here): every
+// parameter back to 1e-6, only the gauge held.
+TEST_P(NormalizedRoundTrip, RecoversEveryParameter) {
+  const GenericCase& param = GetParam();
+  std::vector<Light> lights = {PointLight(2, 3, 4)};
+  if (param.num_lights == 3) {
+    lights.push_back(PointLight(-4, 1, 6, {0.9, 0.7, 0.5}));
+    lights.push_back(PointLight(1, -3, 2.5, {0.4, 0.6, 1.0}));
+  }
+  const Scene scene = SphereScene(lights, {0.1, 0.12, 0.08});
+  const Material truth =
+      MakeMaterial(param.shininess, {1.0, 0.1, 0.05}, ShadingModel::kNormalizedBlinnPhong);
+  const FitData data = SynthFitData(scene, truth, param.samples);
+  const FitResult result = FitMaterial(data, FitOptions());
+  ASSERT_TRUE(result.converged) << result.termination;
+  EXPECT_TRUE(result.IsUsable()) << result.UnusableReason();
+  EXPECT_EQ(result.material.model, ShadingModel::kNormalizedBlinnPhong);
+  ExpectRecovered(result.material, truth, 1e-6);
+  EXPECT_LT(result.rmse, 1e-9);
+  ASSERT_EQ(result.fixed.size(), 1u);
+  EXPECT_EQ(result.fixed[0].first, kAttConstant);
+  EXPECT_TRUE(result.uncertainty.available);
+  EXPECT_TRUE(result.unconstrained.empty());
+}
+
+INSTANTIATE_TEST_SUITE_P(Materials, NormalizedRoundTrip,
+                         ::testing::Values(GenericCase{"s1_one_light", 1.0, 1, 4000},
+                                           GenericCase{"s40_one_light", 40.0, 1, 4000},
+                                           GenericCase{"s40_three_lights", 40.0, 3, 6000},
+                                           GenericCase{"s1e3_three_lights", 1e3, 3, 20000}),
+                         [](const ::testing::TestParamInfo<GenericCase>& info) {
+                           return info.param.name;
+                         });
+
 // The generic path fits Blinn-Phong to the same minimum as its analytic kernel.
 TEST(GenericFitTest, BlinnPhongAgreesWithTheFastKernel) {
   // Three lights at distances from 1.5 to 8: every parameter well inside its bounds.
@@ -58,9 +101,9 @@ TEST(GenericFitTest, BlinnPhongAgreesWithTheFastKernel) {
 // a directional light.
 TEST(GenericFitTest, HoldsWhatNoSampleDependsOn) {
   const Scene scene = SphereScene({DirectionalLight(1, 1, 2)}, {0.0, 0.0, 0.0});
-  Material truth = MakeMaterial(20.0, {1.0, 0.0, 0.0}, ShadingModel::kBlinnPhong);
+  Material truth = MakeMaterial(20.0, {1.0, 0.0, 0.0}, ShadingModel::kNormalizedBlinnPhong);
   truth.ka = {0.0, 0.0, 0.0};
-  const FitResult result = FitGeneric(SynthFitData(scene, truth, 3000), FitOptions());
+  const FitResult result = FitMaterial(SynthFitData(scene, truth, 3000), FitOptions());
   ASSERT_TRUE(result.IsUsable()) << result.UnusableReason();
   ExpectRecovered(result.material, truth, 1e-6);
   std::vector<int> held;
@@ -73,10 +116,10 @@ TEST(GenericFitTest, HoldsWhatNoSampleDependsOn) {
 // --fix a=0 alone pins no scale: the fit says so and is not usable.
 TEST(GenericFitTest, UnpinnedScaleIsNotUsable) {
   const Scene scene = SphereScene({PointLight(2, 3, 4)});
-  const Material truth = MakeMaterial(40.0, {1.0, 0.1, 0.05}, ShadingModel::kBlinnPhong);
+  const Material truth = MakeMaterial(40.0, {1.0, 0.1, 0.05}, ShadingModel::kNormalizedBlinnPhong);
   FitOptions options;
   options.fixed[kAttConstant] = 0.0;
-  const FitResult result = FitGeneric(SynthFitData(scene, truth, 3000), options);
+  const FitResult result = FitMaterial(SynthFitData(scene, truth, 3000), options);
   EXPECT_FALSE(result.IsUsable());
   EXPECT_NE(result.UnusableReason().find("no scale is pinned"), std::string::npos)
       << result.UnusableReason();
@@ -85,9 +128,9 @@ TEST(GenericFitTest, UnpinnedScaleIsNotUsable) {
 // Noisy data: each parameter within 5 of its reported standard errors of the truth.
 TEST(GenericFitTest, NoisyFitWithinItsStandardErrors) {
   const Scene scene = SphereScene({PointLight(2, 3, 4), PointLight(-4, 1, 6, {0.9, 0.7, 0.5})});
-  const Material truth = MakeMaterial(40.0, {1.0, 0.1, 0.05}, ShadingModel::kBlinnPhong);
+  const Material truth = MakeMaterial(40.0, {1.0, 0.1, 0.05}, ShadingModel::kNormalizedBlinnPhong);
   const FitResult result =
-      FitGeneric(SynthFitData(scene, truth, 20000, 0.01, 11, NoiseMode::kAbsolute), FitOptions());
+      FitMaterial(SynthFitData(scene, truth, 20000, 0.01, 11, NoiseMode::kAbsolute), FitOptions());
   ASSERT_TRUE(result.IsUsable()) << result.UnusableReason();
   const auto fitted = MaterialToTheta(result.material), expected = MaterialToTheta(truth);
   ASSERT_EQ(result.uncertainty.standard_error.size(), 12u);
@@ -97,8 +140,9 @@ TEST(GenericFitTest, NoisyFitWithinItsStandardErrors) {
 }
 
 TEST(GenericFitTest, NoSamplesIsAnInputError) {
-  const FitData data = testing::DirectionalLightData({0.1, 0.1, 0.1});
-  EXPECT_THROW(FitGeneric(data, FitOptions()), InputError);
+  FitData data = testing::DirectionalLightData({0.1, 0.1, 0.1});
+  data.model = ShadingModel::kNormalizedBlinnPhong;
+  EXPECT_THROW(FitMaterial(data, FitOptions()), InputError);
 }
 
 }  // namespace
