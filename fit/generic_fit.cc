@@ -432,6 +432,46 @@ double ChooseLossScale(const FitData& data, const Theta<Model>& theta, LossType 
   return (type == LossType::kHuber ? 1.345 : 2.385) * sigma;
 }
 
+// The eigen-analysis of S = D⁻¹AD⁻¹ over the `analysed` entries (see uncertainty.h): S's
+// pseudo-inverse over the directions the data determine, D's diagonal in `scale`, the entries
+// that make up a null direction (λ ≤ kNullDirectionRatio·λ_max) in `undetermined`, and the
+// condition number.
+Eigen::MatrixXd ScaledPseudoInverse(const Eigen::MatrixXd& a, const std::vector<int>& analysed,
+                                    std::vector<bool>* undetermined, Eigen::VectorXd* scale,
+                                    double* condition_number) {
+  const int p = static_cast<int>(analysed.size());
+  scale->resize(p);
+  Eigen::MatrixXd s(p, p);
+  for (int i = 0; i < p; ++i) (*scale)(i) = std::sqrt(a(analysed[i], analysed[i]));
+  for (int i = 0; i < p; ++i) {
+    for (int j = 0; j < p; ++j) {
+      s(i, j) = a(analysed[i], analysed[j]) / ((*scale)(i) * (*scale)(j));
+    }
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(s);
+  const Eigen::VectorXd& lambda = eigen.eigenvalues();
+  const Eigen::MatrixXd& q = eigen.eigenvectors();
+  const double lambda_max = std::max(lambda.maxCoeff(), 0.0);
+  // Eigenvalues floored at machine ε·λ_max, as in uncertainty.h: rounding resolves no less.
+  const double epsilon = std::numeric_limits<double>::epsilon();
+  *condition_number = lambda_max / std::max(lambda.minCoeff(), epsilon * lambda_max);
+  undetermined->assign(p, false);
+  Eigen::MatrixXd pseudo_inverse = Eigen::MatrixXd::Zero(p, p);
+  for (int k = 0; k < p; ++k) {
+    if (lambda(k) > kNullDirectionRatio * lambda_max) {
+      pseudo_inverse += q.col(k) * q.col(k).transpose() / lambda(k);
+      continue;
+    }
+    // The entries that make up the null direction (a tenth of its largest component or more:
+    // smaller ones are along for rounding) trade off against each other.
+    const double largest = q.col(k).cwiseAbs().maxCoeff();
+    for (int i = 0; i < p; ++i) {
+      if (std::abs(q(i, k)) >= 0.1 * largest) (*undetermined)[i] = true;
+    }
+  }
+  return pseudo_inverse;
+}
+
 // Standard errors and what the data do not determine at θ̂ (see the header, step 4).
 template <typename Model>
 FitUncertainty AnalyseGeneric(const FitData& data, const GenericPlan<Model>& plan,
@@ -472,33 +512,10 @@ FitUncertainty AnalyseGeneric(const FitData& data, const GenericPlan<Model>& pla
     u.note = "no free parameter off its bounds";
     return u;
   }
-  // S = D⁻¹AD⁻¹ over the analysed entries (see uncertainty.h).
-  Eigen::VectorXd scale(p);
-  Eigen::MatrixXd s(p, p);
-  for (int i = 0; i < p; ++i) scale(i) = std::sqrt(a(analysed[i], analysed[i]));
-  for (int i = 0; i < p; ++i) {
-    for (int j = 0; j < p; ++j) s(i, j) = a(analysed[i], analysed[j]) / (scale(i) * scale(j));
-  }
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(s);
-  const Eigen::VectorXd& lambda = eigen.eigenvalues();
-  const Eigen::MatrixXd& q = eigen.eigenvectors();
-  const double lambda_max = std::max(lambda.maxCoeff(), 0.0);
-  const double epsilon = std::numeric_limits<double>::epsilon();
-  u.condition_number = lambda_max / std::max(lambda.minCoeff(), epsilon * lambda_max);
-  std::vector<bool> undetermined(p, false);
-  Eigen::MatrixXd pseudo_inverse = Eigen::MatrixXd::Zero(p, p);
-  for (int k = 0; k < p; ++k) {
-    if (lambda(k) > kNullDirectionRatio * lambda_max) {
-      pseudo_inverse += q.col(k) * q.col(k).transpose() / lambda(k);
-      continue;
-    }
-    // The entries that make up the null direction (a tenth of its largest component or more:
-    // smaller ones are along for rounding) trade off against each other.
-    const double largest = q.col(k).cwiseAbs().maxCoeff();
-    for (int i = 0; i < p; ++i) {
-      if (std::abs(q(i, k)) >= 0.1 * largest) undetermined[i] = true;
-    }
-  }
+  std::vector<bool> undetermined;
+  Eigen::VectorXd scale;
+  const Eigen::MatrixXd pseudo_inverse =
+      ScaledPseudoInverse(a, analysed, &undetermined, &scale, &u.condition_number);
   for (int i = 0; i < p; ++i) {
     if (!undetermined[i]) continue;
     std::string partners;
