@@ -16,6 +16,7 @@
 #include "error.h"
 #include "model_residual.h"
 #include "shading_models.h"
+#include "solve.h"
 
 namespace phongfit {
 
@@ -398,18 +399,6 @@ SolveOutcome SolveFromStart(const FitData& data, GenericPlan<Model> plan,
   }
 }
 
-std::unique_ptr<ceres::LossFunction> MakeGenericLoss(LossType type, double scale) {
-  switch (type) {
-    case LossType::kHuber:
-      return std::make_unique<ceres::HuberLoss>(scale);
-    case LossType::kCauchy:
-      return std::make_unique<ceres::CauchyLoss>(scale);
-    case LossType::kNone:
-      break;
-  }
-  return nullptr;
-}
-
 // The loss's scale where options leave it 0: 1.345σ (Huber) or 2.385σ (Cauchy), σ =
 // 1.4826·median|√w·r| at the start (95% efficiency under Gaussian noise, as the pipeline).
 template <typename Model>
@@ -571,7 +560,7 @@ FitResult FitWithDescriptor(const FitData& data, const FitOptions& options) {
     result.loss_scale = options.loss_scale > 0.0
                             ? options.loss_scale
                             : ChooseLossScale<Model>(data, starts.front(), options.loss);
-    loss = MakeGenericLoss(options.loss, result.loss_scale);
+    loss = MakeLoss(options.loss, result.loss_scale);
   }
   Theta<Model> theta = starts.front();
   SolveOutcome best;
@@ -641,10 +630,7 @@ FitResult FitGeneric(const FitData& data, const FitOptions& options) {
     for (const std::string& e : errors) message += "\n  " + e;
     throw InputError(message);
   }
-  if (data.size() == 0) {
-    throw InputError("no usable samples: every row was dropped (" + std::to_string(data.dropped) +
-                     " with zero weight or undefined geometry)");
-  }
+  CheckHasSamples(data);
   return VisitModel(data.model, [&](auto descriptor) {
     return FitWithDescriptor<decltype(descriptor)>(data, options);
   });
