@@ -77,6 +77,7 @@ add_library(phongfit_fit
   fit/fit_options.cc
   fit/fit_report.cc
   fit/fit_scene.cc
+  fit/generic_fit.cc
   fit/identifiability.cc
   fit/initialize.cc
   fit/multi_start.cc

@@ -27,6 +27,8 @@ const std::vector<Enumerator>& Enumerators() {
       {"LossType::kCauchy", std::string(ToString(LossType::kCauchy))},
       {"ShadingModel::kBlinnPhong", std::string(ToString(ShadingModel::kBlinnPhong))},
       {"ShadingModel::kPhong", std::string(ToString(ShadingModel::kPhong))},
+      {"ShadingModel::kNormalizedBlinnPhong",
+       std::string(ToString(ShadingModel::kNormalizedBlinnPhong))},
       {"DiligentImportOptions::Geometry::kNormals", "normals"},
       {"DiligentImportOptions::Geometry::kSphere", "sphere"},
       {"DiligentImportOptions::Views::kAll", "all"},
@@ -76,7 +78,7 @@ std::string_view ShortFixName(std::string_view name) {
 
 const FlagTable& CommonFlags() {
   static const FlagTable kFlags = {
-      {"FitOptions::model", "--model"},
+      {"FitData::model", "--model"},  // the model fitted is the data's (fit_data.h)
       {"FitOptions::fixed", "--fix"},
       {"FitOptions::loss", "--loss"},
       {"FitOptions::loss_scale", "--loss-scale"},

@@ -46,7 +46,7 @@ SceneOutcome FitOneScene(const fs::path& scene_path, const fs::path& output,
     // One bar for the whole batch (Progress below), none per CSV read.
     const std::optional<SampleSet> samples =
         ReadSceneInputs(&scene, "", output.string(), /*quiet=*/true);
-    const SceneFit fit = FitScene(scene, samples ? &*samples : nullptr, options);
+    const SceneFit fit = FitScene(scene, samples ? &*samples : nullptr, config.model, options);
     const WrittenFit written =
         WriteSceneFit(fit, scene, output, config.output, scene_path.string());
     outcome.warnings = written.export_warnings;

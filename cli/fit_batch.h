@@ -18,14 +18,16 @@
 #include "fit.h"
 #include "fit_options.h"
 #include "fit_output.h"
+#include "model.h"
 
 namespace phongfit {
 
 struct BatchConfig {
   std::vector<std::string> inputs;  // scene files and folders of them
   std::filesystem::path output_dir;
-  std::string summary;      // CSV to write; "" none, "-" standard output
-  int jobs = 0;             // scenes fitted at once; 0: one per thread of the budget
+  std::string summary;  // CSV to write; "" none, "-" standard output
+  int jobs = 0;         // scenes fitted at once; 0: one per thread of the budget
+  ShadingModel model = ShadingModel::kBlinnPhong;  // every scene's (--model)
   FitOutputOptions output;  // the exports beside each material.json, and the messages' words
   bool quiet = false;       // nothing but errors
   bool progress = false;    // draw a progress bar on standard error

@@ -68,6 +68,7 @@ void PrintComparison(const Material& truth, const Material& fitted) {
 
 // What the command line asks for, checked: the fit's options and what is written beside it.
 struct FitPlan {
+  ShadingModel model = ShadingModel::kBlinnPhong;
   FitOptions options;
   FitOutputOptions output;
   bool batch = false;  // several scenes (fit_batch.h)
@@ -78,7 +79,7 @@ FitPlan CheckFitConfig(const FitConfig& config) {
   FitPlan plan;
   plan.options = config.options;
   std::vector<std::string> errors;
-  plan.options.model = *ParseShadingModel(config.model);
+  plan.model = *ParseShadingModel(config.model);
   plan.options.loss = *ParseLossType(config.loss);
   plan.options.trace = std::getenv("PHONGFIT_TRACE") != nullptr;  // diagnostics for developers
   for (const std::string& spec : config.fix) {
@@ -144,7 +145,7 @@ int RunFitOne(const FitConfig& config, const FitPlan& plan) {
   if (!config.truth.empty()) CheckNotSameFile(config.output, config.truth);
   const std::optional<SampleSet> samples =
       ReadSceneInputs(&scene, config.samples, config.output, config.quiet);
-  const SceneFit fit = FitScene(scene, samples ? &*samples : nullptr, plan.options);
+  const SceneFit fit = FitScene(scene, samples ? &*samples : nullptr, plan.model, plan.options);
   const WrittenFit written = WriteSceneFit(fit, scene, config.output, plan.output, config.output);
   if (!written.written) {
     std::fprintf(stderr, "phongfit: %s\n", written.message.c_str());
@@ -167,6 +168,7 @@ int RunFit(const FitConfig& config) {
   batch.output_dir = config.output_dir;
   batch.summary = config.summary;
   batch.jobs = config.jobs;
+  batch.model = plan.model;
   batch.output = plan.output;
   batch.quiet = config.quiet;
   // A bar only where someone watches it: not in logs, pipes or CI.
@@ -191,7 +193,7 @@ Command AddFitCommand(CLI::App& parent) {
                                         "material.json to write (- for standard output)")
                             ->capture_default_str();
   cmd->add_option("--model", config.model, "shading model")
-      ->check(CLI::IsMember({"blinn-phong", "phong"}))
+      ->check(CLI::IsMember(ShadingModelNames()))
       ->capture_default_str();
   cmd->add_option("--fix", config.fix,
                   "hold a parameter: NAME=VALUE with NAME ka, kd, ks (one value or r,g,b), "

@@ -15,6 +15,7 @@
 
 #include "error.h"
 #include "fit_stages.h"
+#include "generic_fit.h"
 #include "identifiability.h"
 #include "initialize.h"
 #include "multi_start.h"
@@ -216,6 +217,9 @@ void ReleaseStartHolds(const FitContext& fit, const std::vector<int>& holds, Fit
 }  // namespace pipeline
 
 FitResult FitMaterial(const FitData& input, const FitOptions& options) {
+  // The model is the data's (BuildFitData's); one without an analytic kernel is fitted from its
+  // descriptor alone.
+  if (!HasFastKernel(input.model)) return FitGeneric(input, options);
   pipeline::CheckOptions(options);
   CheckHasSamples(input);
   const auto began = std::chrono::steady_clock::now();

@@ -28,8 +28,9 @@ SceneFitData BuildSceneFitData(const Scene& scene, const SampleSet* samples, Sha
   return out;
 }
 
-SceneFit FitScene(const Scene& scene, const SampleSet* samples, const FitOptions& options) {
-  const SceneFitData input = BuildSceneFitData(scene, samples, options.model, options.num_threads);
+SceneFit FitScene(const Scene& scene, const SampleSet* samples, ShadingModel model,
+                  const FitOptions& options) {
+  const SceneFitData input = BuildSceneFitData(scene, samples, model, options.num_threads);
   SceneFit out;
   out.result = FitMaterial(input.data, options);
   out.image_stats = input.image_stats;

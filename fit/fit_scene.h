@@ -36,8 +36,9 @@ struct SceneFit {
   std::optional<ImageLoadStats> image_stats;  // as SceneFitData's
 };
 
-// BuildSceneFitData for options.model and options.num_threads, then FitMaterial.
-SceneFit FitScene(const Scene& scene, const SampleSet* samples, const FitOptions& options);
+// BuildSceneFitData for `model` (images decoded on options.num_threads), then FitMaterial.
+SceneFit FitScene(const Scene& scene, const SampleSet* samples, ShadingModel model,
+                  const FitOptions& options);
 
 // FitResultToJson(fit.result) with the image statistics, where there are any, in "fit.images"
 // (ImageLoadStatsToJson: `scene` names the views' files).

@@ -46,9 +46,9 @@ TEST(ToFlags, FieldsBecomeTheirFlags) {
 
 TEST(ToFlags, EnumeratorsAreSpeltAsTheFlagTakesThem) {
   EXPECT_EQ(ToFlags("(try FitOptions::loss = LossType::kHuber)", FitFlags()), "(try --loss huber)");
-  EXPECT_EQ(ToFlags("refit with FitOptions::model = ShadingModel::kBlinnPhong for", FitFlags()),
+  EXPECT_EQ(ToFlags("refit with FitData::model = ShadingModel::kBlinnPhong for", FitFlags()),
             "refit with --model blinn-phong for");
-  EXPECT_EQ(ToFlags("FitOptions::model = ShadingModel::kPhong.", FitFlags()), "--model phong.");
+  EXPECT_EQ(ToFlags("FitData::model = ShadingModel::kPhong.", FitFlags()), "--model phong.");
   EXPECT_EQ(ToFlags("FitOptions::loss_scale = 0.5", FitFlags()), "--loss-scale 0.5");
   // An enumerator is only rewritten as the value of a mapped field.
   EXPECT_EQ(ToFlags("LossType::kHuber", FitFlags()), "LossType::kHuber");

@@ -127,7 +127,7 @@ TEST(ExportMtl, WarnsForPhongFits) {
   const ExportResult r = ExportMtl(m, Options());
   ASSERT_EQ(r.warnings.size(), 1u);
   // In the library's words; the command line says --model blinn-phong (cli_flags_test.cc).
-  EXPECT_TRUE(HasWarning(r, "FitOptions::model = ShadingModel::kBlinnPhong"));
+  EXPECT_TRUE(HasWarning(r, "FitData::model = ShadingModel::kBlinnPhong"));
   EXPECT_NE(r.text.find("# shiny: phong material"), std::string::npos);
 }
 

@@ -36,7 +36,7 @@ TEST(FitScene, SamplesGiveTheFitOfTheirData) {
   const SampleSet samples = Synthesize(scene, MakeMaterial(40.0), synth);
   FitOptions options;
   options.num_threads = 2;
-  const SceneFit fit = FitScene(scene, &samples, options);
+  const SceneFit fit = FitScene(scene, &samples, ShadingModel::kBlinnPhong, options);
   const FitResult direct =
       FitMaterial(BuildFitData(scene, samples, ShadingModel::kBlinnPhong), options);
   EXPECT_FALSE(fit.image_stats.has_value());
@@ -48,7 +48,7 @@ TEST(FitScene, SamplesGiveTheFitOfTheirData) {
 TEST(FitScene, ImagesGiveTheirStatistics) {
   const Scene scene = ReadScene(fs::path(PHONGFIT_SOURCE_DIR) / "data" / "images" / "scene.json");
   FitOptions options;
-  const SceneFit fit = FitScene(scene, nullptr, options);
+  const SceneFit fit = FitScene(scene, nullptr, ShadingModel::kBlinnPhong, options);
   ASSERT_TRUE(fit.image_stats.has_value());
   EXPECT_EQ(fit.image_stats->views, 6u);
   EXPECT_EQ(fit.result.samples, fit.image_stats->total.samples);

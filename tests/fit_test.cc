@@ -10,6 +10,7 @@
 #include "error.h"
 #include "fit_data.h"
 #include "parameter_plan.h"
+#include "phong_kernel.h"
 #include "shading.h"
 #include "synth.h"
 #include "test_util.h"
@@ -69,7 +70,6 @@ TEST_P(NoiseFreeRoundTrip, RecoversEveryParameter) {
   const Material truth = MakeMaterial(param.shininess, {1.0, 0.1, 0.05}, param.model);
   const FitData data = Synth(scene, truth, param.samples);
   FitOptions options;
-  options.model = param.model;
   const FitResult result = FitMaterial(data, options);
   ASSERT_TRUE(result.converged) << result.termination;
   EXPECT_EQ(result.samples, param.samples);
@@ -367,7 +367,6 @@ TEST(FitTest, RobustLossesConvergeInFewIterations) {
       BuildFitData(scene, Synthesize(scene, MakeMaterial(40.0), synth), ShadingModel::kPhong);
   for (const auto& [loss, most] : {std::pair{LossType::kHuber, 12}, {LossType::kCauchy, 22}}) {
     FitOptions options;
-    options.model = ShadingModel::kPhong;
     options.loss = loss;
     const FitResult result = FitMaterial(data, options);
     ASSERT_TRUE(result.converged) << ToString(loss) << ": " << result.termination;
