@@ -119,11 +119,13 @@ TEST(NormalizedBlinnPhongTest, CommandLineRoundTrip) {
   WriteFileAtomically(dir / "truth.json",
                       [&](std::ostream& out) { out << material.dump(2) << "\n"; });
   const std::string scene = PHONGFIT_SOURCE_DIR "/data/example/scene.json";
-  testing::RunResult run = testing::RunPhongfit(
-      dir, "synth --scene " + scene + " -m truth.json -n 4000 --noise 0 --seed 2 -o samples.csv");
+  testing::RunResult run = testing::RunPhongfitShell(
+      dir.path(),
+      "synth --scene " + scene + " -m truth.json -n 4000 --noise 0 --seed 2 -o samples.csv");
   ASSERT_EQ(run.exit_code, 0) << run.err;
-  run = testing::RunPhongfit(
-      dir, "render --scene " + scene + " -m truth.json --samples samples.csv -o rendered.csv");
+  run = testing::RunPhongfitShell(
+      dir.path(),
+      "render --scene " + scene + " -m truth.json --samples samples.csv -o rendered.csv");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const SampleSet synthesized = ReadSamplesCsv(dir / "samples.csv", 2);
   const SampleSet rendered = ReadSamplesCsv(dir / "rendered.csv", 2);
@@ -133,7 +135,8 @@ TEST(NormalizedBlinnPhongTest, CommandLineRoundTrip) {
       EXPECT_NEAR(rendered.value[i][c], synthesized.value[i][c], 1e-12) << "row " << i;
     }
   }
-  run = testing::RunPhongfit(dir, "fit " + scene +
+  run = testing::RunPhongfitShell(dir.path(),
+                                  "fit " + scene +
                                       " --samples samples.csv --model normalized-blinn-phong -o "
                                       "fit.json --export mtl -q");
   ASSERT_EQ(run.exit_code, 0) << run.err;
@@ -146,7 +149,8 @@ TEST(NormalizedBlinnPhongTest, CommandLineRoundTrip) {
   EXPECT_NE(ReadTextFile(dir / "fit.mtl").find("folded into the specular colour"),
             std::string::npos);
   // A name no descriptor has is refused as usage (exit 2), naming the choices.
-  run = testing::RunPhongfit(dir, "fit " + scene + " --samples samples.csv --model ward -o x.json");
+  run = testing::RunPhongfitShell(dir.path(),
+                                  "fit " + scene + " --samples samples.csv --model ward -o x.json");
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("normalized-blinn-phong"), std::string::npos) << run.err;
 }
