@@ -76,7 +76,7 @@ add_library(phongfit_fit
   fit/post_fit_checks.cc
   fit/sample_cost.cc
   fit/solve.cc
-  fit/uncertainty.cc)
+  fit/estimate_uncertainty.cc)
 target_include_directories(phongfit_fit PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/fit>
   $<INSTALL_INTERFACE:include/phongfit>)

@@ -16,6 +16,7 @@
 #include "bench_data.h"
 #include "fit.h"
 #include "fit_data.h"
+#include "parameter_plan.h"
 #include "sample_cost.h"
 #include "synth.h"
 

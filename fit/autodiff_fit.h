@@ -12,6 +12,7 @@
 
 #include "fit.h"
 #include "fit_data.h"
+#include "parameter_plan.h"
 
 namespace phongfit {
 

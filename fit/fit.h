@@ -22,9 +22,6 @@
 #include "fit_data.h"
 #include "fit_options.h"
 #include "model.h"
-// ParameterPlan is not part of this header's API; sample_cost.h and autodiff_fit.h still reach it
-// through here.
-#include "parameter_plan.h"
 #include "uncertainty.h"
 
 namespace phongfit {

@@ -14,6 +14,7 @@
 #include <memory>
 #include <vector>
 
+#include "estimate_uncertainty.h"
 #include "fit.h"
 #include "fit_data.h"
 #include "fit_options.h"
@@ -21,7 +22,6 @@
 #include "model.h"
 #include "parameter_plan.h"
 #include "sample_cost.h"
-#include "uncertainty.h"
 
 namespace phongfit::pipeline {
 

@@ -14,8 +14,8 @@
 //     kGenericStarts), by autodiff of the descriptor's Shade<T> (model_residual.h), within the
 //     descriptor's bounds; the lowest final cost wins.
 //  4. Standard errors σ̂·(JᵀJ)^-½ at the solution, σ̂² = 2·cost/(m − p); a direction of the
-//     column-scaled JᵀJ below kNullDirectionRatio (uncertainty.h) is reported as not determined
-//     and makes the fit not usable; parameters on a bound get no standard error.
+//     column-scaled JᵀJ below kNullDirectionRatio (estimate_uncertainty.h) is reported as not
+//     determined and makes the fit not usable; parameters on a bound get no standard error.
 //
 // What the specialised pipeline adds and this path does not (yet): the centred attenuation
 // gauge, the robust loss's scale iteration and sandwich covariance (here the loss-weighted JᵀJ,

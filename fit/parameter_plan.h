@@ -32,10 +32,10 @@
 #include <utility>
 #include <vector>
 
+#include "estimate_uncertainty.h"
 #include "fit_data.h"
 #include "fit_options.h"
 #include "model.h"
-#include "uncertainty.h"
 
 namespace phongfit {
 

@@ -21,6 +21,7 @@
 
 #include "fit.h"
 #include "fit_data.h"
+#include "parameter_plan.h"
 #include "phong_kernel.h"
 
 namespace phongfit {

@@ -46,7 +46,7 @@ inline constexpr double kUnbounded = std::numeric_limits<double>::infinity();
 
 // θ = [ka_rgb, kd_rgb, ks_rgb, log s, a, b, c] (model.h ParameterIndex), shared by the Phong
 // family. Reflectances and attenuation coefficients are non-negative; the shininess lies in
-// [1e-2, 1e7] (fit/fit.h kMinShininess, kMaxShininess say why; generic_fit.cc asserts they
+// [1e-2, 1e7] (fit/parameter_plan.h kMinShininess, kMaxShininess say why; generic_fit.cc asserts they
 // agree). The shininess starts at 10, a lobe wide enough that most samples see it.
 inline constexpr std::array<ParameterInfo, kNumParameters> kPhongFamilyParameters = {{
     {"ka.r", 0.0, kUnbounded, 0.0, false, true},

@@ -111,7 +111,7 @@ TEST_F(CliTest, SynthFitRenderRoundTrip) {
 TEST_F(CliTest, FitToStandardOutputWithOptions) {
   // The example material as Phong, the model fitted: fitting Blinn-Phong samples with Phong is a
   // misfit that Huber hides by down-weighting the highlight, which makes the fit not usable
-  // (kOutlierShift, uncertainty.h).
+  // (kOutlierShift, fit/estimate_uncertainty.h).
   nlohmann::json phong = nlohmann::json::parse(std::ifstream(Example("material.json")));
   phong["model"] = "phong";
   std::ofstream(Path("phong.json")) << phong.dump();

@@ -10,6 +10,7 @@
 
 #include "autodiff_fit.h"
 #include "fit_data.h"
+#include "parameter_plan.h"
 #include "synth.h"
 #include "test_util.h"
 

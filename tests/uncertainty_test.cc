@@ -1,6 +1,4 @@
 // Standard errors, condition numbers and null directions at the solution.
-#include "uncertainty.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -9,6 +7,7 @@
 #include <map>
 #include <string>
 
+#include "estimate_uncertainty.h"
 #include "fit.h"
 #include "fit_data.h"
 #include "parameter_plan.h"

@@ -1,4 +1,4 @@
-#include "uncertainty.h"
+#include "estimate_uncertainty.h"
 
 #include <Eigen/Dense>
 #include <algorithm>

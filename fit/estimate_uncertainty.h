@@ -1,0 +1,75 @@
+// The analysis behind FitUncertainty (uncertainty.h, which explains the method): the
+// thresholds it judges by and EstimateUncertainty, for the fit's stages. Internal: the result
+// type is public, the machinery is not.
+#ifndef PHONGFIT_FIT_ESTIMATE_UNCERTAINTY_H_
+#define PHONGFIT_FIT_ESTIMATE_UNCERTAINTY_H_
+
+#include <ceres/ceres.h>
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "fit_data.h"
+#include "model.h"
+#include "uncertainty.h"
+
+namespace phongfit {
+
+// A direction of S with λ below this fraction of λ_max is one the data do not constrain: the
+// normal equations in double precision (ε = 2.2e-16) resolve it to fewer than 4 significant
+// digits even for exact data (ε/λ > 2e-4), and moving the parameters one unit of their own
+// effect along it changes the predictions by √1e-12 = 1e-6 of what the best-determined direction
+// does, below the precision of any measured value (camera noise ≥ 1e-4, 8-bit steps 3.9e-3).
+// Where noise rather than rounding hides a direction, the standard errors say so.
+constexpr double kNullDirectionRatio = 1e-12;
+// A shininess whose log has a standard error above this is not known to within a factor e at one
+// standard deviation (a factor ~7 for a 95% interval): the highlight's width is not measured.
+constexpr double kMaxLogShininessError = 1.0;
+// A fitted highlight below this fraction of a sample's value is invisible there: the precision
+// asked of an exact fit, and far below any camera's noise.
+constexpr double kVisibleHighlight = 1e-6;
+// The fewest samples that must show the highlight for its width to count as measured: one fixes
+// only ks·spec^s, two at nearly equal specular bases little more.
+constexpr size_t kMinHighlightSamples = 3;
+// Relative noise (variance τ²·μ², μ the prediction) is taken over equal variance where it makes
+// the residuals more likely by 2·Δlog L above this: 2·ln 1000, a likelihood ratio of 1000. Both
+// models have one parameter, so no penalty for size is due; where the predictions vary (a lit
+// sphere: by a factor 10 or more) the wrong model loses by thousands (measured: 2·Δlog L from
+// −2900 to −3200 under absolute and from +2700 to +4900 under relative noise, 6000 residuals), so
+// the margin only decides where the two models are nearly one (predictions nearly constant) and
+// either formula is right.
+constexpr double kRelativeNoiseEvidence = 13.8;
+// A robust fit in which more than this fraction of the residuals get at most half their
+// least-squares weight (ρ' ≤ ½) is not trusted. Under Gaussian noise that happens to 0.7% of the
+// residuals with Huber (|r| ≥ 2·1.345σ) and 1.7% with Cauchy (|r| ≥ 2.385σ); relative noise adds
+// the bright samples, large against a scale from the median (measured: 6–8% on a lit sphere);
+// at 20% a fifth of the data is treated as outliers, where an M-estimator's bias (for one-sided
+// outliers growing with the contaminated fraction ε as ε/(1 − ε) times the scale, and unbounded
+// for a redescending loss that settles between inliers and outliers) can exceed the standard
+// errors many times over. Measured on 2000 samples, 1% relative noise: 5% outliers down-weight
+// 11–13% and leave every parameter within 5%; 30% down-weight 23% (Huber: b 100% off) and 30%
+// (Cauchy: b 1900× off), which were reported usable before this rule.
+constexpr double kBreakdownFraction = 0.2;
+// A robust fit whose trimmed least-squares step (FitUncertainty::outlier_shift) moves a parameter
+// by more than this many standard errors is not trusted: the down-weighted residuals still bias it
+// beyond what its intervals allow. Measured as above: 0.5–1.75 standard errors at 5% outliers,
+// 9 (Huber) and 17 (Cauchy) at 30%; without outliers no fit of 100 replicates exceeds it.
+constexpr double kOutlierShift = 3.0;
+
+// Analyses the fit at `theta` over the `free` θ indices. `residuals_per_sample` is the number of
+// independent residuals a sample contributes (3, or 1 where the channels are tied). `loss` may be
+// null (plain least squares). `null_direction_ratio` is the λ/λ_max below which a direction is
+// reported as not constrained. Without `test_noise_model` equal variance is assumed (for the
+// start's analysis, which asks only which directions are constrained: a pass over the samples
+// less).
+FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
+                                   const std::vector<int>& free, const ceres::LossFunction* loss,
+                                   std::string_view loss_name, int residuals_per_sample,
+                                   int num_threads,
+                                   double null_direction_ratio = kNullDirectionRatio,
+                                   bool test_noise_model = true);
+
+}  // namespace phongfit
+
+#endif  // PHONGFIT_FIT_ESTIMATE_UNCERTAINTY_H_
