@@ -33,23 +33,32 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 find_package(OpenEXR 3 REQUIRED CONFIG)
 find_package(OpenCVSplit REQUIRED)
 
-# Below everything: threads and number formatting, on the standard library alone.
+# The library, in static libraries whose dependencies point one way:
+#   phongfit_util ← phongfit_core ← phongfit_image
+#                                 ← phongfit_fit ← phongfit_scene (fit_scene.h: also image)
+#  - phongfit_util: threads and number formatting, on the standard library alone (internal);
+#  - phongfit_core: the model, scenes, samples, synthesis, material files and export;
+#  - phongfit_image: image scenes, image I/O and error maps, on OpenEXR and OpenCV;
+#  - phongfit_fit: the Ceres fit of samples held in memory;
+#  - phongfit_scene: the fit of a scene file, from its samples or its images.
+# Their public headers are include/phongfit/<module>/ (core, image, fit), included as
+# "phongfit/fit/fit.h", and include only each other: neither Ceres nor Eigen nor OpenCV nor OpenEXR
+# appears in them (tests/consumer checks each header on its own). The headers beside the sources
+# in src/ and fit/ are internal: the command line, tests, benchmarks and fuzzers of this tree see
+# them through phongfit_internal; an installed consumer never does.
+include(GNUInstallDirs)
+set(PHONGFIT_PUBLIC_INCLUDE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+set(PHONGFIT_INTERNAL_INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR}/fit)
+
 add_library(phongfit_util src/util/format.cc)
-target_include_directories(phongfit_util PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>
-  $<INSTALL_INTERFACE:include/phongfit>)
+target_include_directories(phongfit_util PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
 target_link_libraries(phongfit_util PUBLIC Threads::Threads)
 target_compile_options(phongfit_util PRIVATE -Wall -Wextra)
 
-# The library: model, samples, I/O. Knows nothing of Ceres or the command line.
 add_library(phongfit_core
   src/export.cc
-  src/diligent.cc
-  src/error_map.cc
   src/file_util.cc
-  src/image_io.cc
-  src/image_render.cc
-  src/image_scene.cc
   src/image_spec.cc
   src/json_util.cc
   src/material_io.cc
@@ -60,23 +69,32 @@ add_library(phongfit_core
   src/scene.cc
   src/shading.cc
   src/synth.cc)
-target_include_directories(phongfit_core PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>
-  $<INSTALL_INTERFACE:include/phongfit>)
-target_link_libraries(phongfit_core PUBLIC phongfit_util glm::glm nlohmann_json::nlohmann_json)
-# Image codecs stay behind src/image_io.h: nothing public includes their headers.
-target_link_libraries(phongfit_core PRIVATE OpenEXR::OpenEXR OpenCV::imgcodecs OpenCV::imgproc
-  OpenCV::core Threads::Threads)
+target_include_directories(phongfit_core PUBLIC ${PHONGFIT_PUBLIC_INCLUDE}
+  PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
+target_link_libraries(phongfit_core PUBLIC glm::glm nlohmann_json::nlohmann_json
+  PRIVATE phongfit_util)
 target_compile_options(phongfit_core PRIVATE -Wall -Wextra)
+
+# Images: a consumer that fits samples it measured itself links none of this.
+add_library(phongfit_image
+  src/diligent.cc
+  src/error_map.cc
+  src/image_io.cc
+  src/image_render.cc
+  src/image_scene.cc)
+target_include_directories(phongfit_image PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
+target_link_libraries(phongfit_image PUBLIC phongfit_core
+  PRIVATE phongfit_util OpenEXR::OpenEXR OpenCV::imgcodecs OpenCV::imgproc OpenCV::core)
+target_compile_options(phongfit_image PRIVATE -Wall -Wextra)
 
 # The fitting layer, on Ceres.
 add_library(phongfit_fit
   fit/autodiff_fit.cc
+  fit/estimate_uncertainty.cc
   fit/fit.cc
   fit/fit_data.cc
   fit/fit_options.cc
   fit/fit_report.cc
-  fit/fit_scene.cc
   fit/generic_fit.cc
   fit/identifiability.cc
   fit/initialize.cc
@@ -84,17 +102,32 @@ add_library(phongfit_fit
   fit/parameter_plan.cc
   fit/post_fit_checks.cc
   fit/sample_cost.cc
-  fit/solve.cc
-  fit/estimate_uncertainty.cc)
-target_include_directories(phongfit_fit PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/fit>
-  $<INSTALL_INTERFACE:include/phongfit>)
-target_link_libraries(phongfit_fit PUBLIC phongfit_core Ceres::ceres Threads::Threads)
+  fit/solve.cc)
+target_include_directories(phongfit_fit PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
+target_link_libraries(phongfit_fit PUBLIC phongfit_core PRIVATE phongfit_util Ceres::ceres)
 target_compile_options(phongfit_fit PRIVATE -Wall -Wextra -fopenmp-simd)
 
+add_library(phongfit_scene fit/fit_scene.cc)
+target_include_directories(phongfit_scene PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
+target_link_libraries(phongfit_scene PUBLIC phongfit_fit phongfit_image)
+target_compile_options(phongfit_scene PRIVATE -Wall -Wextra)
+
+# Everything, for a consumer that wants it all; each part alone as phongfit::core, ::image, ::fit,
+# ::scene.
 add_library(phongfit INTERFACE)
-target_link_libraries(phongfit INTERFACE phongfit_core phongfit_fit)
+target_link_libraries(phongfit INTERFACE phongfit_core phongfit_image phongfit_fit phongfit_scene)
 add_library(phongfit::phongfit ALIAS phongfit)
+foreach(part IN ITEMS util core image fit scene)
+  add_library(phongfit::${part} ALIAS phongfit_${part})
+  set_target_properties(phongfit_${part} PROPERTIES EXPORT_NAME ${part}
+    # The static libraries may end up in a consumer's shared library.
+    POSITION_INDEPENDENT_CODE ON)
+endforeach()
+
+# The internal headers too, for the command line, tests, benchmarks and fuzzers of this tree.
+add_library(phongfit_internal INTERFACE)
+target_include_directories(phongfit_internal INTERFACE ${PHONGFIT_INTERNAL_INCLUDE})
+target_link_libraries(phongfit_internal INTERFACE phongfit phongfit_util Ceres::ceres)
 
 # The command line: its commands as a library (not installed) that the tests link too, and main.
 add_library(phongfit_commands STATIC
@@ -112,7 +145,7 @@ add_library(phongfit_commands STATIC
   cli/render_images.cc
   cli/synth_command.cc)
 target_include_directories(phongfit_commands PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
-target_link_libraries(phongfit_commands PUBLIC phongfit::phongfit CLI11::CLI11)
+target_link_libraries(phongfit_commands PUBLIC phongfit_internal CLI11::CLI11)
 target_compile_definitions(phongfit_commands PRIVATE PHONGFIT_VERSION="${PROJECT_VERSION}")
 target_compile_options(phongfit_commands PRIVATE -Wall -Wextra)
 add_executable(phongfit_cli cli/main.cc)
@@ -122,20 +155,13 @@ target_compile_definitions(phongfit_cli PRIVATE PHONGFIT_VERSION="${PROJECT_VERS
 target_compile_options(phongfit_cli PRIVATE -Wall -Wextra)
 
 # Installation (cmake --install build --prefix P): the library as a CMake package, so that
-# find_package(phongfit) gives phongfit::phongfit; the headers flat in include/phongfit, since they
-# include each other by bare name (include/ is on the path too, for <phongfit/fit.h>); the program.
-include(GNUInstallDirs)
+# find_package(phongfit) gives phongfit::phongfit (or its parts); the public headers under
+# include/phongfit/<module>/; the program. phongfit_util is installed as a library only: the
+# static libraries need it at link time, no public header includes it.
 include(CMakePackageConfigHelpers)
-target_include_directories(phongfit INTERFACE $<INSTALL_INTERFACE:include>)
-# The static libraries may end up in a consumer's shared library.
-set_target_properties(phongfit_util phongfit_core phongfit_fit PROPERTIES
-  POSITION_INDEPENDENT_CODE ON)
-file(GLOB PHONGFIT_PUBLIC_HEADERS CONFIGURE_DEPENDS src/*.h fit/*.h)
-install(FILES ${PHONGFIT_PUBLIC_HEADERS} DESTINATION include/phongfit)
-# Included as "util/x.h" (see phongfit_util's include directories).
-file(GLOB PHONGFIT_UTIL_HEADERS CONFIGURE_DEPENDS src/util/*.h)
-install(FILES ${PHONGFIT_UTIL_HEADERS} DESTINATION include/phongfit/util)
-install(TARGETS phongfit_util phongfit_core phongfit_fit phongfit EXPORT phongfitTargets
+install(DIRECTORY include/phongfit DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS phongfit_util phongfit_core phongfit_image phongfit_fit phongfit_scene phongfit
+  EXPORT phongfitTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS phongfit_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,13 +1,13 @@
 find_package(benchmark REQUIRED)
 
 add_executable(fit_bench fit_bench.cc)
-target_link_libraries(fit_bench PRIVATE phongfit::phongfit CLI11::CLI11)
+target_link_libraries(fit_bench PRIVATE phongfit_internal CLI11::CLI11)
 
 add_executable(model_bench model_bench.cc)
-target_link_libraries(model_bench PRIVATE phongfit::phongfit benchmark::benchmark benchmark::benchmark_main)
+target_link_libraries(model_bench PRIVATE phongfit_internal benchmark::benchmark benchmark::benchmark_main)
 
 add_executable(accumulate_bench accumulate_bench.cc)
-target_link_libraries(accumulate_bench PRIVATE phongfit::phongfit benchmark::benchmark benchmark::benchmark_main)
+target_link_libraries(accumulate_bench PRIVATE phongfit_internal benchmark::benchmark benchmark::benchmark_main)
 
 add_executable(crb_bench crb_bench.cc)
-target_link_libraries(crb_bench PRIVATE phongfit::phongfit CLI11::CLI11)
+target_link_libraries(crb_bench PRIVATE phongfit_internal CLI11::CLI11)

@@ -3,7 +3,7 @@
 #include <benchmark/benchmark.h>
 
 #include "bench_data.h"
-#include "fit.h"
+#include "phongfit/fit/fit.h"
 #include "sample_cost.h"
 
 namespace phongfit::bench {

@@ -6,9 +6,9 @@
 #include <algorithm>
 #include <cstdint>
 
-#include "fit_data.h"
-#include "scene.h"
-#include "synth.h"
+#include "phongfit/core/scene.h"
+#include "phongfit/core/synth.h"
+#include "phongfit/fit/fit_data.h"
 
 namespace phongfit::bench {
 

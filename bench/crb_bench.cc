@@ -14,11 +14,11 @@
 #include <vector>
 
 #include "bench_data.h"
-#include "fit.h"
-#include "fit_data.h"
 #include "parameter_plan.h"
+#include "phongfit/core/synth.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_data.h"
 #include "sample_cost.h"
-#include "synth.h"
 
 namespace phongfit::bench {
 namespace {

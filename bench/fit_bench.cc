@@ -26,8 +26,8 @@
 
 #include "autodiff_fit.h"
 #include "bench_data.h"
-#include "fit.h"
 #include "initialize.h"
+#include "phongfit/fit/fit.h"
 
 namespace phongfit::bench {
 namespace {

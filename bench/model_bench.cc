@@ -7,12 +7,12 @@
 #include <vector>
 
 #include "bench_data.h"
-#include "model.h"
 #include "phong_kernel.h"
-#include "samples.h"
-#include "scene.h"
-#include "shading.h"
-#include "synth.h"
+#include "phongfit/core/model.h"
+#include "phongfit/core/samples.h"
+#include "phongfit/core/scene.h"
+#include "phongfit/core/shading.h"
+#include "phongfit/core/synth.h"
 
 namespace phongfit {
 namespace {

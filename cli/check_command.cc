@@ -7,9 +7,9 @@
 #include <string>
 
 #include "commands.h"
-#include "error.h"
-#include "fit_scene.h"
-#include "material_io.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/material_io.h"
+#include "phongfit/fit/fit_scene.h"
 
 namespace phongfit {
 namespace {

@@ -4,7 +4,7 @@
 #include <charconv>
 #include <initializer_list>
 
-#include "model.h"
+#include "phongfit/core/model.h"
 
 namespace phongfit {
 namespace {

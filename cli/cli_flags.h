@@ -24,7 +24,7 @@
 #include <string_view>
 #include <vector>
 
-#include "fit_options.h"
+#include "phongfit/fit/fit_options.h"
 
 namespace phongfit {
 

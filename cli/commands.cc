@@ -3,10 +3,10 @@
 #include <filesystem>
 #include <system_error>
 
-#include "error.h"
 #include "file_util.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/samples.h"
 #include "progress.h"
-#include "samples.h"
 
 namespace phongfit {
 

@@ -13,12 +13,12 @@
 #include <vector>
 
 #include "cli_flags.h"
-#include "export.h"
 #include "file_util.h"
-#include "image_scene.h"
-#include "model.h"
-#include "samples.h"
-#include "scene.h"
+#include "phongfit/core/export.h"
+#include "phongfit/core/model.h"
+#include "phongfit/core/samples.h"
+#include "phongfit/core/scene.h"
+#include "phongfit/image/image_scene.h"
 
 namespace phongfit {
 

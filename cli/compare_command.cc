@@ -7,12 +7,12 @@
 #include <vector>
 
 #include "commands.h"
-#include "error.h"
-#include "error_map.h"
 #include "file_util.h"
-#include "image_render.h"
-#include "material_io.h"
-#include "prediction_error.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/material_io.h"
+#include "phongfit/core/prediction_error.h"
+#include "phongfit/image/error_map.h"
+#include "phongfit/image/image_render.h"
 
 namespace phongfit {
 namespace {

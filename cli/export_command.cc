@@ -5,10 +5,10 @@
 #include <vector>
 
 #include "commands.h"
-#include "error.h"
-#include "export.h"
 #include "file_util.h"
-#include "material_io.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/export.h"
+#include "phongfit/core/material_io.h"
 
 #ifndef PHONGFIT_VERSION
 #define PHONGFIT_VERSION "0.0.0"

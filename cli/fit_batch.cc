@@ -10,11 +10,11 @@
 #include <system_error>
 
 #include "commands.h"
-#include "error.h"
 #include "file_util.h"
 #include "fit_output.h"
-#include "fit_scene.h"
-#include "material_io.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/material_io.h"
+#include "phongfit/fit/fit_scene.h"
 #include "util/format.h"
 #include "util/parallel.h"
 

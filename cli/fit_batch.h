@@ -14,11 +14,11 @@
 #include <string>
 #include <vector>
 
-#include "export.h"
-#include "fit.h"
-#include "fit_options.h"
 #include "fit_output.h"
-#include "model.h"
+#include "phongfit/core/export.h"
+#include "phongfit/core/model.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_options.h"
 
 namespace phongfit {
 

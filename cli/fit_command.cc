@@ -12,13 +12,13 @@
 #include <vector>
 
 #include "commands.h"
-#include "error.h"
 #include "file_util.h"
-#include "fit.h"
 #include "fit_batch.h"
 #include "fit_output.h"
-#include "fit_scene.h"
-#include "material_io.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/material_io.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_scene.h"
 
 #ifndef PHONGFIT_VERSION
 #define PHONGFIT_VERSION "0.0.0"

@@ -3,8 +3,8 @@
 #include <cmath>
 
 #include "commands.h"
-#include "error.h"
 #include "file_util.h"
+#include "phongfit/core/error.h"
 
 namespace phongfit {
 namespace {

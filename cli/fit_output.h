@@ -8,9 +8,9 @@
 #include <vector>
 
 #include "cli_flags.h"
-#include "export.h"
-#include "fit_scene.h"
-#include "scene.h"
+#include "phongfit/core/export.h"
+#include "phongfit/core/scene.h"
+#include "phongfit/fit/fit_scene.h"
 
 namespace phongfit {
 

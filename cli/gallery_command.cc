@@ -7,11 +7,11 @@
 #include <vector>
 
 #include "commands.h"
-#include "error.h"
-#include "image_io.h"
-#include "image_render.h"
-#include "image_scene.h"
-#include "scene.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/scene.h"
+#include "phongfit/image/image_io.h"
+#include "phongfit/image/image_render.h"
+#include "phongfit/image/image_scene.h"
 
 namespace phongfit {
 namespace {

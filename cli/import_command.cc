@@ -6,10 +6,10 @@
 #include <string>
 
 #include "commands.h"
-#include "diligent.h"
-#include "error.h"
 #include "file_util.h"
-#include "image_io.h"
+#include "phongfit/core/error.h"
+#include "phongfit/image/diligent.h"
+#include "phongfit/image/image_io.h"
 
 namespace phongfit {
 namespace {

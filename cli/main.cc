@@ -9,8 +9,8 @@
 
 #include "cli_flags.h"
 #include "commands.h"
-#include "error.h"
 #include "file_util.h"
+#include "phongfit/core/error.h"
 
 #ifndef PHONGFIT_VERSION
 #define PHONGFIT_VERSION "0.0.0"

@@ -8,10 +8,10 @@
 #include <vector>
 
 #include "commands.h"
-#include "error.h"
 #include "file_util.h"
-#include "material_io.h"
-#include "shading.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/material_io.h"
+#include "phongfit/core/shading.h"
 
 namespace phongfit {
 namespace {

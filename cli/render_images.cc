@@ -5,9 +5,9 @@
 #include <string>
 
 #include "commands.h"
-#include "error.h"
 #include "file_util.h"
-#include "image_render.h"
+#include "phongfit/core/error.h"
+#include "phongfit/image/image_render.h"
 
 namespace phongfit {
 

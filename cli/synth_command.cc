@@ -7,10 +7,10 @@
 #include <vector>
 
 #include "commands.h"
-#include "error.h"
 #include "file_util.h"
-#include "material_io.h"
-#include "synth.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/material_io.h"
+#include "phongfit/core/synth.h"
 
 namespace phongfit {
 namespace {

@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "model_residual.h"
-#include "shading_models.h"
+#include "phongfit/core/shading_models.h"
 
 namespace phongfit {
 

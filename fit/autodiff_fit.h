@@ -10,9 +10,9 @@
 
 #include <array>
 
-#include "fit.h"
-#include "fit_data.h"
 #include "parameter_plan.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_data.h"
 
 namespace phongfit {
 

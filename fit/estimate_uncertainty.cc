@@ -6,9 +6,10 @@
 #include <limits>
 #include <sstream>
 
-#include "fit_options.h"
 #include "parameter_plan.h"
+#include "phongfit/fit/fit_options.h"
 #include "sample_cost.h"
+#include "util/format.h"
 #include "util/parallel.h"
 
 namespace phongfit {
@@ -50,15 +51,12 @@ struct RobustSums {
   }
 };
 
-// Samples a chunk, as in sample_cost.cc: sums are reduced in chunk order (reproducible bits).
-constexpr size_t kChunkSize = 16384;
-
 // add(sums, begin, end) over the chunks of `size` samples, each chunk into its own Sums, the
 // chunks then added in order (Sums::operator+=): the same bits for any thread count.
 template <typename Sums, typename AddChunk>
 Sums SumOverChunks(size_t size, int num_threads, const AddChunk& add) {
-  std::vector<Sums> chunks((size + kChunkSize - 1) / kChunkSize);
-  ForEachChunk(size, kChunkSize, num_threads,
+  std::vector<Sums> chunks((size + kSampleChunkSize - 1) / kSampleChunkSize);
+  ForEachChunk(size, kSampleChunkSize, num_threads,
                [&](size_t k, size_t begin, size_t end) { add(chunks[k], begin, end); });
   Sums total;
   for (const Sums& chunk : chunks) total += chunk;
@@ -109,9 +107,9 @@ RobustSums AccumulateRobust(const FitData& data, const double* theta,
 
 // Σ w·|y|² over the samples, in chunks reduced in order (reproducible bits).
 double WeightedSquareSum(const FitData& data, int num_threads) {
-  const size_t num_chunks = (data.size() + kChunkSize - 1) / kChunkSize;
+  const size_t num_chunks = (data.size() + kSampleChunkSize - 1) / kSampleChunkSize;
   std::vector<double> chunks(num_chunks, 0.0);
-  ForEachChunk(data.size(), kChunkSize, num_threads, [&](size_t k, size_t begin, size_t end) {
+  ForEachChunk(data.size(), kSampleChunkSize, num_threads, [&](size_t k, size_t begin, size_t end) {
     double sum = 0.0;
     const Rgb* y = data.observed.data();
     const double* w = data.weight.empty() ? nullptr : data.weight.data();

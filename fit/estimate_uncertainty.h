@@ -10,9 +10,9 @@
 #include <string_view>
 #include <vector>
 
-#include "fit_data.h"
-#include "model.h"
-#include "uncertainty.h"
+#include "phongfit/core/model.h"
+#include "phongfit/fit/fit_data.h"
+#include "phongfit/fit/uncertainty.h"
 
 namespace phongfit {
 

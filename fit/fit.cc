@@ -4,7 +4,7 @@
 // over the state in fit_stages.h.
 // Every stage before the report works in the data's units (PreparedData::ScaledOptions); the
 // report converts the result back to the input's and is the only one that sees the user's options.
-#include "fit.h"
+#include "phongfit/fit/fit.h"
 
 #include <chrono>
 #include <cmath>
@@ -13,13 +13,13 @@
 #include <string>
 #include <vector>
 
-#include "error.h"
 #include "fit_stages.h"
 #include "generic_fit.h"
 #include "identifiability.h"
 #include "initialize.h"
 #include "multi_start.h"
 #include "parameter_plan.h"
+#include "phongfit/core/error.h"
 #include "solve.h"
 #include "util/parallel.h"
 

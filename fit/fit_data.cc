@@ -1,11 +1,11 @@
-#include "fit_data.h"
+#include "phongfit/fit/fit_data.h"
 
 #include <algorithm>
 #include <cassert>
 #include <cmath>
 #include <type_traits>
 
-#include "shading.h"
+#include "phongfit/core/shading.h"
 
 namespace phongfit {
 

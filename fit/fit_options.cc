@@ -1,7 +1,9 @@
-#include "fit_options.h"
+#include "phongfit/fit/fit_options.h"
 
 #include <cmath>
 #include <utility>
+
+#include "util/format.h"
 
 namespace phongfit {
 

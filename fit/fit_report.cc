@@ -7,10 +7,11 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "fit.h"
 #include "fit_stages.h"
-#include "material_io.h"
+#include "phongfit/core/material_io.h"
+#include "phongfit/fit/fit.h"
 #include "solve.h"
+#include "util/format.h"
 
 namespace phongfit {
 

@@ -1,6 +1,6 @@
-#include "fit_scene.h"
+#include "phongfit/fit/fit_scene.h"
 
-#include "error.h"
+#include "phongfit/core/error.h"
 
 namespace phongfit {
 

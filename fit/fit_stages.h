@@ -15,12 +15,12 @@
 #include <vector>
 
 #include "estimate_uncertainty.h"
-#include "fit.h"
-#include "fit_data.h"
-#include "fit_options.h"
 #include "identifiability.h"
-#include "model.h"
 #include "parameter_plan.h"
+#include "phongfit/core/model.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_data.h"
+#include "phongfit/fit/fit_options.h"
 #include "sample_cost.h"
 
 namespace phongfit::pipeline {

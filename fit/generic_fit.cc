@@ -13,10 +13,11 @@
 #include <thread>
 #include <vector>
 
-#include "error.h"
 #include "model_residual.h"
-#include "shading_models.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/shading_models.h"
 #include "solve.h"
+#include "util/format.h"
 
 namespace phongfit {
 
@@ -339,12 +340,8 @@ SolveOutcome SolveGeneric(const FitData& data, const GenericPlan<Model>& plan,
   }
   if (!held.empty()) problem.SetManifold(theta->data(), new ceres::SubsetManifold(kP, held));
   ceres::Solver::Options solver_options;
-  solver_options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  SetStoppingRules(options, &solver_options);
   solver_options.linear_solver_type = ceres::DENSE_QR;
-  solver_options.max_num_iterations = options.max_iterations;
-  solver_options.function_tolerance = options.function_tolerance;
-  solver_options.parameter_tolerance = options.parameter_tolerance;
-  solver_options.gradient_tolerance = options.gradient_tolerance;
   solver_options.num_threads =
       options.num_threads > 0 ? options.num_threads
                               : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));

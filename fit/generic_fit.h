@@ -1,5 +1,6 @@
-// Fitting a model from its descriptor alone (src/model_descriptor.h): the path for a model that
-// has no analytic kernel (kHasFastKernel false). FitMaterial (fit.h) sends such models here.
+// Fitting a model from its descriptor alone (include/phongfit/core/model_descriptor.h): the path
+// for a model that has no analytic kernel (kHasFastKernel false). FitMaterial (fit.h) sends such
+// models here.
 //
 //  1. What is fitted: every entry of θ less the user's holds (FitOptions::fixed), the gauge
 //     (Model::kGaugeParameter at kGaugeValue, unless the user holds one of kScaleParameters at a
@@ -26,8 +27,8 @@
 
 #include <cstddef>
 
-#include "fit.h"
-#include "fit_data.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_data.h"
 
 namespace phongfit {
 

@@ -5,7 +5,8 @@
 #include <cmath>
 #include <sstream>
 
-#include "error.h"
+#include "phongfit/core/error.h"
+#include "util/format.h"
 
 namespace phongfit {
 

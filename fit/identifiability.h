@@ -16,8 +16,8 @@
 #include <utility>
 #include <vector>
 
-#include "fit_data.h"
-#include "fit_options.h"
+#include "phongfit/fit/fit_data.h"
+#include "phongfit/fit/fit_options.h"
 
 namespace phongfit {
 

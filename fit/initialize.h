@@ -8,9 +8,9 @@
 #include <array>
 #include <vector>
 
-#include "fit_data.h"
-#include "model.h"
 #include "parameter_plan.h"
+#include "phongfit/core/model.h"
+#include "phongfit/fit/fit_data.h"
 
 namespace phongfit {
 

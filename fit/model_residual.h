@@ -8,7 +8,7 @@
 
 #include <cmath>
 
-#include "fit_data.h"
+#include "phongfit/fit/fit_data.h"
 
 namespace phongfit {
 

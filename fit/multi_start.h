@@ -4,11 +4,11 @@
 
 #include <array>
 
-#include "fit_data.h"
-#include "fit_options.h"
 #include "initialize.h"
-#include "model.h"
 #include "parameter_plan.h"
+#include "phongfit/core/model.h"
+#include "phongfit/fit/fit_data.h"
+#include "phongfit/fit/fit_options.h"
 
 namespace phongfit {
 

@@ -3,8 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
-#include "error.h"
 #include "initialize.h"
+#include "phongfit/core/error.h"
+#include "util/format.h"
 
 namespace phongfit {
 

@@ -33,9 +33,9 @@
 #include <vector>
 
 #include "estimate_uncertainty.h"
-#include "fit_data.h"
-#include "fit_options.h"
-#include "model.h"
+#include "phongfit/core/model.h"
+#include "phongfit/fit/fit_data.h"
+#include "phongfit/fit/fit_options.h"
 
 namespace phongfit {
 

@@ -1,16 +1,17 @@
 // The Phong family's fast analytic kernel: the fit's specialisation of the Blinn-Phong and Phong
-// descriptors (src/model_descriptor.h). Their ShadeRgb (src/model.h) with its partial derivatives
-// computed by hand, and the colour-free basis that lets the plain least-squares pass sum 55
-// products per sample instead of 84 (fit/sample_cost.cc). Only the fit uses them; a model without
-// such a kernel is fitted by autodiff of its descriptor (generic_fit.h). Tests hold both against
-// autodiff of ShadeRgb (tests/phong_kernel_test.cc).
+// descriptors (include/phongfit/core/model_descriptor.h). Their ShadeRgb
+// (include/phongfit/core/model.h) with its partial derivatives computed by hand, and the
+// colour-free basis that lets the plain least-squares pass sum 55 products per sample instead of 84
+// (fit/sample_cost.cc). Only the fit uses them; a model without such a kernel is fitted by autodiff
+// of its descriptor (generic_fit.h). Tests hold both against autodiff of ShadeRgb
+// (tests/phong_kernel_test.cc).
 #ifndef PHONGFIT_FIT_PHONG_KERNEL_H_
 #define PHONGFIT_FIT_PHONG_KERNEL_H_
 
 #include <array>
 #include <cmath>
 
-#include "model.h"
+#include "phongfit/core/model.h"
 
 namespace phongfit {
 

@@ -9,6 +9,7 @@
 
 #include "fit_stages.h"
 #include "solve.h"
+#include "util/format.h"
 
 namespace phongfit::pipeline {
 

@@ -21,15 +21,11 @@ namespace phongfit {
 
 namespace {
 
-// Samples a chunk: large enough that a thread's start-up is negligible, small enough that two
-// cores get balanced work from 1e5 samples up.
-constexpr size_t kChunkSize = 16384;
-
 // The sums of one chunk, per channel over the 7 parameters that channel depends on.
 struct ChunkSums {
   double cost = 0.0;
-  Eigen::Matrix<double, 7, 7> jtj[3];
-  Eigen::Matrix<double, 7, 1> jtr[3];
+  Eigen::Matrix<double, kChannelParameters, kChannelParameters> jtj[3];
+  Eigen::Matrix<double, kChannelParameters, 1> jtr[3];
   void Clear() {
     cost = 0.0;
     for (int c = 0; c < 3; ++c) {
@@ -78,7 +74,7 @@ constexpr int kBlock = 64;
 
 struct BlockBuffers {
   // √h·∂I_c/∂[ka_c, kd_c, ks_c, log s, a, b, c], h the curvature weight (AccumulateChunk)
-  alignas(64) double partials[3][7][kBlock];
+  alignas(64) double partials[3][kChannelParameters][kBlock];
   alignas(64) double residual[3][kBlock];  // w·ρ'·r_c / √h
 };
 
@@ -88,8 +84,8 @@ PHONGFIT_KERNEL void AccumulateChunk(const FitData& data, const double* theta, d
                                      ChunkSums* sums) {
   sums->Clear();
   // JᵀJ is symmetric: only its lower triangle is summed.
-  double lower[3][7][7] = {};
-  double jtr[3][7] = {};
+  double lower[3][kChannelParameters][kChannelParameters] = {};
+  double jtr[3][kChannelParameters] = {};
   double cost = 0.0;
   double rgb[3];
   ChannelPartials partials[3];
@@ -126,18 +122,19 @@ PHONGFIT_KERNEL void AccumulateChunk(const FitData& data, const double* theta, d
         }
         if (!with_jacobian) continue;
         if (!(curvature > 0.0)) {  // ρ' = 0: the residual moves nothing
-          for (int j = 0; j < 7; ++j) buffers.partials[c][j][k] = 0.0;
+          for (int j = 0; j < kChannelParameters; ++j) buffers.partials[c][j][k] = 0.0;
           buffers.residual[c][k] = 0.0;
           continue;
         }
         const double root = curvature == 1.0 ? 1.0 : std::sqrt(curvature);
-        for (int j = 0; j < 7; ++j) buffers.partials[c][j][k] = root * partials[c].d[j];
+        for (int j = 0; j < kChannelParameters; ++j)
+          buffers.partials[c][j][k] = root * partials[c].d[j];
         buffers.residual[c][k] = gradient * r / root;
       }
     }
     if (!with_jacobian) continue;
     for (int c = 0; c < 3; ++c) {
-      for (int a = 0; a < 7; ++a) {
+      for (int a = 0; a < kChannelParameters; ++a) {
         const double* ga = buffers.partials[c][a];
         jtr[c][a] += Dot(ga, buffers.residual[c], count);
         for (int b = 0; b <= a; ++b) lower[c][a][b] += Dot(ga, buffers.partials[c][b], count);
@@ -147,7 +144,7 @@ PHONGFIT_KERNEL void AccumulateChunk(const FitData& data, const double* theta, d
   sums->cost = 0.5 * cost;
   if (!with_jacobian) return;
   for (int c = 0; c < 3; ++c) {
-    for (int a = 0; a < 7; ++a) {
+    for (int a = 0; a < kChannelParameters; ++a) {
       sums->jtr[c](a) = jtr[c][a];
       for (int b = 0; b <= a; ++b) sums->jtj[c](a, b) = sums->jtj[c](b, a) = lower[c][a][b];
     }
@@ -157,7 +154,10 @@ PHONGFIT_KERNEL void AccumulateChunk(const FitData& data, const double* theta, d
 // Plain least squares (no robust loss), through the colour-free basis of phong_kernel.h: per light
 // run, Σ w·φφᵀ (55 products) and Σ w·φ·r_c (30) are summed once per sample, and turned into the
 // per-channel JᵀJ and Jᵀr (T·M·Tᵀ, T·v) once per run. The samples are sorted by light
-// (BuildFitData), so runs are long.
+// (BuildFitData), so runs are long. AccumulateChunkPlain is one function of ~85 lines on purpose:
+// it is the hot loop, compiled twice (baseline and AVX2) from this one always-inlined body, and its
+// phases (the basis of a block, the sums of a run, a run's T·M·Tᵀ) share the block buffers and the
+// run's state in registers; split, the two copies would have to be kept in step by hand.
 struct BasisBuffers {
   alignas(64) double phi[kNumBasis][kBlock];  // √w·φ_j
   alignas(64) double residual[3][kBlock];     // √w·r_c
@@ -181,16 +181,16 @@ PHONGFIT_KERNEL void AccumulateChunkPlain(const FitData& data, const double* the
       for (int i = j + 1; i < kNumBasis; ++i) moments[j][i] = moments[i][j];
     }
     for (int c = 0; c < 3; ++c) {
-      const double(&t)[7][kNumBasis] = coefficients.partial[c];
-      double tm[7][kNumBasis];  // T·M
-      for (int k = 0; k < 7; ++k) {
+      const double(&t)[kChannelParameters][kNumBasis] = coefficients.partial[c];
+      double tm[kChannelParameters][kNumBasis];  // T·M
+      for (int k = 0; k < kChannelParameters; ++k) {
         for (int j = 0; j < kNumBasis; ++j) {
           double sum = 0.0;
           for (int i = 0; i < kNumBasis; ++i) sum += t[k][i] * moments[i][j];
           tm[k][j] = sum;
         }
       }
-      for (int k = 0; k < 7; ++k) {
+      for (int k = 0; k < kChannelParameters; ++k) {
         sums->jtr[c](k) += Dot(t[k], moments_r[c], kNumBasis);
         for (int l = 0; l <= k; ++l) {
           const double x = Dot(tm[k], t[l], kNumBasis);
@@ -301,9 +301,9 @@ void Accumulate(const FitData& data, const double* theta, double distance_origin
                 const ceres::LossFunction* loss, bool with_jacobian, int num_threads,
                 NormalEquations* out) {
   const double shininess = std::exp(theta[kLogShininess]);
-  const size_t num_chunks = (data.size() + kChunkSize - 1) / kChunkSize;
+  const size_t num_chunks = (data.size() + kSampleChunkSize - 1) / kSampleChunkSize;
   std::vector<ChunkSums> chunks(num_chunks);
-  ForEachChunk(data.size(), kChunkSize, num_threads, [&](size_t k, size_t begin, size_t end) {
+  ForEachChunk(data.size(), kSampleChunkSize, num_threads, [&](size_t k, size_t begin, size_t end) {
     AccumulateOneChunk(data, theta, shininess, distance_origin, loss, with_jacobian, begin, end,
                        &chunks[k]);
   });
@@ -313,10 +313,11 @@ void Accumulate(const FitData& data, const double* theta, double distance_origin
     out->cost += chunk.cost;
     if (!with_jacobian) continue;
     for (int c = 0; c < 3; ++c) {
-      for (int a = 0; a < 7; ++a) {
+      for (int a = 0; a < kChannelParameters; ++a) {
         const int ia = ChannelParameter(c, a);
         out->jtr[ia] += chunk.jtr[c](a);
-        for (int b = 0; b < 7; ++b) out->jtj[ia][ChannelParameter(c, b)] += chunk.jtj[c](a, b);
+        for (int b = 0; b < kChannelParameters; ++b)
+          out->jtj[ia][ChannelParameter(c, b)] += chunk.jtj[c](a, b);
       }
     }
   }
@@ -361,6 +362,10 @@ std::array<double, kNumParameters> SampleCostFunction::FullTheta(const double* x
   return theta;
 }
 
+// Ceres' entry (the compressed residual, sample_cost.h). One function of ~85 lines on purpose:
+// its steps (the sums at x, cached; the free block of JᵀJ; its column-scaled eigen-decomposition;
+// the compressed rows; the κ correction for robust losses) each read the previous one's locals,
+// and the derivation in the comments reads top to bottom with the code.
 bool SampleCostFunction::Evaluate(double const* const* parameters, double* residuals,
                                   double** jacobians) const {
   const std::array<double, kNumParameters> theta = FullTheta(parameters[0]);

@@ -19,10 +19,10 @@
 #include <memory>
 #include <vector>
 
-#include "fit.h"
-#include "fit_data.h"
 #include "parameter_plan.h"
 #include "phong_kernel.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_data.h"
 
 namespace phongfit {
 

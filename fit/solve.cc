@@ -15,6 +15,14 @@
 
 namespace phongfit {
 
+void SetStoppingRules(const FitOptions& options, ceres::Solver::Options* solver_options) {
+  solver_options->trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  solver_options->max_num_iterations = options.max_iterations;
+  solver_options->function_tolerance = options.function_tolerance;
+  solver_options->parameter_tolerance = options.parameter_tolerance;
+  solver_options->gradient_tolerance = options.gradient_tolerance;
+}
+
 std::unique_ptr<ceres::LossFunction> MakeLoss(LossType type, double scale) {
   switch (type) {
     case LossType::kHuber:
@@ -84,13 +92,9 @@ void SolveWithCeres(const FitData& data, const ParameterPlan& plan, const ceres:
   }
   ceres::Solver::Options solver_options;
   solver_options.minimizer_type = ceres::TRUST_REGION;
-  solver_options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  SetStoppingRules(options, &solver_options);
   // The residual Ceres sees has P+1 ≤ 14 entries: a dense QR of it costs nothing.
   solver_options.linear_solver_type = ceres::DENSE_QR;
-  solver_options.max_num_iterations = options.max_iterations;
-  solver_options.function_tolerance = options.function_tolerance;
-  solver_options.parameter_tolerance = options.parameter_tolerance;
-  solver_options.gradient_tolerance = options.gradient_tolerance;
   solver_options.initial_trust_region_radius = 1e12;
   // The cost function runs its own threads. One Ceres thread is also what makes its cache of the
   // last evaluation safe without a lock (SampleCostFunction, sample_cost.h): Ceres must never

@@ -10,13 +10,17 @@
 #include <array>
 #include <memory>
 
-#include "fit.h"
-#include "fit_data.h"
-#include "fit_options.h"
-#include "model.h"
 #include "parameter_plan.h"
+#include "phongfit/core/model.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_data.h"
+#include "phongfit/fit/fit_options.h"
 
 namespace phongfit {
+
+// Levenberg-Marquardt with the stopping rules of `options` (iterations, function, parameter and
+// gradient tolerances): what every local solve of a fit shares.
+void SetStoppingRules(const FitOptions& options, ceres::Solver::Options* solver_options);
 
 // The loss of FitOptions::loss at `scale`; null for plain least squares.
 std::unique_ptr<ceres::LossFunction> MakeLoss(LossType type, double scale);

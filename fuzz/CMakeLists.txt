@@ -6,7 +6,8 @@ endif()
 
 add_library(phongfit_fuzz_targets STATIC fuzz_targets.cc)
 target_include_directories(phongfit_fuzz_targets PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(phongfit_fuzz_targets PUBLIC phongfit_core)
+target_link_libraries(phongfit_fuzz_targets PUBLIC phongfit_core phongfit_util)
+target_include_directories(phongfit_fuzz_targets PUBLIC ${PHONGFIT_INTERNAL_INCLUDE})
 
 foreach(parser scene_json samples_csv material_json)
   add_executable(${parser}_fuzzer ${parser}_fuzzer.cc)

@@ -6,11 +6,11 @@
 #include <stdexcept>
 #include <string>
 
-#include "error.h"
-#include "json_util.h"
-#include "material_io.h"
-#include "samples.h"
-#include "scene.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/json_util.h"
+#include "phongfit/core/material_io.h"
+#include "phongfit/core/samples.h"
+#include "phongfit/core/scene.h"
 
 namespace phongfit::fuzz {
 

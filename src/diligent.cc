@@ -1,4 +1,4 @@
-#include "diligent.h"
+#include "phongfit/image/diligent.h"
 
 #include <array>
 #include <cmath>
@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "error.h"
-#include "image_io.h"
-#include "model.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/model.h"
+#include "phongfit/image/image_io.h"
 
 namespace phongfit {
 

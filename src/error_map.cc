@@ -1,4 +1,4 @@
-#include "error_map.h"
+#include "phongfit/image/error_map.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "export.h"
+#include "phongfit/core/export.h"
 
 #include <algorithm>
 #include <cctype>
@@ -6,8 +6,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "material_io.h"
-#include "normalized_blinn_phong.h"
+#include "phongfit/core/material_io.h"
+#include "phongfit/core/normalized_blinn_phong.h"
 #include "util/format.h"
 
 namespace phongfit {

@@ -15,7 +15,7 @@
 #include <sstream>
 #include <system_error>
 
-#include "error.h"
+#include "phongfit/core/error.h"
 
 namespace phongfit {
 namespace fs = std::filesystem;

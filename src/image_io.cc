@@ -1,4 +1,4 @@
-#include "image_io.h"
+#include "phongfit/image/image_io.h"
 
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
@@ -16,8 +16,8 @@
 #include <opencv2/imgproc.hpp>
 #include <string>
 
-#include "error.h"
 #include "file_util.h"
+#include "phongfit/core/error.h"
 
 namespace phongfit {
 

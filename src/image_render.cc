@@ -1,8 +1,8 @@
-#include "image_render.h"
+#include "phongfit/image/image_render.h"
 
 #include <string>
 
-#include "error.h"
+#include "phongfit/core/error.h"
 
 namespace phongfit {
 

@@ -1,4 +1,4 @@
-#include "image_scene.h"
+#include "phongfit/image/image_scene.h"
 
 #include <algorithm>
 #include <chrono>
@@ -7,7 +7,7 @@
 #include <limits>
 #include <string>
 
-#include "error.h"
+#include "phongfit/core/error.h"
 #include "util/parallel.h"
 
 namespace phongfit {
@@ -228,6 +228,93 @@ PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int heig
   return out;
 }
 
+namespace {
+
+// One view's rows: its pixels with geometry whose values are finite, below saturation and not all
+// dark, decoded to linear values.
+ViewRows ReadViewRows(const ImageSetSpec& spec, const ImageView& view, const Decoder& decode,
+                      const PixelGeometry& geometry) {
+  const ImageRgb image = ReadImage(view.file);
+  CheckSize(view.file, image, geometry.width, geometry.height);
+  const double saturation =
+      spec.saturation.value_or(image.bits != 0 ? 1.0 : std::numeric_limits<double>::infinity());
+  const double dark = spec.dark.value_or(-std::numeric_limits<double>::infinity());
+  ViewRows r;
+  r.geometry_index.reserve(geometry.size());
+  r.value.reserve(geometry.size());
+  for (size_t k = 0; k < geometry.size(); ++k) {
+    const float* stored = image.Pixel(geometry.pixel[k]);
+    if (!std::isfinite(stored[0]) || !std::isfinite(stored[1]) || !std::isfinite(stored[2])) {
+      ++r.stats.nan;
+      continue;
+    }
+    if (stored[0] >= saturation || stored[1] >= saturation || stored[2] >= saturation) {
+      ++r.stats.saturated;
+      continue;
+    }
+    if (stored[0] < dark && stored[1] < dark && stored[2] < dark) {
+      ++r.stats.dark;
+      continue;
+    }
+    Rgb value;
+    for (int c = 0; c < 3; ++c) value[c] = decode(stored[c], image.bits) * view.scale[c];
+    r.geometry_index.push_back(static_cast<int32_t>(k));
+    r.value.push_back(value);
+    ++r.stats.samples;
+  }
+  return r;
+}
+
+// The views' rows as samples, in view order, each view's block at a fixed offset, so the result
+// does not depend on the number of threads.
+void GatherSamples(const ImageSetSpec& spec, const PixelGeometry& geometry,
+                   const std::vector<ViewRows>& rows, int num_threads, ImageSamples* out) {
+  const size_t num_views = rows.size();
+  std::vector<size_t> offset(num_views + 1, 0);
+  for (size_t v = 0; v < num_views; ++v) offset[v + 1] = offset[v] + rows[v].value.size();
+  const size_t n = offset[num_views];
+  SampleSet& samples = out->samples;
+  samples.light.resize(n);
+  samples.position.resize(n);
+  samples.normal.resize(n);
+  samples.value.resize(n);
+  out->view.resize(n);
+  out->pixel.resize(n);
+  ParallelFor(num_views, num_threads, [&](size_t v) {
+    const ViewRows& r = rows[v];
+    for (size_t j = 0; j < r.value.size(); ++j) {
+      const size_t row = offset[v] + j;
+      const int32_t k = r.geometry_index[j];
+      samples.light[row] = spec.views[v].light;
+      samples.position[row] = geometry.position[k];
+      samples.normal[row] = geometry.normal[k];
+      samples.value[row] = r.value[j];
+      out->view[row] = static_cast<int32_t>(v);
+      out->pixel[row] = geometry.pixel[k];
+    }
+  });
+}
+
+ImageLoadStats CountStats(const PixelGeometry& geometry, const std::vector<ViewRows>& rows) {
+  ImageLoadStats stats;
+  stats.width = geometry.width;
+  stats.height = geometry.height;
+  stats.views = rows.size();
+  stats.masked = geometry.masked;
+  stats.no_geometry = geometry.no_geometry;
+  stats.geometry_pixels = geometry.size();
+  for (const ViewRows& r : rows) {
+    stats.per_view.push_back(r.stats);
+    stats.total.samples += r.stats.samples;
+    stats.total.nan += r.stats.nan;
+    stats.total.saturated += r.stats.saturated;
+    stats.total.dark += r.stats.dark;
+  }
+  return stats;
+}
+
+}  // namespace
+
 ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& options) {
   if (!scene.images) {
     throw InputError(scene.file.string() + ": images: the scene lists no images");
@@ -242,82 +329,13 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
   ResolveImageSize(spec, &width, &height);
   const PixelGeometry geometry = ComputePixelGeometry(spec, width, height);
   const Decoder decode(spec);
-
-  const size_t num_views = spec.views.size();
-  std::vector<ViewRows> rows(num_views);
-  ParallelFor(num_views, options.num_threads, [&](size_t v) {
-    const ImageView& view = spec.views[v];
-    const ImageRgb image = ReadImage(view.file);
-    CheckSize(view.file, image, width, height);
-    const double saturation =
-        spec.saturation.value_or(image.bits != 0 ? 1.0 : std::numeric_limits<double>::infinity());
-    const double dark = spec.dark.value_or(-std::numeric_limits<double>::infinity());
-    ViewRows& r = rows[v];
-    r.geometry_index.reserve(geometry.size());
-    r.value.reserve(geometry.size());
-    for (size_t k = 0; k < geometry.size(); ++k) {
-      const float* stored = image.Pixel(geometry.pixel[k]);
-      if (!std::isfinite(stored[0]) || !std::isfinite(stored[1]) || !std::isfinite(stored[2])) {
-        ++r.stats.nan;
-        continue;
-      }
-      if (stored[0] >= saturation || stored[1] >= saturation || stored[2] >= saturation) {
-        ++r.stats.saturated;
-        continue;
-      }
-      if (stored[0] < dark && stored[1] < dark && stored[2] < dark) {
-        ++r.stats.dark;
-        continue;
-      }
-      Rgb value;
-      for (int c = 0; c < 3; ++c) value[c] = decode(stored[c], image.bits) * view.scale[c];
-      r.geometry_index.push_back(static_cast<int32_t>(k));
-      r.value.push_back(value);
-      ++r.stats.samples;
-    }
-  });
-
-  // Rows in view order, each view's block at a fixed offset, so the result does not depend on the
-  // number of threads.
-  std::vector<size_t> offset(num_views + 1, 0);
-  for (size_t v = 0; v < num_views; ++v) offset[v + 1] = offset[v] + rows[v].value.size();
-  const size_t n = offset[num_views];
-  SampleSet& samples = out.samples;
-  samples.light.resize(n);
-  samples.position.resize(n);
-  samples.normal.resize(n);
-  samples.value.resize(n);
-  out.view.resize(n);
-  out.pixel.resize(n);
-  ParallelFor(num_views, options.num_threads, [&](size_t v) {
-    const ViewRows& r = rows[v];
-    for (size_t j = 0; j < r.value.size(); ++j) {
-      const size_t row = offset[v] + j;
-      const int32_t k = r.geometry_index[j];
-      samples.light[row] = spec.views[v].light;
-      samples.position[row] = geometry.position[k];
-      samples.normal[row] = geometry.normal[k];
-      samples.value[row] = r.value[j];
-      out.view[row] = static_cast<int32_t>(v);
-      out.pixel[row] = geometry.pixel[k];
-    }
-  });
-
-  ImageLoadStats& stats = out.stats;
-  stats.width = width;
-  stats.height = height;
-  stats.views = num_views;
-  stats.masked = geometry.masked;
-  stats.no_geometry = geometry.no_geometry;
-  stats.geometry_pixels = geometry.size();
-  for (const ViewRows& r : rows) {
-    stats.per_view.push_back(r.stats);
-    stats.total.samples += r.stats.samples;
-    stats.total.nan += r.stats.nan;
-    stats.total.saturated += r.stats.saturated;
-    stats.total.dark += r.stats.dark;
-  }
-  stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::vector<ViewRows> rows(spec.views.size());
+  ParallelFor(rows.size(), options.num_threads,
+              [&](size_t v) { rows[v] = ReadViewRows(spec, spec.views[v], decode, geometry); });
+  GatherSamples(spec, geometry, rows, options.num_threads, &out);
+  out.stats = CountStats(geometry, rows);
+  out.stats.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }
 

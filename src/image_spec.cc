@@ -1,11 +1,11 @@
-#include "image_spec.h"
+#include "phongfit/core/image_spec.h"
 
 #include <cmath>
 #include <glm/geometric.hpp>
 #include <string>
 
-#include "error.h"
-#include "scene.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/scene.h"
 
 namespace phongfit {
 

@@ -1,12 +1,12 @@
-#include "json_util.h"
+#include "phongfit/core/json_util.h"
 
 #include <algorithm>
 #include <cmath>
 #include <optional>
 #include <vector>
 
-#include "error.h"
 #include "file_util.h"
+#include "phongfit/core/error.h"
 
 namespace phongfit {
 

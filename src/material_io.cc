@@ -1,6 +1,6 @@
-#include "material_io.h"
+#include "phongfit/core/material_io.h"
 
-#include "json_util.h"
+#include "phongfit/core/json_util.h"
 
 namespace phongfit {
 

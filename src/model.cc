@@ -1,8 +1,8 @@
-#include "model.h"
+#include "phongfit/core/model.h"
 
 #include <glm/geometric.hpp>
 
-#include "shading_models.h"
+#include "phongfit/core/shading_models.h"
 
 namespace phongfit {
 

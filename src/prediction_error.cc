@@ -1,10 +1,10 @@
-#include "prediction_error.h"
+#include "phongfit/core/prediction_error.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-#include "shading.h"
+#include "phongfit/core/shading.h"
 
 namespace phongfit {
 

@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <string>
 
-#include "samples.h"
+#include "phongfit/core/samples.h"
 
 namespace phongfit {
 

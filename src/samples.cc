@@ -1,4 +1,4 @@
-#include "samples.h"
+#include "phongfit/core/samples.h"
 
 #include <algorithm>
 #include <array>
@@ -15,8 +15,8 @@
 #include <system_error>
 #include <vector>
 
-#include "error.h"
 #include "file_util.h"
+#include "phongfit/core/error.h"
 #include "util/format.h"
 
 namespace phongfit {

@@ -1,9 +1,9 @@
-#include "scene.h"
+#include "phongfit/core/scene.h"
 
 #include <glm/geometric.hpp>
 
-#include "error.h"
-#include "json_util.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/json_util.h"
 
 namespace phongfit {
 

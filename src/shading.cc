@@ -1,8 +1,8 @@
-#include "shading.h"
+#include "phongfit/core/shading.h"
 
 #include <string>
 
-#include "error.h"
+#include "phongfit/core/error.h"
 
 namespace phongfit {
 

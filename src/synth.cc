@@ -1,10 +1,10 @@
-#include "synth.h"
+#include "phongfit/core/synth.h"
 
 #include <cmath>
 #include <glm/geometric.hpp>
 
-#include "error.h"
-#include "shading.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/shading.h"
 
 namespace phongfit {
 

@@ -4,7 +4,7 @@ include(GoogleTest)
 # One test program per source file, named after it.
 function(phongfit_test name)
   add_executable(${name} ${name}.cc ${ARGN})
-  target_link_libraries(${name} PRIVATE phongfit::phongfit GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE phongfit_internal GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     PHONGFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -10,12 +10,12 @@
 #include <string>
 #include <vector>
 
-#include "fit.h"
-#include "fit_data.h"
 #include "identifiability.h"
 #include "parameter_plan.h"
 #include "phong_kernel.h"
-#include "synth.h"
+#include "phongfit/core/synth.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_data.h"
 #include "test_util.h"
 
 namespace phongfit {

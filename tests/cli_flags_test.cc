@@ -8,8 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "fit_options.h"
-#include "model.h"
+#include "phongfit/core/model.h"
+#include "phongfit/fit/fit_options.h"
 
 namespace phongfit {
 namespace {

@@ -9,8 +9,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "phongfit/core/samples.h"
 #include "process_util.h"
-#include "samples.h"
 
 namespace phongfit {
 namespace {

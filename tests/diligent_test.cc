@@ -3,7 +3,7 @@
 // geometry (the data set's normals), the sphere fitted to the mask against the ground-truth
 // normals, the saturated pixels, and the held-out error of a Blinn-Phong fit (odd views fitted,
 // even views predicted). The geometry's choices and refusals run on small folders written here.
-#include "diligent.h"
+#include "phongfit/image/diligent.h"
 
 #include <gtest/gtest.h>
 
@@ -15,13 +15,13 @@
 #include <optional>
 #include <sstream>
 
-#include "error.h"
-#include "fit.h"
-#include "fit_data.h"
-#include "image_io.h"
-#include "image_scene.h"
-#include "prediction_error.h"
-#include "scene.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/prediction_error.h"
+#include "phongfit/core/scene.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_data.h"
+#include "phongfit/image/image_io.h"
+#include "phongfit/image/image_scene.h"
 #include "test_util.h"
 
 namespace phongfit {

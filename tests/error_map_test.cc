@@ -1,6 +1,6 @@
 // Tests of src/error_map: the layout, the colours of zero, positive and negative errors, and the
 // marking of excluded and unused pixels.
-#include "error_map.h"
+#include "phongfit/image/error_map.h"
 
 #include <gtest/gtest.h>
 

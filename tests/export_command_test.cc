@@ -6,9 +6,9 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "export.h"
 #include "file_util.h"
-#include "material_io.h"
+#include "phongfit/core/export.h"
+#include "phongfit/core/material_io.h"
 #include "process_util.h"
 #include "test_util.h"
 

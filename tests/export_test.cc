@@ -1,4 +1,4 @@
-#include "export.h"
+#include "phongfit/core/export.h"
 
 #include <gtest/gtest.h>
 
@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "material_io.h"
+#include "phongfit/core/material_io.h"
 #include "test_util.h"
 
 namespace phongfit {

@@ -9,7 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "error.h"
+#include "phongfit/core/error.h"
 
 namespace phongfit {
 namespace {

@@ -9,11 +9,11 @@
 #include <string>
 #include <vector>
 
-#include "material_io.h"
+#include "phongfit/core/material_io.h"
+#include "phongfit/core/samples.h"
+#include "phongfit/core/scene.h"
+#include "phongfit/core/synth.h"
 #include "process_util.h"
-#include "samples.h"
-#include "scene.h"
-#include "synth.h"
 #include "test_util.h"
 
 namespace phongfit {

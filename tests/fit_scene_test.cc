@@ -1,7 +1,7 @@
-// FitScene (fit/fit_scene.h): a scene's samples and images turned into one fit, the same fit as
-// FitMaterial on the data built by hand, with the image statistics in its JSON. That both CLI
-// paths (one scene, several) write the same file through it: fit_batch_test.cc.
-#include "fit_scene.h"
+// FitScene (include/phongfit/fit/fit_scene.h): a scene's samples and images turned into one fit,
+// the same fit as FitMaterial on the data built by hand, with the image statistics in its JSON.
+// That both CLI paths (one scene, several) write the same file through it: fit_batch_test.cc.
+#include "phongfit/fit/fit_scene.h"
 
 #include <gtest/gtest.h>
 
@@ -9,8 +9,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "error.h"
-#include "synth.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/synth.h"
 #include "test_util.h"
 
 namespace phongfit {

@@ -1,5 +1,5 @@
 // Round trips: synthesise samples of a known material, fit, and compare.
-#include "fit.h"
+#include "phongfit/fit/fit.h"
 
 #include <gtest/gtest.h>
 
@@ -7,12 +7,12 @@
 #include <cmath>
 #include <string>
 
-#include "error.h"
-#include "fit_data.h"
 #include "parameter_plan.h"
 #include "phong_kernel.h"
-#include "shading.h"
-#include "synth.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/shading.h"
+#include "phongfit/core/synth.h"
+#include "phongfit/fit/fit_data.h"
 #include "test_util.h"
 
 namespace phongfit {

@@ -7,7 +7,7 @@
 #include <filesystem>
 #include <string>
 
-#include "image_io.h"
+#include "phongfit/image/image_io.h"
 #include "process_util.h"
 
 namespace phongfit {

@@ -6,9 +6,9 @@
 #include <cmath>
 #include <string>
 
-#include "error.h"
-#include "fit_data.h"
-#include "synth.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/synth.h"
+#include "phongfit/fit/fit_data.h"
 #include "test_util.h"
 
 namespace phongfit {

@@ -22,10 +22,10 @@
 #include <string>
 #include <vector>
 
-#include "fit.h"
-#include "fit_data.h"
+#include "phongfit/core/synth.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_data.h"
 #include "random_trial.h"
-#include "synth.h"
 #include "test_util.h"
 
 namespace phongfit {

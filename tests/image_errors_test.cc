@@ -8,7 +8,7 @@
 #include <fstream>
 #include <string>
 
-#include "image_io.h"
+#include "phongfit/image/image_io.h"
 #include "process_util.h"
 
 namespace phongfit {

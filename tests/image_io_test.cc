@@ -1,6 +1,6 @@
 // Tests of src/image_io: the sRGB curve against the standard's values, channel order and exact
 // round trips through OpenEXR and 8/16-bit PNG.
-#include "image_io.h"
+#include "phongfit/image/image_io.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -13,7 +13,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "error.h"
+#include "phongfit/core/error.h"
 
 namespace phongfit {
 namespace {

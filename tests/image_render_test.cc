@@ -1,15 +1,15 @@
 // Tests of src/image_render: rendered views agree with the model sample by sample, and a written
 // view loads back as the prediction (OpenEXR to float precision, PNG to its quantisation),
 // including the view's scale and the clipping of values beyond the code range.
-#include "image_render.h"
+#include "phongfit/image/image_render.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <filesystem>
 
-#include "prediction_error.h"
-#include "shading.h"
+#include "phongfit/core/prediction_error.h"
+#include "phongfit/core/shading.h"
 #include "test_util.h"
 
 namespace phongfit {

@@ -1,7 +1,7 @@
 // Tests of src/image_scene: per-pixel geometry against the analytic sphere, the exclusion of
 // masked, NaN, saturated and dark pixels (and their counts), and the round trip render → files →
 // load → fit that recovers a known material from OpenEXR and from 8-bit sRGB PNG views.
-#include "image_scene.h"
+#include "phongfit/image/image_scene.h"
 
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
@@ -14,10 +14,10 @@
 #include <glm/geometric.hpp>
 #include <limits>
 
-#include "error.h"
-#include "fit.h"
-#include "fit_data.h"
-#include "image_render.h"
+#include "phongfit/core/error.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_data.h"
+#include "phongfit/image/image_render.h"
 #include "test_util.h"
 
 namespace phongfit {

@@ -1,5 +1,5 @@
 // Tests of src/image_spec: the "images" block of scene.json, and the camera's rays and V.
-#include "image_spec.h"
+#include "phongfit/core/image_spec.h"
 
 #include <gtest/gtest.h>
 
@@ -7,8 +7,8 @@
 #include <glm/geometric.hpp>
 #include <string>
 
-#include "error.h"
-#include "scene.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/scene.h"
 
 namespace phongfit {
 namespace {

@@ -4,9 +4,9 @@
 
 #include <cmath>
 
-#include "fit_data.h"
 #include "parameter_plan.h"
-#include "synth.h"
+#include "phongfit/core/synth.h"
+#include "phongfit/fit/fit_data.h"
 #include "test_util.h"
 
 namespace phongfit {

@@ -1,10 +1,10 @@
-#include "json_util.h"
+#include "phongfit/core/json_util.h"
 
 #include <gtest/gtest.h>
 
 #include <string>
 
-#include "error.h"
+#include "phongfit/core/error.h"
 
 namespace phongfit {
 namespace {

@@ -1,4 +1,4 @@
-#include "model.h"
+#include "phongfit/core/model.h"
 
 #include <ceres/jet.h>
 #include <gtest/gtest.h>

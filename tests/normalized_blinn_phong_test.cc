@@ -1,4 +1,4 @@
-#include "normalized_blinn_phong.h"
+#include "phongfit/core/normalized_blinn_phong.h"
 
 #include <gtest/gtest.h>
 
@@ -6,13 +6,13 @@
 #include <cstdio>
 #include <glm/geometric.hpp>
 
-#include "export.h"
 #include "file_util.h"
-#include "json_util.h"
-#include "material_io.h"
+#include "phongfit/core/export.h"
+#include "phongfit/core/json_util.h"
+#include "phongfit/core/material_io.h"
+#include "phongfit/core/samples.h"
+#include "phongfit/core/shading_models.h"
 #include "process_util.h"
-#include "samples.h"
-#include "shading_models.h"
 
 namespace phongfit {
 namespace {

@@ -7,9 +7,9 @@
 #include <array>
 #include <string>
 
-#include "error.h"
-#include "fit_data.h"
-#include "fit_options.h"
+#include "phongfit/core/error.h"
+#include "phongfit/fit/fit_data.h"
+#include "phongfit/fit/fit_options.h"
 
 namespace phongfit {
 namespace {

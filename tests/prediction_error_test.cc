@@ -1,5 +1,5 @@
 // Tests of src/prediction_error: the three error measures on hand-computed values.
-#include "prediction_error.h"
+#include "phongfit/core/prediction_error.h"
 
 #include <gtest/gtest.h>
 

@@ -22,11 +22,11 @@
 #include <string>
 #include <vector>
 
-#include "error.h"
-#include "fit.h"
-#include "fit_data.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/synth.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_data.h"
 #include "random_trial.h"
-#include "synth.h"
 #include "test_util.h"
 
 namespace phongfit {

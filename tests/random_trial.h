@@ -14,9 +14,9 @@
 #include <sstream>
 #include <string>
 
-#include "error.h"
-#include "scene.h"
-#include "synth.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/scene.h"
+#include "phongfit/core/synth.h"
 
 namespace phongfit::testing {
 

@@ -9,9 +9,9 @@
 #include <cmath>
 
 #include "autodiff_fit.h"
-#include "fit_data.h"
 #include "parameter_plan.h"
-#include "synth.h"
+#include "phongfit/core/synth.h"
+#include "phongfit/fit/fit_data.h"
 #include "test_util.h"
 
 namespace phongfit {

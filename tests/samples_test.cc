@@ -1,4 +1,4 @@
-#include "samples.h"
+#include "phongfit/core/samples.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -9,7 +9,7 @@
 #include <sstream>
 #include <string>
 
-#include "error.h"
+#include "phongfit/core/error.h"
 
 namespace phongfit {
 namespace {

@@ -1,10 +1,10 @@
-#include "scene.h"
+#include "phongfit/core/scene.h"
 
 #include <gtest/gtest.h>
 
-#include "error.h"
-#include "json_util.h"
-#include "material_io.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/json_util.h"
+#include "phongfit/core/material_io.h"
 
 namespace phongfit {
 namespace {

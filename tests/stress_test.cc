@@ -7,11 +7,11 @@
 #include <glm/geometric.hpp>
 #include <string>
 
-#include "error.h"
-#include "fit.h"
-#include "fit_data.h"
-#include "shading.h"
-#include "synth.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/shading.h"
+#include "phongfit/core/synth.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_data.h"
 #include "test_util.h"
 
 namespace phongfit {

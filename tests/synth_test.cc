@@ -1,12 +1,12 @@
-#include "synth.h"
+#include "phongfit/core/synth.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <glm/geometric.hpp>
 
-#include "error.h"
-#include "shading.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/shading.h"
 #include "test_util.h"
 
 namespace phongfit {

@@ -10,12 +10,12 @@
 #include <map>
 #include <vector>
 
-#include "fit.h"
-#include "fit_data.h"
-#include "image_io.h"
-#include "model.h"
-#include "scene.h"
-#include "synth.h"
+#include "phongfit/core/model.h"
+#include "phongfit/core/scene.h"
+#include "phongfit/core/synth.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_data.h"
+#include "phongfit/image/image_io.h"
 
 namespace phongfit::testing {
 

@@ -8,10 +8,10 @@
 #include <string>
 
 #include "estimate_uncertainty.h"
-#include "fit.h"
-#include "fit_data.h"
 #include "parameter_plan.h"
-#include "synth.h"
+#include "phongfit/core/synth.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_data.h"
 #include "test_util.h"
 
 namespace phongfit {

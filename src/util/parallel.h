@@ -19,6 +19,11 @@
 namespace phongfit {
 
 // `requested` threads, or as many as the machine has where it is 0 (or less).
+// The chunk of the fit's sums over samples (fit/sample_cost.cc, fit/estimate_uncertainty.cc): large
+// enough that a thread's start-up is negligible, small enough that two cores get balanced work
+// from 1e5 samples up. One size for every such sum, so that chunk k is the same samples in each.
+constexpr size_t kSampleChunkSize = 16384;
+
 inline int ResolveThreadCount(int requested) {
   if (requested > 0) return requested;
   return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));

@@ -1,10 +1,10 @@
 // Uses the installed library as docs/api.md shows: measurements in a SampleSet built in code
 // (here rendered from a known material, standing in for a camera), a fit, an export. Exits 0 if
 // the fit recovers the material.
-#include <phongfit/export.h>
-#include <phongfit/fit.h>
-#include <phongfit/fit_data.h>
-#include <phongfit/shading.h>
+#include <phongfit/core/export.h>
+#include <phongfit/core/shading.h>
+#include <phongfit/fit/fit.h>
+#include <phongfit/fit/fit_data.h>
 
 #include <cmath>
 #include <cstdio>

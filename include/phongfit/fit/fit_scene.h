@@ -9,13 +9,13 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
-#include "fit.h"
-#include "fit_data.h"
-#include "fit_options.h"
-#include "image_scene.h"
-#include "model.h"
-#include "samples.h"
-#include "scene.h"
+#include "phongfit/core/model.h"
+#include "phongfit/core/samples.h"
+#include "phongfit/core/scene.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_data.h"
+#include "phongfit/fit/fit_options.h"
+#include "phongfit/image/image_scene.h"
 
 namespace phongfit {
 

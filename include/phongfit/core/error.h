@@ -1,8 +1,8 @@
 // The user-input error channel: an exception whose message names the file, the place in it (JSON
 // path, CSV line and column, command-line flag) and the offending value. Programmer invariants use
 // assert() instead; main() catches InputError once and exits with kExitBadInput.
-#ifndef PHONGFIT_SRC_ERROR_H_
-#define PHONGFIT_SRC_ERROR_H_
+#ifndef PHONGFIT_CORE_ERROR_H_
+#define PHONGFIT_CORE_ERROR_H_
 
 #include <cstdio>
 #include <stdexcept>
@@ -44,4 +44,4 @@ inline std::string Printable(std::string_view text, size_t max_length = 60) {
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_ERROR_H_
+#endif  // PHONGFIT_CORE_ERROR_H_

@@ -11,14 +11,14 @@
 // x y z in the lights' frame: the scene's coded-map convention). A sphere fitted to the mask is
 // used only when asked for, and only where the mask is a disc: on any other object it is the wrong
 // geometry, and the fit would not say so.
-#ifndef PHONGFIT_SRC_DILIGENT_H_
-#define PHONGFIT_SRC_DILIGENT_H_
+#ifndef PHONGFIT_IMAGE_DILIGENT_H_
+#define PHONGFIT_IMAGE_DILIGENT_H_
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <optional>
 
-#include "image_io.h"
+#include "phongfit/image/image_io.h"
 
 namespace phongfit {
 
@@ -72,4 +72,4 @@ ImageRgb ReadDiligentNormals(const std::filesystem::path& dir);
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_DILIGENT_H_
+#endif  // PHONGFIT_IMAGE_DILIGENT_H_

@@ -1,8 +1,8 @@
 // A set of reflectance measurements, one per row: a surface point and normal, the light that lit
 // it, and the observed RGB value; optionally a per-row viewer position and a weight. Stored as flat
 // arrays. samples.csv is its file form (columns by name; see the README).
-#ifndef PHONGFIT_SRC_SAMPLES_H_
-#define PHONGFIT_SRC_SAMPLES_H_
+#ifndef PHONGFIT_CORE_SAMPLES_H_
+#define PHONGFIT_CORE_SAMPLES_H_
 
 #include <cstdint>
 #include <filesystem>
@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "model.h"
+#include "phongfit/core/model.h"
 
 namespace phongfit {
 
@@ -55,4 +55,4 @@ void WriteSamplesCsv(const std::filesystem::path& path, const SampleSet& samples
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_SAMPLES_H_
+#endif  // PHONGFIT_CORE_SAMPLES_H_

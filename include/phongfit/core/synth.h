@@ -1,16 +1,16 @@
 // Synthetic samples: points drawn uniformly over the scene's sphere, kept where the viewer sees
 // them and their light lights them, rendered with the model and perturbed by Gaussian noise.
-#ifndef PHONGFIT_SRC_SYNTH_H_
-#define PHONGFIT_SRC_SYNTH_H_
+#ifndef PHONGFIT_CORE_SYNTH_H_
+#define PHONGFIT_CORE_SYNTH_H_
 
 #include <cstdint>
 #include <random>
 #include <string>
 #include <vector>
 
-#include "model.h"
-#include "samples.h"
-#include "scene.h"
+#include "phongfit/core/model.h"
+#include "phongfit/core/samples.h"
+#include "phongfit/core/scene.h"
 
 namespace phongfit {
 
@@ -47,4 +47,4 @@ class Random {
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_SYNTH_H_
+#endif  // PHONGFIT_CORE_SYNTH_H_

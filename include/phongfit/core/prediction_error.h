@@ -4,15 +4,15 @@
 //   relative_rms = √(Σ r² / Σ observed²)   (the error's share of the signal's energy)
 //   median_relative = median_i ‖r_i‖ / ‖observed_i‖   (RGB norms; samples with ‖observed_i‖ = 0
 //                                                       have no relative error and are skipped)
-#ifndef PHONGFIT_SRC_PREDICTION_ERROR_H_
-#define PHONGFIT_SRC_PREDICTION_ERROR_H_
+#ifndef PHONGFIT_CORE_PREDICTION_ERROR_H_
+#define PHONGFIT_CORE_PREDICTION_ERROR_H_
 
 #include <nlohmann/json.hpp>
 #include <vector>
 
-#include "model.h"
-#include "samples.h"
-#include "scene.h"
+#include "phongfit/core/model.h"
+#include "phongfit/core/samples.h"
+#include "phongfit/core/scene.h"
 
 namespace phongfit {
 
@@ -36,4 +36,4 @@ nlohmann::json PredictionErrorToJson(const PredictionError& error);
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_PREDICTION_ERROR_H_
+#endif  // PHONGFIT_CORE_PREDICTION_ERROR_H_

@@ -3,8 +3,8 @@
 // file's encoding (decoding sRGB or a gamma is the caller's business, see image_scene.h); OpenEXR
 // values are returned as stored (linear). The sRGB transfer functions of IEC 61966-2-1 are here
 // too, so that reading and writing use the same curve.
-#ifndef PHONGFIT_SRC_IMAGE_IO_H_
-#define PHONGFIT_SRC_IMAGE_IO_H_
+#ifndef PHONGFIT_IMAGE_IMAGE_IO_H_
+#define PHONGFIT_IMAGE_IMAGE_IO_H_
 
 #include <cstddef>
 #include <filesystem>
@@ -49,4 +49,4 @@ double LinearToSrgb(double linear);
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_IMAGE_IO_H_
+#endif  // PHONGFIT_IMAGE_IMAGE_IO_H_

@@ -16,15 +16,15 @@
 //    material's extras.phongfit.material.
 //
 // The functions are pure: Material in, text and warnings out; the caller writes the file.
-#ifndef PHONGFIT_SRC_EXPORT_H_
-#define PHONGFIT_SRC_EXPORT_H_
+#ifndef PHONGFIT_CORE_EXPORT_H_
+#define PHONGFIT_CORE_EXPORT_H_
 
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
-#include "model.h"
+#include "phongfit/core/model.h"
 
 namespace phongfit {
 
@@ -71,4 +71,4 @@ ExportResult ExportMaterial(const Material& material, ExportFormat format,
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_EXPORT_H_
+#endif  // PHONGFIT_CORE_EXPORT_H_

@@ -7,8 +7,8 @@
 // decoded to linear (sRGB, gamma or linear codes; OpenEXR is linear) and multiplied by the view's
 // scale. The rows go straight into the flat arrays of a SampleSet; nothing excluded gets that far,
 // and no shading term is computed here (BuildFitData computes each once per row).
-#ifndef PHONGFIT_SRC_IMAGE_SCENE_H_
-#define PHONGFIT_SRC_IMAGE_SCENE_H_
+#ifndef PHONGFIT_IMAGE_IMAGE_SCENE_H_
+#define PHONGFIT_IMAGE_IMAGE_SCENE_H_
 
 #include <cstdint>
 #include <filesystem>
@@ -16,10 +16,10 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
-#include "image_io.h"
-#include "image_spec.h"
-#include "samples.h"
-#include "scene.h"
+#include "phongfit/core/image_spec.h"
+#include "phongfit/core/samples.h"
+#include "phongfit/core/scene.h"
+#include "phongfit/image/image_io.h"
 
 namespace phongfit {
 
@@ -94,4 +94,4 @@ ImageRgb ReadViewObserved(const ImageSetSpec& spec, size_t view);
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_IMAGE_SCENE_H_
+#endif  // PHONGFIT_IMAGE_IMAGE_SCENE_H_

@@ -9,9 +9,9 @@
 #include <cstdint>
 #include <vector>
 
-#include "model.h"
-#include "samples.h"
-#include "scene.h"
+#include "phongfit/core/model.h"
+#include "phongfit/core/samples.h"
+#include "phongfit/core/scene.h"
 
 namespace phongfit {
 

@@ -19,10 +19,10 @@
 #include <utility>
 #include <vector>
 
-#include "fit_data.h"
-#include "fit_options.h"
-#include "model.h"
-#include "uncertainty.h"
+#include "phongfit/core/model.h"
+#include "phongfit/fit/fit_data.h"
+#include "phongfit/fit/fit_options.h"
+#include "phongfit/fit/uncertainty.h"
 
 namespace phongfit {
 

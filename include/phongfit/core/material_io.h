@@ -1,11 +1,11 @@
 // material.json: a material's parameters (and, in fit output, how it was fitted).
-#ifndef PHONGFIT_SRC_MATERIAL_IO_H_
-#define PHONGFIT_SRC_MATERIAL_IO_H_
+#ifndef PHONGFIT_CORE_MATERIAL_IO_H_
+#define PHONGFIT_CORE_MATERIAL_IO_H_
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
-#include "model.h"
+#include "phongfit/core/model.h"
 
 namespace phongfit {
 
@@ -19,4 +19,4 @@ Material ReadMaterial(const std::filesystem::path& path);
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_MATERIAL_IO_H_
+#endif  // PHONGFIT_CORE_MATERIAL_IO_H_

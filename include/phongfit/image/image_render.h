@@ -4,16 +4,16 @@
 // produces after the view's scale); a file stores them as the camera would have recorded them,
 // I / scale, encoded as the scene says (image_scene.h), so that loading a written view gives the
 // prediction back.
-#ifndef PHONGFIT_SRC_IMAGE_RENDER_H_
-#define PHONGFIT_SRC_IMAGE_RENDER_H_
+#ifndef PHONGFIT_IMAGE_IMAGE_RENDER_H_
+#define PHONGFIT_IMAGE_IMAGE_RENDER_H_
 
 #include <filesystem>
 #include <vector>
 
-#include "image_io.h"
-#include "image_scene.h"
-#include "model.h"
-#include "scene.h"
+#include "phongfit/core/model.h"
+#include "phongfit/core/scene.h"
+#include "phongfit/image/image_io.h"
+#include "phongfit/image/image_scene.h"
 
 namespace phongfit {
 
@@ -30,4 +30,4 @@ void WriteViewImage(const std::filesystem::path& path, const ImageRgb& predicted
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_IMAGE_RENDER_H_
+#endif  // PHONGFIT_IMAGE_IMAGE_RENDER_H_

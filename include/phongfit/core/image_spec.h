@@ -5,8 +5,8 @@
 //
 // Pixel coordinates: column u to the right, row v down, the centre of the top-left pixel at
 // (0, 0) (OpenCV's convention).
-#ifndef PHONGFIT_SRC_IMAGE_SPEC_H_
-#define PHONGFIT_SRC_IMAGE_SPEC_H_
+#ifndef PHONGFIT_CORE_IMAGE_SPEC_H_
+#define PHONGFIT_CORE_IMAGE_SPEC_H_
 
 #include <cstdint>
 #include <filesystem>
@@ -15,8 +15,8 @@
 #include <optional>
 #include <vector>
 
-#include "json_util.h"
-#include "model.h"
+#include "phongfit/core/json_util.h"
+#include "phongfit/core/model.h"
 
 namespace phongfit {
 
@@ -103,4 +103,4 @@ nlohmann::json ImageSetSpecToJson(const ImageSetSpec& spec, const std::filesyste
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_IMAGE_SPEC_H_
+#endif  // PHONGFIT_CORE_IMAGE_SPEC_H_

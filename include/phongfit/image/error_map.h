@@ -4,13 +4,13 @@
 // shown on a diverging scale, blue (fit too dark, −range) through white (0) to red (fit too
 // bright, +range); grey marks pixels excluded from the fit (saturated, dark, NaN) and black the
 // pixels without geometry or outside the mask.
-#ifndef PHONGFIT_SRC_ERROR_MAP_H_
-#define PHONGFIT_SRC_ERROR_MAP_H_
+#ifndef PHONGFIT_IMAGE_ERROR_MAP_H_
+#define PHONGFIT_IMAGE_ERROR_MAP_H_
 
 #include <cstdint>
 #include <vector>
 
-#include "image_io.h"
+#include "phongfit/image/image_io.h"
 
 namespace phongfit {
 
@@ -43,4 +43,4 @@ Comparison ComposeComparison(const ImageRgb& observed, const ImageRgb& predicted
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_ERROR_MAP_H_
+#endif  // PHONGFIT_IMAGE_ERROR_MAP_H_

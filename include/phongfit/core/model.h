@@ -14,8 +14,8 @@
 // descriptor (shading_models.h: its parameters, bounds, geometric terms and templated Shade);
 // ComputeGeometry() and Shade() below dispatch to the material's. The fit's analytic kernel for
 // the Phong family lives in fit/phong_kernel.h.
-#ifndef PHONGFIT_SRC_MODEL_H_
-#define PHONGFIT_SRC_MODEL_H_
+#ifndef PHONGFIT_CORE_MODEL_H_
+#define PHONGFIT_CORE_MODEL_H_
 
 #include <array>
 #include <cmath>
@@ -159,4 +159,4 @@ Rgb Shade(const Material& material, const SampleGeometry& g, const SampleLightin
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_MODEL_H_
+#endif  // PHONGFIT_CORE_MODEL_H_

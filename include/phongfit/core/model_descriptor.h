@@ -19,14 +19,14 @@
 //
 // Adding a model: a header with its descriptor (normalized_blinn_phong.h is the example), an
 // entry in shading_models.h's ShadingModels and a value of the ShadingModel enum (model.h).
-#ifndef PHONGFIT_SRC_MODEL_DESCRIPTOR_H_
-#define PHONGFIT_SRC_MODEL_DESCRIPTOR_H_
+#ifndef PHONGFIT_CORE_MODEL_DESCRIPTOR_H_
+#define PHONGFIT_CORE_MODEL_DESCRIPTOR_H_
 
 #include <array>
 #include <limits>
 #include <string_view>
 
-#include "model.h"
+#include "phongfit/core/model.h"
 
 namespace phongfit {
 
@@ -46,8 +46,8 @@ inline constexpr double kUnbounded = std::numeric_limits<double>::infinity();
 
 // θ = [ka_rgb, kd_rgb, ks_rgb, log s, a, b, c] (model.h ParameterIndex), shared by the Phong
 // family. Reflectances and attenuation coefficients are non-negative; the shininess lies in
-// [1e-2, 1e7] (fit/parameter_plan.h kMinShininess, kMaxShininess say why; generic_fit.cc asserts they
-// agree). The shininess starts at 10, a lobe wide enough that most samples see it.
+// [1e-2, 1e7] (fit/parameter_plan.h kMinShininess, kMaxShininess say why; generic_fit.cc asserts
+// they agree). The shininess starts at 10, a lobe wide enough that most samples see it.
 inline constexpr std::array<ParameterInfo, kNumParameters> kPhongFamilyParameters = {{
     {"ka.r", 0.0, kUnbounded, 0.0, false, true},
     {"ka.g", 0.0, kUnbounded, 0.0, false, true},
@@ -103,4 +103,4 @@ using PhongModel = PhongFamilyModel<false>;
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_MODEL_DESCRIPTOR_H_
+#endif  // PHONGFIT_CORE_MODEL_DESCRIPTOR_H_

@@ -30,7 +30,7 @@
 #include <utility>
 #include <vector>
 
-#include "model.h"
+#include "phongfit/core/model.h"
 
 namespace phongfit {
 

@@ -1,7 +1,7 @@
 // Reading JSON with errors that say where: every accessor carries the file and the JSON path
 // ("scene.json: lights[1].position: expected 4 numbers, got [1,2]").
-#ifndef PHONGFIT_SRC_JSON_UTIL_H_
-#define PHONGFIT_SRC_JSON_UTIL_H_
+#ifndef PHONGFIT_CORE_JSON_UTIL_H_
+#define PHONGFIT_CORE_JSON_UTIL_H_
 
 #include <filesystem>
 #include <glm/vec3.hpp>
@@ -11,7 +11,7 @@
 #include <string>
 #include <string_view>
 
-#include "model.h"
+#include "phongfit/core/model.h"
 
 namespace phongfit {
 
@@ -60,4 +60,4 @@ std::string Abbreviate(const nlohmann::json& value);
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_JSON_UTIL_H_
+#endif  // PHONGFIT_CORE_JSON_UTIL_H_

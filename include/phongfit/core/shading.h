@@ -1,12 +1,12 @@
 // Shading a scene's samples: the colour-free geometry of each sample (from the scene's lights and
 // viewer and the sample's point and normal) and the light colours it sees. Rendering, synthesis
 // and the fit all get their per-sample terms from here.
-#ifndef PHONGFIT_SRC_SHADING_H_
-#define PHONGFIT_SRC_SHADING_H_
+#ifndef PHONGFIT_CORE_SHADING_H_
+#define PHONGFIT_CORE_SHADING_H_
 
-#include "model.h"
-#include "samples.h"
-#include "scene.h"
+#include "phongfit/core/model.h"
+#include "phongfit/core/samples.h"
+#include "phongfit/core/scene.h"
 
 namespace phongfit {
 
@@ -23,4 +23,4 @@ void RenderSamples(const Scene& scene, const Material& material, SampleSet* samp
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_SHADING_H_
+#endif  // PHONGFIT_CORE_SHADING_H_

@@ -1,16 +1,16 @@
 // scene.json: the lights, the ambient light, the viewer, the geometry used to synthesise samples
 // and where the measured samples are. The README documents every field.
-#ifndef PHONGFIT_SRC_SCENE_H_
-#define PHONGFIT_SRC_SCENE_H_
+#ifndef PHONGFIT_CORE_SCENE_H_
+#define PHONGFIT_CORE_SCENE_H_
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <vector>
 
-#include "image_spec.h"
-#include "json_util.h"
-#include "model.h"
+#include "phongfit/core/image_spec.h"
+#include "phongfit/core/json_util.h"
+#include "phongfit/core/model.h"
 
 namespace phongfit {
 
@@ -41,4 +41,4 @@ Light LightFromJson(const JsonNode& node);
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_SCENE_H_
+#endif  // PHONGFIT_CORE_SCENE_H_

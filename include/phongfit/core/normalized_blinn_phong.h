@@ -7,12 +7,12 @@
 // is the specular albedo rather than the highlight's peak. The diffuse term is kept as in the
 // Phong family (no 1/π), so that kd means the same in every model. θ is the Phong family's
 // (model.h ParameterIndex); this model has no analytic kernel, so the fit is the generic one.
-#ifndef PHONGFIT_SRC_NORMALIZED_BLINN_PHONG_H_
-#define PHONGFIT_SRC_NORMALIZED_BLINN_PHONG_H_
+#ifndef PHONGFIT_CORE_NORMALIZED_BLINN_PHONG_H_
+#define PHONGFIT_CORE_NORMALIZED_BLINN_PHONG_H_
 
 #include <cmath>
 
-#include "model_descriptor.h"
+#include "phongfit/core/model_descriptor.h"
 
 namespace phongfit {
 
@@ -67,4 +67,4 @@ struct NormalizedBlinnPhongModel : PhongFamilyLayout {
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_NORMALIZED_BLINN_PHONG_H_
+#endif  // PHONGFIT_CORE_NORMALIZED_BLINN_PHONG_H_

@@ -2,15 +2,15 @@
 // the dispatch from a ShadingModel value to its descriptor type. Names in files and on the
 // command line, rendering, synthesis and the fit all reach a model through here, so a new model
 // is its descriptor's header, one entry in ShadingModels and one ShadingModel value.
-#ifndef PHONGFIT_SRC_SHADING_MODELS_H_
-#define PHONGFIT_SRC_SHADING_MODELS_H_
+#ifndef PHONGFIT_CORE_SHADING_MODELS_H_
+#define PHONGFIT_CORE_SHADING_MODELS_H_
 
 #include <tuple>
 #include <type_traits>
 #include <utility>
 
-#include "model_descriptor.h"
-#include "normalized_blinn_phong.h"
+#include "phongfit/core/model_descriptor.h"
+#include "phongfit/core/normalized_blinn_phong.h"
 
 namespace phongfit {
 
@@ -38,4 +38,4 @@ void ForEachModel(F&& f) {
 
 }  // namespace phongfit
 
-#endif  // PHONGFIT_SRC_SHADING_MODELS_H_
+#endif  // PHONGFIT_CORE_SHADING_MODELS_H_

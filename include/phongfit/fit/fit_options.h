@@ -10,9 +10,7 @@
 #include <string_view>
 #include <vector>
 
-#include "model.h"
-// FormatShort, which fit/'s messages use beside ParameterName.
-#include "util/format.h"
+#include "phongfit/core/model.h"
 
 namespace phongfit {
 
