@@ -10,6 +10,17 @@
 
 namespace phongfit {
 
+CLI::Validator NonNegative() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        double value = 0.0;
+        // What CLI11 cannot parse as the option's type it reports itself, after this check.
+        if (!CLI::detail::lexical_cast(text, value) || value >= 0.0) return "";
+        return "must be >= 0, got " + text;
+      },
+      "NONNEGATIVE");
+}
+
 std::string JoinErrors(const std::vector<std::string>& errors) {
   std::string out;
   for (const std::string& e : errors) out += (out.empty() ? "" : "\n  ") + e;

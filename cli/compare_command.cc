@@ -106,14 +106,14 @@ Command AddCompareCommand(CLI::App& parent) {
                 "show the error relative to the input, (fit − input) / input");
   cmd->add_option("--error-range", config.picture.error_range,
                   "± end of the error colour scale (0: the 99th percentile of |error|)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(NonNegative())
       ->capture_default_str();
   cmd->add_option("--exposure", config.picture.exposure,
                   "value shown white in input and fit (0: the 99.5th percentile of the input)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(NonNegative())
       ->capture_default_str();
   cmd->add_option("--threads", config.num_threads, "threads decoding images (0: all cores)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(NonNegative())
       ->capture_default_str();
   return {cmd, [config_ptr] { return RunCompare(*config_ptr); }};
 }

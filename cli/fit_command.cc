@@ -205,13 +205,13 @@ Command AddFitCommand(CLI::App& parent) {
       ->capture_default_str();
   cmd->add_option("--loss-scale", config.options.loss_scale,
                   "scale of the robust loss in value units (0: from the data)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(NonNegative())
       ->capture_default_str();
   cmd->add_option("--max-iterations", config.options.max_iterations, "solver iterations at most")
       ->check(CLI::Range(1, 1000000))
       ->capture_default_str();
   cmd->add_option("--threads", config.options.num_threads, "threads (0: all cores)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(NonNegative())
       ->capture_default_str();
   cmd->add_option("--truth", config.truth,
                   "material.json of the true material (synthetic data): print the errors")
@@ -223,7 +223,7 @@ Command AddFitCommand(CLI::App& parent) {
                   "several scenes: write a CSV with one row per scene (- for standard output)");
   cmd->add_option("-j,--jobs", config.jobs,
                   "several scenes: fitted at once (0: one per thread of --threads)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(NonNegative())
       ->capture_default_str();
   cmd->add_option("--export", config.exports,
                   "also write the material as mtl, gl or gltf beside each material.json "

@@ -56,7 +56,7 @@ Command AddSynthCommand(CLI::App& parent) {
       ->capture_default_str();
   cmd->add_option("--noise", config.options.noise,
                   "Gaussian noise: standard deviation (see --noise-mode)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(NonNegative())
       ->capture_default_str();
   cmd->add_option("--noise-mode", config.noise_mode,
                   "relative: σ = noise·value; absolute: σ = noise")
