@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <exception>
 #include <opencv2/core.hpp>
+#include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
@@ -76,7 +77,19 @@ ImageRgb ReadExr(const fs::path& path) {
   return image;
 }
 
+// OpenCV's own log ("[ WARN:0@0.011] global ./modules/imgcodecs/src/loadsave.cpp … findDecoder")
+// would print before, and beside, the message phongfit gives for the same failure: silenced, once,
+// before the first call into the codecs.
+void SilenceOpenCv() {
+  static const bool silenced = [] {
+    cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+    return true;
+  }();
+  (void)silenced;
+}
+
 ImageRgb ReadWithOpenCv(const fs::path& path) {
+  SilenceOpenCv();
   cv::Mat mat;
   try {
     mat = cv::imread(path.string(), cv::IMREAD_UNCHANGED);

@@ -330,8 +330,15 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
   const PixelGeometry geometry = ComputePixelGeometry(spec, width, height);
   const Decoder decode(spec);
   std::vector<ViewRows> rows(spec.views.size());
-  ParallelFor(rows.size(), options.num_threads,
-              [&](size_t v) { rows[v] = ReadViewRows(spec, spec.views[v], decode, geometry); });
+  ParallelFor(rows.size(), options.num_threads, [&](size_t v) {
+    try {
+      rows[v] = ReadViewRows(spec, spec.views[v], decode, geometry);
+    } catch (const InputError& e) {
+      // Which entry of which scene named the file, before what is wrong with it.
+      throw InputError(scene.file.string() + ": images.views[" + std::to_string(v) +
+                       "].file: " + e.what());
+    }
+  });
   GatherSamples(spec, geometry, rows, options.num_threads, &out);
   out.stats = CountStats(geometry, rows);
   out.stats.seconds =

@@ -52,7 +52,7 @@ class ImageErrorsTest : public ::testing::Test {
     return run.exit_code;
   }
 
-  // The line phongfit printed for the error (OpenCV may have printed its own, time-stamped).
+  // The line phongfit printed for the error.
   std::string ErrorLine() const {
     const size_t begin = err_.find("phongfit: error:");
     return begin == std::string::npos ? "" : err_.substr(begin, err_.find('\n', begin) - begin);
@@ -85,13 +85,20 @@ TEST_F(ImageErrorsTest, TruncatedFileIsReported) {
   std::ofstream(dir_ / "cut.png", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
   EXPECT_EQ(Fit(Scene("cut.png")), 2);
   EXPECT_NE(err_.find("cut.png: cannot decode"), std::string::npos) << err_;
+  // No line of OpenCV's log (libpng's own "libpng error: Read Error" still comes before: the
+  // library prints it itself, past OpenCV's log level).
+  EXPECT_EQ(err_.find("WARN"), std::string::npos) << err_;
   EXPECT_FALSE(fs::exists(dir_ / "out.json"));
 }
 
 TEST_F(ImageErrorsTest, MissingFileIsReported) {
   EXPECT_EQ(Fit(Scene("nowhere.png")), 2);
-  EXPECT_NE(err_.find("nowhere.png"), std::string::npos) << err_;
-  EXPECT_EQ(err_.find("scene.json:"), std::string::npos) << err_;  // not a scene error
+  // The scene file and the entry that named the image, then the image and what is wrong with it;
+  // nothing of OpenCV's own log before it.
+  EXPECT_EQ(err_.rfind("phongfit: error: ", 0), 0u) << err_;
+  EXPECT_NE(err_.find("scene.json: images.views[0].file: "), std::string::npos) << err_;
+  EXPECT_NE(err_.find("nowhere.png: no such file\n"), std::string::npos) << err_;
+  EXPECT_EQ(err_.find("WARN"), std::string::npos) << err_;
 }
 
 TEST_F(ImageErrorsTest, CheckReadsTheImagesAsFitDoes) {
