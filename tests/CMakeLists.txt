@@ -26,6 +26,14 @@ phongfit_test(sample_cost_test)
 phongfit_test(centred_gauge_test)
 phongfit_test(random_scenes_test)
 phongfit_test(golden_fits_test)
+# The recording's bits are those of one compiler configuration: the kernels' `omp simd`
+# reductions may be ordered differently at another optimisation level (measured: every fit of the
+# sanitizer build, RelWithDebInfo, differs from Release in the last bits).
+set(PHONGFIT_GOLDEN_BUILD "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION} ${CMAKE_BUILD_TYPE}")
+if(PHONGFIT_SANITIZE)
+  string(APPEND PHONGFIT_GOLDEN_BUILD " sanitize")
+endif()
+target_compile_definitions(golden_fits_test PRIVATE PHONGFIT_GOLDEN_BUILD="${PHONGFIT_GOLDEN_BUILD}")
 phongfit_test(cli_test)
 add_dependencies(cli_test phongfit_cli)
 phongfit_test(cli_flags_test)

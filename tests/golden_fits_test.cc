@@ -8,8 +8,10 @@
 // so in its commit.
 //
 // The recorded bits are those of the kernel the processor ran (sample_cost.cc picks AVX2 + FMA or
-// the baseline at run time, and the two round differently); on a processor of the other kind the
-// comparison is not possible and the test says so.
+// the baseline at run time, and the two round differently) and of one compiler configuration (the
+// README's Release build; another optimisation level may order the kernels' simd reductions
+// otherwise); on another kind of processor or build the comparison is not possible and the test
+// says so.
 #include <gtest/gtest.h>
 
 #include <cinttypes>
@@ -170,6 +172,7 @@ std::string Kernel() {
 TEST(GoldenFitsTest, EveryFitIsBitIdenticalToTheRecording) {
   nlohmann::json now;
   now["kernel"] = Kernel();
+  now["build"] = PHONGFIT_GOLDEN_BUILD;
   for (const Case& c : Corpus()) {
     FitResult result;
     try {
@@ -190,6 +193,10 @@ TEST(GoldenFitsTest, EveryFitIsBitIdenticalToTheRecording) {
   if (golden["kernel"] != now["kernel"]) {
     GTEST_SKIP() << "the recording is of the " << golden["kernel"] << " kernel; this processor "
                  << "runs the " << now["kernel"] << " one, whose bits differ: no comparison";
+  }
+  if (golden["build"] != now["build"]) {
+    GTEST_SKIP() << "the recording is of a " << golden["build"] << " build; this one is "
+                 << now["build"] << ", whose bits differ (tests/CMakeLists.txt): no comparison";
   }
   ASSERT_EQ(golden["cases"].size(), now["cases"].size());
   int differ = 0;
