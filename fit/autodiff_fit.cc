@@ -7,6 +7,7 @@
 
 #include "model_residual.h"
 #include "phongfit/core/shading_models.h"
+#include "solve.h"
 
 namespace phongfit {
 
@@ -38,12 +39,8 @@ double FitMaterialAutodiff(const FitData& data, const ParameterPlan& plan,
     problem.SetManifold(theta->data(), new ceres::SubsetManifold(kNumParameters, constant));
   }
   ceres::Solver::Options solver_options;
-  solver_options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  SetStoppingRules(options, &solver_options);
   solver_options.linear_solver_type = autodiff.linear_solver;
-  solver_options.max_num_iterations = options.max_iterations;
-  solver_options.function_tolerance = options.function_tolerance;
-  solver_options.parameter_tolerance = options.parameter_tolerance;
-  solver_options.gradient_tolerance = options.gradient_tolerance;
   solver_options.num_threads = autodiff.num_threads;
   solver_options.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;

@@ -169,27 +169,32 @@ std::string Kernel() {
 #endif
 }
 
+// Every fit of the corpus, fingerprinted.
+nlohmann::json FitCorpus() {
+  nlohmann::json cases;
+  for (const Case& c : Corpus()) {
+    try {
+      cases[c.name] = Fingerprint(FitMaterial(c.data, c.options));
+    } catch (const std::exception& e) {
+      cases[c.name] = {{"threw", e.what()}};
+    }
+  }
+  return cases;
+}
+
 TEST(GoldenFitsTest, EveryFitIsBitIdenticalToTheRecording) {
   nlohmann::json now;
   now["kernel"] = Kernel();
   now["build"] = PHONGFIT_GOLDEN_BUILD;
-  for (const Case& c : Corpus()) {
-    FitResult result;
-    try {
-      result = FitMaterial(c.data, c.options);
-    } catch (const std::exception& e) {
-      now["cases"][c.name] = {{"threw", e.what()}};
-      continue;
-    }
-    now["cases"][c.name] = Fingerprint(result);
-  }
   if (std::getenv("PHONGFIT_GOLDEN_WRITE") != nullptr) {
+    now["cases"] = FitCorpus();
     std::ofstream(kGoldenPath) << now.dump(1) << "\n";
     GTEST_SKIP() << "recorded " << now["cases"].size() << " fits in " << kGoldenPath;
   }
   std::ifstream in(kGoldenPath);
   ASSERT_TRUE(in) << "cannot read " << kGoldenPath;
   const nlohmann::json golden = nlohmann::json::parse(in);
+  // Before fitting: a comparison that cannot be made costs nothing (40 s under the sanitizers).
   if (golden["kernel"] != now["kernel"]) {
     GTEST_SKIP() << "the recording is of the " << golden["kernel"] << " kernel; this processor "
                  << "runs the " << now["kernel"] << " one, whose bits differ: no comparison";
@@ -198,6 +203,7 @@ TEST(GoldenFitsTest, EveryFitIsBitIdenticalToTheRecording) {
     GTEST_SKIP() << "the recording is of a " << golden["build"] << " build; this one is "
                  << now["build"] << ", whose bits differ (tests/CMakeLists.txt): no comparison";
   }
+  now["cases"] = FitCorpus();
   ASSERT_EQ(golden["cases"].size(), now["cases"].size());
   int differ = 0;
   for (auto it = golden["cases"].begin(); it != golden["cases"].end(); ++it) {
