@@ -39,8 +39,24 @@ SampleSet ReadSceneSamples(Scene* scene, const std::string& override_path, bool 
     throw InputError(scene->file.string() + ": samples: the file " + scene->samples->string() +
                      " does not exist");
   }
+  NoteInput(*scene->samples);
   ProgressBar progress("reading " + scene->samples->string(), !quiet);
   return ReadSamplesCsv(*scene->samples, scene->lights.size(), progress.Callback());
+}
+
+void NoteSceneInputs(const Scene& scene, bool views) {
+  NoteInput(scene.file);
+  if (scene.samples) NoteInput(*scene.samples);
+  if (!scene.images) return;
+  const ImageSetSpec& spec = *scene.images;
+  if (spec.mask) NoteInput(*spec.mask);
+  if (spec.geometry.type == ImageGeometry::Type::kMaps) {
+    NoteInput(spec.geometry.normal_map);
+    if (spec.geometry.position_map) NoteInput(*spec.geometry.position_map);
+  }
+  if (views) {
+    for (const ImageView& view : spec.views) NoteInput(view.file);
+  }
 }
 
 std::optional<SampleSet> ReadSceneInputs(Scene* scene, const std::string& samples_override,
@@ -51,13 +67,9 @@ std::optional<SampleSet> ReadSceneInputs(Scene* scene, const std::string& sample
                      ": the scene names neither samples nor images (give --samples)");
   }
   std::optional<SampleSet> samples;
-  if (csv) {
-    samples = ReadSceneSamples(scene, samples_override, quiet);
-    CheckNotSameFile(output, *scene->samples);
-  }
-  if (scene->images) {
-    for (const ImageView& view : scene->images->views) CheckNotSameFile(output, view.file);
-  }
+  if (csv) samples = ReadSceneSamples(scene, samples_override, quiet);
+  NoteSceneInputs(*scene);
+  CheckNotAnInput(output);  // before the fit, not after it
   return samples;
 }
 

@@ -55,11 +55,16 @@ std::vector<std::string> AddExport(const Material& material, ExportFormat format
                                    const ExportOptions& options,
                                    const std::filesystem::path& output, const std::string& label,
                                    const FlagTable& flags, OutputSet* outputs);
+// Notes every file `scene` names as an input of the run (file_util.h: NoteInput), so that no
+// output replaces one whether it is read or not: the scene file, its samples CSV and, for an image
+// scene, the mask, the geometry maps and (unless `views` is false: render --into-scene writes
+// them) the views.
+void NoteSceneInputs(const Scene& scene, bool views = true);
 // What fit and check read of a scene before the library builds its fit data (fit_scene.h): the
 // samples CSV (`samples_override` if given, else the one the scene names; none where it names
-// none), read by ReadSceneSamples, and a check that `output` is none of the inputs (the CSV, the
-// views). Throws InputError where the scene names neither samples nor images, or where `output`
-// names an input.
+// none), read by ReadSceneSamples; every file the scene names is noted as an input and `output`
+// checked against them, before any fit. Throws InputError where the scene names neither samples
+// nor images, or where `output` names an input.
 std::optional<SampleSet> ReadSceneInputs(Scene* scene, const std::string& samples_override,
                                          const std::string& output, bool quiet);
 // render for an image scene: writes every view as OUT_NNN.ext (cli/render_images.cc).

@@ -30,8 +30,14 @@ int RunCompare(const CompareConfig& config) {
   const Scene scene = ReadScene(config.scene);
   if (!scene.images) throw InputError(config.scene + ": images: the scene lists no images");
   const Material material = ReadMaterial(config.material);
-  CheckNotSameFile(config.metrics, config.scene);
-  CheckNotSameFile(config.metrics, config.material);
+  // Every output held against every input before anything is read into one.
+  NoteSceneInputs(scene);
+  CheckNotAnInput(config.metrics);
+  if (!config.output.empty()) {
+    for (size_t v = 0; v < scene.images->views.size(); ++v) {
+      CheckNotAnInput(NumberedPath(config.output, v));
+    }
+  }
   ImageLoadOptions load;
   load.num_threads = config.num_threads;
   const ImageSamples images = LoadImageSamples(scene, load);
@@ -72,7 +78,6 @@ int RunCompare(const CompareConfig& config) {
       const Comparison picture =
           ComposeComparison(observed, predicted_views[v], status, config.picture);
       const std::string path = NumberedPath(config.output, v);
-      CheckNotSameFile(path, spec.views[v].file);
       WriteIntegerImage(path, picture.image, 8);
       entry["picture"] = path;
       entry["error_range"] = picture.error_range;

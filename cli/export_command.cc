@@ -31,7 +31,6 @@ int RunExport(const ExportConfig& config) {
   std::vector<std::string> errors;
   options.Check(&errors);
   if (!errors.empty()) throw InputError(JoinErrors(errors));
-  CheckNotSameFile(config.output, config.material);
   const Material material = ReadMaterial(config.material);
   OutputSet outputs;
   const std::vector<std::string> warnings =

@@ -46,6 +46,7 @@ SceneOutcome FitOneScene(const fs::path& scene_path, const fs::path& output,
     // One bar for the whole batch (Progress below), none per CSV read.
     const std::optional<SampleSet> samples =
         ReadSceneInputs(&scene, "", output.string(), /*quiet=*/true);
+    CheckExportPaths(output, config.output);
     const SceneFit fit = FitScene(scene, samples ? &*samples : nullptr, config.model, options);
     const WrittenFit written =
         WriteSceneFit(fit, scene, output, config.output, scene_path.string());
@@ -226,6 +227,7 @@ int RunFitBatch(const BatchConfig& config, const FitOptions& options) {
   std::vector<fs::path> outputs;
   std::vector<std::string> errors;
   std::map<fs::path, fs::path> first_scene_of;
+  for (const fs::path& scene : scenes) NoteInput(scene);
   for (const fs::path& scene : scenes) {
     outputs.push_back(BatchOutputPath(config.output_dir, scene));
     const auto [it, inserted] = first_scene_of.emplace(outputs.back(), scene);
@@ -234,18 +236,16 @@ int RunFitBatch(const BatchConfig& config, const FitOptions& options) {
                        outputs.back().string() + " (scene names must differ)");
     }
     try {
-      CheckNotSameFile(outputs.back(), scene);
+      CheckNotAnInput(outputs.back());
     } catch (const InputError& e) {
       errors.push_back(e.what());
     }
   }
   if (!config.summary.empty()) {
-    for (const fs::path& scene : scenes) {
-      try {
-        CheckNotSameFile(config.summary, scene);
-      } catch (const InputError& e) {
-        errors.push_back(std::string("--summary: ") + e.what());
-      }
+    try {
+      CheckNotAnInput(config.summary);
+    } catch (const InputError& e) {
+      errors.push_back(std::string("--summary: ") + e.what());
     }
   }
   if (!errors.empty()) throw InputError(JoinErrors(errors));

@@ -141,10 +141,9 @@ int RunFitOne(const FitConfig& config, const FitPlan& plan) {
   Scene scene = ReadScene(scene_path);
   std::optional<Material> truth;
   if (!config.truth.empty()) truth = ReadMaterial(config.truth);
-  CheckNotSameFile(config.output, scene_path);
-  if (!config.truth.empty()) CheckNotSameFile(config.output, config.truth);
   const std::optional<SampleSet> samples =
       ReadSceneInputs(&scene, config.samples, config.output, config.quiet);
+  CheckExportPaths(config.output, plan.output);
   const SceneFit fit = FitScene(scene, samples ? &*samples : nullptr, plan.model, plan.options);
   const WrittenFit written = WriteSceneFit(fit, scene, config.output, plan.output, config.output);
   if (!written.written) {

@@ -27,6 +27,10 @@ std::filesystem::path ExportPathFor(const std::filesystem::path& output, ExportF
   return path;
 }
 
+void CheckExportPaths(const std::filesystem::path& output, const FitOutputOptions& options) {
+  for (ExportFormat format : options.exports) CheckNotAnInput(ExportPathFor(output, format));
+}
+
 WrittenFit WriteSceneFit(const SceneFit& fit, const Scene& scene,
                          const std::filesystem::path& output, const FitOutputOptions& options,
                          const std::string& label) {

@@ -36,6 +36,10 @@ WrittenFit WriteSceneFit(const SceneFit& fit, const Scene& scene,
                          const std::filesystem::path& output, const FitOutputOptions& options,
                          const std::string& label);
 
+// Throws InputError where the name of an export of `output` (ExportPathFor) is an input of the run
+// (file_util.h: CheckNotAnInput): `fit in.gltf -o in.json --export gltf`, refused before the fit.
+void CheckExportPaths(const std::filesystem::path& output, const FitOutputOptions& options);
+
 // `output` with its extension replaced by the format's: out.json → out.mtl.
 std::filesystem::path ExportPathFor(const std::filesystem::path& output, ExportFormat format);
 

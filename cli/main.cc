@@ -60,6 +60,7 @@ int Main(int argc, char** argv) {
 
 int main(int argc, char** argv) {
   phongfit::RemoveTemporariesOnSignal();
+  phongfit::GuardInputs();  // no output of the run replaces one of its inputs (file_util.h)
   // Ceres' own log lines (glog warnings such as "Residual and Jacobian evaluation failed") are for
   // Ceres' developers: every outcome of a fit is reported by phongfit itself, in its result and
   // its messages, and -q must mean quiet. Errors and fatal checks still print.

@@ -35,16 +35,13 @@ int RunRender(const RenderConfig& config) {
   const Material material = ReadMaterial(config.material);
   // An image scene renders its views as images (cli/render_images.cc), unless asked for samples.
   if (scene.images && config.samples.empty() && !EndsWith(config.output, ".csv")) {
-    CheckNotSameFile(config.output, config.scene);
-    CheckNotSameFile(config.output, config.material);
+    // The views are inputs (photographs) unless the run is to replace them.
+    NoteSceneInputs(scene, /*views=*/!config.images.into_scene);
     return RenderImageViews(scene, material, config.images);
   }
   if (config.images.into_scene) throw InputError("--into-scene: the scene lists no images");
   if (config.output.empty()) throw InputError("--output: required to render samples");
   SampleSet samples = ReadSceneSamples(&scene, config.samples, config.quiet);
-  CheckNotSameFile(config.output, config.scene);
-  CheckNotSameFile(config.output, config.material);
-  CheckNotSameFile(config.output, *scene.samples);
   RenderSamples(scene, material, &samples);
   WriteSamplesCsv(config.output, samples);
   return kExitOk;

@@ -31,16 +31,20 @@ int RenderImageViews(const Scene& scene, const Material& material,
       throw InputError(config.output + ": give the output an image extension (.exr, .png, .tif)");
     }
   }
+  // Every name checked before the first view is rendered: none written where one is an input.
+  std::vector<fs::path> paths;
+  for (size_t v = 0; v < spec.views.size(); ++v) {
+    paths.push_back(config.into_scene ? spec.views[v].file
+                                      : fs::path(NumberedPath(config.output, v)));
+    CheckNotAnInput(paths.back());
+  }
   int width = 0, height = 0;
   ResolveImageSize(spec, &width, &height);
   const PixelGeometry geometry = ComputePixelGeometry(spec, width, height);
   const std::vector<ImageRgb> views = PredictViews(scene, geometry, material);
   for (size_t v = 0; v < views.size(); ++v) {
-    const fs::path path =
-        config.into_scene ? spec.views[v].file : fs::path(NumberedPath(config.output, v));
-    if (config.into_scene && spec.mask) CheckNotSameFile(path, *spec.mask);
-    WriteViewImage(path, views[v], spec, spec.views[v], config.bits);
-    std::fprintf(stderr, "wrote %s\n", path.string().c_str());
+    WriteViewImage(paths[v], views[v], spec, spec.views[v], config.bits);
+    std::fprintf(stderr, "wrote %s\n", paths[v].string().c_str());
   }
   return kExitOk;
 }

@@ -31,8 +31,8 @@ int RunSynth(const SynthConfig& config) {
   if (!options.Check(&errors)) throw InputError(JoinErrors(errors));
   const Scene scene = ReadScene(config.scene);
   const Material material = ReadMaterial(config.material);
-  CheckNotSameFile(config.output, config.scene);
-  CheckNotSameFile(config.output, config.material);
+  // The scene and the material are inputs (ReadTextFile noted them); the samples CSV the scene
+  // names is not: writing it is what synth is for.
   const SampleSet samples = Synthesize(scene, material, options);
   WriteSamplesCsv(config.output, samples);
   return kExitOk;

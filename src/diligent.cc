@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "file_util.h"
 #include "phongfit/core/error.h"
 #include "phongfit/core/model.h"
 #include "phongfit/image/image_io.h"
@@ -20,6 +21,7 @@ namespace {
 
 // The non-empty lines of a text file, with their 1-based line numbers.
 std::vector<std::pair<int, std::string>> ReadLines(const fs::path& path) {
+  NoteInput(path);
   std::ifstream stream(path);
   if (!stream) throw InputError(path.string() + ": cannot open for reading");
   std::vector<std::pair<int, std::string>> lines;
@@ -193,6 +195,11 @@ json ImportDiligent(const fs::path& dir, const fs::path& scene_file,
   const auto directions = ReadTriples(directions_file);
   const auto intensities = ReadTriples(intensities_file);
   if (names.empty()) throw InputError(names_file.string() + ": lists no images");
+  // The photographs and the mask are the data set, whether this reads them or not; the scene (and
+  // the normal map written before it) must replace none of them, nor the lists read above.
+  for (const auto& [number, name] : names) NoteInput(dir / name);
+  NoteInput(mask_file);
+  CheckNotAnInput(scene_file);
   if (directions.size() != names.size() || intensities.size() != names.size()) {
     throw InputError(dir.string() + ": filenames.txt lists " + std::to_string(names.size()) +
                      " images but light_directions.txt has " + std::to_string(directions.size()) +

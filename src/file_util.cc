@@ -1,6 +1,7 @@
 #include "file_util.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <array>
@@ -11,6 +12,7 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <mutex>
 #include <random>
 #include <sstream>
 #include <system_error>
@@ -77,10 +79,12 @@ void SyncDirectory(const fs::path& target) {
   ::close(fd);
 }
 
+// Every output is created through here: the one place where an output is held against the inputs.
 void CheckOutputPath(const fs::path& path) {
   if (path.empty()) {
     throw InputError("the output file name is empty: give a file name, or - for standard output");
   }
+  CheckNotAnInput(path);
 }
 
 extern "C" void RemoveTemporariesAndDie(int signal_number) {
@@ -224,6 +228,7 @@ void OutputSet::Commit() {
 }
 
 std::string ReadTextFile(const fs::path& path) {
+  NoteInput(path);
   std::error_code ec;
   if (fs::is_directory(path, ec)) throw InputError(path.string() + ": is a directory, not a file");
   std::ifstream stream(path, std::ios::binary);
@@ -234,6 +239,82 @@ std::string ReadTextFile(const fs::path& path) {
   text << stream.rdbuf();
   if (stream.bad()) throw InputError(path.string() + ": read failed");
   return text.str();
+}
+
+namespace {
+
+struct NotedInput {
+  fs::path name;       // as the run named it, for the message
+  fs::path canonical;  // absolute, normalised, symbolic links resolved
+  bool exists = false;
+  dev_t device = 0;
+  ino_t inode = 0;
+};
+
+struct InputRegistry {
+  std::mutex mutex;
+  bool enabled = false;
+  std::vector<NotedInput> inputs;
+};
+
+InputRegistry& Inputs() {
+  static InputRegistry registry;
+  return registry;
+}
+
+// Identity and normalised name of `path` (stat follows symbolic links, as opening does).
+NotedInput Identify(const fs::path& path) {
+  NotedInput noted;
+  noted.name = path;
+  std::error_code ec;
+  noted.canonical = fs::weakly_canonical(fs::absolute(path, ec), ec);
+  if (ec) noted.canonical = fs::absolute(path, ec).lexically_normal();
+  struct stat info;
+  if (::stat(path.c_str(), &info) == 0) {
+    noted.exists = true;
+    noted.device = info.st_dev;
+    noted.inode = info.st_ino;
+  }
+  return noted;
+}
+
+}  // namespace
+
+void GuardInputs() {
+  InputRegistry& registry = Inputs();
+  std::lock_guard<std::mutex> lock(registry.mutex);
+  registry.enabled = true;
+}
+
+void NoteInput(const fs::path& input) {
+  InputRegistry& registry = Inputs();
+  {
+    std::lock_guard<std::mutex> lock(registry.mutex);
+    if (!registry.enabled) return;
+  }
+  NotedInput noted = Identify(input);
+  std::lock_guard<std::mutex> lock(registry.mutex);
+  registry.inputs.push_back(std::move(noted));
+}
+
+void CheckNotAnInput(const fs::path& output) {
+  if (output == "-") return;
+  InputRegistry& registry = Inputs();
+  std::vector<NotedInput> inputs;
+  {
+    std::lock_guard<std::mutex> lock(registry.mutex);
+    if (!registry.enabled) return;
+    inputs = registry.inputs;
+  }
+  const NotedInput out = Identify(output);
+  for (const NotedInput& in : inputs) {
+    const bool same_file =
+        out.exists && in.exists && out.device == in.device && out.inode == in.inode;
+    if (same_file || out.canonical == in.canonical) {
+      throw InputError(output.string() + ": refusing to overwrite the input file " +
+                       in.name.string());
+    }
+  }
 }
 
 void CheckNotSameFile(const fs::path& output, const fs::path& input) {

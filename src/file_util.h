@@ -69,8 +69,24 @@ void RemoveTemporariesOnSignal();
 // Reads a whole text file; throws InputError naming the path if it cannot.
 std::string ReadTextFile(const std::filesystem::path& path);
 
-// Throws InputError if `output` names the same file as `input` (both may not exist yet).
+// Throws InputError if `output` names the same file as `input` (both may not exist yet): for two
+// outputs of one run that must differ. An output against the inputs is CheckNotAnInput's.
 void CheckNotSameFile(const std::filesystem::path& output, const std::filesystem::path& input);
+
+// The inputs of a run, so that no output replaces one, whatever its name: the check is made in one
+// place, where every output is created (WriteFileAtomically, AtomicOutputPath, OutputSet, and so
+// every writer of the tool), against every file the run noted as an input. The readers note what
+// they open (ReadTextFile, the samples CSV, ReadImage, the DiLiGenT lists); a command notes what
+// it must not replace without reading it (the views render would write beside). The same file is
+// recognised by its identity (device and inode: any spelling, a symbolic or a hard link) and, for
+// a name that does not exist yet, by its normalised absolute path. Off until GuardInputs() is
+// called (main() does, first): a program that uses the library to read a file and write it back
+// keeps doing so. Thread-safe.
+void GuardInputs();
+void NoteInput(const std::filesystem::path& input);
+// Throws InputError "OUTPUT: refusing to overwrite the input file INPUT" if `output` is a noted
+// input; "-" (standard output) never is.
+void CheckNotAnInput(const std::filesystem::path& output);
 
 }  // namespace phongfit
 

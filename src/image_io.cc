@@ -156,6 +156,7 @@ void ImageRgb::Resize(int w, int h) {
 bool IsExrPath(const fs::path& path) { return LowerExtension(path) == ".exr"; }
 
 ImageRgb ReadImage(const fs::path& path) {
+  NoteInput(path);
   if (IsExrPath(path)) {
     if (!fs::exists(path)) throw InputError(path.string() + ": no such file");
     return ReadExr(path);

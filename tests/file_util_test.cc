@@ -104,6 +104,17 @@ TEST_F(FileUtilTest, SameFileUnderAnotherName) {
   EXPECT_NO_THROW(CheckNotSameFile("-", input));
 }
 
+TEST_F(FileUtilTest, WithoutGuardInputsAFileReadMayBeWrittenBack) {
+  // The input guard is the command line's (main() calls GuardInputs): a program using the library
+  // reads a file and writes it back as before. The guard itself: overwrite_input_test.cc.
+  const fs::path path = dir_ / "material.json";
+  WriteFileAtomically(path, [](std::ostream& out) { out << "old"; });
+  EXPECT_EQ(ReadTextFile(path), "old");
+  EXPECT_NO_THROW(CheckNotAnInput(path));
+  WriteFileAtomically(path, [](std::ostream& out) { out << "new"; });
+  EXPECT_EQ(ReadTextFile(path), "new");
+}
+
 TEST_F(FileUtilTest, TemporariesAreExclusiveAndUnpredictable) {
   const fs::path target = dir_ / "out.json";
   AtomicOutputPath a(target), b(target);
