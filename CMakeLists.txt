@@ -79,12 +79,14 @@ target_compile_options(phongfit_core PRIVATE -Wall -Wextra)
 add_library(phongfit_image
   src/diligent.cc
   src/error_map.cc
+  src/image_header.cc
   src/image_io.cc
   src/image_render.cc
   src/image_scene.cc)
 target_include_directories(phongfit_image PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
 target_link_libraries(phongfit_image PUBLIC phongfit_core
-  PRIVATE phongfit_util OpenEXR::OpenEXR OpenCV::imgcodecs OpenCV::imgproc OpenCV::core)
+  PRIVATE phongfit_util OpenEXR::OpenEXR OpenEXR::OpenEXRCore OpenCV::imgcodecs OpenCV::imgproc
+  OpenCV::core)
 target_compile_options(phongfit_image PRIVATE -Wall -Wextra)
 
 # The fitting layer, on Ceres.

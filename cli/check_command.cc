@@ -15,6 +15,7 @@ namespace phongfit {
 namespace {
 
 struct CheckConfig {
+  SceneArgument scene_argument;
   std::string scene;
   std::string samples;
   std::string material;
@@ -62,12 +63,16 @@ Command AddCheckCommand(CLI::App& parent) {
   CLI::App* cmd = parent.add_subcommand(
       "check",
       "Read a scene, its samples or images and a material and report what is wrong with them");
-  cmd->add_option("scene", config.scene, "scene.json")->required()->check(CLI::ExistingFile);
+  AddSceneArgument(cmd, &config.scene_argument, "scene.json");
   cmd->add_option("--samples", config.samples, "samples.csv (instead of the one the scene names)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--material,-m", config.material, "material.json")->check(CLI::ExistingFile);
   cmd->add_flag("-q,--quiet", config.quiet, "print nothing but errors");
-  return {cmd, [config_ptr] { return RunCheck(*config_ptr); }};
+  AddMaxPixelsOption(cmd);
+  return {cmd, [config_ptr] {
+            config_ptr->scene = GivenScene(config_ptr->scene_argument);
+            return RunCheck(*config_ptr);
+          }};
 }
 
 }  // namespace phongfit

@@ -84,6 +84,7 @@ const FlagTable& CommonFlags() {
       {"FitOptions::loss_scale", "--loss-scale"},
       {"FitOptions::max_iterations", "--max-iterations"},
       {"FitOptions::num_threads", "--threads"},
+      {"ImageLimits::max_pixels", "--max-pixels"},  // image_io.h
   };
   return kFlags;
 }

@@ -6,6 +6,7 @@
 #include "file_util.h"
 #include "phongfit/core/error.h"
 #include "phongfit/core/samples.h"
+#include "phongfit/image/image_io.h"
 #include "progress.h"
 
 namespace phongfit {
@@ -19,6 +20,39 @@ CLI::Validator NonNegative() {
         return "must be >= 0, got " + text;
       },
       "NONNEGATIVE");
+}
+
+void AddSceneArgument(CLI::App* command, SceneArgument* scene, const std::string& help) {
+  command->add_option("scene", scene->positional, help + " (or give it with --scene)")
+      ->check(CLI::ExistingFile);
+  command->add_option("--scene", scene->flag, help + " (or give it as the first argument)")
+      ->check(CLI::ExistingFile);
+}
+
+std::string GivenScene(const SceneArgument& scene) {
+  if (scene.positional.empty() && scene.flag.empty()) {
+    throw InputError("no scene: give scene.json as the first argument or with --scene");
+  }
+  if (!scene.positional.empty() && !scene.flag.empty() && scene.positional != scene.flag) {
+    throw InputError("two scenes: " + scene.positional + " and --scene " + scene.flag +
+                     " (give one)");
+  }
+  return scene.positional.empty() ? scene.flag : scene.positional;
+}
+
+void AddMaxPixelsOption(CLI::App* command) {
+  command
+      ->add_option_function<uint64_t>(
+          "--max-pixels",
+          [](const uint64_t& max_pixels) {
+            ImageLimits limits = GetImageLimits();
+            limits.max_pixels = max_pixels;
+            SetImageLimits(limits);
+          },
+          "pixels (width x height) an image may have; a larger one is refused before it is "
+          "decoded")
+      ->check(CLI::PositiveNumber)
+      ->default_str(std::to_string(ImageLimits().max_pixels));
 }
 
 std::string JoinErrors(const std::vector<std::string>& errors) {
@@ -36,8 +70,9 @@ SampleSet ReadSceneSamples(Scene* scene, const std::string& override_path, bool 
   }
   std::error_code ec;
   if (override_path.empty() && !std::filesystem::exists(*scene->samples, ec)) {
+    // The example scene as shipped names a CSV that synth makes (README, step 1).
     throw InputError(scene->file.string() + ": samples: the file " + scene->samples->string() +
-                     " does not exist");
+                     " does not exist: run phongfit synth first to make it, or pass --samples");
   }
   NoteInput(*scene->samples);
   ProgressBar progress("reading " + scene->samples->string(), !quiet);

@@ -45,6 +45,18 @@ std::string JoinErrors(const std::vector<std::string>& errors);
 // A number >= 0, for ->check(): "--threads: must be >= 0, got -1". CLI11's NonNegativeNumber says
 // "not in range 0.000000 to " and DBL_MAX written out in full, 300 digits.
 CLI::Validator NonNegative();
+// The scene, given as the first argument or with --scene: every command takes both.
+struct SceneArgument {
+  std::string positional;
+  std::string flag;
+};
+void AddSceneArgument(CLI::App* command, SceneArgument* scene, const std::string& help);
+// The scene given; throws InputError where none is, or two different ones.
+std::string GivenScene(const SceneArgument& scene);
+
+// --max-pixels, for the commands that read images: sets ImageLimits::max_pixels (image_io.h)
+// for the run.
+void AddMaxPixelsOption(CLI::App* command);
 // A scene's samples: `override_path` if given, else the file the scene names (which it records).
 // Shows a progress bar while reading unless `quiet` (or standard error is not a terminal).
 SampleSet ReadSceneSamples(Scene* scene, const std::string& override_path, bool quiet = false);

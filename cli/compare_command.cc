@@ -18,21 +18,25 @@ namespace phongfit {
 namespace {
 
 struct CompareConfig {
+  SceneArgument scene_argument;
   std::string scene;
   std::string material;
-  std::string output;  // OUT.png; empty: no pictures
-  std::string metrics = "-";
+  std::string output;   // OUT.png; empty: no pictures
+  std::string metrics;  // "": standard output where no pictures are asked for, else none
   ComparisonOptions picture;
   int num_threads = 0;
 };
 
-int RunCompare(const CompareConfig& config) {
+int RunCompare(CompareConfig config) {
+  // The errors go to standard output only where nothing else is asked for: with -o the pictures
+  // are the output, and 100 lines of JSON on the terminal would bury the one-line summary.
+  if (config.metrics.empty() && config.output.empty()) config.metrics = "-";
   const Scene scene = ReadScene(config.scene);
   if (!scene.images) throw InputError(config.scene + ": images: the scene lists no images");
   const Material material = ReadMaterial(config.material);
   // Every output held against every input before anything is read into one.
   NoteSceneInputs(scene);
-  CheckNotAnInput(config.metrics);
+  if (!config.metrics.empty()) CheckNotAnInput(config.metrics);
   if (!config.output.empty()) {
     for (size_t v = 0; v < scene.images->views.size(); ++v) {
       CheckNotAnInput(NumberedPath(config.output, v));
@@ -84,8 +88,10 @@ int RunCompare(const CompareConfig& config) {
     }
     out["per_view"].push_back(entry);
   }
-  const std::string text = out.dump(2) + "\n";
-  WriteFileAtomically(config.metrics, [&](std::ostream& stream) { stream << text; });
+  if (!config.metrics.empty()) {
+    const std::string text = out.dump(2) + "\n";
+    WriteFileAtomically(config.metrics, [&](std::ostream& stream) { stream << text; });
+  }
   return kExitOk;
 }
 
@@ -96,17 +102,14 @@ Command AddCompareCommand(CLI::App& parent) {
   CompareConfig& config = *config_ptr;
   CLI::App* cmd = parent.add_subcommand(
       "compare", "Prediction errors of a material on an image scene, and error pictures");
-  cmd->add_option("--scene", config.scene, "scene.json listing images")
-      ->required()
-      ->check(CLI::ExistingFile);
+  AddSceneArgument(cmd, &config.scene_argument, "scene.json listing images");
   cmd->add_option("--material,-m", config.material, "material.json (e.g. fit output)")
       ->required()
       ->check(CLI::ExistingFile);
   cmd->add_option("-o,--output", config.output,
                   "OUT.png: per view, input | fit | error to OUT_000.png, OUT_001.png, …");
   cmd->add_option("--metrics", config.metrics,
-                  "JSON of the errors to write (- for standard output)")
-      ->capture_default_str();
+                  "JSON of the errors to write (- for standard output; the default without -o)");
   cmd->add_flag("--relative", config.picture.relative,
                 "show the error relative to the input, (fit − input) / input");
   cmd->add_option("--error-range", config.picture.error_range,
@@ -120,7 +123,11 @@ Command AddCompareCommand(CLI::App& parent) {
   cmd->add_option("--threads", config.num_threads, "threads decoding images (0: all cores)")
       ->check(NonNegative())
       ->capture_default_str();
-  return {cmd, [config_ptr] { return RunCompare(*config_ptr); }};
+  AddMaxPixelsOption(cmd);
+  return {cmd, [config_ptr] {
+            config_ptr->scene = GivenScene(config_ptr->scene_argument);
+            return RunCompare(*config_ptr);
+          }};
 }
 
 }  // namespace phongfit

@@ -57,6 +57,9 @@ SceneOutcome FitOneScene(const fs::path& scene_path, const fs::path& output,
   } catch (const InputError& e) {
     outcome.exit_code = kExitBadInput;
     outcome.message = ToFlags(e.what(), *config.output.flags);
+  } catch (const std::bad_alloc&) {
+    outcome.exit_code = kExitBadInput;  // as main() says it for one scene
+    outcome.message = "out of memory: the scene is too large for the memory available";
   } catch (const std::exception& e) {
     outcome.exit_code = kExitInternal;
     outcome.message = std::string("internal error: ") + e.what();

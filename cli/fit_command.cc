@@ -28,7 +28,8 @@ namespace phongfit {
 namespace {
 
 struct FitConfig {
-  std::vector<std::string> scenes;  // one scene file, or several and folders (fit_batch.h)
+  std::vector<std::string> scenes;       // one scene file, or several and folders (fit_batch.h)
+  std::vector<std::string> scene_flags;  // --scene, the same as positional scenes
   std::string samples;
   std::string output = "-";
   std::string model = "blinn-phong";
@@ -47,23 +48,35 @@ struct FitConfig {
   std::string export_name = "phongfit";
 };
 
-void PrintComparison(const Material& truth, const Material& fitted) {
-  std::fprintf(stderr, "%-22s %14s %14s %11s\n", "parameter", "truth", "fitted", "rel. error");
-  auto row = [](const char* name, double t, double f) {
+// The fitted material beside the truth, with each parameter's standard error ("-" where the fit
+// gives none: held, undetermined or on a bound, see material.json) and the error relative to the
+// truth (absolute where the truth is 0).
+void PrintComparison(const Material& truth, const FitResult& result) {
+  const Material& fitted = result.material;
+  const FitUncertainty& u = result.uncertainty;
+  std::fprintf(stderr, "%-22s %14s %14s %11s %11s\n", "parameter", "truth", "fitted", "std. error",
+               "rel. error");
+  auto row = [&](int index, double t, double f) {
     const double rel = t != 0.0 ? std::abs(f - t) / std::abs(t) : std::abs(f - t);
-    std::fprintf(stderr, "%-22s %14.8g %14.8g %11.2e\n", name, t, f, rel);
+    std::string se = "-";
+    for (const auto& [i, value] : u.standard_error) {
+      if (i != index) continue;
+      char text[32];
+      // The error of s itself, not of log s (the parameter fitted).
+      std::snprintf(text, sizeof text, "%.2e",
+                    i == kLogShininess ? u.shininess_standard_error : value);
+      se = text;
+    }
+    std::fprintf(stderr, "%-22s %14.8g %14.8g %11s %11.2e\n", ParameterName(index).c_str(), t, f,
+                 se.c_str(), rel);
   };
-  const char* channel[] = {"r", "g", "b"};
-  for (int c = 0; c < 3; ++c)
-    row(("ka." + std::string(channel[c])).c_str(), truth.ka[c], fitted.ka[c]);
-  for (int c = 0; c < 3; ++c)
-    row(("kd." + std::string(channel[c])).c_str(), truth.kd[c], fitted.kd[c]);
-  for (int c = 0; c < 3; ++c)
-    row(("ks." + std::string(channel[c])).c_str(), truth.ks[c], fitted.ks[c]);
-  row("shininess", truth.shininess, fitted.shininess);
-  row("attenuation.constant", truth.attenuation.constant, fitted.attenuation.constant);
-  row("attenuation.linear", truth.attenuation.linear, fitted.attenuation.linear);
-  row("attenuation.quadratic", truth.attenuation.quadratic, fitted.attenuation.quadratic);
+  for (int c = 0; c < 3; ++c) row(kKa + c, truth.ka[c], fitted.ka[c]);
+  for (int c = 0; c < 3; ++c) row(kKd + c, truth.kd[c], fitted.kd[c]);
+  for (int c = 0; c < 3; ++c) row(kKs + c, truth.ks[c], fitted.ks[c]);
+  row(kLogShininess, truth.shininess, fitted.shininess);
+  row(kAttConstant, truth.attenuation.constant, fitted.attenuation.constant);
+  row(kAttLinear, truth.attenuation.linear, fitted.attenuation.linear);
+  row(kAttQuadratic, truth.attenuation.quadratic, fitted.attenuation.quadratic);
 }
 
 // What the command line asks for, checked: the fit's options and what is written beside it.
@@ -133,7 +146,7 @@ void PrintFitReport(const std::string& scene_path, const SceneFit& fit,
   for (const std::string& warning : result.warnings) {
     std::fprintf(stderr, "warning: %s\n", ToFlags(warning, flags).c_str());
   }
-  if (truth) PrintComparison(*truth, result.material);
+  if (truth) PrintComparison(*truth, result);
 }
 
 int RunFitOne(const FitConfig& config, const FitPlan& plan) {
@@ -183,8 +196,10 @@ Command AddFitCommand(CLI::App& parent) {
   CLI::App* cmd = parent.add_subcommand("fit", "Fit a material to a scene's samples or images");
   cmd->add_option("scene", config.scenes,
                   "scene.json naming the samples and/or images; several, or folders of them, "
-                  "with --output-dir")
-      ->required()
+                  "with --output-dir (or give each with --scene)")
+      ->check(CLI::ExistingPath);
+  cmd->add_option("--scene", config.scene_flags, "a scene, as the positional arguments")
+      ->allow_extra_args(false)
       ->check(CLI::ExistingPath);
   cmd->add_option("--samples", config.samples, "samples.csv (instead of the one the scene names)")
       ->check(CLI::ExistingFile);
@@ -216,6 +231,7 @@ Command AddFitCommand(CLI::App& parent) {
                   "material.json of the true material (synthetic data): print the errors")
       ->check(CLI::ExistingFile);
   cmd->add_flag("-q,--quiet", config.quiet, "print nothing but errors");
+  AddMaxPixelsOption(cmd);
   cmd->add_option("--output-dir", config.output_dir,
                   "several scenes: write DIR/<scene-stem>.material.json for each");
   cmd->add_option("--summary", config.summary,
@@ -233,7 +249,12 @@ Command AddFitCommand(CLI::App& parent) {
       ->capture_default_str();
   return {cmd,
           [config_ptr, output] {
-            config_ptr->output_given = output->count() > 0;
+            FitConfig& c = *config_ptr;
+            c.output_given = output->count() > 0;
+            c.scenes.insert(c.scenes.end(), c.scene_flags.begin(), c.scene_flags.end());
+            if (c.scenes.empty()) {
+              throw InputError("no scene: give scene.json as an argument or with --scene");
+            }
             return RunFit(*config_ptr);
           },
           &FitFlags()};

@@ -18,6 +18,23 @@ bool IsFinite(const Material& m) {
   return finite;
 }
 
+// material.json's keys in the order a reader wants them: the material as MaterialToJson lists it,
+// then the fit's report. nlohmann::json keeps keys sorted (fit, ka, kd, ks, model, …); the text
+// alone is reordered, so FitResultToJson, and the golden fingerprints taken of it, stay as they
+// are.
+nlohmann::ordered_json InReadingOrder(const nlohmann::json& json) {
+  static const char* const kMaterialKeys[] = {"model", "ka",        "kd",
+                                              "ks",    "shininess", "attenuation"};
+  nlohmann::ordered_json out = nlohmann::ordered_json::object();
+  for (const char* key : kMaterialKeys) {
+    if (json.contains(key)) out[key] = json[key];
+  }
+  for (auto it = json.begin(); it != json.end(); ++it) {
+    if (!out.contains(it.key())) out[it.key()] = it.value();
+  }
+  return out;
+}
+
 }  // namespace
 
 std::filesystem::path ExportPathFor(const std::filesystem::path& output, ExportFormat format) {
@@ -44,7 +61,7 @@ WrittenFit WriteSceneFit(const SceneFit& fit, const Scene& scene,
   }
   nlohmann::json json = SceneFitToJson(fit, scene);
   ToFlagsInPlace(&json, *options.flags);
-  const std::string text = json.dump(2) + "\n";
+  const std::string text = InReadingOrder(json).dump(2) + "\n";
   // material.json and its exports land together or not at all.
   OutputSet outputs;
   outputs.Add(output, [&](std::ostream& stream) { stream << text; });

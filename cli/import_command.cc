@@ -73,6 +73,7 @@ Command AddImportCommand(CLI::App& parent) {
   cmd->add_option("--normals-out", config.normals_out,
                   "where to write normal_gt.txt as an OpenEXR normal map for the scene "
                   "(default: beside the scene, <stem>.normals.exr)");
+  AddMaxPixelsOption(cmd);
   return {cmd, [config_ptr] { return RunImport(*config_ptr); }, &ImportFlags()};
 }
 

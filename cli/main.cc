@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -71,9 +72,19 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "phongfit: error: %s\n", e.what());
     return phongfit::kExitBadInput;
   } catch (const std::bad_alloc&) {
-    std::fprintf(stderr, "phongfit: error: out of memory\n");
-    return phongfit::kExitInternal;
+    // An input too large for this machine (the readers name the file where they can): bad input,
+    // exit 2, like an image above --max-pixels.
+    std::fprintf(stderr,
+                 "phongfit: error: out of memory: the input is too large for the memory "
+                 "available\n");
+    return phongfit::kExitBadInput;
   } catch (const std::exception& e) {
+    // OpenCV reports an allocation it could not make as its own exception (StsNoMem), which this
+    // file does not see the type of: out of memory too, exit 2.
+    if (std::strstr(e.what(), "Insufficient memory") != nullptr) {
+      std::fprintf(stderr, "phongfit: error: out of memory: %s\n", e.what());
+      return phongfit::kExitBadInput;
+    }
     std::fprintf(stderr, "phongfit: internal error: %s\n", e.what());
     return phongfit::kExitInternal;
   }

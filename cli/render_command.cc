@@ -17,6 +17,7 @@ namespace phongfit {
 namespace {
 
 struct RenderConfig {
+  SceneArgument scene_argument;
   std::string scene;
   std::string samples;
   std::string material;
@@ -53,9 +54,7 @@ Command AddRenderCommand(CLI::App& parent) {
   auto config_ptr = std::make_shared<RenderConfig>();
   RenderConfig& config = *config_ptr;
   CLI::App* cmd = parent.add_subcommand("render", "Render a scene's samples with a material");
-  cmd->add_option("--scene", config.scene, "scene.json naming the samples")
-      ->required()
-      ->check(CLI::ExistingFile);
+  AddSceneArgument(cmd, &config.scene_argument, "scene.json naming the samples or images");
   cmd->add_option("--material,-m", config.material, "material.json")
       ->required()
       ->check(CLI::ExistingFile);
@@ -70,8 +69,10 @@ Command AddRenderCommand(CLI::App& parent) {
       ->check(CLI::IsMember({8, 16}))
       ->capture_default_str();
   cmd->add_flag("-q,--quiet", config.quiet, "print nothing but errors");
+  AddMaxPixelsOption(cmd);
   return {cmd, [config_ptr] {
             RenderConfig& c = *config_ptr;
+            c.scene = GivenScene(c.scene_argument);
             c.images.output = c.output;
             if (c.output.empty() == !c.images.into_scene) {
               throw InputError("render: give exactly one of --output, --into-scene");

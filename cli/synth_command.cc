@@ -16,6 +16,7 @@ namespace phongfit {
 namespace {
 
 struct SynthConfig {
+  SceneArgument scene_argument;
   std::string scene;
   std::string material;
   std::string output;
@@ -45,15 +46,25 @@ Command AddSynthCommand(CLI::App& parent) {
   SynthConfig& config = *config_ptr;
   CLI::App* cmd =
       parent.add_subcommand("synth", "Draw samples on the scene's sphere and render them");
-  cmd->add_option("--scene", config.scene, "scene.json (needs geometry.sphere)")
-      ->required()
-      ->check(CLI::ExistingFile);
+  AddSceneArgument(cmd, &config.scene_argument, "scene.json (needs geometry.sphere)");
   cmd->add_option("--material,-m", config.material, "material.json to render")
       ->required()
       ->check(CLI::ExistingFile);
-  cmd->add_option("-n,--samples", config.options.num_samples, "number of samples")
+  cmd->add_option("-n,--count", config.options.num_samples, "number of points drawn")
       ->check(CLI::Range(size_t{1}, size_t{1000000000}))
       ->capture_default_str();
+  // The old name, kept working: --samples names a CSV file in every other command.
+  cmd->add_option_function<size_t>(
+         "--samples",
+         [&config](const size_t& count) {
+           std::fprintf(stderr,
+                        "phongfit: warning: synth --samples is deprecated: it is -n, --count "
+                        "(--samples names a CSV file in the other commands)\n");
+           config.options.num_samples = count;
+         },
+         "deprecated: -n, --count")
+      ->check(CLI::Range(size_t{1}, size_t{1000000000}))
+      ->group("");  // not in --help
   cmd->add_option("--noise", config.options.noise,
                   "Gaussian noise: standard deviation (see --noise-mode)")
       ->check(NonNegative())
@@ -65,7 +76,12 @@ Command AddSynthCommand(CLI::App& parent) {
   cmd->add_option("--seed", config.options.seed, "random seed (same seed, same samples)")
       ->capture_default_str();
   cmd->add_option("-o,--output", config.output, "samples.csv to write")->required();
-  return {cmd, [config_ptr] { return RunSynth(*config_ptr); }, &SynthFlags()};
+  return {cmd,
+          [config_ptr] {
+            config_ptr->scene = GivenScene(config_ptr->scene_argument);
+            return RunSynth(*config_ptr);
+          },
+          &SynthFlags()};
 }
 
 }  // namespace phongfit

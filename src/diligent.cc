@@ -1,5 +1,6 @@
 #include "phongfit/image/diligent.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <fstream>
@@ -11,6 +12,7 @@
 #include "phongfit/core/error.h"
 #include "phongfit/core/model.h"
 #include "phongfit/image/image_io.h"
+#include "util/normalize.h"
 
 namespace phongfit {
 
@@ -19,35 +21,54 @@ using nlohmann::json;
 
 namespace {
 
-// The non-empty lines of a text file, with their 1-based line numbers.
-std::vector<std::pair<int, std::string>> ReadLines(const fs::path& path) {
-  NoteInput(path);
-  std::ifstream stream(path);
-  if (!stream) throw InputError(path.string() + ": cannot open for reading");
-  std::vector<std::pair<int, std::string>> lines;
-  std::string line;
-  for (int number = 1; std::getline(stream, line); ++number) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.find_first_not_of(" \t") == std::string::npos || line[0] == '#') continue;
-    lines.emplace_back(number, line);
+using Lines = std::vector<std::pair<int, std::string>>;
+
+// The non-empty lines of a text file that are not comments, with their 1-based numbers in the
+// file. Lines end in \n, \r\n or a lone \r (classic Mac OS, as some of the data set's copies
+// have); a UTF-8 byte order mark at the start is skipped.
+Lines ReadLines(const fs::path& path) {
+  std::string text = ReadTextFile(path);  // notes the file as an input (file_util.h)
+  if (text.compare(0, 3, "\xEF\xBB\xBF") == 0) text.erase(0, 3);
+  Lines lines;
+  int number = 1;
+  size_t begin = 0;
+  while (begin < text.size()) {
+    const size_t end = std::min(text.find_first_of("\r\n", begin), text.size());
+    const std::string line = text.substr(begin, end - begin);
+    if (line.find_first_not_of(" \t") != std::string::npos && line[0] != '#') {
+      lines.emplace_back(number, line);
+    }
+    begin = end + (text.compare(end, 2, "\r\n") == 0 ? 2 : 1);
+    ++number;
   }
   return lines;
 }
 
-std::vector<std::array<double, 3>> ReadTriples(const fs::path& path) {
-  std::vector<std::array<double, 3>> rows;
+struct Triple {
+  int line = 0;  // in the file, from 1
+  std::array<double, 3> v{};
+};
+
+std::vector<Triple> ReadTriples(const fs::path& path) {
+  std::vector<Triple> rows;
   for (const auto& [number, line] : ReadLines(path)) {
     std::istringstream in(line);
-    std::array<double, 3> v{};
+    Triple row{number, {}};
+    std::array<double, 3>& v = row.v;
     std::string rest;
     if (!(in >> v[0] >> v[1] >> v[2]) || (in >> rest) || !std::isfinite(v[0]) ||
         !std::isfinite(v[1]) || !std::isfinite(v[2])) {
       throw InputError(path.string() + ":" + std::to_string(number) +
                        ": expected three numbers (got \"" + line + "\")");
     }
-    rows.push_back(v);
+    rows.push_back(row);
   }
   return rows;
+}
+
+// "(1e+308, 1e+308, 1e+308)" in the shortest form that reads back.
+std::string TripleText(const std::array<double, 3>& v) {
+  return "(" + json(v[0]).dump() + ", " + json(v[1]).dump() + ", " + json(v[2]).dump() + ")";
 }
 
 std::string RelativeTo(const fs::path& path, const fs::path& scene_file) {
@@ -213,10 +234,19 @@ json ImportDiligent(const fs::path& dir, const fs::path& scene_file,
   scene["lights"] = json::array();
   json views = json::array();
   for (size_t i = 0; i < names.size(); ++i) {
-    const auto& d = directions[i];
+    const auto& d = directions[i].v;
+    const std::string direction_at = directions_file.string() + ":" +
+                                     std::to_string(directions[i].line) + ": the light direction " +
+                                     TripleText(d);
     if (!(std::hypot(d[0], d[1], d[2]) > 0.0)) {
-      throw InputError(directions_file.string() + ":" + std::to_string(i + 1) +
-                       ": a light direction must be non-zero");
+      throw InputError(direction_at + " must be non-zero");
+    }
+    // The scene normalises d (util/normalize.h): a direction of 1e308 would have none, and its
+    // view would be lost without a word.
+    if (!LengthSquaredIsNormal(d[0], d[1], d[2])) {
+      throw InputError(direction_at + " cannot be normalised: its squared length " +
+                       (std::hypot(d[0], d[1], d[2]) > 1.0 ? "overflows" : "underflows") +
+                       " a double (give it as a unit vector)");
     }
     scene["lights"].push_back({{"position", {d[0], d[1], d[2], 0.0}}, {"diffuse", {1, 1, 1}}});
     const size_t number = i + 1;
@@ -225,14 +255,20 @@ json ImportDiligent(const fs::path& dir, const fs::path& scene_file,
         (options.views == DiligentImportOptions::Views::kEven && odd)) {
       continue;
     }
-    const auto& intensity = intensities[i];
+    const auto& intensity = intensities[i].v;
+    const std::string intensity_at = intensities_file.string() + ":" +
+                                     std::to_string(intensities[i].line) + ": the intensities " +
+                                     TripleText(intensity);
     Rgb scale;
     for (int c = 0; c < 3; ++c) {
-      if (!(intensity[c] > 0.0)) {
-        throw InputError(intensities_file.string() + ":" + std::to_string(i + 1) +
-                         ": light intensities must be positive");
-      }
+      if (!(intensity[c] > 0.0)) throw InputError(intensity_at + " must be positive");
       scale[c] = 1.0 / intensity[c];
+      // A subnormal intensity (1e-320) has no finite reciprocal: the scale would be written as
+      // null.
+      if (!std::isfinite(scale[c])) {
+        throw InputError(intensity_at + " are too small: 1/" + json(intensity[c]).dump() +
+                         ", the view's scale, is not a finite double");
+      }
     }
     views.push_back(
         {{"file", RelativeTo(dir / names[i].second, scene_file)}, {"light", i}, {"scale", scale}});

@@ -10,14 +10,19 @@
 #include <cctype>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <exception>
+#include <limits>
+#include <new>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <string>
 
 #include "file_util.h"
+#include "image_header.h"
 #include "phongfit/core/error.h"
 
 namespace phongfit {
@@ -33,11 +38,34 @@ std::string LowerExtension(const fs::path& path) {
   return ext;
 }
 
+ImageLimits& Limits() {
+  static ImageLimits limits;
+  return limits;
+}
+
+// Throws where a width × height image is above the limits, before anything is allocated for it.
+void CheckPixelCount(const fs::path& path, uint64_t width, uint64_t height) {
+  const uint64_t limit = Limits().max_pixels;
+  // Each side ≤ the limit first, so that the product cannot wrap around; ≤ INT_MAX for ImageRgb.
+  const uint64_t side = std::min<uint64_t>(limit, std::numeric_limits<int>::max());
+  if (width <= side && height <= side && (height == 0 || width <= limit / height)) return;
+  throw InputError(path.string() + ": the image is " + std::to_string(width) + "x" +
+                   std::to_string(height) + " pixels, more than the " + std::to_string(limit) +
+                   " an image may have (raise ImageLimits::max_pixels if it is meant to be this "
+                   "large)");
+}
+
+std::string OutOfMemory(const fs::path& path) {
+  return path.string() + ": out of memory decoding the image";
+}
+
 ImageRgb ReadExr(const fs::path& path) {
   ImageRgb image;
   try {
     Imf::InputFile file(path.c_str());
     const Imath::Box2i data_window = file.header().dataWindow();
+    CheckPixelCount(path, int64_t{data_window.max.x} - data_window.min.x + 1,
+                    int64_t{data_window.max.y} - data_window.min.y + 1);
     image.Resize(data_window.max.x - data_window.min.x + 1,
                  data_window.max.y - data_window.min.y + 1);
     const Imf::ChannelList& channels = file.header().channels();
@@ -70,6 +98,8 @@ ImageRgb ReadExr(const fs::path& path) {
     }
   } catch (const InputError&) {
     throw;
+  } catch (const std::bad_alloc&) {
+    throw InputError(OutOfMemory(path));
   } catch (const std::exception& e) {
     throw InputError(path.string() + ": cannot read the OpenEXR image: " + e.what());
   }
@@ -77,23 +107,28 @@ ImageRgb ReadExr(const fs::path& path) {
   return image;
 }
 
-// OpenCV's own log ("[ WARN:0@0.011] global ./modules/imgcodecs/src/loadsave.cpp … findDecoder")
-// would print before, and beside, the message phongfit gives for the same failure: silenced, once,
-// before the first call into the codecs.
-void SilenceOpenCv() {
-  static const bool silenced = [] {
+// Once, before the first call into the codecs:
+// - OpenCV's own log ("[ WARN:0@0.011] global ./modules/imgcodecs/src/loadsave.cpp …
+//   findDecoder") would print before, and beside, the message phongfit gives for the same
+//   failure: silenced;
+// - OpenCV's own pixel limit (2^30 unless OPENCV_IO_MAX_IMAGE_PIXELS says otherwise, read once)
+//   is set to ours, for the formats whose header image_header.h does not read.
+void PrepareOpenCv() {
+  static const bool prepared = [] {
     cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+    ::setenv("OPENCV_IO_MAX_IMAGE_PIXELS", std::to_string(Limits().max_pixels).c_str(), 1);
     return true;
   }();
-  (void)silenced;
+  (void)prepared;
 }
 
 ImageRgb ReadWithOpenCv(const fs::path& path) {
-  SilenceOpenCv();
+  PrepareOpenCv();
   cv::Mat mat;
   try {
     mat = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
+    if (e.code == cv::Error::StsNoMem) throw InputError(OutOfMemory(path));
     throw InputError(path.string() + ": cannot read the image: " + e.what());
   }
   if (mat.empty()) {
@@ -124,20 +159,29 @@ ImageRgb ReadWithOpenCv(const fs::path& path) {
       throw InputError(path.string() +
                        ": unsupported pixel type (expected 8- or 16-bit unsigned, or float)");
   }
-  cv::Mat rgb;
-  if (channels == 1) {
-    cv::cvtColor(mat, rgb, cv::COLOR_GRAY2RGB);
-  } else if (channels == 3) {
-    cv::cvtColor(mat, rgb, cv::COLOR_BGR2RGB);  // OpenCV stores BGR
-  } else {
-    cv::cvtColor(mat, rgb, cv::COLOR_BGRA2RGB);
-  }
-  cv::Mat values;
-  rgb.convertTo(values, CV_32FC3, scale);
-  image.Resize(values.cols, values.rows);
-  for (int row = 0; row < values.rows; ++row) {
-    const float* src = values.ptr<float>(row);
-    std::copy(src, src + 3 * values.cols, image.Pixel(static_cast<size_t>(row) * values.cols));
+  try {
+    cv::Mat rgb;
+    if (channels == 1) {
+      cv::cvtColor(mat, rgb, cv::COLOR_GRAY2RGB);
+    } else if (channels == 3) {
+      cv::cvtColor(mat, rgb, cv::COLOR_BGR2RGB);  // OpenCV stores BGR
+    } else {
+      cv::cvtColor(mat, rgb, cv::COLOR_BGRA2RGB);
+    }
+    mat.release();
+    cv::Mat values;
+    rgb.convertTo(values, CV_32FC3, scale);
+    rgb.release();
+    image.Resize(values.cols, values.rows);
+    for (int row = 0; row < values.rows; ++row) {
+      const float* src = values.ptr<float>(row);
+      std::copy(src, src + 3 * values.cols, image.Pixel(static_cast<size_t>(row) * values.cols));
+    }
+  } catch (const std::bad_alloc&) {
+    throw InputError(OutOfMemory(path));
+  } catch (const cv::Exception& e) {
+    if (e.code == cv::Error::StsNoMem) throw InputError(OutOfMemory(path));
+    throw;
   }
   return image;
 }
@@ -155,13 +199,29 @@ void ImageRgb::Resize(int w, int h) {
 
 bool IsExrPath(const fs::path& path) { return LowerExtension(path) == ".exr"; }
 
+void SetImageLimits(const ImageLimits& limits) { Limits() = limits; }
+
+const ImageLimits& GetImageLimits() { return Limits(); }
+
+// Not noted as an input (file_util.h): render --into-scene takes the size from the first view,
+// which it then replaces as asked.
+ImageSize ReadImageSize(const fs::path& path) {
+  if (const std::optional<HeaderSize> size = ReadHeaderSize(path)) {
+    CheckPixelCount(path, size->width, size->height);
+    return {static_cast<int>(size->width), static_cast<int>(size->height)};
+  }
+  const ImageRgb image = ReadImage(path);  // a format whose header is not read here
+  return {image.width, image.height};
+}
+
 ImageRgb ReadImage(const fs::path& path) {
   NoteInput(path);
-  if (IsExrPath(path)) {
-    if (!fs::exists(path)) throw InputError(path.string() + ": no such file");
-    return ReadExr(path);
+  if (IsExrPath(path) && !fs::exists(path)) throw InputError(path.string() + ": no such file");
+  // The header's size first: a file that claims more pixels than allowed allocates nothing.
+  if (const std::optional<HeaderSize> size = ReadHeaderSize(path)) {
+    CheckPixelCount(path, size->width, size->height);
   }
-  return ReadWithOpenCv(path);
+  return IsExrPath(path) ? ReadExr(path) : ReadWithOpenCv(path);
 }
 
 void WriteExr(const fs::path& path, const ImageRgb& image) {

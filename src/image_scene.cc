@@ -158,9 +158,9 @@ void ResolveImageSize(const ImageSetSpec& spec, int* width, int* height) {
   } else if (spec.geometry.type == ImageGeometry::Type::kMaps) {
     source = spec.geometry.normal_map;
   }
-  const ImageRgb image = ReadImage(source);
-  *width = image.width;
-  *height = image.height;
+  const ImageSize size = ReadImageSize(source);  // the header: no need to decode it
+  *width = size.width;
+  *height = size.height;
 }
 
 PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int height) {

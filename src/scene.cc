@@ -4,6 +4,7 @@
 
 #include "phongfit/core/error.h"
 #include "phongfit/core/json_util.h"
+#include "util/normalize.h"
 
 namespace phongfit {
 
@@ -28,6 +29,12 @@ glm::dvec4 ReadHomogeneous(const JsonNode& node, bool is_viewer) {
   if (p.w == 0.0 && glm::length(glm::dvec3(p)) == 0.0) {
     node.Fail(is_viewer ? "a directional viewer needs a non-zero direction"
                         : "a directional light needs a non-zero direction");
+  }
+  if (p.w == 0.0 && !LengthSquaredIsNormal(p.x, p.y, p.z)) {
+    // (1e308, 0, 0) normalises to (0, 0, 0): a light that lights nothing, its samples dropped.
+    node.Fail(
+        "the direction cannot be normalised in doubles (its squared length overflows or "
+        "underflows): give it as a unit vector");
   }
   return p;
 }

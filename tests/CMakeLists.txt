@@ -65,6 +65,8 @@ add_test(NAME install_consumer
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
 set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
 phongfit_test(image_io_test)
+phongfit_test(image_header_test)
+target_link_libraries(image_header_test PRIVATE OpenEXR::OpenEXR)  # writes bare headers
 target_link_libraries(image_io_test PRIVATE OpenCV::imgcodecs)  # writes BGR files directly
 phongfit_test(image_spec_test)
 phongfit_test(image_scene_test)
@@ -74,6 +76,7 @@ phongfit_test(prediction_error_test)
 phongfit_test(error_map_test)
 phongfit_test(diligent_test)
 phongfit_test(image_commands_test)
+target_link_libraries(image_commands_test PRIVATE OpenEXR::OpenEXR)  # image_bombs.h
 add_dependencies(image_commands_test phongfit_cli)
 phongfit_test(bad_input_test)
 add_dependencies(bad_input_test phongfit_cli)

@@ -423,7 +423,7 @@ TEST(ExitCodeTest, TwoForBadUsage) {
   const std::vector<Usage> usages = {
       {{}, "A subcommand is required"},
       {{"frobnicate"}, "unknown subcommand 'frobnicate' (known: synth, fit, render,"},
-      {{"fit"}, "scene is required"},
+      {{"fit"}, "no scene: give scene.json as an argument or with --scene"},
       {{"fit", "no_such_scene.json"}, "no_such_scene.json"},
       {{"fit", scene, "--samples", samples, "--max-iterations", "0"}, "--max-iterations"},
       {{"fit", scene, "--samples", samples, "--loss", "bogus"}, "--loss"},
@@ -457,8 +457,9 @@ TEST(ExitCodeTest, TwoForBadUsage) {
   }
 }
 
-TEST(ExitCodeTest, ThreeWhenOutOfMemory) {
-  // A fault, not bad input: the allocation for 10⁹ samples cannot succeed under a 1 GiB limit.
+TEST(ExitCodeTest, TwoWhenOutOfMemory) {
+  // An input too large for the machine, not a bug: the allocation for 10⁹ samples cannot succeed
+  // under a 1 GiB limit.
   RunOptions options;
   options.memory_limit_mb = 1024;
   const RunResult r = RunPhongfit({"synth", "--scene", (kGoodDir / "scene.json").string(), "-m",
@@ -471,7 +472,7 @@ TEST(ExitCodeTest, ThreeWhenOutOfMemory) {
     EXPECT_NE(r.exit_code, 0) << r.err;
     EXPECT_NE(r.err.find("out of memory"), std::string::npos) << r.err;
   } else {
-    EXPECT_EQ(r.exit_code, 3) << r.err;
+    EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_NE(r.err.find("phongfit: error: out of memory"), std::string::npos) << r.err;
   }
   EXPECT_FALSE(fs::exists("/tmp/phongfit_never_written.csv"));

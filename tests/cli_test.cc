@@ -216,5 +216,94 @@ TEST_F(CliTest, FailedRunLeavesExistingOutputUntouched) {
   EXPECT_EQ(Slurp(Path("fit.json")), "previous");
 }
 
+// What a newcomer meets (issue 12): the scene given either way in every command, synth's count
+// under its own name, the example scene's missing samples explained, material.json in reading
+// order with the standard errors beside the truth, and compare's pictures without a JSON dump.
+TEST_F(CliTest, SceneIsPositionalOrFlagInEveryCommand) {
+  const std::string scene = Example("scene.json");
+  const std::string material = Example("material.json");
+  ASSERT_EQ(
+      Phongfit("synth " + scene + " -m " + material + " -n 500 -o " + Path("a.csv")).exit_code, 0);
+  ASSERT_EQ(Phongfit("synth --scene " + scene + " -m " + material + " -n 500 -o " + Path("b.csv"))
+                .exit_code,
+            0);
+  EXPECT_EQ(Slurp(Path("a.csv")), Slurp(Path("b.csv")));
+  const std::string samples = " --samples " + Path("a.csv");
+  for (const std::string& command :
+       {"fit --scene " + scene + samples + " -q -o " + Path("f.json"),
+        "check --scene " + scene + samples,
+        "render " + scene + " -m " + material + samples + " -o " + Path("r.csv")}) {
+    const CommandRun run = Phongfit(command);
+    EXPECT_EQ(run.exit_code, 0) << command << "\n" << run.err;
+  }
+  const CommandRun none = Phongfit("render -m " + material + " -o " + Path("r.csv"));
+  EXPECT_EQ(none.exit_code, 2);
+  EXPECT_NE(none.err.find("give scene.json as the first argument or with --scene"),
+            std::string::npos)
+      << none.err;
+  const std::string other = Path("other.json");
+  fs::copy_file(scene, other);
+  const CommandRun two = Phongfit("check " + scene + " --scene " + other + samples);
+  EXPECT_EQ(two.exit_code, 2);
+  EXPECT_NE(two.err.find("two scenes"), std::string::npos) << two.err;
+}
+
+TEST_F(CliTest, SynthCountHasItsOwnNameAndTheOldOneWarns) {
+  const std::string common =
+      " --scene " + Example("scene.json") + " -m " + Example("material.json") + " --seed 2 ";
+  ASSERT_EQ(Phongfit("synth" + common + "--count 400 -o " + Path("a.csv")).exit_code, 0);
+  const CommandRun old = Phongfit("synth" + common + "--samples 400 -o " + Path("b.csv"));
+  ASSERT_EQ(old.exit_code, 0) << old.err;
+  EXPECT_NE(old.err.find("--samples is deprecated: it is -n, --count"), std::string::npos)
+      << old.err;
+  EXPECT_EQ(Slurp(Path("a.csv")), Slurp(Path("b.csv")));
+  EXPECT_EQ(Phongfit("synth --help").out.find("--samples"), std::string::npos);
+}
+
+TEST_F(CliTest, TheExampleSceneAsShippedSaysToRunSynth) {
+  const CommandRun run = Phongfit("fit " + Example("scene.json"));
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("does not exist: run phongfit synth first to make it, or pass --samples"),
+            std::string::npos)
+      << run.err;
+}
+
+TEST_F(CliTest, MaterialJsonReadsInOrderAndTruthShowsStandardErrors) {
+  ASSERT_EQ(Phongfit("synth --scene " + Example("scene.json") + " -m " + Example("material.json") +
+                     " -n 3000 --noise 0.01 --seed 3 -o " + Path("samples.csv"))
+                .exit_code,
+            0);
+  const CommandRun run =
+      Phongfit("fit " + Example("scene.json") + " --samples " + Path("samples.csv") + " --truth " +
+               Example("material.json") + " -o " + Path("fit.json"));
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::string text = Slurp(Path("fit.json"));
+  size_t at = 0;
+  for (const char* key :
+       {"\"model\"", "\"ka\"", "\"kd\"", "\"ks\"", "\"shininess\"", "\"attenuation\"", "\"fit\""}) {
+    const size_t found = text.find(key);
+    ASSERT_NE(found, std::string::npos) << key;
+    EXPECT_GE(found, at) << key << " is out of reading order:\n" << text.substr(0, 400);
+    at = found;
+  }
+  // The table's header and a row with its standard error (the noise leaves one for kd.r), the
+  // pinned attenuation.constant without.
+  EXPECT_NE(run.err.find("std. error"), std::string::npos) << run.err;
+  const nlohmann::json fit = nlohmann::json::parse(text);
+  const double se = fit["fit"]["uncertainty"]["standard_error"]["kd.r"].get<double>();
+  char expected[32];
+  std::snprintf(expected, sizeof expected, "%.2e", se);
+  const size_t row = run.err.find("\nkd.r ");
+  ASSERT_NE(row, std::string::npos) << run.err;
+  EXPECT_NE(run.err.substr(row, run.err.find('\n', row + 1) - row).find(expected),
+            std::string::npos)
+      << run.err;
+  const size_t pinned = run.err.find("\nattenuation.constant ");
+  ASSERT_NE(pinned, std::string::npos);
+  EXPECT_NE(run.err.substr(pinned, run.err.find('\n', pinned + 1) - pinned).find(" - "),
+            std::string::npos)
+      << run.err;
+}
+
 }  // namespace
 }  // namespace phongfit

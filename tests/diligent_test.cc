@@ -205,6 +205,91 @@ TEST(DiligentTest, SphereOnAMaskThatIsNotADiscIsRefused) {
   EXPECT_NE(ImportError(ellipse, sphere).find("not a disc"), std::string::npos);
 }
 
+// The lists as a user's copy may have them: written byte for byte.
+void WriteBytes(const fs::path& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary) << bytes;
+}
+
+DiligentImportOptions Sphere() {
+  DiligentImportOptions sphere;
+  sphere.geometry = DiligentImportOptions::Geometry::kSphere;
+  return sphere;
+}
+
+TEST(DiligentTest, ASubnormalIntensityIsAnErrorNotANullScale) {
+  const fs::path dir = MakeFolder("subnormal", Disc);
+  WriteBytes(dir / "light_intensities.txt", "1e-320 1 1\n");
+  const std::string error = ImportError(dir, Sphere());
+  EXPECT_NE(error.find((dir / "light_intensities.txt").string() + ":1: the intensities (1e-320, "),
+            std::string::npos)
+      << error;
+  EXPECT_NE(error.find("not a finite double"), std::string::npos) << error;
+}
+
+TEST(DiligentTest, ADirectionThatCannotBeNormalisedIsAnError) {
+  const fs::path dir = MakeFolder("huge_direction", Disc);
+  WriteBytes(dir / "light_directions.txt", "1e308 1e308 1e308\n");
+  std::string error = ImportError(dir, Sphere());
+  EXPECT_NE(error.find((dir / "light_directions.txt").string() +
+                       ":1: the light direction (1e+308, 1e+308, 1e+308) cannot be normalised: "
+                       "its squared length overflows"),
+            std::string::npos)
+      << error;
+  WriteBytes(dir / "light_directions.txt", "1e-200 0 0\n");
+  error = ImportError(dir, Sphere());
+  EXPECT_NE(error.find("underflows"), std::string::npos) << error;
+  // A scene written by hand meets the same check, with its JSON path.
+  nlohmann::json scene =
+      ImportDiligent(MakeFolder("unit_direction", Disc), dir / "s.json", Sphere());
+  scene["lights"][0]["position"] = {1e308, 1e308, 1e308, 0.0};
+  try {
+    SceneFromJson(scene, dir / "s.json");
+    ADD_FAILURE() << "a light direction of 1e308 was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("lights[0].position: the direction cannot be normalised"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(DiligentTest, ErrorsCountFileLinesNotDataRows) {
+  const fs::path dir = MakeFolder("line_numbers", Disc);
+  WriteBytes(dir / "filenames.txt", "001.png\n002.png\n");
+  WriteBytes(dir / "light_directions.txt", "# x y z\n\n0 0 1\n0 0 0\n");
+  WriteBytes(dir / "light_intensities.txt", "1 1 1\n# off\n0 1 1\n");
+  std::string error = ImportError(dir, Sphere());
+  EXPECT_NE(
+      error.find("light_directions.txt:4: the light direction (0.0, 0.0, 0.0) must be non-zero"),
+      std::string::npos)
+      << error;
+  WriteBytes(dir / "light_directions.txt", "# x y z\n\n0 0 1\n0 1 1\n");
+  error = ImportError(dir, Sphere());
+  EXPECT_NE(error.find("light_intensities.txt:3: the intensities (0.0, 1.0, 1.0) must be positive"),
+            std::string::npos)
+      << error;
+}
+
+TEST(DiligentTest, AByteOrderMarkAndEveryLineEndingAreRead) {
+  const fs::path dir = MakeFolder("line_endings", Disc);
+  WriteBytes(dir / "filenames.txt",
+             "\xEF\xBB\xBF"
+             "001.png\r002.png\r003.png\r");  // classic Mac
+  WriteBytes(dir / "light_directions.txt",
+             "\xEF\xBB\xBF"
+             "0 0 1\r\n0 1 1\r\n1 0 1\r\n");
+  WriteBytes(dir / "light_intensities.txt", "1 1 1\n2 2 2\r4 4 4");  // mixed, no last end
+  const nlohmann::json scene = ImportDiligent(dir, dir / "scene.json", Sphere());
+  const nlohmann::json& views = scene["images"]["views"];
+  ASSERT_EQ(views.size(), 3u) << scene.dump();
+  EXPECT_EQ(views[0]["file"], "001.png");
+  EXPECT_EQ(views[2]["file"], "003.png");
+  EXPECT_EQ(views[2]["scale"][0], 0.25);
+  EXPECT_EQ(scene["lights"][1]["position"][1], 1.0);
+  WriteBytes(dir / "light_directions.txt", "0 0 1\r0 1 1\rx 0 1\r");
+  EXPECT_NE(ImportError(dir, Sphere()).find("light_directions.txt:3: expected three numbers"),
+            std::string::npos);
+}
+
 TEST(DiligentTest, SaturatedPixelsAreExcludedInEveryView) {
   SKIP_WITHOUT_DATA();
   const ImageSamples s = LoadImageSamples(ImportScene(DiligentImportOptions::Views::kAll, "all"));

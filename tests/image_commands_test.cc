@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "image_bombs.h"
 #include "process_util.h"
 #include "test_util.h"
 
@@ -78,6 +79,15 @@ TEST_F(ImageCommandsTest, RenderFitCompare) {
   EXPECT_TRUE(fs::exists(dir_ / "cmp_000.png"));
   const nlohmann::json m = ReadJson(metrics);
   EXPECT_LT(m["all"]["relative_rms"].get<double>(), 0.01);
+  // The metrics go to standard output only where nothing else is asked for.
+  const std::string compare = "compare --scene " + scene + " -m " + fit.string();
+  const phongfit::testing::RunResult pictures =
+      phongfit::testing::RunPhongfitShell(dir_, compare + " -o " + (dir_ / "cmp.png").string());
+  EXPECT_EQ(pictures.exit_code, 0) << pictures.err;
+  EXPECT_EQ(pictures.out, "");
+  const phongfit::testing::RunResult alone = phongfit::testing::RunPhongfitShell(dir_, compare);
+  EXPECT_EQ(alone.exit_code, 0) << alone.err;
+  EXPECT_LT(nlohmann::json::parse(alone.out)["all"]["relative_rms"].get<double>(), 0.01);
 }
 
 TEST_F(ImageCommandsTest, UserErrorsExitWithTwo) {
@@ -117,6 +127,42 @@ TEST_F(ImageCommandsTest, ImportTakesTheDataSetsNormalsAndAsksForASphere) {
   const nlohmann::json geometry = ReadJson(scene)["images"]["geometry"];
   EXPECT_EQ(geometry["maps"]["normal"], "imported.normals.exr") << geometry;
   EXPECT_TRUE(fs::exists(dir_ / "imported.normals.exr"));
+}
+
+// The bombs of issue 12: a few hundred bytes whose headers claim 15000² (OpenEXR), 10000² and
+// 20000² (PNG) pixels. Under a 1 GiB address-space limit each is refused at its header with exit 2,
+// naming the file and its size; with --max-pixels raised past it, the allocation that then fails
+// is still exit 2 ("out of memory"), never 3.
+TEST_F(ImageCommandsTest, ImagesThatWouldExhaustMemoryAreRefusedAtTheirHeader) {
+  using phongfit::testing::RunPhongfit;
+  phongfit::testing::WriteExrHeader(dir_ / "bomb.exr", 15000, 15000);
+  phongfit::testing::WriteBytes(dir_ / "bomb10k.png", phongfit::testing::PngHeader(10000, 10000));
+  phongfit::testing::WriteBytes(dir_ / "bomb20k.png", phongfit::testing::PngHeader(20000, 20000));
+  nlohmann::json scene = ReadJson(dir_ / "scene.json");
+  scene["images"].erase("size");
+  phongfit::testing::RunOptions limited;
+  limited.memory_limit_mb = 1024;
+  for (const std::string name : {"bomb.exr", "bomb10k.png", "bomb20k.png"}) {
+    scene["images"]["views"] = {{{"file", name}, {"light", 0}}};
+    const fs::path scene_file = dir_ / (name + ".json");
+    std::ofstream(scene_file) << scene.dump();
+    const std::string size = name == "bomb.exr"           ? "15000x15000"
+                             : name.substr(4, 3) == "10k" ? "10000x10000"
+                                                          : "20000x20000";
+    for (const char* command : {"fit", "check"}) {
+      const phongfit::testing::RunResult r =
+          RunPhongfit({command, scene_file.string(), "-q"}, limited);
+      EXPECT_EQ(r.exit_code, 2) << command << " " << name << ": " << r.err;
+      EXPECT_NE(r.err.find((dir_ / name).string() + ": the image is " + size + " pixels"),
+                std::string::npos)
+          << r.err;
+      EXPECT_NE(r.err.find("(raise --max-pixels if"), std::string::npos) << r.err;
+    }
+    const phongfit::testing::RunResult raised =
+        RunPhongfit({"check", scene_file.string(), "--max-pixels", "1000000000"}, limited);
+    EXPECT_EQ(raised.exit_code, 2) << name << ": " << raised.err;
+    EXPECT_EQ(raised.err.find("internal error"), std::string::npos) << raised.err;
+  }
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #define PHONGFIT_IMAGE_IMAGE_IO_H_
 
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <vector>
 
@@ -26,12 +27,37 @@ struct ImageRgb {
   void Resize(int w, int h);  // zero-filled
 };
 
+// What an image file may make the reader allocate: a file's header states its size, and a 32 KB
+// file can claim 15000×15000 pixels (2.7 GB of float RGB). ReadImage reads the header first and
+// refuses an image above the limit before allocating for it.
+struct ImageLimits {
+  // Pixels (width × height) an image may have. 2^26 = 67,108,864 (8192×8192): above the largest
+  // common camera sensors (61 MP, 9504×6336) and 200 times the DiLiGenT views (612×512). Decoding
+  // takes about 30 bytes a pixel at its peak (the codec's buffer, the RGB conversion and the
+  // float image), so an image at the limit needs about 2 GB, and a bomb is refused at its header.
+  uint64_t max_pixels = uint64_t{1} << 26;
+};
+// The limits of every later ReadImage in the process (the command line sets them from
+// --max-pixels before reading anything). Call before the first image is read: OpenCV takes its own
+// limit, which backs this one for formats whose header is not read here, once.
+void SetImageLimits(const ImageLimits& limits);
+const ImageLimits& GetImageLimits();
+
+struct ImageSize {
+  int width = 0;
+  int height = 0;
+};
+// An image's size from its header alone (OpenEXR, PNG, JPEG, TIFF; other formats are decoded).
+// Throws InputError naming the file where it cannot be read or is above the limits.
+ImageSize ReadImageSize(const std::filesystem::path& path);
+
 // True for a path ending in .exr (any case).
 bool IsExrPath(const std::filesystem::path& path);
 
 // Reads an image. A grey image (OpenEXR channel Y, or one channel) is replicated into R, G, B; an
-// alpha channel is dropped. Throws InputError naming the file if it cannot be read or has a pixel
-// type other than 8/16-bit unsigned or floating point.
+// alpha channel is dropped. Throws InputError naming the file if it cannot be read, has a pixel
+// type other than 8/16-bit unsigned or floating point, has more pixels than ImageLimits allow
+// (naming its size), or does not fit in memory.
 ImageRgb ReadImage(const std::filesystem::path& path);
 
 // Writes 32-bit float R, G, B as OpenEXR (ZIP compressed), atomically (file_util.h). Non-finite
