@@ -14,6 +14,7 @@
 #include <iostream>
 #include <mutex>
 #include <random>
+#include <set>
 #include <sstream>
 #include <system_error>
 
@@ -255,6 +256,7 @@ struct InputRegistry {
   std::mutex mutex;
   bool enabled = false;
   std::vector<NotedInput> inputs;
+  std::set<fs::path> canonical;  // of `inputs`: a file read again (a batch's shared mask) once
 };
 
 InputRegistry& Inputs() {
@@ -294,7 +296,9 @@ void NoteInput(const fs::path& input) {
   }
   NotedInput noted = Identify(input);
   std::lock_guard<std::mutex> lock(registry.mutex);
-  registry.inputs.push_back(std::move(noted));
+  if (registry.canonical.insert(noted.canonical).second) {
+    registry.inputs.push_back(std::move(noted));
+  }
 }
 
 void CheckNotAnInput(const fs::path& output) {
