@@ -62,6 +62,7 @@ add_library(phongfit_core
   src/image_spec.cc
   src/json_util.cc
   src/material_io.cc
+  src/material_maps.cc
   src/model.cc
   src/prediction_error.cc
   src/progress.cc
@@ -102,7 +103,8 @@ add_library(phongfit_fit
   fit/parameter_plan.cc
   fit/post_fit_checks.cc
   fit/sample_cost.cc
-  fit/solve.cc)
+  fit/solve.cc
+  fit/varying_fit.cc)
 target_include_directories(phongfit_fit PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
 target_link_libraries(phongfit_fit PUBLIC phongfit_core PRIVATE phongfit_util Ceres::ceres)
 target_compile_options(phongfit_fit PRIVATE -Wall -Wextra -fopenmp-simd)

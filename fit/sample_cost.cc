@@ -323,6 +323,66 @@ void Accumulate(const FitData& data, const double* theta, double distance_origin
   }
 }
 
+bool CompressNormalEquations(const Eigen::MatrixXd& jtj, const Eigen::VectorXd& jtr, double total,
+                             double* residuals, double* jacobian_rows) {
+  const int p = static_cast<int>(jtr.size());
+  if (!jtj.allFinite() || !jtr.allFinite()) return false;
+  // The decomposition runs on the column-scaled matrix M = D⁻¹·JᵀJ·D⁻¹, D = diag(JᵀJ)^½, so
+  // that which directions count as determined does not depend on the parameters' units (kd of
+  // 1e-6 under lights of 1e6 is the same problem as kd of 1 under lights of 1; unscaled, its
+  // eigenvalues sat 1e24 below the attenuation's and were dropped as rounding). With
+  // M = Q·Λ·Qᵀ the compressed rows are Λ^½·Qᵀ·D and r' = Λ^-½·Qᵀ·D⁻¹·Jᵀr: J'ᵀJ' = JᵀJ and
+  // J'ᵀr' = Jᵀr on the directions kept. A column of zeros (a parameter no sample moves) keeps
+  // D = 1: its row of M is zero and its direction is dropped.
+  Eigen::VectorXd column_scale(p);
+  for (int a = 0; a < p; ++a) {
+    column_scale(a) = jtj(a, a) > 0.0 ? std::sqrt(jtj(a, a)) : 1.0;
+  }
+  const Eigen::MatrixXd scaled =
+      column_scale.cwiseInverse().asDiagonal() * jtj * column_scale.cwiseInverse().asDiagonal();
+  const Eigen::VectorXd scaled_jtr = jtr.cwiseQuotient(column_scale);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(scaled);
+  const Eigen::VectorXd& lambda = eigen.eigenvalues();
+  const Eigen::MatrixXd& q = eigen.eigenvectors();
+  // Directions with eigenvalues below this fraction of the largest are at the rounding level of
+  // the sums: they carry no curvature the data determines, and dividing by their root would only
+  // amplify rounding. Their rows get zero (the gradient has no component there either). M's
+  // diagonal is 1, so its largest eigenvalue lies in [1, p].
+  const double floor = 1e-15 * std::max(lambda.maxCoeff(), 0.0);
+  double explained = 0.0;
+  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> jacobian(
+      jacobian_rows, p + 1, p);
+  for (int k = 0; k < p; ++k) {
+    if (lambda(k) > floor && lambda(k) > 0.0) {
+      const double root = std::sqrt(lambda(k));
+      residuals[k] = q.col(k).dot(scaled_jtr) / root;
+      jacobian.row(k) = root * q.col(k).transpose().cwiseProduct(column_scale.transpose());
+    } else {
+      residuals[k] = 0.0;
+      jacobian.row(k).setZero();
+    }
+    explained += residuals[k] * residuals[k];
+  }
+  // For least squares |r'|² ≤ |r|² exactly (r' is r's projection onto J's range), and rounding
+  // can make the difference a few ulps negative. With a robust loss, r' = Λ^-½Qᵀg comes from a
+  // curvature that is not the residuals' own, and gᵀH⁻¹g (twice the decrease the model predicts)
+  // may exceed twice the cost. The cost must stay exact, so the model's curvature is then raised
+  // to κH, κ = |r'|²/|r|²: rows ×√κ, r' ÷√κ keep J'ᵀr' = g and make |r'|² = |r|² (a more
+  // cautious step, never a wrong cost).
+  // (total > 0: a cost of exactly 0 means every r = 0, so g = 0 and nothing is explained.)
+  if (explained > total && total > 0.0) {
+    const double root_kappa = std::sqrt(explained / total);
+    for (int k = 0; k < p; ++k) {
+      residuals[k] /= root_kappa;
+      jacobian.row(k) *= root_kappa;
+    }
+    explained = total;
+  }
+  residuals[p] = std::sqrt(std::max(total - explained, 0.0));
+  jacobian.row(p).setZero();
+  return true;
+}
+
 SampleCostFunction::SampleCostFunction(const FitData& data, const ParameterPlan& plan,
                                        const ceres::LossFunction* loss, int num_threads,
                                        double distance_origin)
@@ -343,17 +403,21 @@ SampleCostFunction::SampleCostFunction(const FitData& data, const ParameterPlan&
   if (lo <= hi) min_offset_ = lo, max_offset_ = hi;
 }
 
-bool SampleCostFunction::AttenuationPositive(const double* theta) const {
-  if (min_offset_ > max_offset_) return true;  // no point light: f_att is not evaluated
+bool AttenuationPositiveOver(const double* theta, double min_offset, double max_offset) {
+  if (min_offset > max_offset) return true;  // no point light: f_att is not evaluated
   const double a = theta[kAttConstant], b = theta[kAttLinear], c = theta[kAttQuadratic];
   auto g = [&](double t) { return a + b * t + c * t * t; };
-  double lowest = std::min(g(min_offset_), g(max_offset_));
+  double lowest = std::min(g(min_offset), g(max_offset));
   // A convex polynomial's minimum may lie inside the range.
   if (c > 0.0) {
     const double vertex = -b / (2.0 * c);
-    if (vertex > min_offset_ && vertex < max_offset_) lowest = std::min(lowest, g(vertex));
+    if (vertex > min_offset && vertex < max_offset) lowest = std::min(lowest, g(vertex));
   }
   return lowest > 0.0;
+}
+
+bool SampleCostFunction::AttenuationPositive(const double* theta) const {
+  return AttenuationPositiveOver(theta, min_offset_, max_offset_);
 }
 
 std::array<double, kNumParameters> SampleCostFunction::FullTheta(const double* x) const {
@@ -396,61 +460,7 @@ bool SampleCostFunction::Evaluate(double const* const* parameters, double* resid
     jtr(a) = sums.jtr[free_[a]];
     for (int b = 0; b < p; ++b) jtj(a, b) = sums.jtj[free_[a]][free_[b]];
   }
-  if (!jtj.allFinite() || !jtr.allFinite()) return false;
-  // The decomposition runs on the column-scaled matrix M = D⁻¹·JᵀJ·D⁻¹, D = diag(JᵀJ)^½, so
-  // that which directions count as determined does not depend on the parameters' units (kd of
-  // 1e-6 under lights of 1e6 is the same problem as kd of 1 under lights of 1; unscaled, its
-  // eigenvalues sat 1e24 below the attenuation's and were dropped as rounding). With
-  // M = Q·Λ·Qᵀ the compressed rows are Λ^½·Qᵀ·D and r' = Λ^-½·Qᵀ·D⁻¹·Jᵀr: J'ᵀJ' = JᵀJ and
-  // J'ᵀr' = Jᵀr on the directions kept. A column of zeros (a parameter no sample moves) keeps
-  // D = 1: its row of M is zero and its direction is dropped.
-  Eigen::VectorXd column_scale(p);
-  for (int a = 0; a < p; ++a) {
-    column_scale(a) = jtj(a, a) > 0.0 ? std::sqrt(jtj(a, a)) : 1.0;
-  }
-  const Eigen::MatrixXd scaled =
-      column_scale.cwiseInverse().asDiagonal() * jtj * column_scale.cwiseInverse().asDiagonal();
-  const Eigen::VectorXd scaled_jtr = jtr.cwiseQuotient(column_scale);
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(scaled);
-  const Eigen::VectorXd& lambda = eigen.eigenvalues();
-  const Eigen::MatrixXd& q = eigen.eigenvectors();
-  // Directions with eigenvalues below this fraction of the largest are at the rounding level of
-  // the sums: they carry no curvature the data determines, and dividing by their root would only
-  // amplify rounding. Their rows get zero (the gradient has no component there either). M's
-  // diagonal is 1, so its largest eigenvalue lies in [1, p].
-  const double floor = 1e-15 * std::max(lambda.maxCoeff(), 0.0);
-  double explained = 0.0;
-  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> jacobian(
-      jacobians[0], p + 1, p);
-  for (int k = 0; k < p; ++k) {
-    if (lambda(k) > floor && lambda(k) > 0.0) {
-      const double root = std::sqrt(lambda(k));
-      residuals[k] = q.col(k).dot(scaled_jtr) / root;
-      jacobian.row(k) = root * q.col(k).transpose().cwiseProduct(column_scale.transpose());
-    } else {
-      residuals[k] = 0.0;
-      jacobian.row(k).setZero();
-    }
-    explained += residuals[k] * residuals[k];
-  }
-  // For least squares |r'|² ≤ |r|² exactly (r' is r's projection onto J's range), and rounding
-  // can make the difference a few ulps negative. With a robust loss, r' = Λ^-½Qᵀg comes from a
-  // curvature that is not the residuals' own, and gᵀH⁻¹g (twice the decrease the model predicts)
-  // may exceed twice the cost. The cost must stay exact, so the model's curvature is then raised
-  // to κH, κ = |r'|²/|r|²: rows ×√κ, r' ÷√κ keep J'ᵀr' = g and make |r'|² = |r|² (a more
-  // cautious step, never a wrong cost).
-  // (total > 0: a cost of exactly 0 means every r = 0, so g = 0 and nothing is explained.)
-  if (explained > total && total > 0.0) {
-    const double root_kappa = std::sqrt(explained / total);
-    for (int k = 0; k < p; ++k) {
-      residuals[k] /= root_kappa;
-      jacobian.row(k) *= root_kappa;
-    }
-    explained = total;
-  }
-  residuals[p] = std::sqrt(std::max(total - explained, 0.0));
-  jacobian.row(p).setZero();
-  return true;
+  return CompressNormalEquations(jtj, jtr, total, residuals, jacobians[0]);
 }
 
 }  // namespace phongfit

@@ -15,6 +15,7 @@
 
 #include <ceres/ceres.h>
 
+#include <Eigen/Core>
 #include <array>
 #include <memory>
 #include <vector>
@@ -42,6 +43,18 @@ void Accumulate(const FitData& data, const double* theta, const ceres::LossFunct
 void Accumulate(const FitData& data, const double* theta, double distance_origin,
                 const ceres::LossFunction* loss, bool with_jacobian, int num_threads,
                 NormalEquations* out);
+
+// Whether 1/f_att = a + b·t + c·t² is positive for every t in [min_offset, max_offset] (true for an
+// empty range: min > max, no point light).
+bool AttenuationPositiveOver(const double* theta, double min_offset, double max_offset);
+
+// The compressed residual above, for the free block of the normal equations: `jtj` (p×p) and
+// `jtr` of the free parameters and `total` = Σ w·r² (twice the cost). Writes p + 1 residuals and
+// the (p + 1)×p Jacobian, row-major, to `jacobian_rows`. False where the sums are not finite
+// (Ceres then shortens the step). Every cost function that sums its own normal equations hands
+// them to Ceres through this.
+bool CompressNormalEquations(const Eigen::MatrixXd& jtj, const Eigen::VectorXd& jtr, double total,
+                             double* residuals, double* jacobian_rows);
 
 class SampleCostFunction : public ceres::CostFunction {
  public:

@@ -1,0 +1,628 @@
+#include "phongfit/fit/varying_fit.h"
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "parameter_plan.h"
+#include "phong_kernel.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/material_io.h"
+#include "phongfit/core/shading.h"
+#include "sample_cost.h"
+#include "solve.h"
+#include "util/parallel.h"
+
+namespace phongfit {
+
+PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
+                               const std::vector<int32_t>& pixel, int width, int height,
+                               ShadingModel model) {
+  const size_t n = samples.size();
+  const size_t num_pixels = static_cast<size_t>(width) * static_cast<size_t>(height);
+  if (pixel.size() != n) {
+    throw InputError("per-pixel fit: " + std::to_string(pixel.size()) + " pixel indices for " +
+                     std::to_string(n) + " samples");
+  }
+  PixelFitData out;
+  out.width = width;
+  out.height = height;
+  // The lights' terms, as BuildFitData computes them (an empty sample set gives only those).
+  out.data = BuildFitData(scene, SampleSet(), model);
+  // The rows in light order (a stable counting sort, as FitData::SortByLight), so that the data
+  // need no sort after and each row keeps its pixel.
+  std::vector<size_t> start(scene.lights.size() + 1, 0);
+  for (size_t i = 0; i < n; ++i) ++start[samples.light[i] + 1];
+  for (size_t l = 0; l < scene.lights.size(); ++l) start[l + 1] += start[l];
+  std::vector<size_t> order(n);
+  for (size_t i = 0; i < n; ++i) order[start[samples.light[i]]++] = i;
+  FitData& data = out.data;
+  data.n_dot_l.reserve(n);
+  data.spec_base.reserve(n);
+  data.log_spec.reserve(n);
+  data.distance.reserve(n);
+  data.light.reserve(n);
+  data.observed.reserve(n);
+  out.pixel.reserve(n);
+  for (size_t i : order) {
+    if (pixel[i] < 0 || static_cast<size_t>(pixel[i]) >= num_pixels) {
+      throw InputError("per-pixel fit: sample " + std::to_string(i) + " has pixel " +
+                       std::to_string(pixel[i]) + ", outside the " + std::to_string(width) + "×" +
+                       std::to_string(height) + " views");
+    }
+    const double w = samples.Weight(i);
+    SampleGeometry g;
+    // As BuildFitData: a zero weight, or a point at its light or the viewer, tells nothing.
+    if (w == 0.0 || !ComputeSampleGeometry(scene, samples, i, model, &g)) {
+      ++data.dropped;
+      continue;
+    }
+    data.Add(g, samples.light[i], samples.value[i], w);
+    out.pixel.push_back(pixel[i]);
+  }
+  return out;
+}
+
+namespace {
+
+constexpr int kChannelKd = 1;  // kd's place among a channel's 7 parameters (ChannelPartials)
+
+// θ index of the k-th of the 7 parameters of channel c (the order of ChannelPartials).
+int ChannelIndex(int c, int k) {
+  static constexpr int kShared[4] = {kLogShininess, kAttConstant, kAttLinear, kAttQuadratic};
+  if (k == 0) return kKa + c;
+  if (k == 1) return kKd + c;
+  if (k == 2) return kKs + c;
+  return kShared[k - 3];
+}
+
+// The samples grouped by pixel: rows[offset[k] … offset[k+1]) are pixel_id[k]'s rows of the fit
+// data, in light order.
+struct PixelIndex {
+  std::vector<int32_t> pixel_id;
+  std::vector<size_t> offset;
+  std::vector<uint32_t> rows;
+  size_t size() const { return pixel_id.size(); }
+};
+
+PixelIndex IndexPixels(const PixelFitData& input) {
+  const size_t num_pixels = static_cast<size_t>(input.width) * input.height;
+  const size_t n = input.data.size();
+  if (n > std::numeric_limits<uint32_t>::max()) {
+    throw InputError("per-pixel fit: " + std::to_string(n) +
+                     " samples; at most 2^32 − 1 can be fitted per pixel at once");
+  }
+  std::vector<size_t> count(num_pixels + 1, 0);
+  for (int32_t p : input.pixel) ++count[p + 1];
+  PixelIndex index;
+  index.offset.push_back(0);
+  std::vector<size_t> slot(num_pixels, 0);
+  for (size_t p = 0; p < num_pixels; ++p) {
+    if (count[p + 1] == 0) continue;
+    slot[p] = index.offset.back();
+    index.pixel_id.push_back(static_cast<int32_t>(p));
+    index.offset.push_back(index.offset.back() + count[p + 1]);
+  }
+  index.rows.resize(n);
+  for (size_t i = 0; i < n; ++i) index.rows[slot[input.pixel[i]]++] = static_cast<uint32_t>(i);
+  return index;
+}
+
+// Pixels per chunk of the reduction: chunk k always covers the same pixels (deterministic sums).
+constexpr size_t kPixelChunk = 256;
+
+// The sums of a pass over the pixels at θ: the cost and the normal equations of the shared
+// parameters with every pixel's kd eliminated (the Schur complement), over all 13 entries of θ
+// (kd's rows and columns stay 0).
+struct ProjectedSums {
+  double cost = 0.0;  // ½Σ w·r² with every kd at its optimum
+  Eigen::Matrix<double, kNumParameters, kNumParameters> jtj =
+      Eigen::Matrix<double, kNumParameters, kNumParameters>::Zero();
+  Eigen::Matrix<double, kNumParameters, 1> jtr = Eigen::Matrix<double, kNumParameters, 1>::Zero();
+  size_t fitted_values = 0;  // pixel channels whose kd the samples determine (and is > 0)
+};
+
+// What a pass reports of each pixel, where asked (the final pass).
+struct PixelOutcome {
+  Rgb kd{};
+  Rgb curvature{};  // Σ w·(∂I/∂kd)² per channel: 0 where no sample lights the pixel
+  // ∂θ_shared/∂… the coupling of kd_c to the shared parameters, H[θ, kd_c] / H[kd_c, kd_c], over
+  // θ's 13 entries (for the standard error of kd, VaryingStandardErrors).
+  std::array<Eigen::Matrix<double, kNumParameters, 1>, 3> coupling;
+  bool at_bound[3] = {false, false, false};
+};
+
+// One pixel at θ: its kd solved exactly (per channel, Σ w·u·(y − g) / Σ w·u², u = ∂I/∂kd, g the
+// value without the diffuse term, held at ≥ 0), then its residuals' normal equations with kd
+// eliminated, added to `sums`. `fallback` is the kd of a channel no sample lights (it changes no
+// value there).
+void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const double* theta,
+                  double shininess, const Rgb& fallback, ProjectedSums* sums,
+                  PixelOutcome* outcome) {
+  double th[kNumParameters];
+  std::copy(theta, theta + kNumParameters, th);
+  for (int c = 0; c < 3; ++c) th[kKd + c] = 0.0;
+  double a[3] = {0.0, 0.0, 0.0}, b[3] = {0.0, 0.0, 0.0};
+  double rgb[3];
+  ChannelPartials partials[3];
+  for (size_t k = 0; k < count; ++k) {
+    const uint32_t i = rows[k];
+    ShadeRgbWithPartials(th, shininess, data.n_dot_l[i], data.spec_base[i], data.log_spec[i],
+                         data.distance[i], data.Directional(i), data.lighting[data.light[i]], rgb,
+                         partials);
+    const double w = data.Weight(i);
+    for (int c = 0; c < 3; ++c) {
+      const double u = partials[c].d[kChannelKd];
+      a[c] += w * u * u;
+      b[c] += w * u * (data.observed[i][c] - rgb[c]);
+    }
+  }
+  bool eliminate[3];
+  for (int c = 0; c < 3; ++c) {
+    // The one-unknown least squares with kd ≥ 0: its unconstrained optimum, or the bound where
+    // that is negative (exact for one unknown: the cost is a parabola in kd).
+    eliminate[c] = a[c] > 0.0 && b[c] > 0.0;
+    th[kKd + c] = a[c] > 0.0 ? std::max(b[c] / a[c], 0.0) : fallback[c];
+  }
+  Eigen::Matrix<double, kChannelParameters, kChannelParameters> h[3];
+  Eigen::Matrix<double, kChannelParameters, 1> g[3];
+  for (int c = 0; c < 3; ++c) h[c].setZero(), g[c].setZero();
+  double cost = 0.0;
+  for (size_t k = 0; k < count; ++k) {
+    const uint32_t i = rows[k];
+    ShadeRgbWithPartials(th, shininess, data.n_dot_l[i], data.spec_base[i], data.log_spec[i],
+                         data.distance[i], data.Directional(i), data.lighting[data.light[i]], rgb,
+                         partials);
+    const double w = data.Weight(i);
+    for (int c = 0; c < 3; ++c) {
+      const double r = rgb[c] - data.observed[i][c];
+      cost += w * r * r;
+      const Eigen::Map<const Eigen::Matrix<double, kChannelParameters, 1>> d(partials[c].d.data());
+      h[c].selfadjointView<Eigen::Lower>().rankUpdate(d, w);
+      g[c] += (w * r) * d;
+    }
+  }
+  sums->cost += 0.5 * cost;
+  for (int c = 0; c < 3; ++c) {
+    Eigen::Matrix<double, kChannelParameters, kChannelParameters> full =
+        h[c].selfadjointView<Eigen::Lower>();
+    Eigen::Matrix<double, kChannelParameters, 1> coupling =
+        Eigen::Matrix<double, kChannelParameters, 1>::Zero();
+    if (eliminate[c]) {
+      // The Schur complement of kd_c: the curvature of the shared parameters with kd_c following
+      // them (variable projection), H − H[:,kd]·H[kd,:]/H[kd,kd], and the gradient likewise
+      // (H[kd,:]ᵀ·g[kd]/H[kd,kd] is 0 up to rounding at kd's optimum).
+      coupling = full.col(kChannelKd) / full(kChannelKd, kChannelKd);
+      full -= coupling * full.row(kChannelKd);
+      g[c] -= coupling * g[c](kChannelKd);
+      ++sums->fitted_values;
+    }
+    for (int p = 0; p < kChannelParameters; ++p) {
+      if (p == kChannelKd) continue;
+      const int ip = ChannelIndex(c, p);
+      sums->jtr(ip) += g[c](p);
+      for (int q = 0; q < kChannelParameters; ++q) {
+        if (q != kChannelKd) sums->jtj(ip, ChannelIndex(c, q)) += full(p, q);
+      }
+    }
+    if (outcome != nullptr) {
+      outcome->kd[c] = th[kKd + c];
+      outcome->curvature[c] = a[c];
+      outcome->at_bound[c] = a[c] > 0.0 && !eliminate[c];
+      outcome->coupling[c].setZero();
+      for (int p = 0; p < kChannelParameters; ++p) {
+        if (p != kChannelKd) outcome->coupling[c](ChannelIndex(c, p)) = coupling(p);
+      }
+    }
+  }
+}
+
+// One pass over every pixel at θ, in fixed chunks reduced in order (the same sums whatever the
+// thread count). With `outcomes` (one per pixel of `index`), each pixel's result is kept.
+void ProjectAll(const PixelFitData& input, const PixelIndex& index, const double* theta,
+                const Rgb& fallback, int num_threads, ProjectedSums* out,
+                std::vector<PixelOutcome>* outcomes) {
+  const double shininess = std::exp(theta[kLogShininess]);
+  const size_t num_chunks = (index.size() + kPixelChunk - 1) / kPixelChunk;
+  std::vector<ProjectedSums> chunks(num_chunks);
+  ForEachChunk(index.size(), kPixelChunk, num_threads, [&](size_t k, size_t begin, size_t end) {
+    for (size_t p = begin; p < end; ++p) {
+      ProjectPixel(input.data, index.rows.data() + index.offset[p],
+                   index.offset[p + 1] - index.offset[p], theta, shininess, fallback, &chunks[k],
+                   outcomes != nullptr ? &(*outcomes)[p] : nullptr);
+    }
+  });
+  *out = ProjectedSums();
+  for (const ProjectedSums& chunk : chunks) {
+    out->cost += chunk.cost;
+    out->jtj += chunk.jtj;
+    out->jtr += chunk.jtr;
+    out->fitted_values += chunk.fitted_values;
+  }
+}
+
+// The projected problem as one Ceres residual block (the compressed residual of sample_cost.h),
+// over the free shared parameters.
+class ProjectedCostFunction : public ceres::CostFunction {
+ public:
+  ProjectedCostFunction(const PixelFitData& input, const PixelIndex& index,
+                        const std::array<double, kNumParameters>& theta, std::vector<int> free,
+                        const Rgb& fallback, int num_threads)
+      : input_(input),
+        index_(index),
+        theta_(theta),
+        free_(std::move(free)),
+        fallback_(fallback),
+        num_threads_(num_threads) {
+    set_num_residuals(static_cast<int>(free_.size()) + 1);
+    mutable_parameter_block_sizes()->push_back(static_cast<int>(free_.size()));
+    double lo = INFINITY, hi = -INFINITY;
+    for (size_t i = 0; i < input.data.size(); ++i) {
+      if (input.data.Directional(i)) continue;
+      lo = std::min(lo, input.data.distance[i]);
+      hi = std::max(hi, input.data.distance[i]);
+    }
+    min_distance_ = lo;
+    max_distance_ = hi;
+  }
+
+  std::array<double, kNumParameters> FullTheta(const double* x) const {
+    std::array<double, kNumParameters> theta = theta_;
+    for (size_t k = 0; k < free_.size(); ++k) theta[free_[k]] = x[k];
+    return theta;
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const std::array<double, kNumParameters> theta = FullTheta(parameters[0]);
+    if (!AttenuationPositiveOver(theta.data(), min_distance_, max_distance_)) return false;
+    const int p = static_cast<int>(free_.size());
+    const double* x = parameters[0];
+    // Ceres asks for the cost at a trial point and then, where it takes the step, for the
+    // Jacobian at the same point: one pass gives both, kept for the second call (as
+    // SampleCostFunction does; Ceres calls from one thread).
+    if (!std::equal(x, x + p, cached_x_.begin(), cached_x_.end())) {
+      ProjectAll(input_, index_, theta.data(), fallback_, num_threads_, &cached_sums_, nullptr);
+      cached_x_.assign(x, x + p);
+    }
+    const ProjectedSums& sums = cached_sums_;
+    if (!std::isfinite(sums.cost)) return false;
+    const double total = 2.0 * sums.cost;
+    if (jacobians == nullptr || jacobians[0] == nullptr) {
+      residuals[0] = std::sqrt(total);
+      for (int k = 1; k <= p; ++k) residuals[k] = 0.0;
+      return true;
+    }
+    Eigen::MatrixXd jtj(p, p);
+    Eigen::VectorXd jtr(p);
+    for (int a = 0; a < p; ++a) {
+      jtr(a) = sums.jtr(free_[a]);
+      for (int b = 0; b < p; ++b) jtj(a, b) = sums.jtj(free_[a], free_[b]);
+    }
+    return CompressNormalEquations(jtj, jtr, total, residuals, jacobians[0]);
+  }
+
+ private:
+  const PixelFitData& input_;
+  const PixelIndex& index_;
+  const std::array<double, kNumParameters> theta_;
+  const std::vector<int> free_;
+  const Rgb fallback_;
+  const int num_threads_;
+  double min_distance_ = 0.0, max_distance_ = -1.0;
+  mutable std::vector<double> cached_x_;
+  mutable ProjectedSums cached_sums_;
+};
+
+std::array<double, kNumParameters> ThetaOf(const Material& m) {
+  std::array<double, kNumParameters> theta{};
+  for (int c = 0; c < 3; ++c) {
+    theta[kKa + c] = m.ka[c];
+    theta[kKd + c] = m.kd[c];
+    theta[kKs + c] = m.ks[c];
+  }
+  theta[kLogShininess] = std::log(m.shininess);
+  theta[kAttConstant] = m.attenuation.constant;
+  theta[kAttLinear] = m.attenuation.linear;
+  theta[kAttQuadratic] = m.attenuation.quadratic;
+  return theta;
+}
+
+Material MaterialOf(const std::array<double, kNumParameters>& theta, ShadingModel model) {
+  Material m;
+  m.model = model;
+  for (int c = 0; c < 3; ++c) {
+    m.ka[c] = theta[kKa + c];
+    m.kd[c] = theta[kKd + c];
+    m.ks[c] = theta[kKs + c];
+  }
+  m.shininess = std::exp(theta[kLogShininess]);
+  m.attenuation = {theta[kAttConstant], theta[kAttLinear], theta[kAttQuadratic]};
+  return m;
+}
+
+// Levenberg-Marquardt on the projected cost from `theta` (updated in place).
+void SolveProjected(const PixelFitData& input, const PixelIndex& index,
+                    const std::vector<int>& free, const Rgb& fallback, const FitOptions& options,
+                    int num_threads, std::array<double, kNumParameters>* theta,
+                    VaryingFitResult* result) {
+  if (free.empty()) {
+    result->converged = true;
+    result->termination = "nothing shared to fit: every shared parameter is held";
+    return;
+  }
+  std::vector<double> x;
+  for (int k : free) x.push_back((*theta)[k]);
+  ceres::Problem::Options problem_options;
+  problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  ProjectedCostFunction cost(input, index, *theta, free, fallback, num_threads);
+  problem.AddResidualBlock(&cost, nullptr, x.data());
+  for (size_t k = 0; k < free.size(); ++k) {
+    const int i = free[k];
+    if (i == kLogShininess) {
+      problem.SetParameterLowerBound(x.data(), static_cast<int>(k), std::log(kMinShininess));
+      problem.SetParameterUpperBound(x.data(), static_cast<int>(k), std::log(kMaxShininess));
+    } else {
+      // Reflectances and attenuation coefficients are non-negative.
+      problem.SetParameterLowerBound(x.data(), static_cast<int>(k), 0.0);
+    }
+  }
+  ceres::Solver::Options solver_options;
+  SetStoppingRules(options, &solver_options);
+  solver_options.num_threads = 1;  // the cost function runs its own threads
+  solver_options.minimizer_progress_to_stdout = options.trace;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver_options, &problem, &summary);
+  *theta = cost.FullTheta(x.data());
+  result->initial_cost = summary.initial_cost;
+  result->iterations = static_cast<int>(summary.iterations.size()) - 1;
+  result->converged = summary.termination_type == ceres::CONVERGENCE;
+  result->termination = summary.message;
+}
+
+// σ̂ and the shared parameters' covariance σ̂²·H⁻¹ (H the Schur-reduced normal equations at the
+// solution: the shared block of the joint problem's Gauss-Newton covariance), over θ's 13
+// entries (0 where held). A free shared direction the data do not determine makes the fit not
+// usable and is named.
+Eigen::MatrixXd SharedCovariance(const ProjectedSums& sums, const std::vector<int>& free,
+                                 size_t residuals, VaryingFitResult* result) {
+  const int p = static_cast<int>(free.size());
+  const double dof = static_cast<double>(residuals) - p - static_cast<double>(sums.fitted_values);
+  // No degree of freedom left (as many unknowns as values): σ̂ is unknown, reported as 0.
+  const double sigma2 = dof > 0.0 ? 2.0 * sums.cost / dof : 0.0;
+  result->residual_sigma = std::sqrt(sigma2);
+  Eigen::MatrixXd covariance = Eigen::MatrixXd::Zero(kNumParameters, kNumParameters);
+  if (p == 0) return covariance;
+  Eigen::MatrixXd h(p, p);
+  for (int a = 0; a < p; ++a) {
+    for (int b = 0; b < p; ++b) h(a, b) = sums.jtj(free[a], free[b]);
+  }
+  // Column-scaled, as the compressed residual judges directions (sample_cost.cc), so that the
+  // verdict does not depend on the parameters' units.
+  Eigen::VectorXd scale(p);
+  for (int a = 0; a < p; ++a) scale(a) = h(a, a) > 0.0 ? std::sqrt(h(a, a)) : 1.0;
+  const Eigen::MatrixXd m =
+      scale.cwiseInverse().asDiagonal() * h * scale.cwiseInverse().asDiagonal();
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(m);
+  const Eigen::VectorXd& lambda = eigen.eigenvalues();
+  const Eigen::MatrixXd& q = eigen.eigenvectors();
+  // A direction whose curvature is below kNullDirectionRatio of the best-determined one's is a
+  // null direction (the threshold of the uniform fit's analysis, estimate_uncertainty.h).
+  const double floor = kNullDirectionRatio * std::max(lambda.maxCoeff(), 0.0);
+  Eigen::MatrixXd inverse = Eigen::MatrixXd::Zero(p, p);
+  std::string undetermined;
+  for (int k = 0; k < p; ++k) {
+    if (lambda(k) > floor && lambda(k) > 0.0) {
+      inverse += q.col(k) * q.col(k).transpose() / lambda(k);
+      continue;
+    }
+    // The parameters that move along the null direction (a component above 0.1 of the unit
+    // eigenvector: the ones that trade with each other there).
+    for (int a = 0; a < p; ++a) {
+      if (std::abs(q(a, k)) > 0.1) {
+        undetermined += (undetermined.empty() ? "" : ", ") + ParameterName(free[a]);
+      }
+    }
+  }
+  if (!undetermined.empty()) result->unusable_reason = "the data do not determine " + undetermined;
+  inverse = scale.cwiseInverse().asDiagonal() * inverse * scale.cwiseInverse().asDiagonal();
+  for (int a = 0; a < p; ++a) {
+    for (int b = 0; b < p; ++b) covariance(free[a], free[b]) = sigma2 * inverse(a, b);
+  }
+  return covariance;
+}
+
+// The maps from the final pass: each pixel's kd, whether its samples determined it, and its
+// standard error σ̂²·(1/H_kd) + vᵀ·Σ·v (v its coupling to the shared parameters, Σ their
+// covariance: the kd of the joint problem's covariance). A channel at its bound 0 gets the error
+// of the one-unknown fit without the bound (the scale of what the data resolve there).
+void FillMaps(const PixelFitData& input, const PixelIndex& index,
+              const std::vector<PixelOutcome>& outcomes, const Eigen::MatrixXd& covariance,
+              double sigma2, const Material& shared, VaryingFitResult* result) {
+  MaterialMaps& maps = result->maps;
+  maps.width = input.width;
+  maps.height = input.height;
+  const size_t n = maps.NumPixels();
+  maps.kd.assign(n, shared.kd);
+  maps.fitted.assign(n, 0);
+  maps.kd_standard_error.assign(n, Rgb{0.0, 0.0, 0.0});
+  for (size_t k = 0; k < index.size(); ++k) {
+    const PixelOutcome& o = outcomes[k];
+    const size_t pixel = static_cast<size_t>(index.pixel_id[k]);
+    bool fitted = false;
+    for (int c = 0; c < 3; ++c) {
+      if (!(o.curvature[c] > 0.0)) continue;
+      fitted = true;
+      maps.kd[pixel][c] = o.kd[c];
+      double variance = sigma2 / o.curvature[c];
+      if (!o.at_bound[c]) variance += o.coupling[c].dot(covariance * o.coupling[c]);
+      maps.kd_standard_error[pixel][c] = std::sqrt(std::max(variance, 0.0));
+    }
+    if (fitted) {
+      maps.fitted[pixel] = 1;
+      ++result->pixels_fitted;
+    }
+  }
+}
+
+// The shared material's kd: the mean of the fitted pixels' kd, each weighted by its samples.
+Rgb MeanKd(const PixelIndex& index, const std::vector<PixelOutcome>& outcomes,
+           const Rgb& fallback) {
+  Rgb sum{0.0, 0.0, 0.0};
+  double weight = 0.0;
+  for (size_t k = 0; k < index.size(); ++k) {
+    const PixelOutcome& o = outcomes[k];
+    if (!(o.curvature[0] > 0.0 || o.curvature[1] > 0.0 || o.curvature[2] > 0.0)) continue;
+    const double rows = static_cast<double>(index.offset[k + 1] - index.offset[k]);
+    for (int c = 0; c < 3; ++c) sum[c] += rows * o.kd[c];
+    weight += rows;
+  }
+  if (weight == 0.0) return fallback;
+  for (double& x : sum) x /= weight;
+  return sum;
+}
+
+void CheckVaryingOptions(const FitOptions& options, const VaryingParameters& vary) {
+  if (!vary.kd)
+    throw InputError("FitOptions: a per-pixel fit varies kd; nothing to vary was given");
+  if (options.loss != LossType::kNone) {
+    throw InputError("FitOptions::loss: a per-pixel fit is plain least squares only, got " +
+                     std::string(ToString(options.loss)));
+  }
+  for (const auto& [index, value] : options.fixed) {
+    if (index >= kKd && index < kKd + 3) {
+      throw InputError("FitOptions::fixed[" + ParameterName(index) +
+                       "]: kd varies per pixel and cannot be held");
+    }
+  }
+}
+
+}  // namespace
+
+VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions& options,
+                                    const VaryingParameters& vary) {
+  CheckVaryingOptions(options, vary);
+  CheckHasSamples(input.data);
+  const auto began = std::chrono::steady_clock::now();
+  VaryingFitResult result;
+  // The start and the plan: the uniform fit of the same samples.
+  result.uniform = FitMaterial(input.data, options);
+  const Material& uniform = result.uniform.material;
+  // What the scene and the options let the shared parameters show: the plan's rules before any
+  // fit (the user's holds, the gauge, no ambient light, no point light, no highlight; see
+  // parameter_plan.h). The uniform fit's later holds are not carried over: they judged a model
+  // without per-pixel kd (measured: b held at 0 by the uniform fit of a checker, so the varying
+  // fit ended at 4e-5 instead of 0 on exact data).
+  ParameterPlan plan = PlanParameters(input.data, options);
+  PlanObservability(input.data, &plan);
+  std::array<double, kNumParameters> theta = ThetaOf(uniform);
+  std::vector<int> free;
+  for (int i = 0; i < kNumParameters; ++i) {
+    if (i >= kKd && i < kKd + 3) continue;  // per pixel
+    if (plan.free[i]) {
+      free.push_back(i);
+    } else {
+      theta[i] = plan.theta[i];
+    }
+  }
+  for (const auto& [index, why] : plan.fixed) {
+    if (index < kKd || index >= kKd + 3) result.fixed.emplace_back(index, why);
+  }
+  const PixelIndex index = IndexPixels(input);
+  result.pixels = index.size();
+  result.samples = input.data.size();
+  const int num_threads = ResolveThreadCount(options.num_threads);
+  SolveProjected(input, index, free, uniform.kd, options, num_threads, &theta, &result);
+
+  // The final pass: every pixel's kd and its errors at the solution.
+  std::vector<PixelOutcome> outcomes(index.size());
+  ProjectedSums sums;
+  ProjectAll(input, index, theta.data(), uniform.kd, num_threads, &sums, &outcomes);
+  if (free.empty()) result.initial_cost = sums.cost;
+  result.cost = sums.cost;
+  double total_weight = 0.0;
+  for (size_t i = 0; i < input.data.size(); ++i) total_weight += input.data.Weight(i);
+  result.rmse = total_weight > 0.0 ? std::sqrt(2.0 * sums.cost / (3.0 * total_weight)) : 0.0;
+  const Eigen::MatrixXd covariance = SharedCovariance(sums, free, 3 * input.data.size(), &result);
+  for (int i = 0; i < kNumParameters; ++i) {
+    double se = std::sqrt(std::max(covariance(i, i), 0.0));
+    // The shininess is fitted as log s: its standard error in s is s·σ(log s) (first order).
+    if (i == kLogShininess) se *= std::exp(theta[kLogShininess]);
+    result.standard_error[i] = se;
+  }
+  result.material = MaterialOf(theta, input.data.model);
+  result.material.kd = MeanKd(index, outcomes, uniform.kd);
+  FillMaps(input, index, outcomes, covariance, result.residual_sigma * result.residual_sigma,
+           result.material, &result);
+
+  bool finite = std::isfinite(result.cost);
+  for (double t : theta) finite = finite && std::isfinite(t);
+  if (!finite) {
+    result.unusable_reason = "it ended at non-finite parameters";
+  } else if (!result.converged) {
+    result.unusable_reason = "the solver did not converge: " + result.termination;
+  } else if (result.pixels_fitted == 0) {
+    result.unusable_reason = "no sample lights any pixel: there is no kd to fit";
+  }
+  result.usable = result.unusable_reason.empty();
+  if (!result.usable) result.warnings.push_back("the fit is not usable: " + result.unusable_reason);
+  if (result.pixels_fitted < result.pixels) {
+    result.warnings.push_back(std::to_string(result.pixels - result.pixels_fitted) + " of " +
+                              std::to_string(result.pixels) +
+                              " pixels have no lit sample: their kd is not fitted (the maps keep "
+                              "the shared kd there, and the fitted map marks them 0)");
+  }
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
+  return result;
+}
+
+nlohmann::json VaryingFitToJson(const VaryingFitResult& result,
+                                const std::vector<std::pair<std::string, std::string>>& map_files) {
+  nlohmann::json out = MaterialToJson(result.material);
+  nlohmann::json maps = nlohmann::json::object();
+  for (const auto& [name, file] : map_files) maps[name] = file;
+  out["maps"] = maps;
+  nlohmann::json fit;
+  fit["varying"] = {"kd"};
+  fit["cost"] = result.cost;
+  fit["initial_cost"] = result.initial_cost;
+  fit["rmse"] = result.rmse;
+  fit["iterations"] = result.iterations;
+  fit["seconds"] = result.seconds;
+  fit["samples"] = result.samples;
+  fit["pixels"] = result.pixels;
+  fit["pixels_fitted"] = result.pixels_fitted;
+  fit["converged"] = result.converged;
+  fit["usable"] = result.usable;
+  fit["termination"] = result.termination;
+  nlohmann::json fixed = nlohmann::json::object();
+  for (const auto& [index, why] : result.fixed) fixed[ParameterName(index)] = why;
+  fit["fixed"] = fixed;
+  nlohmann::json errors = nlohmann::json::object();
+  const std::vector<bool> is_fixed = [&] {
+    std::vector<bool> v(kNumParameters, false);
+    for (const auto& entry : result.fixed) v[entry.first] = true;
+    return v;
+  }();
+  for (int i = 0; i < kNumParameters; ++i) {
+    if (is_fixed[i] || (i >= kKd && i < kKd + 3)) continue;
+    errors[ParameterName(i)] = result.standard_error[i];
+  }
+  fit["standard_errors"] = errors;
+  fit["residual_sigma"] = result.residual_sigma;
+  fit["warnings"] = result.warnings;
+  if (!result.usable) fit["unusable_reason"] = result.unusable_reason;
+  fit["uniform"] = {{"cost", result.uniform.cost},
+                    {"rmse", result.uniform.rmse},
+                    {"usable", result.uniform.usable},
+                    {"kd", result.uniform.material.kd}};
+  out["fit"] = fit;
+  return out;
+}
+
+}  // namespace phongfit

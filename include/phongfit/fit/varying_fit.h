@@ -1,0 +1,88 @@
+// Fitting a material that varies over the surface: a diffuse colour kd per pixel of an image
+// scene's views, every other parameter (ka, ks, s, a, b, c) shared by the whole object.
+//
+// The problem has the structure of bundle adjustment: one kd per pixel and channel touches only
+// that pixel's samples (one per view), the shared parameters touch all. For fixed shared θ every
+// kd is linear and separate from the others, so it is solved exactly, in closed form (a
+// non-negative one-unknown least squares per pixel and channel): the variable projection. The
+// shared θ are fitted by Levenberg-Marquardt on the projected cost, whose Gauss-Newton matrix is
+// the Schur complement of the per-pixel blocks (summed pixel by pixel, never a Jacobian: memory
+// is the samples' plus a few numbers per pixel). The start is the uniform fit of the same samples
+// (fit.h: its global search and its holds), whose plan also decides which shared parameters the
+// scene can determine.
+#ifndef PHONGFIT_FIT_VARYING_FIT_H_
+#define PHONGFIT_FIT_VARYING_FIT_H_
+
+#include <array>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "phongfit/core/material_maps.h"
+#include "phongfit/core/model.h"
+#include "phongfit/core/samples.h"
+#include "phongfit/core/scene.h"
+#include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_data.h"
+#include "phongfit/fit/fit_options.h"
+
+namespace phongfit {
+
+// The fit data of an image scene's samples with the pixel each row came from.
+struct PixelFitData {
+  FitData data;                // sorted by light, as BuildFitData leaves it
+  std::vector<int32_t> pixel;  // per row of `data`: row·width + column
+  int width = 0;
+  int height = 0;
+};
+
+// BuildFitData of `samples` (rows seen from `scene`'s viewer: an image scene's camera), keeping
+// each usable row's entry of `pixel` (one per row of `samples`, in [0, width·height)).
+PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
+                               const std::vector<int32_t>& pixel, int width, int height,
+                               ShadingModel model);
+
+struct VaryingFitResult {
+  // The uniform fit the varying one started from (its material, cost and verdict).
+  FitResult uniform;
+  // The shared parameters; kd is the mean of the fitted pixels' kd (weighted by their samples),
+  // for readers that know no maps.
+  Material material;
+  MaterialMaps maps;
+  double initial_cost = 0.0;  // at the uniform fit's θ with every kd solved
+  double cost = 0.0;          // ½Σ w·r² at the solution
+  double rmse = 0.0;          // √(Σ w·r² / (3·Σ w))
+  int iterations = 0;
+  bool converged = false;
+  std::string termination;
+  double seconds = 0.0;
+  size_t samples = 0;
+  size_t pixels = 0;         // pixels with samples
+  size_t pixels_fitted = 0;  // pixels whose kd some sample determines (in every fitted channel)
+  // Shared parameters held, and why (the uniform fit's holds).
+  std::vector<std::pair<int, std::string>> fixed;
+  // Standard errors of the shared parameters (θ order; shininess as s; 0 where held).
+  std::array<double, kNumParameters> standard_error{};
+  double residual_sigma = 0.0;  // σ̂ = √(Σ w·r² / degrees of freedom)
+  std::vector<std::string> warnings;
+  // Converged, finite, every fitted shared parameter determined, and some pixel fitted.
+  bool usable = false;
+  std::string unusable_reason;  // "" where usable
+};
+
+// Fits kd per pixel (`vary` must name kd) and the other parameters shared. Plain least squares
+// only: a robust loss is refused (InputError), as is FitOptions::fixed holding kd.
+VaryingFitResult FitVaryingMaterial(const PixelFitData& data, const FitOptions& options,
+                                    const VaryingParameters& vary);
+
+// material.json of a varying fit: the shared material's keys, "maps" naming each map file
+// (`map_files`: name → path relative to the JSON file), and "fit" with the varying fit's figures
+// and the uniform fit's cost beside them.
+nlohmann::json VaryingFitToJson(const VaryingFitResult& result,
+                                const std::vector<std::pair<std::string, std::string>>& map_files);
+
+}  // namespace phongfit
+
+#endif  // PHONGFIT_FIT_VARYING_FIT_H_

@@ -1,0 +1,336 @@
+// The per-pixel fit (include/phongfit/fit/varying_fit.h): kd per pixel, the rest shared, on image
+// sets built by hand: a grid of pixels on a sphere seen from above, each pixel lit by every light,
+// its kd from a pattern.
+#include "phongfit/fit/varying_fit.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "phong_kernel.h"
+#include "phongfit/core/error.h"
+#include "phongfit/core/shading.h"
+#include "test_util.h"
+
+namespace phongfit {
+namespace {
+
+using testing::MakeMaterial;
+using testing::PointLight;
+using testing::SphereScene;
+
+struct PixelSet {
+  SampleSet samples;
+  std::vector<int32_t> pixel;
+  std::vector<Rgb> kd;  // per pixel (width·height), the truth
+  int width = 0, height = 0;
+};
+
+// A width × height grid over the sphere's upper cap (pixels beyond radius 0.95 have no sample),
+// every pixel once under each light, with kd from `pattern` and the rest of `truth`. Values are
+// ShadeRgb's, assembled from the model's linearity in kd: I = I(kd = 0) + Σ_c kd_c·∂I/∂kd_c, each
+// part rendered by the library (RenderSamples).
+PixelSet MakePixelSet(const Scene& scene, const Material& truth, int width, int height,
+                      const std::function<Rgb(int, int)>& pattern) {
+  PixelSet out;
+  out.width = width;
+  out.height = height;
+  out.kd.assign(static_cast<size_t>(width) * height, Rgb{0.0, 0.0, 0.0});
+  SampleSet& s = out.samples;
+  for (size_t l = 0; l < scene.lights.size(); ++l) {
+    for (int y = 0; y < height; ++y) {
+      for (int x = 0; x < width; ++x) {
+        const double u = 2.0 * (x + 0.5) / width - 1.0, v = 2.0 * (y + 0.5) / height - 1.0;
+        if (u * u + v * v > 0.95 * 0.95) continue;
+        const glm::dvec3 p(u, v, std::sqrt(1.0 - u * u - v * v));
+        const int32_t id = y * width + x;
+        out.kd[id] = pattern(x, y);
+        s.light.push_back(static_cast<int32_t>(l));
+        s.position.push_back(p);
+        s.normal.push_back(p);
+        s.value.push_back({0.0, 0.0, 0.0});
+        out.pixel.push_back(id);
+      }
+    }
+  }
+  Material rest = truth;
+  rest.kd = {0.0, 0.0, 0.0};
+  Material diffuse = truth;
+  diffuse.ka = diffuse.ks = {0.0, 0.0, 0.0};
+  diffuse.kd = {1.0, 1.0, 1.0};
+  SampleSet lambert = s;
+  RenderSamples(scene, rest, &s);
+  RenderSamples(scene, diffuse, &lambert);
+  for (size_t i = 0; i < s.size(); ++i) {
+    for (int c = 0; c < 3; ++c) s.value[i][c] += out.kd[out.pixel[i]][c] * lambert.value[i][c];
+  }
+  return out;
+}
+
+Scene ThreeLights() {
+  return SphereScene({PointLight(2, 3, 4), PointLight(-4, 1, 6, {0.9, 0.7, 0.5}),
+                      PointLight(1, -3, 5, {0.6, 0.8, 1.0}), PointLight(0, 0.5, 7)});
+}
+
+// A checker of two colours and a smooth ramp: kd varies in every channel.
+Rgb Pattern(int x, int y) {
+  const bool odd = ((x / 4) + (y / 4)) % 2 == 1;
+  const double ramp = 0.1 + 0.8 * x / 40.0;
+  return odd ? Rgb{0.7, 0.2 + 0.3 * ramp, 0.1} : Rgb{0.15, 0.5, 0.3 + 0.5 * ramp};
+}
+
+VaryingFitResult Fit(const Scene& scene, const PixelSet& set, FitOptions options = {}) {
+  options.num_threads = 2;
+  const PixelFitData data = BuildPixelFitData(scene, set.samples, set.pixel, set.width, set.height,
+                                              ShadingModel::kBlinnPhong);
+  VaryingParameters vary;
+  vary.kd = true;
+  return FitVaryingMaterial(data, options, vary);
+}
+
+double RelativeError(double fitted, double truth) {
+  return std::abs(fitted - truth) / std::max(std::abs(truth), 1e-300);
+}
+
+TEST(VaryingFit, RecoversEveryPixelOnExactData) {
+  const Scene scene = ThreeLights();
+  const Material truth = MakeMaterial(40.0);
+  const PixelSet set = MakePixelSet(scene, truth, 40, 40, Pattern);
+  const VaryingFitResult fit = Fit(scene, set);
+  ASSERT_TRUE(fit.usable) << fit.unusable_reason;
+  EXPECT_GT(fit.pixels_fitted, 1000u);
+  EXPECT_EQ(fit.pixels_fitted, fit.pixels);
+  // The uniform fit cannot explain a checker: the per-pixel one must do far better.
+  EXPECT_LT(fit.cost, 1e-12 * fit.uniform.cost);
+  double worst = 0.0;
+  for (size_t p = 0; p < set.kd.size(); ++p) {
+    if (!fit.maps.fitted[p]) continue;
+    for (int c = 0; c < 3; ++c)
+      worst = std::max(worst, RelativeError(fit.maps.kd[p][c], set.kd[p][c]));
+  }
+  EXPECT_LT(worst, 1e-6);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_LT(RelativeError(fit.material.ka[c], truth.ka[c]), 1e-6) << c;
+    EXPECT_LT(RelativeError(fit.material.ks[c], truth.ks[c]), 1e-6) << c;
+  }
+  EXPECT_LT(RelativeError(fit.material.shininess, truth.shininess), 1e-6);
+  EXPECT_LT(RelativeError(fit.material.attenuation.linear, truth.attenuation.linear), 1e-6);
+  EXPECT_LT(RelativeError(fit.material.attenuation.quadratic, truth.attenuation.quadratic), 1e-6);
+}
+
+// The standard errors are the joint problem's Gauss-Newton ones: σ̂²·(JᵀJ)⁻¹ over every kd of
+// every pixel and the shared parameters at once, which the fit never forms. Here it is formed,
+// densely, from the analytic partials (phong_kernel.h) on a small noisy set, and inverted.
+TEST(VaryingFit, StandardErrorsAreThoseOfTheJointProblem) {
+  const Scene scene = ThreeLights();
+  const Material truth = MakeMaterial(40.0);
+  PixelSet set = MakePixelSet(scene, truth, 8, 8, Pattern);
+  const uint64_t seed = 20261215;
+  std::printf("seed %llu\n", static_cast<unsigned long long>(seed));
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, 0.005);
+  for (Rgb& v : set.samples.value) {
+    for (double& x : v) x += noise(rng);
+  }
+  const VaryingFitResult fit = Fit(scene, set);
+  ASSERT_TRUE(fit.usable) << fit.unusable_reason;
+  // The joint parameters: kd per (pixel, channel), then the free shared ones.
+  std::vector<int> shared;
+  for (int i = 0; i < kNumParameters; ++i) {
+    if (i >= kKd && i < kKd + 3) continue;
+    bool held = false;
+    for (const auto& entry : fit.fixed) held = held || entry.first == i;
+    if (!held) shared.push_back(i);
+  }
+  const PixelFitData data = BuildPixelFitData(scene, set.samples, set.pixel, set.width, set.height,
+                                              ShadingModel::kBlinnPhong);
+  std::vector<int> column_of_pixel(set.kd.size(), -1);
+  int columns = 0;
+  for (size_t p = 0; p < set.kd.size(); ++p) {
+    if (fit.maps.fitted[p]) column_of_pixel[p] = columns, columns += 3;
+  }
+  const int first_shared = columns;
+  columns += static_cast<int>(shared.size());
+  Eigen::MatrixXd jtj = Eigen::MatrixXd::Zero(columns, columns);
+  for (size_t i = 0; i < data.data.size(); ++i) {
+    const int32_t p = data.pixel[i];
+    double theta[kNumParameters];
+    for (int c = 0; c < 3; ++c) {
+      theta[kKa + c] = fit.material.ka[c];
+      theta[kKd + c] = fit.maps.kd[p][c];
+      theta[kKs + c] = fit.material.ks[c];
+    }
+    theta[kLogShininess] = std::log(fit.material.shininess);
+    theta[kAttConstant] = fit.material.attenuation.constant;
+    theta[kAttLinear] = fit.material.attenuation.linear;
+    theta[kAttQuadratic] = fit.material.attenuation.quadratic;
+    double rgb[3];
+    ChannelPartials partials[3];
+    const FitData& d = data.data;
+    ShadeRgbWithPartials(theta, fit.material.shininess, d.n_dot_l[i], d.spec_base[i], d.log_spec[i],
+                         d.distance[i], d.Directional(i), d.lighting[d.light[i]], rgb, partials);
+    for (int c = 0; c < 3; ++c) {
+      Eigen::VectorXd row = Eigen::VectorXd::Zero(columns);
+      row(column_of_pixel[p] + c) = partials[c].d[1];
+      const int channel_index[7] = {kKa + c,      kKd + c,    kKs + c,      kLogShininess,
+                                    kAttConstant, kAttLinear, kAttQuadratic};
+      for (size_t k = 0; k < shared.size(); ++k) {
+        for (int j = 0; j < 7; ++j) {
+          if (channel_index[j] == shared[k]) row(first_shared + k) = partials[c].d[j];
+        }
+      }
+      jtj += row * row.transpose();
+    }
+  }
+  const Eigen::MatrixXd covariance = fit.residual_sigma * fit.residual_sigma * jtj.inverse();
+  for (size_t p = 0; p < set.kd.size(); ++p) {
+    if (!fit.maps.fitted[p]) continue;
+    for (int c = 0; c < 3; ++c) {
+      const double dense = std::sqrt(covariance(column_of_pixel[p] + c, column_of_pixel[p] + c));
+      EXPECT_LT(RelativeError(fit.maps.kd_standard_error[p][c], dense), 1e-6) << p << " " << c;
+    }
+  }
+  for (size_t k = 0; k < shared.size(); ++k) {
+    double dense = std::sqrt(covariance(first_shared + k, first_shared + k));
+    if (shared[k] == kLogShininess) dense *= fit.material.shininess;
+    EXPECT_LT(RelativeError(fit.standard_error[shared[k]], dense), 1e-6)
+        << ParameterName(shared[k]);
+  }
+}
+
+// Over repeated noise draws, each pixel's kd lies within 1.96 standard errors of the truth 95% of
+// the time. (Within one draw the pixels share the shared parameters' error, so coverage is
+// counted over draws.)
+TEST(VaryingFit, PixelErrorsMatchTheirStandardErrors) {
+  // Lights at distances 2 to 9, so that the noise leaves a, b, c well apart (at 5 to 7, as in
+  // ThreeLights, some draws wander along the valley where a = 1 no longer pins the scale, and
+  // are rightly not usable).
+  const Scene scene = SphereScene({PointLight(1.5, 0.5, 1.5), PointLight(-4, 1, 6, {0.9, 0.7, 0.5}),
+                                   PointLight(1, -3, 3, {0.6, 0.8, 1.0}), PointLight(0, 0.5, 9)});
+  // Broad highlights on a 12 × 12 grid: every draw determines s (with s = 40 on 8 × 8 a few
+  // draws saw too little of the highlights and were, rightly, not usable).
+  const Material truth = MakeMaterial(15.0);
+  const PixelSet exact = MakePixelSet(scene, truth, 12, 12, Pattern);
+  const uint64_t seed = 1215;
+  std::printf("seed %llu\n", static_cast<unsigned long long>(seed));
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, 0.005);
+  size_t inside = 0, total = 0;
+  for (int draw = 0; draw < 100; ++draw) {
+    PixelSet set = exact;
+    for (Rgb& v : set.samples.value) {
+      for (double& x : v) x += noise(rng);
+    }
+    const VaryingFitResult fit = Fit(scene, set);
+    ASSERT_TRUE(fit.usable) << draw << ": " << fit.unusable_reason << " s "
+                            << fit.material.shininess << " ks " << fit.material.ks[0] << " b "
+                            << fit.material.attenuation.linear << " c "
+                            << fit.material.attenuation.quadratic << " it " << fit.iterations << " "
+                            << fit.termination << " uniform s " << fit.uniform.material.shininess;
+    for (size_t p = 0; p < set.kd.size(); ++p) {
+      if (!fit.maps.fitted[p]) continue;
+      for (int c = 0; c < 3; ++c) {
+        ++total;
+        if (std::abs(fit.maps.kd[p][c] - set.kd[p][c]) < 1.96 * fit.maps.kd_standard_error[p][c]) {
+          ++inside;
+        }
+      }
+    }
+  }
+  const double coverage = static_cast<double>(inside) / total;
+  std::printf("coverage %.4f of %zu\n", coverage, total);
+  // The draws' shared errors make the count vary more than a binomial's: ±3% holds it at about
+  // 4σ of what 100 draws of a design like this one show.
+  EXPECT_GT(coverage, 0.92);
+  EXPECT_LT(coverage, 0.98);
+}
+
+// Pixels that no light reaches keep the shared kd and are marked as not fitted.
+TEST(VaryingFit, UnlitPixelsAreNotInvented) {
+  // Both lights low on the +x side: the -x edge of the cap faces away from them.
+  const Scene scene = SphereScene({PointLight(6, 0, 0.5), PointLight(5, 2, 0.3)});
+  const Material truth = MakeMaterial(20.0);
+  const PixelSet set = MakePixelSet(scene, truth, 30, 30, Pattern);
+  const VaryingFitResult fit = Fit(scene, set);
+  ASSERT_GT(fit.pixels, fit.pixels_fitted);
+  size_t unlit = 0;
+  for (size_t p = 0; p < set.kd.size(); ++p) {
+    if (fit.maps.fitted[p]) continue;
+    ++unlit;
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_EQ(fit.maps.kd[p][c], fit.material.kd[c]);
+      EXPECT_EQ(fit.maps.kd_standard_error[p][c], 0.0);
+    }
+  }
+  EXPECT_GT(unlit, 0u);
+  bool warned = false;
+  for (const std::string& w : fit.warnings)
+    warned = warned || w.find("no lit sample") != std::string::npos;
+  EXPECT_TRUE(warned);
+}
+
+// Lights K times brighter give kd and ks K times smaller, to rounding (the answer has no units).
+TEST(VaryingFit, ScalingTheLightsScalesTheMaps) {
+  const Material truth = MakeMaterial(40.0);
+  Scene scene = ThreeLights();
+  PixelSet set = MakePixelSet(scene, truth, 24, 24, Pattern);
+  const VaryingFitResult base = Fit(scene, set);
+  ASSERT_TRUE(base.usable) << base.unusable_reason;
+  for (double k : {1e-6, 1e6}) {
+    Scene scaled = scene;
+    for (Light& light : scaled.lights) {
+      for (int c = 0; c < 3; ++c) light.diffuse[c] *= k, light.specular[c] *= k;
+    }
+    scaled.ambient = {scene.ambient[0] * k, scene.ambient[1] * k, scene.ambient[2] * k};
+    const VaryingFitResult fit = Fit(scaled, set);
+    ASSERT_TRUE(fit.usable) << k << ": " << fit.unusable_reason;
+    for (size_t p = 0; p < set.kd.size(); ++p) {
+      if (!base.maps.fitted[p]) continue;
+      for (int c = 0; c < 3; ++c) {
+        EXPECT_LT(RelativeError(fit.maps.kd[p][c] * k, base.maps.kd[p][c]), 1e-9) << k;
+      }
+    }
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_LT(RelativeError(fit.material.ks[c] * k, base.material.ks[c]), 1e-9) << k;
+    }
+    EXPECT_LT(RelativeError(fit.material.shininess, base.material.shininess), 1e-9) << k;
+  }
+}
+
+TEST(VaryingFit, RefusesWhatItCannotFit) {
+  const Scene scene = ThreeLights();
+  const PixelSet set = MakePixelSet(scene, MakeMaterial(40.0), 8, 8, Pattern);
+  FitOptions huber;
+  huber.loss = LossType::kHuber;
+  EXPECT_THROW(Fit(scene, set, huber), InputError);
+  FitOptions hold_kd;
+  hold_kd.fixed[kKd + 1] = 0.5;
+  try {
+    Fit(scene, set, hold_kd);
+    FAIL() << "holding kd was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("kd.g"), std::string::npos) << e.what();
+  }
+  std::vector<int32_t> bad = set.pixel;
+  bad[3] = 64;  // beyond the 8 × 8 views
+  EXPECT_THROW(BuildPixelFitData(scene, set.samples, bad, 8, 8, ShadingModel::kBlinnPhong),
+               InputError);
+}
+
+TEST(VaryingParameters, NamesWhatItCannotVary) {
+  EXPECT_TRUE(ParseVaryingParameters("kd", "--vary").kd);
+  for (const char* bad : {"foo", "kd,foo", "ks", ""}) {
+    try {
+      ParseVaryingParameters(bad, "--vary");
+      FAIL() << bad;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("--vary"), std::string::npos) << e.what();
+    }
+  }
+}
+
+}  // namespace
+}  // namespace phongfit
