@@ -82,7 +82,8 @@ add_library(phongfit_image
   src/error_map.cc
   src/image_io.cc
   src/image_render.cc
-  src/image_scene.cc)
+  src/image_scene.cc
+  src/material_maps_io.cc)
 target_include_directories(phongfit_image PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
 target_link_libraries(phongfit_image PUBLIC phongfit_core
   PRIVATE phongfit_util OpenEXR::OpenEXR OpenCV::imgcodecs OpenCV::imgproc OpenCV::core)
@@ -140,6 +141,7 @@ add_library(phongfit_commands STATIC
   cli/fit_batch.cc
   cli/compare_command.cc
   cli/fit_command.cc
+  cli/fit_varying.cc
   cli/fit_output.cc
   cli/gallery_command.cc
   cli/import_command.cc

@@ -15,6 +15,7 @@
 #include "cli_flags.h"
 #include "file_util.h"
 #include "phongfit/core/export.h"
+#include "phongfit/core/material_maps.h"
 #include "phongfit/core/model.h"
 #include "phongfit/core/samples.h"
 #include "phongfit/core/scene.h"
@@ -68,7 +69,7 @@ struct RenderImagesConfig {
   bool into_scene = false;  // write each view to the file the scene names for it instead
   int bits = 8;             // bits per channel of PNG / TIFF files
 };
-int RenderImageViews(const Scene& scene, const Material& material,
+int RenderImageViews(const Scene& scene, const Material& material, const MaterialMaps& maps,
                      const RenderImagesConfig& config);
 // OUT_NNN.ext for view `index` of output path OUT.ext.
 std::string NumberedPath(const std::string& output, size_t index);

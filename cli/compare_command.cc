@@ -13,6 +13,7 @@
 #include "phongfit/core/prediction_error.h"
 #include "phongfit/image/error_map.h"
 #include "phongfit/image/image_render.h"
+#include "phongfit/image/material_maps_io.h"
 
 namespace phongfit {
 namespace {
@@ -30,13 +31,17 @@ int RunCompare(const CompareConfig& config) {
   const Scene scene = ReadScene(config.scene);
   if (!scene.images) throw InputError(config.scene + ": images: the scene lists no images");
   const Material material = ReadMaterial(config.material);
+  const MaterialMaps maps = ReadMaterialMaps(config.material);
   CheckNotSameFile(config.metrics, config.scene);
   CheckNotSameFile(config.metrics, config.material);
   ImageLoadOptions load;
   load.num_threads = config.num_threads;
   const ImageSamples images = LoadImageSamples(scene, load);
   const ImageSetSpec& spec = *scene.images;
-  const std::vector<Rgb> predicted = PredictSamples(images.scene, images.samples, material);
+  CheckMapsSize(maps, images.stats.width, images.stats.height, config.material,
+                config.scene + "'s views");
+  const std::vector<Rgb> predicted =
+      PredictSamples(images.scene, images.samples, material, maps, images.pixel);
 
   const PredictionError total = ComputePredictionError(images.samples, predicted);
   nlohmann::json out;
@@ -53,7 +58,7 @@ int RunCompare(const CompareConfig& config) {
   std::vector<ImageRgb> predicted_views;
   if (!config.output.empty()) {
     geometry = ComputePixelGeometry(spec, images.stats.width, images.stats.height);
-    predicted_views = PredictViews(scene, geometry, material);
+    predicted_views = PredictViews(scene, geometry, material, maps);
   }
   for (size_t v = 0; v < spec.views.size(); ++v) {
     std::vector<uint8_t> include(images.samples.size(), 0);

@@ -15,6 +15,7 @@
 #include "file_util.h"
 #include "fit_batch.h"
 #include "fit_output.h"
+#include "fit_varying.h"
 #include "phongfit/core/error.h"
 #include "phongfit/core/material_io.h"
 #include "phongfit/fit/fit.h"
@@ -45,6 +46,7 @@ struct FitConfig {
   // Formats written beside each material.json (export.h).
   std::vector<std::string> exports;
   std::string export_name = "phongfit";
+  std::string vary;  // parameters that vary per pixel (fit_varying.h); empty: none
 };
 
 void PrintComparison(const Material& truth, const Material& fitted) {
@@ -160,8 +162,32 @@ int RunFitOne(const FitConfig& config, const FitPlan& plan) {
   return written.exit_code;
 }
 
+// --vary: one image scene, no samples CSV, nothing exported yet (the exporters know no maps).
+int RunFitVaryingOne(const FitConfig& config, const FitPlan& plan) {
+  std::vector<std::string> errors;
+  if (plan.batch) errors.push_back("--vary is for one scene");
+  if (!config.samples.empty()) errors.push_back("--vary fits the images; --samples has no pixels");
+  if (!plan.output.exports.empty()) {
+    errors.push_back(
+        "--export of a material with maps is not supported yet: export the "
+        "shared material (its kd the mean of the map) from material.json");
+  }
+  if (!config.truth.empty()) errors.push_back("--truth is for a uniform material");
+  if (!errors.empty()) throw InputError(JoinErrors(errors));
+  VaryingFitConfig varying;
+  varying.scene = config.scenes[0];
+  varying.output = config.output;
+  varying.model = plan.model;
+  varying.options = plan.options;
+  varying.vary = ParseVaryingParameters(config.vary, "--vary");
+  varying.quiet = config.quiet;
+  varying.flags = plan.output.flags;
+  return RunFitVarying(varying);
+}
+
 int RunFit(const FitConfig& config) {
   const FitPlan plan = CheckFitConfig(config);
+  if (!config.vary.empty()) return RunFitVaryingOne(config, plan);
   if (!plan.batch) return RunFitOne(config, plan);
   BatchConfig batch;
   batch.inputs = config.scenes;
@@ -232,6 +258,9 @@ Command AddFitCommand(CLI::App& parent) {
       ->check(CLI::IsMember({"mtl", "gl", "gltf"}));
   cmd->add_option("--export-name", config.export_name, "material name in the exported files")
       ->capture_default_str();
+  cmd->add_option("--vary", config.vary,
+                  "image scene: parameters fitted per pixel, the rest shared (kd); writes the "
+                  "maps as OpenEXR beside material.json");
   return {cmd,
           [config_ptr, output] {
             config_ptr->output_given = output->count() > 0;

@@ -12,6 +12,7 @@
 #include "phongfit/core/error.h"
 #include "phongfit/core/material_io.h"
 #include "phongfit/core/shading.h"
+#include "phongfit/image/material_maps_io.h"
 
 namespace phongfit {
 namespace {
@@ -33,11 +34,17 @@ bool EndsWith(const std::string& text, const std::string& suffix) {
 int RunRender(const RenderConfig& config) {
   Scene scene = ReadScene(config.scene);
   const Material material = ReadMaterial(config.material);
+  const MaterialMaps maps = ReadMaterialMaps(config.material);
   // An image scene renders its views as images (cli/render_images.cc), unless asked for samples.
   if (scene.images && config.samples.empty() && !EndsWith(config.output, ".csv")) {
     CheckNotSameFile(config.output, config.scene);
     CheckNotSameFile(config.output, config.material);
-    return RenderImageViews(scene, material, config.images);
+    return RenderImageViews(scene, material, maps, config.images);
+  }
+  if (!maps.empty()) {
+    throw InputError(config.material +
+                     ": maps: the material varies per pixel of an image scene's views, and "
+                     "samples have no pixel: render the image scene instead");
   }
   if (config.images.into_scene) throw InputError("--into-scene: the scene lists no images");
   if (config.output.empty()) throw InputError("--output: required to render samples");

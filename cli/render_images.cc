@@ -8,6 +8,7 @@
 #include "file_util.h"
 #include "phongfit/core/error.h"
 #include "phongfit/image/image_render.h"
+#include "phongfit/image/material_maps_io.h"
 
 namespace phongfit {
 
@@ -22,7 +23,7 @@ std::string NumberedPath(const std::string& output, size_t index) {
   return numbered.string();
 }
 
-int RenderImageViews(const Scene& scene, const Material& material,
+int RenderImageViews(const Scene& scene, const Material& material, const MaterialMaps& maps,
                      const RenderImagesConfig& config) {
   const ImageSetSpec& spec = *scene.images;
   if (!config.into_scene) {
@@ -34,7 +35,8 @@ int RenderImageViews(const Scene& scene, const Material& material,
   int width = 0, height = 0;
   ResolveImageSize(spec, &width, &height);
   const PixelGeometry geometry = ComputePixelGeometry(spec, width, height);
-  const std::vector<ImageRgb> views = PredictViews(scene, geometry, material);
+  CheckMapsSize(maps, width, height, "the material", scene.file.string() + "'s views");
+  const std::vector<ImageRgb> views = PredictViews(scene, geometry, material, maps);
   for (size_t v = 0; v < views.size(); ++v) {
     const fs::path path =
         config.into_scene ? spec.views[v].file : fs::path(NumberedPath(config.output, v));

@@ -45,4 +45,39 @@ nlohmann::json SceneFitToJson(const SceneFit& fit, const Scene& scene) {
   return out;
 }
 
+SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const FitOptions& options,
+                                const VaryingParameters& vary) {
+  if (!scene.images) {
+    throw InputError(
+        scene.file.string() +
+        ": images: a per-pixel fit needs an image scene, and this one lists no images");
+  }
+  if (scene.samples) {
+    throw InputError(scene.file.string() +
+                     ": samples: a per-pixel fit reads only the images (a CSV row has no pixel); "
+                     "remove \"samples\" from the scene");
+  }
+  ImageLoadOptions load;
+  load.num_threads = options.num_threads;
+  SceneVaryingFit out;
+  PixelFitData data;
+  {
+    // The decoded rows are freed once the fit's arrays hold them.
+    const ImageSamples images = LoadImageSamples(scene, load);
+    out.image_stats = images.stats;
+    data = BuildPixelFitData(images.scene, images.samples, images.pixel, images.stats.width,
+                             images.stats.height, model);
+  }
+  out.result = FitVaryingMaterial(data, options, vary);
+  return out;
+}
+
+nlohmann::json SceneVaryingFitToJson(
+    const SceneVaryingFit& fit, const Scene& scene,
+    const std::vector<std::pair<std::string, std::string>>& map_files) {
+  nlohmann::json out = VaryingFitToJson(fit.result, map_files);
+  if (scene.images) out["fit"]["images"] = ImageLoadStatsToJson(fit.image_stats, *scene.images);
+  return out;
+}
+
 }  // namespace phongfit

@@ -15,6 +15,7 @@
 #include "phongfit/core/shading.h"
 #include "sample_cost.h"
 #include "solve.h"
+#include "util/format.h"
 #include "util/parallel.h"
 
 namespace phongfit {
@@ -560,10 +561,29 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
   FillMaps(input, index, outcomes, covariance, result.residual_sigma * result.residual_sigma,
            result.material, &result);
 
+  // Shared parameters the solve left on a bound (Ceres' box constraints stop exactly there).
+  for (int i : free) {
+    if (i == kLogShininess) {
+      const bool low = theta[i] <= std::log(kMinShininess),
+                 high = theta[i] >= std::log(kMaxShininess);
+      if (low || high) {
+        // As in the uniform fit: a lobe that broad is nearly constant (it trades with kd), one that
+        // narrow is seen by no sample; either way the width is not measured.
+        result.unusable_reason = std::string("the shininess is at its ") +
+                                 (low ? "lower" : "upper") + " bound " +
+                                 FormatShort(low ? kMinShininess : kMaxShininess);
+      }
+    } else if (theta[i] == 0.0) {
+      result.warnings.push_back(
+          ParameterName(i) + " is at its bound 0: its standard error is that of a fit held there");
+    }
+  }
   bool finite = std::isfinite(result.cost);
   for (double t : theta) finite = finite && std::isfinite(t);
   if (!finite) {
     result.unusable_reason = "it ended at non-finite parameters";
+  } else if (!result.unusable_reason.empty()) {
+    // a bound or an undetermined direction (above)
   } else if (!result.converged) {
     result.unusable_reason = "the solver did not converge: " + result.termination;
   } else if (result.pixels_fitted == 0) {

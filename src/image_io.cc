@@ -5,6 +5,7 @@
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
+#include <ImfStdIO.h>
 
 #include <algorithm>
 #include <cctype>
@@ -15,6 +16,7 @@
 #include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 #include <string>
 
 #include "file_util.h"
@@ -163,8 +165,7 @@ ImageRgb ReadImage(const fs::path& path) {
   return ReadWithOpenCv(path);
 }
 
-void WriteExr(const fs::path& path, const ImageRgb& image) {
-  AtomicOutputPath out(path);
+std::string EncodeExr(const ImageRgb& image, const fs::path& path) {
   ImageRgb finite = image;
   for (float& v : finite.rgb) {
     if (!std::isfinite(v)) v = 0.0f;
@@ -174,7 +175,8 @@ void WriteExr(const fs::path& path, const ImageRgb& image) {
     header.compression() = Imf::ZIP_COMPRESSION;
     const char* names[] = {"R", "G", "B"};
     for (const char* name : names) header.channels().insert(name, Imf::Channel(Imf::FLOAT));
-    Imf::OutputFile file(out.temporary().c_str(), header);
+    Imf::StdOSStream stream;
+    Imf::OutputFile file(stream, header);
     const size_t x_stride = 3 * sizeof(float);
     const size_t y_stride = x_stride * static_cast<size_t>(image.width);
     Imf::FrameBuffer frame_buffer;
@@ -185,13 +187,18 @@ void WriteExr(const fs::path& path, const ImageRgb& image) {
     }
     file.setFrameBuffer(frame_buffer);
     file.writePixels(image.height);
+    return stream.str();
   } catch (const std::exception& e) {
     throw InputError(path.string() + ": cannot write the OpenEXR image: " + e.what());
   }
-  out.Commit();
 }
 
-void WriteIntegerImage(const fs::path& path, const ImageRgb& image, int bits) {
+void WriteExr(const fs::path& path, const ImageRgb& image) {
+  const std::string bytes = EncodeExr(image, path);
+  WriteFileAtomically(path, [&](std::ostream& stream) { stream << bytes; });
+}
+
+std::string EncodeIntegerImage(const ImageRgb& image, int bits, const fs::path& path) {
   const std::string ext = LowerExtension(path);
   const bool jpeg = ext == ".jpg" || ext == ".jpeg";
   if (ext != ".png" && ext != ".tif" && ext != ".tiff" && !jpeg) {
@@ -222,10 +229,12 @@ void WriteIntegerImage(const fs::path& path, const ImageRgb& image, int bits) {
   } catch (const cv::Exception& e) {
     throw InputError(path.string() + ": cannot encode the image: " + e.what());
   }
-  WriteFileAtomically(path, [&](std::ostream& stream) {
-    stream.write(reinterpret_cast<const char*>(encoded.data()),
-                 static_cast<std::streamsize>(encoded.size()));
-  });
+  return std::string(encoded.begin(), encoded.end());
+}
+
+void WriteIntegerImage(const fs::path& path, const ImageRgb& image, int bits) {
+  const std::string bytes = EncodeIntegerImage(image, bits, path);
+  WriteFileAtomically(path, [&](std::ostream& stream) { stream << bytes; });
 }
 
 double SrgbToLinear(double encoded) {

@@ -7,7 +7,7 @@
 namespace phongfit {
 
 std::vector<ImageRgb> PredictViews(const Scene& scene, const PixelGeometry& geometry,
-                                   const Material& material) {
+                                   const Material& material, const MaterialMaps& maps) {
   const ImageSetSpec& spec = *scene.images;
   const Viewer viewer = spec.camera.AsViewer();
   std::vector<ImageRgb> views(spec.views.size());
@@ -29,7 +29,8 @@ std::vector<ImageRgb> PredictViews(const Scene& scene, const PixelGeometry& geom
       }
       const SampleGeometry g = ComputeGeometry(material.model, geometry.normal[k], l, view_dir,
                                                distance, light.IsDirectional());
-      const Rgb rgb = Shade(material, g, lighting);
+      const Rgb rgb =
+          Shade(maps.empty() ? material : maps.At(material, geometry.pixel[k]), g, lighting);
       float* out = image.Pixel(geometry.pixel[k]);
       for (int c = 0; c < 3; ++c) out[c] = static_cast<float>(rgb[c]);
     }

@@ -21,7 +21,8 @@ json MaterialToJson(const Material& m) {
 
 Material MaterialFromJson(const json& value, const std::string& file) {
   const JsonNode root(value, file, "");
-  root.CheckObject({"model", "ka", "kd", "ks", "shininess", "attenuation", "fit", "description"});
+  root.CheckObject(
+      {"model", "ka", "kd", "ks", "shininess", "attenuation", "maps", "fit", "description"});
   Material m;
   if (root.Has("model")) {
     const JsonNode node = root["model"];

@@ -9,7 +9,8 @@
 namespace phongfit {
 
 std::vector<Rgb> PredictSamples(const Scene& scene, const SampleSet& samples,
-                                const Material& material) {
+                                const Material& material, const MaterialMaps& maps,
+                                const std::vector<int32_t>& pixel) {
   std::vector<Rgb> predicted(samples.size());
   const double nan = std::numeric_limits<double>::quiet_NaN();
   for (size_t i = 0; i < samples.size(); ++i) {
@@ -18,7 +19,8 @@ std::vector<Rgb> PredictSamples(const Scene& scene, const SampleSet& samples,
       predicted[i] = {nan, nan, nan};  // left out below; never written
       continue;
     }
-    predicted[i] = Shade(material, g, LightingOf(scene, samples.light[i]));
+    const Material m = maps.empty() ? material : maps.At(material, pixel[i]);
+    predicted[i] = Shade(m, g, LightingOf(scene, samples.light[i]));
   }
   return predicted;
 }

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
+#include "phongfit/core/material_maps.h"
 #include "phongfit/core/model.h"
 #include "phongfit/core/samples.h"
 #include "phongfit/core/scene.h"
@@ -25,8 +26,11 @@ struct PredictionError {
 
 // The model's value for every sample (rows whose geometry is undefined get NaN and are left out
 // of the errors below).
+// With `maps`, row i takes the maps' values at pixel[i] (one entry per row, in the maps'
+// coordinates).
 std::vector<Rgb> PredictSamples(const Scene& scene, const SampleSet& samples,
-                                const Material& material);
+                                const Material& material, const MaterialMaps& maps = MaterialMaps(),
+                                const std::vector<int32_t>& pixel = {});
 
 // The errors over the rows whose `include` entry is non-zero (empty: every row).
 PredictionError ComputePredictionError(const SampleSet& samples, const std::vector<Rgb>& predicted,

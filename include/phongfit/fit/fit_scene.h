@@ -15,6 +15,7 @@
 #include "phongfit/fit/fit.h"
 #include "phongfit/fit/fit_data.h"
 #include "phongfit/fit/fit_options.h"
+#include "phongfit/fit/varying_fit.h"
 #include "phongfit/image/image_scene.h"
 
 namespace phongfit {
@@ -43,6 +44,21 @@ SceneFit FitScene(const Scene& scene, const SampleSet* samples, ShadingModel mod
 // FitResultToJson(fit.result) with the image statistics, where there are any, in "fit.images"
 // (ImageLoadStatsToJson: `scene` names the views' files).
 nlohmann::json SceneFitToJson(const SceneFit& fit, const Scene& scene);
+
+struct SceneVaryingFit {
+  VaryingFitResult result;
+  ImageLoadStats image_stats;
+};
+
+// The per-pixel fit (varying_fit.h) of an image scene's views, decoded on options.num_threads.
+// Throws InputError where the scene has no images, or names samples too (a CSV row has no pixel).
+SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const FitOptions& options,
+                                const VaryingParameters& vary);
+
+// VaryingFitToJson with the image statistics in "fit.images".
+nlohmann::json SceneVaryingFitToJson(
+    const SceneVaryingFit& fit, const Scene& scene,
+    const std::vector<std::pair<std::string, std::string>>& map_files);
 
 }  // namespace phongfit
 

@@ -8,6 +8,7 @@
 
 #include <cstddef>
 #include <filesystem>
+#include <string>
 #include <vector>
 
 namespace phongfit {
@@ -37,6 +38,12 @@ ImageRgb ReadImage(const std::filesystem::path& path);
 // Writes 32-bit float R, G, B as OpenEXR (ZIP compressed), atomically (file_util.h). Non-finite
 // values are written as 0: no NaN or Inf leaves the tool.
 void WriteExr(const std::filesystem::path& path, const ImageRgb& image);
+
+// The bytes WriteExr writes, for writers that commit several files together; `path` names the
+// file in messages.
+std::string EncodeExr(const ImageRgb& image, const std::filesystem::path& path);
+// The bytes WriteIntegerImage writes; the format is `path`'s extension's.
+std::string EncodeIntegerImage(const ImageRgb& image, int bits, const std::filesystem::path& path);
 
 // Writes an 8- or 16-bit image (PNG or TIFF by the extension; JPEG for 8 bits only) from values
 // clamped to [0, 1], code = round(value · (2^bits − 1)), atomically. The values are written as

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <vector>
 
+#include "phongfit/core/material_maps.h"
 #include "phongfit/core/model.h"
 #include "phongfit/core/scene.h"
 #include "phongfit/image/image_io.h"
@@ -19,8 +20,10 @@ namespace phongfit {
 
 // The predicted value of every pixel of every view (observed units). Pixels without geometry
 // are 0. Throws InputError if a pixel's point coincides with its point light.
+// With `maps` (the views' size: CheckMapsSize), each pixel takes the maps' values there.
 std::vector<ImageRgb> PredictViews(const Scene& scene, const PixelGeometry& geometry,
-                                   const Material& material);
+                                   const Material& material,
+                                   const MaterialMaps& maps = MaterialMaps());
 
 // Writes a view's predicted values as the file its camera would have recorded: I / scale, as
 // OpenEXR (linear float) for .exr, otherwise `bits`-bit codes in the scene's encoding (values

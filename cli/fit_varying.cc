@@ -1,0 +1,79 @@
+#include "fit_varying.h"
+
+#include <cstdio>
+
+#include "file_util.h"
+#include "phongfit/core/error.h"
+#include "phongfit/fit/fit_scene.h"
+#include "phongfit/image/material_maps_io.h"
+
+namespace phongfit {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Every file the scene's images read: the views, the mask and the geometry maps.
+std::vector<fs::path> ImageInputs(const Scene& scene) {
+  std::vector<fs::path> inputs = {scene.file};
+  if (!scene.images) return inputs;
+  const ImageSetSpec& spec = *scene.images;
+  for (const ImageView& view : spec.views) inputs.push_back(view.file);
+  if (spec.mask) inputs.push_back(*spec.mask);
+  if (spec.geometry.type == ImageGeometry::Type::kMaps) inputs.push_back(spec.geometry.normal_map);
+  if (spec.geometry.position_map) inputs.push_back(*spec.geometry.position_map);
+  return inputs;
+}
+
+void PrintReport(const VaryingFitConfig& config, const SceneVaryingFit& fit) {
+  const ImageLoadStats& s = fit.image_stats;
+  const VaryingFitResult& r = fit.result;
+  std::fprintf(stderr, "%s: %zu views, %zu samples from images, read in %.3f s\n",
+               config.scene.c_str(), s.views, s.total.samples, s.seconds);
+  std::fprintf(stderr,
+               "%s: kd per pixel: %zu of %zu pixels fitted, %d iterations, %.3f s, rmse %.6g "
+               "(one material: %.6g), %s\n",
+               config.scene.c_str(), r.pixels_fitted, r.pixels, r.iterations, r.seconds, r.rmse,
+               r.uniform.rmse, r.converged ? "converged" : "NOT converged");
+  for (const std::string& warning : r.warnings) {
+    std::fprintf(stderr, "warning: %s\n", ToFlags(warning, *config.flags).c_str());
+  }
+}
+
+}  // namespace
+
+int RunFitVarying(const VaryingFitConfig& config) {
+  if (config.output == "-" || config.output.empty()) {
+    throw InputError("--vary writes its maps beside material.json: give -o FILE");
+  }
+  const Scene scene = ReadScene(config.scene);
+  const fs::path output(config.output);
+  const SceneVaryingFit fit = FitSceneVarying(scene, config.model, config.options, config.vary);
+  const std::vector<MapFile> maps = EncodeMaterialMaps(fit.result.maps, output);
+  const std::vector<fs::path> inputs = ImageInputs(scene);
+  std::vector<std::pair<std::string, std::string>> names;
+  for (const fs::path& input : inputs) CheckNotSameFile(output, input);
+  for (const MapFile& map : maps) {
+    for (const fs::path& input : inputs) CheckNotSameFile(map.path, input);
+    names.emplace_back(map.name, map.path.filename().string());
+  }
+  nlohmann::json json = SceneVaryingFitToJson(fit, scene, names);
+  ToFlagsInPlace(&json, *config.flags);
+  // material.json and its maps land together or not at all.
+  OutputSet outputs;
+  const std::string text = json.dump(2) + "\n";
+  outputs.Add(output, [&](std::ostream& stream) { stream << text; });
+  for (const MapFile& map : maps) {
+    outputs.Add(map.path, [&](std::ostream& stream) { stream << map.bytes; });
+  }
+  outputs.Commit();
+  if (!config.quiet) PrintReport(config, fit);
+  if (!fit.result.usable) {
+    std::fprintf(stderr, "phongfit: the fit is not usable: %s\n",
+                 ToFlags(fit.result.unusable_reason, *config.flags).c_str());
+    return kExitFitUnusable;
+  }
+  return kExitOk;
+}
+
+}  // namespace phongfit

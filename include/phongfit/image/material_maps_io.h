@@ -1,0 +1,46 @@
+// Material maps on disk (core/material_maps.h): float OpenEXR images beside material.json, which
+// names them, relative to its own folder, in "maps":
+//   "kd"                the diffuse colour per pixel (RGB, linear)
+//   "kd_standard_error" its standard error per pixel and channel (0 where not fitted)
+//   "fitted"            1 where the data determined the pixel's kd, 0 where it keeps the shared
+//                       value (all three channels alike)
+//   "kd_preview"        an 8-bit sRGB PNG of kd, for looking at only: never read back
+// The images are in the views' pixel coordinates, the size of the views.
+#ifndef PHONGFIT_IMAGE_MATERIAL_MAPS_IO_H_
+#define PHONGFIT_IMAGE_MATERIAL_MAPS_IO_H_
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "phongfit/core/material_maps.h"
+
+namespace phongfit {
+
+struct MapFile {
+  std::string name;            // the key in "maps"
+  std::filesystem::path path;  // where to write it: beside material.json
+  std::string bytes;           // the file's content
+};
+
+// The files of `maps` for a material.json at `json_path` (<stem>.kd.exr, <stem>.kd_se.exr,
+// <stem>.fitted.exr, <stem>.kd.preview.png; <stem> is json_path's name without ".json").
+std::vector<MapFile> EncodeMaterialMaps(const MaterialMaps& maps,
+                                        const std::filesystem::path& json_path);
+
+// The maps a material.json names (empty maps where it names none), read relative to its folder.
+// Throws InputError naming the JSON file, the key and the image for a missing or unreadable
+// file, an unknown key, or maps of different sizes.
+MaterialMaps ReadMaterialMaps(const nlohmann::json& material,
+                              const std::filesystem::path& json_path);
+MaterialMaps ReadMaterialMaps(const std::filesystem::path& json_path);
+
+// InputError unless `maps` (if any) are `width` × `height`: `what` names the maps' file and
+// `against` what fixes the size (the scene's views).
+void CheckMapsSize(const MaterialMaps& maps, int width, int height, const std::string& what,
+                   const std::string& against);
+
+}  // namespace phongfit
+
+#endif  // PHONGFIT_IMAGE_MATERIAL_MAPS_IO_H_

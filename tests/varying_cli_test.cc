@@ -1,0 +1,144 @@
+// `phongfit fit --vary kd` through the binary (cli/fit_varying.cc), with the maps read back by
+// render and compare (image/material_maps_io.h): views rendered from a known kd map are fitted
+// back to it, and every bad input exits 2 with nothing written.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "phongfit/core/json_util.h"
+#include "phongfit/image/image_io.h"
+#include "phongfit/image/material_maps_io.h"
+#include "process_util.h"
+
+namespace phongfit {
+namespace {
+
+namespace fs = std::filesystem;
+
+class VaryingCliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           (std::string("phongfit_varying_cli_test_") +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    // The bundled image scene with every view as OpenEXR (float: no 8-bit rounding of the
+    // views, so that the round trip is limited by float storage alone).
+    nlohmann::json scene = ParseJsonFile(fs::path(PHONGFIT_SOURCE_DIR) / "data/images/scene.json");
+    for (auto& view : scene["images"]["views"]) {
+      std::string file = view["file"];
+      view["file"] = fs::path(file).replace_extension(".exr").string();
+    }
+    std::ofstream(dir_ / "scene.json") << scene.dump(2);
+    // The true material: the example's, its kd a checker of two colours.
+    nlohmann::json material =
+        ParseJsonFile(fs::path(PHONGFIT_SOURCE_DIR) / "data/example/material.json");
+    material["maps"] = {{"kd", "truth.kd.exr"}};
+    std::ofstream(dir_ / "truth.json") << material.dump(2);
+    kd_.Resize(64, 64);
+    for (int y = 0; y < 64; ++y) {
+      for (int x = 0; x < 64; ++x) {
+        const bool odd = ((x / 8) + (y / 8)) % 2 == 1;
+        const float rgb[3] = {odd ? 0.7f : 0.2f, odd ? 0.3f : 0.5f, odd ? 0.1f : 0.4f};
+        for (int c = 0; c < 3; ++c) kd_.Pixel(static_cast<size_t>(y) * 64 + x)[c] = rgb[c];
+      }
+    }
+    WriteExr(dir_ / "truth.kd.exr", kd_);
+  }
+
+  int Run(const std::string& args) {
+    const testing::RunResult run = testing::RunPhongfitShell(dir_, args);
+    err_ = run.err;
+    return run.exit_code;
+  }
+
+  fs::path dir_;
+  ImageRgb kd_;
+  std::string err_;
+};
+
+TEST_F(VaryingCliTest, FitsTheMapItWasRenderedFrom) {
+  ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
+  ASSERT_EQ(Run("fit scene.json --vary kd -q -o out/material.json"), 2) << "no such folder";
+  fs::create_directories(dir_ / "out");
+  ASSERT_EQ(Run("fit scene.json --vary kd -q -o out/material.json"), 0) << err_;
+  const nlohmann::json json = ParseJsonFile(dir_ / "out/material.json");
+  EXPECT_EQ(json["maps"]["kd"], "material.kd.exr");
+  EXPECT_TRUE(json["fit"]["usable"].get<bool>());
+  for (const char* file : {"material.kd.exr", "material.kd_se.exr", "material.fitted.exr",
+                           "material.kd.preview.png"}) {
+    EXPECT_TRUE(fs::exists(dir_ / "out" / file)) << file;
+  }
+  const MaterialMaps maps = ReadMaterialMaps(dir_ / "out/material.json");
+  ASSERT_EQ(maps.width, 64);
+  size_t fitted = 0;
+  double worst = 0.0;
+  for (size_t p = 0; p < maps.NumPixels(); ++p) {
+    if (!maps.fitted[p]) continue;
+    ++fitted;
+    for (int c = 0; c < 3; ++c) {
+      worst = std::max(worst, std::abs(maps.kd[p][c] - kd_.Pixel(p)[c]) / kd_.Pixel(p)[c]);
+    }
+  }
+  EXPECT_GT(fitted, 1500u);
+  // The views and the map are stored as 32-bit floats (relative rounding 6e-8): the fit of such
+  // values recovers kd to about that, far from the checker's contrast.
+  EXPECT_LT(worst, 1e-5);
+  // compare reads the maps: the views are predicted to float rounding.
+  ASSERT_EQ(Run("compare --scene scene.json -m out/material.json --metrics metrics.json"), 0)
+      << err_;
+  EXPECT_LT(ParseJsonFile(dir_ / "metrics.json")["all"]["relative_rms"].get<double>(), 1e-5);
+  // And the uniform material cannot: the maps are what compare used.
+  nlohmann::json shared = json;
+  shared.erase("maps");
+  std::ofstream(dir_ / "shared.json") << shared.dump(2);
+  ASSERT_EQ(Run("compare --scene scene.json -m shared.json --metrics metrics.json"), 0);
+  EXPECT_GT(ParseJsonFile(dir_ / "metrics.json")["all"]["relative_rms"].get<double>(), 0.05);
+}
+
+TEST_F(VaryingCliTest, BadInputExitsTwoAndWritesNothing) {
+  ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
+  EXPECT_EQ(Run("fit scene.json --vary foo -o m.json"), 2);
+  EXPECT_NE(err_.find("unknown parameter 'foo'"), std::string::npos) << err_;
+  EXPECT_EQ(Run("fit scene.json --vary ks -o m.json"), 2);
+  EXPECT_NE(err_.find("'ks' cannot vary"), std::string::npos) << err_;
+  EXPECT_EQ(Run("fit scene.json --vary kd"), 2);  // standard output cannot hold the maps
+  EXPECT_NE(err_.find("-o FILE"), std::string::npos) << err_;
+  EXPECT_EQ(Run("fit scene.json --vary kd --loss huber -o m.json"), 2);
+  EXPECT_EQ(Run("fit " + std::string(PHONGFIT_SOURCE_DIR) +
+                "/data/example/scene.json --vary kd -o m.json"),
+            2);
+  EXPECT_FALSE(fs::exists(dir_ / "m.json"));
+  EXPECT_FALSE(fs::exists(dir_ / "m.kd.exr"));
+
+  // Maps of the wrong size for the views.
+  ImageRgb small;
+  small.Resize(32, 32);
+  WriteExr(dir_ / "small.kd.exr", small);
+  nlohmann::json material = ParseJsonFile(dir_ / "truth.json");
+  material["maps"]["kd"] = "small.kd.exr";
+  std::ofstream(dir_ / "small.json") << material.dump(2);
+  EXPECT_EQ(Run("render --scene scene.json -m small.json -o r.exr"), 2);
+  EXPECT_NE(err_.find("32×32"), std::string::npos) << err_;
+  EXPECT_EQ(Run("compare --scene scene.json -m small.json --metrics c.json"), 2);
+  // A map file that is not there.
+  material["maps"]["kd"] = "missing.exr";
+  std::ofstream(dir_ / "missing.json") << material.dump(2);
+  EXPECT_EQ(Run("render --scene scene.json -m missing.json -o r.exr"), 2);
+  EXPECT_NE(err_.find("missing.exr"), std::string::npos) << err_;
+  EXPECT_NE(err_.find("maps.kd"), std::string::npos) << err_;
+  // An unknown map.
+  material["maps"] = {{"kd", "truth.kd.exr"}, {"roughness", "truth.kd.exr"}};
+  std::ofstream(dir_ / "unknown.json") << material.dump(2);
+  EXPECT_EQ(Run("render --scene scene.json -m unknown.json -o r.exr"), 2);
+  EXPECT_NE(err_.find("roughness"), std::string::npos) << err_;
+  for (const char* file : {"r_000.exr", "c.json"}) EXPECT_FALSE(fs::exists(dir_ / file)) << file;
+}
+
+}  // namespace
+}  // namespace phongfit
