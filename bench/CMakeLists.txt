@@ -11,3 +11,6 @@ target_link_libraries(accumulate_bench PRIVATE phongfit_internal benchmark::benc
 
 add_executable(crb_bench crb_bench.cc)
 target_link_libraries(crb_bench PRIVATE phongfit_internal CLI11::CLI11)
+
+add_executable(varying_bench varying_bench.cc)
+target_link_libraries(varying_bench PRIVATE phongfit_internal CLI11::CLI11)

@@ -34,7 +34,7 @@ void PrintReport(const VaryingFitConfig& config, const SceneVaryingFit& fit) {
                "%s: kd per pixel: %zu of %zu pixels fitted, %d iterations, %.3f s, rmse %.6g "
                "(one material: %.6g), %s\n",
                config.scene.c_str(), r.pixels_fitted, r.pixels, r.iterations, r.seconds, r.rmse,
-               r.uniform.rmse, r.converged ? "converged" : "NOT converged");
+               r.uniform_rmse, r.converged ? "converged" : "NOT converged");
   for (const std::string& warning : r.warnings) {
     std::fprintf(stderr, "warning: %s\n", ToFlags(warning, *config.flags).c_str());
   }

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 
+#include "fit_stages.h"
 #include "parameter_plan.h"
 #include "phong_kernel.h"
 #include "phongfit/core/error.h"
@@ -137,60 +138,99 @@ struct PixelOutcome {
   bool at_bound[3] = {false, false, false};
 };
 
+// A row's colour-free terms at θ, computed once per pass (ProjectPixel uses them twice).
+struct RowTerms {
+  double f_att;     // 1 for a directional light
+  double lambert;   // N·L
+  double spec_pow;  // spec^s
+  double d_spec;    // ∂(spec^s)/∂(log s)
+  double distance;  // 0 for a directional light
+  bool directional;
+  const SampleLighting* lighting;
+};
+
 // One pixel at θ: its kd solved exactly (per channel, Σ w·u·(y − g) / Σ w·u², u = ∂I/∂kd, g the
 // value without the diffuse term, held at ≥ 0), then its residuals' normal equations with kd
 // eliminated, added to `sums`. `fallback` is the kd of a channel no sample lights (it changes no
-// value there).
+// value there). The value and partials are ShadeRgbWithPartials' (phong_kernel.h), assembled
+// from the row's terms (tests/varying_fit_test.cc holds the result against a dense solve).
 void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const double* theta,
                   double shininess, const Rgb& fallback, ProjectedSums* sums,
                   PixelOutcome* outcome) {
-  double th[kNumParameters];
-  std::copy(theta, theta + kNumParameters, th);
-  for (int c = 0; c < 3; ++c) th[kKd + c] = 0.0;
+  thread_local std::vector<RowTerms> terms;
+  terms.resize(count);
+  const double att_a = theta[kAttConstant], att_b = theta[kAttLinear], att_c = theta[kAttQuadratic];
   double a[3] = {0.0, 0.0, 0.0}, b[3] = {0.0, 0.0, 0.0};
-  double rgb[3];
-  ChannelPartials partials[3];
   for (size_t k = 0; k < count; ++k) {
     const uint32_t i = rows[k];
-    ShadeRgbWithPartials(th, shininess, data.n_dot_l[i], data.spec_base[i], data.log_spec[i],
-                         data.distance[i], data.Directional(i), data.lighting[data.light[i]], rgb,
-                         partials);
+    RowTerms& t = terms[k];
+    t.directional = data.Directional(i);
+    t.distance = t.directional ? 0.0 : data.distance[i];
+    t.f_att =
+        t.directional ? 1.0 : 1.0 / (att_a + att_b * t.distance + att_c * t.distance * t.distance);
+    t.lambert = data.n_dot_l[i];
+    t.spec_pow = 0.0;
+    t.d_spec = 0.0;
+    if (data.spec_base[i] > 0.0) {
+      t.spec_pow = std::exp(shininess * data.log_spec[i]);
+      t.d_spec = t.spec_pow * data.log_spec[i] * shininess;
+    }
+    t.lighting = &data.lighting[data.light[i]];
     const double w = data.Weight(i);
     for (int c = 0; c < 3; ++c) {
-      const double u = partials[c].d[kChannelKd];
+      const double u = t.f_att * t.lighting->diffuse[c] * t.lambert;
+      const double g = theta[kKa + c] * t.lighting->ambient[c] +
+                       t.f_att * theta[kKs + c] * t.lighting->specular[c] * t.spec_pow;
       a[c] += w * u * u;
-      b[c] += w * u * (data.observed[i][c] - rgb[c]);
+      b[c] += w * u * (data.observed[i][c] - g);
     }
   }
   bool eliminate[3];
+  double kd[3];
   for (int c = 0; c < 3; ++c) {
     // The one-unknown least squares with kd ≥ 0: its unconstrained optimum, or the bound where
     // that is negative (exact for one unknown: the cost is a parabola in kd).
     eliminate[c] = a[c] > 0.0 && b[c] > 0.0;
-    th[kKd + c] = a[c] > 0.0 ? std::max(b[c] / a[c], 0.0) : fallback[c];
+    kd[c] = a[c] > 0.0 ? std::max(b[c] / a[c], 0.0) : fallback[c];
   }
-  Eigen::Matrix<double, kChannelParameters, kChannelParameters> h[3];
-  Eigen::Matrix<double, kChannelParameters, 1> g[3];
-  for (int c = 0; c < 3; ++c) h[c].setZero(), g[c].setZero();
+  // Per channel, the lower triangle of Σ w·∂I∂Iᵀ and Σ w·r·∂I over [ka, kd, ks, log s, a, b, c].
+  double h[3][kChannelParameters][kChannelParameters] = {};
+  double g[3][kChannelParameters] = {};
   double cost = 0.0;
   for (size_t k = 0; k < count; ++k) {
     const uint32_t i = rows[k];
-    ShadeRgbWithPartials(th, shininess, data.n_dot_l[i], data.spec_base[i], data.log_spec[i],
-                         data.distance[i], data.Directional(i), data.lighting[data.light[i]], rgb,
-                         partials);
+    const RowTerms& t = terms[k];
     const double w = data.Weight(i);
     for (int c = 0; c < 3; ++c) {
-      const double r = rgb[c] - data.observed[i][c];
+      const double id = t.lighting->diffuse[c], is = t.lighting->specular[c];
+      const double direct = kd[c] * id * t.lambert + theta[kKs + c] * is * t.spec_pow;
+      const double r =
+          theta[kKa + c] * t.lighting->ambient[c] + t.f_att * direct - data.observed[i][c];
       cost += w * r * r;
-      const Eigen::Map<const Eigen::Matrix<double, kChannelParameters, 1>> d(partials[c].d.data());
-      h[c].selfadjointView<Eigen::Lower>().rankUpdate(d, w);
-      g[c] += (w * r) * d;
+      double d[kChannelParameters];
+      d[0] = t.lighting->ambient[c];
+      d[1] = t.f_att * id * t.lambert;
+      d[2] = t.f_att * is * t.spec_pow;
+      d[3] = t.f_att * theta[kKs + c] * is * t.d_spec;
+      // ∂f/∂a = −f², ∂f/∂b = −f²·d, ∂f/∂c = −f²·d² (0 for a directional light: f = 1).
+      const double d_f = t.directional ? 0.0 : -t.f_att * t.f_att * direct;
+      d[4] = d_f;
+      d[5] = d_f * t.distance;
+      d[6] = d_f * t.distance * t.distance;
+      for (int p = 0; p < kChannelParameters; ++p) {
+        const double wd = w * d[p];
+        g[c][p] += wd * r;
+        for (int q = 0; q <= p; ++q) h[c][p][q] += wd * d[q];
+      }
     }
   }
   sums->cost += 0.5 * cost;
   for (int c = 0; c < 3; ++c) {
-    Eigen::Matrix<double, kChannelParameters, kChannelParameters> full =
-        h[c].selfadjointView<Eigen::Lower>();
+    Eigen::Matrix<double, kChannelParameters, kChannelParameters> full;
+    for (int p = 0; p < kChannelParameters; ++p) {
+      for (int q = 0; q <= p; ++q) full(p, q) = full(q, p) = h[c][p][q];
+    }
+    Eigen::Map<Eigen::Matrix<double, kChannelParameters, 1>> gc(g[c]);
     Eigen::Matrix<double, kChannelParameters, 1> coupling =
         Eigen::Matrix<double, kChannelParameters, 1>::Zero();
     if (eliminate[c]) {
@@ -199,19 +239,19 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
       // (H[kd,:]ᵀ·g[kd]/H[kd,kd] is 0 up to rounding at kd's optimum).
       coupling = full.col(kChannelKd) / full(kChannelKd, kChannelKd);
       full -= coupling * full.row(kChannelKd);
-      g[c] -= coupling * g[c](kChannelKd);
+      gc -= coupling * gc(kChannelKd);
       ++sums->fitted_values;
     }
     for (int p = 0; p < kChannelParameters; ++p) {
       if (p == kChannelKd) continue;
       const int ip = ChannelIndex(c, p);
-      sums->jtr(ip) += g[c](p);
+      sums->jtr(ip) += gc(p);
       for (int q = 0; q < kChannelParameters; ++q) {
         if (q != kChannelKd) sums->jtj(ip, ChannelIndex(c, q)) += full(p, q);
       }
     }
     if (outcome != nullptr) {
-      outcome->kd[c] = th[kKd + c];
+      outcome->kd[c] = kd[c];
       outcome->curvature[c] = a[c];
       outcome->at_bound[c] = a[c] > 0.0 && !eliminate[c];
       outcome->coupling[c].setZero();
@@ -488,6 +528,37 @@ Rgb MeanKd(const PixelIndex& index, const std::vector<PixelOutcome>& outcomes,
   return sum;
 }
 
+// Above this many samples the start's uniform fit runs on a subset of the pixels (every k-th,
+// with all its samples): at 300000 samples it takes a fraction of a second, and the DiLiGenT ball
+// (1.5M samples) keeps 3200 of its 15800 pixels, each under all 96 lights.
+constexpr size_t kStartSamples = 300000;
+
+// The rows of every k-th pixel (in raster order), light-sorted as `input`; empty where all are
+// wanted. `pixels` gets the pixels kept.
+FitData StartSubset(const PixelFitData& input, const PixelIndex& index, size_t* pixels) {
+  const FitData& data = input.data;
+  *pixels = index.size();
+  if (data.size() <= kStartSamples) return FitData();
+  const size_t stride = (data.size() + kStartSamples - 1) / kStartSamples;
+  std::vector<uint8_t> keep(static_cast<size_t>(input.width) * input.height, 0);
+  *pixels = 0;
+  for (size_t k = 0; k < index.size(); k += stride) keep[index.pixel_id[k]] = 1, ++*pixels;
+  FitData subset = BuildFitData(Scene(), SampleSet(), data.model);
+  subset.lighting = data.lighting;
+  subset.light_directional = data.light_directional;
+  for (size_t i = 0; i < data.size(); ++i) {
+    if (!keep[input.pixel[i]]) continue;
+    subset.n_dot_l.push_back(data.n_dot_l[i]);
+    subset.spec_base.push_back(data.spec_base[i]);
+    subset.log_spec.push_back(data.log_spec[i]);
+    subset.distance.push_back(data.distance[i]);
+    subset.light.push_back(data.light[i]);
+    subset.observed.push_back(data.observed[i]);
+    if (!data.weight.empty()) subset.weight.push_back(data.weight[i]);
+  }
+  return subset;
+}
+
 void CheckVaryingOptions(const FitOptions& options, const VaryingParameters& vary) {
   if (!vary.kd)
     throw InputError("FitOptions: a per-pixel fit varies kd; nothing to vary was given");
@@ -511,9 +582,24 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
   CheckHasSamples(input.data);
   const auto began = std::chrono::steady_clock::now();
   VaryingFitResult result;
-  // The start and the plan: the uniform fit of the same samples.
-  result.uniform = FitMaterial(input.data, options);
+  pipeline::StageTrace trace(options.trace);
+  const PixelIndex index = IndexPixels(input);
+  trace.Mark("pixel index");
+  // The start: the uniform fit (its global search, fit.h) of every pixel's samples, or of a
+  // subset of whole pixels where there are many (the start needs the shared parameters' basin,
+  // not their last digit, which the projected solve on all samples then finds).
+  const FitData start_data = StartSubset(input, index, &result.uniform_pixels);
+  result.uniform = FitMaterial(start_data.size() > 0 ? start_data : input.data, options);
+  trace.Mark("uniform fit");
   const Material& uniform = result.uniform.material;
+  {
+    // The one material's cost and rmse on all the samples, beside the varying fit's.
+    const std::array<double, kNumParameters> uniform_theta = ThetaOf(uniform);
+    NormalEquations sums;
+    Accumulate(input.data, uniform_theta.data(), nullptr, false,
+               ResolveThreadCount(options.num_threads), &sums);
+    result.uniform_cost = sums.cost;
+  }
   // What the scene and the options let the shared parameters show: the plan's rules before any
   // fit (the user's holds, the gauge, no ambient light, no point light, no highlight; see
   // parameter_plan.h). The uniform fit's later holds are not carried over: they judged a model
@@ -534,11 +620,11 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
   for (const auto& [index, why] : plan.fixed) {
     if (index < kKd || index >= kKd + 3) result.fixed.emplace_back(index, why);
   }
-  const PixelIndex index = IndexPixels(input);
   result.pixels = index.size();
   result.samples = input.data.size();
   const int num_threads = ResolveThreadCount(options.num_threads);
   SolveProjected(input, index, free, uniform.kd, options, num_threads, &theta, &result);
+  trace.Mark("projected solve");
 
   // The final pass: every pixel's kd and its errors at the solution.
   std::vector<PixelOutcome> outcomes(index.size());
@@ -549,6 +635,8 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
   double total_weight = 0.0;
   for (size_t i = 0; i < input.data.size(); ++i) total_weight += input.data.Weight(i);
   result.rmse = total_weight > 0.0 ? std::sqrt(2.0 * sums.cost / (3.0 * total_weight)) : 0.0;
+  result.uniform_rmse =
+      total_weight > 0.0 ? std::sqrt(2.0 * result.uniform_cost / (3.0 * total_weight)) : 0.0;
   const Eigen::MatrixXd covariance = SharedCovariance(sums, free, 3 * input.data.size(), &result);
   for (int i = 0; i < kNumParameters; ++i) {
     double se = std::sqrt(std::max(covariance(i, i), 0.0));
@@ -597,9 +685,47 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
                               " pixels have no lit sample: their kd is not fitted (the maps keep "
                               "the shared kd there, and the fitted map marks them 0)");
   }
+  trace.Mark("final pass and maps");
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
   return result;
 }
+
+namespace {
+
+// The fitted pixels' kd per channel: mean, standard deviation over the pixels, the 5th, 50th and
+// 95th percentiles, and the median standard error (how much of the spread is noise).
+nlohmann::json KdSummary(const MaterialMaps& maps) {
+  nlohmann::json out = nlohmann::json::object();
+  const char* names[3] = {"r", "g", "b"};
+  for (int c = 0; c < 3; ++c) {
+    std::vector<double> values, errors;
+    for (size_t p = 0; p < maps.kd.size(); ++p) {
+      if (!maps.fitted[p]) continue;
+      values.push_back(maps.kd[p][c]);
+      if (!maps.kd_standard_error.empty()) errors.push_back(maps.kd_standard_error[p][c]);
+    }
+    if (values.empty()) continue;
+    double mean = 0.0, square = 0.0;
+    for (double v : values) mean += v;
+    mean /= values.size();
+    for (double v : values) square += (v - mean) * (v - mean);
+    auto percentile = [](std::vector<double> v, double q) {
+      const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
+      std::nth_element(v.begin(), v.begin() + k, v.end());
+      return v[k];
+    };
+    nlohmann::json channel = {{"mean", mean},
+                              {"sd", std::sqrt(square / values.size())},
+                              {"p5", percentile(values, 0.05)},
+                              {"median", percentile(values, 0.5)},
+                              {"p95", percentile(values, 0.95)}};
+    if (!errors.empty()) channel["median_standard_error"] = percentile(errors, 0.5);
+    out[names[c]] = channel;
+  }
+  return out;
+}
+
+}  // namespace
 
 nlohmann::json VaryingFitToJson(const VaryingFitResult& result,
                                 const std::vector<std::pair<std::string, std::string>>& map_files) {
@@ -635,10 +761,12 @@ nlohmann::json VaryingFitToJson(const VaryingFitResult& result,
   }
   fit["standard_errors"] = errors;
   fit["residual_sigma"] = result.residual_sigma;
+  fit["kd_over_pixels"] = KdSummary(result.maps);
   fit["warnings"] = result.warnings;
   if (!result.usable) fit["unusable_reason"] = result.unusable_reason;
-  fit["uniform"] = {{"cost", result.uniform.cost},
-                    {"rmse", result.uniform.rmse},
+  fit["uniform"] = {{"cost", result.uniform_cost},
+                    {"rmse", result.uniform_rmse},
+                    {"pixels", result.uniform_pixels},
                     {"usable", result.uniform.usable},
                     {"kd", result.uniform.material.kd}};
   out["fit"] = fit;

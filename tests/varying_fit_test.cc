@@ -104,7 +104,8 @@ TEST(VaryingFit, RecoversEveryPixelOnExactData) {
   EXPECT_GT(fit.pixels_fitted, 1000u);
   EXPECT_EQ(fit.pixels_fitted, fit.pixels);
   // The uniform fit cannot explain a checker: the per-pixel one must do far better.
-  EXPECT_LT(fit.cost, 1e-12 * fit.uniform.cost);
+  EXPECT_LT(fit.cost, 1e-12 * fit.uniform_cost);
+  EXPECT_EQ(fit.uniform.cost, fit.uniform_cost);  // 1444 pixels × 4 lights: no subset
   double worst = 0.0;
   for (size_t p = 0; p < set.kd.size(); ++p) {
     if (!fit.maps.fitted[p]) continue;

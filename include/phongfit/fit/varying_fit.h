@@ -45,8 +45,12 @@ PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
                                ShadingModel model);
 
 struct VaryingFitResult {
-  // The uniform fit the varying one started from (its material, cost and verdict).
+  // The uniform fit the varying one started from (its material, cost and verdict), of every
+  // pixel's samples or, above 300000 samples, of every k-th pixel's (uniform_pixels of them).
   FitResult uniform;
+  size_t uniform_pixels = 0;
+  double uniform_cost = 0.0;  // its material's ½Σ w·r² over all the samples
+  double uniform_rmse = 0.0;  // and rmse
   // The shared parameters; kd is the mean of the fitted pixels' kd (weighted by their samples),
   // for readers that know no maps.
   Material material;
