@@ -21,6 +21,7 @@ struct ImportConfig {
   std::string views = "all";
   std::string geometry;  // "" : the data set's normals where it has them (diligent.h)
   std::string normals_out;
+  std::string normals_file;  // "" : normal_gt.txt
 };
 
 int RunImport(const ImportConfig& config) {
@@ -41,6 +42,17 @@ int RunImport(const ImportConfig& config) {
     }
     CheckNotSameFile(config.normals_out, config.output);
     options.normals_out = config.normals_out;
+  }
+  if (!config.normals_file.empty()) {
+    const std::filesystem::path file = std::filesystem::path(config.dir) / config.normals_file;
+    // Named, it must be there: falling back to Normal_gt.png would fit other normals silently.
+    if (!std::filesystem::is_regular_file(file)) {
+      throw InputError("--normals-file: " + file.string() + ": no such file");
+    }
+    if (options.geometry == DiligentImportOptions::Geometry::kSphere) {
+      throw InputError("--normals-file is for --geometry normals, not sphere");
+    }
+    options.normals_file = config.normals_file;
   }
   const nlohmann::json scene = ImportDiligent(config.dir, config.output, options);
   const std::string text = scene.dump(2) + "\n";
@@ -73,6 +85,9 @@ Command AddImportCommand(CLI::App& parent) {
   cmd->add_option("--normals-out", config.normals_out,
                   "where to write normal_gt.txt as an OpenEXR normal map for the scene "
                   "(default: beside the scene, <stem>.normals.exr)");
+  cmd->add_option("--normals-file", config.normals_file,
+                  "the normals' text file in the folder, instead of normal_gt.txt (e.g. "
+                  "normal_gt_odd.txt, estimated from the odd views only)");
   return {cmd, [config_ptr] { return RunImport(*config_ptr); }, &ImportFlags()};
 }
 

@@ -37,6 +37,9 @@ class StageTrace {
                  std::chrono::duration<double>(now - last_).count());
     last_ = now;
   }
+  void Note(const char* line) const {
+    if (enabled_) std::fprintf(stderr, "phongfit trace: %s\n", line);
+  }
   void Print(const char* what, const std::array<double, kNumParameters>& theta) const {
     if (!enabled_) return;
     std::fprintf(stderr, "phongfit trace: %s", what);

@@ -532,31 +532,76 @@ Rgb MeanKd(const PixelIndex& index, const std::vector<PixelOutcome>& outcomes,
 // with all its samples): at 300000 samples it takes a fraction of a second, and the DiLiGenT ball
 // (1.5M samples) keeps 3200 of its 15800 pixels, each under all 96 lights.
 constexpr size_t kStartSamples = 300000;
+// The multi-start's short solves run on at most this many samples (whole pixels likewise): each
+// of its passes then costs a few milliseconds.
+constexpr size_t kMultiStartSamples = 50000;
 
-// The rows of every k-th pixel (in raster order), light-sorted as `input`; empty where all are
-// wanted. `pixels` gets the pixels kept.
-FitData StartSubset(const PixelFitData& input, const PixelIndex& index, size_t* pixels) {
+// The rows of every k-th pixel (in raster order) such that at most `limit` rows remain,
+// light-sorted as `input`; all of them where there are no more.
+PixelFitData PixelSubset(const PixelFitData& input, const PixelIndex& index, size_t limit) {
   const FitData& data = input.data;
-  *pixels = index.size();
-  if (data.size() <= kStartSamples) return FitData();
-  const size_t stride = (data.size() + kStartSamples - 1) / kStartSamples;
+  if (data.size() <= limit) return input;
+  const size_t stride = (data.size() + limit - 1) / limit;
   std::vector<uint8_t> keep(static_cast<size_t>(input.width) * input.height, 0);
-  *pixels = 0;
-  for (size_t k = 0; k < index.size(); k += stride) keep[index.pixel_id[k]] = 1, ++*pixels;
-  FitData subset = BuildFitData(Scene(), SampleSet(), data.model);
-  subset.lighting = data.lighting;
-  subset.light_directional = data.light_directional;
+  for (size_t k = 0; k < index.size(); k += stride) keep[index.pixel_id[k]] = 1;
+  PixelFitData out;
+  out.width = input.width;
+  out.height = input.height;
+  out.data.model = data.model;
+  out.data.lighting = data.lighting;
+  out.data.light_directional = data.light_directional;
   for (size_t i = 0; i < data.size(); ++i) {
     if (!keep[input.pixel[i]]) continue;
-    subset.n_dot_l.push_back(data.n_dot_l[i]);
-    subset.spec_base.push_back(data.spec_base[i]);
-    subset.log_spec.push_back(data.log_spec[i]);
-    subset.distance.push_back(data.distance[i]);
-    subset.light.push_back(data.light[i]);
-    subset.observed.push_back(data.observed[i]);
-    if (!data.weight.empty()) subset.weight.push_back(data.weight[i]);
+    out.data.Add(data.Geometry(i), data.light[i], data.observed[i], data.Weight(i));
+    out.pixel.push_back(input.pixel[i]);
   }
-  return subset;
+  return out;
+}
+
+// The start of the projected solve: from the uniform fit's θ and from one shininess a decade
+// from 1 to 1e5 (as the uniform fit's multi-start, multi_start.h), a short solve with s held
+// and then free, on a subset; the lowest cost wins. The uniform fit's basin need not be the
+// varying fit's: one material's highlight must also explain the kd it cannot vary (measured on
+// the painted buddha: the uniform fit ends on the bound s = 0.01, the varying one from there too,
+// while from s = 100 it finds the glaze's highlight).
+std::array<double, kNumParameters> ChooseProjectedStart(
+    const PixelFitData& input, const PixelIndex& index, const std::vector<int>& free,
+    const Rgb& fallback, const FitOptions& options, int num_threads,
+    const std::array<double, kNumParameters>& uniform_theta, pipeline::StageTrace* trace) {
+  const bool fits_shininess = std::find(free.begin(), free.end(), kLogShininess) != free.end();
+  if (!fits_shininess || !options.multi_start) return uniform_theta;
+  const PixelFitData subset = PixelSubset(input, index, kMultiStartSamples);
+  const PixelIndex subset_index = IndexPixels(subset);
+  std::vector<int> held_s;
+  for (int k : free) {
+    if (k != kLogShininess) held_s.push_back(k);
+  }
+  FitOptions short_solve = options;
+  short_solve.max_iterations = 10;  // a basin's depth shows within a few steps
+  short_solve.trace = false;
+  std::vector<double> starts = {uniform_theta[kLogShininess]};
+  for (double s = 1.0; s <= 1e5; s *= 10.0) starts.push_back(std::log(s));
+  std::array<double, kNumParameters> best = uniform_theta;
+  double best_cost = INFINITY;
+  for (double log_s : starts) {
+    std::array<double, kNumParameters> theta = uniform_theta;
+    theta[kLogShininess] = log_s;
+    VaryingFitResult scratch;
+    SolveProjected(subset, subset_index, held_s, fallback, short_solve, num_threads, &theta,
+                   &scratch);
+    SolveProjected(subset, subset_index, free, fallback, short_solve, num_threads, &theta,
+                   &scratch);
+    ProjectedSums sums;
+    ProjectAll(subset, subset_index, theta.data(), fallback, num_threads, &sums, nullptr);
+    if (trace != nullptr) {
+      char line[160];
+      std::snprintf(line, sizeof(line), "start s = %.6g → s = %.6g: cost %.6g", std::exp(log_s),
+                    std::exp(theta[kLogShininess]), sums.cost);
+      trace->Note(line);
+    }
+    if (std::isfinite(sums.cost) && sums.cost < best_cost) best_cost = sums.cost, best = theta;
+  }
+  return best;
 }
 
 void CheckVaryingOptions(const FitOptions& options, const VaryingParameters& vary) {
@@ -588,8 +633,11 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
   // The start: the uniform fit (its global search, fit.h) of every pixel's samples, or of a
   // subset of whole pixels where there are many (the start needs the shared parameters' basin,
   // not their last digit, which the projected solve on all samples then finds).
-  const FitData start_data = StartSubset(input, index, &result.uniform_pixels);
-  result.uniform = FitMaterial(start_data.size() > 0 ? start_data : input.data, options);
+  {
+    const PixelFitData start = PixelSubset(input, index, kStartSamples);
+    result.uniform_pixels = IndexPixels(start).size();
+    result.uniform = FitMaterial(start.data, options);
+  }
   trace.Mark("uniform fit");
   const Material& uniform = result.uniform.material;
   {
@@ -623,6 +671,8 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
   result.pixels = index.size();
   result.samples = input.data.size();
   const int num_threads = ResolveThreadCount(options.num_threads);
+  theta = ChooseProjectedStart(input, index, free, uniform.kd, options, num_threads, theta, &trace);
+  trace.Mark("multi-start");
   SolveProjected(input, index, free, uniform.kd, options, num_threads, &theta, &result);
   trace.Mark("projected solve");
 

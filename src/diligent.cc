@@ -85,14 +85,14 @@ json ImportGeometry(const fs::path& dir, const fs::path& scene_file,
     geometry["sphere"] = {{"center_px", {circle.u, circle.v}}, {"radius_px", circle.radius}};
     return geometry;
   }
-  const fs::path text = dir / "normal_gt.txt";
+  const fs::path text = dir / options.normals_file;
   const fs::path png = dir / "Normal_gt.png";
   const fs::path mat = dir / "Normal_gt.mat";
   if (fs::exists(text)) {
     // Float normals, more precise than the PNG's codes: converted for the scene to read.
     fs::path out = options.normals_out.value_or(scene_file);
     if (!options.normals_out) out.replace_extension(".normals.exr");
-    WriteExr(out, ReadDiligentNormals(dir));
+    WriteExr(out, ReadDiligentNormals(dir, options.normals_file));
     geometry["maps"]["normal"] = RelativeTo(out, scene_file);
   } else if (fs::exists(png)) {
     if (options.normals_out) {
@@ -158,11 +158,11 @@ MaskCircle FitCircleToMask(const fs::path& mask_path) {
   return circle;
 }
 
-ImageRgb ReadDiligentNormals(const fs::path& dir) {
+ImageRgb ReadDiligentNormals(const fs::path& dir, const fs::path& file) {
   const ImageRgb mask = ReadImage(dir / "mask.png");
   ImageRgb normals;
   normals.Resize(mask.width, mask.height);
-  const fs::path path = dir / "normal_gt.txt";
+  const fs::path path = dir / file;
   for (const auto& [number, line] : ReadLines(path)) {
     std::istringstream in(line);
     long row = -1, col = -1;

@@ -103,6 +103,21 @@ TEST(DiligentTest, DefaultGeometryIsTheDataSetsNormals) {
   EXPECT_EQ(g.size(), 15791u);  // README.md: 15,791 mask pixels
 }
 
+// Another normals file of the folder (normal_gt_odd.txt, say) is read in place of normal_gt.txt.
+TEST(DiligentTest, NormalsFileNamesTheEstimateToUse) {
+  const fs::path dir = MakeFolder("normals_file", Disc);
+  std::ofstream(dir / "normal_alt.txt") << "10 12 0.6 0 0.8\n";
+  DiligentImportOptions options;
+  options.normals_file = "normal_alt.txt";
+  const nlohmann::json scene = ImportDiligent(dir, dir / "alt.json", options);
+  EXPECT_EQ(scene["images"]["geometry"]["maps"]["normal"], "alt.normals.exr");
+  const ImageRgb normals = ReadImage(dir / "alt.normals.exr");
+  const float* n = normals.Pixel(10 * static_cast<size_t>(normals.width) + 12);
+  EXPECT_FLOAT_EQ(n[0], 0.6f);
+  EXPECT_FLOAT_EQ(n[2], 0.8f);
+  EXPECT_EQ(normals.Pixel(0)[2], 0.0f);  // a pixel the file does not list
+}
+
 TEST(DiligentTest, MaskSphereMatchesTheGroundTruthNormals) {
   SKIP_WITHOUT_DATA();
   const MaskCircle circle = FitCircleToMask(kData / "mask.png");

@@ -35,6 +35,10 @@ struct DiligentImportOptions {
   // Where normal_gt.txt is written as an OpenEXR normal map for the scene to name. Unset: beside
   // the scene file, as <scene stem>.normals.exr.
   std::optional<std::filesystem::path> normals_out;
+  // The normals' text file in the data set's folder: normal_gt.txt, or another estimate in its
+  // form (e.g. normal_gt_odd.txt, from the odd views only, so that the even ones are truly held
+  // out). Where it is not there, the folder's Normal_gt.png is used as before.
+  std::filesystem::path normals_file = "normal_gt.txt";
 };
 
 // The sphere is used only where both fractions of MaskCircle reach this. Measured: the ball's mask
@@ -68,7 +72,8 @@ MaskCircle FitCircleToMask(const std::filesystem::path& mask);
 // normal_gt.txt ("row col nx ny nz" per mask pixel, this crop's text form of DiLiGenT's
 // Normal_gt.mat) as a normal map of the mask's size: the normals where given, 0 (no geometry)
 // elsewhere. Throws InputError naming the file and line of anything malformed.
-ImageRgb ReadDiligentNormals(const std::filesystem::path& dir);
+ImageRgb ReadDiligentNormals(const std::filesystem::path& dir,
+                             const std::filesystem::path& file = "normal_gt.txt");
 
 }  // namespace phongfit
 
