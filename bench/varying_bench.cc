@@ -1,6 +1,8 @@
 // The per-pixel fit's time (fit/varying_fit.h) beside the uniform fit's, in one run:
 //   varying_bench --scene ball.json            an image scene: its samples loaded once, then
 //                                              FitMaterial and FitVaryingMaterial alternately
+//   varying_bench --make-scene DIR --size 1024 --views 50
+//                                              an image scene to time the tool on, end to end
 //   varying_bench --grid --csv times.csv       synthetic sets of N×N pixels under V lights, every
 //                                              size fitted both ways; the table (and a CSV to plot)
 // Medians of --repeats runs; the ratio is of the medians measured side by side.
@@ -9,15 +11,19 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "phongfit/core/material_io.h"
 #include "phongfit/core/shading.h"
 #include "phongfit/fit/fit.h"
 #include "phongfit/fit/fit_data.h"
 #include "phongfit/fit/varying_fit.h"
+#include "phongfit/image/image_io.h"
+#include "phongfit/image/image_render.h"
 #include "phongfit/image/image_scene.h"
 
 namespace phongfit {
@@ -115,6 +121,67 @@ PixelFitData GridData(int n, int views, uint64_t seed) {
   return out;
 }
 
+// An image scene of size × size pixels under `views` directional lights, its views rendered as
+// OpenEXR from a material whose kd is a checker map: written to `dir` (scene.json, truth.json,
+// truth.kd.exr, view_NNN.exr), for timing `phongfit fit dir/scene.json --vary kd` end to end.
+void MakeScene(const std::string& dir, int size, int views, uint64_t seed) {
+  namespace fs = std::filesystem;
+  fs::create_directories(dir);
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  nlohmann::json scene;
+  scene["ambient"] = {0.0, 0.0, 0.0};
+  scene["lights"] = nlohmann::json::array();
+  scene["images"]["views"] = nlohmann::json::array();
+  for (int v = 0; v < views; ++v) {
+    const double phi = 2.0 * M_PI * unit(rng), z = 0.3 + 0.7 * unit(rng);
+    const double r = std::sqrt(1.0 - z * z);
+    scene["lights"].push_back({{"position", {r * std::cos(phi), r * std::sin(phi), z, 0.0}}});
+    char name[32];
+    std::snprintf(name, sizeof(name), "view_%03d.exr", v);
+    scene["images"]["views"].push_back({{"file", name}, {"light", v}});
+  }
+  scene["images"]["camera"] = {{"orthographic", {{"direction", {0, 0, 1}}, {"up", {0, 1, 0}}}}};
+  scene["images"]["encoding"] = "linear";
+  // A sphere larger than the views (radius 0.75·size: the corners at 0.71·size are on it), so
+  // that every pixel has geometry.
+  const double centre = 0.5 * size - 0.5;
+  scene["images"]["geometry"] = {
+      {"sphere", {{"center_px", {centre, centre}}, {"radius_px", 0.75 * size}}}};
+  scene["images"]["size"] = {size, size};
+  std::ofstream(fs::path(dir) / "scene.json") << scene.dump(2);
+  nlohmann::json truth = {{"model", "blinn-phong"}, {"ka", {0, 0, 0}},
+                          {"kd", {0.5, 0.5, 0.5}},  {"ks", {0.3, 0.3, 0.3}},
+                          {"shininess", 30.0},      {"maps", {{"kd", "truth.kd.exr"}}}};
+  std::ofstream(fs::path(dir) / "truth.json") << truth.dump(2);
+  MaterialMaps maps;
+  maps.width = maps.height = size;
+  maps.kd.resize(maps.NumPixels());
+  ImageRgb kd;
+  kd.Resize(size, size);
+  for (int y = 0; y < size; ++y) {
+    for (int x = 0; x < size; ++x) {
+      const bool odd = ((x * 16 / size) + (y * 16 / size)) % 2 == 1;
+      const Rgb value = odd ? Rgb{0.7, 0.3, 0.1} : Rgb{0.2, 0.5, 0.2 + 0.6 * x / size};
+      const size_t p = static_cast<size_t>(y) * size + x;
+      for (int c = 0; c < 3; ++c) kd.Pixel(p)[c] = static_cast<float>(value[c]);
+      // The fit sees the map as stored (float): render from the same values.
+      for (int c = 0; c < 3; ++c) maps.kd[p][c] = kd.Pixel(p)[c];
+    }
+  }
+  WriteExr(fs::path(dir) / "truth.kd.exr", kd);
+  const Scene loaded = ReadScene(fs::path(dir) / "scene.json");
+  const ImageSetSpec& spec = *loaded.images;
+  const PixelGeometry geometry = ComputePixelGeometry(spec, size, size);
+  const Material material = MaterialFromJson(truth, "truth.json");
+  const std::vector<ImageRgb> rendered = PredictViews(loaded, geometry, material, maps);
+  for (size_t v = 0; v < rendered.size(); ++v) {
+    WriteViewImage(spec.views[v].file, rendered[v], spec, spec.views[v], 0);
+  }
+  std::printf("wrote %s: %d views of %d×%d pixels (%zu samples)\n", dir.c_str(), views, size, size,
+              geometry.size() * static_cast<size_t>(views));
+}
+
 }  // namespace
 }  // namespace phongfit
 
@@ -129,7 +196,14 @@ int main(int argc, char** argv) {
   app.add_option("--csv", csv, "with --grid: the table as CSV");
   app.add_option("--repeats", repeats, "runs of each fit (the median is reported)");
   app.add_option("--threads", threads, "threads (0: all cores)");
+  std::string make_scene;
+  int size = 1024, views = 50;
+  app.add_option("--make-scene", make_scene,
+                 "write an image scene of --size² pixels × --views views to this folder");
+  app.add_option("--size", size, "with --make-scene: pixels per side");
+  app.add_option("--views", views, "with --make-scene: views");
   CLI11_PARSE(app, argc, argv);
+  if (!make_scene.empty()) MakeScene(make_scene, size, views, 7);
   if (!scene_path.empty()) {
     const Scene scene = ReadScene(scene_path);
     const ImageSamples images = LoadImageSamples(scene);
