@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "fit_stages.h"
+#include "generic_fit.h"
 #include "parameter_plan.h"
 #include "phong_kernel.h"
 #include "phongfit/core/error.h"
@@ -561,9 +562,9 @@ PixelFitData PixelSubset(const PixelFitData& input, const PixelIndex& index, siz
 // The start of the projected solve: from the uniform fit's θ and from one shininess a decade
 // from 1 to 1e5 (as the uniform fit's multi-start, multi_start.h), a short solve with s held
 // and then free, on a subset; the lowest cost wins. The uniform fit's basin need not be the
-// varying fit's: one material's highlight must also explain the kd it cannot vary (measured on
-// the painted buddha: the uniform fit ends on the bound s = 0.01, the varying one from there too,
-// while from s = 100 it finds the glaze's highlight).
+// varying fit's: one material's highlight must also explain the kd it cannot vary. (On the
+// painted buddha every start ends on the bound s = 0.01 or above its cost: the bound is the
+// data's answer there, and the fit says so.)
 std::array<double, kNumParameters> ChooseProjectedStart(
     const PixelFitData& input, const PixelIndex& index, const std::vector<int>& free,
     const Rgb& fallback, const FitOptions& options, int num_threads,
@@ -604,7 +605,13 @@ std::array<double, kNumParameters> ChooseProjectedStart(
   return best;
 }
 
-void CheckVaryingOptions(const FitOptions& options, const VaryingParameters& vary) {
+void CheckVaryingOptions(const FitData& data, const FitOptions& options,
+                         const VaryingParameters& vary) {
+  // The projection assembles the Phong family's values and partials (phong_kernel.h).
+  if (!HasFastKernel(data.model)) {
+    throw InputError("model " + std::string(ToString(data.model)) +
+                     ": a per-pixel fit is of blinn-phong or phong only");
+  }
   if (!vary.kd)
     throw InputError("FitOptions: a per-pixel fit varies kd; nothing to vary was given");
   if (options.loss != LossType::kNone) {
@@ -623,7 +630,7 @@ void CheckVaryingOptions(const FitOptions& options, const VaryingParameters& var
 
 VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions& options,
                                     const VaryingParameters& vary) {
-  CheckVaryingOptions(options, vary);
+  CheckVaryingOptions(input.data, options, vary);
   CheckHasSamples(input.data);
   const auto began = std::chrono::steady_clock::now();
   VaryingFitResult result;

@@ -315,6 +315,11 @@ TEST(VaryingFit, RefusesWhatItCannotFit) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("kd.g"), std::string::npos) << e.what();
   }
+  const PixelFitData normalized = BuildPixelFitData(scene, set.samples, set.pixel, 8, 8,
+                                                    ShadingModel::kNormalizedBlinnPhong);
+  VaryingParameters vary;
+  vary.kd = true;
+  EXPECT_THROW(FitVaryingMaterial(normalized, FitOptions(), vary), InputError);
   std::vector<int32_t> bad = set.pixel;
   bad[3] = 64;  // beyond the 8 × 8 views
   EXPECT_THROW(BuildPixelFitData(scene, set.samples, bad, 8, 8, ShadingModel::kBlinnPhong),
