@@ -62,6 +62,7 @@ add_library(phongfit_core
   src/image_spec.cc
   src/json_util.cc
   src/material_io.cc
+  src/material_maps.cc
   src/model.cc
   src/prediction_error.cc
   src/progress.cc
@@ -82,7 +83,8 @@ add_library(phongfit_image
   src/image_header.cc
   src/image_io.cc
   src/image_render.cc
-  src/image_scene.cc)
+  src/image_scene.cc
+  src/material_maps_io.cc)
 target_include_directories(phongfit_image PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
 target_link_libraries(phongfit_image PUBLIC phongfit_core
   PRIVATE phongfit_util OpenEXR::OpenEXR OpenEXR::OpenEXRCore OpenCV::imgcodecs OpenCV::imgproc
@@ -104,7 +106,8 @@ add_library(phongfit_fit
   fit/parameter_plan.cc
   fit/post_fit_checks.cc
   fit/sample_cost.cc
-  fit/solve.cc)
+  fit/solve.cc
+  fit/varying_fit.cc)
 target_include_directories(phongfit_fit PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
 target_link_libraries(phongfit_fit PUBLIC phongfit_core PRIVATE phongfit_util Ceres::ceres)
 target_compile_options(phongfit_fit PRIVATE -Wall -Wextra -fopenmp-simd)
@@ -140,6 +143,7 @@ add_library(phongfit_commands STATIC
   cli/fit_batch.cc
   cli/compare_command.cc
   cli/fit_command.cc
+  cli/fit_varying.cc
   cli/fit_output.cc
   cli/gallery_command.cc
   cli/import_command.cc
