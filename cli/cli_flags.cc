@@ -211,53 +211,12 @@ bool ParseFixSpec(std::string_view spec, FitOptions* options, std::string* error
     if (comma == std::string_view::npos) break;
     start = comma + 1;
   }
-  // Holds θ entries first..first+count-1 at `values` (one for all, or one each). A second --fix
-  // of the same entry at another value is refused, not resolved by order: either choice would
-  // fit a material the user did not ask for without a word (kd=0.5 then kd.r=0.6, say).
-  auto hold = [&](int first, int count) {
-    for (int k = 0; k < count; ++k) {
-      const double value = values[values.size() == 1 ? 0 : k];
-      const auto it = options->fixed.find(first + k);
-      if (it != options->fixed.end() && it->second != value) {
-        *error = "--fix " + std::string(spec) + ": " + ParameterName(first + k) +
-                 " is already held at " + nlohmann::json(it->second).dump() +
-                 " by an earlier --fix";
-        return false;
-      }
-    }
-    for (int k = 0; k < count; ++k) options->fixed[first + k] = values[values.size() == 1 ? 0 : k];
-    return true;
-  };
-  auto colour = [&](int base) {
-    if (values.size() != 1 && values.size() != 3) {
-      *error = "--fix " + std::string(spec) + ": give one value or three (r,g,b)";
-      return false;
-    }
-    return hold(base, 3);
-  };
-  auto scalar = [&](int index) {
-    if (values.size() != 1) {
-      *error = "--fix " + std::string(spec) + ": expected a single value";
-      return false;
-    }
-    return hold(index, 1);
-  };
-  if (name == "ka") return colour(kKa);
-  if (name == "kd") return colour(kKd);
-  if (name == "ks") return colour(kKs);
-  if (name == "shininess" || name == "s") return scalar(kLogShininess);
-  if (name == "a" || name == "constant" || name == "attenuation.constant")
-    return scalar(kAttConstant);
-  if (name == "b" || name == "linear" || name == "attenuation.linear") return scalar(kAttLinear);
-  if (name == "c" || name == "quadratic" || name == "attenuation.quadratic") {
-    return scalar(kAttQuadratic);
+  std::string why;
+  if (!AddHold(name, values, options, &why)) {
+    *error = "--fix " + std::string(spec) + ": " + why;
+    return false;
   }
-  for (int i = 0; i < kLogShininess; ++i) {
-    if (name == ParameterName(i)) return scalar(i);
-  }
-  *error = "--fix " + std::string(spec) + ": unknown parameter '" + std::string(name) +
-           "' (known: ka, kd, ks, ka.r … ks.b, shininess, a, b, c)";
-  return false;
+  return true;
 }
 
 }  // namespace phongfit

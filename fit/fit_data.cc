@@ -66,14 +66,19 @@ void FitData::SortByLight() {
   permute(weight);
 }
 
-FitData BuildFitData(const Scene& scene, const SampleSet& samples, ShadingModel model) {
+namespace {
+
+// The fit data of rows 0 … n−1; row(i, &light, &p, &n, &viewer) gives row i's light index, point,
+// unit normal and viewer (null: the scene's), value(i) its observed value, weight(i) its weight.
+template <typename Row, typename Value, typename Weight>
+FitData BuildFitDataFrom(const Scene& scene, size_t n, ShadingModel model, const Row& row,
+                         const Value& value, const Weight& weight) {
   FitData data;
   data.model = model;
   for (size_t l = 0; l < scene.lights.size(); ++l) {
     data.lighting.push_back(LightingOf(scene, l));
     data.light_directional.push_back(scene.lights[l].IsDirectional() ? 1 : 0);
   }
-  const size_t n = samples.size();
   data.n_dot_l.reserve(n);
   data.spec_base.reserve(n);
   data.log_spec.reserve(n);
@@ -81,17 +86,57 @@ FitData BuildFitData(const Scene& scene, const SampleSet& samples, ShadingModel 
   data.light.reserve(n);
   data.observed.reserve(n);
   for (size_t i = 0; i < n; ++i) {
-    const double w = samples.Weight(i);
+    const double w = weight(i);
+    int32_t light = 0;
+    glm::dvec3 p, normal;
+    const glm::dvec3* viewer = nullptr;
     SampleGeometry g;
     // A zero weight, or a point at its light or the viewer, contributes nothing to the fit.
-    if (w == 0.0 || !ComputeSampleGeometry(scene, samples, i, model, &g)) {
+    bool usable = w != 0.0;
+    if (usable) {
+      row(i, &light, &p, &normal, &viewer);
+      usable = ComputeSampleGeometry(scene, light, p, normal, viewer, model, &g);
+    }
+    if (!usable) {
       ++data.dropped;
       continue;
     }
-    data.Add(g, samples.light[i], samples.value[i], w);
+    data.Add(g, light, value(i), w);
   }
   data.SortByLight();
   return data;
+}
+
+}  // namespace
+
+FitData BuildFitData(const Scene& scene, const SampleSet& samples, ShadingModel model) {
+  return BuildFitDataFrom(
+      scene, samples.size(), model,
+      [&](size_t i, int32_t* light, glm::dvec3* p, glm::dvec3* n, const glm::dvec3** viewer) {
+        *light = samples.light[i];
+        *p = samples.position[i];
+        *n = samples.normal[i];
+        *viewer = samples.viewer.empty() ? nullptr : &samples.viewer[i];
+      },
+      [&](size_t i) { return samples.value[i]; }, [&](size_t i) { return samples.Weight(i); });
+}
+
+FitData BuildFitData(const Scene& scene, const SampleView& samples, ShadingModel model) {
+  CheckSampleView(samples, scene.lights.size());
+  glm::dvec3 viewer_position;
+  return BuildFitDataFrom(
+      scene, samples.size, model,
+      [&](size_t i, int32_t* light, glm::dvec3* p, glm::dvec3* n, const glm::dvec3** viewer) {
+        *light = static_cast<int32_t>(samples.Light(i));  // in range: CheckSampleView
+        *p = samples.Position(i);
+        NormalizeNormal(samples.Normal(i), n);  // CheckSampleView made sure it can be
+        *viewer = nullptr;
+        if (samples.HasViewer()) {
+          viewer_position = samples.ViewerAt(i);
+          *viewer = &viewer_position;
+        }
+      },
+      [&](size_t i) { return samples.Value(i); }, [&](size_t i) { return samples.Weight(i); });
 }
 
 }  // namespace phongfit

@@ -110,4 +110,45 @@ nlohmann::json FitOptions::ToJson() const {
   return out;
 }
 
+bool AddHold(std::string_view name, const std::vector<double>& values, FitOptions* options,
+             std::string* error) {
+  // Holds θ entries first..first+count-1 at `values` (one for all, or one each). A second hold of
+  // the same entry at another value is refused, not resolved by order: either choice would fit a
+  // material the user did not ask for without a word (kd=0.5 then kd.r=0.6, say).
+  auto hold = [&](int first, int count) {
+    if (values.size() != 1 && values.size() != static_cast<size_t>(count)) {
+      *error = count == 3 ? "give one value or three (r,g,b)" : "expected a single value";
+      return false;
+    }
+    for (int k = 0; k < count; ++k) {
+      const double value = values[values.size() == 1 ? 0 : k];
+      const auto it = options->fixed.find(first + k);
+      if (it != options->fixed.end() && it->second != value) {
+        *error = ParameterName(first + k) + " is already held at " + FormatShortest(it->second) +
+                 " by an earlier hold";
+        return false;
+      }
+    }
+    for (int k = 0; k < count; ++k) options->fixed[first + k] = values[values.size() == 1 ? 0 : k];
+    return true;
+  };
+  if (name == "ka") return hold(kKa, 3);
+  if (name == "kd") return hold(kKd, 3);
+  if (name == "ks") return hold(kKs, 3);
+  if (name == "shininess" || name == "s") return hold(kLogShininess, 1);
+  if (name == "a" || name == "constant" || name == "attenuation.constant") {
+    return hold(kAttConstant, 1);
+  }
+  if (name == "b" || name == "linear" || name == "attenuation.linear") return hold(kAttLinear, 1);
+  if (name == "c" || name == "quadratic" || name == "attenuation.quadratic") {
+    return hold(kAttQuadratic, 1);
+  }
+  for (int i = 0; i < kLogShininess; ++i) {
+    if (name == ParameterName(i)) return hold(i, 1);
+  }
+  *error = "unknown parameter '" + std::string(name) +
+           "' (known: ka, kd, ks, ka.r … ks.b, shininess, a, b, c)";
+  return false;
+}
+
 }  // namespace phongfit

@@ -4,8 +4,12 @@
 
 namespace phongfit {
 
-SceneFitData BuildSceneFitData(const Scene& scene, const SampleSet* samples, ShadingModel model,
-                               int num_threads) {
+namespace {
+
+// The fit data of the rows BuildFitData makes of `samples` (null: none), then of the images.
+template <typename Samples>
+SceneFitData BuildSceneFitDataFrom(const Scene& scene, const Samples* samples, ShadingModel model,
+                                   int num_threads) {
   if (samples == nullptr && !scene.images) {
     throw InputError(scene.file.string() + ": the scene names neither samples nor images");
   }
@@ -28,13 +32,36 @@ SceneFitData BuildSceneFitData(const Scene& scene, const SampleSet* samples, Sha
   return out;
 }
 
-SceneFit FitScene(const Scene& scene, const SampleSet* samples, ShadingModel model,
-                  const FitOptions& options) {
-  const SceneFitData input = BuildSceneFitData(scene, samples, model, options.num_threads);
+template <typename Samples>
+SceneFit FitSceneFrom(const Scene& scene, const Samples* samples, ShadingModel model,
+                      const FitOptions& options) {
+  const SceneFitData input = BuildSceneFitDataFrom(scene, samples, model, options.num_threads);
   SceneFit out;
   out.result = FitMaterial(input.data, options);
   out.image_stats = input.image_stats;
   return out;
+}
+
+}  // namespace
+
+SceneFitData BuildSceneFitData(const Scene& scene, const SampleSet* samples, ShadingModel model,
+                               int num_threads) {
+  return BuildSceneFitDataFrom(scene, samples, model, num_threads);
+}
+
+SceneFitData BuildSceneFitData(const Scene& scene, const SampleView& samples, ShadingModel model,
+                               int num_threads) {
+  return BuildSceneFitDataFrom(scene, &samples, model, num_threads);
+}
+
+SceneFit FitScene(const Scene& scene, const SampleSet* samples, ShadingModel model,
+                  const FitOptions& options) {
+  return FitSceneFrom(scene, samples, model, options);
+}
+
+SceneFit FitScene(const Scene& scene, const SampleView& samples, ShadingModel model,
+                  const FitOptions& options) {
+  return FitSceneFrom(scene, &samples, model, options);
 }
 
 nlohmann::json SceneFitToJson(const SceneFit& fit, const Scene& scene) {

@@ -23,6 +23,14 @@ namespace phongfit {
 
 namespace fs = std::filesystem;
 
+bool NormalizeNormal(const glm::dvec3& n, glm::dvec3* unit) {
+  const double n_length = glm::length(n);
+  // A normal shorter than this carries no direction we could trust after normalisation.
+  if (!(n_length > 1e-12) || !std::isfinite(n_length)) return false;
+  *unit = n / n_length;
+  return true;
+}
+
 void SampleSet::Reserve(size_t n) {
   light.reserve(n);
   position.reserve(n);
@@ -52,6 +60,16 @@ enum Column {
 constexpr std::array<std::string_view, kNumColumns> kColumnNames = {
     "light", "px", "py", "pz", "nx", "ny", "nz", "r", "g", "b", "vx", "vy", "vz", "weight"};
 constexpr int kNumRequired = kVx;  // light … b
+
+// What a cell's value should have been, in the CSV reader's and CheckSampleView's messages.
+constexpr std::string_view kFiniteProblem = "expected a finite number";
+constexpr std::string_view kWeightProblem = "expected a non-negative weight";
+constexpr std::string_view kNormalProblem = "cannot be normalised";
+std::string LightIndexProblem(size_t num_lights) {
+  return num_lights == 0 ? "the scene has no lights"
+                         : "expected a light index from 0 to " + std::to_string(num_lights - 1) +
+                               " (the scene's lights, counted from 0)";
+}
 
 std::string_view Trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -338,7 +356,7 @@ void ParseRowCells(std::string_view line, size_t line_number, bool terminated,
                          cell);
     }
     if (!std::isfinite((*row)[c]))
-      context.FailCell(line_number, i, kColumnNames[c], "expected a finite number", cell);
+      context.FailCell(line_number, i, kColumnNames[c], std::string(kFiniteProblem), cell);
   }
 }
 
@@ -350,31 +368,25 @@ void AppendRow(const std::array<double, kNumColumns>& row, size_t line_number,
   const std::array<int, kNumColumns>& position_of = header.position_of;
   const double light = row[kLight];
   if (light < 0 || light != std::floor(light) || light >= static_cast<double>(num_lights)) {
-    context.FailCell(line_number, position_of[kLight], "light",
-                     num_lights == 0
-                         ? "the scene has no lights"
-                         : "expected a light index from 0 to " + std::to_string(num_lights - 1) +
-                               " (the scene's lights, counted from 0)",
+    context.FailCell(line_number, position_of[kLight], "light", LightIndexProblem(num_lights),
                      cells[position_of[kLight]]);
   }
-  const glm::dvec3 n(row[kNx], row[kNy], row[kNz]);
-  const double n_length = glm::length(n);
-  // A normal shorter than this carries no direction we could trust after normalisation.
-  if (!(n_length > 1e-12) || !std::isfinite(n_length)) {
+  glm::dvec3 n;
+  if (!NormalizeNormal({row[kNx], row[kNy], row[kNz]}, &n)) {
     context.Fail(line_number, "normal (" + Printable(cells[position_of[kNx]], 30) + ", " +
                                   Printable(cells[position_of[kNy]], 30) + ", " +
-                                  Printable(cells[position_of[kNz]], 30) +
-                                  ") cannot be normalised");
+                                  Printable(cells[position_of[kNz]], 30) + ") " +
+                                  std::string(kNormalProblem));
   }
   // Observed values may be slightly negative (dark-frame subtraction, noise): least squares
   // takes them as they are.
   if (header.has_weight && row[kWeight] < 0.0) {
-    context.FailCell(line_number, position_of[kWeight], "weight", "expected a non-negative weight",
+    context.FailCell(line_number, position_of[kWeight], "weight", std::string(kWeightProblem),
                      cells[position_of[kWeight]]);
   }
   samples->light.push_back(static_cast<int32_t>(light));
   samples->position.emplace_back(row[kPx], row[kPy], row[kPz]);
-  samples->normal.push_back(n / n_length);
+  samples->normal.push_back(n);
   samples->value.push_back({row[kR], row[kG], row[kB]});
   if (header.has_viewer) samples->viewer.emplace_back(row[kVx], row[kVy], row[kVz]);
   if (header.has_weight) samples->weight.push_back(row[kWeight]);
@@ -409,6 +421,56 @@ SampleSet ParseCsv(std::istream& in, const std::string& name, size_t num_lights,
 }
 
 }  // namespace
+
+void CheckSampleView(const SampleView& view, size_t num_lights) {
+  auto fail = [&](const std::string& what) { throw InputError(view.name + ": " + what); };
+  auto fail_cell = [&](std::string_view column, size_t row, std::string_view what,
+                       const std::string& value) {
+    fail("column '" + std::string(column) + "', row " + std::to_string(row) + ": " +
+         std::string(what) + " (got " + value + ")");
+  };
+  if (view.light.present() == view.light32.present()) {
+    fail(view.light.present() ? "the light column is given twice (64- and 32-bit)"
+                              : "lacks the required column 'light'");
+  }
+  const std::array<const StridedColumn<double>*, kNumColumns> columns = {
+      nullptr, &view.px, &view.py, &view.pz, &view.nx, &view.ny, &view.nz,
+      &view.r, &view.g,  &view.b,  &view.vx, &view.vy, &view.vz, &view.weight};
+  for (int c = kPx; c < kNumRequired; ++c) {
+    if (!columns[c]->present()) {
+      fail("lacks the required column '" + std::string(kColumnNames[c]) + "'");
+    }
+  }
+  const int num_viewer = view.vx.present() + view.vy.present() + view.vz.present();
+  if (num_viewer != 0 && num_viewer != 3) fail("has some but not all of the columns vx, vy, vz");
+  if (view.size == 0) fail("no samples: the columns are empty");
+  // Column by column: each is read in one sequential sweep.
+  for (size_t i = 0; i < view.size; ++i) {
+    const int64_t light = view.Light(i);
+    if (light < 0 || static_cast<uint64_t>(light) >= num_lights) {
+      fail_cell("light", i, LightIndexProblem(num_lights), std::to_string(light));
+    }
+  }
+  for (int c = kPx; c < kNumColumns; ++c) {
+    if (!columns[c]->present()) continue;
+    const StridedColumn<double>& column = *columns[c];
+    for (size_t i = 0; i < view.size; ++i) {
+      if (!std::isfinite(column[i])) {
+        fail_cell(kColumnNames[c], i, kFiniteProblem, FormatShortest(column[i]));
+      }
+    }
+  }
+  for (size_t i = 0; i < view.size; ++i) {
+    glm::dvec3 n;
+    if (!NormalizeNormal(view.Normal(i), &n)) {
+      fail("row " + std::to_string(i) + ": normal (" + FormatShortest(view.nx[i]) + ", " +
+           FormatShortest(view.ny[i]) + ", " + FormatShortest(view.nz[i]) + ") " +
+           std::string(kNormalProblem));
+    }
+    if (view.Weight(i) < 0.0)
+      fail_cell("weight", i, kWeightProblem, FormatShortest(view.Weight(i)));
+  }
+}
 
 SampleSet ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_lights,
                           const ProgressCallback& progress) {

@@ -4,7 +4,9 @@
 #ifndef PHONGFIT_CORE_SAMPLES_H_
 #define PHONGFIT_CORE_SAMPLES_H_
 
+#include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <functional>
 #include <glm/vec3.hpp>
@@ -28,6 +30,57 @@ struct SampleSet {
   void Reserve(size_t n);
   double Weight(size_t i) const { return weight.empty() ? 1.0 : weight[i]; }
 };
+
+// A normal as the fit takes it: n/|n|. Returns false where n is not finite or shorter than 1e-12,
+// too short to carry a direction we could trust after normalisation. The CSV reader and
+// SampleView's users normalise through here, so both give the same bits.
+bool NormalizeNormal(const glm::dvec3& n, glm::dvec3* unit);
+
+// One column of numbers held elsewhere (a NumPy array, a memory-mapped file): element i is at
+// byte data + i·stride, aligned or not. Not owned: the memory must outlive every use of the view.
+template <typename T>
+struct StridedColumn {
+  const void* data = nullptr;         // null: the column is absent
+  std::ptrdiff_t stride = sizeof(T);  // bytes from one element to the next
+
+  bool present() const { return data != nullptr; }
+  T operator[](size_t i) const {
+    T x;  // memcpy: a packed record's field may be unaligned
+    std::memcpy(&x, static_cast<const char*>(data) + static_cast<std::ptrdiff_t>(i) * stride,
+                sizeof(T));
+    return x;
+  }
+};
+
+// Samples read in place from columns the caller holds, named and meant as samples.csv's columns:
+// the fit (BuildFitData), rendering (RenderSampleView) and CheckSampleView read them without
+// copying them into a SampleSet. Normals need not be unit: they are normalised as they are read
+// (NormalizeNormal), as the CSV reader does.
+struct SampleView {
+  size_t size = 0;                   // rows; every present column has at least as many
+  std::string name = "samples";      // stands for the columns in messages
+  StridedColumn<int64_t> light;      // the light index, as 64-bit integers …
+  StridedColumn<int32_t> light32;    // … or as 32-bit ones: exactly one of the two is present
+  StridedColumn<double> px, py, pz;  // surface point p
+  StridedColumn<double> nx, ny, nz;  // normal n
+  StridedColumn<double> r, g, b;     // observed values
+  StridedColumn<double> vx, vy, vz;  // per-row viewer position: all three or none
+  StridedColumn<double> weight;      // absent: every row has weight 1
+
+  int64_t Light(size_t i) const { return light.present() ? light[i] : light32[i]; }
+  glm::dvec3 Position(size_t i) const { return {px[i], py[i], pz[i]}; }
+  glm::dvec3 Normal(size_t i) const { return {nx[i], ny[i], nz[i]}; }  // as given, not unit
+  Rgb Value(size_t i) const { return {r[i], g[i], b[i]}; }
+  bool HasViewer() const { return vx.present(); }
+  glm::dvec3 ViewerAt(size_t i) const { return {vx[i], vy[i], vz[i]}; }
+  double Weight(size_t i) const { return weight.present() ? weight[i] : 1.0; }
+};
+
+// Checks a view as ParseSamplesCsv checks a file: the required columns present (light, px … b),
+// the viewer's three together or none, at least one row, every number finite, light an index
+// into the scene's `num_lights` lights, every normal normalisable, every weight >= 0. Throws
+// InputError naming the view, the column, the row (counted from 0) and the value.
+void CheckSampleView(const SampleView& view, size_t num_lights);
 
 // Told how far reading has come: bytes read so far and the input's size (0 if unknown). Called
 // once per block read (about every MiB), so it may do some work; the library prints nothing.

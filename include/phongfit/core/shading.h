@@ -4,6 +4,9 @@
 #ifndef PHONGFIT_CORE_SHADING_H_
 #define PHONGFIT_CORE_SHADING_H_
 
+#include <cstdint>
+#include <vector>
+
 #include "phongfit/core/model.h"
 #include "phongfit/core/samples.h"
 #include "phongfit/core/scene.h"
@@ -15,11 +18,23 @@ namespace phongfit {
 bool ComputeSampleGeometry(const Scene& scene, const SampleSet& samples, size_t i,
                            ShadingModel model, SampleGeometry* geometry);
 
+// The same for one row given by its parts: the light's index, the point, the unit normal and the
+// viewer (null: the scene's; else a point). Both forms above and below go through this one.
+bool ComputeSampleGeometry(const Scene& scene, int32_t light, const glm::dvec3& p,
+                           const glm::dvec3& n, const glm::dvec3* viewer, ShadingModel model,
+                           SampleGeometry* geometry);
+
 SampleLighting LightingOf(const Scene& scene, size_t light);
 
 // Replaces each sample's value by the material's prediction. Throws InputError naming the row of
 // a sample whose geometry is undefined.
 void RenderSamples(const Scene& scene, const Material& material, SampleSet* samples);
+
+// The material's prediction for each row of `samples` (CheckSampleView first; normals normalised
+// as read), in row order, as RenderSamples computes it. Throws InputError naming the row (counted
+// from 0) of a sample whose geometry is undefined.
+std::vector<Rgb> RenderSampleView(const Scene& scene, const Material& material,
+                                  const SampleView& samples);
 
 }  // namespace phongfit
 

@@ -55,6 +55,11 @@ struct FitData {
 // Computes the per-sample terms for `model`.
 FitData BuildFitData(const Scene& scene, const SampleSet& samples, ShadingModel model);
 
+// The same from columns held elsewhere, read in place (no SampleSet is made): CheckSampleView
+// first, then each row's normal normalised as the CSV reader does. Rows equal to a SampleSet's
+// give the same FitData, bit for bit.
+FitData BuildFitData(const Scene& scene, const SampleView& samples, ShadingModel model);
+
 }  // namespace phongfit
 
 #endif  // PHONGFIT_FIT_FIT_DATA_H_

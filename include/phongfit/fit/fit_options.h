@@ -76,6 +76,15 @@ struct FitOptions {
   nlohmann::json ToJson() const;
 };
 
+// Holds the θ entries NAME stands for at `values` in `options->fixed`: NAME ka, kd or ks (one
+// value for all three channels, or three: r, g, b), ka.r … ks.b, shininess (or s: the value is s,
+// not log s), a, b, c (or constant, linear, quadratic, or attenuation.constant …). Returns false
+// with `error` saying why (an unknown name, a wrong number of values, an entry already held at
+// another value) and holds nothing. The command line's --fix and the Python module's `fix` both
+// come through here. Values are checked later, by Check().
+bool AddHold(std::string_view name, const std::vector<double>& values, FitOptions* options,
+             std::string* error);
+
 }  // namespace phongfit
 
 #endif  // PHONGFIT_FIT_FIT_OPTIONS_H_

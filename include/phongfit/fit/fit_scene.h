@@ -31,6 +31,11 @@ struct SceneFitData {
 SceneFitData BuildSceneFitData(const Scene& scene, const SampleSet* samples, ShadingModel model,
                                int num_threads);
 
+// The same with the rows of columns held elsewhere (read in place, BuildFitData's SampleView
+// form) in place of a SampleSet.
+SceneFitData BuildSceneFitData(const Scene& scene, const SampleView& samples, ShadingModel model,
+                               int num_threads);
+
 struct SceneFit {
   FitResult result;
   std::optional<ImageLoadStats> image_stats;  // as SceneFitData's
@@ -38,6 +43,9 @@ struct SceneFit {
 
 // BuildSceneFitData for `model` (images decoded on options.num_threads), then FitMaterial.
 SceneFit FitScene(const Scene& scene, const SampleSet* samples, ShadingModel model,
+                  const FitOptions& options);
+
+SceneFit FitScene(const Scene& scene, const SampleView& samples, ShadingModel model,
                   const FitOptions& options);
 
 // FitResultToJson(fit.result) with the image statistics, where there are any, in "fit.images"
