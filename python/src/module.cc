@@ -10,6 +10,7 @@
 #include <pybind11/stl.h>
 
 #include <array>
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -26,6 +27,7 @@
 #include "phongfit/core/shading.h"
 #include "phongfit/core/synth.h"
 #include "phongfit/fit/fit.h"
+#include "phongfit/fit/fit_data.h"
 #include "phongfit/fit/fit_options.h"
 #include "phongfit/fit/fit_scene.h"
 #include "phongfit/image/image_scene.h"
@@ -369,6 +371,25 @@ py::dict LoadSamples(const py::object& scene_argument, const std::optional<std::
   return out;
 }
 
+// BuildFitData of the columns alone, timed (seconds, rows kept): for bench/python_fit_bench.py,
+// which sets the library's own preparation beside what phongfit.fit() costs around the solve.
+py::tuple TimeBuildFitData(const py::object& scene_argument, const py::dict& columns,
+                           const std::string& model_name) {
+  const Scene scene = ReadSceneArgument(scene_argument, std::nullopt, std::nullopt);
+  const ShadingModel model = ParseModelArgument(model_name);
+  std::vector<py::array> keep;
+  const SampleView view = ViewColumns(columns, &keep);
+  double seconds = 0.0;
+  size_t rows = 0;
+  {
+    py::gil_scoped_release release;
+    const auto began = std::chrono::steady_clock::now();
+    rows = BuildFitData(scene, view, model).size();
+    seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
+  }
+  return py::make_tuple(seconds, rows);
+}
+
 // Where the library reads each column: (address, stride in bytes), for the tests' zero-copy check.
 py::dict ViewAddresses(const py::dict& columns) {
   std::vector<py::array> keep;
@@ -406,4 +427,6 @@ PYBIND11_MODULE(_phongfit, m) {
   m.def("load_samples", &LoadSamples, py::arg("scene"), py::arg("scene_path"), py::arg("base_dir"),
         py::arg("threads"));
   m.def("view_addresses", &ViewAddresses, py::arg("samples"));
+  m.def("time_build_fit_data", &TimeBuildFitData, py::arg("scene"), py::arg("samples"),
+        py::arg("model"));
 }
