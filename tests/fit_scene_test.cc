@@ -10,6 +10,7 @@
 #include <string>
 
 #include "phongfit/core/error.h"
+#include "phongfit/core/shading.h"
 #include "phongfit/core/synth.h"
 #include "test_util.h"
 
@@ -83,6 +84,58 @@ TEST(FitScene, NeitherSamplesNorImagesIsAnError) {
   } catch (const InputError& e) {
     EXPECT_EQ(std::string(e.what()), "lonely.json: the scene names neither samples nor images");
   }
+}
+
+// The columns of `samples` as a SampleView into their own vectors (glm::dvec3: stride 24).
+SampleView ViewOf(const SampleSet& samples) {
+  SampleView view;
+  view.size = samples.size();
+  view.light32 = {samples.light.data(), sizeof(int32_t)};
+  auto vec3 = [](const std::vector<glm::dvec3>& v, StridedColumn<double>* x,
+                 StridedColumn<double>* y, StridedColumn<double>* z) {
+    *x = {&v[0].x, sizeof(glm::dvec3)};
+    *y = {&v[0].y, sizeof(glm::dvec3)};
+    *z = {&v[0].z, sizeof(glm::dvec3)};
+  };
+  vec3(samples.position, &view.px, &view.py, &view.pz);
+  vec3(samples.normal, &view.nx, &view.ny, &view.nz);
+  view.r = {&samples.value[0][0], sizeof(Rgb)};
+  view.g = {&samples.value[0][1], sizeof(Rgb)};
+  view.b = {&samples.value[0][2], sizeof(Rgb)};
+  if (!samples.viewer.empty()) vec3(samples.viewer, &view.vx, &view.vy, &view.vz);
+  if (!samples.weight.empty()) view.weight = {samples.weight.data(), sizeof(double)};
+  return view;
+}
+
+TEST(FitScene, AViewOfTheSamplesGivesTheSameFitToTheBit) {
+  const Scene scene = SphereScene({PointLight(2, 3, 4), PointLight(-4, 1, 6, {0.9, 0.7, 0.5})});
+  SynthOptions synth;
+  synth.num_samples = 3000;
+  synth.noise = 0.01;
+  SampleSet samples = Synthesize(scene, MakeMaterial(40.0), synth);
+  // Weights (one of them 0: dropped) and a per-row viewer, so that every column is read.
+  for (size_t i = 0; i < samples.size(); ++i) {
+    samples.weight.push_back(i % 11 == 0 ? 0.0 : 1.0 + 0.001 * static_cast<double>(i % 7));
+    samples.viewer.emplace_back(0.0, 0.0, 5.0);
+  }
+  // The view normalises the (unit) normals again as it reads them, as the CSV reader does: give
+  // the SampleSet path the same normals.
+  SampleSet renormalised = samples;
+  for (glm::dvec3& n : renormalised.normal) ASSERT_TRUE(NormalizeNormal(glm::dvec3(n), &n));
+
+  FitOptions options;
+  options.num_threads = 2;
+  const SceneFit from_set = FitScene(scene, &renormalised, ShadingModel::kBlinnPhong, options);
+  const SceneFit from_view = FitScene(scene, ViewOf(samples), ShadingModel::kBlinnPhong, options);
+  EXPECT_EQ(WithoutTiming(SceneFitToJson(from_view, scene)),
+            WithoutTiming(SceneFitToJson(from_set, scene)));
+  EXPECT_EQ(from_view.result.dropped, (samples.size() + 10) / 11);
+
+  const Material material = MakeMaterial(40.0);
+  const std::vector<Rgb> rendered = RenderSampleView(scene, material, ViewOf(samples));
+  RenderSamples(scene, material, &renormalised);
+  ASSERT_EQ(rendered.size(), renormalised.size());
+  for (size_t i = 0; i < rendered.size(); ++i) EXPECT_EQ(rendered[i], renormalised.value[i]) << i;
 }
 
 }  // namespace

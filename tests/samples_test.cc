@@ -3,11 +3,14 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <glm/geometric.hpp>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "phongfit/core/error.h"
 
@@ -240,6 +243,114 @@ TEST_F(SamplesTest, MissingFile) {
     FAIL();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("nope.csv: cannot open"), std::string::npos);
+  }
+}
+
+// ---- SampleView: columns read in place ----
+
+// Ten rows as interleaved records (light, p, n, rgb, weight), the way a packed record array holds
+// them: every double column has a stride of 84 bytes and most are unaligned.
+struct ViewRows {
+  static constexpr size_t kRecord = sizeof(int32_t) + 10 * sizeof(double);
+  std::vector<unsigned char> bytes = std::vector<unsigned char>(10 * kRecord);
+  SampleView view;
+
+  ViewRows() {
+    view.size = 10;
+    view.light32 = {bytes.data(), kRecord};
+    StridedColumn<double>* columns[] = {&view.px, &view.py, &view.pz, &view.nx, &view.ny,
+                                        &view.nz, &view.r,  &view.g,  &view.b,  &view.weight};
+    for (size_t c = 0; c < 10; ++c) {
+      *columns[c] = {bytes.data() + sizeof(int32_t) + c * sizeof(double), kRecord};
+    }
+    for (size_t i = 0; i < 10; ++i) {
+      Set(i, 0, static_cast<double>(i % 2));  // light
+      for (int c = 1; c <= 10; ++c) Set(i, c, 0.5);
+      Set(i, 6, 2.0);  // nz: not unit
+    }
+  }
+  // Column c (0 light, 1 … 9 px … b, 10 weight) of row i.
+  void Set(size_t i, int c, double x) {
+    unsigned char* at = bytes.data() + i * kRecord;
+    if (c == 0) {
+      const auto light = static_cast<int32_t>(x);
+      std::memcpy(at, &light, sizeof(light));
+    } else {
+      std::memcpy(at + sizeof(int32_t) + (c - 1) * sizeof(double), &x, sizeof(x));
+    }
+  }
+  std::string ErrorOf(size_t num_lights = 2) const {
+    try {
+      CheckSampleView(view, num_lights);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  }
+};
+
+TEST(SampleViewTest, ReadsUnalignedStridedColumns) {
+  ViewRows rows;
+  rows.Set(3, 2, -1.25);  // py
+  EXPECT_EQ(rows.ErrorOf(), "");
+  EXPECT_EQ(rows.view.Light(3), 1);
+  EXPECT_EQ(rows.view.Position(3), glm::dvec3(0.5, -1.25, 0.5));
+  EXPECT_EQ(rows.view.Normal(3), glm::dvec3(0.5, 0.5, 2.0));  // as given
+  EXPECT_EQ(rows.view.Weight(3), 0.5);
+  EXPECT_FALSE(rows.view.HasViewer());
+}
+
+TEST(SampleViewTest, NormalisesAsTheCsvReaderDoes) {
+  const SampleSet csv = Parse(std::string(kHeader) + "0,0,0,0,0.5,0.5,2,1,1,1\n");
+  glm::dvec3 n;
+  ASSERT_TRUE(NormalizeNormal({0.5, 0.5, 2.0}, &n));
+  EXPECT_EQ(n, csv.normal[0]);  // to the bit
+  EXPECT_FALSE(NormalizeNormal({0.0, 1e-13, 0.0}, &n));
+  EXPECT_FALSE(NormalizeNormal({NAN, 0.0, 1.0}, &n));
+}
+
+TEST(SampleViewTest, ErrorsNameTheColumnRowAndValue) {
+  {
+    ViewRows rows;
+    rows.Set(4, 4, NAN);  // nx
+    EXPECT_EQ(rows.ErrorOf(), "samples: column 'nx', row 4: expected a finite number (got nan)");
+  }
+  {
+    ViewRows rows;
+    rows.Set(7, 0, 2);
+    EXPECT_EQ(rows.ErrorOf(),
+              "samples: column 'light', row 7: expected a light index from 0 to 1 (the scene's "
+              "lights, counted from 0) (got 2)");
+    EXPECT_EQ(rows.ErrorOf(0), "samples: column 'light', row 0: the scene has no lights (got 0)");
+  }
+  {
+    ViewRows rows;
+    for (int c = 4; c <= 6; ++c) rows.Set(2, c, 0.0);
+    EXPECT_EQ(rows.ErrorOf(), "samples: row 2: normal (0, 0, 0) cannot be normalised");
+  }
+  {
+    ViewRows rows;
+    rows.Set(5, 10, -0.5);
+    EXPECT_EQ(rows.ErrorOf(),
+              "samples: column 'weight', row 5: expected a non-negative weight (got -0.5)");
+  }
+  {
+    ViewRows rows;
+    rows.view.g = {};
+    EXPECT_EQ(rows.ErrorOf(), "samples: lacks the required column 'g'");
+    rows.view.g = rows.view.r;
+    rows.view.light32 = {};
+    EXPECT_EQ(rows.ErrorOf(), "samples: lacks the required column 'light'");
+  }
+  {
+    ViewRows rows;
+    rows.view.vx = rows.view.px;
+    EXPECT_EQ(rows.ErrorOf(), "samples: has some but not all of the columns vx, vy, vz");
+    rows.view.vy = rows.view.py, rows.view.vz = rows.view.pz;
+    EXPECT_EQ(rows.ErrorOf(), "");
+    rows.view.size = 0;
+    rows.view.name = "arrays";
+    EXPECT_EQ(rows.ErrorOf(), "arrays: no samples: the columns are empty");
   }
 }
 

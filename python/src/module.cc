@@ -166,9 +166,10 @@ SampleView ViewColumns(const py::dict& samples, std::vector<py::array>* keep) {
     const void* data = array.data();
     const std::ptrdiff_t stride = array.strides(0);
     if (name == "light") {
-      if (array.dtype().is(py::dtype::of<int64_t>())) {
+      // isinstance of array_t<T>: NumPy's equivalence of dtypes (native byte order, 'l' or 'q').
+      if (py::isinstance<py::array_t<int64_t>>(array)) {
         view.light = {data, stride};
-      } else if (array.dtype().is(py::dtype::of<int32_t>())) {
+      } else if (py::isinstance<py::array_t<int32_t>>(array)) {
         view.light32 = {data, stride};
       } else {
         throw InputError("samples['light']: expected int32 or int64, got " +
@@ -176,7 +177,7 @@ SampleView ViewColumns(const py::dict& samples, std::vector<py::array>* keep) {
       }
       continue;
     }
-    if (!array.dtype().is(py::dtype::of<double>())) {
+    if (!py::isinstance<py::array_t<double>>(array)) {
       throw InputError("samples['" + name + "']: expected float64, got " +
                        py::str(array.dtype()).cast<std::string>());
     }

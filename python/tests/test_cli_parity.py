@@ -137,3 +137,13 @@ def test_load_samples_gives_the_rows_the_fit_uses(repo):
     np.testing.assert_allclose(norms, 1.0, rtol=1e-12)
     per_view = [view["samples"] for view in result["fit"]["images"]["per_view"]]
     assert np.bincount(samples["view"]).tolist() == per_view
+
+
+def test_the_comparison_sees_one_unit_in_the_last_place():
+    one = {"fit": {"cost": 1.0, "seconds": 0.5, "warnings": ["a"]}}
+    compare(one, {"fit": {"cost": 1.0, "seconds": 0.7, "warnings": ["a"]}})  # seconds differ
+    with pytest.raises(AssertionError):
+        compare(one, {"fit": {"cost": math.nextafter(1.0, 2.0), "seconds": 0.5,
+                              "warnings": ["a"]}})
+    with pytest.raises(AssertionError):
+        compare(one, {"fit": {"cost": 1.0, "seconds": 0.5, "warnings": ["a"], "extra": 1}})

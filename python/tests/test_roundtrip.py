@@ -12,6 +12,13 @@ def value(material, key, index):
     return material[key] if index is None else material[key][index]
 
 
+def assert_same_fit(a, b):
+    """The same result but for the time it took."""
+    a["fit"].pop("seconds")
+    b["fit"].pop("seconds")
+    assert a == b
+
+
 def test_noise_free_round_trip_to_1e_6(scene, material):
     samples = phongfit.synth(scene, material, 20000, seed=3)
     result = phongfit.fit(scene, samples)
@@ -28,11 +35,7 @@ def test_round_trip_from_a_structured_array(scene, material):
                        dtype=[(name, "i4" if name == "light" else "f8") for name in columns])
     for name, column in columns.items():
         records[name] = column
-    from_records = phongfit.fit(scene, records)
-    from_columns = phongfit.fit(scene, columns)
-    from_records["fit"].pop("seconds")
-    from_columns["fit"].pop("seconds")
-    assert from_records == from_columns
+    assert_same_fit(phongfit.fit(scene, records), phongfit.fit(scene, columns))
 
 
 def test_other_dtypes_are_converted_once_and_fit_the_same(scene, material):
@@ -41,10 +44,9 @@ def test_other_dtypes_are_converted_once_and_fit_the_same(scene, material):
     # float64 values held as lists and an int64 light column: the same numbers, the same fit.
     converted = {name: (column.astype(np.int64) if name == "light" else column.tolist())
                  for name, column in columns.items()}
-    as_lists = phongfit.fit(scene, converted)
-    as_float64["fit"].pop("seconds")
-    as_lists["fit"].pop("seconds")
-    assert as_lists == as_float64
+    converted["b"] = columns["b"].astype(">f8")  # big-endian: converted to native
+    converted["light"] = columns["light"].astype(np.uint8)
+    assert_same_fit(phongfit.fit(scene, converted), as_float64)
 
 
 def test_weights_and_per_row_viewer(scene, material):
