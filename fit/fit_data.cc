@@ -7,6 +7,10 @@
 
 #include "phongfit/core/shading.h"
 
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
 namespace phongfit {
 
 void FitData::Add(const SampleGeometry& g, int32_t light_index, const Rgb& value, double w) {
@@ -68,6 +72,25 @@ void FitData::SortByLight() {
 
 namespace {
 
+// Asks the kernel to back the reserved storage of `v` with huge pages where it can (Linux'
+// transparent huge pages, "madvise" mode): the arrays are written once, front to back, and on a
+// virtual machine the first touch of each 4 KiB page is most of BuildFitData's time (measured:
+// 1e6 rows in 0.19 s fresh, 0.04 s in reused memory). Only the 2 MiB-aligned interior can be
+// huge; the advice changes no value, and a kernel that declines it leaves everything as it was.
+template <typename T>
+void AdviseHugePages(const std::vector<T>& v) {
+#if defined(MADV_HUGEPAGE)
+  constexpr uintptr_t kHugePage = uintptr_t{2} << 20;
+  const auto begin = reinterpret_cast<uintptr_t>(v.data());
+  const uintptr_t end = begin + v.capacity() * sizeof(T);
+  const uintptr_t first = (begin + kHugePage - 1) & ~(kHugePage - 1);
+  const uintptr_t last = end & ~(kHugePage - 1);
+  if (last > first) madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
+#else
+  (void)v;
+#endif
+}
+
 // The fit data of rows 0 … n−1; row(i, &light, &p, &n, &viewer) gives row i's light index, point,
 // unit normal and viewer (null: the scene's), value(i) its observed value, weight(i) its weight.
 template <typename Row, typename Value, typename Weight>
@@ -85,6 +108,8 @@ FitData BuildFitDataFrom(const Scene& scene, size_t n, ShadingModel model, const
   data.distance.reserve(n);
   data.light.reserve(n);
   data.observed.reserve(n);
+  AdviseHugePages(data.n_dot_l), AdviseHugePages(data.spec_base), AdviseHugePages(data.log_spec);
+  AdviseHugePages(data.distance), AdviseHugePages(data.light), AdviseHugePages(data.observed);
   for (size_t i = 0; i < n; ++i) {
     const double w = weight(i);
     int32_t light = 0;
