@@ -29,12 +29,21 @@ nlohmann::json WithoutTiming(nlohmann::json json) {
   return json;
 }
 
-TEST(FitScene, SamplesGiveTheFitOfTheirData) {
-  const Scene scene = SphereScene({PointLight(2, 3, 4), PointLight(-4, 1, 6, {0.9, 0.7, 0.5})});
+Scene TwoLightScene() {
+  return SphereScene({PointLight(2, 3, 4), PointLight(-4, 1, 6, {0.9, 0.7, 0.5})});
+}
+
+// 3000 samples of the scene with 1% noise.
+SampleSet NoisySamples(const Scene& scene) {
   SynthOptions synth;
   synth.num_samples = 3000;
   synth.noise = 0.01;
-  const SampleSet samples = Synthesize(scene, MakeMaterial(40.0), synth);
+  return Synthesize(scene, MakeMaterial(40.0), synth);
+}
+
+TEST(FitScene, SamplesGiveTheFitOfTheirData) {
+  const Scene scene = TwoLightScene();
+  const SampleSet samples = NoisySamples(scene);
   FitOptions options;
   options.num_threads = 2;
   const SceneFit fit = FitScene(scene, &samples, ShadingModel::kBlinnPhong, options);
@@ -108,11 +117,8 @@ SampleView ViewOf(const SampleSet& samples) {
 }
 
 TEST(FitScene, AViewOfTheSamplesGivesTheSameFitToTheBit) {
-  const Scene scene = SphereScene({PointLight(2, 3, 4), PointLight(-4, 1, 6, {0.9, 0.7, 0.5})});
-  SynthOptions synth;
-  synth.num_samples = 3000;
-  synth.noise = 0.01;
-  SampleSet samples = Synthesize(scene, MakeMaterial(40.0), synth);
+  const Scene scene = TwoLightScene();
+  SampleSet samples = NoisySamples(scene);
   // Weights (one of them 0: dropped) and a per-row viewer, so that every column is read.
   for (size_t i = 0; i < samples.size(); ++i) {
     samples.weight.push_back(i % 11 == 0 ? 0.0 : 1.0 + 0.001 * static_cast<double>(i % 7));
