@@ -26,7 +26,7 @@ void FitData::Add(const SampleGeometry& g, int32_t light_index, const Rgb& value
   }
 }
 
-void FitData::Append(const FitData& other) {
+void FitData::AppendUnsorted(const FitData& other) {
   assert(other.model == model && other.lighting.size() == lighting.size());
   auto append = [](auto& to, const auto& from) { to.insert(to.end(), from.begin(), from.end()); };
   if (!weight.empty() || !other.weight.empty()) {
@@ -44,6 +44,10 @@ void FitData::Append(const FitData& other) {
   append(light, other.light);
   append(observed, other.observed);
   dropped += other.dropped;
+}
+
+void FitData::Append(const FitData& other) {
+  AppendUnsorted(other);
   SortByLight();
 }
 

@@ -1,6 +1,7 @@
 #include "phongfit/fit/fit_scene.h"
 
 #include "phongfit/core/error.h"
+#include "util/parallel.h"
 
 namespace phongfit {
 
@@ -88,12 +89,37 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
   load.num_threads = options.num_threads;
   SceneVaryingFit out;
   PixelFitData data;
-  {
-    // The decoded rows are freed once the fit's arrays hold them.
-    const ImageSamples images = LoadImageSamples(scene, load);
-    out.image_stats = images.stats;
-    data = BuildPixelFitData(images.scene, images.samples, images.pixel, images.stats.width,
-                             images.stats.height, model);
+  // The views are decoded a few at a time (as many as there are threads) and each batch's rows
+  // appended to the fit's arrays, reserved once for every view: memory holds the fit data and one
+  // batch of decoded rows, not all of them twice over (measured at 1024² pixels × 50 views: 8.05
+  // GB peak when all views were loaded first, for 3.1 GB of fit data).
+  const std::vector<ImageView>& views = scene.images->views;
+  const size_t batch = static_cast<size_t>(ResolveThreadCount(options.num_threads));
+  ImageLoadStats& stats = out.image_stats;
+  for (size_t begin = 0; begin < views.size(); begin += batch) {
+    Scene part = scene;
+    part.images->views.assign(views.begin() + begin,
+                              views.begin() + std::min(views.size(), begin + batch));
+    const ImageSamples images = LoadImageSamples(part, load);
+    if (begin == 0) {
+      stats = images.stats;
+      stats.per_view.clear();
+      stats.total = ImageViewStats();
+      stats.views = 0;
+      stats.seconds = 0.0;
+      data.Reserve(views.size() * images.stats.geometry_pixels);
+    }
+    stats.views += images.stats.views;
+    stats.seconds += images.stats.seconds;
+    for (const ImageViewStats& view : images.stats.per_view) {
+      stats.per_view.push_back(view);
+      stats.total.samples += view.samples;
+      stats.total.nan += view.nan;
+      stats.total.saturated += view.saturated;
+      stats.total.dark += view.dark;
+    }
+    data.Append(BuildPixelFitData(images.scene, images.samples, images.pixel, images.stats.width,
+                                  images.stats.height, model));
   }
   out.result = FitVaryingMaterial(data, options, vary);
   return out;

@@ -22,6 +22,29 @@
 
 namespace phongfit {
 
+void PixelFitData::Reserve(size_t rows) {
+  data.n_dot_l.reserve(rows);
+  data.spec_base.reserve(rows);
+  data.log_spec.reserve(rows);
+  data.distance.reserve(rows);
+  data.light.reserve(rows);
+  data.observed.reserve(rows);
+  pixel.reserve(rows);
+}
+
+void PixelFitData::Append(PixelFitData&& other) {
+  if (data.lighting.empty()) {
+    data.model = other.data.model;
+    data.lighting = other.data.lighting;
+    data.light_directional = other.data.light_directional;
+    width = other.width;
+    height = other.height;
+  }
+  data.AppendUnsorted(other.data);
+  pixel.insert(pixel.end(), other.pixel.begin(), other.pixel.end());
+  other = PixelFitData();
+}
+
 PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
                                const std::vector<int32_t>& pixel, int width, int height,
                                ShadingModel model) {

@@ -47,6 +47,9 @@ struct FitData {
   void Add(const SampleGeometry& g, int32_t light_index, const Rgb& value, double w);
   // Appends another set's samples; both must be of one scene (same lights) and model.
   void Append(const FitData& other);
+  // The same without the sort: the rows keep their order (for data whose rows carry something
+  // alongside, such as PixelFitData's pixels).
+  void AppendUnsorted(const FitData& other);
   // Orders the samples by light (stably): the fit sums each light's samples in long runs.
   // BuildFitData and Append leave the data sorted; the order carries no other meaning.
   void SortByLight();

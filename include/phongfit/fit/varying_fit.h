@@ -32,10 +32,17 @@ namespace phongfit {
 
 // The fit data of an image scene's samples with the pixel each row came from.
 struct PixelFitData {
-  FitData data;                // sorted by light, as BuildFitData leaves it
+  // Sorted by light within each part Append added (BuildPixelFitData sorts); the fit is the same
+  // in any order, only faster where a light's rows are together.
+  FitData data;
   std::vector<int32_t> pixel;  // per row of `data`: row·width + column
   int width = 0;
   int height = 0;
+
+  void Reserve(size_t rows);
+  // Appends `other`'s rows, in their order (no sort: the rows keep their pixels). An empty set
+  // takes `other`'s lights, model and size; otherwise they must be the same.
+  void Append(PixelFitData&& other);
 };
 
 // BuildFitData of `samples` (rows seen from `scene`'s viewer: an image scene's camera), keeping
