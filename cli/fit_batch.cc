@@ -12,6 +12,7 @@
 #include "commands.h"
 #include "file_util.h"
 #include "fit_output.h"
+#include "fit_varying.h"
 #include "phongfit/core/error.h"
 #include "phongfit/core/material_io.h"
 #include "phongfit/fit/fit_scene.h"
@@ -42,6 +43,20 @@ SceneOutcome FitOneScene(const fs::path& scene_path, const fs::path& output,
   outcome.scene = scene_path;
   outcome.output = output;
   try {
+    if (config.vary) {
+      VaryingFitConfig varying;
+      varying.scene = scene_path.string();
+      varying.output = output.string();
+      varying.model = config.model;
+      varying.options = options;
+      varying.vary = *config.vary;
+      varying.flags = config.output.flags;
+      const WrittenVaryingFit written = FitAndWriteVarying(varying);
+      outcome.exit_code = written.exit_code;
+      outcome.message = written.message;
+      outcome.fit = SummaryOf(written.fit.result);
+      return outcome;
+    }
     Scene scene = ReadScene(scene_path);
     // One bar for the whole batch (Progress below), none per CSV read.
     const std::optional<SampleSet> samples =

@@ -16,6 +16,7 @@
 
 #include "fit_output.h"
 #include "phongfit/core/export.h"
+#include "phongfit/core/material_maps.h"
 #include "phongfit/core/model.h"
 #include "phongfit/fit/fit.h"
 #include "phongfit/fit/fit_options.h"
@@ -31,6 +32,8 @@ struct BatchConfig {
   FitOutputOptions output;  // the exports beside each material.json, and the messages' words
   bool quiet = false;       // nothing but errors
   bool progress = false;    // draw a progress bar on standard error
+  // --vary: the per-pixel fit of each (image) scene, its maps beside each material.json.
+  std::optional<VaryingParameters> vary;
 };
 
 // The scenes the inputs name, in order: a file is itself; a folder gives its *.json files

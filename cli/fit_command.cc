@@ -174,33 +174,8 @@ int RunFitOne(const FitConfig& config, const FitPlan& plan) {
   return written.exit_code;
 }
 
-// --vary: one image scene, no samples CSV, nothing exported yet (the exporters know no maps).
-int RunFitVaryingOne(const FitConfig& config, const FitPlan& plan) {
-  std::vector<std::string> errors;
-  if (plan.batch) errors.push_back("--vary is for one scene");
-  if (!config.samples.empty()) errors.push_back("--vary fits the images; --samples has no pixels");
-  if (!plan.output.exports.empty()) {
-    errors.push_back(
-        "--export of a material with maps is not supported yet: export the "
-        "shared material (its kd the mean of the map) from material.json");
-  }
-  if (!config.truth.empty()) errors.push_back("--truth is for a uniform material");
-  if (!errors.empty()) throw InputError(JoinErrors(errors));
-  VaryingFitConfig varying;
-  varying.scene = config.scenes[0];
-  varying.output = config.output;
-  varying.model = plan.model;
-  varying.options = plan.options;
-  varying.vary = ParseVaryingParameters(config.vary, "--vary");
-  varying.quiet = config.quiet;
-  varying.flags = plan.output.flags;
-  return RunFitVarying(varying);
-}
-
-int RunFit(const FitConfig& config) {
-  const FitPlan plan = CheckFitConfig(config);
-  if (!config.vary.empty()) return RunFitVaryingOne(config, plan);
-  if (!plan.batch) return RunFitOne(config, plan);
+// Several scenes (fit_batch.h).
+BatchConfig BatchOf(const FitConfig& config, const FitPlan& plan) {
   BatchConfig batch;
   batch.inputs = config.scenes;
   batch.output_dir = config.output_dir;
@@ -211,7 +186,42 @@ int RunFit(const FitConfig& config) {
   batch.quiet = config.quiet;
   // A bar only where someone watches it: not in logs, pipes or CI.
   batch.progress = !config.quiet && ::isatty(STDERR_FILENO);
-  return RunFitBatch(batch, plan.options);
+  return batch;
+}
+
+// --vary: image scenes, no samples CSV, nothing exported yet (the exporters know no maps).
+int RunFitVaryingScenes(const FitConfig& config, const FitPlan& plan) {
+  std::vector<std::string> errors;
+  if (!config.samples.empty()) errors.push_back("--vary fits the images; --samples has no pixels");
+  if (!plan.output.exports.empty()) {
+    errors.push_back(
+        "--export of a material with maps is not supported yet: export the "
+        "shared material (its kd the mean of the map) from material.json");
+  }
+  if (!config.truth.empty()) errors.push_back("--truth is for a uniform material");
+  if (!errors.empty()) throw InputError(JoinErrors(errors));
+  const VaryingParameters vary = ParseVaryingParameters(config.vary, "--vary");
+  if (plan.batch) {
+    BatchConfig batch = BatchOf(config, plan);
+    batch.vary = vary;
+    return RunFitBatch(batch, plan.options);
+  }
+  VaryingFitConfig varying;
+  varying.scene = config.scenes[0];
+  varying.output = config.output;
+  varying.model = plan.model;
+  varying.options = plan.options;
+  varying.vary = vary;
+  varying.quiet = config.quiet;
+  varying.flags = plan.output.flags;
+  return RunFitVarying(varying);
+}
+
+int RunFit(const FitConfig& config) {
+  const FitPlan plan = CheckFitConfig(config);
+  if (!config.vary.empty()) return RunFitVaryingScenes(config, plan);
+  if (!plan.batch) return RunFitOne(config, plan);
+  return RunFitBatch(BatchOf(config, plan), plan.options);
 }
 
 }  // namespace

@@ -18,13 +18,15 @@ bool IsFinite(const Material& m) {
   return finite;
 }
 
+}  // namespace
+
 // material.json's keys in the order a reader wants them: the material as MaterialToJson lists it,
-// then the fit's report. nlohmann::json keeps keys sorted (fit, ka, kd, ks, model, …); the text
-// alone is reordered, so FitResultToJson, and the golden fingerprints taken of it, stay as they
-// are.
+// its maps, then the fit's report. nlohmann::json keeps keys sorted (fit, ka, kd, ks, model, …);
+// the text alone is reordered, so FitResultToJson, and the golden fingerprints taken of it, stay as
+// they are.
 nlohmann::ordered_json InReadingOrder(const nlohmann::json& json) {
-  static const char* const kMaterialKeys[] = {"model", "ka",        "kd",
-                                              "ks",    "shininess", "attenuation"};
+  static const char* const kMaterialKeys[] = {"model",     "ka",          "kd",  "ks",
+                                              "shininess", "attenuation", "maps"};
   nlohmann::ordered_json out = nlohmann::ordered_json::object();
   for (const char* key : kMaterialKeys) {
     if (json.contains(key)) out[key] = json[key];
@@ -34,8 +36,6 @@ nlohmann::ordered_json InReadingOrder(const nlohmann::json& json) {
   }
   return out;
 }
-
-}  // namespace
 
 std::filesystem::path ExportPathFor(const std::filesystem::path& output, ExportFormat format) {
   std::filesystem::path path = output;

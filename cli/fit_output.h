@@ -40,6 +40,9 @@ WrittenFit WriteSceneFit(const SceneFit& fit, const Scene& scene,
 // (file_util.h: CheckNotAnInput): `fit in.gltf -o in.json --export gltf`, refused before the fit.
 void CheckExportPaths(const std::filesystem::path& output, const FitOutputOptions& options);
 
+// material.json's text order: model, ka, kd, ks, shininess, attenuation, maps, then the rest (fit).
+nlohmann::ordered_json InReadingOrder(const nlohmann::json& json);
+
 // `output` with its extension replaced by the format's: out.json → out.mtl.
 std::filesystem::path ExportPathFor(const std::filesystem::path& output, ExportFormat format);
 

@@ -4,6 +4,7 @@
 
 #include "commands.h"
 #include "file_util.h"
+#include "fit_output.h"
 #include "phongfit/core/error.h"
 #include "phongfit/fit/fit_scene.h"
 #include "phongfit/image/material_maps_io.h"
@@ -31,7 +32,7 @@ void PrintReport(const VaryingFitConfig& config, const SceneVaryingFit& fit) {
 
 }  // namespace
 
-int RunFitVarying(const VaryingFitConfig& config) {
+WrittenVaryingFit FitAndWriteVarying(const VaryingFitConfig& config) {
   if (config.output == "-" || config.output.empty()) {
     throw InputError("--vary writes its maps beside material.json: give -o FILE");
   }
@@ -41,28 +42,51 @@ int RunFitVarying(const VaryingFitConfig& config) {
   // every map beside it.
   NoteSceneInputs(scene);
   CheckNotAnInput(output);
-  for (const std::string& path : MaterialMapPaths(output)) CheckNotAnInput(path);
-  const SceneVaryingFit fit = FitSceneVarying(scene, config.model, config.options, config.vary);
-  const std::vector<MapFile> maps = EncodeMaterialMaps(fit.result.maps, output);
+  for (const fs::path& path : MaterialMapPaths(output)) CheckNotAnInput(path);
+  WrittenVaryingFit out;
+  out.fit = FitSceneVarying(scene, config.model, config.options, config.vary);
+  const VaryingFitResult& result = out.fit.result;
+  const std::vector<MapFile> maps = EncodeMaterialMaps(result.maps, output);
   std::vector<std::pair<std::string, std::string>> names;
   for (const MapFile& map : maps) names.emplace_back(map.name, map.path.filename().string());
-  nlohmann::json json = SceneVaryingFitToJson(fit, scene, names);
+  nlohmann::json json = SceneVaryingFitToJson(out.fit, scene, names);
   ToFlagsInPlace(&json, *config.flags);
   // material.json and its maps land together or not at all.
   OutputSet outputs;
-  const std::string text = json.dump(2) + "\n";
+  const std::string text = InReadingOrder(json).dump(2) + "\n";
   outputs.Add(output, [&](std::ostream& stream) { stream << text; });
   for (const MapFile& map : maps) {
     outputs.Add(map.path, [&](std::ostream& stream) { stream << map.bytes; });
   }
   outputs.Commit();
-  if (!config.quiet) PrintReport(config, fit);
-  if (!fit.result.usable) {
-    std::fprintf(stderr, "phongfit: the fit is not usable: %s\n",
-                 ToFlags(fit.result.unusable_reason, *config.flags).c_str());
-    return kExitFitUnusable;
+  if (!result.usable) {
+    out.exit_code = kExitFitUnusable;
+    out.message = "the fit is not usable: " + ToFlags(result.unusable_reason, *config.flags);
   }
-  return kExitOk;
+  return out;
+}
+
+FitResult SummaryOf(const VaryingFitResult& fit) {
+  FitResult summary;
+  summary.material = fit.material;
+  summary.cost = fit.cost;
+  summary.initial_cost = fit.initial_cost;
+  summary.rmse = fit.rmse;
+  summary.iterations = fit.iterations;
+  summary.seconds = fit.seconds;
+  summary.samples = fit.samples;
+  summary.converged = fit.converged;
+  summary.termination = fit.termination;
+  summary.warnings = fit.warnings;
+  summary.usable = fit.usable;
+  return summary;
+}
+
+int RunFitVarying(const VaryingFitConfig& config) {
+  const WrittenVaryingFit written = FitAndWriteVarying(config);
+  if (!config.quiet) PrintReport(config, written.fit);
+  if (written.exit_code != kExitOk) std::fprintf(stderr, "phongfit: %s\n", written.message.c_str());
+  return written.exit_code;
 }
 
 }  // namespace phongfit

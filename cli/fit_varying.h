@@ -1,14 +1,17 @@
-// phongfit fit --vary: the per-pixel fit of one image scene (fit/varying_fit.h), written as
-// material.json with its maps beside it, all or none.
+// phongfit fit --vary: the per-pixel fit of an image scene (fit/varying_fit.h), written as
+// material.json with its maps beside it, all or none; for one scene and for several (fit_batch.h).
 #ifndef PHONGFIT_CLI_FIT_VARYING_H_
 #define PHONGFIT_CLI_FIT_VARYING_H_
 
+#include <filesystem>
 #include <string>
 
 #include "cli_flags.h"
 #include "phongfit/core/material_maps.h"
 #include "phongfit/core/model.h"
+#include "phongfit/fit/fit.h"
 #include "phongfit/fit/fit_options.h"
+#include "phongfit/fit/fit_scene.h"
 
 namespace phongfit {
 
@@ -22,8 +25,20 @@ struct VaryingFitConfig {
   const FlagTable* flags = &FitFlags();
 };
 
-// Fits, writes and reports; returns the exit code (kExitFitUnusable where the fit is not usable:
-// the files are written all the same, saying why).
+struct WrittenVaryingFit {
+  SceneVaryingFit fit;
+  int exit_code = 0;    // kExitOk, or kExitFitUnusable: the files are written all the same
+  std::string message;  // "the fit is not usable: …" in the flags' words; "" if it is usable
+};
+
+// Reads the scene, checks material.json and every map path against the run's inputs, fits and
+// writes them all or none. Throws InputError for bad input (nothing is written then).
+WrittenVaryingFit FitAndWriteVarying(const VaryingFitConfig& config);
+
+// The shared material and the fit's figures as a FitResult, for the batch summary's row.
+FitResult SummaryOf(const VaryingFitResult& fit);
+
+// FitAndWriteVarying for one scene, with its report on standard error; returns the exit code.
 int RunFitVarying(const VaryingFitConfig& config);
 
 }  // namespace phongfit

@@ -119,7 +119,7 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
       stats.total.dark += view.dark;
     }
     data.Append(BuildPixelFitData(images.scene, images.samples, images.pixel, images.stats.width,
-                                  images.stats.height, model));
+                                  images.stats.height, model, options.num_threads));
   }
   out.result = FitVaryingMaterial(data, options, vary);
   return out;

@@ -47,7 +47,7 @@ void PixelFitData::Append(PixelFitData&& other) {
 
 PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
                                const std::vector<int32_t>& pixel, int width, int height,
-                               ShadingModel model) {
+                               ShadingModel model, int num_threads) {
   const size_t n = samples.size();
   const size_t num_pixels = static_cast<size_t>(width) * static_cast<size_t>(height);
   if (pixel.size() != n) {
@@ -74,20 +74,30 @@ PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
   data.light.reserve(n);
   data.observed.reserve(n);
   out.pixel.reserve(n);
-  for (size_t i : order) {
+  for (size_t i = 0; i < n; ++i) {
     if (pixel[i] < 0 || static_cast<size_t>(pixel[i]) >= num_pixels) {
       throw InputError("per-pixel fit: sample " + std::to_string(i) + " has pixel " +
                        std::to_string(pixel[i]) + ", outside the " + std::to_string(width) + "×" +
                        std::to_string(height) + " views");
     }
-    const double w = samples.Weight(i);
-    SampleGeometry g;
-    // As BuildFitData: a zero weight, or a point at its light or the viewer, tells nothing.
-    if (w == 0.0 || !ComputeSampleGeometry(scene, samples, i, model, &g)) {
+  }
+  // Each row's terms in parallel (the costly part: directions, normalisations, powers), then
+  // the rows appended in light order.
+  std::vector<SampleGeometry> geometry(n);
+  std::vector<uint8_t> usable(n, 0);
+  ForEachChunk(n, kSampleChunkSize, num_threads, [&](size_t, size_t begin, size_t end) {
+    for (size_t i = begin; i < end; ++i) {
+      // As BuildFitData: a zero weight, or a point at its light or the viewer, tells nothing.
+      usable[i] =
+          samples.Weight(i) != 0.0 && ComputeSampleGeometry(scene, samples, i, model, &geometry[i]);
+    }
+  });
+  for (size_t i : order) {
+    if (!usable[i]) {
       ++data.dropped;
       continue;
     }
-    data.Add(g, samples.light[i], samples.value[i], w);
+    data.Add(geometry[i], samples.light[i], samples.value[i], samples.Weight(i));
     out.pixel.push_back(pixel[i]);
   }
   return out;

@@ -101,6 +101,28 @@ TEST_F(VaryingCliTest, FitsTheMapItWasRenderedFrom) {
   EXPECT_GT(ParseJsonFile(dir_ / "metrics.json")["all"]["relative_rms"].get<double>(), 0.05);
 }
 
+// Several scenes: each one's material.json and maps in --output-dir, a summary row each.
+TEST_F(VaryingCliTest, BatchWritesEachScenesMaps) {
+  ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
+  fs::copy_file(dir_ / "scene.json", dir_ / "again.json");
+  ASSERT_EQ(Run("fit scene.json again.json --vary kd -q --output-dir out --summary summary.csv"), 0)
+      << err_;
+  for (const char* stem : {"scene", "again"}) {
+    const fs::path json = dir_ / "out" / (std::string(stem) + ".material.json");
+    ASSERT_TRUE(fs::exists(json)) << json;
+    EXPECT_TRUE(fs::exists(dir_ / "out" / (std::string(stem) + ".material.kd.exr")));
+    const MaterialMaps maps = ReadMaterialMaps(json);
+    EXPECT_EQ(maps.width, 64);
+  }
+  std::ifstream summary(dir_ / "summary.csv");
+  std::string header, first, second;
+  std::getline(summary, header);
+  std::getline(summary, first);
+  std::getline(summary, second);
+  EXPECT_NE(first.find(",ok,"), std::string::npos) << first;
+  EXPECT_NE(second.find(",ok,"), std::string::npos) << second;
+}
+
 TEST_F(VaryingCliTest, BadInputExitsTwoAndWritesNothing) {
   ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
   EXPECT_EQ(Run("fit scene.json --vary foo -o m.json"), 2);

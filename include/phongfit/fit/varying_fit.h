@@ -46,10 +46,11 @@ struct PixelFitData {
 };
 
 // BuildFitData of `samples` (rows seen from `scene`'s viewer: an image scene's camera), keeping
-// each usable row's entry of `pixel` (one per row of `samples`, in [0, width·height)).
+// each usable row's entry of `pixel` (one per row of `samples`, in [0, width·height)), on up to
+// `num_threads` threads (0: all cores; the result is the same).
 PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
                                const std::vector<int32_t>& pixel, int width, int height,
-                               ShadingModel model);
+                               ShadingModel model, int num_threads = 0);
 
 struct VaryingFitResult {
   // The uniform fit the varying one started from (its material, cost and verdict), of every
