@@ -67,13 +67,7 @@ PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
   std::vector<size_t> order(n);
   for (size_t i = 0; i < n; ++i) order[start[samples.light[i]]++] = i;
   FitData& data = out.data;
-  data.n_dot_l.reserve(n);
-  data.spec_base.reserve(n);
-  data.log_spec.reserve(n);
-  data.distance.reserve(n);
-  data.light.reserve(n);
-  data.observed.reserve(n);
-  out.pixel.reserve(n);
+  out.Reserve(n);
   for (size_t i = 0; i < n; ++i) {
     if (pixel[i] < 0 || static_cast<size_t>(pixel[i]) >= num_pixels) {
       throw InputError("per-pixel fit: sample " + std::to_string(i) + " has pixel " +
@@ -393,33 +387,6 @@ class ProjectedCostFunction : public ceres::CostFunction {
   mutable ProjectedSums cached_sums_;
 };
 
-std::array<double, kNumParameters> ThetaOf(const Material& m) {
-  std::array<double, kNumParameters> theta{};
-  for (int c = 0; c < 3; ++c) {
-    theta[kKa + c] = m.ka[c];
-    theta[kKd + c] = m.kd[c];
-    theta[kKs + c] = m.ks[c];
-  }
-  theta[kLogShininess] = std::log(m.shininess);
-  theta[kAttConstant] = m.attenuation.constant;
-  theta[kAttLinear] = m.attenuation.linear;
-  theta[kAttQuadratic] = m.attenuation.quadratic;
-  return theta;
-}
-
-Material MaterialOf(const std::array<double, kNumParameters>& theta, ShadingModel model) {
-  Material m;
-  m.model = model;
-  for (int c = 0; c < 3; ++c) {
-    m.ka[c] = theta[kKa + c];
-    m.kd[c] = theta[kKd + c];
-    m.ks[c] = theta[kKs + c];
-  }
-  m.shininess = std::exp(theta[kLogShininess]);
-  m.attenuation = {theta[kAttConstant], theta[kAttLinear], theta[kAttQuadratic]};
-  return m;
-}
-
 // Levenberg-Marquardt on the projected cost from `theta` (updated in place).
 void SolveProjected(const PixelFitData& input, const PixelIndex& index,
                     const std::vector<int>& free, const Rgb& fallback, const FitOptions& options,
@@ -682,7 +649,7 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
   const Material& uniform = result.uniform.material;
   {
     // The one material's cost and rmse on all the samples, beside the varying fit's.
-    const std::array<double, kNumParameters> uniform_theta = ThetaOf(uniform);
+    const std::array<double, kNumParameters> uniform_theta = MaterialToTheta(uniform);
     NormalEquations sums;
     Accumulate(input.data, uniform_theta.data(), nullptr, false,
                ResolveThreadCount(options.num_threads), &sums);
@@ -695,7 +662,7 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
   // fit ended at 4e-5 instead of 0 on exact data).
   ParameterPlan plan = PlanParameters(input.data, options);
   PlanObservability(input.data, &plan);
-  std::array<double, kNumParameters> theta = ThetaOf(uniform);
+  std::array<double, kNumParameters> theta = MaterialToTheta(uniform);
   std::vector<int> free;
   for (int i = 0; i < kNumParameters; ++i) {
     if (i >= kKd && i < kKd + 3) continue;  // per pixel
@@ -734,7 +701,7 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
     if (i == kLogShininess) se *= std::exp(theta[kLogShininess]);
     result.standard_error[i] = se;
   }
-  result.material = MaterialOf(theta, input.data.model);
+  result.material = ThetaToMaterial(theta.data(), input.data.model);
   result.material.kd = MeanKd(index, outcomes, uniform.kd);
   FillMaps(input, index, outcomes, covariance, result.residual_sigma * result.residual_sigma,
            result.material, &result);
