@@ -315,8 +315,8 @@ TEST(VaryingFit, RefusesWhatItCannotFit) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("kd.g"), std::string::npos) << e.what();
   }
-  const PixelFitData normalized = BuildPixelFitData(scene, set.samples, set.pixel, 8, 8,
-                                                    ShadingModel::kNormalizedBlinnPhong);
+  const PixelFitData normalized =
+      BuildPixelFitData(scene, set.samples, set.pixel, 8, 8, ShadingModel::kNormalizedBlinnPhong);
   VaryingParameters vary;
   vary.kd = true;
   EXPECT_THROW(FitVaryingMaterial(normalized, FitOptions(), vary), InputError);
