@@ -96,8 +96,14 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
   const std::vector<ImageView>& views = scene.images->views;
   const size_t batch = static_cast<size_t>(ResolveThreadCount(options.num_threads));
   ImageLoadStats& stats = out.image_stats;
+  // The views' size, once for all batches: each batch's loader then holds its views to it, as
+  // one load of every view would (a batch alone would take its own first view's).
+  int width = 0, height = 0;
+  ResolveImageSize(*scene.images, &width, &height);
   for (size_t begin = 0; begin < views.size(); begin += batch) {
     Scene part = scene;
+    part.images->width = width;
+    part.images->height = height;
     part.images->views.assign(views.begin() + begin,
                               views.begin() + std::min(views.size(), begin + batch));
     const ImageSamples images = LoadImageSamples(part, load);

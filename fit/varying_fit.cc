@@ -33,6 +33,13 @@ void PixelFitData::Reserve(size_t rows) {
 }
 
 void PixelFitData::Append(PixelFitData&& other) {
+  if (!data.lighting.empty() &&
+      (other.width != width || other.height != height || other.data.model != data.model ||
+       other.data.lighting.size() != data.lighting.size())) {
+    throw InputError("per-pixel fit: appending " + std::to_string(other.width) + "×" +
+                     std::to_string(other.height) + " views to " + std::to_string(width) + "×" +
+                     std::to_string(height) + " ones, or of another scene or model");
+  }
   if (data.lighting.empty()) {
     data.model = other.data.model;
     data.lighting = other.data.lighting;
@@ -79,13 +86,15 @@ PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
   // the rows appended in light order.
   std::vector<SampleGeometry> geometry(n);
   std::vector<uint8_t> usable(n, 0);
-  ForEachChunk(n, kSampleChunkSize, num_threads, [&](size_t, size_t begin, size_t end) {
-    for (size_t i = begin; i < end; ++i) {
-      // As BuildFitData: a zero weight, or a point at its light or the viewer, tells nothing.
-      usable[i] =
-          samples.Weight(i) != 0.0 && ComputeSampleGeometry(scene, samples, i, model, &geometry[i]);
-    }
-  });
+  ForEachChunk(n, kSampleChunkSize, ResolveThreadCount(num_threads),
+               [&](size_t, size_t begin, size_t end) {
+                 for (size_t i = begin; i < end; ++i) {
+                   // As BuildFitData: a zero weight, or a point at its light or the viewer, tells
+                   // nothing.
+                   usable[i] = samples.Weight(i) != 0.0 &&
+                               ComputeSampleGeometry(scene, samples, i, model, &geometry[i]);
+                 }
+               });
   for (size_t i : order) {
     if (!usable[i]) {
       ++data.dropped;
@@ -422,7 +431,8 @@ void SolveProjected(const PixelFitData& input, const PixelIndex& index,
   ceres::Solve(solver_options, &problem, &summary);
   *theta = cost.FullTheta(x.data());
   result->initial_cost = summary.initial_cost;
-  result->iterations = static_cast<int>(summary.iterations.size()) - 1;
+  // Ceres lists the evaluation at the start as iteration 0 (none where the first one failed).
+  result->iterations = std::max(static_cast<int>(summary.iterations.size()) - 1, 0);
   result->converged = summary.termination_type == ceres::CONVERGENCE;
   result->termination = summary.message;
 }
@@ -714,9 +724,9 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
       if (low || high) {
         // As in the uniform fit: a lobe that broad is nearly constant (it trades with kd), one that
         // narrow is seen by no sample; either way the width is not measured.
-        result.unusable_reason = std::string("the shininess is at its ") +
-                                 (low ? "lower" : "upper") + " bound " +
-                                 FormatShort(low ? kMinShininess : kMaxShininess);
+        result.unusable_reason += std::string(result.unusable_reason.empty() ? "" : "; ") +
+                                  "the shininess is at its " + (low ? "lower" : "upper") +
+                                  " bound " + FormatShort(low ? kMinShininess : kMaxShininess);
       }
     } else if (theta[i] == 0.0) {
       result.warnings.push_back(

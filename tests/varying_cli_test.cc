@@ -138,6 +138,21 @@ TEST_F(VaryingCliTest, BadInputExitsTwoAndWritesNothing) {
   EXPECT_FALSE(fs::exists(dir_ / "m.json"));
   EXPECT_FALSE(fs::exists(dir_ / "m.kd.exr"));
 
+  // Views of two sizes, decoded one per batch (--threads 1): the second size is refused, naming
+  // the view, as a load of all views at once refuses it (once this read past the pixel index).
+  {
+    nlohmann::json scene = ParseJsonFile(dir_ / "scene.json");
+    scene["images"].erase("size");
+    std::ofstream(dir_ / "sizes.json") << scene.dump(2);
+    ImageRgb small_view;
+    small_view.Resize(32, 32);
+    fs::copy_file(dir_ / "view_3.exr", dir_ / "view_3.keep.exr");
+    WriteExr(dir_ / "view_3.exr", small_view);
+    EXPECT_EQ(Run("fit sizes.json --vary kd --threads 1 -o sizes.material.json"), 2);
+    EXPECT_NE(err_.find("view_3.exr"), std::string::npos) << err_;
+    EXPECT_FALSE(fs::exists(dir_ / "sizes.material.json"));
+    fs::rename(dir_ / "view_3.keep.exr", dir_ / "view_3.exr");
+  }
   // Maps of the wrong size for the views.
   ImageRgb small;
   small.Resize(32, 32);

@@ -8,8 +8,8 @@
 // shared θ are fitted by Levenberg-Marquardt on the projected cost, whose Gauss-Newton matrix is
 // the Schur complement of the per-pixel blocks (summed pixel by pixel, never a Jacobian: memory
 // is the samples' plus a few numbers per pixel). The start is the uniform fit of the same samples
-// (fit.h: its global search and its holds), whose plan also decides which shared parameters the
-// scene can determine.
+// (fit.h: its global search), then a multi-start over the shininess; which shared parameters are
+// fitted follows the plan's rules for the scene and options (parameter_plan.h).
 #ifndef PHONGFIT_FIT_VARYING_FIT_H_
 #define PHONGFIT_FIT_VARYING_FIT_H_
 
@@ -63,7 +63,7 @@ struct VaryingFitResult {
   // for readers that know no maps.
   Material material;
   MaterialMaps maps;
-  double initial_cost = 0.0;  // at the uniform fit's θ with every kd solved
+  double initial_cost = 0.0;  // at the projected solve's start (the multi-start's choice)
   double cost = 0.0;          // ½Σ w·r² at the solution
   double rmse = 0.0;          // √(Σ w·r² / (3·Σ w))
   int iterations = 0;
@@ -72,8 +72,8 @@ struct VaryingFitResult {
   double seconds = 0.0;
   size_t samples = 0;
   size_t pixels = 0;         // pixels with samples
-  size_t pixels_fitted = 0;  // pixels whose kd some sample determines (in every fitted channel)
-  // Shared parameters held, and why (the uniform fit's holds).
+  size_t pixels_fitted = 0;  // pixels whose kd some sample determines (in at least one channel)
+  // Shared parameters held, and why (the plan's rules: parameter_plan.h).
   std::vector<std::pair<int, std::string>> fixed;
   // Standard errors of the shared parameters (θ order; shininess as s; 0 where held).
   std::array<double, kNumParameters> standard_error{};
