@@ -158,6 +158,12 @@ TEST_F(ImageCommandsTest, ImagesThatWouldExhaustMemoryAreRefusedAtTheirHeader) {
           << r.err;
       EXPECT_NE(r.err.find("(raise --max-pixels if"), std::string::npos) << r.err;
     }
+    // Past the limit, the allocation itself fails: exit 2, out of memory. Checked where the
+    // allocator is the program's own: AddressSanitizer's reports a failed allocation of this
+    // size and aborts even with allocator_may_return_null (seen in .ci/sanitize: "allocator is
+    // out of memory trying to allocate 0x141dd7600 bytes"), so std::bad_alloc never reaches
+    // main(). The header refusals above are checked in every build.
+    if (phongfit::testing::kAddressSanitizer) continue;
     const phongfit::testing::RunResult raised =
         RunPhongfit({"check", scene_file.string(), "--max-pixels", "1000000000"}, limited);
     EXPECT_EQ(raised.exit_code, 2) << name << ": " << raised.err;

@@ -37,9 +37,11 @@ using testing::MakeTrial;
 using testing::Trial;
 
 // Seeds of trials that once failed (kept so that they are rerun every time).
-constexpr uint64_t kRegressionSeeds[] = {1003, 1009, 1024, 1037,  1056,  1061, 1078,
-                                         1099, 1147, 1210, 1214,  1221,  1298, 5231,
-                                         5293, 9009, 9184, 20557, 22468, 40209};
+constexpr uint64_t kRegressionSeeds[] = {1003, 1009, 1024, 1037, 1056, 1061, 1078, 1099, 1147, 1210,
+                                         1214, 1221, 1298, 5231, 5293, 9009, 9184, 20557, 22468,
+                                         40209,
+                                         // .ci/sanitize, 2026-12-15: kd 4.6× low, not named
+                                         437000191203};
 
 // Where the fit names parameter `index`: in fit.fixed (the plan left it out, with a reason), in
 // fit.unconstrained (the data do not determine it), in a warning, or nowhere.
