@@ -26,6 +26,15 @@ void FitData::Add(const SampleGeometry& g, int32_t light_index, const Rgb& value
   }
 }
 
+void FitData::Reserve(size_t n) {
+  n_dot_l.reserve(n);
+  spec_base.reserve(n);
+  log_spec.reserve(n);
+  distance.reserve(n);
+  light.reserve(n);
+  observed.reserve(n);
+}
+
 void FitData::AppendUnsorted(const FitData& other) {
   assert(other.model == model && other.lighting.size() == lighting.size());
   auto append = [](auto& to, const auto& from) { to.insert(to.end(), from.begin(), from.end()); };
@@ -106,12 +115,7 @@ FitData BuildFitDataFrom(const Scene& scene, size_t n, ShadingModel model, const
     data.lighting.push_back(LightingOf(scene, l));
     data.light_directional.push_back(scene.lights[l].IsDirectional() ? 1 : 0);
   }
-  data.n_dot_l.reserve(n);
-  data.spec_base.reserve(n);
-  data.log_spec.reserve(n);
-  data.distance.reserve(n);
-  data.light.reserve(n);
-  data.observed.reserve(n);
+  data.Reserve(n);
   AdviseHugePages(data.n_dot_l), AdviseHugePages(data.spec_base), AdviseHugePages(data.log_spec);
   AdviseHugePages(data.distance), AdviseHugePages(data.light), AdviseHugePages(data.observed);
   for (size_t i = 0; i < n; ++i) {

@@ -23,12 +23,7 @@
 namespace phongfit {
 
 void PixelFitData::Reserve(size_t rows) {
-  data.n_dot_l.reserve(rows);
-  data.spec_base.reserve(rows);
-  data.log_spec.reserve(rows);
-  data.distance.reserve(rows);
-  data.light.reserve(rows);
-  data.observed.reserve(rows);
+  data.Reserve(rows);
   pixel.reserve(rows);
 }
 
@@ -547,15 +542,22 @@ constexpr size_t kStartSamples = 300000;
 // of its passes then costs a few milliseconds.
 constexpr size_t kMultiStartSamples = 50000;
 
-// The rows of every k-th pixel (in raster order) such that at most `limit` rows remain,
-// light-sorted as `input`; all of them where there are no more.
-PixelFitData PixelSubset(const PixelFitData& input, const PixelIndex& index, size_t limit) {
+// The pixels a part of the data stands for: every k-th pixel (in raster order, with all its rows,
+// light-sorted as `input`) such that at most `limit` rows remain, in `*storage`, with its index;
+// `input` itself, and `index`, where it has no more rows (nothing is copied).
+struct Subset {
+  const PixelFitData* data;
+  const PixelIndex* index;
+};
+Subset PixelSubset(const PixelFitData& input, const PixelIndex& index, size_t limit,
+                   PixelFitData* storage, PixelIndex* storage_index) {
   const FitData& data = input.data;
-  if (data.size() <= limit) return input;
+  if (data.size() <= limit) return {&input, &index};
   const size_t stride = (data.size() + limit - 1) / limit;
   std::vector<uint8_t> keep(static_cast<size_t>(input.width) * input.height, 0);
   for (size_t k = 0; k < index.size(); k += stride) keep[index.pixel_id[k]] = 1;
-  PixelFitData out;
+  PixelFitData& out = *storage;
+  out = PixelFitData();
   out.width = input.width;
   out.height = input.height;
   out.data.model = data.model;
@@ -566,7 +568,8 @@ PixelFitData PixelSubset(const PixelFitData& input, const PixelIndex& index, siz
     out.data.Add(data.Geometry(i), data.light[i], data.observed[i], data.Weight(i));
     out.pixel.push_back(input.pixel[i]);
   }
-  return out;
+  *storage_index = IndexPixels(out);
+  return {&out, storage_index};
 }
 
 // The start of the projected solve: from the uniform fit's θ and from one shininess a decade
@@ -581,8 +584,12 @@ std::array<double, kNumParameters> ChooseProjectedStart(
     const std::array<double, kNumParameters>& uniform_theta, pipeline::StageTrace* trace) {
   const bool fits_shininess = std::find(free.begin(), free.end(), kLogShininess) != free.end();
   if (!fits_shininess || !options.multi_start) return uniform_theta;
-  const PixelFitData subset = PixelSubset(input, index, kMultiStartSamples);
-  const PixelIndex subset_index = IndexPixels(subset);
+  PixelFitData subset_storage;
+  PixelIndex subset_index_storage;
+  const Subset part =
+      PixelSubset(input, index, kMultiStartSamples, &subset_storage, &subset_index_storage);
+  const PixelFitData& subset = *part.data;
+  const PixelIndex& subset_index = *part.index;
   std::vector<int> held_s;
   for (int k : free) {
     if (k != kLogShininess) held_s.push_back(k);
@@ -651,9 +658,11 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
   // subset of whole pixels where there are many (the start needs the shared parameters' basin,
   // not their last digit, which the projected solve on all samples then finds).
   {
-    const PixelFitData start = PixelSubset(input, index, kStartSamples);
-    result.uniform_pixels = IndexPixels(start).size();
-    result.uniform = FitMaterial(start.data, options);
+    PixelFitData storage;
+    PixelIndex storage_index;
+    const Subset start = PixelSubset(input, index, kStartSamples, &storage, &storage_index);
+    result.uniform_pixels = start.index->size();
+    result.uniform = FitMaterial(start.data->data, options);
   }
   trace.Mark("uniform fit");
   const Material& uniform = result.uniform.material;

@@ -132,9 +132,11 @@ TEST_F(VaryingCliTest, BadInputExitsTwoAndWritesNothing) {
   EXPECT_EQ(Run("fit scene.json --vary kd"), 2);  // standard output cannot hold the maps
   EXPECT_NE(err_.find("-o FILE"), std::string::npos) << err_;
   EXPECT_EQ(Run("fit scene.json --vary kd --loss huber -o m.json"), 2);
+  EXPECT_NE(err_.find("plain least squares only"), std::string::npos) << err_;
   EXPECT_EQ(Run("fit " + std::string(PHONGFIT_SOURCE_DIR) +
                 "/data/example/scene.json --vary kd -o m.json"),
             2);
+  EXPECT_NE(err_.find("lists no images"), std::string::npos) << err_;
   EXPECT_FALSE(fs::exists(dir_ / "m.json"));
   EXPECT_FALSE(fs::exists(dir_ / "m.kd.exr"));
 

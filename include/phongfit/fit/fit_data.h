@@ -44,6 +44,8 @@ struct FitData {
     g.directional = Directional(i);
     return g;
   }
+  // Room for n rows in every per-sample array (the weights grow only where a weight is not 1).
+  void Reserve(size_t n);
   void Add(const SampleGeometry& g, int32_t light_index, const Rgb& value, double w);
   // Appends another set's samples; both must be of one scene (same lights) and model.
   void Append(const FitData& other);
