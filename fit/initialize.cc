@@ -8,6 +8,8 @@
 #include <numeric>
 #include <vector>
 
+#include "phong_kernel.h"
+
 namespace phongfit {
 
 double SolveNonNegative3(const double m[3][3], const double v[3], int num_free, double x[3]) {
@@ -145,7 +147,7 @@ class LinearSolver {
 
   void SetShininess(double log_s) {
     const double s = std::exp(log_s);
-    for (size_t k = 0; k < spec_pow_.size(); ++k) spec_pow_[k] = std::exp(s * log_spec_[k]);
+    for (size_t k = 0; k < spec_pow_.size(); ++k) spec_pow_[k] = ExpOrUnderflow(s * log_spec_[k]);
   }
 
   void SetAttenuation(double a, double b, double c) {

@@ -15,6 +15,21 @@
 
 namespace phongfit {
 
+// exp(x) for spec^s = exp(s·log spec). Below the underflow threshold exp is exactly +0 (its true
+// value is under half the smallest subnormal, 2^-1075, whose log is −745.1332191019412), so the
+// call is skipped there: glibc's exp takes its slow special-case path for such arguments (2× a
+// pass at s ≈ 2000, where most samples' highlights underflow). −745.2 leaves a margin of 0.07 in
+// the log (7%) below that boundary, so even a libm that rounds the subnormal range less than
+// exactly returns 0 there; tests/phong_kernel_test.cc checks exp itself on the boundary. Same bits
+// as std::exp for every argument, NaN included (a NaN compares false and takes the call). Not
+// inlined on purpose: to its callers it is an opaque call like std::exp, so their code (which
+// products the compiler fuses into FMAs, which it vectorises) stays that of before, bit for bit;
+// inlined, the branch changed the robust kernel's contractions in the last bits.
+constexpr double kExpUnderflowArgument = -745.2;
+__attribute__((noinline)) inline double ExpOrUnderflow(double x) {
+  return x < kExpUnderflowArgument ? 0.0 : std::exp(x);
+}
+
 // ShadeRgb and its derivatives with respect to θ, computed analytically. The derivative of
 // channel c is non-zero only for ka_c, kd_c, ks_c, log s, a, b, c: `partials[c]` holds those
 // seven in that order. `log_spec` is log(g.spec_base) when g.spec_base > 0 (the caller
@@ -35,7 +50,7 @@ inline void ShadeRgbWithPartials(const double* theta, double shininess, double n
   double spec_pow = 0.0;
   double d_spec_pow = 0.0;
   if (spec_base > 0.0) {
-    spec_pow = std::exp(shininess * log_spec);
+    spec_pow = ExpOrUnderflow(shininess * log_spec);
     d_spec_pow = spec_pow * log_spec * shininess;
   }
   for (int c = 0; c < 3; ++c) {
@@ -79,7 +94,7 @@ inline void ColourFreeBasis(double shininess, double n_dot_l, double spec_base, 
                             double distance, double f_att, double* phi) {
   double spec_pow = 0.0, d_spec_pow = 0.0;
   if (spec_base > 0.0) {
-    spec_pow = std::exp(shininess * log_spec);
+    spec_pow = ExpOrUnderflow(shininess * log_spec);
     d_spec_pow = spec_pow * log_spec * shininess;
   }
   const double f2 = f_att * f_att;

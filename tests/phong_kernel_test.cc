@@ -8,6 +8,32 @@
 namespace phongfit {
 namespace {
 
+// The skipped exp returns what std::exp returns: exactly +0 below the threshold (checked on the
+// 10^6 doubles just below it and at spaced points further down), the same bits around it, and
+// the threshold lies below the last argument whose exp is not 0 (ln 2^-1075, where the result
+// rounds to the smallest subnormal).
+TEST(PhongKernelTest, ExpOrUnderflowSkipsOnlyExactZeros) {
+  EXPECT_EQ(std::exp(kExpUnderflowArgument), 0.0);
+  EXPECT_GT(std::exp(-745.13), 0.0);  // the smallest subnormal: not skipped
+  double x = kExpUnderflowArgument;
+  for (int k = 0; k < 1000000; ++k) {
+    x = std::nextafter(x, -INFINITY);
+    ASSERT_EQ(std::exp(x), 0.0) << x;
+  }
+  for (double y = -746.0; y > -1e6; y *= 1.001) ASSERT_EQ(std::exp(y), 0.0) << y;
+  EXPECT_EQ(std::exp(-INFINITY), 0.0);
+  // ExpOrUnderflow against std::exp over arguments from far below to above the threshold, bit for
+  // bit (also the sign of the derivative's zero, spec_pow·log_spec·s = −0 in both).
+  for (double log_spec : {-1e-3, -0.5, -2.0, -HUGE_VAL}) {
+    for (double s = 1e-2; s < 1e7; s *= 1.01) {
+      const double skipped = ExpOrUnderflow(s * log_spec), reference = std::exp(s * log_spec);
+      ASSERT_EQ(std::signbit(skipped), std::signbit(reference));
+      ASSERT_EQ(skipped, reference) << s << " " << log_spec;
+    }
+  }
+  EXPECT_TRUE(std::isnan(ExpOrUnderflow(NAN)));
+}
+
 // The analytic partials used by the fit agree with autodiff of the templated equation.
 TEST(PhongKernelTest, AnalyticPartialsMatchAutodiff) {
   using Jet = ceres::Jet<double, kNumParameters>;
