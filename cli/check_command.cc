@@ -5,6 +5,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 
 #include "commands.h"
 #include "phongfit/core/error.h"
@@ -31,10 +32,10 @@ int RunCheck(const CheckConfig& config) {
   size_t num_samples = 0;
   std::optional<ImageLoadStats> image_stats;
   if (scene.samples || scene.images || !config.samples.empty()) {
-    const std::optional<SampleSet> samples =
-        ReadSceneInputs(&scene, config.samples, "-", config.quiet);
-    if (samples) num_samples = samples->size();
-    image_stats = BuildSceneFitData(scene, samples ? &*samples : nullptr, ShadingModel::kBlinnPhong,
+    SceneFitInputs inputs =
+        ReadSceneFitInputs(&scene, config.samples, "-", config.quiet, ShadingModel::kBlinnPhong);
+    num_samples = inputs.rows;
+    image_stats = BuildSceneFitData(scene, std::move(inputs.data), ShadingModel::kBlinnPhong,
                                     /*num_threads=*/0)
                       .image_stats;
   }

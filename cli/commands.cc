@@ -28,7 +28,8 @@ std::string JoinErrors(const std::vector<std::string>& errors) {
 }
 
 // Reads a scene's samples: `override_path` if given, else the file the scene names.
-SampleSet ReadSceneSamples(Scene* scene, const std::string& override_path, bool quiet) {
+size_t ReadSceneSamples(Scene* scene, const std::string& override_path, bool quiet,
+                        SampleSink* sink) {
   if (!override_path.empty()) scene->samples = override_path;
   if (!scene->samples) {
     throw InputError(scene->file.string() +
@@ -40,25 +41,47 @@ SampleSet ReadSceneSamples(Scene* scene, const std::string& override_path, bool 
                      " does not exist");
   }
   ProgressBar progress("reading " + scene->samples->string(), !quiet);
-  return ReadSamplesCsv(*scene->samples, scene->lights.size(), progress.Callback());
+  return ReadSamplesCsv(*scene->samples, scene->lights.size(), sink, progress.Callback());
 }
 
-std::optional<SampleSet> ReadSceneInputs(Scene* scene, const std::string& samples_override,
-                                         const std::string& output, bool quiet) {
+SampleSet ReadSceneSamples(Scene* scene, const std::string& override_path, bool quiet) {
+  SampleSet samples;
+  SampleSetSink sink(&samples);
+  ReadSceneSamples(scene, override_path, quiet, &sink);
+  return samples;
+}
+
+namespace {
+
+// Reads the scene's samples file, if it has one, into `sink` and checks that `output` is none of
+// the inputs; returns whether there was a file.
+bool ReadInputs(Scene* scene, const std::string& samples_override, const std::string& output,
+                bool quiet, SampleSink* sink, size_t* rows) {
   const bool csv = !samples_override.empty() || scene->samples.has_value();
   if (!csv && !scene->images) {
     throw InputError(scene->file.string() +
                      ": the scene names neither samples nor images (give --samples)");
   }
-  std::optional<SampleSet> samples;
   if (csv) {
-    samples = ReadSceneSamples(scene, samples_override, quiet);
+    *rows = ReadSceneSamples(scene, samples_override, quiet, sink);
     CheckNotSameFile(output, *scene->samples);
   }
   if (scene->images) {
     for (const ImageView& view : scene->images->views) CheckNotSameFile(output, view.file);
   }
-  return samples;
+  return csv;
+}
+
+}  // namespace
+
+SceneFitInputs ReadSceneFitInputs(Scene* scene, const std::string& samples_override,
+                                  const std::string& output, bool quiet, ShadingModel model) {
+  SceneFitInputs out;
+  FitDataBuilder builder(*scene, model);
+  if (ReadInputs(scene, samples_override, output, quiet, &builder, &out.rows)) {
+    out.data = builder.Finish();
+  }
+  return out;
 }
 
 }  // namespace phongfit

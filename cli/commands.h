@@ -18,6 +18,7 @@
 #include "phongfit/core/model.h"
 #include "phongfit/core/samples.h"
 #include "phongfit/core/scene.h"
+#include "phongfit/fit/fit_data.h"
 #include "phongfit/image/image_scene.h"
 
 namespace phongfit {
@@ -48,6 +49,10 @@ CLI::Validator NonNegative();
 // A scene's samples: `override_path` if given, else the file the scene names (which it records).
 // Shows a progress bar while reading unless `quiet` (or standard error is not a terminal).
 SampleSet ReadSceneSamples(Scene* scene, const std::string& override_path, bool quiet = false);
+// The same, handing the rows to `sink` (a FitDataBuilder: the file straight into the fit's
+// arrays); returns the number of rows.
+size_t ReadSceneSamples(Scene* scene, const std::string& override_path, bool quiet,
+                        SampleSink* sink);
 // Exports `material` to `output`, written when `outputs` commits; returns the format's warnings
 // as lines for standard error, each naming `label` (the file exported) and the format, in
 // `flags`' words.
@@ -60,8 +65,14 @@ std::vector<std::string> AddExport(const Material& material, ExportFormat format
 // none), read by ReadSceneSamples, and a check that `output` is none of the inputs (the CSV, the
 // views). Throws InputError where the scene names neither samples nor images, or where `output`
 // names an input.
-std::optional<SampleSet> ReadSceneInputs(Scene* scene, const std::string& samples_override,
-                                         const std::string& output, bool quiet);
+// The samples are read straight into the fit's arrays for `model` (FitDataBuilder), so that they
+// are never held twice: what fit and check pass to BuildSceneFitData / FitScene.
+struct SceneFitInputs {
+  std::optional<FitData> data;  // the samples file's rows; empty where the scene names none
+  size_t rows = 0;              // rows read, before dropping any
+};
+SceneFitInputs ReadSceneFitInputs(Scene* scene, const std::string& samples_override,
+                                  const std::string& output, bool quiet, ShadingModel model);
 // render for an image scene: writes every view as OUT_NNN.ext (cli/render_images.cc).
 struct RenderImagesConfig {
   std::string output;       // OUT.exr or OUT.png: the views go to OUT_000.exr, OUT_001.exr, …

@@ -8,6 +8,7 @@
 #include <mutex>
 #include <sstream>
 #include <system_error>
+#include <utility>
 
 #include "commands.h"
 #include "file_util.h"
@@ -44,9 +45,9 @@ SceneOutcome FitOneScene(const fs::path& scene_path, const fs::path& output,
   try {
     Scene scene = ReadScene(scene_path);
     // One bar for the whole batch (Progress below), none per CSV read.
-    const std::optional<SampleSet> samples =
-        ReadSceneInputs(&scene, "", output.string(), /*quiet=*/true);
-    const SceneFit fit = FitScene(scene, samples ? &*samples : nullptr, config.model, options);
+    SceneFitInputs inputs =
+        ReadSceneFitInputs(&scene, "", output.string(), /*quiet=*/true, config.model);
+    const SceneFit fit = FitScene(scene, std::move(inputs.data), config.model, options);
     const WrittenFit written =
         WriteSceneFit(fit, scene, output, config.output, scene_path.string());
     outcome.warnings = written.export_warnings;

@@ -9,6 +9,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "commands.h"
@@ -143,9 +144,9 @@ int RunFitOne(const FitConfig& config, const FitPlan& plan) {
   if (!config.truth.empty()) truth = ReadMaterial(config.truth);
   CheckNotSameFile(config.output, scene_path);
   if (!config.truth.empty()) CheckNotSameFile(config.output, config.truth);
-  const std::optional<SampleSet> samples =
-      ReadSceneInputs(&scene, config.samples, config.output, config.quiet);
-  const SceneFit fit = FitScene(scene, samples ? &*samples : nullptr, plan.model, plan.options);
+  SceneFitInputs inputs =
+      ReadSceneFitInputs(&scene, config.samples, config.output, config.quiet, plan.model);
+  const SceneFit fit = FitScene(scene, std::move(inputs.data), plan.model, plan.options);
   const WrittenFit written = WriteSceneFit(fit, scene, config.output, plan.output, config.output);
   if (!written.written) {
     std::fprintf(stderr, "phongfit: %s\n", written.message.c_str());

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
-#include <type_traits>
+#include <utility>
 
 #include "phongfit/core/shading.h"
 
@@ -45,53 +45,79 @@ void FitData::Append(const FitData& other) {
 
 void FitData::SortByLight() {
   if (std::is_sorted(light.begin(), light.end())) return;
-  // A stable counting sort: the order within a light is kept.
+  // A stable counting sort: the order within a light is kept. place[i] is where sample i goes.
   std::vector<size_t> start(lighting.size() + 1, 0);
   for (int32_t l : light) ++start[l + 1];
   for (size_t l = 0; l < lighting.size(); ++l) start[l + 1] += start[l];
-  std::vector<size_t> order(size());
-  for (size_t i = 0; i < size(); ++i) order[start[light[i]]++] = i;
-  auto permute = [&](auto& v) {
-    if (v.empty()) return;
-    std::remove_reference_t<decltype(v)> sorted(v.size());
-    for (size_t k = 0; k < order.size(); ++k) sorted[k] = v[order[k]];
-    v.swap(sorted);
-  };
-  permute(n_dot_l);
-  permute(spec_base);
-  permute(log_spec);
-  permute(distance);
-  permute(light);
-  permute(observed);
-  permute(weight);
+  std::vector<size_t> place(size());
+  for (size_t i = 0; i < size(); ++i) place[i] = start[light[i]]++;
+  // Follow each cycle: swap sample i with the one at its place until i holds the sample that
+  // belongs there. Every swap puts one sample where it belongs, so there are fewer than n.
+  const bool weighted = !weight.empty();
+  for (size_t i = 0; i < place.size(); ++i) {
+    while (place[i] != i) {
+      const size_t j = place[i];
+      std::swap(n_dot_l[i], n_dot_l[j]);
+      std::swap(spec_base[i], spec_base[j]);
+      std::swap(log_spec[i], log_spec[j]);
+      std::swap(distance[i], distance[j]);
+      std::swap(light[i], light[j]);
+      std::swap(observed[i], observed[j]);
+      if (weighted) std::swap(weight[i], weight[j]);
+      std::swap(place[i], place[j]);
+    }
+  }
+}
+
+FitDataBuilder::FitDataBuilder(const Scene& scene, ShadingModel model) : scene_(scene) {
+  data_.model = model;
+  for (size_t l = 0; l < scene.lights.size(); ++l) {
+    data_.lighting.push_back(LightingOf(scene, l));
+    data_.light_directional.push_back(scene.lights[l].IsDirectional() ? 1 : 0);
+  }
+}
+
+void FitDataBuilder::Begin(size_t expected_rows, bool /*has_viewer*/, bool has_weight) {
+  data_.n_dot_l.reserve(expected_rows);
+  data_.spec_base.reserve(expected_rows);
+  data_.log_spec.reserve(expected_rows);
+  data_.distance.reserve(expected_rows);
+  data_.light.reserve(expected_rows);
+  data_.observed.reserve(expected_rows);
+  if (has_weight) data_.weight.reserve(expected_rows);
+}
+
+void FitDataBuilder::Add(const SampleRow& row) {
+  SampleGeometry g;
+  // A zero weight, or a point at its light or the viewer, contributes nothing to the fit.
+  if (row.weight == 0.0 || !ComputeSampleGeometry(scene_, row, data_.model, &g)) {
+    ++data_.dropped;
+    return;
+  }
+  data_.Add(g, row.light, row.value, row.weight);
+}
+
+FitData FitDataBuilder::Finish() {
+  data_.SortByLight();
+  return std::move(data_);
 }
 
 FitData BuildFitData(const Scene& scene, const SampleSet& samples, ShadingModel model) {
-  FitData data;
-  data.model = model;
-  for (size_t l = 0; l < scene.lights.size(); ++l) {
-    data.lighting.push_back(LightingOf(scene, l));
-    data.light_directional.push_back(scene.lights[l].IsDirectional() ? 1 : 0);
-  }
+  FitDataBuilder builder(scene, model);
   const size_t n = samples.size();
-  data.n_dot_l.reserve(n);
-  data.spec_base.reserve(n);
-  data.log_spec.reserve(n);
-  data.distance.reserve(n);
-  data.light.reserve(n);
-  data.observed.reserve(n);
+  builder.Begin(n, !samples.viewer.empty(), !samples.weight.empty());
   for (size_t i = 0; i < n; ++i) {
-    const double w = samples.Weight(i);
-    SampleGeometry g;
-    // A zero weight, or a point at its light or the viewer, contributes nothing to the fit.
-    if (w == 0.0 || !ComputeSampleGeometry(scene, samples, i, model, &g)) {
-      ++data.dropped;
-      continue;
-    }
-    data.Add(g, samples.light[i], samples.value[i], w);
+    SampleRow row;
+    row.light = samples.light[i];
+    row.position = samples.position[i];
+    row.normal = samples.normal[i];
+    row.value = samples.value[i];
+    row.weight = samples.Weight(i);
+    row.viewer = samples.viewer.empty() ? nullptr : &samples.viewer[i];
+    row.row = i;
+    builder.Add(row);
   }
-  data.SortByLight();
-  return data;
+  return builder.Finish();
 }
 
 }  // namespace phongfit

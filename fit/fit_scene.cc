@@ -1,36 +1,56 @@
 #include "phongfit/fit/fit_scene.h"
 
+#include <utility>
+
 #include "phongfit/core/error.h"
 
 namespace phongfit {
 
 SceneFitData BuildSceneFitData(const Scene& scene, const SampleSet* samples, ShadingModel model,
                                int num_threads) {
-  if (samples == nullptr && !scene.images) {
+  std::optional<FitData> samples_data;
+  if (samples != nullptr) samples_data = BuildFitData(scene, *samples, model);
+  return BuildSceneFitData(scene, std::move(samples_data), model, num_threads);
+}
+
+SceneFitData BuildSceneFitData(const Scene& scene, std::optional<FitData> samples_data,
+                               ShadingModel model, int num_threads) {
+  if (!samples_data && !scene.images) {
     throw InputError(scene.file.string() + ": the scene names neither samples nor images");
   }
   SceneFitData out;
   out.data.model = model;
-  if (samples != nullptr) out.data = BuildFitData(scene, *samples, model);
+  if (samples_data) out.data = std::move(*samples_data);
   if (scene.images) {
     ImageLoadOptions options;
     options.num_threads = num_threads;
-    const ImageSamples images = LoadImageSamples(scene, options);
-    // The image rows see the camera as their viewer (images.scene), the CSV rows the scene's.
-    const FitData image_data = BuildFitData(images.scene, images.samples, model);
-    if (samples != nullptr) {
+    FitData image_data;
+    {
+      const ImageSamples images = LoadImageSamples(scene, options);
+      // The image rows see the camera as their viewer (images.scene), the CSV rows the scene's.
+      image_data = BuildFitData(images.scene, images.samples, model);
+      out.image_stats = images.stats;
+    }  // the decoded samples are freed before the data are joined
+    if (samples_data) {
       out.data.Append(image_data);
     } else {
-      out.data = image_data;
+      out.data = std::move(image_data);
     }
-    out.image_stats = images.stats;
   }
   return out;
 }
 
 SceneFit FitScene(const Scene& scene, const SampleSet* samples, ShadingModel model,
                   const FitOptions& options) {
-  const SceneFitData input = BuildSceneFitData(scene, samples, model, options.num_threads);
+  std::optional<FitData> samples_data;
+  if (samples != nullptr) samples_data = BuildFitData(scene, *samples, model);
+  return FitScene(scene, std::move(samples_data), model, options);
+}
+
+SceneFit FitScene(const Scene& scene, std::optional<FitData> samples_data, ShadingModel model,
+                  const FitOptions& options) {
+  const SceneFitData input =
+      BuildSceneFitData(scene, std::move(samples_data), model, options.num_threads);
   SceneFit out;
   out.result = FitMaterial(input.data, options);
   out.image_stats = input.image_stats;

@@ -30,6 +30,23 @@ void SampleSet::Reserve(size_t n) {
   value.reserve(n);
 }
 
+void SampleSetSink::Begin(size_t expected_rows, bool has_viewer, bool has_weight) {
+  samples_->Reserve(expected_rows);
+  if (has_viewer) samples_->viewer.reserve(expected_rows);
+  if (has_weight) samples_->weight.reserve(expected_rows);
+  has_viewer_ = has_viewer;
+  has_weight_ = has_weight;
+}
+
+void SampleSetSink::Add(const SampleRow& row) {
+  samples_->light.push_back(row.light);
+  samples_->position.push_back(row.position);
+  samples_->normal.push_back(row.normal);
+  samples_->value.push_back(row.value);
+  if (has_viewer_) samples_->viewer.push_back(*row.viewer);
+  if (has_weight_) samples_->weight.push_back(row.weight);
+}
+
 namespace {
 
 enum Column {
@@ -294,17 +311,13 @@ CsvHeader ReadHeader(LineReader* reader, const CsvContext& context, const std::s
   return header;
 }
 
-// Reserves for the whole file from the length of its first row, so the arrays never grow by
-// copying (which would hold them twice); over-reserving costs address space only, as pages never
-// written are never resident. Rows are at least 20 bytes ("0,0,0,0,0,0,1,0,0,0").
-void ReserveRows(const CsvHeader& header, std::string_view first_row, uint64_t total_bytes,
-                 SampleSet* samples) {
+// The number of rows to reserve for the whole file, from the length of its first row, so the arrays
+// never grow by copying (which would hold them twice); over-reserving costs address space only, as
+// pages never written are never resident. Rows are at least 20 bytes ("0,0,0,0,0,0,1,0,0,0").
+size_t ExpectedRows(const CsvHeader& header, std::string_view first_row, uint64_t total_bytes) {
+  if (total_bytes == 0) return 0;  // unknown (a pipe)
   const uint64_t row_bytes = std::max<uint64_t>(first_row.size() + 1, 20);
-  const uint64_t rows =
-      (total_bytes - std::min(total_bytes, uint64_t{header.bytes})) / row_bytes * 5 / 4 + 16;
-  samples->Reserve(rows);
-  if (header.has_viewer) samples->viewer.reserve(rows);
-  if (header.has_weight) samples->weight.reserve(rows);
+  return (total_bytes - std::min(total_bytes, uint64_t{header.bytes})) / row_bytes * 5 / 4 + 16;
 }
 
 // The row's cells as numbers, by known column, into `row`: as many cells as the header, each a
@@ -343,10 +356,10 @@ void ParseRowCells(std::string_view line, size_t line_number, bool terminated,
 }
 
 // Checks what a row's numbers mean (a light of the scene, a normal that has a direction, a
-// weight not below 0) and appends it.
-void AppendRow(const std::array<double, kNumColumns>& row, size_t line_number,
-               const CsvHeader& header, size_t num_lights, const CsvContext& context,
-               const std::vector<std::string_view>& cells, SampleSet* samples) {
+// weight not below 0) and hands it on.
+void AddRow(const std::array<double, kNumColumns>& row, size_t line_number, size_t row_index,
+            const CsvHeader& header, size_t num_lights, const CsvContext& context,
+            const std::vector<std::string_view>& cells, SampleSink* sink) {
   const std::array<int, kNumColumns>& position_of = header.position_of;
   const double light = row[kLight];
   if (light < 0 || light != std::floor(light) || light >= static_cast<double>(num_lights)) {
@@ -372,22 +385,25 @@ void AppendRow(const std::array<double, kNumColumns>& row, size_t line_number,
     context.FailCell(line_number, position_of[kWeight], "weight", "expected a non-negative weight",
                      cells[position_of[kWeight]]);
   }
-  samples->light.push_back(static_cast<int32_t>(light));
-  samples->position.emplace_back(row[kPx], row[kPy], row[kPz]);
-  samples->normal.push_back(n / n_length);
-  samples->value.push_back({row[kR], row[kG], row[kB]});
-  if (header.has_viewer) samples->viewer.emplace_back(row[kVx], row[kVy], row[kVz]);
-  if (header.has_weight) samples->weight.push_back(row[kWeight]);
+  SampleRow out;
+  out.light = static_cast<int32_t>(light);
+  out.position = glm::dvec3(row[kPx], row[kPy], row[kPz]);
+  out.normal = n / n_length;
+  out.value = {row[kR], row[kG], row[kB]};
+  const glm::dvec3 viewer(row[kVx], row[kVy], row[kVz]);
+  if (header.has_viewer) out.viewer = &viewer;
+  if (header.has_weight) out.weight = row[kWeight];
+  out.row = row_index;
+  sink->Add(out);
 }
 
-SampleSet ParseCsv(std::istream& in, const std::string& name, size_t num_lights,
-                   uint64_t total_bytes, const ProgressCallback& progress) {
+size_t ParseCsv(std::istream& in, const std::string& name, size_t num_lights, uint64_t total_bytes,
+                const ProgressCallback& progress, SampleSink* sink) {
   const CsvContext context(name);
   LineReader reader(in, context, total_bytes, progress);
   std::vector<std::string_view> cells;
   const CsvHeader header = ReadHeader(&reader, context, name, &cells);
-  SampleSet samples;
-  bool reserved = total_bytes == 0;
+  size_t rows = 0;
   std::array<double, kNumColumns> row{};
   std::string_view line;
   bool terminated = true;
@@ -395,28 +411,36 @@ SampleSet ParseCsv(std::istream& in, const std::string& name, size_t num_lights,
     const size_t line_number = reader.line_number();
     const std::string_view trimmed = Trim(line);
     if (trimmed.empty() || trimmed.front() == '#') continue;
-    if (!reserved) {
-      ReserveRows(header, line, total_bytes, &samples);
-      reserved = true;
+    if (rows == 0) {
+      sink->Begin(ExpectedRows(header, line, total_bytes), header.has_viewer, header.has_weight);
     }
     ParseRowCells(line, line_number, terminated, header, context, &cells, &row);
-    AppendRow(row, line_number, header, num_lights, context, cells, &samples);
+    AddRow(row, line_number, rows, header, num_lights, context, cells, sink);
+    ++rows;
   }
-  if (samples.size() == 0) {
+  if (rows == 0) {
     context.Fail(reader.line_number(), "no samples: the file has a header but no rows");
   }
-  return samples;
+  return rows;
 }
 
 }  // namespace
 
-SampleSet ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_lights,
-                          const ProgressCallback& progress) {
-  return ParseCsv(in, name, num_lights, 0, progress);
+size_t ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_lights,
+                       SampleSink* sink, const ProgressCallback& progress) {
+  return ParseCsv(in, name, num_lights, 0, progress, sink);
 }
 
-SampleSet ReadSamplesCsv(const fs::path& path, size_t num_lights,
-                         const ProgressCallback& progress) {
+SampleSet ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_lights,
+                          const ProgressCallback& progress) {
+  SampleSet samples;
+  SampleSetSink sink(&samples);
+  ParseSamplesCsv(in, name, num_lights, &sink, progress);
+  return samples;
+}
+
+size_t ReadSamplesCsv(const fs::path& path, size_t num_lights, SampleSink* sink,
+                      const ProgressCallback& progress) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) throw InputError(path.string() + ": is a directory, not a file");
   std::ifstream stream(path, std::ios::binary);
@@ -425,7 +449,15 @@ SampleSet ReadSamplesCsv(const fs::path& path, size_t num_lights,
   }
   // The size sizes the arrays and the progress bar; 0 (unknown: a pipe) is fine.
   const uintmax_t size = fs::is_regular_file(path, ec) ? fs::file_size(path, ec) : 0;
-  return ParseCsv(stream, path.string(), num_lights, ec ? 0 : size, progress);
+  return ParseCsv(stream, path.string(), num_lights, ec ? 0 : size, progress, sink);
+}
+
+SampleSet ReadSamplesCsv(const fs::path& path, size_t num_lights,
+                         const ProgressCallback& progress) {
+  SampleSet samples;
+  SampleSetSink sink(&samples);
+  ReadSamplesCsv(path, num_lights, &sink, progress);
+  return samples;
 }
 
 void WriteSamplesCsv(const fs::path& path, const SampleSet& samples) {

@@ -6,18 +6,33 @@
 
 namespace phongfit {
 
-bool ComputeSampleGeometry(const Scene& scene, const SampleSet& samples, size_t i,
-                           ShadingModel model, SampleGeometry* geometry) {
-  const Light& light = scene.lights[samples.light[i]];
-  const glm::dvec3& p = samples.position[i];
+namespace {
+
+// `viewer`: the row's own viewer position, or null for the scene's viewer.
+bool GeometryOf(const Scene& scene, int32_t light_index, const glm::dvec3& p, const glm::dvec3& n,
+                const glm::dvec3* viewer_position, ShadingModel model, SampleGeometry* geometry) {
+  const Light& light = scene.lights[light_index];
   glm::dvec3 l, v;
   double distance = 0.0;
   if (!DirectionToLight(light, p, &l, &distance)) return false;
   const Viewer viewer =
-      samples.viewer.empty() ? scene.viewer : Viewer{glm::dvec4(samples.viewer[i], 1.0)};
+      viewer_position == nullptr ? scene.viewer : Viewer{glm::dvec4(*viewer_position, 1.0)};
   if (!DirectionToViewer(viewer, p, &v)) return false;
-  *geometry = ComputeGeometry(model, samples.normal[i], l, v, distance, light.IsDirectional());
+  *geometry = ComputeGeometry(model, n, l, v, distance, light.IsDirectional());
   return true;
+}
+
+}  // namespace
+
+bool ComputeSampleGeometry(const Scene& scene, const SampleSet& samples, size_t i,
+                           ShadingModel model, SampleGeometry* geometry) {
+  return GeometryOf(scene, samples.light[i], samples.position[i], samples.normal[i],
+                    samples.viewer.empty() ? nullptr : &samples.viewer[i], model, geometry);
+}
+
+bool ComputeSampleGeometry(const Scene& scene, const SampleRow& row, ShadingModel model,
+                           SampleGeometry* geometry) {
+  return GeometryOf(scene, row.light, row.position, row.normal, row.viewer, model, geometry);
 }
 
 SampleLighting LightingOf(const Scene& scene, size_t light) {

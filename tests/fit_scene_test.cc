@@ -43,6 +43,12 @@ TEST(FitScene, SamplesGiveTheFitOfTheirData) {
   // To the last bit: FitScene adds nothing to the fit.
   EXPECT_EQ(WithoutTiming(SceneFitToJson(fit, scene)), WithoutTiming(FitResultToJson(direct)));
   EXPECT_FALSE(SceneFitToJson(fit, scene)["fit"].contains("images"));
+  // The fit data built by the caller (as the CLI reads a CSV straight into them) give the same.
+  const SceneFit from_data = FitScene(
+      scene, std::optional<FitData>(BuildFitData(scene, samples, ShadingModel::kBlinnPhong)),
+      ShadingModel::kBlinnPhong, options);
+  EXPECT_EQ(WithoutTiming(SceneFitToJson(from_data, scene)),
+            WithoutTiming(FitResultToJson(direct)));
 }
 
 TEST(FitScene, ImagesGiveTheirStatistics) {

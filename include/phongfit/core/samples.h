@@ -29,6 +29,42 @@ struct SampleSet {
   double Weight(size_t i) const { return weight.empty() ? 1.0 : weight[i]; }
 };
 
+// One row of samples as a reader hands it on, checked: light a valid index, normal of unit length,
+// weight ≥ 0 (1 where the input has no weight column). `viewer` is null where the input has no
+// viewer columns. `row` counts the data rows from 0 (for messages).
+struct SampleRow {
+  int32_t light = 0;
+  glm::dvec3 position{0.0};
+  glm::dvec3 normal{0.0};
+  Rgb value{};
+  double weight = 1.0;
+  const glm::dvec3* viewer = nullptr;
+  size_t row = 0;
+};
+
+// Where a reader puts the rows it reads, one at a time in file order, so that what consumes them
+// (a SampleSet, or the fit's arrays directly: FitDataBuilder in fit_data.h) holds no second copy.
+class SampleSink {
+ public:
+  virtual ~SampleSink() = default;
+  // Called once before the first row: about how many rows follow (an over-estimate, for reserving;
+  // 0 if unknown) and which optional columns the input has.
+  virtual void Begin(size_t expected_rows, bool has_viewer, bool has_weight) = 0;
+  virtual void Add(const SampleRow& row) = 0;
+};
+
+// A SampleSink that appends to a SampleSet.
+class SampleSetSink : public SampleSink {
+ public:
+  explicit SampleSetSink(SampleSet* samples) : samples_(samples) {}
+  void Begin(size_t expected_rows, bool has_viewer, bool has_weight) override;
+  void Add(const SampleRow& row) override;
+
+ private:
+  SampleSet* samples_;
+  bool has_viewer_ = false, has_weight_ = false;
+};
+
 // Told how far reading has come: bytes read so far and the input's size (0 if unknown). Called
 // once per block read (about every MiB), so it may do some work; the library prints nothing.
 using ProgressCallback = std::function<void(uint64_t bytes_done, uint64_t bytes_total)>;
@@ -48,6 +84,12 @@ SampleSet ReadSamplesCsv(const std::filesystem::path& path, size_t num_lights,
 // The same from a stream; `name` stands for the file in messages.
 SampleSet ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_lights,
                           const ProgressCallback& progress = nullptr);
+
+// The same, handing each row to `sink` instead of keeping a SampleSet. Returns the number of rows.
+size_t ReadSamplesCsv(const std::filesystem::path& path, size_t num_lights, SampleSink* sink,
+                      const ProgressCallback& progress = nullptr);
+size_t ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_lights,
+                       SampleSink* sink, const ProgressCallback& progress = nullptr);
 
 // Writes samples.csv (atomically, see file_util.h); each number in the shortest form that reads
 // back to the same double, so a round trip through the file is exact.

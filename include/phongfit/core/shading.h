@@ -15,6 +15,10 @@ namespace phongfit {
 bool ComputeSampleGeometry(const Scene& scene, const SampleSet& samples, size_t i,
                            ShadingModel model, SampleGeometry* geometry);
 
+// The same for one row as a reader hands it on (samples.h), before any SampleSet holds it.
+bool ComputeSampleGeometry(const Scene& scene, const SampleRow& row, ShadingModel model,
+                           SampleGeometry* geometry);
+
 SampleLighting LightingOf(const Scene& scene, size_t light);
 
 // Replaces each sample's value by the material's prediction. Throws InputError naming the row of

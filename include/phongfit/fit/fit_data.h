@@ -48,12 +48,31 @@ struct FitData {
   // Appends another set's samples; both must be of one scene (same lights) and model.
   void Append(const FitData& other);
   // Orders the samples by light (stably): the fit sums each light's samples in long runs.
-  // BuildFitData and Append leave the data sorted; the order carries no other meaning.
+  // BuildFitData and Append leave the data sorted; the order carries no other meaning. In place:
+  // a counting pass gives each sample its place, and the samples are moved there along the
+  // permutation's cycles (memory: one index a sample, not a second copy of the arrays).
   void SortByLight();
 };
 
 // Computes the per-sample terms for `model`.
 FitData BuildFitData(const Scene& scene, const SampleSet& samples, ShadingModel model);
+
+// Builds FitData row by row as a reader hands the rows on (a SampleSink for ReadSamplesCsv), so
+// that the samples are never held twice: each row's terms are computed as it arrives; rows of
+// weight 0 or undefined geometry are counted in `dropped`. The result is BuildFitData's, bit for
+// bit, for the same rows.
+class FitDataBuilder : public SampleSink {
+ public:
+  FitDataBuilder(const Scene& scene, ShadingModel model);
+  void Begin(size_t expected_rows, bool has_viewer, bool has_weight) override;
+  void Add(const SampleRow& row) override;
+  // The data, sorted by light; the builder is then empty.
+  FitData Finish();
+
+ private:
+  const Scene& scene_;
+  FitData data_;
+};
 
 }  // namespace phongfit
 

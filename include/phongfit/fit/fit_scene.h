@@ -30,6 +30,11 @@ struct SceneFitData {
 // InputError where there is neither, or for an image that cannot be read (image_scene.h).
 SceneFitData BuildSceneFitData(const Scene& scene, const SampleSet* samples, ShadingModel model,
                                int num_threads);
+// The same from the samples' fit data already built (the samples file read straight into it by a
+// FitDataBuilder; empty where there is none): it is moved, not copied, and the images' rows
+// appended to it.
+SceneFitData BuildSceneFitData(const Scene& scene, std::optional<FitData> samples_data,
+                               ShadingModel model, int num_threads);
 
 struct SceneFit {
   FitResult result;
@@ -38,6 +43,8 @@ struct SceneFit {
 
 // BuildSceneFitData for `model` (images decoded on options.num_threads), then FitMaterial.
 SceneFit FitScene(const Scene& scene, const SampleSet* samples, ShadingModel model,
+                  const FitOptions& options);
+SceneFit FitScene(const Scene& scene, std::optional<FitData> samples_data, ShadingModel model,
                   const FitOptions& options);
 
 // FitResultToJson(fit.result) with the image statistics, where there are any, in "fit.images"

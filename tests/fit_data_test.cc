@@ -1,0 +1,131 @@
+// FitData (include/phongfit/fit/fit_data.h): the in-place sort by light is the stable order, and
+// the samples file read straight into the fit's arrays (FitDataBuilder) gives BuildFitData's data
+// of the same rows, bit for bit, and so the same fit.
+#include "phongfit/fit/fit_data.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstring>
+#include <filesystem>
+#include <numeric>
+#include <random>
+#include <sstream>
+#include <vector>
+
+#include "phongfit/core/samples.h"
+#include "phongfit/core/synth.h"
+#include "phongfit/fit/fit.h"
+#include "test_util.h"
+
+namespace phongfit {
+namespace {
+
+using testing::PointLight;
+using testing::SphereScene;
+
+// Equal to the last bit (memcmp: -0 and 0 differ, NaNs compare by their bits).
+template <typename T>
+bool SameBits(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() &&
+         (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
+}
+
+void ExpectSameData(const FitData& a, const FitData& b) {
+  EXPECT_TRUE(SameBits(a.n_dot_l, b.n_dot_l));
+  EXPECT_TRUE(SameBits(a.spec_base, b.spec_base));
+  EXPECT_TRUE(SameBits(a.log_spec, b.log_spec));
+  EXPECT_TRUE(SameBits(a.distance, b.distance));
+  EXPECT_TRUE(SameBits(a.light, b.light));
+  EXPECT_TRUE(SameBits(a.observed, b.observed));
+  EXPECT_TRUE(SameBits(a.weight, b.weight));
+  EXPECT_EQ(a.dropped, b.dropped);
+  EXPECT_EQ(a.model, b.model);
+  EXPECT_TRUE(SameBits(a.light_directional, b.light_directional));
+}
+
+// Samples of three lights in random order, each row's values telling its original index.
+FitData ShuffledData(size_t n, bool weighted) {
+  FitData data;
+  data.lighting.resize(3);
+  data.light_directional = {0, 1, 0};
+  std::mt19937 random(7);
+  for (size_t i = 0; i < n; ++i) {
+    SampleGeometry g;
+    g.n_dot_l = static_cast<double>(i);
+    g.spec_base = 0.5;
+    g.distance = 2.0 + static_cast<double>(i);
+    data.Add(g, static_cast<int32_t>(random() % 3), {1.0 * i, 2.0 * i, 3.0 * i},
+             weighted ? 1.0 + static_cast<double>(i) : 1.0);
+  }
+  return data;
+}
+
+TEST(FitDataTest, SortByLightIsTheStableOrder) {
+  for (bool weighted : {false, true}) {
+    FitData data = ShuffledData(10007, weighted);
+    std::vector<size_t> order(data.size());
+    std::iota(order.begin(), order.end(), size_t{0});
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t a, size_t b) { return data.light[a] < data.light[b]; });
+    const FitData before = data;
+    data.SortByLight();
+    ASSERT_EQ(data.size(), before.size());
+    ASSERT_EQ(data.weight.size(), weighted ? before.size() : 0u);
+    for (size_t k = 0; k < order.size(); ++k) {
+      const size_t i = order[k];
+      ASSERT_EQ(data.light[k], before.light[i]) << k;
+      ASSERT_EQ(data.n_dot_l[k], before.n_dot_l[i]) << k;
+      ASSERT_EQ(data.distance[k], before.distance[i]) << k;
+      ASSERT_EQ(data.log_spec[k], before.log_spec[i]) << k;
+      ASSERT_EQ(data.spec_base[k], before.spec_base[i]) << k;
+      ASSERT_EQ(data.observed[k], before.observed[i]) << k;
+      if (weighted) ASSERT_EQ(data.weight[k], before.weight[i]) << k;
+    }
+  }
+}
+
+// A CSV of several lights with weights (some 0), per-row viewers and a row at its light: read
+// into a SampleSet and built, or read straight into FitData, the same bits and the same fit.
+TEST(FitDataTest, BuilderFromCsvIsBuildFitDataBitForBit) {
+  const Scene scene = SphereScene({PointLight(2, 3, 4), PointLight(-4, 1, 6, {0.9, 0.7, 0.5}),
+                                   testing::DirectionalLight(0, 1, 1)});
+  SynthOptions synth;
+  synth.num_samples = 4000;
+  synth.noise = 0.01;
+  SampleSet samples = Synthesize(scene, testing::MakeMaterial(40.0), synth);
+  for (bool with_extras : {false, true}) {
+    SampleSet input = samples;
+    if (with_extras) {
+      for (size_t i = 0; i < input.size(); ++i) {
+        input.weight.push_back(i % 17 == 0 ? 0.0 : 0.5 + (i % 5) * 0.25);
+        input.viewer.push_back({0.1 * (i % 3), 0.0, 5.0});
+      }
+      input.position[3] = glm::dvec3(2, 3, 4);  // at light 0's position: dropped if lit by it
+      input.light[3] = 0;
+    }
+    const std::filesystem::path file =
+        std::filesystem::path(::testing::TempDir()) / "fit_data_test_samples.csv";
+    WriteSamplesCsv(file, input);
+    const SampleSet read = ReadSamplesCsv(file, scene.lights.size());
+    const FitData built = BuildFitData(scene, read, ShadingModel::kPhong);
+    FitDataBuilder builder(scene, ShadingModel::kPhong);
+    const size_t rows = ReadSamplesCsv(file, scene.lights.size(), &builder);
+    const FitData direct = builder.Finish();
+    EXPECT_EQ(rows, input.size());
+    if (with_extras) EXPECT_GT(direct.dropped, 0u);
+    ExpectSameData(built, direct);
+    FitOptions options;
+    options.num_threads = 1;
+    const auto fit = [&](const FitData& data) {
+      nlohmann::json json = FitResultToJson(FitMaterial(data, options));
+      json["fit"].erase("seconds");
+      return json.dump();
+    };
+    EXPECT_EQ(fit(built), fit(direct));
+    std::filesystem::remove(file);
+  }
+}
+
+}  // namespace
+}  // namespace phongfit
