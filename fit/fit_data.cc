@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <type_traits>
 #include <utility>
 
 #include "phongfit/core/shading.h"
@@ -45,28 +46,39 @@ void FitData::Append(const FitData& other) {
 
 void FitData::SortByLight() {
   if (std::is_sorted(light.begin(), light.end())) return;
-  // A stable counting sort: the order within a light is kept. place[i] is where sample i goes.
+  // A stable counting sort: the order within a light is kept. start[l] is where light l's samples
+  // begin in the sorted order.
   std::vector<size_t> start(lighting.size() + 1, 0);
   for (int32_t l : light) ++start[l + 1];
   for (size_t l = 0; l < lighting.size(); ++l) start[l + 1] += start[l];
-  std::vector<size_t> place(size());
-  for (size_t i = 0; i < size(); ++i) place[i] = start[light[i]]++;
-  // Follow each cycle: swap sample i with the one at its place until i holds the sample that
-  // belongs there. Every swap puts one sample where it belongs, so there are fewer than n.
-  const bool weighted = !weight.empty();
-  for (size_t i = 0; i < place.size(); ++i) {
-    while (place[i] != i) {
-      const size_t j = place[i];
-      std::swap(n_dot_l[i], n_dot_l[j]);
-      std::swap(spec_base[i], spec_base[j]);
-      std::swap(log_spec[i], log_spec[j]);
-      std::swap(distance[i], distance[j]);
-      std::swap(light[i], light[j]);
-      std::swap(observed[i], observed[j]);
-      if (weighted) std::swap(weight[i], weight[j]);
-      std::swap(place[i], place[j]);
-    }
+  // The 8-byte arrays by scattering each into a spare one through one write cursor a light (the
+  // writes are a few sequential streams, not random); the one spare array is reused, so its pages
+  // are faulted in once.
+  std::vector<double> spare;
+  auto scatter = [&](auto& v, auto& buffer) {
+    if (v.empty()) return;
+    std::vector<size_t> cursor(start.begin(), start.end() - 1);
+    buffer.resize(v.size());
+    for (size_t i = 0; i < v.size(); ++i) buffer[cursor[light[i]]++] = v[i];
+    v.swap(buffer);
+  };
+  scatter(n_dot_l, spare);
+  scatter(spec_base, spare);
+  scatter(log_spec, spare);
+  scatter(distance, spare);
+  scatter(weight, spare);
+  // The values channel by channel the same way (each channel's permutation is the samples'), the
+  // spare copied back into the channel: a spare copy of the 24-byte values would take the peak
+  // beyond the data plus one 8-byte array, and swapping them along the permutation's cycles
+  // (random access) took 5x as long.
+  for (int c = 0; c < 3; ++c) {
+    std::vector<size_t> cursor(start.begin(), start.end() - 1);
+    for (size_t i = 0; i < size(); ++i) spare[cursor[light[i]]++] = observed[i][c];
+    for (size_t k = 0; k < size(); ++k) observed[k][c] = spare[k];
   }
+  spare = std::vector<double>();
+  std::vector<int32_t> sorted_light;
+  scatter(light, sorted_light);  // last: the others' places come from it
 }
 
 FitDataBuilder::FitDataBuilder(const Scene& scene, ShadingModel model) : scene_(scene) {

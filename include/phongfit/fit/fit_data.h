@@ -48,9 +48,9 @@ struct FitData {
   // Appends another set's samples; both must be of one scene (same lights) and model.
   void Append(const FitData& other);
   // Orders the samples by light (stably): the fit sums each light's samples in long runs.
-  // BuildFitData and Append leave the data sorted; the order carries no other meaning. In place:
-  // a counting pass gives each sample its place, and the samples are moved there along the
-  // permutation's cycles (memory: one index a sample, not a second copy of the arrays).
+  // BuildFitData and Append leave the data sorted; the order carries no other meaning. A counting
+  // pass gives each light's samples their range; the arrays move one at a time (memory: the data
+  // plus one 8-byte array, never a second copy of the data).
   void SortByLight();
 };
 
