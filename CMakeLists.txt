@@ -28,6 +28,8 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
 find_package(glm REQUIRED)
 find_package(Threads REQUIRED)
+# .npz samples: zlib inflates np.savez_compressed archives (src/samples_npz.cc).
+find_package(ZLIB REQUIRED)
 # Images: OpenEXR for .exr, OpenCV for PNG / JPEG / TIFF (see cmake/FindOpenCVSplit.cmake).
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 find_package(OpenEXR 3 REQUIRED CONFIG)
@@ -66,13 +68,14 @@ add_library(phongfit_core
   src/prediction_error.cc
   src/progress.cc
   src/samples.cc
+  src/samples_npz.cc
   src/scene.cc
   src/shading.cc
   src/synth.cc)
 target_include_directories(phongfit_core PUBLIC ${PHONGFIT_PUBLIC_INCLUDE}
   PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
 target_link_libraries(phongfit_core PUBLIC glm::glm nlohmann_json::nlohmann_json
-  PRIVATE phongfit_util)
+  PRIVATE phongfit_util ZLIB::ZLIB)
 target_compile_options(phongfit_core PRIVATE -Wall -Wextra)
 
 # Images: a consumer that fits samples it measured itself links none of this.

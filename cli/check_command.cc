@@ -64,8 +64,10 @@ Command AddCheckCommand(CLI::App& parent) {
       "check",
       "Read a scene, its samples or images and a material and report what is wrong with them");
   cmd->add_option("scene", config.scene, "scene.json")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--samples", config.samples, "samples.csv (instead of the one the scene names)")
-      ->check(CLI::ExistingFile);
+  cmd->add_option(
+         "--samples", config.samples,
+         "samples .csv or .npz, - for a CSV on standard input (instead of the one the scene names)")
+      ->check(ExistingFileOrStandardInput());
   cmd->add_option("--material,-m", config.material, "material.json")->check(CLI::ExistingFile);
   cmd->add_flag("-q,--quiet", config.quiet, "print nothing but errors");
   return {cmd, [config_ptr] { return RunCheck(*config_ptr); }};

@@ -21,6 +21,12 @@ CLI::Validator NonNegative() {
       "NONNEGATIVE");
 }
 
+CLI::Validator ExistingFileOrStandardInput() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string { return text == "-" ? "" : CLI::ExistingFile(text); },
+      "FILE or -");
+}
+
 std::string JoinErrors(const std::vector<std::string>& errors) {
   std::string out;
   for (const std::string& e : errors) out += (out.empty() ? "" : "\n  ") + e;
@@ -41,7 +47,7 @@ size_t ReadSceneSamples(Scene* scene, const std::string& override_path, bool qui
                      " does not exist");
   }
   ProgressBar progress("reading " + scene->samples->string(), !quiet);
-  return ReadSamplesCsv(*scene->samples, scene->lights.size(), sink, progress.Callback());
+  return ReadSamples(*scene->samples, scene->lights.size(), sink, progress.Callback());
 }
 
 SampleSet ReadSceneSamples(Scene* scene, const std::string& override_path, bool quiet) {

@@ -46,6 +46,8 @@ std::string JoinErrors(const std::vector<std::string>& errors);
 // A number >= 0, for ->check(): "--threads: must be >= 0, got -1". CLI11's NonNegativeNumber says
 // "not in range 0.000000 to " and DBL_MAX written out in full, 300 digits.
 CLI::Validator NonNegative();
+// An existing file, or "-" (standard input), for --samples.
+CLI::Validator ExistingFileOrStandardInput();
 // A scene's samples: `override_path` if given, else the file the scene names (which it records).
 // Shows a progress bar while reading unless `quiet` (or standard error is not a terminal).
 SampleSet ReadSceneSamples(Scene* scene, const std::string& override_path, bool quiet = false);

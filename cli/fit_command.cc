@@ -188,8 +188,10 @@ Command AddFitCommand(CLI::App& parent) {
                   "with --output-dir")
       ->required()
       ->check(CLI::ExistingPath);
-  cmd->add_option("--samples", config.samples, "samples.csv (instead of the one the scene names)")
-      ->check(CLI::ExistingFile);
+  cmd->add_option(
+         "--samples", config.samples,
+         "samples .csv or .npz, - for a CSV on standard input (instead of the one the scene names)")
+      ->check(ExistingFileOrStandardInput());
   CLI::Option* output = cmd->add_option("-o,--output", config.output,
                                         "material.json to write (- for standard output)")
                             ->capture_default_str();

@@ -46,7 +46,7 @@ int RunRender(const RenderConfig& config) {
   CheckNotSameFile(config.output, config.material);
   CheckNotSameFile(config.output, *scene.samples);
   RenderSamples(scene, material, &samples);
-  WriteSamplesCsv(config.output, samples);
+  WriteSamples(config.output, samples);
   return kExitOk;
 }
 
@@ -62,8 +62,10 @@ Command AddRenderCommand(CLI::App& parent) {
   cmd->add_option("--material,-m", config.material, "material.json")
       ->required()
       ->check(CLI::ExistingFile);
-  cmd->add_option("--samples", config.samples, "samples.csv (instead of the one the scene names)")
-      ->check(CLI::ExistingFile);
+  cmd->add_option(
+         "--samples", config.samples,
+         "samples .csv or .npz, - for a CSV on standard input (instead of the one the scene names)")
+      ->check(ExistingFileOrStandardInput());
   cmd->add_option("-o,--output", config.output,
                   "samples.csv to write; for an image scene OUT.exr or OUT.png: each view to "
                   "OUT_000.exr, OUT_001.exr, …");

@@ -34,7 +34,7 @@ int RunSynth(const SynthConfig& config) {
   CheckNotSameFile(config.output, config.scene);
   CheckNotSameFile(config.output, config.material);
   const SampleSet samples = Synthesize(scene, material, options);
-  WriteSamplesCsv(config.output, samples);
+  WriteSamples(config.output, samples);
   return kExitOk;
 }
 
@@ -64,7 +64,8 @@ Command AddSynthCommand(CLI::App& parent) {
       ->capture_default_str();
   cmd->add_option("--seed", config.options.seed, "random seed (same seed, same samples)")
       ->capture_default_str();
-  cmd->add_option("-o,--output", config.output, "samples.csv to write")->required();
+  cmd->add_option("-o,--output", config.output, "samples to write: .csv, or .npz (a NumPy archive)")
+      ->required();
   return {cmd, [config_ptr] { return RunSynth(*config_ptr); }, &SynthFlags()};
 }
 

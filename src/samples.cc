@@ -17,6 +17,7 @@
 
 #include "file_util.h"
 #include "phongfit/core/error.h"
+#include "sample_columns.h"
 #include "util/format.h"
 
 namespace phongfit {
@@ -28,6 +29,38 @@ void SampleSet::Reserve(size_t n) {
   position.reserve(n);
   normal.reserve(n);
   value.reserve(n);
+}
+
+std::string LightIndexExpectation(size_t num_lights) {
+  return num_lights == 0 ? "the scene has no lights"
+                         : "expected a light index from 0 to " + std::to_string(num_lights - 1) +
+                               " (the scene's lights, counted from 0)";
+}
+
+RowProblem MakeSampleRow(const std::array<double, kNumColumns>& row, bool has_viewer,
+                         bool has_weight, size_t num_lights, SampleRow* out, glm::dvec3* viewer) {
+  const double light = row[kLight];
+  if (light < 0 || light != std::floor(light) || light >= static_cast<double>(num_lights)) {
+    return RowProblem::kLight;
+  }
+  const glm::dvec3 n(row[kNx], row[kNy], row[kNz]);
+  const double n_length = glm::length(n);
+  // A normal shorter than this carries no direction we could trust after normalisation.
+  if (!(n_length > 1e-12) || !std::isfinite(n_length)) return RowProblem::kNormal;
+  // Observed values may be slightly negative (dark-frame subtraction, noise): least squares
+  // takes them as they are.
+  if (has_weight && row[kWeight] < 0.0) return RowProblem::kNegativeWeight;
+  out->light = static_cast<int32_t>(light);
+  out->position = glm::dvec3(row[kPx], row[kPy], row[kPz]);
+  out->normal = n / n_length;
+  out->value = {row[kR], row[kG], row[kB]};
+  out->viewer = nullptr;
+  if (has_viewer) {
+    *viewer = glm::dvec3(row[kVx], row[kVy], row[kVz]);
+    out->viewer = viewer;
+  }
+  out->weight = has_weight ? row[kWeight] : 1.0;
+  return RowProblem::kNone;
 }
 
 void SampleSetSink::Begin(size_t expected_rows, bool has_viewer, bool has_weight) {
@@ -48,27 +81,6 @@ void SampleSetSink::Add(const SampleRow& row) {
 }
 
 namespace {
-
-enum Column {
-  kLight,
-  kPx,
-  kPy,
-  kPz,
-  kNx,
-  kNy,
-  kNz,
-  kR,
-  kG,
-  kB,
-  kVx,
-  kVy,
-  kVz,
-  kWeight,
-  kNumColumns
-};
-constexpr std::array<std::string_view, kNumColumns> kColumnNames = {
-    "light", "px", "py", "pz", "nx", "ny", "nz", "r", "g", "b", "vx", "vy", "vz", "weight"};
-constexpr int kNumRequired = kVx;  // light … b
 
 std::string_view Trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -361,38 +373,23 @@ void AddRow(const std::array<double, kNumColumns>& row, size_t line_number, size
             const CsvHeader& header, size_t num_lights, const CsvContext& context,
             const std::vector<std::string_view>& cells, SampleSink* sink) {
   const std::array<int, kNumColumns>& position_of = header.position_of;
-  const double light = row[kLight];
-  if (light < 0 || light != std::floor(light) || light >= static_cast<double>(num_lights)) {
-    context.FailCell(line_number, position_of[kLight], "light",
-                     num_lights == 0
-                         ? "the scene has no lights"
-                         : "expected a light index from 0 to " + std::to_string(num_lights - 1) +
-                               " (the scene's lights, counted from 0)",
-                     cells[position_of[kLight]]);
-  }
-  const glm::dvec3 n(row[kNx], row[kNy], row[kNz]);
-  const double n_length = glm::length(n);
-  // A normal shorter than this carries no direction we could trust after normalisation.
-  if (!(n_length > 1e-12) || !std::isfinite(n_length)) {
-    context.Fail(line_number, "normal (" + Printable(cells[position_of[kNx]], 30) + ", " +
-                                  Printable(cells[position_of[kNy]], 30) + ", " +
-                                  Printable(cells[position_of[kNz]], 30) +
-                                  ") cannot be normalised");
-  }
-  // Observed values may be slightly negative (dark-frame subtraction, noise): least squares
-  // takes them as they are.
-  if (header.has_weight && row[kWeight] < 0.0) {
-    context.FailCell(line_number, position_of[kWeight], "weight", "expected a non-negative weight",
-                     cells[position_of[kWeight]]);
-  }
   SampleRow out;
-  out.light = static_cast<int32_t>(light);
-  out.position = glm::dvec3(row[kPx], row[kPy], row[kPz]);
-  out.normal = n / n_length;
-  out.value = {row[kR], row[kG], row[kB]};
-  const glm::dvec3 viewer(row[kVx], row[kVy], row[kVz]);
-  if (header.has_viewer) out.viewer = &viewer;
-  if (header.has_weight) out.weight = row[kWeight];
+  glm::dvec3 viewer;
+  switch (MakeSampleRow(row, header.has_viewer, header.has_weight, num_lights, &out, &viewer)) {
+    case RowProblem::kNone:
+      break;
+    case RowProblem::kLight:
+      context.FailCell(line_number, position_of[kLight], "light", LightIndexExpectation(num_lights),
+                       cells[position_of[kLight]]);
+    case RowProblem::kNormal:
+      context.Fail(line_number, "normal (" + Printable(cells[position_of[kNx]], 30) + ", " +
+                                    Printable(cells[position_of[kNy]], 30) + ", " +
+                                    Printable(cells[position_of[kNz]], 30) +
+                                    ") cannot be normalised");
+    case RowProblem::kNegativeWeight:
+      context.FailCell(line_number, position_of[kWeight], "weight",
+                       "expected a non-negative weight", cells[position_of[kWeight]]);
+  }
   out.row = row_index;
   sink->Add(out);
 }
@@ -460,7 +457,7 @@ SampleSet ReadSamplesCsv(const fs::path& path, size_t num_lights,
   return samples;
 }
 
-void WriteSamplesCsv(const fs::path& path, const SampleSet& samples) {
+void CheckSamplesWritable(const fs::path& path, const SampleSet& samples) {
   // No NaN or infinity leaves the tool: refuse before anything is written.
   for (size_t i = 0; i < samples.size(); ++i) {
     const Rgb& v = samples.value[i];
@@ -472,6 +469,10 @@ void WriteSamplesCsv(const fs::path& path, const SampleSet& samples) {
       }
     }
   }
+}
+
+void WriteSamplesCsv(const fs::path& path, const SampleSet& samples) {
+  CheckSamplesWritable(path, samples);
   WriteFileAtomically(path, [&](std::ostream& out) {
     const bool has_viewer = !samples.viewer.empty();
     const bool has_weight = !samples.weight.empty();

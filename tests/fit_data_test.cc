@@ -22,14 +22,8 @@ namespace phongfit {
 namespace {
 
 using testing::PointLight;
+using testing::SameBits;
 using testing::SphereScene;
-
-// Equal to the last bit (memcmp: -0 and 0 differ, NaNs compare by their bits).
-template <typename T>
-bool SameBits(const std::vector<T>& a, const std::vector<T>& b) {
-  return a.size() == b.size() &&
-         (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
-}
 
 void ExpectSameData(const FitData& a, const FitData& b) {
   EXPECT_TRUE(SameBits(a.n_dot_l, b.n_dot_l));

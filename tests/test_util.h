@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -18,6 +19,13 @@
 #include "phongfit/image/image_io.h"
 
 namespace phongfit::testing {
+
+// Equal to the last bit (memcmp: -0 and 0 differ), as a round trip or a second path must be.
+template <typename T>
+bool SameBits(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() &&
+         (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
+}
 
 inline Light PointLight(double x, double y, double z, Rgb colour = {1.0, 1.0, 1.0}) {
   Light light;

@@ -91,6 +91,28 @@ size_t ReadSamplesCsv(const std::filesystem::path& path, size_t num_lights, Samp
 size_t ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_lights,
                        SampleSink* sink, const ProgressCallback& progress = nullptr);
 
+// Reads samples from a NumPy archive (.npz): one 1-D array a column, named like samples.csv's
+// columns (light.npy, px.npy, …; the same required and optional ones, nothing unknown), of any
+// float or integer dtype, all of one length; stored (np.savez) or deflated (np.savez_compressed).
+// The same checks as the CSV's and the same rows, bit for bit, for the same numbers. Streamed: the
+// arrays are read a block of rows at a time. Throws InputError naming the file and the array (and
+// the row) for a missing, unknown, ragged, non-numeric, truncated or damaged array.
+size_t ReadSamplesNpz(const std::filesystem::path& path, size_t num_lights, SampleSink* sink,
+                      const ProgressCallback& progress = nullptr);
+
+// Any samples file: "-" is a CSV on standard input; a file that starts as a zip archive, or whose
+// name ends in .npz, is read by ReadSamplesNpz; anything else by ReadSamplesCsv.
+size_t ReadSamples(const std::filesystem::path& path, size_t num_lights, SampleSink* sink,
+                   const ProgressCallback& progress = nullptr);
+SampleSet ReadSamples(const std::filesystem::path& path, size_t num_lights,
+                      const ProgressCallback& progress = nullptr);
+
+// Writes the archive np.savez writes (atomically): light as int64, every other column float64
+// (exact), stored. Refused where it would exceed 4 GiB (that needs zip64): write CSV then.
+void WriteSamplesNpz(const std::filesystem::path& path, const SampleSet& samples);
+// WriteSamplesNpz for a name ending in .npz, else WriteSamplesCsv.
+void WriteSamples(const std::filesystem::path& path, const SampleSet& samples);
+
 // Writes samples.csv (atomically, see file_util.h); each number in the shortest form that reads
 // back to the same double, so a round trip through the file is exact.
 void WriteSamplesCsv(const std::filesystem::path& path, const SampleSet& samples);

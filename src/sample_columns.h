@@ -1,0 +1,55 @@
+// The columns of a sample file (samples.csv's header names, the .npz archive's array names) and
+// the checks every reader applies to one row's numbers, so that the CSV and the .npz reader accept
+// exactly the same rows and build them the same way, bit for bit.
+#ifndef PHONGFIT_SRC_SAMPLE_COLUMNS_H_
+#define PHONGFIT_SRC_SAMPLE_COLUMNS_H_
+
+#include <array>
+#include <filesystem>
+#include <string>
+#include <string_view>
+
+#include "phongfit/core/samples.h"
+
+namespace phongfit {
+
+enum Column {
+  kLight,
+  kPx,
+  kPy,
+  kPz,
+  kNx,
+  kNy,
+  kNz,
+  kR,
+  kG,
+  kB,
+  kVx,
+  kVy,
+  kVz,
+  kWeight,
+  kNumColumns
+};
+constexpr std::array<std::string_view, kNumColumns> kColumnNames = {
+    "light", "px", "py", "pz", "nx", "ny", "nz", "r", "g", "b", "vx", "vy", "vz", "weight"};
+constexpr int kNumRequired = kVx;  // light … b
+
+// What can be wrong with a row whose numbers are all finite.
+enum class RowProblem { kNone, kLight, kNormal, kNegativeWeight };
+
+// Checks a row's numbers (`row` by Column; the optional columns read only where present) and
+// fills `out`: the light an index below num_lights, the normal normalised, the weight ≥ 0.
+// `viewer` receives the viewer position that out->viewer points to.
+RowProblem MakeSampleRow(const std::array<double, kNumColumns>& row, bool has_viewer,
+                         bool has_weight, size_t num_lights, SampleRow* out, glm::dvec3* viewer);
+
+// Why a light index is refused, for messages.
+std::string LightIndexExpectation(size_t num_lights);
+
+// Refuses (InputError naming `path` and the sample) samples with a value that is not finite: no
+// NaN or infinity leaves the tool. Called by every writer before anything is written.
+void CheckSamplesWritable(const std::filesystem::path& path, const SampleSet& samples);
+
+}  // namespace phongfit
+
+#endif  // PHONGFIT_SRC_SAMPLE_COLUMNS_H_
