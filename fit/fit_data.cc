@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "phongfit/core/shading.h"
+#include "util/huge_pages.h"
 
 namespace phongfit {
 
@@ -58,6 +59,10 @@ void FitData::SortByLight() {
   auto scatter = [&](auto& v, auto& buffer) {
     if (v.empty()) return;
     std::vector<size_t> cursor(start.begin(), start.end() - 1);
+    if (buffer.capacity() < v.size()) {
+      buffer.reserve(v.size());
+      AdviseHugePages(buffer);
+    }
     buffer.resize(v.size());
     for (size_t i = 0; i < v.size(); ++i) buffer[cursor[light[i]]++] = v[i];
     v.swap(buffer);
@@ -97,6 +102,13 @@ void FitDataBuilder::Begin(size_t expected_rows, bool /*has_viewer*/, bool has_w
   data_.light.reserve(expected_rows);
   data_.observed.reserve(expected_rows);
   if (has_weight) data_.weight.reserve(expected_rows);
+  AdviseHugePages(data_.n_dot_l);
+  AdviseHugePages(data_.spec_base);
+  AdviseHugePages(data_.log_spec);
+  AdviseHugePages(data_.distance);
+  AdviseHugePages(data_.light);
+  AdviseHugePages(data_.observed);
+  AdviseHugePages(data_.weight);
 }
 
 void FitDataBuilder::Add(const SampleRow& row) {

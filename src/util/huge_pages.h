@@ -1,0 +1,37 @@
+// Large arrays backed by transparent huge pages where the kernel offers them on request
+// (/sys/kernel/mm/transparent_hugepage/enabled = madvise, Debian's default): the fit data of 1e6
+// samples are 60 MB, 15000 page faults of 4 KiB (measured: a quarter of reading a 1e6-row .npz,
+// on a virtual machine where a fault costs several µs) and 30 of 2 MiB. Only address space is
+// advised: pages are still allocated when first written, so the peak memory is unchanged but for
+// the last, partly used huge page of each array.
+#ifndef PHONGFIT_SRC_UTIL_HUGE_PAGES_H_
+#define PHONGFIT_SRC_UTIL_HUGE_PAGES_H_
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
+namespace phongfit {
+
+// Advises the whole 2 MiB pages inside the vector's capacity (nothing for smaller arrays).
+template <typename T>
+void AdviseHugePages(const std::vector<T>& v) {
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  constexpr uintptr_t kHugePage = uintptr_t{2} << 20;
+  const auto begin = reinterpret_cast<uintptr_t>(v.data());
+  const uintptr_t end = begin + v.capacity() * sizeof(T);
+  const uintptr_t first = (begin + kHugePage - 1) & ~(kHugePage - 1), last = end & ~(kHugePage - 1);
+  // Advice only: where the kernel refuses (no THP, an old kernel) the pages stay small.
+  if (last > first) ::madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
+#else
+  (void)v;
+#endif
+}
+
+}  // namespace phongfit
+
+#endif  // PHONGFIT_SRC_UTIL_HUGE_PAGES_H_
