@@ -79,16 +79,32 @@ target_link_libraries(phongfit_core PUBLIC glm::glm nlohmann_json::nlohmann_json
 target_compile_options(phongfit_core PRIVATE -Wall -Wextra)
 
 # Images: a consumer that fits samples it measured itself links none of this.
+# OpenCV's codecs (PNG, JPEG, TIFF: imgcodecs and the ~120 shared libraries it needs) are a module
+# loaded on first use (src/image_codecs.h), so that a run without such images starts in tens of
+# milliseconds instead of ~0.2 s. It is built beside the tool and installed in lib/phongfit/.
+add_library(phongfit_codecs MODULE src/image_codecs_module.cc)
+target_include_directories(phongfit_codecs PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
+target_link_libraries(phongfit_codecs PRIVATE OpenCV::imgcodecs OpenCV::core)
+target_compile_options(phongfit_codecs PRIVATE -Wall -Wextra)
+set_target_properties(phongfit_codecs PROPERTIES PREFIX "lib"
+  LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR} CXX_VISIBILITY_PRESET hidden)
+install(TARGETS phongfit_codecs LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/phongfit)
 add_library(phongfit_image
   src/diligent.cc
   src/error_map.cc
+  src/image_codecs.cc
   src/image_io.cc
   src/image_render.cc
   src/image_scene.cc)
 target_include_directories(phongfit_image PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
 target_link_libraries(phongfit_image PUBLIC phongfit_core
-  PRIVATE phongfit_util OpenEXR::OpenEXR OpenCV::imgcodecs OpenCV::imgproc OpenCV::core)
+  PRIVATE phongfit_util OpenEXR::OpenEXR OpenCV::imgproc OpenCV::core ${CMAKE_DL_LIBS})
+target_compile_definitions(phongfit_image PRIVATE
+  PHONGFIT_CODECS_FILE_NAME="$<TARGET_FILE_NAME:phongfit_codecs>"
+  PHONGFIT_CODECS_BUILD_PATH="$<TARGET_FILE:phongfit_codecs>"
+  PHONGFIT_CODECS_INSTALL_PATH="${CMAKE_INSTALL_FULL_LIBDIR}/phongfit/$<TARGET_FILE_NAME:phongfit_codecs>")
 target_compile_options(phongfit_image PRIVATE -Wall -Wextra)
+add_dependencies(phongfit_image phongfit_codecs)
 
 # The fitting layer, on Ceres.
 add_library(phongfit_fit

@@ -13,11 +13,11 @@
 #include <exception>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utils/logger.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
 
 #include "file_util.h"
+#include "image_codecs.h"
 #include "phongfit/core/error.h"
 
 namespace phongfit {
@@ -91,10 +91,9 @@ void SilenceOpenCv() {
 ImageRgb ReadWithOpenCv(const fs::path& path) {
   SilenceOpenCv();
   cv::Mat mat;
-  try {
-    mat = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    throw InputError(path.string() + ": cannot read the image: " + e.what());
+  std::string error;
+  if (!LoadImageCodecs().read(path.string(), &mat, &error)) {
+    throw InputError(path.string() + ": cannot read the image: " + error);
   }
   if (mat.empty()) {
     throw InputError(path.string() + (fs::exists(path)
@@ -217,10 +216,10 @@ void WriteIntegerImage(const fs::path& path, const ImageRgb& image, int bits) {
     }
   }
   std::vector<uint8_t> encoded;
-  try {
-    if (!cv::imencode(ext, mat, encoded)) throw InputError(path.string() + ": encoding failed");
-  } catch (const cv::Exception& e) {
-    throw InputError(path.string() + ": cannot encode the image: " + e.what());
+  std::string error;
+  SilenceOpenCv();
+  if (!LoadImageCodecs().encode(ext, mat, &encoded, &error)) {
+    throw InputError(path.string() + ": cannot encode the image: " + error);
   }
   WriteFileAtomically(path, [&](std::ostream& stream) {
     stream.write(reinterpret_cast<const char*>(encoded.data()),
