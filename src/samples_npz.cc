@@ -446,13 +446,19 @@ size_t ReadSamplesNpz(const fs::path& path, size_t num_lights, SampleSink* sink,
     uint64_t consumed = 0;
     for (auto& c : columns) {
       if (!c) continue;
-      c->block.resize(count * c->type.size);
-      c->reader->Read(c->block.data(), c->block.size());
-      consumed += c->reader->consumed();
       std::vector<double>& v = values[c->column];
       v.resize(count);
+      if (c->type.kind == 'f' && c->type.size == 8 && !c->type.swap) {
+        c->reader->Read(v.data(), count * 8);  // np.savez's float64: as stored
+      } else {
+        c->block.resize(count * c->type.size);
+        c->reader->Read(c->block.data(), c->block.size());
+        for (size_t k = 0; k < count; ++k) {
+          v[k] = ElementAsDouble(c->type, &c->block[k * c->type.size]);
+        }
+      }
+      consumed += c->reader->consumed();
       for (size_t k = 0; k < count; ++k) {
-        v[k] = ElementAsDouble(c->type, &c->block[k * c->type.size]);
         if (!std::isfinite(v[k])) {
           file.Fail("array '" + c->array + "', row " + std::to_string(begin + k) +
                     ": expected a finite number (got " + FormatShort(v[k]) + ")");
