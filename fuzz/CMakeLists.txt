@@ -9,7 +9,7 @@ target_include_directories(phongfit_fuzz_targets PUBLIC ${CMAKE_CURRENT_SOURCE_D
 target_link_libraries(phongfit_fuzz_targets PUBLIC phongfit_core phongfit_util)
 target_include_directories(phongfit_fuzz_targets PUBLIC ${PHONGFIT_INTERNAL_INCLUDE})
 
-foreach(parser scene_json samples_csv material_json)
+foreach(parser scene_json samples_csv samples_npz material_json)
   add_executable(${parser}_fuzzer ${parser}_fuzzer.cc)
   target_link_libraries(${parser}_fuzzer PRIVATE phongfit_fuzz_targets)
   target_link_options(${parser}_fuzzer PRIVATE -fsanitize=fuzzer)

@@ -1,6 +1,11 @@
 #include "fuzz_targets.h"
 
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <glm/geometric.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -58,26 +63,56 @@ int FuzzSceneJson(const uint8_t* data, size_t size) {
   return 0;
 }
 
+namespace {
+
+// What every parsed sample set must hold, whichever file it came from.
+void CheckSamples(const SampleSet& samples, size_t num_lights) {
+  Require(samples.size() > 0, "a sample set is not empty");
+  Require(samples.position.size() == samples.size() && samples.normal.size() == samples.size() &&
+              samples.value.size() == samples.size(),
+          "the arrays have one entry per sample");
+  Require(samples.weight.empty() || samples.weight.size() == samples.size(),
+          "weights: none or one per sample");
+  Require(samples.viewer.empty() || samples.viewer.size() == samples.size(),
+          "viewers: none or one per sample");
+  for (size_t i = 0; i < samples.size(); ++i) {
+    Require(samples.light[i] >= 0 && static_cast<size_t>(samples.light[i]) < num_lights,
+            "light indices are in range");
+    Require(std::abs(glm::length(samples.normal[i]) - 1.0) < 1e-9, "normals are unit");
+    Require(Finite(samples.value[i]), "values are finite");
+    Require(samples.Weight(i) >= 0.0 && std::isfinite(samples.Weight(i)), "weights are finite");
+  }
+}
+
+}  // namespace
+
 int FuzzSamplesCsv(const uint8_t* data, size_t size) {
   constexpr size_t kNumLights = 3;
   std::istringstream in(std::string(reinterpret_cast<const char*>(data), size));
   try {
-    const SampleSet samples = ParseSamplesCsv(in, "samples.csv", kNumLights);
-    Require(samples.size() > 0, "a sample set is not empty");
-    Require(samples.position.size() == samples.size() && samples.normal.size() == samples.size() &&
-                samples.value.size() == samples.size(),
-            "the arrays have one entry per sample");
-    Require(samples.weight.empty() || samples.weight.size() == samples.size(),
-            "weights: none or one per sample");
-    Require(samples.viewer.empty() || samples.viewer.size() == samples.size(),
-            "viewers: none or one per sample");
-    for (size_t i = 0; i < samples.size(); ++i) {
-      Require(samples.light[i] >= 0 && static_cast<size_t>(samples.light[i]) < kNumLights,
-              "light indices are in range");
-      Require(std::abs(glm::length(samples.normal[i]) - 1.0) < 1e-9, "normals are unit");
-      Require(Finite(samples.value[i]), "values are finite");
-      Require(samples.Weight(i) >= 0.0 && std::isfinite(samples.Weight(i)), "weights are finite");
-    }
+    CheckSamples(ParseSamplesCsv(in, "samples.csv", kNumLights), kNumLights);
+  } catch (const InputError&) {
+  }
+  return 0;
+}
+
+int FuzzSamplesNpz(const uint8_t* data, size_t size) {
+  constexpr size_t kNumLights = 3;
+  // The reader reads a file by position: the input goes to one temporary file, rewritten per run.
+  static const std::string path = [] {
+    std::string name = (std::filesystem::temp_directory_path() / "phongfit_fuzz_XXXXXX.npz");
+    const int fd = ::mkstemps(name.data(), 4);
+    if (fd >= 0) ::close(fd);
+    return name;
+  }();
+  std::ofstream(path, std::ios::binary | std::ios::trunc)
+      .write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
+  try {
+    SampleSet samples;
+    SampleSetSink sink(&samples);
+    const size_t rows = ReadSamplesNpz(path, kNumLights, &sink);
+    Require(rows == samples.size(), "every row read is handed on");
+    CheckSamples(samples, kNumLights);
   } catch (const InputError&) {
   }
   return 0;

@@ -13,6 +13,7 @@ namespace phongfit::fuzz {
 
 int FuzzSceneJson(const uint8_t* data, size_t size);
 int FuzzSamplesCsv(const uint8_t* data, size_t size);
+int FuzzSamplesNpz(const uint8_t* data, size_t size);
 int FuzzMaterialJson(const uint8_t* data, size_t size);
 
 }  // namespace phongfit::fuzz

@@ -182,6 +182,13 @@ class MemberReader {
     file.ReadAt(entry.local_offset, local, 30, what_);
     if (Le(local, 4) != kLocalSignature) file.Fail(what_ + ": zip member header is damaged");
     data_offset_ = entry.local_offset + 30 + Le(local + 26, 2) + Le(local + 28, 2);
+    // A stored member is as long as its data, and deflate expands at most 1032:1: any other
+    // claimed size is a damaged (or forged) entry, refused before anything is reserved for it.
+    if ((entry.method == 0 && entry.uncompressed != entry.compressed) ||
+        (entry.method == 8 && entry.uncompressed / 1032 > entry.compressed + 1)) {
+      file.Fail(what_ + ": claims " + std::to_string(entry.uncompressed) + " bytes from " +
+                std::to_string(entry.compressed) + " compressed (the archive is damaged)");
+    }
     if (data_offset_ > file.size() || entry.compressed > file.size() - data_offset_) {
       file.Fail(what_ + ": the file ends inside it (truncated?)");
     }
@@ -382,10 +389,12 @@ void OpenColumn(const ArchiveFile& file, const ZipEntry& entry, NpyColumn* c) {
   }
   c->rows = n;
   const uint64_t consumed = 10 + (major >= 2 ? 2 : 0) + header_length;
-  if (c->reader->uncompressed() - consumed != n * static_cast<uint64_t>(t.size)) {
-    file.Fail(what + ": holds " + std::to_string(c->reader->uncompressed() - consumed) +
-              " bytes of data for its shape " + s + " of " + std::to_string(t.size) +
-              "-byte elements (damaged?)");
+  const uint64_t data_bytes = c->reader->uncompressed() - consumed;
+  // Compared by division first: n · size may wrap around 2^64 for a forged shape.
+  if (n > data_bytes / static_cast<uint64_t>(t.size) ||
+      data_bytes != n * static_cast<uint64_t>(t.size)) {
+    file.Fail(what + ": holds " + std::to_string(data_bytes) + " bytes of data for its shape " + s +
+              " of " + std::to_string(t.size) + "-byte elements (damaged?)");
   }
 }
 

@@ -50,6 +50,11 @@ TEST(FuzzRegressionTest, SamplesCsv) {
   EXPECT_GT(Replay(kData / "good", ".csv", fuzz::FuzzSamplesCsv), 0u);
 }
 
+TEST(FuzzRegressionTest, SamplesNpz) {
+  Replay(kData / "fuzz" / "samples_npz", "", fuzz::FuzzSamplesNpz);
+  EXPECT_GT(Replay(kData / "good", ".npz", fuzz::FuzzSamplesNpz), 0u);
+}
+
 TEST(FuzzRegressionTest, MaterialJson) {
   Replay(kData / "fuzz" / "material_json", "", fuzz::FuzzMaterialJson);
   EXPECT_GT(Replay(kData / "bad", ".json", fuzz::FuzzMaterialJson), 0u);

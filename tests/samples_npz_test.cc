@@ -204,6 +204,9 @@ std::vector<BadArchive> BadArchives() {
        "array 'pz': shape (2, 1): expected one dimension"},
       {"short_data", Archive({{"g", Npy("<f8", "(2,)", F8({0.2}))}}),
        "array 'g': holds 8 bytes of data for its shape (2,)"},
+      // 2^61 + 1 rows of 8 bytes: the product wraps around to the 8 bytes present.
+      {"forged_shape", Archive({{"px", Npy("<f8", "(2305843009213693953,)", F8({0}))}}),
+       "array 'px': holds 8 bytes of data"},
       {"not_finite", Archive({{"b", Npy("<f8", "(2,)", F8({0.2, NAN}))}}),
        "array 'b', row 1: expected a finite number"},
       {"light_fraction", Archive({{"light", Npy("<f8", "(2,)", F8({0, 0.5}))}}),
