@@ -29,6 +29,8 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
 find_package(glm REQUIRED)
 find_package(Threads REQUIRED)
+# .npz samples: zlib inflates np.savez_compressed archives (src/samples_npz.cc).
+find_package(ZLIB REQUIRED)
 # Images: OpenEXR for .exr, OpenCV for PNG / JPEG / TIFF (see cmake/FindOpenCVSplit.cmake).
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 find_package(OpenEXR 3 REQUIRED CONFIG)
@@ -68,19 +70,31 @@ add_library(phongfit_core
   src/prediction_error.cc
   src/progress.cc
   src/samples.cc
+  src/samples_npz.cc
   src/scene.cc
   src/shading.cc
   src/synth.cc)
 target_include_directories(phongfit_core PUBLIC ${PHONGFIT_PUBLIC_INCLUDE}
   PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
 target_link_libraries(phongfit_core PUBLIC glm::glm nlohmann_json::nlohmann_json
-  PRIVATE phongfit_util)
+  PRIVATE phongfit_util ZLIB::ZLIB)
 target_compile_options(phongfit_core PRIVATE -Wall -Wextra)
 
 # Images: a consumer that fits samples it measured itself links none of this.
+# OpenCV's codecs (PNG, JPEG, TIFF: imgcodecs and the ~120 shared libraries it needs) are a module
+# loaded on first use (src/image_codecs.h), so that a run without such images starts in tens of
+# milliseconds instead of ~0.2 s. It is built beside the tool and installed in lib/phongfit/.
+add_library(phongfit_codecs MODULE src/image_codecs_module.cc)
+target_include_directories(phongfit_codecs PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
+target_link_libraries(phongfit_codecs PRIVATE OpenCV::imgcodecs OpenCV::core)
+target_compile_options(phongfit_codecs PRIVATE -Wall -Wextra)
+set_target_properties(phongfit_codecs PROPERTIES PREFIX "lib"
+  LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR} CXX_VISIBILITY_PRESET hidden)
+install(TARGETS phongfit_codecs LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/phongfit)
 add_library(phongfit_image
   src/diligent.cc
   src/error_map.cc
+  src/image_codecs.cc
   src/image_header.cc
   src/image_io.cc
   src/image_render.cc
@@ -88,9 +102,14 @@ add_library(phongfit_image
   src/material_maps_io.cc)
 target_include_directories(phongfit_image PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
 target_link_libraries(phongfit_image PUBLIC phongfit_core
-  PRIVATE phongfit_util OpenEXR::OpenEXR OpenEXR::OpenEXRCore OpenCV::imgcodecs OpenCV::imgproc
-  OpenCV::core)
+  PRIVATE phongfit_util OpenEXR::OpenEXR OpenEXR::OpenEXRCore OpenCV::imgproc OpenCV::core
+  ${CMAKE_DL_LIBS})
+target_compile_definitions(phongfit_image PRIVATE
+  PHONGFIT_CODECS_FILE_NAME="$<TARGET_FILE_NAME:phongfit_codecs>"
+  PHONGFIT_CODECS_BUILD_PATH="$<TARGET_FILE:phongfit_codecs>"
+  PHONGFIT_CODECS_INSTALL_PATH="${CMAKE_INSTALL_FULL_LIBDIR}/phongfit/$<TARGET_FILE_NAME:phongfit_codecs>")
 target_compile_options(phongfit_image PRIVATE -Wall -Wextra)
+add_dependencies(phongfit_image phongfit_codecs)
 
 # The fitting layer, on Ceres.
 add_library(phongfit_fit

@@ -5,6 +5,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 
 #include "commands.h"
 #include "phongfit/core/error.h"
@@ -32,10 +33,10 @@ int RunCheck(const CheckConfig& config) {
   size_t num_samples = 0;
   std::optional<ImageLoadStats> image_stats;
   if (scene.samples || scene.images || !config.samples.empty()) {
-    const std::optional<SampleSet> samples =
-        ReadSceneInputs(&scene, config.samples, "-", config.quiet);
-    if (samples) num_samples = samples->size();
-    image_stats = BuildSceneFitData(scene, samples ? &*samples : nullptr, ShadingModel::kBlinnPhong,
+    SceneFitInputs inputs =
+        ReadSceneFitInputs(&scene, config.samples, "-", config.quiet, ShadingModel::kBlinnPhong);
+    num_samples = inputs.rows;
+    image_stats = BuildSceneFitData(scene, std::move(inputs.data), ShadingModel::kBlinnPhong,
                                     /*num_threads=*/0)
                       .image_stats;
   }
@@ -64,8 +65,10 @@ Command AddCheckCommand(CLI::App& parent) {
       "check",
       "Read a scene, its samples or images and a material and report what is wrong with them");
   AddSceneArgument(cmd, &config.scene_argument, "scene.json");
-  cmd->add_option("--samples", config.samples, "samples.csv (instead of the one the scene names)")
-      ->check(CLI::ExistingFile);
+  cmd->add_option(
+         "--samples", config.samples,
+         "samples .csv or .npz, - for a CSV on standard input (instead of the one the scene names)")
+      ->check(ExistingFileOrStandardInput());
   cmd->add_option("--material,-m", config.material, "material.json")->check(CLI::ExistingFile);
   cmd->add_flag("-q,--quiet", config.quiet, "print nothing but errors");
   AddMaxPixelsOption(cmd);

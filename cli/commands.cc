@@ -55,6 +55,12 @@ void AddMaxPixelsOption(CLI::App* command) {
       ->default_str(std::to_string(ImageLimits().max_pixels));
 }
 
+CLI::Validator ExistingFileOrStandardInput() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string { return text == "-" ? "" : CLI::ExistingFile(text); },
+      "FILE or -");
+}
+
 std::string JoinErrors(const std::vector<std::string>& errors) {
   std::string out;
   for (const std::string& e : errors) out += (out.empty() ? "" : "\n  ") + e;
@@ -62,7 +68,8 @@ std::string JoinErrors(const std::vector<std::string>& errors) {
 }
 
 // Reads a scene's samples: `override_path` if given, else the file the scene names.
-SampleSet ReadSceneSamples(Scene* scene, const std::string& override_path, bool quiet) {
+size_t ReadSceneSamples(Scene* scene, const std::string& override_path, bool quiet,
+                        SampleSink* sink) {
   if (!override_path.empty()) scene->samples = override_path;
   if (!scene->samples) {
     throw InputError(scene->file.string() +
@@ -76,7 +83,7 @@ SampleSet ReadSceneSamples(Scene* scene, const std::string& override_path, bool 
   }
   NoteInput(*scene->samples);
   ProgressBar progress("reading " + scene->samples->string(), !quiet);
-  return ReadSamplesCsv(*scene->samples, scene->lights.size(), progress.Callback());
+  return ReadSamples(*scene->samples, scene->lights.size(), sink, progress.Callback());
 }
 
 void NoteSceneInputs(const Scene& scene, bool views) {
@@ -94,18 +101,40 @@ void NoteSceneInputs(const Scene& scene, bool views) {
   }
 }
 
-std::optional<SampleSet> ReadSceneInputs(Scene* scene, const std::string& samples_override,
-                                         const std::string& output, bool quiet) {
+SampleSet ReadSceneSamples(Scene* scene, const std::string& override_path, bool quiet) {
+  SampleSet samples;
+  SampleSetSink sink(&samples);
+  ReadSceneSamples(scene, override_path, quiet, &sink);
+  return samples;
+}
+
+namespace {
+
+// Reads the scene's samples file, if it has one, into `sink` and checks that `output` is none of
+// the inputs; returns whether there was a file.
+bool ReadInputs(Scene* scene, const std::string& samples_override, const std::string& output,
+                bool quiet, SampleSink* sink, size_t* rows) {
   const bool csv = !samples_override.empty() || scene->samples.has_value();
   if (!csv && !scene->images) {
     throw InputError(scene->file.string() +
                      ": the scene names neither samples nor images (give --samples)");
   }
-  std::optional<SampleSet> samples;
-  if (csv) samples = ReadSceneSamples(scene, samples_override, quiet);
+  if (csv) *rows = ReadSceneSamples(scene, samples_override, quiet, sink);
   NoteSceneInputs(*scene);
   CheckNotAnInput(output);  // before the fit, not after it
-  return samples;
+  return csv;
+}
+
+}  // namespace
+
+SceneFitInputs ReadSceneFitInputs(Scene* scene, const std::string& samples_override,
+                                  const std::string& output, bool quiet, ShadingModel model) {
+  SceneFitInputs out;
+  FitDataBuilder builder(*scene, model);
+  if (ReadInputs(scene, samples_override, output, quiet, &builder, &out.rows)) {
+    out.data = builder.Finish();
+  }
+  return out;
 }
 
 }  // namespace phongfit

@@ -9,6 +9,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "commands.h"
@@ -156,10 +157,10 @@ int RunFitOne(const FitConfig& config, const FitPlan& plan) {
   Scene scene = ReadScene(scene_path);
   std::optional<Material> truth;
   if (!config.truth.empty()) truth = ReadMaterial(config.truth);
-  const std::optional<SampleSet> samples =
-      ReadSceneInputs(&scene, config.samples, config.output, config.quiet);
+  SceneFitInputs inputs =
+      ReadSceneFitInputs(&scene, config.samples, config.output, config.quiet, plan.model);
   CheckExportPaths(config.output, plan.output);
-  const SceneFit fit = FitScene(scene, samples ? &*samples : nullptr, plan.model, plan.options);
+  const SceneFit fit = FitScene(scene, std::move(inputs.data), plan.model, plan.options);
   const WrittenFit written = WriteSceneFit(fit, scene, config.output, plan.output, config.output);
   if (!written.written) {
     std::fprintf(stderr, "phongfit: %s\n", written.message.c_str());
@@ -237,8 +238,10 @@ Command AddFitCommand(CLI::App& parent) {
   cmd->add_option("--scene", config.scene_flags, "a scene, as the positional arguments")
       ->allow_extra_args(false)
       ->check(CLI::ExistingPath);
-  cmd->add_option("--samples", config.samples, "samples.csv (instead of the one the scene names)")
-      ->check(CLI::ExistingFile);
+  cmd->add_option(
+         "--samples", config.samples,
+         "samples .csv or .npz, - for a CSV on standard input (instead of the one the scene names)")
+      ->check(ExistingFileOrStandardInput());
   CLI::Option* output = cmd->add_option("-o,--output", config.output,
                                         "material.json to write (- for standard output)")
                             ->capture_default_str();

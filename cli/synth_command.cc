@@ -35,7 +35,7 @@ int RunSynth(const SynthConfig& config) {
   // The scene and the material are inputs (ReadTextFile noted them); the samples CSV the scene
   // names is not: writing it is what synth is for.
   const SampleSet samples = Synthesize(scene, material, options);
-  WriteSamplesCsv(config.output, samples);
+  WriteSamples(config.output, samples);
   return kExitOk;
 }
 
@@ -75,7 +75,8 @@ Command AddSynthCommand(CLI::App& parent) {
       ->capture_default_str();
   cmd->add_option("--seed", config.options.seed, "random seed (same seed, same samples)")
       ->capture_default_str();
-  cmd->add_option("-o,--output", config.output, "samples.csv to write")->required();
+  cmd->add_option("-o,--output", config.output, "samples to write: .csv, or .npz (a NumPy archive)")
+      ->required();
   return {cmd,
           [config_ptr] {
             config_ptr->scene = GivenScene(config_ptr->scene_argument);

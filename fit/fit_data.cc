@@ -4,12 +4,10 @@
 #include <cassert>
 #include <cmath>
 #include <type_traits>
+#include <utility>
 
 #include "phongfit/core/shading.h"
-
-#if defined(__linux__)
-#include <sys/mman.h>
-#endif
+#include "util/huge_pages.h"
 
 namespace phongfit {
 
@@ -62,114 +60,129 @@ void FitData::Append(const FitData& other) {
 
 void FitData::SortByLight() {
   if (std::is_sorted(light.begin(), light.end())) return;
-  // A stable counting sort: the order within a light is kept.
+  // A stable counting sort: the order within a light is kept. start[l] is where light l's samples
+  // begin in the sorted order.
   std::vector<size_t> start(lighting.size() + 1, 0);
   for (int32_t l : light) ++start[l + 1];
   for (size_t l = 0; l < lighting.size(); ++l) start[l + 1] += start[l];
-  std::vector<size_t> order(size());
-  for (size_t i = 0; i < size(); ++i) order[start[light[i]]++] = i;
-  auto permute = [&](auto& v) {
+  // The 8-byte arrays by scattering each into a spare one through one write cursor a light (the
+  // writes are a few sequential streams, not random); the one spare array is reused, so its pages
+  // are faulted in once.
+  std::vector<double> spare;
+  auto scatter = [&](auto& v, auto& buffer) {
     if (v.empty()) return;
-    std::remove_reference_t<decltype(v)> sorted(v.size());
-    for (size_t k = 0; k < order.size(); ++k) sorted[k] = v[order[k]];
-    v.swap(sorted);
+    std::vector<size_t> cursor(start.begin(), start.end() - 1);
+    if (buffer.capacity() < v.size()) {
+      buffer.reserve(v.size());
+      AdviseHugePages(buffer);
+    }
+    buffer.resize(v.size());
+    for (size_t i = 0; i < v.size(); ++i) buffer[cursor[light[i]]++] = v[i];
+    v.swap(buffer);
   };
-  permute(n_dot_l);
-  permute(spec_base);
-  permute(log_spec);
-  permute(distance);
-  permute(light);
-  permute(observed);
-  permute(weight);
+  scatter(n_dot_l, spare);
+  scatter(spec_base, spare);
+  scatter(log_spec, spare);
+  scatter(distance, spare);
+  scatter(weight, spare);
+  // The values channel by channel the same way (each channel's permutation is the samples'), the
+  // spare copied back into the channel: a spare copy of the 24-byte values would take the peak
+  // beyond the data plus one 8-byte array, and swapping them along the permutation's cycles
+  // (random access) took 5x as long.
+  for (int c = 0; c < 3; ++c) {
+    std::vector<size_t> cursor(start.begin(), start.end() - 1);
+    for (size_t i = 0; i < size(); ++i) spare[cursor[light[i]]++] = observed[i][c];
+    for (size_t k = 0; k < size(); ++k) observed[k][c] = spare[k];
+  }
+  spare = std::vector<double>();
+  std::vector<int32_t> sorted_light;
+  scatter(light, sorted_light);  // last: the others' places come from it
+}
+
+FitDataBuilder::FitDataBuilder(const Scene& scene, ShadingModel model) : scene_(scene) {
+  data_.model = model;
+  for (size_t l = 0; l < scene.lights.size(); ++l) {
+    data_.lighting.push_back(LightingOf(scene, l));
+    data_.light_directional.push_back(scene.lights[l].IsDirectional() ? 1 : 0);
+  }
+}
+
+void FitDataBuilder::Begin(size_t expected_rows, bool /*has_viewer*/, bool has_weight) {
+  data_.Reserve(expected_rows);
+  if (has_weight) data_.weight.reserve(expected_rows);
+  AdviseHugePages(data_.n_dot_l);
+  AdviseHugePages(data_.spec_base);
+  AdviseHugePages(data_.log_spec);
+  AdviseHugePages(data_.distance);
+  AdviseHugePages(data_.light);
+  AdviseHugePages(data_.observed);
+  AdviseHugePages(data_.weight);
+}
+
+void FitDataBuilder::Add(const SampleRow& row) {
+  SampleGeometry g;
+  // A zero weight, or a point at its light or the viewer, contributes nothing to the fit.
+  if (row.weight == 0.0 || !ComputeSampleGeometry(scene_, row, data_.model, &g)) {
+    ++data_.dropped;
+    return;
+  }
+  data_.Add(g, row.light, row.value, row.weight);
+}
+
+FitData FitDataBuilder::Finish() {
+  data_.SortByLight();
+  return std::move(data_);
 }
 
 namespace {
 
-// Asks the kernel to back the reserved storage of `v` with huge pages where it can (Linux'
-// transparent huge pages, "madvise" mode): the arrays are written once, front to back, and on a
-// virtual machine the first touch of each 4 KiB page is most of BuildFitData's time (measured:
-// 1e6 rows in 0.19 s fresh, 0.04 s in reused memory). Only the 2 MiB-aligned interior can be
-// huge; the advice changes no value, and a kernel that declines it leaves everything as it was.
-template <typename T>
-void AdviseHugePages(const std::vector<T>& v) {
-#if defined(MADV_HUGEPAGE)
-  constexpr uintptr_t kHugePage = uintptr_t{2} << 20;
-  const auto begin = reinterpret_cast<uintptr_t>(v.data());
-  const uintptr_t end = begin + v.capacity() * sizeof(T);
-  const uintptr_t first = (begin + kHugePage - 1) & ~(kHugePage - 1);
-  const uintptr_t last = end & ~(kHugePage - 1);
-  if (last > first) madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
-#else
-  (void)v;
-#endif
-}
-
-// The fit data of rows 0 … n−1; row(i, &light, &p, &n, &viewer) gives row i's light index, point,
-// unit normal and viewer (null: the scene's), value(i) its observed value, weight(i) its weight.
-template <typename Row, typename Value, typename Weight>
-FitData BuildFitDataFrom(const Scene& scene, size_t n, ShadingModel model, const Row& row,
-                         const Value& value, const Weight& weight) {
-  FitData data;
-  data.model = model;
-  for (size_t l = 0; l < scene.lights.size(); ++l) {
-    data.lighting.push_back(LightingOf(scene, l));
-    data.light_directional.push_back(scene.lights[l].IsDirectional() ? 1 : 0);
-  }
-  data.Reserve(n);
-  AdviseHugePages(data.n_dot_l), AdviseHugePages(data.spec_base), AdviseHugePages(data.log_spec);
-  AdviseHugePages(data.distance), AdviseHugePages(data.light), AdviseHugePages(data.observed);
+// The fit data of rows 0 … n−1 through one FitDataBuilder (so that every form gives the same
+// bits); row(i, &row) fills row i.
+template <typename FillRow>
+FitData BuildFitDataFrom(const Scene& scene, size_t n, bool has_viewer, bool has_weight,
+                         ShadingModel model, const FillRow& fill_row) {
+  FitDataBuilder builder(scene, model);
+  builder.Begin(n, has_viewer, has_weight);
+  SampleRow row;
   for (size_t i = 0; i < n; ++i) {
-    const double w = weight(i);
-    int32_t light = 0;
-    glm::dvec3 p, normal;
-    const glm::dvec3* viewer = nullptr;
-    SampleGeometry g;
-    // A zero weight, or a point at its light or the viewer, contributes nothing to the fit.
-    bool usable = w != 0.0;
-    if (usable) {
-      row(i, &light, &p, &normal, &viewer);
-      usable = ComputeSampleGeometry(scene, light, p, normal, viewer, model, &g);
-    }
-    if (!usable) {
-      ++data.dropped;
-      continue;
-    }
-    data.Add(g, light, value(i), w);
+    row.row = i;
+    fill_row(i, &row);
+    builder.Add(row);
   }
-  data.SortByLight();
-  return data;
+  return builder.Finish();
 }
 
 }  // namespace
 
 FitData BuildFitData(const Scene& scene, const SampleSet& samples, ShadingModel model) {
-  return BuildFitDataFrom(
-      scene, samples.size(), model,
-      [&](size_t i, int32_t* light, glm::dvec3* p, glm::dvec3* n, const glm::dvec3** viewer) {
-        *light = samples.light[i];
-        *p = samples.position[i];
-        *n = samples.normal[i];
-        *viewer = samples.viewer.empty() ? nullptr : &samples.viewer[i];
-      },
-      [&](size_t i) { return samples.value[i]; }, [&](size_t i) { return samples.Weight(i); });
+  return BuildFitDataFrom(scene, samples.size(), !samples.viewer.empty(), !samples.weight.empty(),
+                          model, [&](size_t i, SampleRow* row) {
+                            row->light = samples.light[i];
+                            row->position = samples.position[i];
+                            row->normal = samples.normal[i];
+                            row->value = samples.value[i];
+                            row->weight = samples.Weight(i);
+                            row->viewer = samples.viewer.empty() ? nullptr : &samples.viewer[i];
+                          });
 }
 
 FitData BuildFitData(const Scene& scene, const SampleView& samples, ShadingModel model) {
   CheckSampleView(samples, scene.lights.size());
   glm::dvec3 viewer_position;
   return BuildFitDataFrom(
-      scene, samples.size, model,
-      [&](size_t i, int32_t* light, glm::dvec3* p, glm::dvec3* n, const glm::dvec3** viewer) {
-        *light = static_cast<int32_t>(samples.Light(i));  // in range: CheckSampleView
-        *p = samples.Position(i);
-        NormalizeNormal(samples.Normal(i), n);  // CheckSampleView made sure it can be
-        *viewer = nullptr;
+      scene, samples.size, samples.HasViewer(), samples.weight.present(), model,
+      [&](size_t i, SampleRow* row) {
+        row->light = static_cast<int32_t>(samples.Light(i));  // in range: CheckSampleView
+        row->position = samples.Position(i);
+        NormalizeNormal(samples.Normal(i), &row->normal);  // CheckSampleView made sure it can be
+        row->value = samples.Value(i);
+        row->weight = samples.Weight(i);
+        row->viewer = nullptr;
         if (samples.HasViewer()) {
           viewer_position = samples.ViewerAt(i);
-          *viewer = &viewer_position;
+          row->viewer = &viewer_position;
         }
-      },
-      [&](size_t i) { return samples.Value(i); }, [&](size_t i) { return samples.Weight(i); });
+      });
 }
 
 }  // namespace phongfit

@@ -17,13 +17,13 @@
 #include <new>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utils/logger.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <optional>
 #include <sstream>
 #include <string>
 
 #include "file_util.h"
+#include "image_codecs.h"
 #include "image_header.h"
 #include "phongfit/core/error.h"
 
@@ -127,11 +127,11 @@ void PrepareOpenCv() {
 ImageRgb ReadWithOpenCv(const fs::path& path) {
   PrepareOpenCv();
   cv::Mat mat;
-  try {
-    mat = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    if (e.code == cv::Error::StsNoMem) throw InputError(OutOfMemory(path));
-    throw InputError(path.string() + ": cannot read the image: " + e.what());
+  std::string error;
+  bool out_of_memory = false;
+  if (!LoadImageCodecs().read(path.string(), &mat, &error, &out_of_memory)) {
+    if (out_of_memory) throw InputError(OutOfMemory(path));
+    throw InputError(path.string() + ": cannot read the image: " + error);
   }
   if (mat.empty()) {
     throw InputError(path.string() + (fs::exists(path)
@@ -285,10 +285,10 @@ std::string EncodeIntegerImage(const ImageRgb& image, int bits, const fs::path& 
     }
   }
   std::vector<uint8_t> encoded;
-  try {
-    if (!cv::imencode(ext, mat, encoded)) throw InputError(path.string() + ": encoding failed");
-  } catch (const cv::Exception& e) {
-    throw InputError(path.string() + ": cannot encode the image: " + e.what());
+  std::string error;
+  PrepareOpenCv();
+  if (!LoadImageCodecs().encode(ext, mat, &encoded, &error)) {
+    throw InputError(path.string() + ": cannot encode the image: " + error);
   }
   return std::string(encoded.begin(), encoded.end());
 }

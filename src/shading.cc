@@ -27,6 +27,12 @@ bool ComputeSampleGeometry(const Scene& scene, const SampleSet& samples, size_t 
                                geometry);
 }
 
+bool ComputeSampleGeometry(const Scene& scene, const SampleRow& row, ShadingModel model,
+                           SampleGeometry* geometry) {
+  return ComputeSampleGeometry(scene, row.light, row.position, row.normal, row.viewer, model,
+                               geometry);
+}
+
 SampleLighting LightingOf(const Scene& scene, size_t light) {
   return {scene.ambient, scene.lights[light].diffuse, scene.lights[light].specular};
 }

@@ -82,6 +82,42 @@ struct SampleView {
 // InputError naming the view, the column, the row (counted from 0) and the value.
 void CheckSampleView(const SampleView& view, size_t num_lights);
 
+// One row of samples as a reader hands it on, checked: light a valid index, normal of unit length,
+// weight ≥ 0 (1 where the input has no weight column). `viewer` is null where the input has no
+// viewer columns. `row` counts the data rows from 0 (for messages).
+struct SampleRow {
+  int32_t light = 0;
+  glm::dvec3 position{0.0};
+  glm::dvec3 normal{0.0};
+  Rgb value{};
+  double weight = 1.0;
+  const glm::dvec3* viewer = nullptr;
+  size_t row = 0;
+};
+
+// Where a reader puts the rows it reads, one at a time in file order, so that what consumes them
+// (a SampleSet, or the fit's arrays directly: FitDataBuilder in fit_data.h) holds no second copy.
+class SampleSink {
+ public:
+  virtual ~SampleSink() = default;
+  // Called once before the first row: about how many rows follow (an over-estimate, for reserving;
+  // 0 if unknown) and which optional columns the input has.
+  virtual void Begin(size_t expected_rows, bool has_viewer, bool has_weight) = 0;
+  virtual void Add(const SampleRow& row) = 0;
+};
+
+// A SampleSink that appends to a SampleSet.
+class SampleSetSink : public SampleSink {
+ public:
+  explicit SampleSetSink(SampleSet* samples) : samples_(samples) {}
+  void Begin(size_t expected_rows, bool has_viewer, bool has_weight) override;
+  void Add(const SampleRow& row) override;
+
+ private:
+  SampleSet* samples_;
+  bool has_viewer_ = false, has_weight_ = false;
+};
+
 // Told how far reading has come: bytes read so far and the input's size (0 if unknown). Called
 // once per block read (about every MiB), so it may do some work; the library prints nothing.
 using ProgressCallback = std::function<void(uint64_t bytes_done, uint64_t bytes_total)>;
@@ -101,6 +137,34 @@ SampleSet ReadSamplesCsv(const std::filesystem::path& path, size_t num_lights,
 // The same from a stream; `name` stands for the file in messages.
 SampleSet ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_lights,
                           const ProgressCallback& progress = nullptr);
+
+// The same, handing each row to `sink` instead of keeping a SampleSet. Returns the number of rows.
+size_t ReadSamplesCsv(const std::filesystem::path& path, size_t num_lights, SampleSink* sink,
+                      const ProgressCallback& progress = nullptr);
+size_t ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_lights,
+                       SampleSink* sink, const ProgressCallback& progress = nullptr);
+
+// Reads samples from a NumPy archive (.npz): one 1-D array a column, named like samples.csv's
+// columns (light.npy, px.npy, …; the same required and optional ones, nothing unknown), of any
+// float or integer dtype, all of one length; stored (np.savez) or deflated (np.savez_compressed).
+// The same checks as the CSV's and the same rows, bit for bit, for the same numbers. Streamed: the
+// arrays are read a block of rows at a time. Throws InputError naming the file and the array (and
+// the row) for a missing, unknown, ragged, non-numeric, truncated or damaged array.
+size_t ReadSamplesNpz(const std::filesystem::path& path, size_t num_lights, SampleSink* sink,
+                      const ProgressCallback& progress = nullptr);
+
+// Any samples file: "-" is a CSV on standard input; a file that starts as a zip archive, or whose
+// name ends in .npz, is read by ReadSamplesNpz; anything else by ReadSamplesCsv.
+size_t ReadSamples(const std::filesystem::path& path, size_t num_lights, SampleSink* sink,
+                   const ProgressCallback& progress = nullptr);
+SampleSet ReadSamples(const std::filesystem::path& path, size_t num_lights,
+                      const ProgressCallback& progress = nullptr);
+
+// Writes the archive np.savez writes (atomically): light as int64, every other column float64
+// (exact), stored. Refused where it would exceed 4 GiB (that needs zip64): write CSV then.
+void WriteSamplesNpz(const std::filesystem::path& path, const SampleSet& samples);
+// WriteSamplesNpz for a name ending in .npz, else WriteSamplesCsv.
+void WriteSamples(const std::filesystem::path& path, const SampleSet& samples);
 
 // Writes samples.csv (atomically, see file_util.h); each number in the shortest form that reads
 // back to the same double, so a round trip through the file is exact.

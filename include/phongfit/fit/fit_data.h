@@ -53,7 +53,9 @@ struct FitData {
   // alongside, such as PixelFitData's pixels).
   void AppendUnsorted(const FitData& other);
   // Orders the samples by light (stably): the fit sums each light's samples in long runs.
-  // BuildFitData and Append leave the data sorted; the order carries no other meaning.
+  // BuildFitData and Append leave the data sorted; the order carries no other meaning. A counting
+  // pass gives each light's samples their range; the arrays move one at a time (memory: the data
+  // plus one 8-byte array, never a second copy of the data).
   void SortByLight();
 };
 
@@ -64,6 +66,23 @@ FitData BuildFitData(const Scene& scene, const SampleSet& samples, ShadingModel 
 // first, then each row's normal normalised as the CSV reader does. Rows equal to a SampleSet's
 // give the same FitData, bit for bit.
 FitData BuildFitData(const Scene& scene, const SampleView& samples, ShadingModel model);
+
+// Builds FitData row by row as a reader hands the rows on (a SampleSink for ReadSamplesCsv), so
+// that the samples are never held twice: each row's terms are computed as it arrives; rows of
+// weight 0 or undefined geometry are counted in `dropped`. The result is BuildFitData's, bit for
+// bit, for the same rows.
+class FitDataBuilder : public SampleSink {
+ public:
+  FitDataBuilder(const Scene& scene, ShadingModel model);
+  void Begin(size_t expected_rows, bool has_viewer, bool has_weight) override;
+  void Add(const SampleRow& row) override;
+  // The data, sorted by light; the builder is then empty.
+  FitData Finish();
+
+ private:
+  const Scene& scene_;
+  FitData data_;
+};
 
 }  // namespace phongfit
 
