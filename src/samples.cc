@@ -393,11 +393,11 @@ void AddRow(const std::array<double, kNumColumns>& row, size_t line_number, size
     case RowProblem::kNormal:
       context.Fail(line_number, "normal (" + Printable(cells[position_of[kNx]], 30) + ", " +
                                     Printable(cells[position_of[kNy]], 30) + ", " +
-                                    Printable(cells[position_of[kNz]], 30) +
-                                    ") " + std::string(kNormalProblem));
+                                    Printable(cells[position_of[kNz]], 30) + ") " +
+                                    std::string(kNormalProblem));
     case RowProblem::kNegativeWeight:
-      context.FailCell(line_number, position_of[kWeight], "weight",
-                       std::string(kWeightProblem), cells[position_of[kWeight]]);
+      context.FailCell(line_number, position_of[kWeight], "weight", std::string(kWeightProblem),
+                       cells[position_of[kWeight]]);
   }
   out.row = row_index;
   sink->Add(out);
