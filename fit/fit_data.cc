@@ -1,6 +1,7 @@
 #include "phongfit/fit/fit_data.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cassert>
 #include <cmath>
 #include <type_traits>
@@ -8,20 +9,31 @@
 
 #include "phongfit/core/shading.h"
 #include "util/huge_pages.h"
+#include "util/parallel.h"
 
 namespace phongfit {
 
 void FitData::Add(const SampleGeometry& g, int32_t light_index, const Rgb& value, double w) {
-  n_dot_l.push_back(g.n_dot_l);
-  spec_base.push_back(g.spec_base);
-  log_spec.push_back(g.spec_base > 0.0 ? std::log(g.spec_base) : 0.0);
-  distance.push_back(g.directional ? 0.0 : g.distance);
-  light.push_back(light_index);
-  observed.push_back(value);
+  n_dot_l.emplace_back();
+  spec_base.emplace_back();
+  log_spec.emplace_back();
+  distance.emplace_back();
+  light.emplace_back();
+  observed.emplace_back();
+  Set(size() - 1, g, light_index, value);
   if (!weight.empty() || w != 1.0) {
     if (weight.empty()) weight.assign(light.size() - 1, 1.0);
     weight.push_back(w);
   }
+}
+
+void FitData::Set(size_t i, const SampleGeometry& g, int32_t light_index, const Rgb& value) {
+  n_dot_l[i] = g.n_dot_l;
+  spec_base[i] = g.spec_base;
+  log_spec[i] = g.spec_base > 0.0 ? std::log(g.spec_base) : 0.0;
+  distance[i] = g.directional ? 0.0 : g.distance;
+  light[i] = light_index;
+  observed[i] = value;
 }
 
 void FitData::Reserve(size_t n) {
@@ -99,24 +111,39 @@ void FitData::SortByLight() {
   scatter(light, sorted_light);  // last: the others' places come from it
 }
 
-FitDataBuilder::FitDataBuilder(const Scene& scene, ShadingModel model) : scene_(scene) {
-  data_.model = model;
+namespace {
+
+// Fit data with no rows yet: the model and the scene's lights.
+FitData EmptyFitData(const Scene& scene, ShadingModel model) {
+  FitData data;
+  data.model = model;
   for (size_t l = 0; l < scene.lights.size(); ++l) {
-    data_.lighting.push_back(LightingOf(scene, l));
-    data_.light_directional.push_back(scene.lights[l].IsDirectional() ? 1 : 0);
+    data.lighting.push_back(LightingOf(scene, l));
+    data.light_directional.push_back(scene.lights[l].IsDirectional() ? 1 : 0);
   }
+  return data;
 }
 
+// Room for n rows, each array advised for huge pages before any page of it is touched.
+void ReserveAdvised(size_t n, bool has_weight, FitData* data) {
+  data->Reserve(n);
+  if (has_weight) data->weight.reserve(n);
+  AdviseHugePages(data->n_dot_l);
+  AdviseHugePages(data->spec_base);
+  AdviseHugePages(data->log_spec);
+  AdviseHugePages(data->distance);
+  AdviseHugePages(data->light);
+  AdviseHugePages(data->observed);
+  AdviseHugePages(data->weight);
+}
+
+}  // namespace
+
+FitDataBuilder::FitDataBuilder(const Scene& scene, ShadingModel model)
+    : scene_(scene), data_(EmptyFitData(scene, model)) {}
+
 void FitDataBuilder::Begin(size_t expected_rows, bool /*has_viewer*/, bool has_weight) {
-  data_.Reserve(expected_rows);
-  if (has_weight) data_.weight.reserve(expected_rows);
-  AdviseHugePages(data_.n_dot_l);
-  AdviseHugePages(data_.spec_base);
-  AdviseHugePages(data_.log_spec);
-  AdviseHugePages(data_.distance);
-  AdviseHugePages(data_.light);
-  AdviseHugePages(data_.observed);
-  AdviseHugePages(data_.weight);
+  ReserveAdvised(expected_rows, has_weight, &data_);
 }
 
 void FitDataBuilder::Add(const SampleRow& row) {
@@ -136,27 +163,83 @@ FitData FitDataBuilder::Finish() {
 
 namespace {
 
-// The fit data of rows 0 … n−1 through one FitDataBuilder (so that every form gives the same
-// bits); row(i, &row) fills row i.
+// The fit data of rows 0 … n−1, as a FitDataBuilder handed them one by one would make them (the
+// same bits), on `num_threads` threads: fill_row(i, &row, &viewer) fills row i (its viewer, if
+// any, in `viewer`). Every row's terms go to its own slot; the rows that cannot be used are then
+// squeezed out in order, so the rows keep the order a builder would give them.
 template <typename FillRow>
-FitData BuildFitDataFrom(const Scene& scene, size_t n, bool has_viewer, bool has_weight,
-                         ShadingModel model, const FillRow& fill_row) {
-  FitDataBuilder builder(scene, model);
-  builder.Begin(n, has_viewer, has_weight);
-  SampleRow row;
-  for (size_t i = 0; i < n; ++i) {
-    row.row = i;
-    fill_row(i, &row);
-    builder.Add(row);
+FitData BuildFitDataFrom(const Scene& scene, size_t n, bool has_weight, ShadingModel model,
+                         int num_threads, const FillRow& fill_row) {
+  FitData data = EmptyFitData(scene, model);
+  ReserveAdvised(n, has_weight, &data);
+  // Zero-filled on this thread: with the huge-page advice, a few dozen page faults and a memset;
+  // the terms are the work worth spreading.
+  data.n_dot_l.resize(n);
+  data.spec_base.resize(n);
+  data.log_spec.resize(n);
+  data.distance.resize(n);
+  data.light.resize(n);
+  data.observed.resize(n);
+  if (has_weight) data.weight.resize(n);
+  constexpr int32_t kUnusable = -1;  // in `light`: the row is dropped below
+  std::atomic<size_t> dropped{0};
+  ForEachChunk(n, kSampleChunkSize, ResolveThreadCount(num_threads),
+               [&](size_t, size_t begin, size_t end) {
+                 SampleRow row;
+                 glm::dvec3 viewer;
+                 size_t chunk_dropped = 0;
+                 for (size_t i = begin; i < end; ++i) {
+                   row.row = i;
+                   fill_row(i, &row, &viewer);
+                   SampleGeometry g;
+                   // As FitDataBuilder::Add: a zero weight, or a point at its light or the
+                   // viewer, contributes nothing to the fit.
+                   if (row.weight == 0.0 || !ComputeSampleGeometry(scene, row, model, &g)) {
+                     data.light[i] = kUnusable;
+                     ++chunk_dropped;
+                     continue;
+                   }
+                   data.Set(i, g, row.light, row.value);
+                   if (has_weight) data.weight[i] = row.weight;
+                 }
+                 dropped += chunk_dropped;
+               });
+  data.dropped = dropped;
+  if (data.dropped > 0) {
+    size_t kept = 0;
+    for (size_t i = 0; i < n; ++i) {
+      if (data.light[i] == kUnusable) continue;
+      data.n_dot_l[kept] = data.n_dot_l[i];
+      data.spec_base[kept] = data.spec_base[i];
+      data.log_spec[kept] = data.log_spec[i];
+      data.distance[kept] = data.distance[i];
+      data.light[kept] = data.light[i];
+      data.observed[kept] = data.observed[i];
+      if (has_weight) data.weight[kept] = data.weight[i];
+      ++kept;
+    }
+    data.n_dot_l.resize(kept);
+    data.spec_base.resize(kept);
+    data.log_spec.resize(kept);
+    data.distance.resize(kept);
+    data.light.resize(kept);
+    data.observed.resize(kept);
+    if (has_weight) data.weight.resize(kept);
   }
-  return builder.Finish();
+  // As Add keeps them: no weights where every kept row's is 1.
+  if (std::all_of(data.weight.begin(), data.weight.end(), [](double w) { return w == 1.0; })) {
+    data.weight = std::vector<double>();
+  }
+  data.SortByLight();
+  return data;
 }
 
 }  // namespace
 
-FitData BuildFitData(const Scene& scene, const SampleSet& samples, ShadingModel model) {
-  return BuildFitDataFrom(scene, samples.size(), !samples.viewer.empty(), !samples.weight.empty(),
-                          model, [&](size_t i, SampleRow* row) {
+FitData BuildFitData(const Scene& scene, const SampleSet& samples, ShadingModel model,
+                     int num_threads) {
+  return BuildFitDataFrom(scene, samples.size(), !samples.weight.empty(), model, num_threads,
+                          [&](size_t i, SampleRow* row, glm::dvec3*) {
                             row->light = samples.light[i];
                             row->position = samples.position[i];
                             row->normal = samples.normal[i];
@@ -166,12 +249,12 @@ FitData BuildFitData(const Scene& scene, const SampleSet& samples, ShadingModel 
                           });
 }
 
-FitData BuildFitData(const Scene& scene, const SampleView& samples, ShadingModel model) {
+FitData BuildFitData(const Scene& scene, const SampleView& samples, ShadingModel model,
+                     int num_threads) {
   CheckSampleView(samples, scene.lights.size());
-  glm::dvec3 viewer_position;
   return BuildFitDataFrom(
-      scene, samples.size, samples.HasViewer(), samples.weight.present(), model,
-      [&](size_t i, SampleRow* row) {
+      scene, samples.size, samples.weight.present(), model, num_threads,
+      [&](size_t i, SampleRow* row, glm::dvec3* viewer) {
         row->light = static_cast<int32_t>(samples.Light(i));  // in range: CheckSampleView
         row->position = samples.Position(i);
         NormalizeNormal(samples.Normal(i), &row->normal);  // CheckSampleView made sure it can be
@@ -179,8 +262,8 @@ FitData BuildFitData(const Scene& scene, const SampleView& samples, ShadingModel
         row->weight = samples.Weight(i);
         row->viewer = nullptr;
         if (samples.HasViewer()) {
-          viewer_position = samples.ViewerAt(i);
-          row->viewer = &viewer_position;
+          *viewer = samples.ViewerAt(i);
+          row->viewer = viewer;
         }
       });
 }

@@ -22,7 +22,7 @@ SceneFitData BuildSceneFitData(const Scene& scene, std::optional<FitData> sample
     {
       const ImageSamples images = LoadImageSamples(scene, options);
       // The image rows see the camera as their viewer (images.scene), the CSV rows the scene's.
-      image_data = BuildFitData(images.scene, images.samples, model);
+      image_data = BuildFitData(images.scene, images.samples, model, num_threads);
       out.image_stats = images.stats;
     }  // the decoded samples are freed before the data are joined
     if (samples_data) {
@@ -47,25 +47,26 @@ SceneFit FitScene(const Scene& scene, std::optional<FitData> samples_data, Shadi
 SceneFitData BuildSceneFitData(const Scene& scene, const SampleSet* samples, ShadingModel model,
                                int num_threads) {
   std::optional<FitData> samples_data;
-  if (samples != nullptr) samples_data = BuildFitData(scene, *samples, model);
+  if (samples != nullptr) samples_data = BuildFitData(scene, *samples, model, num_threads);
   return BuildSceneFitData(scene, std::move(samples_data), model, num_threads);
 }
 
 SceneFitData BuildSceneFitData(const Scene& scene, const SampleView& samples, ShadingModel model,
                                int num_threads) {
-  return BuildSceneFitData(scene, BuildFitData(scene, samples, model), model, num_threads);
+  return BuildSceneFitData(scene, BuildFitData(scene, samples, model, num_threads), model,
+                           num_threads);
 }
 
 SceneFit FitScene(const Scene& scene, const SampleSet* samples, ShadingModel model,
                   const FitOptions& options) {
   std::optional<FitData> samples_data;
-  if (samples != nullptr) samples_data = BuildFitData(scene, *samples, model);
+  if (samples != nullptr) samples_data = BuildFitData(scene, *samples, model, options.num_threads);
   return FitScene(scene, std::move(samples_data), model, options);
 }
 
 SceneFit FitScene(const Scene& scene, const SampleView& samples, ShadingModel model,
                   const FitOptions& options) {
-  return FitScene(scene, BuildFitData(scene, samples, model), model, options);
+  return FitScene(scene, BuildFitData(scene, samples, model, options.num_threads), model, options);
 }
 
 nlohmann::json SceneFitToJson(const SceneFit& fit, const Scene& scene) {

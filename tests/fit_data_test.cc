@@ -121,5 +121,49 @@ TEST(FitDataTest, BuilderFromCsvIsBuildFitDataBitForBit) {
   }
 }
 
+// BuildFitData spreads the rows over threads in chunks: over many chunks, with rows dropped in
+// some of them and weights that are all 1 (kept: none) or not, every thread count gives what a
+// FitDataBuilder handed the rows one by one gives, bit for bit.
+TEST(FitDataTest, AnyThreadCountGivesTheBuildersBits) {
+  const Scene scene = SphereScene({PointLight(2, 3, 4), testing::DirectionalLight(0, 1, 1)});
+  SynthOptions synth;
+  synth.num_samples = 100000;  // about 6 chunks of kSampleChunkSize
+  synth.noise = 0.01;
+  const SampleSet samples = Synthesize(scene, testing::MakeMaterial(40.0), synth);
+  for (int weights = 0; weights < 3; ++weights) {  // none; all 1; some 0 and others
+    SampleSet input = samples;
+    if (weights > 0) {
+      input.weight.assign(input.size(), 1.0);
+      if (weights == 2) {
+        for (size_t i = 0; i < input.size(); i += 997) input.weight[i] = 0.0;
+        for (size_t i = 1; i < input.size(); i += 3) input.weight[i] = 0.25;
+      }
+    }
+    for (size_t i = 5; i < input.size(); i += 20011) {  // at light 0: its geometry is undefined
+      input.position[i] = glm::dvec3(2, 3, 4);
+      input.light[i] = 0;
+    }
+    FitDataBuilder builder(scene, ShadingModel::kBlinnPhong);
+    builder.Begin(input.size(), false, !input.weight.empty());
+    for (size_t i = 0; i < input.size(); ++i) {
+      SampleRow row;
+      row.light = input.light[i];
+      row.position = input.position[i];
+      row.normal = input.normal[i];
+      row.value = input.value[i];
+      row.weight = input.Weight(i);
+      row.row = i;
+      builder.Add(row);
+    }
+    const FitData one_by_one = builder.Finish();
+    EXPECT_GT(one_by_one.dropped, 0u);
+    EXPECT_EQ(one_by_one.weight.empty(), weights < 2);
+    for (int threads : {1, 2, 3, 7}) {
+      SCOPED_TRACE("weights " + std::to_string(weights) + ", threads " + std::to_string(threads));
+      ExpectSameData(BuildFitData(scene, input, ShadingModel::kBlinnPhong, threads), one_by_one);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace phongfit

@@ -47,6 +47,8 @@ struct FitData {
   // Room for n rows in every per-sample array (the weights grow only where a weight is not 1).
   void Reserve(size_t n);
   void Add(const SampleGeometry& g, int32_t light_index, const Rgb& value, double w);
+  // Row i's terms, as Add stores them, into a row that exists (not its weight).
+  void Set(size_t i, const SampleGeometry& g, int32_t light_index, const Rgb& value);
   // Appends another set's samples; both must be of one scene (same lights) and model.
   void Append(const FitData& other);
   // The same without the sort: the rows keep their order (for data whose rows carry something
@@ -59,13 +61,16 @@ struct FitData {
   void SortByLight();
 };
 
-// Computes the per-sample terms for `model`.
-FitData BuildFitData(const Scene& scene, const SampleSet& samples, ShadingModel model);
+// Computes the per-sample terms for `model`, on `num_threads` threads (0: as many as the machine
+// has); the same bits for any number.
+FitData BuildFitData(const Scene& scene, const SampleSet& samples, ShadingModel model,
+                     int num_threads = 0);
 
 // The same from columns held elsewhere, read in place (no SampleSet is made): CheckSampleView
 // first, then each row's normal normalised as the CSV reader does. Rows equal to a SampleSet's
 // give the same FitData, bit for bit.
-FitData BuildFitData(const Scene& scene, const SampleView& samples, ShadingModel model);
+FitData BuildFitData(const Scene& scene, const SampleView& samples, ShadingModel model,
+                     int num_threads = 0);
 
 // Builds FitData row by row as a reader hands the rows on (a SampleSink for ReadSamplesCsv), so
 // that the samples are never held twice: each row's terms are computed as it arrives; rows of
