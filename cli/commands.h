@@ -103,6 +103,10 @@ int RenderImageViews(const Scene& scene, const Material& material, const Materia
                      const RenderImagesConfig& config);
 // OUT_NNN.ext for view `index` of output path OUT.ext.
 std::string NumberedPath(const std::string& output, size_t index);
+// OUT_<name>.ext for view `index` of output path OUT.ext, <name> the view file's stem (OUT_090.png
+// for DiLiGenT's 090.png), so that outputs are numbered as their inputs; NumberedPath where two
+// views' files share a stem.
+std::string ViewNamedPath(const std::string& output, const ImageSetSpec& spec, size_t index);
 
 }  // namespace phongfit
 

@@ -40,7 +40,7 @@ int RunCompare(CompareConfig config) {
   if (!config.metrics.empty()) CheckNotAnInput(config.metrics);
   if (!config.output.empty()) {
     for (size_t v = 0; v < scene.images->views.size(); ++v) {
-      CheckNotAnInput(NumberedPath(config.output, v));
+      CheckNotAnInput(ViewNamedPath(config.output, *scene.images, v));
     }
   }
   const MaterialMaps maps = ReadMaterialMaps(config.material);
@@ -84,9 +84,13 @@ int RunCompare(CompareConfig config) {
         if (include[i]) status[images.pixel[i]] = kPixelUsed;
       }
       const ImageRgb observed = ReadViewObserved(spec, v);
+      ComparisonOptions picture_options = config.picture;
+      picture_options.title =
+          "view " + std::to_string(v) + " of " + std::to_string(spec.views.size()) + ": " +
+          spec.views[v].file.filename().string() + ", light " + std::to_string(spec.views[v].light);
       const Comparison picture =
-          ComposeComparison(observed, predicted_views[v], status, config.picture);
-      const std::string path = NumberedPath(config.output, v);
+          ComposeComparison(observed, predicted_views[v], status, picture_options);
+      const std::string path = ViewNamedPath(config.output, spec, v);
       WriteIntegerImage(path, picture.image, 8);
       entry["picture"] = path;
       entry["error_range"] = picture.error_range;
@@ -111,8 +115,10 @@ Command AddCompareCommand(CLI::App& parent) {
   cmd->add_option("--material,-m", config.material, "material.json (e.g. fit output)")
       ->required()
       ->check(CLI::ExistingFile);
-  cmd->add_option("-o,--output", config.output,
-                  "OUT.png: per view, input | fit | error to OUT_000.png, OUT_001.png, …");
+  cmd->add_option(
+      "-o,--output", config.output,
+      "OUT.png: per view, input | fit | error to OUT_<view>.png, named after the view's file "
+      "(OUT_090.png for 090.png)");
   cmd->add_option("--metrics", config.metrics,
                   "JSON of the errors to write (- for standard output; the default without -o)");
   cmd->add_flag("--relative", config.picture.relative,

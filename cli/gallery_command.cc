@@ -1,7 +1,9 @@
 // phongfit gallery: the classic illustration of the model. Spheres rendered in rows of no
 // ambient, strong white ambient and coloured ambient light, across shininess, under one point
 // light, tiled into one sRGB PNG (the README's picture).
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <string>
 #include <vector>
@@ -9,6 +11,7 @@
 #include "commands.h"
 #include "phongfit/core/error.h"
 #include "phongfit/core/scene.h"
+#include "phongfit/image/error_map.h"
 #include "phongfit/image/image_io.h"
 #include "phongfit/image/image_render.h"
 #include "phongfit/image/image_scene.h"
@@ -58,9 +61,21 @@ int RunGallery(const GalleryConfig& config) {
   material.ks = {0.5, 0.5, 0.5};
   material.attenuation = {1.0, 0.0, 0.02};
 
+  // The rows' and columns' names in margins of the picture itself.
+  const std::vector<std::string> row_names = {"no ambient", "white ambient", "orange ambient"};
+  int left = 0;
+  for (const std::string& name : row_names) left = std::max(left, LabelWidth(name) + 8);
+  constexpr int kTop = 18;
   ImageRgb tiled;
-  tiled.Resize(n * static_cast<int>(shininess.size()), n * static_cast<int>(ambients.size()));
+  tiled.Resize(left + n * static_cast<int>(shininess.size()),
+               kTop + n * static_cast<int>(ambients.size()));
+  for (size_t column = 0; column < shininess.size(); ++column) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "s = %g", shininess[column]);
+    DrawLabel(name, left + static_cast<int>(column) * n + 4, kTop - 5, &tiled);
+  }
   for (size_t row = 0; row < ambients.size(); ++row) {
+    DrawLabel(row_names[row], 4, kTop + static_cast<int>(row) * n + n / 2 + 4, &tiled);
     scene.ambient = ambients[row];
     for (size_t column = 0; column < shininess.size(); ++column) {
       material.shininess = shininess[column];
@@ -68,8 +83,8 @@ int RunGallery(const GalleryConfig& config) {
       for (int y = 0; y < n; ++y) {
         for (int x = 0; x < n; ++x) {
           const float* from = view.Pixel(static_cast<size_t>(y) * n + x);
-          float* to =
-              tiled.Pixel((row * n + y) * static_cast<size_t>(tiled.width) + column * n + x);
+          float* to = tiled.Pixel((kTop + row * n + y) * static_cast<size_t>(tiled.width) + left +
+                                  column * n + x);
           // Linear values to sRGB codes; beyond 1 the picture saturates, as a camera would.
           for (int c = 0; c < 3; ++c) to[c] = static_cast<float>(LinearToSrgb(from[c]));
         }

@@ -2,6 +2,7 @@
 // camera would have recorded it (image_render.h), to OUT_000.ext, OUT_001.ext, … or, with
 // --into-scene, to the files the scene names (that is how data/images was made).
 #include <cstdio>
+#include <set>
 #include <string>
 
 #include "commands.h"
@@ -21,6 +22,18 @@ std::string NumberedPath(const std::string& output, size_t index) {
   fs::path numbered = path.parent_path() / (path.stem().string() + number);
   numbered += path.extension();
   return numbered.string();
+}
+
+std::string ViewNamedPath(const std::string& output, const ImageSetSpec& spec, size_t index) {
+  std::set<std::string> stems;
+  for (const ImageView& view : spec.views) stems.insert(view.file.stem().string());
+  // Two views of one name (in two folders): only numbers tell them apart.
+  if (stems.size() < spec.views.size()) return NumberedPath(output, index);
+  const fs::path path(output);
+  fs::path named =
+      path.parent_path() / (path.stem().string() + "_" + spec.views[index].file.stem().string());
+  named += path.extension();
+  return named.string();
 }
 
 int RenderImageViews(const Scene& scene, const Material& material, const MaterialMaps& maps,

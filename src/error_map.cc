@@ -71,19 +71,55 @@ std::vector<double> PixelErrors(const ImageRgb& observed, const ImageRgb& predic
   return error;
 }
 
+// The labels' font: OpenCV's Hershey simplex (ASCII only: "-" for the minus sign).
+constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
+constexpr double kFontScale = 0.4;
+
+int TextWidth(const std::string& text) {
+  int baseline = 0;
+  return cv::getTextSize(text, kFont, kFontScale, 1, &baseline).width;
+}
+
+// What the picture says: the view it shows (the title), the panels' names, the scale's ends and
+// what the error is, in which units (the caption).
+struct Labels {
+  std::string title, input = "input", fit = "fit", error, top, zero = "0", bottom, caption;
+};
+
+Labels MakeLabels(const ComparisonOptions& options, double error_range) {
+  Labels labels;
+  labels.title = options.title;
+  labels.error = options.relative ? "(fit - input) / input" : "fit - input";
+  labels.top = Label(error_range);
+  labels.bottom = Label(-error_range);
+  labels.caption = options.relative
+                       ? "error: mean of R, G, B over the input's mean (relative, no unit)"
+                       : "error: mean of R, G, B, in the observed values' units";
+  labels.caption += "; grey: excluded, black: no geometry";
+  return labels;
+}
+
 // Where the picture's parts are. Small images are magnified (nearest neighbour) so the labels
-// stay legible.
+// stay legible; the scale's labels get the width of the widest, and the picture is widened
+// where the title or the caption would not fit, so that no text is cut off.
 struct Layout {
-  explicit Layout(int w, int h)
-      : zoom(std::max(1, 256 / std::max(1, h))), pw(w * zoom), ph(h * zoom) {}
-  int zoom, pw, ph;
-  static constexpr int kGap = 4, kHeader = 18, kBar = 14, kLabels = 64;
+  Layout(int w, int h, const Labels& labels)
+      : zoom(std::max(1, 256 / std::max(1, h))), pw(w * zoom), ph(h * zoom) {
+    labels_width =
+        std::max({TextWidth(labels.top), TextWidth(labels.zero), TextWidth(labels.bottom)}) + 6;
+    total_width = std::max({3 * pw + 3 * kGap + kBar + labels_width, TextWidth(labels.title) + 4,
+                            TextWidth(labels.caption) + 4});
+  }
+  int zoom, pw, ph, labels_width = 0, total_width = 0;
+  // Rows: the title, the panels' names, the panels, the caption.
+  static constexpr int kGap = 4, kTitle = 16, kNames = 16, kCaption = 18, kBar = 14;
+  static constexpr int kHeader = kTitle + kNames;
   int x_input() const { return 0; }
   int x_fit() const { return pw + kGap; }
   int x_error() const { return 2 * (pw + kGap); }
   int x_bar() const { return 3 * (pw + kGap); }
-  int width() const { return 3 * pw + 3 * kGap + kBar + kLabels; }
-  int height() const { return kHeader + ph; }
+  int width() const { return total_width; }
+  int height() const { return kHeader + ph + kCaption; }
 };
 
 // The three panels: the input, the fit, the error on the diverging scale (grey: excluded).
@@ -110,9 +146,9 @@ void DrawPanels(const ImageRgb& observed, const ImageRgb& predicted,
   }
 }
 
-// The colour scale (+range at the top, −range at the bottom) and the labels.
-void DrawScaleAndLabels(const ComparisonOptions& options, double error_range, const Layout& layout,
-                        cv::Mat* canvas) {
+// The colour scale (+range at the top, −range at the bottom) and the labels, each inside the
+// picture: a label's baseline sits at least a descender's height above the row below it.
+void DrawScaleAndLabels(const Labels& labels, const Layout& layout, cv::Mat* canvas) {
   const int header = Layout::kHeader, ph = layout.ph, x_bar = layout.x_bar();
   for (int row = 0; row < ph; ++row) {
     const double t = 1.0 - 2.0 * row / std::max(1, ph - 1);
@@ -121,18 +157,18 @@ void DrawScaleAndLabels(const ComparisonOptions& options, double error_range, co
     }
   }
   const cv::Scalar white(255, 255, 255);
-  const int font = cv::FONT_HERSHEY_SIMPLEX;
-  const double font_scale = 0.4;
   auto text = [&](const std::string& label, int x, int y) {
-    cv::putText(*canvas, label, {x, y}, font, font_scale, white, 1, cv::LINE_AA);
+    cv::putText(*canvas, label, {x, y}, kFont, kFontScale, white, 1, cv::LINE_AA);
   };
-  text("input", layout.x_input() + 2, 13);
-  text("fit", layout.x_fit() + 2, 13);
-  text(options.relative ? "(fit-input)/input" : "fit-input", layout.x_error() + 2, 13);
+  text(labels.title, 2, Layout::kTitle - 4);
+  text(labels.input, layout.x_input() + 2, header - 4);
+  text(labels.fit, layout.x_fit() + 2, header - 4);
+  text(labels.error, layout.x_error() + 2, header - 4);
   const int x_label = x_bar + Layout::kBar + 3;
-  text(Label(error_range), x_label, header + 10);
-  text("0", x_label, header + ph / 2 + 4);
-  text(Label(-error_range), x_label, header + ph - 2);
+  text(labels.top, x_label, header + 10);
+  text(labels.zero, x_label, header + ph / 2 + 4);
+  text(labels.bottom, x_label, header + ph - 4);
+  text(labels.caption, 2, header + ph + Layout::kCaption - 7);  // room for descenders
 }
 
 }  // namespace
@@ -141,11 +177,12 @@ Comparison ComposeComparison(const ImageRgb& observed, const ImageRgb& predicted
                              const std::vector<uint8_t>& status, const ComparisonOptions& options) {
   Comparison out;
   const std::vector<double> error = PixelErrors(observed, predicted, status, options, &out);
-  const Layout layout(observed.width, observed.height);
+  const Labels labels = MakeLabels(options, out.error_range);
+  const Layout layout(observed.width, observed.height, labels);
   const int width = layout.width(), height = layout.height();
   cv::Mat canvas(height, width, CV_8UC3, cv::Scalar(0, 0, 0));
   DrawPanels(observed, predicted, status, error, out, layout, &canvas);
-  DrawScaleAndLabels(options, out.error_range, layout, &canvas);
+  DrawScaleAndLabels(labels, layout, &canvas);
 
   out.image.Resize(width, height);
   out.image.bits = 8;
@@ -158,5 +195,14 @@ Comparison ComposeComparison(const ImageRgb& observed, const ImageRgb& predicted
   }
   return out;
 }
+
+void DrawLabel(const std::string& text, int x, int baseline, ImageRgb* image) {
+  // The float pixels in place: putText draws into any depth.
+  cv::Mat mat(image->height, image->width, CV_32FC3, image->rgb.data());
+  cv::putText(mat, text, {x, baseline}, kFont, kFontScale, cv::Scalar(1.0, 1.0, 1.0), 1,
+              cv::LINE_AA);
+}
+
+int LabelWidth(const std::string& text) { return TextWidth(text); }
 
 }  // namespace phongfit

@@ -29,8 +29,8 @@ TEST(ErrorMapTest, SignedColoursAndMarks) {
   options.error_range = 0.1;
   const Comparison cmp = ComposeComparison(observed, predicted, status, options);
   EXPECT_EQ(cmp.error_range, 0.1);
-  const int zoom = 4, pw = w * zoom, gap = 4, header = 18;
-  EXPECT_EQ(cmp.image.height, header + h * zoom);
+  const int zoom = 4, pw = w * zoom, gap = 4, header = 32, caption = 18;
+  EXPECT_EQ(cmp.image.height, header + h * zoom + caption);
   auto pixel = [&](int x, int y) {
     return cmp.image.Pixel(static_cast<size_t>(y) * cmp.image.width + x);
   };
@@ -50,6 +50,43 @@ TEST(ErrorMapTest, SignedColoursAndMarks) {
   // The fit panel leaves unused pixels black, the input panel shows them.
   EXPECT_EQ(pixel(pw + gap + 1, row_y(3))[0], 0.0f);
   EXPECT_GT(pixel(1, row_y(3))[0], 0.0f);
+}
+
+// Every label is inside the picture: the title, the panels' names, the scale's ends (long
+// numbers: "-0.00144" was cut off at the right and bottom edges) and the caption saying what the
+// error is, in which units. The border rows and columns stay black, and each text row has ink.
+TEST(ErrorMapTest, TextStaysInsideThePicture) {
+  for (bool relative : {false, true}) {
+    const int w = 4, h = 64;
+    ImageRgb observed, predicted;
+    observed.Resize(w, h);
+    predicted.Resize(w, h);
+    const std::vector<uint8_t> status(w * h, kPixelUnused);
+    ComparisonOptions options;
+    options.error_range = 0.00144;
+    options.relative = relative;
+    options.title = "view 89 of 96: 090.png, light 89";
+    const Comparison cmp = ComposeComparison(observed, predicted, status, options);
+    const ImageRgb& image = cmp.image;
+    auto ink = [&](int x0, int x1, int y0, int y1) {
+      float sum = 0.0f;
+      for (int y = y0; y < y1; ++y) {
+        for (int x = x0; x < x1; ++x) {
+          const float* p = image.Pixel(static_cast<size_t>(y) * image.width + x);
+          sum += p[0] + p[1] + p[2];
+        }
+      }
+      return sum;
+    };
+    EXPECT_EQ(ink(image.width - 1, image.width, 0, image.height), 0.0f) << "right edge";
+    EXPECT_EQ(ink(0, image.width, image.height - 1, image.height), 0.0f) << "bottom edge";
+    EXPECT_EQ(ink(0, image.width, 0, 1), 0.0f) << "top edge";
+    EXPECT_GT(ink(0, image.width, 0, 16), 0.0f) << "the title";
+    EXPECT_GT(ink(0, image.width, 16, 32), 0.0f) << "the panels' names";
+    EXPECT_GT(ink(0, image.width, image.height - 18, image.height), 0.0f) << "the caption";
+    // The caption is the widest text: the picture widens to hold it.
+    EXPECT_GT(image.width, 3 * (w * 4 + 4) + 14 + 64);
+  }
 }
 
 TEST(ErrorMapTest, DefaultRangeIsTheErrorsNinetyNinthPercentile) {

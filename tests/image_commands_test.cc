@@ -76,7 +76,10 @@ TEST_F(ImageCommandsTest, RenderFitCompare) {
   ASSERT_EQ(ExitCodeOf("compare --scene " + scene + " -m " + fit.string() + " -o " +
                        (dir_ / "cmp.png").string() + " --metrics " + metrics.string()),
             0);
-  EXPECT_TRUE(fs::exists(dir_ / "cmp_000.png"));
+  // Named after the views' files (view_0.png … view_5.png), not numbered anew.
+  EXPECT_TRUE(fs::exists(dir_ / "cmp_view_0.png"));
+  EXPECT_TRUE(fs::exists(dir_ / "cmp_view_5.png"));
+  EXPECT_FALSE(fs::exists(dir_ / "cmp_000.png"));
   const nlohmann::json m = ReadJson(metrics);
   EXPECT_LT(m["all"]["relative_rms"].get<double>(), 0.01);
   // The metrics go to standard output only where nothing else is asked for.

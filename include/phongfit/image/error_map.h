@@ -3,11 +3,13 @@
 // The error e = fit − input (mean over R, G, B; or divided by the input's mean when relative) is
 // shown on a diverging scale, blue (fit too dark, −range) through white (0) to red (fit too
 // bright, +range); grey marks pixels excluded from the fit (saturated, dark, NaN) and black the
-// pixels without geometry or outside the mask.
+// pixels without geometry or outside the mask. The picture names its panels, the view (a title),
+// the scale's ends and, in a caption, what the error is and in which units.
 #ifndef PHONGFIT_IMAGE_ERROR_MAP_H_
 #define PHONGFIT_IMAGE_ERROR_MAP_H_
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "phongfit/image/image_io.h"
@@ -29,6 +31,8 @@ struct ComparisonOptions {
   // The value shown as white in input and fit; 0: the 99.5th percentile of the used pixels'
   // brightest channel.
   double exposure = 0.0;
+  // Drawn above the panels: what the picture shows (compare: the view's file and its light).
+  std::string title;
 };
 
 struct Comparison {
@@ -40,6 +44,12 @@ struct Comparison {
 // `observed` and `predicted` in observed units, `status` one PixelStatus per pixel.
 Comparison ComposeComparison(const ImageRgb& observed, const ImageRgb& predicted,
                              const std::vector<uint8_t>& status, const ComparisonOptions& options);
+
+// Text on a picture, as the comparison's labels are drawn (OpenCV's Hershey simplex, ASCII):
+// `text` in white with its baseline at row `baseline`, from column x. LabelWidth is its width in
+// pixels.
+void DrawLabel(const std::string& text, int x, int baseline, ImageRgb* image);
+int LabelWidth(const std::string& text);
 
 }  // namespace phongfit
 
