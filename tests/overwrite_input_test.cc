@@ -121,9 +121,14 @@ TEST_F(OverwriteInputTest, Compare) {
   ExpectRefused({"compare", "--scene", "images/scene.json", "-m", "material.json", "--metrics",
                  "images/view_0.exr"},
                 "images/view_0.exr", "images/view_0.exr");
+  // -o v.png names view 0's picture (view_0.exr) v_view_0.png: here view 4's file.
+  fs::rename(dir_ / "images/view_4.png", dir_ / "images/v_view_0.png");
+  std::string scene = ReadBytes(dir_ / "images/scene.json");
+  scene.replace(scene.find("view_4.png"), 10, "v_view_0.png");
+  std::ofstream(dir_ / "images/scene.json") << scene;
   ExpectRefused({"compare", "--scene", "images/scene.json", "-m", "material.json", "-o",
                  "images/v.png", "--metrics", "metrics.json"},
-                "images/v_003.png", "images/v_003.png");
+                "images/v_view_0.png", "images/v_view_0.png");
 }
 
 TEST_F(OverwriteInputTest, ImportDiligent) {
