@@ -89,6 +89,8 @@ add_dependencies(bad_input_test phongfit_cli)
 phongfit_test(file_util_test)
 # Through the binary: file_util's input guard as every command meets it.
 phongfit_test(overwrite_input_test)
+phongfit_test(disk_full_test)
+add_dependencies(disk_full_test phongfit_cli)
 add_dependencies(overwrite_input_test phongfit_cli)
 phongfit_test(json_util_test)
 phongfit_test(progress_test)
