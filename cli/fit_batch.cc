@@ -17,6 +17,7 @@
 #include "phongfit/core/error.h"
 #include "phongfit/core/material_io.h"
 #include "phongfit/fit/fit_scene.h"
+#include "progress.h"
 #include "util/format.h"
 #include "util/parallel.h"
 
@@ -87,7 +88,10 @@ SceneOutcome FitOneScene(const fs::path& scene_path, const fs::path& output,
 class Progress {
  public:
   Progress(size_t total, bool enabled, bool quiet)
-      : total_(total), enabled_(enabled), quiet_(quiet) {}
+      : total_(total),
+        json_(GetProgressStyle() == ProgressStyle::kJsonLines),
+        enabled_(enabled && !json_),
+        quiet_(quiet) {}
 
   void Finished(const SceneOutcome& outcome) {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -105,6 +109,12 @@ class Progress {
       std::fprintf(stderr, "phongfit: %s%s%s\n",
                    outcome.exit_code == kExitBadInput ? "error: " : "",
                    named ? "" : (scene + ": ").c_str(), outcome.message.c_str());
+    }
+    if (json_ && !quiet_) {
+      std::fprintf(stderr, "%s\n",
+                   FormatProgressJson("fitting scenes", done_, total_, ProgressUnit::kScenes,
+                                      done_ == total_)
+                       .c_str());
     }
     Draw();
   }
@@ -135,6 +145,7 @@ class Progress {
 
   std::mutex mutex_;
   size_t total_;
+  bool json_;  // --log-json: a JSON line a finished scene, no bar
   bool enabled_;
   bool quiet_;
   size_t done_ = 0;

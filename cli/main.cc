@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,7 @@
 #include "commands.h"
 #include "file_util.h"
 #include "phongfit/core/error.h"
+#include "progress.h"
 
 #ifndef PHONGFIT_VERSION
 #define PHONGFIT_VERSION "0.0.0"
@@ -28,6 +30,17 @@ int Main(int argc, char** argv) {
       AddSynthCommand(app),   AddFitCommand(app),    AddRenderCommand(app), AddExportCommand(app),
       AddCompareCommand(app), AddImportCommand(app), AddCheckCommand(app),  AddGalleryCommand(app),
   };
+  // --log-json on every command (and on import's own subcommands): where given, long work reports
+  // its progress as JSON lines on standard error (src/progress.h), for scripts, in place of bars.
+  std::function<void(CLI::App*)> add_log_json = [&](CLI::App* command) {
+    command->add_flag_callback(
+        "--log-json", [] { SetProgressStyle(ProgressStyle::kJsonLines); },
+        "report progress as JSON lines on standard error (for scripts), not as bars");
+    for (CLI::App* sub : command->get_subcommands([](CLI::App*) { return true; })) {
+      add_log_json(sub);
+    }
+  };
+  for (const Command& command : commands) add_log_json(command.app);
   // CLI11 would only say "A subcommand is required" for a misspelt one.
   if (argc > 1 && argv[1][0] != '-') {
     std::string known;

@@ -11,6 +11,7 @@
 #include "phongfit/core/error.h"
 #include "phongfit/core/material_io.h"
 #include "phongfit/core/synth.h"
+#include "progress.h"
 
 namespace phongfit {
 namespace {
@@ -34,7 +35,12 @@ int RunSynth(const SynthConfig& config) {
   const Material material = ReadMaterial(config.material);
   // The scene and the material are inputs (ReadTextFile noted them); the samples CSV the scene
   // names is not: writing it is what synth is for.
-  const SampleSet samples = Synthesize(scene, material, options);
+  SampleSet samples;
+  {
+    ProgressBar progress("synthesising " + config.output, true, ProgressUnit::kSamples);
+    options.progress = progress.Callback();
+    samples = Synthesize(scene, material, options);
+  }
   WriteSamples(config.output, samples);
   return kExitOk;
 }

@@ -67,11 +67,15 @@ SampleSet Synthesize(const Scene& scene, const Material& material, const SynthOp
     // Keep points the viewer sees (a sphere does not occlude itself) and the light lights.
     if (!(glm::dot(n, v) > 0.0) || !(glm::dot(n, l) > 0.0)) continue;
     ++kept[light];
+    if (options.progress && samples.size() % 65536 == 0) {
+      options.progress(samples.size(), options.num_samples);
+    }
     samples.light.push_back(static_cast<int32_t>(light));
     samples.position.push_back(p);
     samples.normal.push_back(n);
     samples.value.push_back({0.0, 0.0, 0.0});
   }
+  if (options.progress) options.progress(samples.size(), options.num_samples);
   RenderSamples(scene, material, &samples);
   if (options.noise > 0.0) {
     for (Rgb& value : samples.value) {

@@ -2,7 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
+
+#include "process_util.h"
 
 namespace phongfit {
 namespace {
@@ -40,6 +45,69 @@ TEST(ProgressBarTest, DisabledBarGivesNoCallback) {
   ProgressBar bar("x", /*enabled=*/false);
   EXPECT_FALSE(bar.active());
   EXPECT_FALSE(static_cast<bool>(bar.Callback()));
+}
+
+TEST(FormatProgressTest, CountsNameTheirUnit) {
+  EXPECT_NE(FormatProgress("decoding", 12, 96, 80, ProgressUnit::kViews).find("12 / 96 views"),
+            std::string::npos);
+  EXPECT_EQ(FormatProgress("synth", 5, 0, 80, ProgressUnit::kSamples), "synth  5 samples");
+}
+
+TEST(FormatProgressTest, JsonLinesHoldEveryField) {
+  const nlohmann::json line = nlohmann::json::parse(
+      FormatProgressJson("reading \"a\".csv", 10, 20, ProgressUnit::kBytes, false));
+  EXPECT_EQ(line["progress"], "reading \"a\".csv");
+  EXPECT_EQ(line["unit"], "bytes");
+  EXPECT_EQ(line["done"], 10);
+  EXPECT_EQ(line["total"], 20);
+  EXPECT_EQ(line["finished"], false);
+}
+
+// Through the binary: --log-json makes synth's and fit's progress JSON lines on standard error
+// even where it is not a terminal (it is a file here), ending with a finished line of every
+// sample or byte; -q silences them; without --log-json nothing is drawn into a file.
+TEST(LogJsonTest, LongWorkReportsJsonLines) {
+  testing::ScratchDir dir;
+  const std::string data = std::string(PHONGFIT_SOURCE_DIR) + "/data/example/";
+  const testing::RunResult synth =
+      testing::RunPhongfit({"synth", data + "scene.json", "-m", data + "material.json", "-n",
+                            "70000", "-o", (dir.path() / "s.csv").string(), "--log-json"});
+  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  auto last_line = [](const std::string& text, size_t* lines) {
+    std::istringstream in(text);
+    std::string line, last;
+    *lines = 0;
+    while (std::getline(in, line)) {
+      nlohmann::json::parse(line);  // every line is JSON (throws, failing the test, if not)
+      last = line;
+      ++*lines;
+    }
+    return last.empty() ? nlohmann::json() : nlohmann::json::parse(last);
+  };
+  size_t lines = 0;
+  const nlohmann::json synth_end = last_line(synth.err, &lines);
+  EXPECT_GE(lines, 2u);  // the start and the end
+  EXPECT_EQ(synth_end["unit"], "samples");
+  EXPECT_EQ(synth_end["done"], 70000);
+  EXPECT_EQ(synth_end["finished"], true);
+
+  const std::string samples = (dir.path() / "s.csv").string();
+  const testing::RunResult fit = testing::RunPhongfit(
+      {"fit", data + "scene.json", "--samples", samples, "--log-json", "-o", "-"});
+  ASSERT_EQ(fit.exit_code, 0) << fit.err;
+  // The fit's one-line summary follows the progress lines: only the JSON ones are checked.
+  const std::string json_lines = fit.err.substr(0, fit.err.rfind('}') + 1);
+  const nlohmann::json fit_end = last_line(json_lines, &lines);
+  EXPECT_EQ(fit_end["unit"], "bytes");
+  EXPECT_EQ(fit_end["done"], fit_end["total"]);
+  EXPECT_EQ(fit_end["done"].get<uint64_t>(), std::filesystem::file_size(samples));
+
+  const testing::RunResult quiet = testing::RunPhongfit(
+      {"fit", data + "scene.json", "--samples", samples, "--log-json", "-q", "-o", "-"});
+  EXPECT_EQ(quiet.err, "");
+  const testing::RunResult plain =
+      testing::RunPhongfit({"fit", data + "scene.json", "--samples", samples, "-o", "-"});
+  EXPECT_EQ(plain.err.find('{'), std::string::npos) << plain.err;
 }
 
 }  // namespace

@@ -26,6 +26,9 @@ struct SynthOptions {
   // Seed of the random generator; a given seed gives the same samples on every platform (the
   // generator is std::mt19937_64, whose output the standard fixes, with our own transforms).
   uint64_t seed = 1;
+  // Told the samples drawn so far and num_samples, every 2^16 samples and at the end (the
+  // command line's progress); null: nothing is told.
+  ProgressCallback progress;
 
   // Appends every problem to `errors`; returns true if there was none.
   bool Check(std::vector<std::string>* errors) const;
