@@ -284,8 +284,8 @@ Command AddFitCommand(CLI::App& parent) {
   cmd->add_option("--export-name", config.export_name, "material name in the exported files")
       ->capture_default_str();
   cmd->add_option("--vary", config.vary,
-                  "image scene: parameters fitted per pixel, the rest shared (kd); writes the "
-                  "maps as OpenEXR beside material.json");
+                  "image scene: parameters fitted per pixel, the rest shared (kd or kd,ks); "
+                  "writes the maps as OpenEXR beside material.json");
   return {cmd,
           [config_ptr, output] {
             FitConfig& c = *config_ptr;

@@ -20,11 +20,14 @@ void PrintReport(const VaryingFitConfig& config, const SceneVaryingFit& fit) {
   const VaryingFitResult& r = fit.result;
   std::fprintf(stderr, "%s: %zu views, %zu samples from images, read in %.3f s\n",
                config.scene.c_str(), s.views, s.total.samples, s.seconds);
+  const std::string ks_pixels =
+      r.vary.ks ? ", ks of " + std::to_string(r.pixels_fitted_ks) + " of them" : "";
   std::fprintf(stderr,
-               "%s: kd per pixel: %zu of %zu pixels fitted, %d iterations, %.3f s, rmse %.6g "
+               "%s: %s per pixel: %zu of %zu pixels fitted%s, %d iterations, %.3f s, rmse %.6g "
                "(one material: %.6g), %s\n",
-               config.scene.c_str(), r.pixels_fitted, r.pixels, r.iterations, r.seconds, r.rmse,
-               r.uniform_rmse, r.converged ? "converged" : "NOT converged");
+               config.scene.c_str(), r.vary.ks ? "kd, ks" : "kd", r.pixels_fitted, r.pixels,
+               ks_pixels.c_str(), r.iterations, r.seconds, r.rmse, r.uniform_rmse,
+               r.converged ? "converged" : "NOT converged");
   for (const std::string& warning : r.warnings) {
     std::fprintf(stderr, "warning: %s\n", ToFlags(warning, *config.flags).c_str());
   }

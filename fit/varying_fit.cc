@@ -103,7 +103,9 @@ PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
 
 namespace {
 
-constexpr int kChannelKd = 1;  // kd's place among a channel's 7 parameters (ChannelPartials)
+// kd's and ks's places among a channel's 7 parameters (ChannelPartials).
+constexpr int kChannelKd = 1;
+constexpr int kChannelKs = 2;
 
 // θ index of the k-th of the 7 parameters of channel c (the order of ChannelPartials).
 int ChannelIndex(int c, int k) {
@@ -149,25 +151,66 @@ PixelIndex IndexPixels(const PixelFitData& input) {
 // Pixels per chunk of the reduction: chunk k always covers the same pixels (deterministic sums).
 constexpr size_t kPixelChunk = 256;
 
+// A sample shows a pixel's highlight where its lobe (N·H)^s (R·V for Phong) is at least this
+// fraction of its peak: there ks weighs at least a tenth of what it does at the lobe's centre.
+constexpr double kHighlightLobe = 0.1;
+// A pixel fits its own ks (--vary kd,ks) only from at least this many samples that show its
+// highlight: two unknowns per channel, and one sample more so that a residual judges them.
+constexpr int kMinPixelHighlightSamples = 3;
+// ... and only where its 2×2 system tells kd from ks: 1 − ρ² at least this in every channel (ρ the
+// correlation of the two columns, Σw·u·v / √(Σw·u²·Σw·v²)). Below it ks's variance is over 1000
+// times what it would be with kd known (its error over 30 times): kd and ks trade along one line
+// and the pixel's ks would be the noise's.
+constexpr double kMinKsSeparation = 1e-3;
+// Solves of the shared parameters at most, each after choosing the pixels that fit their own ks
+// at the last solve's θ (the choice depends on the lobe's width): it settles in one or two.
+constexpr int kMaxKsRounds = 3;
+
+// How a pass treats the pixels: the kd (and ks) of a channel no sample lights (it changes no
+// value there), and which pixels (of the index) fit their own ks; empty: none (--vary kd), every
+// pixel then uses θ's shared ks.
+struct Projection {
+  Rgb fallback{};
+  std::vector<uint8_t> own_ks;
+  bool OwnKs(size_t k) const { return !own_ks.empty() && own_ks[k] != 0; }
+};
+
 // The sums of a pass over the pixels at θ: the cost and the normal equations of the shared
-// parameters with every pixel's kd eliminated (the Schur complement), over all 13 entries of θ
-// (kd's rows and columns stay 0).
+// parameters with every pixel's kd (and own ks) eliminated (the Schur complement), over all 13
+// entries of θ (kd's rows and columns stay 0; ks's gather the pixels that keep the shared ks).
 struct ProjectedSums {
-  double cost = 0.0;  // ½Σ w·r² with every kd at its optimum
+  double cost = 0.0;  // ½Σ w·r² with every per-pixel value at its optimum
   Eigen::Matrix<double, kNumParameters, kNumParameters> jtj =
       Eigen::Matrix<double, kNumParameters, kNumParameters>::Zero();
   Eigen::Matrix<double, kNumParameters, 1> jtr = Eigen::Matrix<double, kNumParameters, 1>::Zero();
-  size_t fitted_values = 0;  // pixel channels whose kd the samples determine (and is > 0)
+  size_t fitted_values = 0;  // per-pixel values the samples determine (and are > 0)
 };
 
-// What a pass reports of each pixel, where asked (the final pass).
+// The shared parameters' covariance σ̂²·H⁻¹ over θ's 13 entries and σ̂², for the per-pixel
+// standard errors of the final pass.
+struct SharedErrors {
+  const Eigen::MatrixXd* covariance = nullptr;
+  double sigma2 = 0.0;
+};
+
+// What a pass reports of each pixel, where asked.
 struct PixelOutcome {
   Rgb kd{};
-  Rgb curvature{};  // Σ w·(∂I/∂kd)² per channel: 0 where no sample lights the pixel
-  // ∂θ_shared/∂… the coupling of kd_c to the shared parameters, H[θ, kd_c] / H[kd_c, kd_c], over
-  // θ's 13 entries (for the standard error of kd, VaryingStandardErrors).
-  std::array<Eigen::Matrix<double, kNumParameters, 1>, 3> coupling;
-  bool at_bound[3] = {false, false, false};
+  Rgb ks{};            // the pixel's own ks where own_ks, else θ's
+  Rgb curvature{};     // Σ w·(∂I/∂kd)² per channel: 0 where no sample lights the pixel
+  Rgb ks_curvature{};  // Σ w·(∂I/∂ks)² per channel
+  // Standard errors of kd and of an own ks (0 where not fitted), where the pass has SharedErrors:
+  // σ̂²·[H_ll⁻¹]_jj + c_jᵀ·Σ·c_j, H_ll the pixel's block of its own values, c_j = H_θl·H_ll⁻¹'s
+  // column (their coupling to the shared parameters), Σ the shared covariance: the joint
+  // problem's Gauss-Newton covariance, which the fit never forms. A value at its bound 0 gets the
+  // error of the one-unknown fit without the bound (the scale of what the data resolve there).
+  Rgb kd_standard_error{};
+  Rgb ks_standard_error{};
+  bool own_ks = false;
+  // At this pass's θ: the samples that show the pixel's highlight (kHighlightLobe), and the
+  // least over the channels of 1 − ρ², how well kd and ks separate (0 where either is unseen).
+  int highlight_samples = 0;
+  double separation = 0.0;
 };
 
 // A row's colour-free terms at θ, computed once per pass (ProjectPixel uses them twice).
@@ -181,18 +224,55 @@ struct RowTerms {
   const SampleLighting* lighting;
 };
 
+// The two-unknown non-negative least squares min ½xᵀAx − bᵀx over x = (kd, ks) ≥ 0, exactly
+// (A = [a_uu a_uv; a_uv a_vv]): the unconstrained optimum where it is inside (the cost is convex,
+// so it is then the answer), otherwise the lowest of the feasible faces (kd alone, ks alone, both
+// 0), each a one-unknown problem. `free[j]`: x_j is off its bound (eliminated from the shared
+// problem). A value no sample sees (a zero diagonal) takes its fallback.
+void SolveKdKs(double a_uu, double a_uv, double a_vv, double b_u, double b_v, double kd_fallback,
+               double ks_fallback, double* kd, double* ks, bool free[2]) {
+  const double det = a_uu * a_vv - a_uv * a_uv;
+  free[0] = free[1] = false;
+  if (det > 0.0) {
+    const double x0 = (a_vv * b_u - a_uv * b_v) / det, x1 = (a_uu * b_v - a_uv * b_u) / det;
+    if (x0 > 0.0 && x1 > 0.0) {
+      *kd = x0, *ks = x1;
+      free[0] = free[1] = true;
+      return;
+    }
+  }
+  double best = 0.0;  // both at 0
+  *kd = 0.0, *ks = 0.0;
+  // One unknown x = b/a on its face costs −½·b²/a.
+  if (a_uu > 0.0 && b_u > 0.0 && -0.5 * b_u * b_u / a_uu < best) {
+    best = -0.5 * b_u * b_u / a_uu;
+    *kd = b_u / a_uu, *ks = 0.0;
+    free[0] = true, free[1] = false;
+  }
+  if (a_vv > 0.0 && b_v > 0.0 && -0.5 * b_v * b_v / a_vv < best) {
+    *kd = 0.0, *ks = b_v / a_vv;
+    free[0] = false, free[1] = true;
+  }
+  if (!(a_uu > 0.0)) *kd = kd_fallback;
+  if (!(a_vv > 0.0)) *ks = ks_fallback;
+}
+
 // One pixel at θ: its kd solved exactly (per channel, Σ w·u·(y − g) / Σ w·u², u = ∂I/∂kd, g the
-// value without the diffuse term, held at ≥ 0), then its residuals' normal equations with kd
-// eliminated, added to `sums`. `fallback` is the kd of a channel no sample lights (it changes no
-// value there). The value and partials are ShadeRgbWithPartials' (phong_kernel.h), assembled
-// from the row's terms (tests/varying_fit_test.cc holds the result against a dense solve).
+// value without the diffuse term, held at ≥ 0) or, where it fits its own ks, its (kd, ks)
+// (SolveKdKs, v = ∂I/∂ks, g then the ambient term alone), then its residuals' normal equations
+// with those eliminated, added to `sums`. The value and partials are ShadeRgbWithPartials'
+// (phong_kernel.h), assembled from the row's terms (tests/varying_fit_test.cc holds the result
+// against a dense solve).
 void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const double* theta,
-                  double shininess, const Rgb& fallback, ProjectedSums* sums,
-                  PixelOutcome* outcome) {
+                  double shininess, const Rgb& fallback, bool own_ks, const SharedErrors* errors,
+                  ProjectedSums* sums, PixelOutcome* outcome) {
   thread_local std::vector<RowTerms> terms;
   terms.resize(count);
   const double att_a = theta[kAttConstant], att_b = theta[kAttLinear], att_c = theta[kAttQuadratic];
   double a[3] = {0.0, 0.0, 0.0}, b[3] = {0.0, 0.0, 0.0};
+  // The ks column's sums: Σw·u·v, Σw·v², Σw·v·(y − ambient).
+  double a_uv[3] = {0.0, 0.0, 0.0}, a_vv[3] = {0.0, 0.0, 0.0}, b_v[3] = {0.0, 0.0, 0.0};
+  int highlight_samples = 0;
   for (size_t k = 0; k < count; ++k) {
     const uint32_t i = rows[k];
     RowTerms& t = terms[k];
@@ -208,22 +288,41 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
       t.d_spec = t.spec_pow * data.log_spec[i] * shininess;
     }
     t.lighting = &data.lighting[data.light[i]];
+    const Rgb& specular = t.lighting->specular;
+    if (t.spec_pow >= kHighlightLobe && specular[0] + specular[1] + specular[2] > 0.0) {
+      ++highlight_samples;
+    }
     const double w = data.Weight(i);
     for (int c = 0; c < 3; ++c) {
       const double u = t.f_att * t.lighting->diffuse[c] * t.lambert;
-      const double g = theta[kKa + c] * t.lighting->ambient[c] +
-                       t.f_att * theta[kKs + c] * t.lighting->specular[c] * t.spec_pow;
+      const double v = t.f_att * specular[c] * t.spec_pow;
+      const double ambient = theta[kKa + c] * t.lighting->ambient[c];
       a[c] += w * u * u;
-      b[c] += w * u * (data.observed[i][c] - g);
+      a_uv[c] += w * u * v;
+      a_vv[c] += w * v * v;
+      if (own_ks) {
+        b[c] += w * u * (data.observed[i][c] - ambient);
+        b_v[c] += w * v * (data.observed[i][c] - ambient);
+      } else {
+        const double g = ambient + t.f_att * theta[kKs + c] * specular[c] * t.spec_pow;
+        b[c] += w * u * (data.observed[i][c] - g);
+      }
     }
   }
-  bool eliminate[3];
-  double kd[3];
+  // Per channel: which of kd, ks are off their bound (eliminated), and their values.
+  bool eliminate[3][2] = {{false, false}, {false, false}, {false, false}};
+  double kd[3], ks[3];
   for (int c = 0; c < 3; ++c) {
+    if (own_ks) {
+      SolveKdKs(a[c], a_uv[c], a_vv[c], b[c], b_v[c], fallback[c], theta[kKs + c], &kd[c], &ks[c],
+                eliminate[c]);
+      continue;
+    }
     // The one-unknown least squares with kd ≥ 0: its unconstrained optimum, or the bound where
     // that is negative (exact for one unknown: the cost is a parabola in kd).
-    eliminate[c] = a[c] > 0.0 && b[c] > 0.0;
+    eliminate[c][0] = a[c] > 0.0 && b[c] > 0.0;
     kd[c] = a[c] > 0.0 ? std::max(b[c] / a[c], 0.0) : fallback[c];
+    ks[c] = theta[kKs + c];
   }
   // Per channel, the lower triangle of Σ w·∂I∂Iᵀ and Σ w·r·∂I over [ka, kd, ks, log s, a, b, c].
   double h[3][kChannelParameters][kChannelParameters] = {};
@@ -235,7 +334,7 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
     const double w = data.Weight(i);
     for (int c = 0; c < 3; ++c) {
       const double id = t.lighting->diffuse[c], is = t.lighting->specular[c];
-      const double direct = kd[c] * id * t.lambert + theta[kKs + c] * is * t.spec_pow;
+      const double direct = kd[c] * id * t.lambert + ks[c] * is * t.spec_pow;
       const double r =
           theta[kKa + c] * t.lighting->ambient[c] + t.f_att * direct - data.observed[i][c];
       cost += w * r * r;
@@ -243,7 +342,7 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
       d[0] = t.lighting->ambient[c];
       d[1] = t.f_att * id * t.lambert;
       d[2] = t.f_att * is * t.spec_pow;
-      d[3] = t.f_att * theta[kKs + c] * is * t.d_spec;
+      d[3] = t.f_att * ks[c] * is * t.d_spec;
       // ∂f/∂a = −f², ∂f/∂b = −f²·d, ∂f/∂c = −f²·d² (0 for a directional light: f = 1).
       const double d_f = t.directional ? 0.0 : -t.f_att * t.f_att * direct;
       d[4] = d_f;
@@ -257,55 +356,101 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
     }
   }
   sums->cost += 0.5 * cost;
+  // The channel's own values among its 7 parameters: kd, and ks where the pixel fits its own.
+  auto is_local = [&](int p) { return p == kChannelKd || (own_ks && p == kChannelKs); };
   for (int c = 0; c < 3; ++c) {
     Eigen::Matrix<double, kChannelParameters, kChannelParameters> full;
     for (int p = 0; p < kChannelParameters; ++p) {
       for (int q = 0; q <= p; ++q) full(p, q) = full(q, p) = h[c][p][q];
     }
     Eigen::Map<Eigen::Matrix<double, kChannelParameters, 1>> gc(g[c]);
-    Eigen::Matrix<double, kChannelParameters, 1> coupling =
-        Eigen::Matrix<double, kChannelParameters, 1>::Zero();
-    if (eliminate[c]) {
-      // The Schur complement of kd_c: the curvature of the shared parameters with kd_c following
-      // them (variable projection), H − H[:,kd]·H[kd,:]/H[kd,kd], and the gradient likewise
-      // (H[kd,:]ᵀ·g[kd]/H[kd,kd] is 0 up to rounding at kd's optimum).
-      coupling = full.col(kChannelKd) / full(kChannelKd, kChannelKd);
-      full -= coupling * full.row(kChannelKd);
-      gc -= coupling * gc(kChannelKd);
-      ++sums->fitted_values;
+    // H_θl·H_ll⁻¹ (columns kd, ks) and H_ll⁻¹'s diagonal, for the standard errors.
+    Eigen::Matrix<double, kChannelParameters, 2> coupling =
+        Eigen::Matrix<double, kChannelParameters, 2>::Zero();
+    double local_inverse[2] = {0.0, 0.0};
+    if (eliminate[c][0] && eliminate[c][1]) {
+      // The Schur complement of the 2×2 block of (kd_c, ks_c): H − H[:,l]·H_ll⁻¹·H[l,:], the
+      // gradient likewise (H_ll⁻¹·g[l] is 0 up to rounding at their optimum).
+      Eigen::Matrix<double, kChannelParameters, 2> columns;
+      columns.col(0) = full.col(kChannelKd);
+      columns.col(1) = full.col(kChannelKs);
+      const Eigen::Matrix2d block = columns.middleRows<2>(kChannelKd);
+      const Eigen::Matrix2d inverse = block.inverse();
+      coupling = columns * inverse;
+      full -= coupling * columns.transpose();
+      gc -= coupling * Eigen::Vector2d(gc(kChannelKd), gc(kChannelKs));
+      local_inverse[0] = inverse(0, 0), local_inverse[1] = inverse(1, 1);
+      sums->fitted_values += 2;
+    } else {
+      for (int j = 0; j < 2; ++j) {
+        if (!eliminate[c][j]) continue;
+        // The Schur complement of one value: the curvature of the shared parameters with it
+        // following them (variable projection), H − H[:,l]·H[l,:]/H[l,l], the gradient likewise.
+        const int l = j == 0 ? kChannelKd : kChannelKs;
+        coupling.col(j) = full.col(l) / full(l, l);
+        full -= coupling.col(j) * full.row(l);
+        gc -= coupling.col(j) * gc(l);
+        ++sums->fitted_values;
+      }
     }
     for (int p = 0; p < kChannelParameters; ++p) {
-      if (p == kChannelKd) continue;
+      if (is_local(p)) continue;
       const int ip = ChannelIndex(c, p);
       sums->jtr(ip) += gc(p);
       for (int q = 0; q < kChannelParameters; ++q) {
-        if (q != kChannelKd) sums->jtj(ip, ChannelIndex(c, q)) += full(p, q);
+        if (!is_local(q)) sums->jtj(ip, ChannelIndex(c, q)) += full(p, q);
       }
     }
-    if (outcome != nullptr) {
-      outcome->kd[c] = kd[c];
-      outcome->curvature[c] = a[c];
-      outcome->at_bound[c] = a[c] > 0.0 && !eliminate[c];
-      outcome->coupling[c].setZero();
+    if (outcome == nullptr) continue;
+    outcome->kd[c] = kd[c];
+    outcome->ks[c] = ks[c];
+    outcome->curvature[c] = a[c];
+    outcome->ks_curvature[c] = a_vv[c];
+    if (errors == nullptr) continue;
+    const double curvature[2] = {a[c], a_vv[c]};
+    double* standard_error[2] = {&outcome->kd_standard_error[c], &outcome->ks_standard_error[c]};
+    for (int j = 0; j < (own_ks ? 2 : 1); ++j) {
+      *standard_error[j] = 0.0;
+      if (!(curvature[j] > 0.0)) continue;
+      if (!eliminate[c][j]) {
+        *standard_error[j] = std::sqrt(errors->sigma2 / curvature[j]);  // on its bound
+        continue;
+      }
+      Eigen::Matrix<double, kNumParameters, 1> v = Eigen::Matrix<double, kNumParameters, 1>::Zero();
       for (int p = 0; p < kChannelParameters; ++p) {
-        if (p != kChannelKd) outcome->coupling[c](ChannelIndex(c, p)) = coupling(p);
+        if (!is_local(p)) v(ChannelIndex(c, p)) = coupling(p, j);
       }
+      // One value alone: its block is its curvature Σw·u² itself.
+      const double variance = (eliminate[c][1 - j] && own_ks ? errors->sigma2 * local_inverse[j]
+                                                             : errors->sigma2 / curvature[j]) +
+                              v.dot(*errors->covariance * v);
+      *standard_error[j] = std::sqrt(std::max(variance, 0.0));
     }
+  }
+  if (outcome == nullptr) return;
+  outcome->own_ks = own_ks;
+  outcome->highlight_samples = highlight_samples;
+  outcome->separation = 1.0;
+  for (int c = 0; c < 3; ++c) {
+    const double rho2 = a[c] > 0.0 && a_vv[c] > 0.0 ? a_uv[c] * a_uv[c] / (a[c] * a_vv[c]) : 1.0;
+    outcome->separation = std::min(outcome->separation, 1.0 - rho2);
   }
 }
 
 // One pass over every pixel at θ, in fixed chunks reduced in order (the same sums whatever the
-// thread count). With `outcomes` (one per pixel of `index`), each pixel's result is kept.
+// thread count). With `outcomes` (one per pixel of `index`), each pixel's result is kept, and
+// with `errors` its standard errors.
 void ProjectAll(const PixelFitData& input, const PixelIndex& index, const double* theta,
-                const Rgb& fallback, int num_threads, ProjectedSums* out,
-                std::vector<PixelOutcome>* outcomes) {
+                const Projection& projection, int num_threads, ProjectedSums* out,
+                std::vector<PixelOutcome>* outcomes, const SharedErrors* errors = nullptr) {
   const double shininess = std::exp(theta[kLogShininess]);
   const size_t num_chunks = (index.size() + kPixelChunk - 1) / kPixelChunk;
   std::vector<ProjectedSums> chunks(num_chunks);
   ForEachChunk(index.size(), kPixelChunk, num_threads, [&](size_t k, size_t begin, size_t end) {
     for (size_t p = begin; p < end; ++p) {
       ProjectPixel(input.data, index.rows.data() + index.offset[p],
-                   index.offset[p + 1] - index.offset[p], theta, shininess, fallback, &chunks[k],
+                   index.offset[p + 1] - index.offset[p], theta, shininess, projection.fallback,
+                   projection.OwnKs(p), errors, &chunks[k],
                    outcomes != nullptr ? &(*outcomes)[p] : nullptr);
     }
   });
@@ -318,18 +463,67 @@ void ProjectAll(const PixelFitData& input, const PixelIndex& index, const double
   }
 }
 
+// Which pixels fit their own ks at θ (--vary kd,ks): those with kMinPixelHighlightSamples samples
+// that show their highlight and a 2×2 system that separates kd from ks (kMinKsSeparation); the
+// others keep the shared ks, which their highlight samples (if at least kMinPixelHighlightSamples
+// in all) determine.
+struct KsChoice {
+  std::vector<uint8_t> own;      // per pixel of the index
+  size_t few_highlights = 0;     // lit pixels that keep the shared ks: too few highlight samples
+  size_t inseparable = 0;        // ... and those whose kd and ks do not separate
+  size_t shared_highlights = 0;  // highlight samples of the pixels that keep the shared ks
+  bool SharedKsDetermined() const {
+    return shared_highlights >= static_cast<size_t>(kMinPixelHighlightSamples);
+  }
+};
+
+KsChoice ChooseOwnKs(const PixelFitData& input, const PixelIndex& index, const double* theta,
+                     const Rgb& fallback, int num_threads) {
+  std::vector<PixelOutcome> outcomes(index.size());
+  ProjectedSums sums;
+  ProjectAll(input, index, theta, Projection{fallback, {}}, num_threads, &sums, &outcomes);
+  KsChoice choice;
+  choice.own.assign(index.size(), 0);
+  for (size_t k = 0; k < index.size(); ++k) {
+    const PixelOutcome& o = outcomes[k];
+    const bool lit = o.curvature[0] > 0.0 || o.curvature[1] > 0.0 || o.curvature[2] > 0.0;
+    if (o.highlight_samples >= kMinPixelHighlightSamples && o.separation >= kMinKsSeparation) {
+      choice.own[k] = 1;
+      continue;
+    }
+    choice.shared_highlights += static_cast<size_t>(o.highlight_samples);
+    if (!lit) continue;
+    if (o.highlight_samples < kMinPixelHighlightSamples) {
+      ++choice.few_highlights;
+    } else {
+      ++choice.inseparable;
+    }
+  }
+  return choice;
+}
+
+// `free` without the shared ks where `choice` leaves it undetermined.
+std::vector<int> FreeForChoice(const std::vector<int>& free, const KsChoice& choice) {
+  if (choice.SharedKsDetermined()) return free;
+  std::vector<int> out;
+  for (int k : free) {
+    if (k < kKs || k >= kKs + 3) out.push_back(k);
+  }
+  return out;
+}
+
 // The projected problem as one Ceres residual block (the compressed residual of sample_cost.h),
 // over the free shared parameters.
 class ProjectedCostFunction : public ceres::CostFunction {
  public:
   ProjectedCostFunction(const PixelFitData& input, const PixelIndex& index,
                         const std::array<double, kNumParameters>& theta, std::vector<int> free,
-                        const Rgb& fallback, int num_threads)
+                        const Projection& projection, int num_threads)
       : input_(input),
         index_(index),
         theta_(theta),
         free_(std::move(free)),
-        fallback_(fallback),
+        projection_(projection),
         num_threads_(num_threads) {
     set_num_residuals(static_cast<int>(free_.size()) + 1);
     mutable_parameter_block_sizes()->push_back(static_cast<int>(free_.size()));
@@ -359,7 +553,7 @@ class ProjectedCostFunction : public ceres::CostFunction {
     // Jacobian at the same point: one pass gives both, kept for the second call (as
     // SampleCostFunction does; Ceres calls from one thread).
     if (!std::equal(x, x + p, cached_x_.begin(), cached_x_.end())) {
-      ProjectAll(input_, index_, theta.data(), fallback_, num_threads_, &cached_sums_, nullptr);
+      ProjectAll(input_, index_, theta.data(), projection_, num_threads_, &cached_sums_, nullptr);
       cached_x_.assign(x, x + p);
     }
     const ProjectedSums& sums = cached_sums_;
@@ -384,7 +578,7 @@ class ProjectedCostFunction : public ceres::CostFunction {
   const PixelIndex& index_;
   const std::array<double, kNumParameters> theta_;
   const std::vector<int> free_;
-  const Rgb fallback_;
+  const Projection& projection_;
   const int num_threads_;
   double min_distance_ = 0.0, max_distance_ = -1.0;
   mutable std::vector<double> cached_x_;
@@ -393,9 +587,9 @@ class ProjectedCostFunction : public ceres::CostFunction {
 
 // Levenberg-Marquardt on the projected cost from `theta` (updated in place).
 void SolveProjected(const PixelFitData& input, const PixelIndex& index,
-                    const std::vector<int>& free, const Rgb& fallback, const FitOptions& options,
-                    int num_threads, std::array<double, kNumParameters>* theta,
-                    VaryingFitResult* result) {
+                    const std::vector<int>& free, const Projection& projection,
+                    const FitOptions& options, int num_threads,
+                    std::array<double, kNumParameters>* theta, VaryingFitResult* result) {
   if (free.empty()) {
     result->converged = true;
     result->termination = "nothing shared to fit: every shared parameter is held";
@@ -406,7 +600,7 @@ void SolveProjected(const PixelFitData& input, const PixelIndex& index,
   ceres::Problem::Options problem_options;
   problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
-  ProjectedCostFunction cost(input, index, *theta, free, fallback, num_threads);
+  ProjectedCostFunction cost(input, index, *theta, free, projection, num_threads);
   problem.AddResidualBlock(&cost, nullptr, x.data());
   for (size_t k = 0; k < free.size(); ++k) {
     const int i = free[k];
@@ -484,13 +678,12 @@ Eigen::MatrixXd SharedCovariance(const ProjectedSums& sums, const std::vector<in
   return covariance;
 }
 
-// The maps from the final pass: each pixel's kd, whether its samples determined it, and its
-// standard error σ̂²·(1/H_kd) + vᵀ·Σ·v (v its coupling to the shared parameters, Σ their
-// covariance: the kd of the joint problem's covariance). A channel at its bound 0 gets the error
-// of the one-unknown fit without the bound (the scale of what the data resolve there).
+// The maps from the final pass: each pixel's kd (and ks, where it varies), what its samples
+// determined (MaterialMaps::fitted's bits) and the standard errors (PixelOutcome). A channel no
+// sample lights, and the ks of a pixel that keeps the shared one, hold the shared value.
 void FillMaps(const PixelFitData& input, const PixelIndex& index,
-              const std::vector<PixelOutcome>& outcomes, const Eigen::MatrixXd& covariance,
-              double sigma2, const Material& shared, VaryingFitResult* result) {
+              const std::vector<PixelOutcome>& outcomes, const Material& shared, bool vary_ks,
+              VaryingFitResult* result) {
   MaterialMaps& maps = result->maps;
   maps.width = input.width;
   maps.height = input.height;
@@ -498,6 +691,10 @@ void FillMaps(const PixelFitData& input, const PixelIndex& index,
   maps.kd.assign(n, shared.kd);
   maps.fitted.assign(n, 0);
   maps.kd_standard_error.assign(n, Rgb{0.0, 0.0, 0.0});
+  if (vary_ks) {
+    maps.ks.assign(n, shared.ks);
+    maps.ks_standard_error.assign(n, Rgb{0.0, 0.0, 0.0});
+  }
   for (size_t k = 0; k < index.size(); ++k) {
     const PixelOutcome& o = outcomes[k];
     const size_t pixel = static_cast<size_t>(index.pixel_id[k]);
@@ -506,13 +703,19 @@ void FillMaps(const PixelFitData& input, const PixelIndex& index,
       if (!(o.curvature[c] > 0.0)) continue;
       fitted = true;
       maps.kd[pixel][c] = o.kd[c];
-      double variance = sigma2 / o.curvature[c];
-      if (!o.at_bound[c]) variance += o.coupling[c].dot(covariance * o.coupling[c]);
-      maps.kd_standard_error[pixel][c] = std::sqrt(std::max(variance, 0.0));
+      maps.kd_standard_error[pixel][c] = o.kd_standard_error[c];
     }
     if (fitted) {
-      maps.fitted[pixel] = 1;
+      maps.fitted[pixel] |= MaterialMaps::kFittedKd;
       ++result->pixels_fitted;
+    }
+    if (!vary_ks || !o.own_ks) continue;
+    maps.fitted[pixel] |= MaterialMaps::kFittedKs;
+    ++result->pixels_fitted_ks;
+    for (int c = 0; c < 3; ++c) {
+      if (!(o.ks_curvature[c] > 0.0)) continue;
+      maps.ks[pixel][c] = o.ks[c];
+      maps.ks_standard_error[pixel][c] = o.ks_standard_error[c];
     }
   }
 }
@@ -577,10 +780,11 @@ Subset PixelSubset(const PixelFitData& input, const PixelIndex& index, size_t li
 // and then free, on a subset; the lowest cost wins. The uniform fit's basin need not be the
 // varying fit's: one material's highlight must also explain the kd it cannot vary. (On the
 // painted buddha every start ends on the bound s = 0.01 or above its cost: the bound is the
-// data's answer there, and the fit says so.)
+// data's answer there, and the fit says so.) With ks per pixel, each start chooses the pixels
+// that fit their own ks at its own shininess (ChooseOwnKs).
 std::array<double, kNumParameters> ChooseProjectedStart(
     const PixelFitData& input, const PixelIndex& index, const std::vector<int>& free,
-    const Rgb& fallback, const FitOptions& options, int num_threads,
+    const Rgb& fallback, bool vary_ks, const FitOptions& options, int num_threads,
     const std::array<double, kNumParameters>& uniform_theta, pipeline::StageTrace* trace) {
   const bool fits_shininess = std::find(free.begin(), free.end(), kLogShininess) != free.end();
   if (!fits_shininess || !options.multi_start) return uniform_theta;
@@ -590,10 +794,6 @@ std::array<double, kNumParameters> ChooseProjectedStart(
       PixelSubset(input, index, kMultiStartSamples, &subset_storage, &subset_index_storage);
   const PixelFitData& subset = *part.data;
   const PixelIndex& subset_index = *part.index;
-  std::vector<int> held_s;
-  for (int k : free) {
-    if (k != kLogShininess) held_s.push_back(k);
-  }
   FitOptions short_solve = options;
   short_solve.max_iterations = 10;  // a basin's depth shows within a few steps
   short_solve.trace = false;
@@ -604,13 +804,24 @@ std::array<double, kNumParameters> ChooseProjectedStart(
   for (double log_s : starts) {
     std::array<double, kNumParameters> theta = uniform_theta;
     theta[kLogShininess] = log_s;
+    Projection projection{fallback, {}};
+    std::vector<int> start_free = free;
+    if (vary_ks) {
+      KsChoice choice = ChooseOwnKs(subset, subset_index, theta.data(), fallback, num_threads);
+      start_free = FreeForChoice(free, choice);
+      projection.own_ks = std::move(choice.own);
+    }
+    std::vector<int> held_s;
+    for (int k : start_free) {
+      if (k != kLogShininess) held_s.push_back(k);
+    }
     VaryingFitResult scratch;
-    SolveProjected(subset, subset_index, held_s, fallback, short_solve, num_threads, &theta,
+    SolveProjected(subset, subset_index, held_s, projection, short_solve, num_threads, &theta,
                    &scratch);
-    SolveProjected(subset, subset_index, free, fallback, short_solve, num_threads, &theta,
+    SolveProjected(subset, subset_index, start_free, projection, short_solve, num_threads, &theta,
                    &scratch);
     ProjectedSums sums;
-    ProjectAll(subset, subset_index, theta.data(), fallback, num_threads, &sums, nullptr);
+    ProjectAll(subset, subset_index, theta.data(), projection, num_threads, &sums, nullptr);
     if (trace != nullptr) {
       char line[160];
       std::snprintf(line, sizeof(line), "start s = %.6g → s = %.6g: cost %.6g", std::exp(log_s),
@@ -636,9 +847,9 @@ void CheckVaryingOptions(const FitData& data, const FitOptions& options,
                      std::string(ToString(options.loss)));
   }
   for (const auto& [index, value] : options.fixed) {
-    if (index >= kKd && index < kKd + 3) {
-      throw InputError("FitOptions::fixed[" + ParameterName(index) +
-                       "]: kd varies per pixel and cannot be held");
+    if ((index >= kKd && index < kKd + 3) || (vary.ks && index >= kKs && index < kKs + 3)) {
+      throw InputError("FitOptions::fixed[" + ParameterName(index) + "]: " +
+                       (index < kKs ? "kd" : "ks") + " varies per pixel and cannot be held");
     }
   }
 }
@@ -651,6 +862,7 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
   CheckHasSamples(input.data);
   const auto began = std::chrono::steady_clock::now();
   VaryingFitResult result;
+  result.vary = vary;
   pipeline::StageTrace trace(options.trace);
   const PixelIndex index = IndexPixels(input);
   trace.Mark("pixel index");
@@ -697,15 +909,69 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
   result.pixels = index.size();
   result.samples = input.data.size();
   const int num_threads = ResolveThreadCount(options.num_threads);
-  theta = ChooseProjectedStart(input, index, free, uniform.kd, options, num_threads, theta, &trace);
+  theta = ChooseProjectedStart(input, index, free, uniform.kd, vary.ks, options, num_threads, theta,
+                               &trace);
   trace.Mark("multi-start");
-  SolveProjected(input, index, free, uniform.kd, options, num_threads, &theta, &result);
+  // With ks per pixel, which pixels fit their own ks depends on the lobe (ChooseOwnKs): chosen at
+  // the start, then again at each solve's end, and solved again until the choice holds (at most
+  // kMaxKsRounds solves). The shared ks is then a parameter of θ that only the other pixels use.
+  Projection projection{uniform.kd, {}};
+  KsChoice choice;
+  const std::vector<int> plan_free = free;
+  if (vary.ks) {
+    choice = ChooseOwnKs(input, index, theta.data(), uniform.kd, num_threads);
+    free = FreeForChoice(plan_free, choice);
+    projection.own_ks = choice.own;
+  }
+  for (int round = 0;; ++round) {
+    VaryingFitResult solve;
+    SolveProjected(input, index, free, projection, options, num_threads, &theta, &solve);
+    if (round == 0) result.initial_cost = solve.initial_cost;
+    result.iterations += solve.iterations;
+    result.converged = solve.converged;
+    result.termination = solve.termination;
+    if (!vary.ks) break;
+    KsChoice next = ChooseOwnKs(input, index, theta.data(), uniform.kd, num_threads);
+    if (next.own == projection.own_ks) break;
+    if (round + 1 == kMaxKsRounds) {
+      size_t changed = 0;
+      for (size_t k = 0; k < index.size(); ++k) changed += next.own[k] != projection.own_ks[k];
+      result.warnings.push_back("which pixels fit their own ks still changed after " +
+                                std::to_string(kMaxKsRounds) + " solves (" +
+                                std::to_string(changed) +
+                                " pixels): the maps are those of the last solve's choice");
+      break;
+    }
+    choice = std::move(next);
+    free = FreeForChoice(plan_free, choice);
+    projection.own_ks = choice.own;
+  }
   trace.Mark("projected solve");
+  if (vary.ks) {
+    for (int c = 0; c < 3; ++c) {
+      if (choice.SharedKsDetermined() || !plan.free[kKs + c]) continue;
+      result.fixed.emplace_back(
+          kKs + c, "every pixel that shows its highlight in " +
+                       std::to_string(kMinPixelHighlightSamples) +
+                       " samples fits its own ks: the shared ks, of the pixels that do not, is "
+                       "held at the start's (fewer than " +
+                       std::to_string(kMinPixelHighlightSamples) + " highlight samples show it)");
+    }
+    const size_t keep = choice.few_highlights + choice.inseparable;
+    if (keep > 0) {
+      result.warnings.push_back(
+          std::to_string(keep) + " lit pixels keep the shared ks (the fitted map's bit 2 is 0): " +
+          std::to_string(choice.few_highlights) + " show their highlight in fewer than " +
+          std::to_string(kMinPixelHighlightSamples) + " samples (lobe ≥ " +
+          FormatShort(kHighlightLobe) + " of its peak), " + std::to_string(choice.inseparable) +
+          " cannot tell kd from ks (1 − ρ² < " + FormatShort(kMinKsSeparation) + ")");
+    }
+  }
 
-  // The final pass: every pixel's kd and its errors at the solution.
-  std::vector<PixelOutcome> outcomes(index.size());
+  // The final pass: every pixel's values at the solution, then (with the shared parameters'
+  // covariance from its sums) again for their standard errors.
   ProjectedSums sums;
-  ProjectAll(input, index, theta.data(), uniform.kd, num_threads, &sums, &outcomes);
+  ProjectAll(input, index, theta.data(), projection, num_threads, &sums, nullptr);
   if (free.empty()) result.initial_cost = sums.cost;
   result.cost = sums.cost;
   double total_weight = 0.0;
@@ -720,10 +986,15 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
     if (i == kLogShininess) se *= std::exp(theta[kLogShininess]);
     result.standard_error[i] = se;
   }
+  std::vector<PixelOutcome> outcomes(index.size());
+  {
+    const SharedErrors errors{&covariance, result.residual_sigma * result.residual_sigma};
+    ProjectedSums again;
+    ProjectAll(input, index, theta.data(), projection, num_threads, &again, &outcomes, &errors);
+  }
   result.material = ThetaToMaterial(theta.data(), input.data.model);
   result.material.kd = MeanKd(index, outcomes, uniform.kd);
-  FillMaps(input, index, outcomes, covariance, result.residual_sigma * result.residual_sigma,
-           result.material, &result);
+  FillMaps(input, index, outcomes, result.material, vary.ks, &result);
 
   // Shared parameters the solve left on a bound (Ceres' box constraints stop exactly there).
   for (int i : free) {
@@ -768,17 +1039,19 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
 
 namespace {
 
-// The fitted pixels' kd per channel: mean, standard deviation over the pixels, the 5th, 50th and
-// 95th percentiles, and the median standard error (how much of the spread is noise).
-nlohmann::json KdSummary(const MaterialMaps& maps) {
+// A map's values per channel over the pixels that fitted it (`bit` of MaterialMaps::fitted):
+// mean, standard deviation over the pixels, the 5th, 50th and 95th percentiles, and the median
+// standard error (how much of the spread is noise).
+nlohmann::json MapSummary(const MaterialMaps& maps, const std::vector<Rgb>& map,
+                          const std::vector<Rgb>& standard_error, uint8_t bit) {
   nlohmann::json out = nlohmann::json::object();
   const char* names[3] = {"r", "g", "b"};
   for (int c = 0; c < 3; ++c) {
     std::vector<double> values, errors;
-    for (size_t p = 0; p < maps.kd.size(); ++p) {
-      if (!maps.fitted[p]) continue;
-      values.push_back(maps.kd[p][c]);
-      if (!maps.kd_standard_error.empty()) errors.push_back(maps.kd_standard_error[p][c]);
+    for (size_t p = 0; p < map.size(); ++p) {
+      if (!(maps.fitted[p] & bit)) continue;
+      values.push_back(map[p][c]);
+      if (!standard_error.empty()) errors.push_back(standard_error[p][c]);
     }
     if (values.empty()) continue;
     double mean = 0.0, square = 0.0;
@@ -810,7 +1083,7 @@ nlohmann::json VaryingFitToJson(const VaryingFitResult& result,
   for (const auto& [name, file] : map_files) maps[name] = file;
   out["maps"] = maps;
   nlohmann::json fit;
-  fit["varying"] = {"kd"};
+  fit["varying"] = result.vary.ks ? nlohmann::json{"kd", "ks"} : nlohmann::json{"kd"};
   fit["cost"] = result.cost;
   fit["initial_cost"] = result.initial_cost;
   fit["rmse"] = result.rmse;
@@ -819,6 +1092,7 @@ nlohmann::json VaryingFitToJson(const VaryingFitResult& result,
   fit["samples"] = result.samples;
   fit["pixels"] = result.pixels;
   fit["pixels_fitted"] = result.pixels_fitted;
+  if (result.vary.ks) fit["pixels_fitted_ks"] = result.pixels_fitted_ks;
   fit["converged"] = result.converged;
   fit["usable"] = result.usable;
   fit["termination"] = result.termination;
@@ -833,11 +1107,17 @@ nlohmann::json VaryingFitToJson(const VaryingFitResult& result,
   }();
   for (int i = 0; i < kNumParameters; ++i) {
     if (is_fixed[i] || (i >= kKd && i < kKd + 3)) continue;
+    // The shared ks is that of the pixels that keep it (where ks varies).
     errors[ParameterName(i)] = result.standard_error[i];
   }
   fit["standard_errors"] = errors;
   fit["residual_sigma"] = result.residual_sigma;
-  fit["kd_over_pixels"] = KdSummary(result.maps);
+  fit["kd_over_pixels"] = MapSummary(result.maps, result.maps.kd, result.maps.kd_standard_error,
+                                     MaterialMaps::kFittedKd);
+  if (result.vary.ks) {
+    fit["ks_over_pixels"] = MapSummary(result.maps, result.maps.ks, result.maps.ks_standard_error,
+                                       MaterialMaps::kFittedKs);
+  }
   fit["warnings"] = result.warnings;
   if (!result.usable) fit["unusable_reason"] = result.unusable_reason;
   fit["uniform"] = {{"cost", result.uniform_cost},

@@ -15,14 +15,26 @@ VaryingParameters ParseVaryingParameters(const std::string& list, const std::str
     any = true;
     if (name == "kd") {
       out.kd = true;
-    } else if (name == "ks" || name == "shininess" || name == "ka") {
-      throw InputError(field + ": '" + name +
-                       "' cannot vary over the surface yet: only kd can (e.g. --vary kd)");
+    } else if (name == "ks") {
+      out.ks = true;
+    } else if (name == "shininess") {
+      throw InputError(field +
+                       ": not yet: per-pixel shininess is nonlinear (no closed form for fixed "
+                       "shared parameters, as kd and ks have); vary kd or kd,ks");
+    } else if (name == "ka") {
+      throw InputError(field + ": 'ka' cannot vary over the surface yet: vary kd or kd,ks");
     } else {
-      throw InputError(field + ": unknown parameter '" + name + "' (expected kd)");
+      throw InputError(field + ": unknown parameter '" + name + "' (expected kd or kd,ks)");
     }
   }
-  if (!any) throw InputError(field + ": expected a parameter name (kd), got \"" + list + "\"");
+  if (!any) {
+    throw InputError(field + ": expected a parameter name (kd or kd,ks), got \"" + list + "\"");
+  }
+  if (out.ks && !out.kd) {
+    throw InputError(field +
+                     ": ks varies only with kd (--vary kd,ks): a pixel's ks is fitted "
+                     "together with its kd");
+  }
   return out;
 }
 

@@ -25,6 +25,16 @@ std::string Stem(const fs::path& json_path) {
   return name;
 }
 
+}  // namespace
+
+Rgb SrgbEncoded(const Rgb& linear) {
+  Rgb v = linear;
+  for (double& x : v) x = LinearToSrgb(std::clamp(x, 0.0, 1.0));
+  return v;
+}
+
+namespace {
+
 ImageRgb ToImage(const MaterialMaps& maps, const std::function<Rgb(size_t)>& value) {
   ImageRgb image;
   image.Resize(maps.width, maps.height);
@@ -42,8 +52,11 @@ struct MapName {
 };
 constexpr MapName kMapNames[] = {{"kd", ".kd.exr"},
                                  {"kd_standard_error", ".kd_se.exr"},
+                                 {"ks", ".ks.exr"},
+                                 {"ks_standard_error", ".ks_se.exr"},
                                  {"fitted", ".fitted.exr"},
-                                 {"kd_preview", ".kd.preview.png"}};
+                                 {"kd_preview", ".kd.preview.png"},
+                                 {"ks_preview", ".ks.preview.png"}};
 
 fs::path MapPath(const fs::path& json_path, const std::string& key) {
   for (const MapName& name : kMapNames) {
@@ -70,29 +83,31 @@ std::vector<MapFile> EncodeMaterialMaps(const MaterialMaps& maps, const fs::path
     file.bytes = preview ? EncodeIntegerImage(image, 8, file.path) : EncodeExr(image, file.path);
     files.push_back(std::move(file));
   };
-  add("kd", ToImage(maps, [&](size_t p) { return maps.kd[p]; }), false);
-  if (!maps.kd_standard_error.empty()) {
-    add("kd_standard_error", ToImage(maps, [&](size_t p) { return maps.kd_standard_error[p]; }),
-        false);
-  }
+  auto add_map = [&](const std::string& name, const std::vector<Rgb>& map) {
+    if (!map.empty()) add(name, ToImage(maps, [&](size_t p) { return map[p]; }), false);
+  };
+  add_map("kd", maps.kd);
+  add_map("kd_standard_error", maps.kd_standard_error);
+  add_map("ks", maps.ks);
+  add_map("ks_standard_error", maps.ks_standard_error);
   if (!maps.fitted.empty()) {
+    // The bits as a number (0 to 3), exact in a float.
     add("fitted",
         ToImage(maps,
                 [&](size_t p) {
-                  const double f = maps.fitted[p] ? 1.0 : 0.0;
+                  const double f = maps.fitted[p];
                   return Rgb{f, f, f};
                 }),
         false);
   }
-  // The preview: kd as an sRGB picture (values above 1 clip), for eyes, not for reading back.
-  add("kd_preview",
-      ToImage(maps,
-              [&](size_t p) {
-                Rgb v = maps.kd[p];
-                for (double& x : v) x = LinearToSrgb(std::clamp(x, 0.0, 1.0));
-                return v;
-              }),
-      true);
+  // The previews: kd and ks as sRGB pictures (values above 1 clip), for eyes, not for reading
+  // back.
+  auto add_preview = [&](const std::string& name, const std::vector<Rgb>& map) {
+    if (map.empty()) return;
+    add(name, ToImage(maps, [&](size_t p) { return SrgbEncoded(map[p]); }), true);
+  };
+  add_preview("kd_preview", maps.kd);
+  add_preview("ks_preview", maps.ks);
   return files;
 }
 
@@ -109,8 +124,9 @@ MaterialMaps ReadMaterialMaps(const nlohmann::json& material, const fs::path& js
   const JsonNode root(material, json_path.string(), "");
   if (!root.Has("maps")) return maps;
   const JsonNode node = root["maps"];
-  node.CheckObject({"kd", "kd_standard_error", "fitted", "kd_preview"});
-  if (!node.Has("kd")) node.Fail("expected a \"kd\" map");
+  node.CheckObject(
+      {"kd", "kd_standard_error", "ks", "ks_standard_error", "fitted", "kd_preview", "ks_preview"});
+  if (!node.Has("kd") && !node.Has("ks")) node.Fail("expected a \"kd\" or \"ks\" map");
   const fs::path dir = json_path.parent_path();
   auto read = [&](const char* key) {
     const JsonNode entry = node[key];
@@ -138,22 +154,38 @@ MaterialMaps ReadMaterialMaps(const nlohmann::json& material, const fs::path& js
     }
     return out;
   };
-  maps.kd = channels(read("kd"));
-  for (size_t p = 0; p < maps.kd.size(); ++p) {
-    for (int c = 0; c < 3; ++c) {
-      // A reflectance is finite and non-negative (as material.json's kd).
-      if (!(std::isfinite(maps.kd[p][c]) && maps.kd[p][c] >= 0.0)) {
-        node["kd"].Fail("pixel (" + std::to_string(p % maps.width) + ", " +
-                        std::to_string(p / maps.width) + ") channel " + std::to_string(c) + " is " +
-                        std::to_string(maps.kd[p][c]) + ": a reflectance must be finite and >= 0");
+  auto reflectance = [&](const char* key) {
+    std::vector<Rgb> map = channels(read(key));
+    for (size_t p = 0; p < map.size(); ++p) {
+      for (int c = 0; c < 3; ++c) {
+        // A reflectance is finite and non-negative (as material.json's kd and ks).
+        if (!(std::isfinite(map[p][c]) && map[p][c] >= 0.0)) {
+          node[key].Fail("pixel (" + std::to_string(p % maps.width) + ", " +
+                         std::to_string(p / maps.width) + ") channel " + std::to_string(c) +
+                         " is " + std::to_string(map[p][c]) +
+                         ": a reflectance must be finite and >= 0");
+        }
       }
     }
-  }
+    return map;
+  };
+  if (node.Has("kd")) maps.kd = reflectance("kd");
+  if (node.Has("ks")) maps.ks = reflectance("ks");
   if (node.Has("kd_standard_error")) maps.kd_standard_error = channels(read("kd_standard_error"));
+  if (node.Has("ks_standard_error")) maps.ks_standard_error = channels(read("ks_standard_error"));
   if (node.Has("fitted")) {
     const ImageRgb fitted = read("fitted");
     maps.fitted.resize(fitted.NumPixels());
-    for (size_t p = 0; p < maps.fitted.size(); ++p) maps.fitted[p] = fitted.Pixel(p)[0] > 0.5f;
+    for (size_t p = 0; p < maps.fitted.size(); ++p) {
+      // The bits as a number; a map of an older fit holds 0 or 1 (kd alone).
+      const float value = fitted.Pixel(p)[0];
+      if (!(value >= 0.0f && value <= 3.0f && value == std::round(value))) {
+        node["fitted"].Fail("pixel (" + std::to_string(p % maps.width) + ", " +
+                            std::to_string(p / maps.width) + ") is " + std::to_string(value) +
+                            ": expected 0 to 3 (bit 1 kd fitted, bit 2 ks fitted)");
+      }
+      maps.fitted[p] = static_cast<uint8_t>(value);
+    }
   }
   return maps;
 }

@@ -101,6 +101,58 @@ TEST_F(VaryingCliTest, FitsTheMapItWasRenderedFrom) {
   EXPECT_GT(ParseJsonFile(dir_ / "metrics.json")["all"]["relative_rms"].get<double>(), 0.05);
 }
 
+// --vary kd,ks: views rendered from a kd checker and a ks map (one colour, so that whichever
+// pixels show their highlight often enough to fit their own ks, the model holds) come back; the
+// pixels without come back marked; render and compare read the ks map.
+TEST_F(VaryingCliTest, FitsKdAndKsMaps) {
+  ImageRgb ks;
+  ks.Resize(64, 64);
+  for (size_t p = 0; p < ks.NumPixels(); ++p) {
+    for (int c = 0; c < 3; ++c) ks.Pixel(p)[c] = c == 2 ? 0.45f : 0.5f;
+  }
+  WriteExr(dir_ / "truth.ks.exr", ks);
+  nlohmann::json truth = ParseJsonFile(dir_ / "truth.json");
+  truth["maps"]["ks"] = "truth.ks.exr";
+  std::ofstream(dir_ / "truth.json") << truth.dump(2);
+  ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
+  ASSERT_EQ(Run("fit scene.json --vary kd,ks -q -o material.json"), 0) << err_;
+  const nlohmann::json json = ParseJsonFile(dir_ / "material.json");
+  EXPECT_EQ(json["fit"]["varying"], nlohmann::json({"kd", "ks"}));
+  for (const char* file : {"material.ks.exr", "material.ks_se.exr", "material.ks.preview.png"}) {
+    EXPECT_TRUE(fs::exists(dir_ / file)) << file;
+  }
+  const MaterialMaps maps = ReadMaterialMaps(dir_ / "material.json");
+  ASSERT_EQ(maps.ks.size(), maps.NumPixels());
+  size_t own = 0, kept = 0;
+  double worst = 0.0;
+  for (size_t p = 0; p < maps.NumPixels(); ++p) {
+    if (!(maps.fitted[p] & MaterialMaps::kFittedKd)) continue;
+    if (!(maps.fitted[p] & MaterialMaps::kFittedKs)) {
+      ++kept;
+      continue;
+    }
+    ++own;
+    for (int c = 0; c < 3; ++c) {
+      worst = std::max(worst, std::abs(maps.ks[p][c] - ks.Pixel(p)[c]) / ks.Pixel(p)[c]);
+      worst = std::max(worst, std::abs(maps.kd[p][c] - kd_.Pixel(p)[c]) / kd_.Pixel(p)[c]);
+    }
+  }
+  std::printf("%zu pixels fit their own ks, %zu keep the shared one\n", own, kept);
+  EXPECT_EQ(json["fit"]["pixels_fitted_ks"].get<size_t>(), own);
+  EXPECT_GT(own, 0u);
+  EXPECT_GT(kept, 0u);
+  EXPECT_LT(worst, 1e-5);  // float storage, as above
+  ASSERT_EQ(Run("compare --scene scene.json -m material.json --metrics metrics.json"), 0) << err_;
+  EXPECT_LT(ParseJsonFile(dir_ / "metrics.json")["all"]["relative_rms"].get<double>(), 1e-5);
+  // compare reads the ks map: twice the truth's predicts the views far worse.
+  for (size_t p = 0; p < ks.NumPixels(); ++p) {
+    for (int c = 0; c < 3; ++c) ks.Pixel(p)[c] *= 2.0f;
+  }
+  WriteExr(dir_ / "truth.ks.exr", ks);
+  ASSERT_EQ(Run("compare --scene scene.json -m truth.json --metrics metrics.json"), 0) << err_;
+  EXPECT_GT(ParseJsonFile(dir_ / "metrics.json")["all"]["relative_rms"].get<double>(), 1e-2);
+}
+
 // Several scenes: each one's material.json and maps in --output-dir, a summary row each.
 TEST_F(VaryingCliTest, BatchWritesEachScenesMaps) {
   ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
@@ -128,7 +180,9 @@ TEST_F(VaryingCliTest, BadInputExitsTwoAndWritesNothing) {
   EXPECT_EQ(Run("fit scene.json --vary foo -o m.json"), 2);
   EXPECT_NE(err_.find("unknown parameter 'foo'"), std::string::npos) << err_;
   EXPECT_EQ(Run("fit scene.json --vary ks -o m.json"), 2);
-  EXPECT_NE(err_.find("'ks' cannot vary"), std::string::npos) << err_;
+  EXPECT_NE(err_.find("ks varies only with kd"), std::string::npos) << err_;
+  EXPECT_EQ(Run("fit scene.json --vary kd,ks,shininess -o m.json"), 2);
+  EXPECT_NE(err_.find("not yet: per-pixel shininess"), std::string::npos) << err_;
   EXPECT_EQ(Run("fit scene.json --vary kd"), 2);  // standard output cannot hold the maps
   EXPECT_NE(err_.find("-o FILE"), std::string::npos) << err_;
   EXPECT_EQ(Run("fit scene.json --vary kd --loss huber -o m.json"), 2);
@@ -165,6 +219,11 @@ TEST_F(VaryingCliTest, BadInputExitsTwoAndWritesNothing) {
   EXPECT_EQ(Run("render --scene scene.json -m small.json -o r.exr"), 2);
   EXPECT_NE(err_.find("32×32"), std::string::npos) << err_;
   EXPECT_EQ(Run("compare --scene scene.json -m small.json --metrics c.json"), 2);
+  // A ks map of the wrong size, beside a right kd map.
+  material["maps"] = {{"kd", "truth.kd.exr"}, {"ks", "small.kd.exr"}};
+  std::ofstream(dir_ / "small_ks.json") << material.dump(2);
+  EXPECT_EQ(Run("render --scene scene.json -m small_ks.json -o r.exr"), 2);
+  EXPECT_NE(err_.find("maps.ks"), std::string::npos) << err_;
   // A map file that is not there.
   material["maps"]["kd"] = "missing.exr";
   std::ofstream(dir_ / "missing.json") << material.dump(2);

@@ -8,6 +8,7 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <cstdio>
+#include <glm/geometric.hpp>
 #include <random>
 
 #include "phong_kernel.h"
@@ -26,19 +27,24 @@ struct PixelSet {
   SampleSet samples;
   std::vector<int32_t> pixel;
   std::vector<Rgb> kd;  // per pixel (width·height), the truth
+  std::vector<Rgb> ks;  // likewise, where ks varies
   int width = 0, height = 0;
 };
 
+using PixelPattern = std::function<Rgb(int, int)>;
+
 // A width × height grid over the sphere's upper cap (pixels beyond radius 0.95 have no sample),
-// every pixel once under each light, with kd from `pattern` and the rest of `truth`. Values are
-// ShadeRgb's, assembled from the model's linearity in kd: I = I(kd = 0) + Σ_c kd_c·∂I/∂kd_c, each
-// part rendered by the library (RenderSamples).
+// every pixel once under each light, with kd from `pattern`, ks from `ks_pattern` (if given) and
+// the rest of `truth`. Values are ShadeRgb's, assembled from the model's linearity in kd and ks:
+// I = I(kd = ks = 0) + Σ_c kd_c·∂I/∂kd_c + ks_c·∂I/∂ks_c, each part rendered by the library
+// (RenderSamples).
 PixelSet MakePixelSet(const Scene& scene, const Material& truth, int width, int height,
-                      const std::function<Rgb(int, int)>& pattern) {
+                      const PixelPattern& pattern, const PixelPattern& ks_pattern = nullptr) {
   PixelSet out;
   out.width = width;
   out.height = height;
   out.kd.assign(static_cast<size_t>(width) * height, Rgb{0.0, 0.0, 0.0});
+  if (ks_pattern) out.ks.assign(out.kd.size(), Rgb{0.0, 0.0, 0.0});
   SampleSet& s = out.samples;
   for (size_t l = 0; l < scene.lights.size(); ++l) {
     for (int y = 0; y < height; ++y) {
@@ -48,6 +54,7 @@ PixelSet MakePixelSet(const Scene& scene, const Material& truth, int width, int 
         const glm::dvec3 p(u, v, std::sqrt(1.0 - u * u - v * v));
         const int32_t id = y * width + x;
         out.kd[id] = pattern(x, y);
+        if (ks_pattern) out.ks[id] = ks_pattern(x, y);
         s.light.push_back(static_cast<int32_t>(l));
         s.position.push_back(p);
         s.normal.push_back(p);
@@ -62,10 +69,19 @@ PixelSet MakePixelSet(const Scene& scene, const Material& truth, int width, int 
   diffuse.ka = diffuse.ks = {0.0, 0.0, 0.0};
   diffuse.kd = {1.0, 1.0, 1.0};
   SampleSet lambert = s;
+  SampleSet specular = s;
+  if (ks_pattern) rest.ks = {0.0, 0.0, 0.0};
   RenderSamples(scene, rest, &s);
   RenderSamples(scene, diffuse, &lambert);
+  Material highlight = diffuse;
+  highlight.kd = {0.0, 0.0, 0.0};
+  highlight.ks = {1.0, 1.0, 1.0};
+  if (ks_pattern) RenderSamples(scene, highlight, &specular);
   for (size_t i = 0; i < s.size(); ++i) {
-    for (int c = 0; c < 3; ++c) s.value[i][c] += out.kd[out.pixel[i]][c] * lambert.value[i][c];
+    for (int c = 0; c < 3; ++c) {
+      s.value[i][c] += out.kd[out.pixel[i]][c] * lambert.value[i][c];
+      if (ks_pattern) s.value[i][c] += out.ks[out.pixel[i]][c] * specular.value[i][c];
+    }
   }
   return out;
 }
@@ -82,13 +98,19 @@ Rgb Pattern(int x, int y) {
   return odd ? Rgb{0.7, 0.2 + 0.3 * ramp, 0.1} : Rgb{0.15, 0.5, 0.3 + 0.5 * ramp};
 }
 
-VaryingFitResult Fit(const Scene& scene, const PixelSet& set, FitOptions options = {}) {
+VaryingFitResult Fit(const Scene& scene, const PixelSet& set, FitOptions options = {},
+                     bool vary_ks = false) {
   options.num_threads = 2;
   const PixelFitData data = BuildPixelFitData(scene, set.samples, set.pixel, set.width, set.height,
                                               ShadingModel::kBlinnPhong);
   VaryingParameters vary;
   vary.kd = true;
+  vary.ks = vary_ks;
   return FitVaryingMaterial(data, options, vary);
+}
+
+VaryingFitResult FitKdKs(const Scene& scene, const PixelSet& set, FitOptions options = {}) {
+  return Fit(scene, set, options, true);
 }
 
 double RelativeError(double fitted, double truth) {
@@ -122,23 +144,14 @@ TEST(VaryingFit, RecoversEveryPixelOnExactData) {
   EXPECT_LT(RelativeError(fit.material.attenuation.quadratic, truth.attenuation.quadratic), 1e-6);
 }
 
-// The standard errors are the joint problem's Gauss-Newton ones: σ̂²·(JᵀJ)⁻¹ over every kd of
-// every pixel and the shared parameters at once, which the fit never forms. Here it is formed,
-// densely, from the analytic partials (phong_kernel.h) on a small noisy set, and inverted.
-TEST(VaryingFit, StandardErrorsAreThoseOfTheJointProblem) {
-  const Scene scene = ThreeLights();
-  const Material truth = MakeMaterial(40.0);
-  PixelSet set = MakePixelSet(scene, truth, 8, 8, Pattern);
-  const uint64_t seed = 20261215;
-  std::printf("seed %llu\n", static_cast<unsigned long long>(seed));
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> noise(0.0, 0.005);
-  for (Rgb& v : set.samples.value) {
-    for (double& x : v) x += noise(rng);
-  }
-  const VaryingFitResult fit = Fit(scene, set);
+// The standard errors are the joint problem's Gauss-Newton ones: σ̂²·(JᵀJ)⁻¹ over every kd (and
+// own ks) of every pixel and the shared parameters at once, which the fit never forms. Here it
+// is formed, densely, from the analytic partials (phong_kernel.h), and inverted.
+void ExpectJointStandardErrors(const Scene& scene, const PixelSet& set,
+                               const VaryingFitResult& fit) {
   ASSERT_TRUE(fit.usable) << fit.unusable_reason;
-  // The joint parameters: kd per (pixel, channel), then the free shared ones.
+  const bool vary_ks = fit.vary.ks;
+  // The joint parameters: kd (and ks) per (pixel, channel), then the free shared ones.
   std::vector<int> shared;
   for (int i = 0; i < kNumParameters; ++i) {
     if (i >= kKd && i < kKd + 3) continue;
@@ -148,10 +161,11 @@ TEST(VaryingFit, StandardErrorsAreThoseOfTheJointProblem) {
   }
   const PixelFitData data = BuildPixelFitData(scene, set.samples, set.pixel, set.width, set.height,
                                               ShadingModel::kBlinnPhong);
+  auto own_ks = [&](size_t p) { return (fit.maps.fitted[p] & MaterialMaps::kFittedKs) != 0; };
   std::vector<int> column_of_pixel(set.kd.size(), -1);
   int columns = 0;
   for (size_t p = 0; p < set.kd.size(); ++p) {
-    if (fit.maps.fitted[p]) column_of_pixel[p] = columns, columns += 3;
+    if (fit.maps.fitted[p]) column_of_pixel[p] = columns, columns += own_ks(p) ? 6 : 3;
   }
   const int first_shared = columns;
   columns += static_cast<int>(shared.size());
@@ -159,10 +173,11 @@ TEST(VaryingFit, StandardErrorsAreThoseOfTheJointProblem) {
   for (size_t i = 0; i < data.data.size(); ++i) {
     const int32_t p = data.pixel[i];
     double theta[kNumParameters];
+    const Material m = fit.maps.At(fit.material, p);
     for (int c = 0; c < 3; ++c) {
-      theta[kKa + c] = fit.material.ka[c];
-      theta[kKd + c] = fit.maps.kd[p][c];
-      theta[kKs + c] = fit.material.ks[c];
+      theta[kKa + c] = m.ka[c];
+      theta[kKd + c] = m.kd[c];
+      theta[kKs + c] = m.ks[c];
     }
     theta[kLogShininess] = std::log(fit.material.shininess);
     theta[kAttConstant] = fit.material.attenuation.constant;
@@ -176,10 +191,12 @@ TEST(VaryingFit, StandardErrorsAreThoseOfTheJointProblem) {
     for (int c = 0; c < 3; ++c) {
       Eigen::VectorXd row = Eigen::VectorXd::Zero(columns);
       row(column_of_pixel[p] + c) = partials[c].d[1];
+      if (own_ks(p)) row(column_of_pixel[p] + 3 + c) = partials[c].d[2];
       const int channel_index[7] = {kKa + c,      kKd + c,    kKs + c,      kLogShininess,
                                     kAttConstant, kAttLinear, kAttQuadratic};
       for (size_t k = 0; k < shared.size(); ++k) {
         for (int j = 0; j < 7; ++j) {
+          if (j == 2 && own_ks(p)) continue;  // the pixel's own ks, not the shared one
           if (channel_index[j] == shared[k]) row(first_shared + k) = partials[c].d[j];
         }
       }
@@ -187,19 +204,43 @@ TEST(VaryingFit, StandardErrorsAreThoseOfTheJointProblem) {
     }
   }
   const Eigen::MatrixXd covariance = fit.residual_sigma * fit.residual_sigma * jtj.inverse();
+  size_t own = 0;
   for (size_t p = 0; p < set.kd.size(); ++p) {
     if (!fit.maps.fitted[p]) continue;
     for (int c = 0; c < 3; ++c) {
       const double dense = std::sqrt(covariance(column_of_pixel[p] + c, column_of_pixel[p] + c));
       EXPECT_LT(RelativeError(fit.maps.kd_standard_error[p][c], dense), 1e-6) << p << " " << c;
+      if (!own_ks(p)) continue;
+      const int k = column_of_pixel[p] + 3 + c;
+      EXPECT_LT(RelativeError(fit.maps.ks_standard_error[p][c], std::sqrt(covariance(k, k))), 1e-6)
+          << p << " " << c;
     }
+    own += own_ks(p);
   }
+  if (vary_ks) EXPECT_GT(own, 10u);
   for (size_t k = 0; k < shared.size(); ++k) {
     double dense = std::sqrt(covariance(first_shared + k, first_shared + k));
     if (shared[k] == kLogShininess) dense *= fit.material.shininess;
     EXPECT_LT(RelativeError(fit.standard_error[shared[k]], dense), 1e-6)
         << ParameterName(shared[k]);
   }
+}
+
+void AddNoise(uint64_t seed, double sigma, PixelSet* set) {
+  std::printf("seed %llu\n", static_cast<unsigned long long>(seed));
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, sigma);
+  for (Rgb& v : set->samples.value) {
+    for (double& x : v) x += noise(rng);
+  }
+}
+
+TEST(VaryingFit, StandardErrorsAreThoseOfTheJointProblem) {
+  const Scene scene = ThreeLights();
+  const Material truth = MakeMaterial(40.0);
+  PixelSet set = MakePixelSet(scene, truth, 8, 8, Pattern);
+  AddNoise(20261215, 0.005, &set);
+  ExpectJointStandardErrors(scene, set, Fit(scene, set));
 }
 
 // Over repeated noise draws, each pixel's kd lies within 1.96 standard errors of the truth 95% of
@@ -301,6 +342,145 @@ TEST(VaryingFit, ScalingTheLightsScalesTheMaps) {
   }
 }
 
+// 24 point lights in three rings of 8 around the view axis (15°, 40° and 65° from it, at
+// distances 4 to 6), so that much of the cap shows its highlight under several of them; their
+// colours differ, so that kd and ks separate in every channel.
+Scene RingLights() {
+  std::vector<Light> lights;
+  const Rgb colours[3] = {{1.0, 1.0, 1.0}, {0.9, 0.7, 0.5}, {0.6, 0.8, 1.0}};
+  for (int ring = 0; ring < 3; ++ring) {
+    const double polar = (15.0 + 25.0 * ring) * M_PI / 180.0, r = 4.0 + ring;
+    for (int k = 0; k < 8; ++k) {
+      const double azimuth = (k + 0.5 * ring) * M_PI / 4.0;
+      lights.push_back(PointLight(r * std::sin(polar) * std::cos(azimuth),
+                                  r * std::sin(polar) * std::sin(azimuth), r * std::cos(polar),
+                                  colours[(k + ring) % 3]));
+    }
+  }
+  return SphereScene(lights);
+}
+
+// Per pixel: whether at least 3 of its samples show its highlight, the lobe (N·H)^s at least 0.1
+// of its peak (the rule varying_fit.h documents for a pixel to fit its own ks), from the samples'
+// geometry.
+std::vector<uint8_t> PixelsShowingHighlight(const Scene& scene, const PixelSet& set,
+                                            double shininess) {
+  std::vector<int> count(set.kd.size(), 0);
+  const SampleSet& s = set.samples;
+  const glm::dvec3 viewer(scene.viewer.position);
+  for (size_t i = 0; i < s.size(); ++i) {
+    const glm::dvec3 light(scene.lights[s.light[i]].position);
+    const glm::dvec3 n = s.normal[i], l = glm::normalize(light - s.position[i]),
+                     v = glm::normalize(viewer - s.position[i]);
+    if (!(glm::dot(n, l) > 0.0)) continue;
+    const double n_dot_h = std::max(glm::dot(n, glm::normalize(l + v)), 0.0);
+    if (std::pow(n_dot_h, shininess) >= 0.1) ++count[set.pixel[i]];
+  }
+  std::vector<uint8_t> shows(count.size());
+  for (size_t p = 0; p < count.size(); ++p) shows[p] = count[p] >= 3;
+  return shows;
+}
+
+// kd and ks per pixel on exact data: the pixels that show their highlight in 3 samples get a
+// checker ks, the others the shared one; every pixel's kd and ks, and the shared parameters,
+// come back to 1e-6, and the pixels without a highlight keep the shared ks and are marked.
+TEST(VaryingFit, RecoversKdAndKsOnExactData) {
+  const Scene scene = RingLights();
+  const Material truth = MakeMaterial(10.0);
+  const int size = 24;
+  const std::vector<uint8_t> shows =
+      PixelsShowingHighlight(scene, MakePixelSet(scene, truth, size, size, Pattern), 10.0);
+  const PixelSet set = MakePixelSet(scene, truth, size, size, Pattern, [&](int x, int y) {
+    if (!shows[y * size + x]) return truth.ks;
+    return ((x / 3) + (y / 3)) % 2 == 1 ? Rgb{0.8, 0.6, 0.3} : Rgb{0.2, 0.35, 0.5};
+  });
+  const VaryingFitResult fit = FitKdKs(scene, set);
+  ASSERT_TRUE(fit.usable) << fit.unusable_reason;
+  EXPECT_LT(fit.cost, 1e-12 * fit.uniform_cost);
+  size_t own = 0, kept = 0;
+  double worst = 0.0;
+  for (size_t p = 0; p < set.kd.size(); ++p) {
+    if (!(fit.maps.fitted[p] & MaterialMaps::kFittedKd)) continue;
+    for (int c = 0; c < 3; ++c)
+      worst = std::max(worst, RelativeError(fit.maps.kd[p][c], set.kd[p][c]));
+    const bool fitted_ks = (fit.maps.fitted[p] & MaterialMaps::kFittedKs) != 0;
+    EXPECT_EQ(fitted_ks, shows[p] != 0) << p;
+    if (!fitted_ks) {
+      ++kept;
+      for (int c = 0; c < 3; ++c) {
+        EXPECT_EQ(fit.maps.ks[p][c], fit.material.ks[c]) << p;
+        EXPECT_EQ(fit.maps.ks_standard_error[p][c], 0.0) << p;
+      }
+      continue;
+    }
+    ++own;
+    for (int c = 0; c < 3; ++c)
+      worst = std::max(worst, RelativeError(fit.maps.ks[p][c], set.ks[p][c]));
+  }
+  std::printf("%zu pixels fit their own ks, %zu keep the shared one\n", own, kept);
+  EXPECT_GT(own, 50u);
+  EXPECT_GT(kept, 20u);
+  EXPECT_EQ(own, fit.pixels_fitted_ks);
+  EXPECT_LT(worst, 1e-6);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_LT(RelativeError(fit.material.ka[c], truth.ka[c]), 1e-6) << c;
+    EXPECT_LT(RelativeError(fit.material.ks[c], truth.ks[c]), 1e-6) << c;
+  }
+  EXPECT_LT(RelativeError(fit.material.shininess, truth.shininess), 1e-6);
+  EXPECT_LT(RelativeError(fit.material.attenuation.linear, truth.attenuation.linear), 1e-6);
+  EXPECT_LT(RelativeError(fit.material.attenuation.quadratic, truth.attenuation.quadratic), 1e-6);
+  bool warned = false;
+  for (const std::string& w : fit.warnings)
+    warned = warned || w.find("keep the shared ks") != std::string::npos;
+  EXPECT_TRUE(warned);
+}
+
+TEST(VaryingFit, KsStandardErrorsAreThoseOfTheJointProblem) {
+  const Scene scene = RingLights();
+  PixelSet set = MakePixelSet(scene, MakeMaterial(10.0), 8, 8, Pattern);
+  AddNoise(20261216, 0.005, &set);
+  ExpectJointStandardErrors(scene, set, FitKdKs(scene, set));
+}
+
+// Over noise draws each own ks lies within 1.96 standard errors of the truth 95% of the time.
+// The true ks is one colour here, so that whichever pixels a draw's fit lets fit their own, the
+// model holds; kd is the checker.
+TEST(VaryingFit, PixelKsErrorsMatchTheirStandardErrors) {
+  const Scene scene = RingLights();
+  const Material truth = MakeMaterial(10.0);
+  const PixelSet exact = MakePixelSet(scene, truth, 12, 12, Pattern);
+  const uint64_t seed = 1216;
+  std::printf("seed %llu\n", static_cast<unsigned long long>(seed));
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, 0.005);
+  // The draws start near the truth: the multi-starts (uniform and per-pixel) are other tests'
+  // business and would take most of the time here.
+  FitOptions options;
+  options.multi_start = false;
+  size_t inside = 0, total = 0;
+  for (int draw = 0; draw < 40; ++draw) {
+    PixelSet set = exact;
+    for (Rgb& v : set.samples.value) {
+      for (double& x : v) x += noise(rng);
+    }
+    const VaryingFitResult fit = FitKdKs(scene, set, options);
+    ASSERT_TRUE(fit.usable) << draw << ": " << fit.unusable_reason;
+    for (size_t p = 0; p < set.kd.size(); ++p) {
+      if (!(fit.maps.fitted[p] & MaterialMaps::kFittedKs)) continue;
+      for (int c = 0; c < 3; ++c) {
+        ++total;
+        inside +=
+            std::abs(fit.maps.ks[p][c] - truth.ks[c]) < 1.96 * fit.maps.ks_standard_error[p][c];
+      }
+    }
+  }
+  const double coverage = static_cast<double>(inside) / total;
+  std::printf("ks coverage %.4f of %zu\n", coverage, total);
+  EXPECT_GT(total, 2000u);
+  EXPECT_GT(coverage, 0.92);
+  EXPECT_LT(coverage, 0.98);
+}
+
 TEST(VaryingFit, RefusesWhatItCannotFit) {
   const Scene scene = ThreeLights();
   const PixelSet set = MakePixelSet(scene, MakeMaterial(40.0), 8, 8, Pattern);
@@ -315,6 +495,15 @@ TEST(VaryingFit, RefusesWhatItCannotFit) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("kd.g"), std::string::npos) << e.what();
   }
+  FitOptions hold_ks;
+  hold_ks.fixed[kKs] = 0.5;
+  EXPECT_NO_THROW(Fit(scene, set, hold_ks));  // ks shared: it may be held
+  try {
+    FitKdKs(scene, set, hold_ks);
+    FAIL() << "holding ks was accepted where it varies";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("ks.r"), std::string::npos) << e.what();
+  }
   const PixelFitData normalized =
       BuildPixelFitData(scene, set.samples, set.pixel, 8, 8, ShadingModel::kNormalizedBlinnPhong);
   VaryingParameters vary;
@@ -328,7 +517,18 @@ TEST(VaryingFit, RefusesWhatItCannotFit) {
 
 TEST(VaryingParameters, NamesWhatItCannotVary) {
   EXPECT_TRUE(ParseVaryingParameters("kd", "--vary").kd);
-  for (const char* bad : {"foo", "kd,foo", "ks", ""}) {
+  EXPECT_FALSE(ParseVaryingParameters("kd", "--vary").ks);
+  EXPECT_TRUE(ParseVaryingParameters("kd,ks", "--vary").ks);
+  EXPECT_TRUE(ParseVaryingParameters("ks,kd", "--vary").kd);
+  try {
+    ParseVaryingParameters("kd,ks,shininess", "--vary");
+    FAIL() << "shininess";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not yet: per-pixel shininess is nonlinear"),
+              std::string::npos)
+        << e.what();
+  }
+  for (const char* bad : {"foo", "kd,foo", "ks", "", "ka"}) {
     try {
       ParseVaryingParameters(bad, "--vary");
       FAIL() << bad;

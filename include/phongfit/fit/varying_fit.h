@@ -1,10 +1,13 @@
 // Fitting a material that varies over the surface: a diffuse colour kd per pixel of an image
-// scene's views, every other parameter (ka, ks, s, a, b, c) shared by the whole object.
+// scene's views (and, with VaryingParameters::ks, a specular colour ks per pixel where its samples
+// show its highlight), every other parameter (ka, s, a, b, c; ks elsewhere) shared by the whole
+// object.
 //
 // The problem has the structure of bundle adjustment: one kd per pixel and channel touches only
 // that pixel's samples (one per view), the shared parameters touch all. For fixed shared θ every
 // kd is linear and separate from the others, so it is solved exactly, in closed form (a
-// non-negative one-unknown least squares per pixel and channel): the variable projection. The
+// non-negative one-unknown least squares per pixel and channel, two-unknown with ks): the
+// variable projection. The
 // shared θ are fitted by Levenberg-Marquardt on the projected cost, whose Gauss-Newton matrix is
 // the Schur complement of the per-pixel blocks (summed pixel by pixel, never a Jacobian: memory
 // is the samples' plus a few numbers per pixel). The start is the uniform fit of the same samples
@@ -73,6 +76,10 @@ struct VaryingFitResult {
   size_t samples = 0;
   size_t pixels = 0;         // pixels with samples
   size_t pixels_fitted = 0;  // pixels whose kd some sample determines (in at least one channel)
+  // Pixels that fit their own ks (--vary kd,ks): kMinPixelHighlightSamples samples show their
+  // highlight and their kd and ks separate (fit/varying_fit.cc); the others keep the shared ks.
+  size_t pixels_fitted_ks = 0;
+  VaryingParameters vary;  // what varied
   // Shared parameters held, and why (the plan's rules: parameter_plan.h).
   std::vector<std::pair<int, std::string>> fixed;
   // Standard errors of the shared parameters (θ order; shininess as s; 0 where held).
@@ -84,8 +91,9 @@ struct VaryingFitResult {
   std::string unusable_reason;  // "" where usable
 };
 
-// Fits kd per pixel (`vary` must name kd) and the other parameters shared. Plain least squares
-// only: a robust loss is refused (InputError), as is FitOptions::fixed holding kd.
+// Fits kd per pixel (`vary` must name kd), ks per pixel where `vary` names it and a pixel's
+// samples determine it, and the other parameters shared. Plain least squares only: a robust loss
+// is refused (InputError), as is FitOptions::fixed holding kd (or ks where it varies).
 VaryingFitResult FitVaryingMaterial(const PixelFitData& data, const FitOptions& options,
                                     const VaryingParameters& vary);
 

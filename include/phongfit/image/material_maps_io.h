@@ -2,9 +2,11 @@
 // names them, relative to its own folder, in "maps":
 //   "kd"                the diffuse colour per pixel (RGB, linear)
 //   "kd_standard_error" its standard error per pixel and channel (0 where not fitted)
-//   "fitted"            1 where the data determined the pixel's kd, 0 where it keeps the shared
-//                       value (all three channels alike)
-//   "kd_preview"        an 8-bit sRGB PNG of kd, for looking at only: never read back
+//   "ks", "ks_standard_error"  likewise for the specular colour (--vary kd,ks)
+//   "fitted"            per pixel the bits of what the data determined (MaterialMaps::fitted): 1
+//                       kd, 2 ks, so 0 to 3 (all three channels alike); 0 keeps the shared values
+//   "kd_preview", "ks_preview"  8-bit sRGB PNGs of kd and ks, for looking at only: never read
+//                       back
 // The images are in the views' pixel coordinates, the size of the views.
 #ifndef PHONGFIT_IMAGE_MATERIAL_MAPS_IO_H_
 #define PHONGFIT_IMAGE_MATERIAL_MAPS_IO_H_
@@ -25,7 +27,8 @@ struct MapFile {
 };
 
 // The files of `maps` for a material.json at `json_path` (<stem>.kd.exr, <stem>.kd_se.exr,
-// <stem>.fitted.exr, <stem>.kd.preview.png; <stem> is json_path's name without ".json").
+// <stem>.ks.exr, <stem>.ks_se.exr, <stem>.fitted.exr, <stem>.kd.preview.png,
+// <stem>.ks.preview.png, those the maps hold; <stem> is json_path's name without ".json").
 std::vector<MapFile> EncodeMaterialMaps(const MaterialMaps& maps,
                                         const std::filesystem::path& json_path);
 
@@ -38,6 +41,9 @@ std::vector<std::filesystem::path> MaterialMapPaths(const std::filesystem::path&
 MaterialMaps ReadMaterialMaps(const nlohmann::json& material,
                               const std::filesystem::path& json_path);
 MaterialMaps ReadMaterialMaps(const std::filesystem::path& json_path);
+
+// A linear colour as the 8-bit previews and textures encode it: clipped to [0, 1], then sRGB.
+Rgb SrgbEncoded(const Rgb& linear);
 
 // InputError unless `maps` (if any) are `width` × `height`: `what` names the maps' file and
 // `against` what fixes the size (the scene's views).
