@@ -9,6 +9,7 @@
 #include "phongfit/core/error.h"
 #include "phongfit/core/export.h"
 #include "phongfit/core/material_io.h"
+#include "phongfit/image/material_maps_io.h"
 
 #ifndef PHONGFIT_VERSION
 #define PHONGFIT_VERSION "0.0.0"
@@ -32,10 +33,12 @@ int RunExport(const ExportConfig& config) {
   options.Check(&errors);
   if (!errors.empty()) throw InputError(JoinErrors(errors));
   const Material material = ReadMaterial(config.material);
+  // The maps it names (read here, so that they are inputs no texture may replace).
+  const MaterialMaps maps = ReadMaterialMaps(config.material);
   OutputSet outputs;
   const std::vector<std::string> warnings =
       AddExport(material, *ParseExportFormat(config.format), options, config.output,
-                config.material, ExportFlags(), &outputs);
+                config.material, ExportFlags(), &outputs, &maps);
   outputs.Commit();
   if (!config.quiet) {
     for (const std::string& line : warnings) std::fprintf(stderr, "%s\n", line.c_str());
@@ -48,8 +51,23 @@ int RunExport(const ExportConfig& config) {
 std::vector<std::string> AddExport(const Material& material, ExportFormat format,
                                    const ExportOptions& options,
                                    const std::filesystem::path& output, const std::string& label,
-                                   const FlagTable& flags, OutputSet* outputs) {
-  const ExportResult result = ExportMaterial(material, format, options);
+                                   const FlagTable& flags, OutputSet* outputs,
+                                   const MaterialMaps* maps) {
+  ExportResult result;
+  if (maps != nullptr && !maps->empty()) {
+    if (output == "-") {
+      throw InputError(label + ": the material varies per pixel: its " +
+                       std::string(ToString(format)) +
+                       " export writes textures beside the output: give -o FILE");
+    }
+    TexturedExport textured = ExportWithMaps(material, *maps, format, options, output);
+    for (const MapFile& file : textured.files) {
+      outputs->Add(file.path, [&](std::ostream& out) { out << file.bytes; });
+    }
+    result = std::move(textured.result);
+  } else {
+    result = ExportMaterial(material, format, options);
+  }
   // By value: standard output ("-") is written at Commit, after this returns.
   outputs->Add(output, [text = result.text](std::ostream& out) { out << text; });
   std::vector<std::string> lines;
@@ -64,7 +82,9 @@ Command AddExportCommand(CLI::App& parent) {
   auto config_ptr = std::make_shared<ExportConfig>();
   ExportConfig& config = *config_ptr;
   CLI::App* cmd = parent.add_subcommand(
-      "export", "Write a material as Wavefront MTL, OpenGL fixed-function calls or glTF");
+      "export",
+      "Write a material as Wavefront MTL, OpenGL fixed-function calls or glTF (a material with "
+      "maps: its textures and a preview mesh beside the output)");
   cmd->add_option("material", config.material, "material.json (as fit writes it)")
       ->required()
       ->check(CLI::ExistingFile);

@@ -51,7 +51,10 @@ SceneOutcome FitOneScene(const fs::path& scene_path, const fs::path& output,
       varying.options = options;
       varying.vary = *config.vary;
       varying.flags = config.output.flags;
+      varying.exports = config.output.exports;
+      varying.export_options = config.output.export_options;
       const WrittenVaryingFit written = FitAndWriteVarying(varying);
+      outcome.warnings = written.export_warnings;
       outcome.exit_code = written.exit_code;
       outcome.message = written.message;
       outcome.fit = SummaryOf(written.fit.result);

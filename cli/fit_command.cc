@@ -189,15 +189,10 @@ BatchConfig BatchOf(const FitConfig& config, const FitPlan& plan) {
   return batch;
 }
 
-// --vary: image scenes, no samples CSV, nothing exported yet (the exporters know no maps).
+// --vary: image scenes, no samples CSV; --export writes the maps as textures (mtl, gltf).
 int RunFitVaryingScenes(const FitConfig& config, const FitPlan& plan) {
   std::vector<std::string> errors;
   if (!config.samples.empty()) errors.push_back("--vary fits the images; --samples has no pixels");
-  if (!plan.output.exports.empty()) {
-    errors.push_back(
-        "--export of a material with maps is not supported yet: export the "
-        "shared material (its kd the mean of the map) from material.json");
-  }
   if (!config.truth.empty()) errors.push_back("--truth is for a uniform material");
   if (!errors.empty()) throw InputError(JoinErrors(errors));
   const VaryingParameters vary = ParseVaryingParameters(config.vary, "--vary");
@@ -212,6 +207,8 @@ int RunFitVaryingScenes(const FitConfig& config, const FitPlan& plan) {
   varying.model = plan.model;
   varying.options = plan.options;
   varying.vary = vary;
+  varying.exports = plan.output.exports;
+  varying.export_options = plan.output.export_options;
   varying.quiet = config.quiet;
   varying.flags = plan.output.flags;
   return RunFitVarying(varying);

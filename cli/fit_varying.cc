@@ -46,6 +46,15 @@ WrittenVaryingFit FitAndWriteVarying(const VaryingFitConfig& config) {
   NoteSceneInputs(scene);
   CheckNotAnInput(output);
   for (const fs::path& path : MaterialMapPaths(output)) CheckNotAnInput(path);
+  for (ExportFormat format : config.exports) {
+    if (format == ExportFormat::kGl) {
+      throw InputError("--export gl: the OpenGL snippet has no textures, and --vary fits maps: "
+                       "export gltf or mtl");
+    }
+    const fs::path path = ExportPathFor(output, format);
+    CheckNotAnInput(path);
+    for (const fs::path& texture : ExportTexturePaths(path)) CheckNotAnInput(texture);
+  }
   WrittenVaryingFit out;
   out.fit = FitSceneVarying(scene, config.model, config.options, config.vary);
   const VaryingFitResult& result = out.fit.result;
@@ -60,6 +69,12 @@ WrittenVaryingFit FitAndWriteVarying(const VaryingFitConfig& config) {
   outputs.Add(output, [&](std::ostream& stream) { stream << text; });
   for (const MapFile& map : maps) {
     outputs.Add(map.path, [&](std::ostream& stream) { stream << map.bytes; });
+  }
+  for (ExportFormat format : config.exports) {
+    const std::vector<std::string> lines =
+        AddExport(result.material, format, config.export_options, ExportPathFor(output, format),
+                  config.scene, *config.flags, &outputs, &result.maps);
+    out.export_warnings.insert(out.export_warnings.end(), lines.begin(), lines.end());
   }
   outputs.Commit();
   if (!result.usable) {
@@ -87,7 +102,12 @@ FitResult SummaryOf(const VaryingFitResult& fit) {
 
 int RunFitVarying(const VaryingFitConfig& config) {
   const WrittenVaryingFit written = FitAndWriteVarying(config);
-  if (!config.quiet) PrintReport(config, written.fit);
+  if (!config.quiet) {
+    PrintReport(config, written.fit);
+    for (const std::string& line : written.export_warnings) {
+      std::fprintf(stderr, "%s\n", line.c_str());
+    }
+  }
   if (written.exit_code != kExitOk) std::fprintf(stderr, "phongfit: %s\n", written.message.c_str());
   return written.exit_code;
 }

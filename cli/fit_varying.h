@@ -5,8 +5,10 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "cli_flags.h"
+#include "phongfit/core/export.h"
 #include "phongfit/core/material_maps.h"
 #include "phongfit/core/model.h"
 #include "phongfit/fit/fit.h"
@@ -21,6 +23,9 @@ struct VaryingFitConfig {
   ShadingModel model = ShadingModel::kBlinnPhong;
   FitOptions options;
   VaryingParameters vary;
+  // Written beside material.json with the maps as textures (ExportWithMaps): mtl or gltf.
+  std::vector<ExportFormat> exports;
+  ExportOptions export_options;
   bool quiet = false;
   const FlagTable* flags = &FitFlags();
 };
@@ -29,6 +34,7 @@ struct WrittenVaryingFit {
   SceneVaryingFit fit;
   int exit_code = 0;    // kExitOk, or kExitFitUnusable: the files are written all the same
   std::string message;  // "the fit is not usable: …" in the flags' words; "" if it is usable
+  std::vector<std::string> export_warnings;  // lines for standard error (AddExport)
 };
 
 // Reads the scene, checks material.json and every map path against the run's inputs, fits and

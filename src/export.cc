@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -82,6 +84,102 @@ void WarnAboveOne(const Rgb& rgb, std::string_view name, std::string_view why,
                       " has a component above 1: " + std::string(why));
 }
 
+// The factor that multiplies a texture so that it renders as the fit: what the export folded into
+// the shared colour (1/a of a constant attenuation, the normalised lobe's factor), `folded` the
+// shared colour after folding and `fitted` before (1 where it is 0).
+double FoldedFactor(const Rgb& folded, const Rgb& fitted) {
+  for (int c = 0; c < 3; ++c) {
+    if (fitted[c] != 0.0) return folded[c] / fitted[c];
+  }
+  return 1.0;
+}
+
+bool HasKdTexture(const ExportTextures* textures) {
+  return textures != nullptr && !textures->kd.empty();
+}
+bool HasKsTexture(const ExportTextures* textures) {
+  return textures != nullptr && !textures->ks.empty();
+}
+
+// RFC 4648 base64, for the glTF buffer's data URI.
+std::string Base64(const std::string& bytes) {
+  static constexpr char kDigits[] =
+      "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  for (size_t i = 0; i < bytes.size(); i += 3) {
+    uint32_t group = static_cast<uint8_t>(bytes[i]) << 16;
+    if (i + 1 < bytes.size()) group |= static_cast<uint8_t>(bytes[i + 1]) << 8;
+    if (i + 2 < bytes.size()) group |= static_cast<uint8_t>(bytes[i + 2]);
+    out += kDigits[(group >> 18) & 63];
+    out += kDigits[(group >> 12) & 63];
+    out += i + 1 < bytes.size() ? kDigits[(group >> 6) & 63] : '=';
+    out += i + 2 < bytes.size() ? kDigits[group & 63] : '=';
+  }
+  return out;
+}
+
+// glTF buffers are little-endian, whatever the host.
+void AppendLittleEndian(uint32_t word, std::string* out) {
+  for (int k = 0; k < 4; ++k) out->push_back(static_cast<char>((word >> (8 * k)) & 0xff));
+}
+void AppendFloat(float x, std::string* out) {
+  uint32_t word;
+  std::memcpy(&word, &x, sizeof(word));
+  AppendLittleEndian(word, out);
+}
+
+// The preview quad as glTF: one buffer (a data URI: no file beside the .gltf but the textures)
+// with positions, normals, UVs and indices, their views and accessors, a mesh of one primitive
+// with `material`, and the node and scene that show it.
+void AddPreviewMesh(const ExportTextures& textures, const std::string& name, nlohmann::json* gltf) {
+  const PreviewQuad quad = MakePreviewQuad(textures.width, textures.height);
+  std::string bytes;
+  for (const auto& p : quad.position) {
+    for (float x : p) AppendFloat(x, &bytes);
+  }
+  for (int k = 0; k < 4; ++k) {
+    for (float x : {0.0f, 0.0f, 1.0f}) AppendFloat(x, &bytes);
+  }
+  for (const auto& uv : quad.uv) {
+    for (float x : uv) AppendFloat(x, &bytes);
+  }
+  const uint16_t indices[6] = {0, 1, 2, 0, 2, 3};
+  for (uint16_t i : indices) {
+    bytes.push_back(static_cast<char>(i & 0xff));
+    bytes.push_back(static_cast<char>(i >> 8));
+  }
+  constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
+  constexpr int kFloat = 5126, kUnsignedShort = 5123;
+  (*gltf)["buffers"] = {{{"byteLength", bytes.size()},
+                         {"uri", "data:application/octet-stream;base64," + Base64(bytes)}}};
+  (*gltf)["bufferViews"] = {
+      {{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 48}, {"target", kArrayBuffer}},
+      {{"buffer", 0}, {"byteOffset", 48}, {"byteLength", 48}, {"target", kArrayBuffer}},
+      {{"buffer", 0}, {"byteOffset", 96}, {"byteLength", 32}, {"target", kArrayBuffer}},
+      {{"buffer", 0}, {"byteOffset", 128}, {"byteLength", 12}, {"target", kElementArrayBuffer}}};
+  // POSITION must carry its bounds (glTF 2.0, 3.6.2.4).
+  nlohmann::json min = {quad.position[0][0], quad.position[0][1], 0.0f};
+  nlohmann::json max = {quad.position[2][0], quad.position[2][1], 0.0f};
+  (*gltf)["accessors"] = {
+      {{"bufferView", 0},
+       {"componentType", kFloat},
+       {"count", 4},
+       {"type", "VEC3"},
+       {"min", min},
+       {"max", max}},
+      {{"bufferView", 1}, {"componentType", kFloat}, {"count", 4}, {"type", "VEC3"}},
+      {{"bufferView", 2}, {"componentType", kFloat}, {"count", 4}, {"type", "VEC2"}},
+      {{"bufferView", 3}, {"componentType", kUnsignedShort}, {"count", 6}, {"type", "SCALAR"}}};
+  (*gltf)["meshes"] = {{{"name", name},
+                        {"primitives",
+                         {{{"attributes", {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}}},
+                           {"indices", 3},
+                           {"material", 0}}}}}};
+  (*gltf)["nodes"] = {{{"name", name}, {"mesh", 0}}};
+  (*gltf)["scenes"] = {{{"nodes", {0}}}};
+  (*gltf)["scene"] = 0;
+}
+
 bool IsIdentifier(std::string_view name) {
   if (name.empty() || std::isdigit(static_cast<unsigned char>(name[0]))) return false;
   return std::all_of(name.begin(), name.end(), [](char ch) {
@@ -146,7 +244,39 @@ double RoughnessToShininess(double roughness) {
   return 2.0 / (alpha * alpha) - 2.0;
 }
 
-ExportResult ExportMtl(const Material& material, const ExportOptions& options) {
+PreviewQuad MakePreviewQuad(int width, int height) {
+  const double longer = std::max({width, height, 1});
+  const float x = static_cast<float>(0.5 * width / longer),
+              y = static_cast<float>(0.5 * height / longer);
+  return PreviewQuad{{{-x, -y, 0.0f}, {x, -y, 0.0f}, {x, y, 0.0f}, {-x, y, 0.0f}},
+                     {{0.0f, 1.0f}, {1.0f, 1.0f}, {1.0f, 0.0f}, {0.0f, 0.0f}}};
+}
+
+std::string ExportPreviewObj(const ExportTextures& textures, const std::string& mtl_file,
+                             const ExportOptions& options) {
+  const PreviewQuad quad = MakePreviewQuad(textures.width, textures.height);
+  std::ostringstream out;
+  out << "# " << options.name << ": the preview mesh of a material with maps (" << options.generator
+      << "):\n# the maps' " << textures.width << "x" << textures.height
+      << " pixel grid as one quad, textured by " << mtl_file << "\n"
+      << "mtllib " << mtl_file << "\n";
+  for (const auto& p : quad.position) {
+    out << "v " << FormatShortest(p[0]) << " " << FormatShortest(p[1]) << " "
+        << FormatShortest(p[2]) << "\n";
+  }
+  // OBJ's v runs up from the image's bottom row.
+  for (const auto& uv : quad.uv) {
+    out << "vt " << FormatShortest(uv[0]) << " " << FormatShortest(1.0f - uv[1]) << "\n";
+  }
+  out << "vn 0 0 1\n"
+      << "usemtl " << options.name << "\n"
+      << "f 1/1/1 2/2/1 3/3/1\n"
+      << "f 1/1/1 3/3/1 4/4/1\n";
+  return out.str();
+}
+
+ExportResult ExportMtl(const Material& material, const ExportOptions& options,
+                       const ExportTextures* textures) {
   Material m = material;
   const std::string normalised = NormalisationFoldedIntoKs(&m);
   const std::string folded = FoldConstantAttenuation(&m);
@@ -164,9 +294,15 @@ ExportResult ExportMtl(const Material& material, const ExportOptions& options) {
                        " is above 1000, where many MTL readers clamp it (written unclamped)");
   }
   const char* clamp_why = "many MTL readers clamp colours to [0, 1] (written unclamped)";
+  // A mapped colour is the texture times Kd (Ks): the factor is what the export folded in.
+  const bool kd_map = HasKdTexture(textures), ks_map = HasKsTexture(textures);
+  const double kd_factor = FoldedFactor(m.kd, material.kd),
+               ks_factor = FoldedFactor(m.ks, material.ks);
+  const Rgb kd = kd_map ? Rgb{kd_factor, kd_factor, kd_factor} : m.kd;
+  const Rgb ks = ks_map ? Rgb{ks_factor, ks_factor, ks_factor} : m.ks;
   WarnAboveOne(m.ka, "Ka", clamp_why, &warnings);
-  WarnAboveOne(m.kd, "Kd", clamp_why, &warnings);
-  WarnAboveOne(m.ks, "Ks", clamp_why, &warnings);
+  WarnAboveOne(kd, "Kd", clamp_why, &warnings);
+  WarnAboveOne(ks, "Ks", clamp_why, &warnings);
 
   std::ostringstream out;
   out << "# " << options.name << ": " << ToString(material.model) << " material ("
@@ -176,13 +312,24 @@ ExportResult ExportMtl(const Material& material, const ExportOptions& options) {
       << "# light attenuation.\n";
   if (!normalised.empty()) out << "# note: " << normalised << "\n";
   if (!folded.empty()) out << "# note: " << folded << "\n";
+  if (kd_map) {
+    out << "# note: kd varies: map_Kd holds it, times Kd (the spec multiplies the two); the "
+           "shared kd is "
+        << FormatRgb(m.kd) << "\n";
+  }
+  if (ks_map) {
+    out << "# note: ks varies: map_Ks holds it, times Ks; the shared ks is " << FormatRgb(m.ks)
+        << "\n";
+  }
   for (const std::string& w : warnings) out << "# warning: " << w << "\n";
   out << "newmtl " << options.name << "\n"
       << "Ka " << FormatRgb(m.ka) << "\n"
-      << "Kd " << FormatRgb(m.kd) << "\n"
-      << "Ks " << FormatRgb(m.ks) << "\n"
+      << "Kd " << FormatRgb(kd) << "\n"
+      << "Ks " << FormatRgb(ks) << "\n"
       << "Ns " << FormatShortest(m.shininess) << "\n"
       << "illum 2\n";
+  if (kd_map) out << "map_Kd " << textures->kd << "\n";
+  if (ks_map) out << "map_Ks " << textures->ks << "\n";
   result.text = out.str();
   return result;
 }
@@ -243,7 +390,9 @@ ExportResult ExportGl(const Material& material, const ExportOptions& options) {
   return result;
 }
 
-ExportResult ExportGltf(const Material& material, const ExportOptions& options) {
+ExportResult ExportGltf(const Material& material, const ExportOptions& options,
+                        const ExportTextures* textures) {
+  const bool kd_map = HasKdTexture(textures), ks_map = HasKsTexture(textures);
   Material m = material;
   const std::string folded = FoldConstantAttenuation(&m);
   ExportResult result;
@@ -259,15 +408,22 @@ ExportResult ExportGltf(const Material& material, const ExportOptions& options) 
     warnings.push_back("glTF has no ambient reflectance: ka = " + FormatRgb(m.ka) +
                        " is dropped (kept in extras.phongfit.material)");
   }
-  if (std::max({m.ks[0], m.ks[1], m.ks[2]}) > 0.0) {
+  if (ks_map) {
+    warnings.push_back(
+        "ks per pixel is KHR_materials_specular's specularColorTexture, which glTF reads as the "
+        "colour of a microfacet lobe's reflectance at normal incidence, not a Phong ks: the "
+        "highlight's strength is not the fit's (the maps stay in the fit's OpenEXR files)");
+  } else if (std::max({m.ks[0], m.ks[1], m.ks[2]}) > 0.0) {
     warnings.push_back(
         "glTF's metallic-roughness model has no specular colour: ks = " + FormatRgb(m.ks) +
         " is dropped (a dielectric reflects F0 = 0.04; kept in extras.phongfit.material)");
   }
   // The schema limits baseColorFactor to [0, 1].
+  const double kd_factor = FoldedFactor(m.kd, material.kd);
+  const Rgb kd = kd_map ? Rgb{kd_factor, kd_factor, kd_factor} : m.kd;
   Rgb base;
-  for (int c = 0; c < 3; ++c) base[c] = std::clamp(m.kd[c], 0.0, 1.0);
-  if (base != m.kd) {
+  for (int c = 0; c < 3; ++c) base[c] = std::clamp(kd[c], 0.0, 1.0);
+  if (base != kd) {
     warnings.push_back("kd = " + FormatRgb(m.kd) +
                        " has a component above 1: baseColorFactor is clamped to [0, 1]");
   }
@@ -287,6 +443,33 @@ ExportResult ExportGltf(const Material& material, const ExportOptions& options) 
   gltf_material["pbrMetallicRoughness"] = {{"baseColorFactor", {base[0], base[1], base[2], 1.0}},
                                            {"metallicFactor", 0.0},
                                            {"roughnessFactor", roughness}};
+  if (textures != nullptr && (kd_map || ks_map)) {
+    // The textures, in their order (kd, then ks), each an image sampled linearly and clamped at
+    // the edges, on the preview quad.
+    nlohmann::json images = nlohmann::json::array(), texture_list = nlohmann::json::array();
+    for (const std::string* file : {&textures->kd, &textures->ks}) {
+      if (file->empty()) continue;
+      images.push_back({{"uri", *file}});
+      texture_list.push_back({{"source", texture_list.size()}, {"sampler", 0}});
+    }
+    constexpr int kLinear = 9729, kClampToEdge = 33071;
+    gltf["images"] = images;
+    gltf["textures"] = texture_list;
+    gltf["samplers"] = {{{"magFilter", kLinear},
+                         {"minFilter", kLinear},
+                         {"wrapS", kClampToEdge},
+                         {"wrapT", kClampToEdge}}};
+    if (kd_map) gltf_material["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", 0}};
+    if (ks_map) {
+      const double ks_factor = FoldedFactor(m.ks, material.ks);
+      gltf_material["extensions"]["KHR_materials_specular"] = {
+          {"specularColorTexture", {{"index", kd_map ? 1 : 0}}},
+          {"specularColorFactor", {ks_factor, ks_factor, ks_factor}}};
+      gltf["extensionsUsed"] = {"KHR_materials_specular"};
+    }
+    extras["textures"] = {{"kd", textures->kd}, {"ks", textures->ks}};
+    AddPreviewMesh(*textures, options.name, &gltf);
+  }
   gltf_material["extras"] = {{"phongfit", extras}};
   gltf["materials"] = nlohmann::json::array({gltf_material});
   result.text = gltf.dump(2) + "\n";
@@ -294,16 +477,16 @@ ExportResult ExportGltf(const Material& material, const ExportOptions& options) 
 }
 
 ExportResult ExportMaterial(const Material& material, ExportFormat format,
-                            const ExportOptions& options) {
+                            const ExportOptions& options, const ExportTextures* textures) {
   switch (format) {
     case ExportFormat::kGl:
       return ExportGl(material, options);
     case ExportFormat::kGltf:
-      return ExportGltf(material, options);
+      return ExportGltf(material, options, textures);
     case ExportFormat::kMtl:
       break;
   }
-  return ExportMtl(material, options);
+  return ExportMtl(material, options, textures);
 }
 
 }  // namespace phongfit

@@ -190,6 +190,61 @@ MaterialMaps ReadMaterialMaps(const nlohmann::json& material, const fs::path& js
   return maps;
 }
 
+std::vector<fs::path> ExportTexturePaths(const fs::path& output) {
+  fs::path stem = output;
+  stem.replace_extension();
+  std::vector<fs::path> paths;
+  for (const char* suffix : {".kd.png", ".ks.png", ".obj"}) {
+    paths.push_back(fs::path(stem.string() + suffix));
+  }
+  return paths;
+}
+
+TexturedExport ExportWithMaps(const Material& material, const MaterialMaps& maps,
+                              ExportFormat format, const ExportOptions& options,
+                              const fs::path& output) {
+  if (format == ExportFormat::kGl) {
+    throw InputError(output.string() +
+                     ": the OpenGL snippet has no textures, and the material varies per pixel: "
+                     "export gltf or mtl");
+  }
+  const std::vector<fs::path> paths = ExportTexturePaths(output);
+  TexturedExport out;
+  ExportTextures textures;
+  textures.width = maps.width;
+  textures.height = maps.height;
+  std::vector<std::string> clipped;
+  auto add_texture = [&](const char* name, const std::vector<Rgb>& map, const fs::path& path,
+                         std::string* uri) {
+    if (map.empty()) return;
+    size_t above = 0;
+    for (const Rgb& v : map) above += std::max({v[0], v[1], v[2]}) > 1.0;
+    if (above > 0) {
+      clipped.push_back(std::to_string(above) + " pixels of the " + name +
+                        " map have a component above 1: its 8-bit texture clips them to 1");
+    }
+    MapFile file;
+    file.name = name;
+    file.path = path;
+    file.bytes =
+        EncodeIntegerImage(ToImage(maps, [&](size_t p) { return SrgbEncoded(map[p]); }), 8, path);
+    out.files.push_back(std::move(file));
+    *uri = path.filename().string();
+  };
+  add_texture("kd", maps.kd, paths[0], &textures.kd);
+  add_texture("ks", maps.ks, paths[1], &textures.ks);
+  out.result = ExportMaterial(material, format, options, &textures);
+  out.result.warnings.insert(out.result.warnings.end(), clipped.begin(), clipped.end());
+  if (format == ExportFormat::kMtl) {
+    MapFile obj;
+    obj.name = "obj";
+    obj.path = paths[2];
+    obj.bytes = ExportPreviewObj(textures, output.filename().string(), options);
+    out.files.push_back(std::move(obj));
+  }
+  return out;
+}
+
 MaterialMaps ReadMaterialMaps(const fs::path& json_path) {
   return ReadMaterialMaps(ParseJsonFile(json_path), json_path);
 }

@@ -3,8 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -237,6 +241,196 @@ TEST(ExportMaterial, DispatchesOnFormat) {
   EXPECT_EQ(ExportMaterial(m, ExportFormat::kMtl, Options()).text, ExportMtl(m, Options()).text);
   EXPECT_EQ(ExportMaterial(m, ExportFormat::kGl, Options()).text, ExportGl(m, Options()).text);
   EXPECT_EQ(ExportMaterial(m, ExportFormat::kGltf, Options()).text, ExportGltf(m, Options()).text);
+}
+
+// RFC 4648 base64, decoded independently of the exporter's encoder.
+std::string DecodeBase64(const std::string& text) {
+  const std::string digits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  uint32_t bits = 0;
+  int count = 0;
+  for (char ch : text) {
+    if (ch == '=') break;
+    const size_t value = digits.find(ch);
+    EXPECT_NE(value, std::string::npos) << ch;
+    bits = (bits << 6) | static_cast<uint32_t>(value);
+    count += 6;
+    if (count >= 8) {
+      count -= 8;
+      out.push_back(static_cast<char>((bits >> count) & 0xff));
+    }
+  }
+  return out;
+}
+
+float FloatAt(const std::string& bytes, size_t offset) {
+  uint32_t word = 0;
+  for (int k = 0; k < 4; ++k)
+    word |= static_cast<uint32_t>(static_cast<uint8_t>(bytes[offset + k])) << (8 * k);
+  float x;
+  std::memcpy(&x, &word, sizeof(x));
+  return x;
+}
+
+// Every index the document holds points at something it has, every accessor's data lies inside
+// its buffer view and every view inside its buffer (glTF 2.0, sections 3.6 and 5); returns the
+// decoded buffer.
+std::string ExpectValidGltf(const nlohmann::json& gltf) {
+  EXPECT_EQ(gltf["asset"]["version"], "2.0");
+  const auto size = [&](const char* key) { return gltf.contains(key) ? gltf[key].size() : 0u; };
+  EXPECT_EQ(size("buffers"), 1u);
+  const std::string prefix = "data:application/octet-stream;base64,";
+  const std::string uri = gltf["buffers"][0]["uri"];
+  EXPECT_EQ(uri.rfind(prefix, 0), 0u);
+  const std::string bytes = DecodeBase64(uri.substr(prefix.size()));
+  EXPECT_EQ(bytes.size(), gltf["buffers"][0]["byteLength"].get<size_t>());
+  for (const auto& view : gltf["bufferViews"]) {
+    EXPECT_LT(view["buffer"].get<size_t>(), size("buffers"));
+    EXPECT_LE(view["byteOffset"].get<size_t>() + view["byteLength"].get<size_t>(), bytes.size());
+  }
+  for (const auto& accessor : gltf["accessors"]) {
+    const size_t view = accessor["bufferView"];
+    if (view >= size("bufferViews")) {
+      ADD_FAILURE() << "bufferView " << view;
+      continue;
+    }
+    const std::string type = accessor["type"];
+    const size_t components = type == "VEC3" ? 3 : type == "VEC2" ? 2 : 1;
+    const size_t bytes_each = accessor["componentType"] == 5126 ? 4 : 2;
+    EXPECT_LE(accessor["count"].get<size_t>() * components * bytes_each,
+              gltf["bufferViews"][view]["byteLength"].get<size_t>());
+  }
+  for (const auto& mesh : gltf["meshes"]) {
+    for (const auto& primitive : mesh["primitives"]) {
+      for (const auto& [name, accessor] : primitive["attributes"].items()) {
+        EXPECT_LT(accessor.get<size_t>(), size("accessors")) << name;
+      }
+      const nlohmann::json& position =
+          gltf["accessors"][primitive["attributes"]["POSITION"].get<size_t>()];
+      EXPECT_TRUE(position.contains("min") && position.contains("max"));
+      EXPECT_LT(primitive["indices"].get<size_t>(), size("accessors"));
+      EXPECT_LT(primitive["material"].get<size_t>(), size("materials"));
+      // Every index names a vertex.
+      const nlohmann::json& indices = gltf["accessors"][primitive["indices"].get<size_t>()];
+      const nlohmann::json& view = gltf["bufferViews"][indices["bufferView"].get<size_t>()];
+      for (size_t k = 0; k < indices["count"].get<size_t>(); ++k) {
+        const size_t at = view["byteOffset"].get<size_t>() + 2 * k;
+        const size_t index = static_cast<uint8_t>(bytes[at]) | static_cast<uint8_t>(bytes[at + 1])
+                                                                   << 8;
+        EXPECT_LT(index, position["count"].get<size_t>());
+      }
+    }
+  }
+  for (const auto& node : gltf["nodes"]) EXPECT_LT(node["mesh"].get<size_t>(), size("meshes"));
+  for (const auto& scene : gltf["scenes"]) {
+    for (const auto& node : scene["nodes"]) EXPECT_LT(node.get<size_t>(), size("nodes"));
+  }
+  EXPECT_LT(gltf["scene"].get<size_t>(), size("scenes"));
+  for (const auto& texture : gltf["textures"]) {
+    EXPECT_LT(texture["source"].get<size_t>(), size("images"));
+    EXPECT_LT(texture["sampler"].get<size_t>(), size("samplers"));
+  }
+  return bytes;
+}
+
+TEST(ExportGltf, MapsAreTexturesOnAPreviewQuad) {
+  const ExportTextures textures{"a.kd.png", "a.ks.png", 64, 32};
+  const ExportResult result = ExportGltf(Plain(), Options(), &textures);
+  const nlohmann::json gltf = nlohmann::json::parse(result.text);
+  const std::string bytes = ExpectValidGltf(gltf);
+  const nlohmann::json& material = gltf["materials"][0];
+  const nlohmann::json& pbr = material["pbrMetallicRoughness"];
+  // The texture is kd itself: the factor that multiplies it is 1.
+  EXPECT_EQ(pbr["baseColorFactor"], nlohmann::json({1.0, 1.0, 1.0, 1.0}));
+  const size_t kd = pbr["baseColorTexture"]["index"];
+  const nlohmann::json& specular = material["extensions"]["KHR_materials_specular"];
+  const size_t ks = specular["specularColorTexture"]["index"];
+  EXPECT_EQ(gltf["images"][gltf["textures"][kd]["source"].get<size_t>()]["uri"], "a.kd.png");
+  EXPECT_EQ(gltf["images"][gltf["textures"][ks]["source"].get<size_t>()]["uri"], "a.ks.png");
+  EXPECT_EQ(gltf["extensionsUsed"], nlohmann::json({"KHR_materials_specular"}));
+  EXPECT_TRUE(HasWarning(result, "specularColorTexture"));
+  EXPECT_FALSE(HasWarning(result, "ks = "));  // not dropped
+  // The quad has the maps' aspect (64 × 32), and the image's top row (v = 0) at its top edge.
+  const nlohmann::json& primitive = gltf["meshes"][0]["primitives"][0];
+  const nlohmann::json& position =
+      gltf["accessors"][primitive["attributes"]["POSITION"].get<size_t>()];
+  EXPECT_EQ(position["max"], nlohmann::json({0.5, 0.25, 0.0}));
+  EXPECT_EQ(position["min"], nlohmann::json({-0.5, -0.25, 0.0}));
+  const size_t uv_offset =
+      gltf["bufferViews"]
+          [gltf["accessors"][primitive["attributes"]["TEXCOORD_0"].get<size_t>()]["bufferView"]
+               .get<size_t>()]["byteOffset"];
+  const size_t position_offset =
+      gltf["bufferViews"][position["bufferView"].get<size_t>()]["byteOffset"];
+  for (int k = 0; k < 4; ++k) {
+    const float x = FloatAt(bytes, position_offset + 12 * k),
+                y = FloatAt(bytes, position_offset + 12 * k + 4);
+    const float u = FloatAt(bytes, uv_offset + 8 * k), v = FloatAt(bytes, uv_offset + 8 * k + 4);
+    EXPECT_EQ(u, x > 0 ? 1.0f : 0.0f) << k;
+    EXPECT_EQ(v, y > 0 ? 0.0f : 1.0f) << k;
+  }
+
+  // kd alone: no specular extension, and ks is dropped as for a uniform material.
+  const ExportTextures kd_only{"a.kd.png", "", 8, 8};
+  const ExportResult diffuse = ExportGltf(Plain(), Options(), &kd_only);
+  const nlohmann::json plain = nlohmann::json::parse(diffuse.text);
+  ExpectValidGltf(plain);
+  EXPECT_FALSE(plain.contains("extensionsUsed"));
+  EXPECT_FALSE(plain["materials"][0].contains("extensions"));
+  EXPECT_EQ(plain["images"].size(), 1u);
+  EXPECT_TRUE(HasWarning(diffuse, "no specular colour"));
+}
+
+TEST(ExportMtl, MapsAndThePreviewObj) {
+  const ExportTextures textures{"a.kd.png", "a.ks.png", 64, 32};
+  const std::string mtl = ExportMtl(Plain(), Options(), &textures).text;
+  for (const char* line :
+       {"\nmap_Kd a.kd.png\n", "\nmap_Ks a.ks.png\n", "\nKd 1 1 1\n", "\nKs 1 1 1\n"}) {
+    EXPECT_NE(mtl.find(line), std::string::npos) << line << mtl;
+  }
+  // A constant attenuation folded into the colours is the textures' factor.
+  const std::string folded =
+      ExportMtl(MakeMaterial(40.0, Attenuation{2.0, 0.0, 0.0}), Options(), &textures).text;
+  EXPECT_NE(folded.find("\nKd 0.5 0.5 0.5\n"), std::string::npos) << folded;
+  const std::string obj = ExportPreviewObj(textures, "a.mtl", Options());
+  EXPECT_NE(obj.find("\nmtllib a.mtl\n"), std::string::npos) << obj;
+  EXPECT_NE(obj.find("\nusemtl shiny\n"), std::string::npos) << obj;
+  std::istringstream lines(obj);
+  std::string line;
+  std::vector<std::array<float, 3>> v;
+  std::vector<std::array<float, 2>> vt;
+  int faces = 0;
+  while (std::getline(lines, line)) {
+    std::istringstream in(line);
+    std::string key;
+    in >> key;
+    if (key == "v") {
+      std::array<float, 3> p;
+      in >> p[0] >> p[1] >> p[2];
+      v.push_back(p);
+    } else if (key == "vt") {
+      std::array<float, 2> t;
+      in >> t[0] >> t[1];
+      vt.push_back(t);
+    } else if (key == "f") {
+      ++faces;
+      std::string corner;
+      while (in >> corner) {
+        const int vertex = std::stoi(corner), uv = std::stoi(corner.substr(corner.find('/') + 1));
+        ASSERT_GE(vertex, 1);
+        ASSERT_LE(vertex, static_cast<int>(v.size()));
+        ASSERT_EQ(uv, vertex);
+      }
+    }
+  }
+  ASSERT_EQ(v.size(), 4u);
+  ASSERT_EQ(vt.size(), 4u);
+  EXPECT_EQ(faces, 2);
+  // OBJ's v runs up: the top edge (y > 0) shows the image's top row at v = 1.
+  for (size_t k = 0; k < 4; ++k) {
+    EXPECT_EQ(vt[k][0], v[k][0] > 0 ? 1.0f : 0.0f) << k;
+    EXPECT_EQ(vt[k][1], v[k][1] > 0 ? 1.0f : 0.0f) << k;
+  }
 }
 
 }  // namespace

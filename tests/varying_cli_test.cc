@@ -8,6 +8,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "phongfit/core/json_util.h"
 #include "phongfit/image/image_io.h"
@@ -151,6 +152,92 @@ TEST_F(VaryingCliTest, FitsKdAndKsMaps) {
   WriteExr(dir_ / "truth.ks.exr", ks);
   ASSERT_EQ(Run("compare --scene scene.json -m truth.json --metrics metrics.json"), 0) << err_;
   EXPECT_GT(ParseJsonFile(dir_ / "metrics.json")["all"]["relative_rms"].get<double>(), 1e-2);
+}
+
+// The lines of `file` that start with `key` and a space, the rest of each.
+std::vector<std::string> Lines(const fs::path& file, const std::string& key) {
+  std::ifstream in(file);
+  std::vector<std::string> out;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind(key + " ", 0) == 0) out.push_back(line.substr(key.size() + 1));
+  }
+  return out;
+}
+
+// An 8-bit texture holds the map's sRGB encoding (SrgbEncoded), code for code.
+void ExpectTextureOf(const fs::path& png, const std::vector<Rgb>& map) {
+  const ImageRgb texture = ReadImage(png);
+  ASSERT_EQ(texture.NumPixels(), map.size()) << png;
+  size_t differ = 0;
+  for (size_t p = 0; p < map.size(); ++p) {
+    const Rgb encoded = SrgbEncoded(map[p]);
+    for (int c = 0; c < 3; ++c) {
+      differ += std::lround(texture.Pixel(p)[c] * 255.0) != std::lround(encoded[c] * 255.0);
+    }
+  }
+  EXPECT_EQ(differ, 0u) << png;
+}
+
+// --vary kd,ks --export gltf --export mtl, and phongfit export of the material: the textures are
+// the maps' sRGB encoding, every file the glTF, MTL and OBJ name is there; what cannot hold
+// textures (the OpenGL snippet, standard output) is refused with nothing written, as is a texture
+// that would replace an input.
+TEST_F(VaryingCliTest, ExportsTheMapsAsTextures) {
+  ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
+  ASSERT_EQ(Run("fit scene.json --vary kd,ks -q --export gltf --export mtl -o material.json"), 0)
+      << err_;
+  const MaterialMaps maps = ReadMaterialMaps(dir_ / "material.json");
+  const nlohmann::json gltf = ParseJsonFile(dir_ / "material.gltf");
+  ASSERT_EQ(gltf["images"].size(), 2u);
+  for (const auto& image : gltf["images"]) {
+    EXPECT_TRUE(fs::exists(dir_ / image["uri"].get<std::string>())) << image;
+  }
+  const nlohmann::json& material = gltf["materials"][0];
+  const size_t kd = material["pbrMetallicRoughness"]["baseColorTexture"]["index"];
+  const size_t ks =
+      material["extensions"]["KHR_materials_specular"]["specularColorTexture"]["index"];
+  const auto image_of = [&](size_t texture) {
+    return dir_ / gltf["images"][gltf["textures"][texture]["source"].get<size_t>()]["uri"]
+                      .get<std::string>();
+  };
+  ExpectTextureOf(image_of(kd), maps.kd);
+  ExpectTextureOf(image_of(ks), maps.ks);
+  EXPECT_EQ(gltf["meshes"][0]["primitives"][0]["material"], 0);
+  // MTL: the maps and the preview mesh that uses it.
+  EXPECT_EQ(Lines(dir_ / "material.mtl", "map_Kd"), std::vector<std::string>{"material.kd.png"});
+  EXPECT_EQ(Lines(dir_ / "material.mtl", "map_Ks"), std::vector<std::string>{"material.ks.png"});
+  EXPECT_EQ(Lines(dir_ / "material.obj", "mtllib"), std::vector<std::string>{"material.mtl"});
+  EXPECT_EQ(Lines(dir_ / "material.obj", "v").size(), 4u);
+
+  // phongfit export reads the maps too.
+  ASSERT_EQ(Run("export material.json -f mtl -o exported.mtl -q"), 0) << err_;
+  for (const char* file : {"exported.mtl", "exported.obj", "exported.kd.png", "exported.ks.png"}) {
+    EXPECT_TRUE(fs::exists(dir_ / file)) << file;
+  }
+  ExpectTextureOf(dir_ / "exported.kd.png", maps.kd);
+  EXPECT_EQ(Run("export material.json -f gl -o exported.gl.h"), 2);
+  EXPECT_NE(err_.find("no textures"), std::string::npos) << err_;
+  EXPECT_EQ(Run("export material.json -f gltf"), 2);
+  EXPECT_NE(err_.find("give -o FILE"), std::string::npos) << err_;
+  EXPECT_EQ(Run("fit scene.json --vary kd --export gl -o other.json"), 2);
+  EXPECT_NE(err_.find("--export gl"), std::string::npos) << err_;
+  // A texture's name is a map the material reads: refused, nothing written.
+  fs::copy_file(dir_ / "material.kd.png", dir_ / "own.kd.png");
+  nlohmann::json own = ParseJsonFile(dir_ / "material.json");
+  own["maps"] = {{"kd", "own.kd.png"}};
+  std::ofstream(dir_ / "own.json") << own.dump(2);
+  EXPECT_EQ(Run("export own.json -f gltf -o own.gltf"), 2);
+  EXPECT_NE(err_.find("refusing to overwrite"), std::string::npos) << err_;
+  // A map file that is missing.
+  own["maps"] = {{"kd", "gone.kd.exr"}};
+  std::ofstream(dir_ / "gone.json") << own.dump(2);
+  EXPECT_EQ(Run("export gone.json -f gltf -o gone.gltf"), 2);
+  EXPECT_NE(err_.find("gone.kd.exr"), std::string::npos) << err_;
+  for (const char* file :
+       {"exported.gl.h", "other.json", "other.gl.h", "own.gltf", "gone.gltf", "gone.kd.png"}) {
+    EXPECT_FALSE(fs::exists(dir_ / file)) << file;
+  }
 }
 
 // Several scenes: each one's material.json and maps in --output-dir, a summary row each.

@@ -15,6 +15,12 @@
 //    counterpart (a dielectric's F0 = 0.04) and is kept, with the whole material, in the glTF
 //    material's extras.phongfit.material.
 //
+// A material whose kd or ks varies (material_maps.h) is exported with textures: the caller
+// encodes them (image/material_maps_io.h, ExportWithMaps) and names them in ExportTextures; glTF
+// then carries kd as baseColorTexture and ks as KHR_materials_specular's specularColorTexture, MTL
+// as map_Kd and map_Ks, each on a preview mesh with UVs (the maps' pixel grid as one quad:
+// ExportPreviewObj for MTL, inside the glTF) so that a viewer shows them.
+//
 // The functions are pure: Material in, text and warnings out; the caller writes the file.
 #ifndef PHONGFIT_CORE_EXPORT_H_
 #define PHONGFIT_CORE_EXPORT_H_
@@ -63,11 +69,40 @@ constexpr double kGlMaxShininess = 128.0;    // GL_SHININESS outside [0, 128] is
 double ShininessToRoughness(double shininess);
 double RoughnessToShininess(double roughness);
 
-ExportResult ExportMtl(const Material& material, const ExportOptions& options);
+// The textures of a material with maps, as the exported file names them (relative to it): 8-bit
+// sRGB PNGs of the maps' linear values clipped to [0, 1], `width` × `height` pixels, row 0 the
+// top. An empty name: that colour is shared (the material's).
+struct ExportTextures {
+  std::string kd;
+  std::string ks;
+  int width = 0;
+  int height = 0;
+};
+
+// The preview mesh's four corners: the maps' pixel grid as a quad in the z = 0 plane facing +z,
+// the longer side 1 long, centred on the origin; UVs with (0, 0) at the image's top left (glTF's
+// convention; OBJ's v runs the other way, ExportPreviewObj flips it). Counter-clockwise from the
+// bottom left; two triangles (0, 1, 2) and (0, 2, 3).
+struct PreviewQuad {
+  float position[4][3];
+  float uv[4][2];
+};
+PreviewQuad MakePreviewQuad(int width, int height);
+
+// `textures` (may be null: no maps) adds the maps to MTL and glTF; the OpenGL snippet has none.
+ExportResult ExportMtl(const Material& material, const ExportOptions& options,
+                       const ExportTextures* textures = nullptr);
 ExportResult ExportGl(const Material& material, const ExportOptions& options);
-ExportResult ExportGltf(const Material& material, const ExportOptions& options);
+ExportResult ExportGltf(const Material& material, const ExportOptions& options,
+                        const ExportTextures* textures = nullptr);
 ExportResult ExportMaterial(const Material& material, ExportFormat format,
-                            const ExportOptions& options);
+                            const ExportOptions& options,
+                            const ExportTextures* textures = nullptr);
+
+// The preview mesh as Wavefront OBJ, using `mtl_file` (the MTL beside it) and the material
+// options.name.
+std::string ExportPreviewObj(const ExportTextures& textures, const std::string& mtl_file,
+                             const ExportOptions& options);
 
 }  // namespace phongfit
 

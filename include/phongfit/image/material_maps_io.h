@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "phongfit/core/export.h"
 #include "phongfit/core/material_maps.h"
 
 namespace phongfit {
@@ -41,6 +42,21 @@ std::vector<std::filesystem::path> MaterialMapPaths(const std::filesystem::path&
 MaterialMaps ReadMaterialMaps(const nlohmann::json& material,
                               const std::filesystem::path& json_path);
 MaterialMaps ReadMaterialMaps(const std::filesystem::path& json_path);
+
+// An export (core/export.h) of `material` with `maps` to `output` (mtl or gltf; the OpenGL
+// snippet has no textures: InputError): the material's text, and the files beside it that it
+// names (ExportTexturePaths): <stem>.kd.png and <stem>.ks.png, the maps as 8-bit sRGB
+// textures (SrgbEncoded), and for MTL the preview mesh <stem>.obj (<stem> is output's name
+// without its extension). A texture that clips values above 1 is named in the warnings.
+struct TexturedExport {
+  ExportResult result;
+  std::vector<MapFile> files;  // name: "kd", "ks" or "obj"
+};
+TexturedExport ExportWithMaps(const Material& material, const MaterialMaps& maps,
+                              ExportFormat format, const ExportOptions& options,
+                              const std::filesystem::path& output);
+// The files beside `output` ExportWithMaps may write (whatever the maps hold).
+std::vector<std::filesystem::path> ExportTexturePaths(const std::filesystem::path& output);
 
 // A linear colour as the 8-bit previews and textures encode it: clipped to [0, 1], then sRGB.
 Rgb SrgbEncoded(const Rgb& linear);
