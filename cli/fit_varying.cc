@@ -48,8 +48,9 @@ WrittenVaryingFit FitAndWriteVarying(const VaryingFitConfig& config) {
   for (const fs::path& path : MaterialMapPaths(output)) CheckNotAnInput(path);
   for (ExportFormat format : config.exports) {
     if (format == ExportFormat::kGl) {
-      throw InputError("--export gl: the OpenGL snippet has no textures, and --vary fits maps: "
-                       "export gltf or mtl");
+      throw InputError(
+          "--export gl: the OpenGL snippet has no textures, and --vary fits maps: "
+          "export gltf or mtl");
     }
     const fs::path path = ExportPathFor(output, format);
     CheckNotAnInput(path);

@@ -58,6 +58,12 @@ class VaryingCliTest : public ::testing::Test {
     return run.exit_code;
   }
 
+  // `args` is bad input: exit 2, with `message` in what it says.
+  void ExpectRefused(const std::string& args, const std::string& message) {
+    EXPECT_EQ(Run(args), 2) << args;
+    EXPECT_NE(err_.find(message), std::string::npos) << args << ": " << err_;
+  }
+
   fs::path dir_;
   ImageRgb kd_;
   std::string err_;
@@ -216,24 +222,19 @@ TEST_F(VaryingCliTest, ExportsTheMapsAsTextures) {
     EXPECT_TRUE(fs::exists(dir_ / file)) << file;
   }
   ExpectTextureOf(dir_ / "exported.kd.png", maps.kd);
-  EXPECT_EQ(Run("export material.json -f gl -o exported.gl.h"), 2);
-  EXPECT_NE(err_.find("no textures"), std::string::npos) << err_;
-  EXPECT_EQ(Run("export material.json -f gltf"), 2);
-  EXPECT_NE(err_.find("give -o FILE"), std::string::npos) << err_;
-  EXPECT_EQ(Run("fit scene.json --vary kd --export gl -o other.json"), 2);
-  EXPECT_NE(err_.find("--export gl"), std::string::npos) << err_;
+  ExpectRefused("export material.json -f gl -o exported.gl.h", "no textures");
+  ExpectRefused("export material.json -f gltf", "give -o FILE");
+  ExpectRefused("fit scene.json --vary kd --export gl -o other.json", "--export gl");
   // A texture's name is a map the material reads: refused, nothing written.
   fs::copy_file(dir_ / "material.kd.png", dir_ / "own.kd.png");
   nlohmann::json own = ParseJsonFile(dir_ / "material.json");
   own["maps"] = {{"kd", "own.kd.png"}};
   std::ofstream(dir_ / "own.json") << own.dump(2);
-  EXPECT_EQ(Run("export own.json -f gltf -o own.gltf"), 2);
-  EXPECT_NE(err_.find("refusing to overwrite"), std::string::npos) << err_;
+  ExpectRefused("export own.json -f gltf -o own.gltf", "refusing to overwrite");
   // A map file that is missing.
   own["maps"] = {{"kd", "gone.kd.exr"}};
   std::ofstream(dir_ / "gone.json") << own.dump(2);
-  EXPECT_EQ(Run("export gone.json -f gltf -o gone.gltf"), 2);
-  EXPECT_NE(err_.find("gone.kd.exr"), std::string::npos) << err_;
+  ExpectRefused("export gone.json -f gltf -o gone.gltf", "gone.kd.exr");
   for (const char* file :
        {"exported.gl.h", "other.json", "other.gl.h", "own.gltf", "gone.gltf", "gone.kd.png"}) {
     EXPECT_FALSE(fs::exists(dir_ / file)) << file;
@@ -264,16 +265,12 @@ TEST_F(VaryingCliTest, BatchWritesEachScenesMaps) {
 
 TEST_F(VaryingCliTest, BadInputExitsTwoAndWritesNothing) {
   ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
-  EXPECT_EQ(Run("fit scene.json --vary foo -o m.json"), 2);
-  EXPECT_NE(err_.find("unknown parameter 'foo'"), std::string::npos) << err_;
-  EXPECT_EQ(Run("fit scene.json --vary ks -o m.json"), 2);
-  EXPECT_NE(err_.find("ks varies only with kd"), std::string::npos) << err_;
-  EXPECT_EQ(Run("fit scene.json --vary kd,ks,shininess -o m.json"), 2);
-  EXPECT_NE(err_.find("not yet: per-pixel shininess"), std::string::npos) << err_;
-  EXPECT_EQ(Run("fit scene.json --vary kd"), 2);  // standard output cannot hold the maps
-  EXPECT_NE(err_.find("-o FILE"), std::string::npos) << err_;
-  EXPECT_EQ(Run("fit scene.json --vary kd --loss huber -o m.json"), 2);
-  EXPECT_NE(err_.find("plain least squares only"), std::string::npos) << err_;
+  ExpectRefused("fit scene.json --vary foo -o m.json", "unknown parameter 'foo'");
+  ExpectRefused("fit scene.json --vary ks -o m.json", "ks varies only with kd");
+  ExpectRefused("fit scene.json --vary kd,ks,shininess -o m.json", "not yet: per-pixel shininess");
+  // Standard output cannot hold the maps.
+  ExpectRefused("fit scene.json --vary kd", "-o FILE");
+  ExpectRefused("fit scene.json --vary kd --loss huber -o m.json", "plain least squares only");
   EXPECT_EQ(Run("fit " + std::string(PHONGFIT_SOURCE_DIR) +
                 "/data/example/scene.json --vary kd -o m.json"),
             2);
@@ -303,25 +300,21 @@ TEST_F(VaryingCliTest, BadInputExitsTwoAndWritesNothing) {
   nlohmann::json material = ParseJsonFile(dir_ / "truth.json");
   material["maps"]["kd"] = "small.kd.exr";
   std::ofstream(dir_ / "small.json") << material.dump(2);
-  EXPECT_EQ(Run("render --scene scene.json -m small.json -o r.exr"), 2);
-  EXPECT_NE(err_.find("32×32"), std::string::npos) << err_;
+  ExpectRefused("render --scene scene.json -m small.json -o r.exr", "32×32");
   EXPECT_EQ(Run("compare --scene scene.json -m small.json --metrics c.json"), 2);
   // A ks map of the wrong size, beside a right kd map.
   material["maps"] = {{"kd", "truth.kd.exr"}, {"ks", "small.kd.exr"}};
   std::ofstream(dir_ / "small_ks.json") << material.dump(2);
-  EXPECT_EQ(Run("render --scene scene.json -m small_ks.json -o r.exr"), 2);
-  EXPECT_NE(err_.find("maps.ks"), std::string::npos) << err_;
+  ExpectRefused("render --scene scene.json -m small_ks.json -o r.exr", "maps.ks");
   // A map file that is not there.
   material["maps"]["kd"] = "missing.exr";
   std::ofstream(dir_ / "missing.json") << material.dump(2);
-  EXPECT_EQ(Run("render --scene scene.json -m missing.json -o r.exr"), 2);
-  EXPECT_NE(err_.find("missing.exr"), std::string::npos) << err_;
+  ExpectRefused("render --scene scene.json -m missing.json -o r.exr", "missing.exr");
   EXPECT_NE(err_.find("maps.kd"), std::string::npos) << err_;
   // An unknown map.
   material["maps"] = {{"kd", "truth.kd.exr"}, {"roughness", "truth.kd.exr"}};
   std::ofstream(dir_ / "unknown.json") << material.dump(2);
-  EXPECT_EQ(Run("render --scene scene.json -m unknown.json -o r.exr"), 2);
-  EXPECT_NE(err_.find("roughness"), std::string::npos) << err_;
+  ExpectRefused("render --scene scene.json -m unknown.json -o r.exr", "roughness");
   for (const char* file : {"r_000.exr", "c.json"}) EXPECT_FALSE(fs::exists(dir_ / file)) << file;
 }
 

@@ -117,6 +117,17 @@ double RelativeError(double fitted, double truth) {
   return std::abs(fitted - truth) / std::max(std::abs(truth), 1e-300);
 }
 
+// Every shared parameter of `fit` (ka, ks, s, b, c; a is the gauge) to 1e-6 of `truth`.
+void ExpectSharedRecovered(const VaryingFitResult& fit, const Material& truth) {
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_LT(RelativeError(fit.material.ka[c], truth.ka[c]), 1e-6) << c;
+    EXPECT_LT(RelativeError(fit.material.ks[c], truth.ks[c]), 1e-6) << c;
+  }
+  EXPECT_LT(RelativeError(fit.material.shininess, truth.shininess), 1e-6);
+  EXPECT_LT(RelativeError(fit.material.attenuation.linear, truth.attenuation.linear), 1e-6);
+  EXPECT_LT(RelativeError(fit.material.attenuation.quadratic, truth.attenuation.quadratic), 1e-6);
+}
+
 TEST(VaryingFit, RecoversEveryPixelOnExactData) {
   const Scene scene = ThreeLights();
   const Material truth = MakeMaterial(40.0);
@@ -135,13 +146,7 @@ TEST(VaryingFit, RecoversEveryPixelOnExactData) {
       worst = std::max(worst, RelativeError(fit.maps.kd[p][c], set.kd[p][c]));
   }
   EXPECT_LT(worst, 1e-6);
-  for (int c = 0; c < 3; ++c) {
-    EXPECT_LT(RelativeError(fit.material.ka[c], truth.ka[c]), 1e-6) << c;
-    EXPECT_LT(RelativeError(fit.material.ks[c], truth.ks[c]), 1e-6) << c;
-  }
-  EXPECT_LT(RelativeError(fit.material.shininess, truth.shininess), 1e-6);
-  EXPECT_LT(RelativeError(fit.material.attenuation.linear, truth.attenuation.linear), 1e-6);
-  EXPECT_LT(RelativeError(fit.material.attenuation.quadratic, truth.attenuation.quadratic), 1e-6);
+  ExpectSharedRecovered(fit, truth);
 }
 
 // The standard errors are the joint problem's Gauss-Newton ones: σ̂²·(JᵀJ)⁻¹ over every kd (and
@@ -422,13 +427,7 @@ TEST(VaryingFit, RecoversKdAndKsOnExactData) {
   EXPECT_GT(kept, 20u);
   EXPECT_EQ(own, fit.pixels_fitted_ks);
   EXPECT_LT(worst, 1e-6);
-  for (int c = 0; c < 3; ++c) {
-    EXPECT_LT(RelativeError(fit.material.ka[c], truth.ka[c]), 1e-6) << c;
-    EXPECT_LT(RelativeError(fit.material.ks[c], truth.ks[c]), 1e-6) << c;
-  }
-  EXPECT_LT(RelativeError(fit.material.shininess, truth.shininess), 1e-6);
-  EXPECT_LT(RelativeError(fit.material.attenuation.linear, truth.attenuation.linear), 1e-6);
-  EXPECT_LT(RelativeError(fit.material.attenuation.quadratic, truth.attenuation.quadratic), 1e-6);
+  ExpectSharedRecovered(fit, truth);
   bool warned = false;
   for (const std::string& w : fit.warnings)
     warned = warned || w.find("keep the shared ks") != std::string::npos;

@@ -96,8 +96,7 @@ ExportResult ExportGl(const Material& material, const ExportOptions& options);
 ExportResult ExportGltf(const Material& material, const ExportOptions& options,
                         const ExportTextures* textures = nullptr);
 ExportResult ExportMaterial(const Material& material, ExportFormat format,
-                            const ExportOptions& options,
-                            const ExportTextures* textures = nullptr);
+                            const ExportOptions& options, const ExportTextures* textures = nullptr);
 
 // The preview mesh as Wavefront OBJ, using `mtl_file` (the MTL beside it) and the material
 // options.name.
