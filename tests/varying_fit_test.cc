@@ -231,20 +231,29 @@ void ExpectJointStandardErrors(const Scene& scene, const PixelSet& set,
   }
 }
 
-void AddNoise(uint64_t seed, double sigma, PixelSet* set) {
-  std::printf("seed %llu\n", static_cast<unsigned long long>(seed));
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> noise(0.0, sigma);
-  for (Rgb& v : set->samples.value) {
-    for (double& x : v) x += noise(rng);
+// Gaussian noise of standard deviation `sigma` on every value, from a printed seed; each Draw
+// continues the stream.
+class Noise {
+ public:
+  Noise(uint64_t seed, double sigma) : rng_(seed), normal_(0.0, sigma) {
+    std::printf("seed %llu\n", static_cast<unsigned long long>(seed));
   }
-}
+  PixelSet Draw(PixelSet set) {
+    for (Rgb& v : set.samples.value) {
+      for (double& x : v) x += normal_(rng_);
+    }
+    return set;
+  }
+
+ private:
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> normal_;
+};
 
 TEST(VaryingFit, StandardErrorsAreThoseOfTheJointProblem) {
   const Scene scene = ThreeLights();
   const Material truth = MakeMaterial(40.0);
-  PixelSet set = MakePixelSet(scene, truth, 8, 8, Pattern);
-  AddNoise(20261215, 0.005, &set);
+  const PixelSet set = Noise(20261215, 0.005).Draw(MakePixelSet(scene, truth, 8, 8, Pattern));
   ExpectJointStandardErrors(scene, set, Fit(scene, set));
 }
 
@@ -261,16 +270,10 @@ TEST(VaryingFit, PixelErrorsMatchTheirStandardErrors) {
   // draws saw too little of the highlights and were, rightly, not usable).
   const Material truth = MakeMaterial(15.0);
   const PixelSet exact = MakePixelSet(scene, truth, 12, 12, Pattern);
-  const uint64_t seed = 1215;
-  std::printf("seed %llu\n", static_cast<unsigned long long>(seed));
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> noise(0.0, 0.005);
+  Noise noise(1215, 0.005);
   size_t inside = 0, total = 0;
   for (int draw = 0; draw < 100; ++draw) {
-    PixelSet set = exact;
-    for (Rgb& v : set.samples.value) {
-      for (double& x : v) x += noise(rng);
-    }
+    const PixelSet set = noise.Draw(exact);
     const VaryingFitResult fit = Fit(scene, set);
     ASSERT_TRUE(fit.usable) << draw << ": " << fit.unusable_reason << " s "
                             << fit.material.shininess << " ks " << fit.material.ks[0] << " b "
@@ -436,8 +439,8 @@ TEST(VaryingFit, RecoversKdAndKsOnExactData) {
 
 TEST(VaryingFit, KsStandardErrorsAreThoseOfTheJointProblem) {
   const Scene scene = RingLights();
-  PixelSet set = MakePixelSet(scene, MakeMaterial(10.0), 8, 8, Pattern);
-  AddNoise(20261216, 0.005, &set);
+  const PixelSet set =
+      Noise(20261216, 0.005).Draw(MakePixelSet(scene, MakeMaterial(10.0), 8, 8, Pattern));
   ExpectJointStandardErrors(scene, set, FitKdKs(scene, set));
 }
 
@@ -448,20 +451,14 @@ TEST(VaryingFit, PixelKsErrorsMatchTheirStandardErrors) {
   const Scene scene = RingLights();
   const Material truth = MakeMaterial(10.0);
   const PixelSet exact = MakePixelSet(scene, truth, 12, 12, Pattern);
-  const uint64_t seed = 1216;
-  std::printf("seed %llu\n", static_cast<unsigned long long>(seed));
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> noise(0.0, 0.005);
+  Noise noise(1216, 0.005);
   // The draws start near the truth: the multi-starts (uniform and per-pixel) are other tests'
   // business and would take most of the time here.
   FitOptions options;
   options.multi_start = false;
   size_t inside = 0, total = 0;
   for (int draw = 0; draw < 40; ++draw) {
-    PixelSet set = exact;
-    for (Rgb& v : set.samples.value) {
-      for (double& x : v) x += noise(rng);
-    }
+    const PixelSet set = noise.Draw(exact);
     const VaryingFitResult fit = FitKdKs(scene, set, options);
     ASSERT_TRUE(fit.usable) << draw << ": " << fit.unusable_reason;
     for (size_t p = 0; p < set.kd.size(); ++p) {
