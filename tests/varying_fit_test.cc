@@ -15,6 +15,7 @@
 #include "phongfit/core/error.h"
 #include "phongfit/core/shading.h"
 #include "test_util.h"
+#include "two_unknown_nnls.h"
 
 namespace phongfit {
 namespace {
@@ -392,25 +393,36 @@ std::vector<uint8_t> PixelsShowingHighlight(const Scene& scene, const PixelSet& 
 // kd and ks per pixel on exact data: the pixels that show their highlight in 3 samples get a
 // checker ks, the others the shared one; every pixel's kd and ks, and the shared parameters,
 // come back to 1e-6, and the pixels without a highlight keep the shared ks and are marked.
-TEST(VaryingFit, RecoversKdAndKsOnExactData) {
+// The relative error or, where the truth is 0 (on its bound), the absolute error in units of
+// 1e-6 (so that the round trip's 1e-6 asks for |fitted| < 1e-12 there).
+double RoundTripError(double fitted, double truth) {
+  return truth == 0.0 ? std::abs(fitted) / 1e-6 : RelativeError(fitted, truth);
+}
+
+// Exact data from `kd_pattern` and, on the pixels that show their highlight in 3 samples, ks from
+// `own_ks` (the shared ks elsewhere): every kd and ks, and the shared parameters, come back to
+// 1e-6, and the pixels without a highlight keep the shared ks and are marked. Returns how many
+// fitted values are exactly 0 (held on their bound).
+size_t ExpectKdKsRoundTrip(const PixelPattern& kd_pattern, const PixelPattern& own_ks) {
   const Scene scene = RingLights();
   const Material truth = MakeMaterial(10.0);
   const int size = 24;
   const std::vector<uint8_t> shows =
-      PixelsShowingHighlight(scene, MakePixelSet(scene, truth, size, size, Pattern), 10.0);
-  const PixelSet set = MakePixelSet(scene, truth, size, size, Pattern, [&](int x, int y) {
-    if (!shows[y * size + x]) return truth.ks;
-    return ((x / 3) + (y / 3)) % 2 == 1 ? Rgb{0.8, 0.6, 0.3} : Rgb{0.2, 0.35, 0.5};
+      PixelsShowingHighlight(scene, MakePixelSet(scene, truth, size, size, kd_pattern), 10.0);
+  const PixelSet set = MakePixelSet(scene, truth, size, size, kd_pattern, [&](int x, int y) {
+    return shows[y * size + x] ? own_ks(x, y) : truth.ks;
   });
   const VaryingFitResult fit = FitKdKs(scene, set);
-  ASSERT_TRUE(fit.usable) << fit.unusable_reason;
+  EXPECT_TRUE(fit.usable) << fit.unusable_reason;
+  if (!fit.usable) return 0;
   EXPECT_LT(fit.cost, 1e-12 * fit.uniform_cost);
-  size_t own = 0, kept = 0;
+  size_t own = 0, kept = 0, on_bound = 0;
   double worst = 0.0;
   for (size_t p = 0; p < set.kd.size(); ++p) {
     if (!(fit.maps.fitted[p] & MaterialMaps::kFittedKd)) continue;
     for (int c = 0; c < 3; ++c)
-      worst = std::max(worst, RelativeError(fit.maps.kd[p][c], set.kd[p][c]));
+      worst = std::max(worst, RoundTripError(fit.maps.kd[p][c], set.kd[p][c]));
+    for (int c = 0; c < 3; ++c) on_bound += fit.maps.kd[p][c] == 0.0;
     const bool fitted_ks = (fit.maps.fitted[p] & MaterialMaps::kFittedKs) != 0;
     EXPECT_EQ(fitted_ks, shows[p] != 0) << p;
     if (!fitted_ks) {
@@ -423,7 +435,8 @@ TEST(VaryingFit, RecoversKdAndKsOnExactData) {
     }
     ++own;
     for (int c = 0; c < 3; ++c)
-      worst = std::max(worst, RelativeError(fit.maps.ks[p][c], set.ks[p][c]));
+      worst = std::max(worst, RoundTripError(fit.maps.ks[p][c], set.ks[p][c]));
+    for (int c = 0; c < 3; ++c) on_bound += fit.maps.ks[p][c] == 0.0;
   }
   std::printf("%zu pixels fit their own ks, %zu keep the shared one\n", own, kept);
   EXPECT_GT(own, 50u);
@@ -435,6 +448,29 @@ TEST(VaryingFit, RecoversKdAndKsOnExactData) {
   for (const std::string& w : fit.warnings)
     warned = warned || w.find("keep the shared ks") != std::string::npos;
   EXPECT_TRUE(warned);
+  return on_bound;
+}
+
+TEST(VaryingFit, RecoversKdAndKsOnExactData) {
+  ExpectKdKsRoundTrip(Pattern, [](int x, int y) {
+    return ((x / 3) + (y / 3)) % 2 == 1 ? Rgb{0.8, 0.6, 0.3} : Rgb{0.2, 0.35, 0.5};
+  });
+}
+
+// Values on their bound 0 in every combination (kd alone, ks alone, both): the two-unknown
+// non-negative least squares' faces, exact as its interior. (Where the unconstrained optimum of a
+// zero lands at +1e-17 the interior holds it; many land below and take a face, exactly 0.)
+TEST(VaryingFit, RecoversKdAndKsOnTheirBounds) {
+  const auto square = [](int x, int y) { return ((x / 3) + 2 * (y / 3)) % 4; };
+  const size_t on_bound = ExpectKdKsRoundTrip(
+      [&](int x, int y) {
+        return square(x, y) % 2 == 1 ? Rgb{0.0, 0.0, 0.0} : Pattern(x, y);
+      },
+      [&](int x, int y) {
+        return square(x, y) >= 2 ? Rgb{0.0, 0.0, 0.0} : Rgb{0.8, 0.6, 0.3};
+      });
+  std::printf("%zu values held at 0\n", on_bound);
+  EXPECT_GT(on_bound, 50u);
 }
 
 TEST(VaryingFit, KsStandardErrorsAreThoseOfTheJointProblem) {
@@ -475,6 +511,62 @@ TEST(VaryingFit, PixelKsErrorsMatchTheirStandardErrors) {
   EXPECT_GT(total, 2000u);
   EXPECT_GT(coverage, 0.92);
   EXPECT_LT(coverage, 0.98);
+}
+
+// The two-unknown non-negative least squares against its optimality (KKT) conditions on random
+// least-squares problems (A = JᵀJ, b = Jᵀy for J of 5 rows: as a pixel's sums are), a quarter of
+// them with nearly parallel columns and many with the optimum on a face: x ≥ 0, the gradient
+// Ax − b is 0 where x_j > 0 and ≥ 0 where x_j = 0 (to rounding), and no point of a grid over the
+// feasible box costs less.
+TEST(TwoUnknownNnls, MeetsTheOptimalityConditions) {
+  const uint64_t seed = 20261217;
+  std::printf("seed %llu\n", static_cast<unsigned long long>(seed));
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  int faces = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    double a_uu = 0.0, a_uv = 0.0, a_vv = 0.0, b_u = 0.0, b_v = 0.0;
+    for (int row = 0; row < 5; ++row) {
+      const double u = uniform(rng);
+      const double v = trial % 4 == 0 ? u * 1.001 + 1e-4 * uniform(rng) : uniform(rng);
+      const double y = uniform(rng);
+      a_uu += u * u, a_uv += u * v, a_vv += v * v, b_u += u * y, b_v += v * y;
+    }
+    double kd, ks;
+    bool free[2];
+    SolveKdKs(a_uu, a_uv, a_vv, b_u, b_v, -1.0, -1.0, &kd, &ks, free);
+    ASSERT_GE(kd, 0.0) << trial;
+    ASSERT_GE(ks, 0.0) << trial;
+    EXPECT_EQ(free[0], kd > 0.0) << trial;
+    EXPECT_EQ(free[1], ks > 0.0) << trial;
+    faces += !(free[0] && free[1]);
+    // Rounding in the gradient grows with the terms it cancels.
+    const double g_u = a_uu * kd + a_uv * ks - b_u, g_v = a_uv * kd + a_vv * ks - b_v;
+    const double tolerance =
+        1e-9 * (std::abs(a_uu * kd) + std::abs(a_uv * ks) + std::abs(a_vv * ks) +
+                std::abs(a_uv * kd) + std::abs(b_u) + std::abs(b_v));
+    if (kd > 0.0) {
+      EXPECT_NEAR(g_u, 0.0, tolerance) << trial;
+    } else {
+      EXPECT_GE(g_u, -tolerance) << trial;
+    }
+    if (ks > 0.0) {
+      EXPECT_NEAR(g_v, 0.0, tolerance) << trial;
+    } else {
+      EXPECT_GE(g_v, -tolerance) << trial;
+    }
+    // cost(x) − cost(x*) = ½dᵀAd + gᵀd with d = x − x*: no cancellation of large terms.
+    const double extent = 2.0 * std::max({kd, ks, 1.0});
+    for (int i = 0; i <= 40; ++i) {
+      for (int j = 0; j <= 40; ++j) {
+        const double du = extent * i / 40.0 - kd, dv = extent * j / 40.0 - ks;
+        const double rise =
+            0.5 * (a_uu * du * du + 2.0 * a_uv * du * dv + a_vv * dv * dv) + g_u * du + g_v * dv;
+        EXPECT_GE(rise, -tolerance * extent) << trial;
+      }
+    }
+  }
+  EXPECT_GT(faces, 500);
 }
 
 TEST(VaryingFit, RefusesWhatItCannotFit) {
