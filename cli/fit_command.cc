@@ -190,15 +190,10 @@ BatchConfig BatchOf(const FitConfig& config, const FitPlan& plan) {
   return batch;
 }
 
-// --vary: image scenes, no samples CSV, nothing exported yet (the exporters know no maps).
+// --vary: image scenes, no samples CSV; --export writes the maps as textures (mtl, gltf).
 int RunFitVaryingScenes(const FitConfig& config, const FitPlan& plan) {
   std::vector<std::string> errors;
   if (!config.samples.empty()) errors.push_back("--vary fits the images; --samples has no pixels");
-  if (!plan.output.exports.empty()) {
-    errors.push_back(
-        "--export of a material with maps is not supported yet: export the "
-        "shared material (its kd the mean of the map) from material.json");
-  }
   if (!config.truth.empty()) errors.push_back("--truth is for a uniform material");
   if (!errors.empty()) throw InputError(JoinErrors(errors));
   const VaryingParameters vary = ParseVaryingParameters(config.vary, "--vary");
@@ -213,6 +208,8 @@ int RunFitVaryingScenes(const FitConfig& config, const FitPlan& plan) {
   varying.model = plan.model;
   varying.options = plan.options;
   varying.vary = vary;
+  varying.exports = plan.output.exports;
+  varying.export_options = plan.output.export_options;
   varying.quiet = config.quiet;
   varying.flags = plan.output.flags;
   return RunFitVarying(varying);
@@ -287,8 +284,8 @@ Command AddFitCommand(CLI::App& parent) {
   cmd->add_option("--export-name", config.export_name, "material name in the exported files")
       ->capture_default_str();
   cmd->add_option("--vary", config.vary,
-                  "image scene: parameters fitted per pixel, the rest shared (kd); writes the "
-                  "maps as OpenEXR beside material.json");
+                  "image scene: parameters fitted per pixel, the rest shared (kd or kd,ks); "
+                  "writes the maps as OpenEXR beside material.json");
   return {cmd,
           [config_ptr, output] {
             FitConfig& c = *config_ptr;

@@ -20,11 +20,14 @@ void PrintReport(const VaryingFitConfig& config, const SceneVaryingFit& fit) {
   const VaryingFitResult& r = fit.result;
   std::fprintf(stderr, "%s: %zu views, %zu samples from images, read in %.3f s\n",
                config.scene.c_str(), s.views, s.total.samples, s.seconds);
+  const std::string ks_pixels =
+      r.vary.ks ? ", ks of " + std::to_string(r.pixels_fitted_ks) + " of them" : "";
   std::fprintf(stderr,
-               "%s: kd per pixel: %zu of %zu pixels fitted, %d iterations, %.3f s, rmse %.6g "
+               "%s: %s per pixel: %zu of %zu pixels fitted%s, %d iterations, %.3f s, rmse %.6g "
                "(one material: %.6g), %s\n",
-               config.scene.c_str(), r.pixels_fitted, r.pixels, r.iterations, r.seconds, r.rmse,
-               r.uniform_rmse, r.converged ? "converged" : "NOT converged");
+               config.scene.c_str(), r.vary.ks ? "kd, ks" : "kd", r.pixels_fitted, r.pixels,
+               ks_pixels.c_str(), r.iterations, r.seconds, r.rmse, r.uniform_rmse,
+               r.converged ? "converged" : "NOT converged");
   for (const std::string& warning : r.warnings) {
     std::fprintf(stderr, "warning: %s\n", ToFlags(warning, *config.flags).c_str());
   }
@@ -43,6 +46,16 @@ WrittenVaryingFit FitAndWriteVarying(const VaryingFitConfig& config) {
   NoteSceneInputs(scene);
   CheckNotAnInput(output);
   for (const fs::path& path : MaterialMapPaths(output)) CheckNotAnInput(path);
+  for (ExportFormat format : config.exports) {
+    if (format == ExportFormat::kGl) {
+      throw InputError(
+          "--export gl: the OpenGL snippet has no textures, and --vary fits maps: "
+          "export gltf or mtl");
+    }
+    const fs::path path = ExportPathFor(output, format);
+    CheckNotAnInput(path);
+    for (const fs::path& texture : ExportTexturePaths(path)) CheckNotAnInput(texture);
+  }
   WrittenVaryingFit out;
   out.fit = FitSceneVarying(scene, config.model, config.options, config.vary);
   const VaryingFitResult& result = out.fit.result;
@@ -57,6 +70,12 @@ WrittenVaryingFit FitAndWriteVarying(const VaryingFitConfig& config) {
   outputs.Add(output, [&](std::ostream& stream) { stream << text; });
   for (const MapFile& map : maps) {
     outputs.Add(map.path, [&](std::ostream& stream) { stream << map.bytes; });
+  }
+  for (ExportFormat format : config.exports) {
+    const std::vector<std::string> lines =
+        AddExport(result.material, format, config.export_options, ExportPathFor(output, format),
+                  config.scene, *config.flags, &outputs, &result.maps);
+    out.export_warnings.insert(out.export_warnings.end(), lines.begin(), lines.end());
   }
   outputs.Commit();
   if (!result.usable) {
@@ -84,7 +103,12 @@ FitResult SummaryOf(const VaryingFitResult& fit) {
 
 int RunFitVarying(const VaryingFitConfig& config) {
   const WrittenVaryingFit written = FitAndWriteVarying(config);
-  if (!config.quiet) PrintReport(config, written.fit);
+  if (!config.quiet) {
+    PrintReport(config, written.fit);
+    for (const std::string& line : written.export_warnings) {
+      std::fprintf(stderr, "%s\n", line.c_str());
+    }
+  }
   if (written.exit_code != kExitOk) std::fprintf(stderr, "phongfit: %s\n", written.message.c_str());
   return written.exit_code;
 }

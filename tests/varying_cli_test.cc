@@ -8,6 +8,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "phongfit/core/json_util.h"
 #include "phongfit/image/image_io.h"
@@ -57,6 +58,12 @@ class VaryingCliTest : public ::testing::Test {
     return run.exit_code;
   }
 
+  // `args` is bad input: exit 2, with `message` in what it says.
+  void ExpectRefused(const std::string& args, const std::string& message) {
+    EXPECT_EQ(Run(args), 2) << args;
+    EXPECT_NE(err_.find(message), std::string::npos) << args << ": " << err_;
+  }
+
   fs::path dir_;
   ImageRgb kd_;
   std::string err_;
@@ -101,6 +108,139 @@ TEST_F(VaryingCliTest, FitsTheMapItWasRenderedFrom) {
   EXPECT_GT(ParseJsonFile(dir_ / "metrics.json")["all"]["relative_rms"].get<double>(), 0.05);
 }
 
+// --vary kd,ks: views rendered from a kd checker and a ks map (one colour, so that whichever
+// pixels show their highlight often enough to fit their own ks, the model holds) come back; the
+// pixels without come back marked; render and compare read the ks map.
+TEST_F(VaryingCliTest, FitsKdAndKsMaps) {
+  ImageRgb ks;
+  ks.Resize(64, 64);
+  for (size_t p = 0; p < ks.NumPixels(); ++p) {
+    for (int c = 0; c < 3; ++c) ks.Pixel(p)[c] = c == 2 ? 0.45f : 0.5f;
+  }
+  WriteExr(dir_ / "truth.ks.exr", ks);
+  nlohmann::json truth = ParseJsonFile(dir_ / "truth.json");
+  truth["maps"]["ks"] = "truth.ks.exr";
+  std::ofstream(dir_ / "truth.json") << truth.dump(2);
+  ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
+  ASSERT_EQ(Run("fit scene.json --vary kd,ks -q -o material.json"), 0) << err_;
+  const nlohmann::json json = ParseJsonFile(dir_ / "material.json");
+  EXPECT_EQ(json["fit"]["varying"], nlohmann::json({"kd", "ks"}));
+  for (const char* file : {"material.ks.exr", "material.ks_se.exr", "material.ks.preview.png"}) {
+    EXPECT_TRUE(fs::exists(dir_ / file)) << file;
+  }
+  const MaterialMaps maps = ReadMaterialMaps(dir_ / "material.json");
+  ASSERT_EQ(maps.ks.size(), maps.NumPixels());
+  size_t own = 0, kept = 0;
+  double worst = 0.0;
+  for (size_t p = 0; p < maps.NumPixels(); ++p) {
+    if (!(maps.fitted[p] & MaterialMaps::kFittedKd)) continue;
+    if (!(maps.fitted[p] & MaterialMaps::kFittedKs)) {
+      ++kept;
+      continue;
+    }
+    ++own;
+    for (int c = 0; c < 3; ++c) {
+      worst = std::max(worst, std::abs(maps.ks[p][c] - ks.Pixel(p)[c]) / ks.Pixel(p)[c]);
+      worst = std::max(worst, std::abs(maps.kd[p][c] - kd_.Pixel(p)[c]) / kd_.Pixel(p)[c]);
+    }
+  }
+  std::printf("%zu pixels fit their own ks, %zu keep the shared one\n", own, kept);
+  EXPECT_EQ(json["fit"]["pixels_fitted_ks"].get<size_t>(), own);
+  EXPECT_GT(own, 0u);
+  EXPECT_GT(kept, 0u);
+  EXPECT_LT(worst, 1e-5);  // float storage, as above
+  ASSERT_EQ(Run("compare --scene scene.json -m material.json --metrics metrics.json"), 0) << err_;
+  EXPECT_LT(ParseJsonFile(dir_ / "metrics.json")["all"]["relative_rms"].get<double>(), 1e-5);
+  // compare reads the ks map: twice the truth's predicts the views far worse.
+  for (size_t p = 0; p < ks.NumPixels(); ++p) {
+    for (int c = 0; c < 3; ++c) ks.Pixel(p)[c] *= 2.0f;
+  }
+  WriteExr(dir_ / "truth.ks.exr", ks);
+  ASSERT_EQ(Run("compare --scene scene.json -m truth.json --metrics metrics.json"), 0) << err_;
+  EXPECT_GT(ParseJsonFile(dir_ / "metrics.json")["all"]["relative_rms"].get<double>(), 1e-2);
+}
+
+// The lines of `file` that start with `key` and a space, the rest of each.
+std::vector<std::string> Lines(const fs::path& file, const std::string& key) {
+  std::ifstream in(file);
+  std::vector<std::string> out;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind(key + " ", 0) == 0) out.push_back(line.substr(key.size() + 1));
+  }
+  return out;
+}
+
+// An 8-bit texture holds the map's sRGB encoding (SrgbEncoded), code for code.
+void ExpectTextureOf(const fs::path& png, const std::vector<Rgb>& map) {
+  const ImageRgb texture = ReadImage(png);
+  ASSERT_EQ(texture.NumPixels(), map.size()) << png;
+  size_t differ = 0;
+  for (size_t p = 0; p < map.size(); ++p) {
+    const Rgb encoded = SrgbEncoded(map[p]);
+    for (int c = 0; c < 3; ++c) {
+      differ += std::lround(texture.Pixel(p)[c] * 255.0) != std::lround(encoded[c] * 255.0);
+    }
+  }
+  EXPECT_EQ(differ, 0u) << png;
+}
+
+// --vary kd,ks --export gltf --export mtl, and phongfit export of the material: the textures are
+// the maps' sRGB encoding, every file the glTF, MTL and OBJ name is there; what cannot hold
+// textures (the OpenGL snippet, standard output) is refused with nothing written, as is a texture
+// that would replace an input.
+TEST_F(VaryingCliTest, ExportsTheMapsAsTextures) {
+  ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
+  ASSERT_EQ(Run("fit scene.json --vary kd,ks -q --export gltf --export mtl -o material.json"), 0)
+      << err_;
+  const MaterialMaps maps = ReadMaterialMaps(dir_ / "material.json");
+  const nlohmann::json gltf = ParseJsonFile(dir_ / "material.gltf");
+  ASSERT_EQ(gltf["images"].size(), 2u);
+  for (const auto& image : gltf["images"]) {
+    EXPECT_TRUE(fs::exists(dir_ / image["uri"].get<std::string>())) << image;
+  }
+  const nlohmann::json& material = gltf["materials"][0];
+  const size_t kd = material["pbrMetallicRoughness"]["baseColorTexture"]["index"];
+  const size_t ks =
+      material["extensions"]["KHR_materials_specular"]["specularColorTexture"]["index"];
+  const auto image_of = [&](size_t texture) {
+    return dir_ / gltf["images"][gltf["textures"][texture]["source"].get<size_t>()]["uri"]
+                      .get<std::string>();
+  };
+  ExpectTextureOf(image_of(kd), maps.kd);
+  ExpectTextureOf(image_of(ks), maps.ks);
+  EXPECT_EQ(gltf["meshes"][0]["primitives"][0]["material"], 0);
+  // MTL: the maps and the preview mesh that uses it.
+  EXPECT_EQ(Lines(dir_ / "material.mtl", "map_Kd"), std::vector<std::string>{"material.kd.png"});
+  EXPECT_EQ(Lines(dir_ / "material.mtl", "map_Ks"), std::vector<std::string>{"material.ks.png"});
+  EXPECT_EQ(Lines(dir_ / "material.obj", "mtllib"), std::vector<std::string>{"material.mtl"});
+  EXPECT_EQ(Lines(dir_ / "material.obj", "v").size(), 4u);
+
+  // phongfit export reads the maps too.
+  ASSERT_EQ(Run("export material.json -f mtl -o exported.mtl -q"), 0) << err_;
+  for (const char* file : {"exported.mtl", "exported.obj", "exported.kd.png", "exported.ks.png"}) {
+    EXPECT_TRUE(fs::exists(dir_ / file)) << file;
+  }
+  ExpectTextureOf(dir_ / "exported.kd.png", maps.kd);
+  ExpectRefused("export material.json -f gl -o exported.gl.h", "no textures");
+  ExpectRefused("export material.json -f gltf", "give -o FILE");
+  ExpectRefused("fit scene.json --vary kd --export gl -o other.json", "--export gl");
+  // A texture's name is a map the material reads: refused, nothing written.
+  fs::copy_file(dir_ / "material.kd.png", dir_ / "own.kd.png");
+  nlohmann::json own = ParseJsonFile(dir_ / "material.json");
+  own["maps"] = {{"kd", "own.kd.png"}};
+  std::ofstream(dir_ / "own.json") << own.dump(2);
+  ExpectRefused("export own.json -f gltf -o own.gltf", "refusing to overwrite");
+  // A map file that is missing.
+  own["maps"] = {{"kd", "gone.kd.exr"}};
+  std::ofstream(dir_ / "gone.json") << own.dump(2);
+  ExpectRefused("export gone.json -f gltf -o gone.gltf", "gone.kd.exr");
+  for (const char* file :
+       {"exported.gl.h", "other.json", "other.gl.h", "own.gltf", "gone.gltf", "gone.kd.png"}) {
+    EXPECT_FALSE(fs::exists(dir_ / file)) << file;
+  }
+}
+
 // Several scenes: each one's material.json and maps in --output-dir, a summary row each.
 TEST_F(VaryingCliTest, BatchWritesEachScenesMaps) {
   ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
@@ -125,14 +265,12 @@ TEST_F(VaryingCliTest, BatchWritesEachScenesMaps) {
 
 TEST_F(VaryingCliTest, BadInputExitsTwoAndWritesNothing) {
   ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
-  EXPECT_EQ(Run("fit scene.json --vary foo -o m.json"), 2);
-  EXPECT_NE(err_.find("unknown parameter 'foo'"), std::string::npos) << err_;
-  EXPECT_EQ(Run("fit scene.json --vary ks -o m.json"), 2);
-  EXPECT_NE(err_.find("'ks' cannot vary"), std::string::npos) << err_;
-  EXPECT_EQ(Run("fit scene.json --vary kd"), 2);  // standard output cannot hold the maps
-  EXPECT_NE(err_.find("-o FILE"), std::string::npos) << err_;
-  EXPECT_EQ(Run("fit scene.json --vary kd --loss huber -o m.json"), 2);
-  EXPECT_NE(err_.find("plain least squares only"), std::string::npos) << err_;
+  ExpectRefused("fit scene.json --vary foo -o m.json", "unknown parameter 'foo'");
+  ExpectRefused("fit scene.json --vary ks -o m.json", "ks varies only with kd");
+  ExpectRefused("fit scene.json --vary kd,ks,shininess -o m.json", "not yet: per-pixel shininess");
+  // Standard output cannot hold the maps.
+  ExpectRefused("fit scene.json --vary kd", "-o FILE");
+  ExpectRefused("fit scene.json --vary kd --loss huber -o m.json", "plain least squares only");
   EXPECT_EQ(Run("fit " + std::string(PHONGFIT_SOURCE_DIR) +
                 "/data/example/scene.json --vary kd -o m.json"),
             2);
@@ -162,20 +300,21 @@ TEST_F(VaryingCliTest, BadInputExitsTwoAndWritesNothing) {
   nlohmann::json material = ParseJsonFile(dir_ / "truth.json");
   material["maps"]["kd"] = "small.kd.exr";
   std::ofstream(dir_ / "small.json") << material.dump(2);
-  EXPECT_EQ(Run("render --scene scene.json -m small.json -o r.exr"), 2);
-  EXPECT_NE(err_.find("32×32"), std::string::npos) << err_;
+  ExpectRefused("render --scene scene.json -m small.json -o r.exr", "32×32");
   EXPECT_EQ(Run("compare --scene scene.json -m small.json --metrics c.json"), 2);
+  // A ks map of the wrong size, beside a right kd map.
+  material["maps"] = {{"kd", "truth.kd.exr"}, {"ks", "small.kd.exr"}};
+  std::ofstream(dir_ / "small_ks.json") << material.dump(2);
+  ExpectRefused("render --scene scene.json -m small_ks.json -o r.exr", "maps.ks");
   // A map file that is not there.
   material["maps"]["kd"] = "missing.exr";
   std::ofstream(dir_ / "missing.json") << material.dump(2);
-  EXPECT_EQ(Run("render --scene scene.json -m missing.json -o r.exr"), 2);
-  EXPECT_NE(err_.find("missing.exr"), std::string::npos) << err_;
+  ExpectRefused("render --scene scene.json -m missing.json -o r.exr", "missing.exr");
   EXPECT_NE(err_.find("maps.kd"), std::string::npos) << err_;
   // An unknown map.
   material["maps"] = {{"kd", "truth.kd.exr"}, {"roughness", "truth.kd.exr"}};
   std::ofstream(dir_ / "unknown.json") << material.dump(2);
-  EXPECT_EQ(Run("render --scene scene.json -m unknown.json -o r.exr"), 2);
-  EXPECT_NE(err_.find("roughness"), std::string::npos) << err_;
+  ExpectRefused("render --scene scene.json -m unknown.json -o r.exr", "roughness");
   for (const char* file : {"r_000.exr", "c.json"}) EXPECT_FALSE(fs::exists(dir_ / file)) << file;
 }
 
