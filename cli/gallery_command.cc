@@ -69,10 +69,14 @@ int RunGallery(const GalleryConfig& config) {
   ImageRgb tiled;
   tiled.Resize(left + n * static_cast<int>(shininess.size()),
                kTop + n * static_cast<int>(ambients.size()));
+  // The columns' shininess above them (numbers only, so that they fit over small spheres), and
+  // what they are in the corner.
+  DrawLabel("shininess", 4, kTop - 5, &tiled);
   for (size_t column = 0; column < shininess.size(); ++column) {
     char name[32];
-    std::snprintf(name, sizeof(name), "s = %g", shininess[column]);
-    DrawLabel(name, left + static_cast<int>(column) * n + 4, kTop - 5, &tiled);
+    std::snprintf(name, sizeof(name), "%g", shininess[column]);
+    DrawLabel(name, left + static_cast<int>(column) * n + (n - LabelWidth(name)) / 2, kTop - 5,
+              &tiled);
   }
   for (size_t row = 0; row < ambients.size(); ++row) {
     DrawLabel(row_names[row], 4, kTop + static_cast<int>(row) * n + n / 2 + 4, &tiled);
