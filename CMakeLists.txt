@@ -33,18 +33,22 @@ find_package(Threads REQUIRED)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 find_package(OpenEXR 3 REQUIRED CONFIG)
 find_package(OpenCVSplit REQUIRED)
+# Meshes: assimp reads OBJ / PLY, Embree 3 casts the rays (image/mesh.h, image/ray_tracer.h).
+find_package(assimp REQUIRED)
+find_package(embree 3 REQUIRED)
 
 # The library, in static libraries whose dependencies point one way:
 #   phongfit_util ← phongfit_core ← phongfit_image
 #                                 ← phongfit_fit ← phongfit_scene (fit_scene.h: also image)
 #  - phongfit_util: threads and number formatting, on the standard library alone (internal);
 #  - phongfit_core: the model, scenes, samples, synthesis, material files and export;
-#  - phongfit_image: image scenes, image I/O and error maps, on OpenEXR and OpenCV;
+#  - phongfit_image: image scenes, image I/O, meshes and error maps, on OpenEXR, OpenCV, assimp
+#    and Embree;
 #  - phongfit_fit: the Ceres fit of samples held in memory;
 #  - phongfit_scene: the fit of a scene file, from its samples or its images.
 # Their public headers are include/phongfit/<module>/ (core, image, fit), included as
 # "phongfit/fit/fit.h", and include only each other: neither Ceres nor Eigen nor OpenCV nor OpenEXR
-# appears in them (tests/consumer checks each header on its own). The headers beside the sources
+# nor assimp nor Embree appears in them (tests/consumer checks each header on its own). The headers beside the sources
 # in src/ and fit/ are internal: the command line, tests, benchmarks and fuzzers of this tree see
 # them through phongfit_internal; an installed consumer never does.
 include(GNUInstallDirs)
@@ -85,11 +89,13 @@ add_library(phongfit_image
   src/image_io.cc
   src/image_render.cc
   src/image_scene.cc
-  src/material_maps_io.cc)
+  src/material_maps_io.cc
+  src/mesh.cc
+  src/ray_tracer.cc)
 target_include_directories(phongfit_image PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
 target_link_libraries(phongfit_image PUBLIC phongfit_core
   PRIVATE phongfit_util OpenEXR::OpenEXR OpenEXR::OpenEXRCore OpenCV::imgcodecs OpenCV::imgproc
-  OpenCV::core)
+  OpenCV::core assimp::assimp embree)
 target_compile_options(phongfit_image PRIVATE -Wall -Wextra)
 
 # The fitting layer, on Ceres.

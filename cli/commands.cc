@@ -89,6 +89,7 @@ void NoteSceneInputs(const Scene& scene, bool views) {
     NoteInput(spec.geometry.normal_map);
     if (spec.geometry.position_map) NoteInput(*spec.geometry.position_map);
   }
+  if (spec.geometry.type == ImageGeometry::Type::kMesh) NoteInput(spec.geometry.mesh);
   if (views) {
     for (const ImageView& view : spec.views) NoteInput(view.file);
   }

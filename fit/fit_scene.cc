@@ -16,19 +16,28 @@ SceneFitData BuildSceneFitDataFrom(const Scene& scene, const Samples* samples, S
   }
   SceneFitData out;
   out.data.model = model;
-  if (samples != nullptr) out.data = BuildFitData(scene, *samples, model);
+  std::optional<ImageSamples> images;
   if (scene.images) {
     ImageLoadOptions options;
     options.num_threads = num_threads;
-    const ImageSamples images = LoadImageSamples(scene, options);
+    images = LoadImageSamples(scene, options);
+  }
+  if (samples != nullptr) {
+    // The CSV rows with the image rows' lights (the scene's, and the blocked copies of a mesh's
+    // shadows, which no CSV row refers to), so that the two sets of rows append.
+    Scene csv_scene = scene;
+    if (images) csv_scene.lights = images->scene.lights;
+    out.data = BuildFitData(csv_scene, *samples, model);
+  }
+  if (images) {
     // The image rows see the camera as their viewer (images.scene), the CSV rows the scene's.
-    const FitData image_data = BuildFitData(images.scene, images.samples, model);
+    const FitData image_data = BuildFitData(images->scene, images->samples, model);
     if (samples != nullptr) {
       out.data.Append(image_data);
     } else {
       out.data = image_data;
     }
-    out.image_stats = images.stats;
+    out.image_stats = images->stats;
   }
   return out;
 }
@@ -123,6 +132,7 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
       stats.total.nan += view.nan;
       stats.total.saturated += view.saturated;
       stats.total.dark += view.dark;
+      stats.total.shadowed += view.shadowed;
     }
     data.Append(BuildPixelFitData(images.scene, images.samples, images.pixel, images.stats.width,
                                   images.stats.height, model, options.num_threads));

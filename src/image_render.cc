@@ -17,6 +17,9 @@ std::vector<ImageRgb> PredictViews(const Scene& scene, const PixelGeometry& geom
     const int32_t light_index = spec.views[v].light;
     const Light& light = scene.lights[light_index];
     const SampleLighting lighting{scene.ambient, light.diffuse, light.specular};
+    // What the loader gives a row in the mesh's shadow (its light's blocked copy): the ambient.
+    const SampleLighting blocked{scene.ambient, Rgb{0.0, 0.0, 0.0}, Rgb{0.0, 0.0, 0.0}};
+    const std::vector<uint8_t> shadowed = FindShadows(geometry, light);
     for (size_t k = 0; k < geometry.size(); ++k) {
       glm::dvec3 l, view_dir;
       double distance = 0.0;
@@ -29,8 +32,8 @@ std::vector<ImageRgb> PredictViews(const Scene& scene, const PixelGeometry& geom
       }
       const SampleGeometry g = ComputeGeometry(material.model, geometry.normal[k], l, view_dir,
                                                distance, light.IsDirectional());
-      const Rgb rgb =
-          Shade(maps.empty() ? material : maps.At(material, geometry.pixel[k]), g, lighting);
+      const Rgb rgb = Shade(maps.empty() ? material : maps.At(material, geometry.pixel[k]), g,
+                            shadowed[k] ? blocked : lighting);
       float* out = image.Pixel(geometry.pixel[k]);
       for (int c = 0; c < 3; ++c) out[c] = static_cast<float>(rgb[c]);
     }

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "phongfit/core/error.h"
+#include "phongfit/image/mesh.h"
 #include "util/parallel.h"
 
 namespace phongfit {
@@ -91,6 +92,7 @@ class Decoder {
 struct ViewRows {
   std::vector<int32_t> geometry_index;
   std::vector<Rgb> value;
+  std::vector<uint8_t> shadowed;  // per row: the mesh blocks the view's light
   ImageViewStats stats;
 };
 
@@ -129,7 +131,12 @@ nlohmann::json ImageLoadStatsToJson(const ImageLoadStats& stats, const ImageSetS
     return nlohmann::json{
         {"samples", s.samples}, {"nan", s.nan}, {"saturated", s.saturated}, {"dark", s.dark}};
   };
+  const bool mesh = spec.geometry.type == ImageGeometry::Type::kMesh;
   nlohmann::json out = counts(stats.total);
+  if (mesh) {
+    out["shadows"] = spec.shadows;
+    out["shadowed"] = stats.total.shadowed;
+  }
   out["views"] = stats.views;
   out["width"] = stats.width;
   out["height"] = stats.height;
@@ -141,6 +148,7 @@ nlohmann::json ImageLoadStatsToJson(const ImageLoadStats& stats, const ImageSetS
   for (size_t i = 0; i < stats.per_view.size(); ++i) {
     nlohmann::json v = counts(stats.per_view[i]);
     if (i < spec.views.size()) v["file"] = spec.views[i].file.generic_string();
+    if (mesh) v["shadowed"] = stats.per_view[i].shadowed;
     out["per_view"].push_back(v);
   }
   return out;
@@ -163,10 +171,15 @@ void ResolveImageSize(const ImageSetSpec& spec, int* width, int* height) {
   *height = size.height;
 }
 
-PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int height) {
-  PixelGeometry out;
-  out.width = width;
-  out.height = height;
+std::shared_ptr<const RayTracer> LoadGeometryMesh(const ImageSetSpec& spec) {
+  if (spec.geometry.type != ImageGeometry::Type::kMesh) return nullptr;
+  return std::make_shared<const RayTracer>(ReadMesh(spec.geometry.mesh));
+}
+
+namespace {
+
+// The mask's verdict per pixel (1: use it), all 1 without a mask; counts the excluded ones.
+std::vector<uint8_t> ReadKeepMask(const ImageSetSpec& spec, int width, int height, size_t* masked) {
   const size_t num_pixels = static_cast<size_t>(width) * static_cast<size_t>(height);
   std::vector<uint8_t> keep(num_pixels, 1);
   if (spec.mask) {
@@ -176,11 +189,87 @@ PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int heig
       const float* m = mask.Pixel(i);
       // NaN compares false: a NaN mask entry excludes the pixel.
       keep[i] = (m[0] > 0.0f || m[1] > 0.0f || m[2] > 0.0f) ? 1 : 0;
-      out.masked += 1 - keep[i];
+      *masked += 1 - keep[i];
     }
   }
+  return keep;
+}
+
+// Every kept pixel's ray cast against the mesh, the rows in parallel (the ray tracer is
+// thread-safe), each row's hits gathered in pixel order and the rows appended in order.
+void CastMeshRays(const RayTracer& tracer, const Camera& camera, const std::vector<uint8_t>& keep,
+                  PixelGeometry* out) {
+  const int width = out->width, height = out->height;
+  const bool with_uv = tracer.mesh().HasUvs();
+  std::vector<PixelGeometry> rows(static_cast<size_t>(height));
+  ParallelFor(rows.size(), 0, [&](size_t row) {
+    PixelGeometry& r = rows[row];
+    for (int col = 0; col < width; ++col) {
+      const size_t i = row * width + col;
+      if (!keep[i]) continue;
+      glm::dvec3 origin, direction;
+      camera.PixelRay(col, static_cast<double>(row), &origin, &direction);
+      // An orthographic camera sees the whole line (as it does an analytic sphere): the ray
+      // starts behind every point of the mesh (any vertex's distance plus the mesh's diagonal).
+      if (camera.type == Camera::Type::kOrthographic) {
+        origin -=
+            (glm::length(origin - tracer.mesh().position.front()) + tracer.Diagonal()) * direction;
+      }
+      RayHit hit;
+      if (!tracer.Intersect(origin, direction, &hit)) {
+        ++r.no_geometry;
+        continue;
+      }
+      r.pixel.push_back(static_cast<int32_t>(i));
+      r.position.push_back(hit.point);
+      r.normal.push_back(hit.normal);
+      r.face_normal.push_back(hit.face_normal);
+      if (with_uv) r.uv.push_back(hit.uv);
+    }
+  });
+  size_t n = 0;
+  for (const PixelGeometry& r : rows) n += r.size();
+  out->pixel.reserve(n);
+  out->position.reserve(n);
+  out->normal.reserve(n);
+  out->face_normal.reserve(n);
+  if (with_uv) out->uv.reserve(n);
+  for (const PixelGeometry& r : rows) {
+    out->no_geometry += r.no_geometry;
+    out->pixel.insert(out->pixel.end(), r.pixel.begin(), r.pixel.end());
+    out->position.insert(out->position.end(), r.position.begin(), r.position.end());
+    out->normal.insert(out->normal.end(), r.normal.begin(), r.normal.end());
+    out->face_normal.insert(out->face_normal.end(), r.face_normal.begin(), r.face_normal.end());
+    out->uv.insert(out->uv.end(), r.uv.begin(), r.uv.end());
+  }
+}
+
+}  // namespace
+
+PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int height) {
+  return ComputePixelGeometry(spec, spec.camera, width, height);
+}
+
+PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, const Camera& camera, int width,
+                                   int height, std::shared_ptr<const RayTracer> mesh) {
+  PixelGeometry out;
+  out.width = width;
+  out.height = height;
+  const size_t num_pixels = static_cast<size_t>(width) * static_cast<size_t>(height);
+  const std::vector<uint8_t> keep = ReadKeepMask(spec, width, height, &out.masked);
   const ImageGeometry& g = spec.geometry;
-  const bool orthographic = spec.camera.type == Camera::Type::kOrthographic;
+  if (g.type == ImageGeometry::Type::kMesh) {
+    out.mesh = mesh ? std::move(mesh) : LoadGeometryMesh(spec);
+    out.shadows = spec.shadows;
+    CastMeshRays(*out.mesh, camera, keep, &out);
+    if (out.size() == 0) {
+      throw InputError(g.mesh.string() + ": the camera sees none of the mesh (" +
+                       std::to_string(num_pixels - out.masked) +
+                       " pixels' rays miss it): check images.camera's pose and the mesh's units");
+    }
+    return out;
+  }
+  const bool orthographic = camera.type == Camera::Type::kOrthographic;
   ImageRgb normals, positions;
   if (g.type == ImageGeometry::Type::kMaps) {
     normals = ReadImage(g.normal_map);
@@ -202,7 +291,7 @@ PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int heig
       const size_t i = static_cast<size_t>(row) * width + col;
       if (!keep[i]) continue;
       glm::dvec3 origin, direction, p, n;
-      spec.camera.PixelRay(col, row, &origin, &direction);
+      camera.PixelRay(col, row, &origin, &direction);
       bool ok = false;
       if (g.type == ImageGeometry::Type::kMaps) {
         ok = MapNormal(normals.Pixel(i), normals.bits, &n);
@@ -228,12 +317,38 @@ PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int heig
   return out;
 }
 
+std::vector<uint8_t> FindShadows(const PixelGeometry& geometry, const Light& light,
+                                 int num_threads) {
+  std::vector<uint8_t> shadowed(geometry.size(), 0);
+  if (!geometry.mesh || !geometry.shadows) return shadowed;
+  const RayTracer& tracer = *geometry.mesh;
+  ForEachChunk(geometry.size(), kSampleChunkSize, ResolveThreadCount(num_threads),
+               [&](size_t, size_t begin, size_t end) {
+                 for (size_t k = begin; k < end; ++k) {
+                   glm::dvec3 l;
+                   double distance = 0.0;
+                   const glm::dvec3& p = geometry.position[k];
+                   // A point at its light is refused by the shading, not here; a point facing
+                   // away from the light is unlit anyway.
+                   if (!DirectionToLight(light, p, &l, &distance)) continue;
+                   if (!(glm::dot(geometry.normal[k], l) > 0.0)) continue;
+                   if (light.IsDirectional()) distance = std::numeric_limits<double>::infinity();
+                   shadowed[k] = tracer.ShadowBlocked(p, geometry.face_normal[k], l, distance);
+                 }
+               });
+  return shadowed;
+}
+
+int32_t BlockedLightIndex(size_t num_scene_lights, int32_t light) {
+  return static_cast<int32_t>(num_scene_lights) + light;
+}
+
 namespace {
 
 // One view's rows: its pixels with geometry whose values are finite, below saturation and not all
 // dark, decoded to linear values.
 ViewRows ReadViewRows(const ImageSetSpec& spec, const ImageView& view, const Decoder& decode,
-                      const PixelGeometry& geometry) {
+                      const PixelGeometry& geometry, const std::vector<uint8_t>& shadowed) {
   const ImageRgb image = ReadImage(view.file);
   CheckSize(view.file, image, geometry.width, geometry.height);
   const double saturation =
@@ -260,7 +375,9 @@ ViewRows ReadViewRows(const ImageSetSpec& spec, const ImageView& view, const Dec
     for (int c = 0; c < 3; ++c) value[c] = decode(stored[c], image.bits) * view.scale[c];
     r.geometry_index.push_back(static_cast<int32_t>(k));
     r.value.push_back(value);
+    r.shadowed.push_back(shadowed[k]);
     ++r.stats.samples;
+    r.stats.shadowed += shadowed[k];
   }
   return r;
 }
@@ -268,7 +385,8 @@ ViewRows ReadViewRows(const ImageSetSpec& spec, const ImageView& view, const Dec
 // The views' rows as samples, in view order, each view's block at a fixed offset, so the result
 // does not depend on the number of threads.
 void GatherSamples(const ImageSetSpec& spec, const PixelGeometry& geometry,
-                   const std::vector<ViewRows>& rows, int num_threads, ImageSamples* out) {
+                   const std::vector<ViewRows>& rows, size_t num_scene_lights, int num_threads,
+                   ImageSamples* out) {
   const size_t num_views = rows.size();
   std::vector<size_t> offset(num_views + 1, 0);
   for (size_t v = 0; v < num_views; ++v) offset[v + 1] = offset[v] + rows[v].value.size();
@@ -285,7 +403,8 @@ void GatherSamples(const ImageSetSpec& spec, const PixelGeometry& geometry,
     for (size_t j = 0; j < r.value.size(); ++j) {
       const size_t row = offset[v] + j;
       const int32_t k = r.geometry_index[j];
-      samples.light[row] = spec.views[v].light;
+      const int32_t light = spec.views[v].light;
+      samples.light[row] = r.shadowed[j] ? BlockedLightIndex(num_scene_lights, light) : light;
       samples.position[row] = geometry.position[k];
       samples.normal[row] = geometry.normal[k];
       samples.value[row] = r.value[j];
@@ -309,6 +428,7 @@ ImageLoadStats CountStats(const PixelGeometry& geometry, const std::vector<ViewR
     stats.total.nan += r.stats.nan;
     stats.total.saturated += r.stats.saturated;
     stats.total.dark += r.stats.dark;
+    stats.total.shadowed += r.stats.shadowed;
   }
   return stats;
 }
@@ -328,18 +448,30 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
   int width = 0, height = 0;
   ResolveImageSize(spec, &width, &height);
   const PixelGeometry geometry = ComputePixelGeometry(spec, width, height);
+  const size_t num_scene_lights = scene.lights.size();
+  if (geometry.mesh && geometry.shadows) {
+    for (size_t i = 0; i < num_scene_lights; ++i) {
+      Light blocked = scene.lights[i];
+      blocked.diffuse = Rgb{0.0, 0.0, 0.0};
+      blocked.specular = Rgb{0.0, 0.0, 0.0};
+      out.scene.lights.push_back(blocked);
+    }
+  }
   const Decoder decode(spec);
   std::vector<ViewRows> rows(spec.views.size());
   ParallelFor(rows.size(), options.num_threads, [&](size_t v) {
     try {
-      rows[v] = ReadViewRows(spec, spec.views[v], decode, geometry);
+      // One thread per view: the views are the parallel loop.
+      const std::vector<uint8_t> shadowed =
+          FindShadows(geometry, scene.lights[spec.views[v].light], 1);
+      rows[v] = ReadViewRows(spec, spec.views[v], decode, geometry, shadowed);
     } catch (const InputError& e) {
       // Which entry of which scene named the file, before what is wrong with it.
       throw InputError(scene.file.string() + ": images.views[" + std::to_string(v) +
                        "].file: " + e.what());
     }
   });
-  GatherSamples(spec, geometry, rows, options.num_threads, &out);
+  GatherSamples(spec, geometry, rows, num_scene_lights, options.num_threads, &out);
   out.stats = CountStats(geometry, rows);
   out.stats.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

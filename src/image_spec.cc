@@ -126,11 +126,14 @@ Camera CameraFromJson(const JsonNode& node) {
 }
 
 ImageGeometry GeometryFromJson(const JsonNode& node, const fs::path& file, const Camera& camera) {
-  node.CheckObject({"maps", "sphere", "plane"});
-  const int count = node.Has("maps") + node.Has("sphere") + node.Has("plane");
-  if (count != 1) node.Fail("expected exactly one of maps, sphere, plane");
+  node.CheckObject({"maps", "sphere", "plane", "mesh"});
+  const int count = node.Has("maps") + node.Has("sphere") + node.Has("plane") + node.Has("mesh");
+  if (count != 1) node.Fail("expected exactly one of maps, sphere, plane, mesh");
   ImageGeometry geometry;
-  if (node.Has("maps")) {
+  if (node.Has("mesh")) {
+    geometry.type = ImageGeometry::Type::kMesh;
+    geometry.mesh = ResolvePath(node["mesh"], file);
+  } else if (node.Has("maps")) {
     const JsonNode maps = node["maps"];
     maps.CheckObject({"normal", "position"});
     geometry.type = ImageGeometry::Type::kMaps;
@@ -225,8 +228,8 @@ Viewer Camera::AsViewer() const {
 
 ImageSetSpec ImageSetSpecFromJson(const JsonNode& node, const fs::path& file,
                                   std::vector<Light>* lights) {
-  node.CheckObject(
-      {"views", "size", "camera", "geometry", "mask", "encoding", "gamma", "saturation", "dark"});
+  node.CheckObject({"views", "size", "camera", "geometry", "mask", "encoding", "gamma",
+                    "saturation", "dark", "shadows"});
   ImageSetSpec spec;
   if (node.Has("size")) {
     const JsonNode size = node["size"];
@@ -278,6 +281,13 @@ ImageSetSpec ImageSetSpecFromJson(const JsonNode& node, const fs::path& file,
   if (spec.saturation && spec.dark && !(*spec.dark < *spec.saturation)) {
     node["dark"].Fail("dark must be below saturation (" + std::to_string(*spec.saturation) + ")");
   }
+  if (node.Has("shadows")) {
+    const JsonNode shadows = node["shadows"];
+    if (spec.geometry.type != ImageGeometry::Type::kMesh) {
+      shadows.Fail("shadows are cast by a mesh: give images.geometry.mesh, or no \"shadows\"");
+    }
+    spec.shadows = shadows.Bool();
+  }
   if (lights->empty()) node.Fail("the scene has no light: give \"lights\" or inline view lights");
   return spec;
 }
@@ -320,6 +330,10 @@ json ImageSetSpecToJson(const ImageSetSpec& spec, const fs::path& file) {
       break;
     case ImageGeometry::Type::kPlane:
       out["geometry"]["plane"] = {{"point", vec(g.point)}, {"normal", vec(g.normal)}};
+      break;
+    case ImageGeometry::Type::kMesh:
+      out["geometry"]["mesh"] = RelativeName(g.mesh, file);
+      out["shadows"] = spec.shadows;
       break;
   }
   if (spec.width > 0) out["size"] = {spec.width, spec.height};

@@ -61,7 +61,7 @@ struct Camera {
 
 // What each pixel sees.
 struct ImageGeometry {
-  enum class Type { kMaps, kSphere, kPlane };
+  enum class Type { kMaps, kSphere, kPlane, kMesh };
   Type type = Type::kSphere;
   // kMaps: per-pixel world-space normals (OpenEXR float, or 8/16-bit encoded as n·0.5 + 0.5)
   // and, optionally, positions (OpenEXR float). Without positions, a pixel's point is where its
@@ -74,6 +74,9 @@ struct ImageGeometry {
   // kPlane: a point on it and its unit normal (the side that faces the camera is lit).
   glm::dvec3 point{0.0, 0.0, 0.0};
   glm::dvec3 normal{0.0, 0.0, 1.0};
+  // kMesh: an OBJ or PLY file in world units (image/mesh.h); each pixel's ray is cast against it
+  // (image/ray_tracer.h says which normal a pixel gets).
+  std::filesystem::path mesh;
 };
 
 struct ImageSetSpec {
@@ -92,6 +95,9 @@ struct ImageSetSpec {
   // maximum) for integer files and off for OpenEXR; dark is off.
   std::optional<double> saturation;
   std::optional<double> dark;
+  // kMesh: a (pixel, view) whose light the mesh blocks (a cast shadow) is lit by the ambient light
+  // alone. false: every light reaches every point (to see what ignoring shadows costs).
+  bool shadows = true;
 };
 
 // Parses the "images" block. Inline lights of views are appended to `lights` (which holds the

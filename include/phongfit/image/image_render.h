@@ -19,7 +19,8 @@
 namespace phongfit {
 
 // The predicted value of every pixel of every view (observed units). Pixels without geometry
-// are 0. Throws InputError if a pixel's point coincides with its point light.
+// are 0; a pixel in the mesh's shadow (FindShadows) is lit by the ambient light alone, as the
+// loader takes it. Throws InputError if a pixel's point coincides with its point light.
 // With `maps` (the views' size: CheckMapsSize), each pixel takes the maps' values there.
 std::vector<ImageRgb> PredictViews(const Scene& scene, const PixelGeometry& geometry,
                                    const Material& material,

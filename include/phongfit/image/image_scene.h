@@ -1,18 +1,26 @@
 // Samples from photographs: the loader behind scene.json's "images" block (image_spec.h).
 //
 // First, once per scene, the geometry of every pixel the mask keeps: the camera's ray through
-// the pixel's centre meets the geometry (an analytic sphere or plane, or the normal and position
-// maps) at point p with unit normal n. Then, for every view in parallel, the pixels' stored
-// values are classified (non-finite, saturated, dark: excluded and counted) and the usable ones
-// decoded to linear (sRGB, gamma or linear codes; OpenEXR is linear) and multiplied by the view's
-// scale. The rows go straight into the flat arrays of a SampleSet; nothing excluded gets that far,
-// and no shading term is computed here (BuildFitData computes each once per row).
+// the pixel's centre meets the geometry (an analytic sphere or plane, a triangle mesh through the
+// ray tracer, or the normal and position maps) at point p with unit normal n. Then, for every view
+// in parallel, the pixels' stored values are classified (non-finite, saturated, dark: excluded and
+// counted) and the usable ones decoded to linear (sRGB, gamma or linear codes; OpenEXR is linear)
+// and multiplied by the view's scale. The rows go straight into the flat arrays of a SampleSet;
+// nothing excluded gets that far, and no shading term is computed here (BuildFitData computes
+// each once per row).
+//
+// Cast shadows (a mesh, images.shadows on): for each view, a row whose light the mesh blocks
+// (FindShadows) gets the index of a blocked copy of its light, one with the same position and no
+// diffuse or specular colour (BlockedLightIndex): the model then predicts ka·La for it, and the
+// fit takes it as it is, an ambient-only sample, with no change to the fit.
 #ifndef PHONGFIT_IMAGE_IMAGE_SCENE_H_
 #define PHONGFIT_IMAGE_IMAGE_SCENE_H_
 
 #include <cstdint>
 #include <filesystem>
+#include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <vector>
 
@@ -20,6 +28,7 @@
 #include "phongfit/core/samples.h"
 #include "phongfit/core/scene.h"
 #include "phongfit/image/image_io.h"
+#include "phongfit/image/ray_tracer.h"
 
 namespace phongfit {
 
@@ -30,14 +39,17 @@ struct ImageViewStats {
   size_t nan = 0;        // a channel is NaN or infinite
   size_t saturated = 0;  // a channel at or above the saturation level
   size_t dark = 0;       // every channel below the dark level
+  size_t shadowed = 0;   // rows kept whose light the mesh blocks (lit by the ambient light alone)
 };
 
 struct ImageLoadStats {
   int width = 0;
   int height = 0;
   size_t views = 0;
-  size_t masked = 0;       // pixels the mask excludes
-  size_t no_geometry = 0;  // pixels in the mask whose ray misses the geometry (or map entry bad)
+  size_t masked = 0;  // pixels the mask excludes
+  // Pixels in the mask whose ray misses the geometry (the background, for a mesh), or whose map
+  // entry is bad.
+  size_t no_geometry = 0;
   size_t geometry_pixels = 0;  // pixels with geometry: the candidates in each view
   ImageViewStats total;        // summed over the views
   std::vector<ImageViewStats> per_view;
@@ -45,7 +57,8 @@ struct ImageLoadStats {
 };
 
 // {"views", "width", "height", "masked", "no_geometry", "geometry_pixels", "samples", "nan",
-// "saturated", "dark", "seconds", "per_view": [{"file", "samples", "nan", "saturated", "dark"}]}.
+// "saturated", "dark", "seconds", "per_view": [{"file", "samples", "nan", "saturated", "dark"}]},
+// and for a mesh "shadows" (whether they were tested) and "shadowed", in total and per view.
 nlohmann::json ImageLoadStatsToJson(const ImageLoadStats& stats, const ImageSetSpec& spec);
 
 // The pixels that see the geometry, in flat arrays.
@@ -55,6 +68,14 @@ struct PixelGeometry {
   std::vector<int32_t> pixel;  // row·width + column
   std::vector<glm::dvec3> position;
   std::vector<glm::dvec3> normal;
+  // A mesh's: per pixel, the hit triangle's face normal (turned to the camera, ray_tracer.h), and
+  // the interpolated UV where the mesh has UVs; both empty for other geometry.
+  std::vector<glm::dvec3> face_normal;
+  std::vector<glm::dvec2> uv;
+  // The mesh the rays were cast against, for the shadow rays (null for other geometry), and
+  // whether shadows are tested (images.shadows).
+  std::shared_ptr<const RayTracer> mesh;
+  bool shadows = false;
   size_t masked = 0;
   size_t no_geometry = 0;
   size_t size() const { return pixel.size(); }
@@ -63,16 +84,39 @@ struct PixelGeometry {
 // The views' size: the spec's "size", else the mask's, the normal map's or the first view's.
 void ResolveImageSize(const ImageSetSpec& spec, int* width, int* height);
 
-// Reads the mask and maps (if any) and intersects every pixel's ray with the geometry. Throws
-// InputError for a missing or unreadable file or a size that differs from width × height.
+// The scene's mesh (images.geometry.mesh) read and ready for rays; null for other geometry. Read
+// once and shared by every camera's ComputePixelGeometry. Throws InputError naming the file
+// (mesh.h's ReadMesh).
+std::shared_ptr<const RayTracer> LoadGeometryMesh(const ImageSetSpec& spec);
+
+// Reads the mask and maps (if any) and intersects the ray of every pixel of `camera` with the
+// geometry; a mesh's is `mesh` (LoadGeometryMesh's; null: read here). Throws InputError for a
+// missing or unreadable file, a size that differs from width × height, or a camera that sees none
+// of a mesh.
+PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, const Camera& camera, int width,
+                                   int height, std::shared_ptr<const RayTracer> mesh = nullptr);
+// The same for the scene's camera.
 PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int height);
+
+// Per pixel of `geometry`: 1 where the mesh blocks `light` from the pixel's point and the light
+// would light it (n·l > 0 with the pixel's normal: a point facing away is unlit whether or not
+// anything is in the way, and is not counted); all 0 without a mesh or with shadows off. The
+// shadow ray is RayTracer::ShadowBlocked's. On up to `num_threads` threads (0: every core).
+std::vector<uint8_t> FindShadows(const PixelGeometry& geometry, const Light& light,
+                                 int num_threads = 0);
+
+// Where the geometry casts shadows, ImageSamples::scene's lights are the scene's n lights
+// followed by a blocked copy of each: light i's is n + i.
+int32_t BlockedLightIndex(size_t num_scene_lights, int32_t light);
 
 struct ImageLoadOptions {
   int num_threads = 0;  // views decoded at once; 0: as many as the machine has
 };
 
 struct ImageSamples {
-  Scene scene;                 // the input scene with the camera as its viewer
+  // The input scene with the camera as its viewer, and, where shadows are tested, the blocked
+  // copies of its lights (BlockedLightIndex).
+  Scene scene;
   SampleSet samples;           // one row per usable (pixel, view), views in order
   std::vector<int32_t> view;   // per row: the view it came from
   std::vector<int32_t> pixel;  // per row: row·width + column

@@ -1,0 +1,241 @@
+#include "phongfit/image/mesh.h"
+
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include <algorithm>
+#include <assimp/Importer.hpp>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <glm/geometric.hpp>
+#include <sstream>
+#include <string>
+#include <unordered_map>
+
+#include "phongfit/core/error.h"
+
+namespace phongfit {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+bool IsFinite(const glm::dvec3& v) {
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
+
+std::string VectorText(const glm::dvec3& v) {
+  std::ostringstream out;
+  out << "(" << v.x << ", " << v.y << ", " << v.z << ")";
+  return out.str();
+}
+
+// The first line of a text mesh file holding a number that is not finite (assimp reads "nan" and
+// "inf" as such and keeps no line numbers); 0 for a binary file or where none is found. Only to
+// say where a non-finite value is: the mesh itself is assimp's reading.
+size_t FirstNonFiniteLine(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  size_t number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    if (number == 2 && line.rfind("format binary", 0) == 0) return 0;  // a binary PLY
+    std::istringstream tokens(line);
+    std::string token;
+    while (tokens >> token) {
+      char* end = nullptr;
+      const double value = std::strtod(token.c_str(), &end);
+      if (end != token.c_str() && *end == '\0' && !std::isfinite(value)) return number;
+    }
+  }
+  return 0;
+}
+
+[[noreturn]] void FailNonFinite(const TriangleMesh& mesh, const std::string& what, size_t vertex,
+                                const glm::dvec3& value) {
+  std::string where = mesh.file.string();
+  const size_t line = mesh.file.empty() ? 0 : FirstNonFiniteLine(mesh.file);
+  if (line > 0) where += ":" + std::to_string(line);
+  throw InputError(where + ": vertex " + std::to_string(vertex) + " has a non-finite " + what +
+                   " " + VectorText(value) + " (every coordinate must be a finite number)");
+}
+
+glm::dvec3 Transform(const aiMatrix4x4& m, const aiVector3D& v) {
+  const aiVector3D t = m * v;
+  return glm::dvec3(t.x, t.y, t.z);
+}
+
+// Appends the triangles of every mesh under `node`, with its transform (and its parents').
+void AppendNode(const aiScene& scene, const aiNode& node, const aiMatrix4x4& parent,
+                TriangleMesh* out, bool with_normals, bool with_uvs) {
+  const aiMatrix4x4 transform = parent * node.mTransformation;
+  // Normals transform with the inverse transpose of the linear part.
+  aiMatrix3x3 normal_transform(transform);
+  normal_transform.Inverse().Transpose();
+  for (unsigned k = 0; k < node.mNumMeshes; ++k) {
+    const aiMesh& mesh = *scene.mMeshes[node.mMeshes[k]];
+    const auto base = static_cast<uint32_t>(out->position.size());
+    for (unsigned i = 0; i < mesh.mNumVertices; ++i) {
+      out->position.push_back(Transform(transform, mesh.mVertices[i]));
+      if (with_normals) {
+        const aiVector3D& n = mesh.mNormals[i];
+        const aiVector3D t = normal_transform * n;
+        glm::dvec3 normal(t.x, t.y, t.z);
+        const double length = glm::length(normal);
+        // A zero normal stays zero (the triangle is flat-shaded); a non-finite one is refused.
+        if (length > 0.0) normal /= length;
+        out->normal.push_back(normal);
+      }
+      if (with_uvs) {
+        const aiVector3D& uv = mesh.mTextureCoords[0][i];
+        out->uv.emplace_back(uv.x, uv.y);
+      }
+    }
+    for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
+      const aiFace& face = mesh.mFaces[f];
+      if (face.mNumIndices != 3) continue;  // a point or a line (polygons are triangulated)
+      out->triangle.push_back(
+          {base + face.mIndices[0], base + face.mIndices[1], base + face.mIndices[2]});
+    }
+  }
+  for (unsigned c = 0; c < node.mNumChildren; ++c) {
+    AppendNode(scene, *node.mChildren[c], transform, out, with_normals, with_uvs);
+  }
+}
+
+// Drops the triangles whose area is 0 (or not finite): they have no normal, and a ray cannot
+// meet them.
+void DropDegenerateTriangles(TriangleMesh* mesh) {
+  size_t kept = 0;
+  for (const std::array<uint32_t, 3>& t : mesh->triangle) {
+    const glm::dvec3 e1 = mesh->position[t[1]] - mesh->position[t[0]];
+    const glm::dvec3 e2 = mesh->position[t[2]] - mesh->position[t[0]];
+    if (glm::length(glm::cross(e1, e2)) > 0.0) mesh->triangle[kept++] = t;
+  }
+  mesh->triangle.resize(kept);
+}
+
+}  // namespace
+
+namespace {
+
+void CheckFiniteValues(const TriangleMesh& mesh) {
+  const std::string name = mesh.file.string();
+  const size_t n = mesh.position.size();
+  for (size_t i = 0; i < n; ++i) {
+    if (!IsFinite(mesh.position[i])) FailNonFinite(mesh, "position", i, mesh.position[i]);
+  }
+  if (mesh.HasNormals()) {
+    if (mesh.normal.size() != n) throw InputError(name + ": the normals are not one per vertex");
+    for (size_t i = 0; i < n; ++i) {
+      if (!IsFinite(mesh.normal[i])) FailNonFinite(mesh, "normal", i, mesh.normal[i]);
+    }
+  }
+  if (mesh.HasUvs()) {
+    if (mesh.uv.size() != n) throw InputError(name + ": the UVs are not one per vertex");
+    for (size_t i = 0; i < n; ++i) {
+      const glm::dvec3 uv(mesh.uv[i].x, mesh.uv[i].y, 0.0);
+      if (!IsFinite(uv)) FailNonFinite(mesh, "UV", i, uv);
+    }
+  }
+}
+
+}  // namespace
+
+void CheckMesh(const TriangleMesh& mesh) {
+  CheckFiniteValues(mesh);
+  const std::string name = mesh.file.string();
+  const size_t n = mesh.position.size();
+  if (mesh.triangle.empty()) {
+    throw InputError(name +
+                     ": the mesh has no faces (no triangle or polygon of non-zero area): a mesh "
+                     "geometry needs a surface for the pixels' rays to meet");
+  }
+  // The ray tracer indexes with 32 bits.
+  if (n > UINT32_MAX) throw InputError(name + ": more than 2^32 vertices");
+  for (size_t f = 0; f < mesh.triangle.size(); ++f) {
+    for (uint32_t index : mesh.triangle[f]) {
+      if (index >= n) {
+        throw InputError(name + ": face " + std::to_string(f) + " refers to vertex " +
+                         std::to_string(index) + ", and the mesh has " + std::to_string(n));
+      }
+    }
+  }
+}
+
+TriangleMesh ReadMesh(const fs::path& path) {
+  if (!fs::is_regular_file(path)) {
+    throw InputError(path.string() + ": no such mesh file (OBJ or PLY)");
+  }
+  Assimp::Importer importer;
+  // No normals are generated (a file without them is flat-shaded with face normals, computed from
+  // the triangle, which is what a polygon soup means); identical vertices are joined so that an
+  // OBJ's per-corner vertices are shared again (a third of the memory).
+  const aiScene* scene =
+      importer.ReadFile(path.string(), aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                                           aiProcess_ValidateDataStructure);
+  if (scene == nullptr) {
+    throw InputError(path.string() + ": cannot read the mesh: " + importer.GetErrorString());
+  }
+  TriangleMesh mesh;
+  mesh.file = path;
+  // Normals and UVs are taken where every mesh of the file has them (else a triangle's would
+  // come from nowhere).
+  bool with_normals = scene->mNumMeshes > 0, with_uvs = scene->mNumMeshes > 0;
+  for (unsigned k = 0; k < scene->mNumMeshes; ++k) {
+    with_normals = with_normals && scene->mMeshes[k]->HasNormals();
+    with_uvs = with_uvs && scene->mMeshes[k]->HasTextureCoords(0);
+  }
+  if (scene->mRootNode != nullptr) {
+    AppendNode(*scene, *scene->mRootNode, aiMatrix4x4(), &mesh, with_normals, with_uvs);
+  }
+  // Non-finite values first: a NaN vertex makes its triangles' areas NaN, and they would be
+  // dropped as degenerate without a word.
+  CheckFiniteValues(mesh);
+  DropDegenerateTriangles(&mesh);
+  CheckMesh(mesh);
+  return mesh;
+}
+
+TriangleMesh TessellatedSphere(const glm::dvec3& center, double radius, int subdivisions,
+                               bool vertex_normals) {
+  // The icosahedron's 12 vertices, (0, ±1, ±φ) and its cyclic permutations, and its 20 faces.
+  const double phi = (1.0 + std::sqrt(5.0)) / 2.0;
+  std::vector<glm::dvec3> unit = {{-1, phi, 0}, {1, phi, 0}, {-1, -phi, 0}, {1, -phi, 0},
+                                  {0, -1, phi}, {0, 1, phi}, {0, -1, -phi}, {0, 1, -phi},
+                                  {phi, 0, -1}, {phi, 0, 1}, {-phi, 0, -1}, {-phi, 0, 1}};
+  for (glm::dvec3& v : unit) v = glm::normalize(v);
+  std::vector<std::array<uint32_t, 3>> faces = {
+      {0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+      {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
+      {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+  for (int s = 0; s < subdivisions; ++s) {
+    // Each edge's midpoint, once (keyed by its ordered vertex pair), pushed onto the sphere.
+    std::unordered_map<uint64_t, uint32_t> midpoint;
+    auto middle = [&](uint32_t a, uint32_t b) {
+      const uint64_t key = (uint64_t{std::min(a, b)} << 32) | std::max(a, b);
+      const auto [it, inserted] = midpoint.try_emplace(key, static_cast<uint32_t>(unit.size()));
+      if (inserted) unit.push_back(glm::normalize(unit[a] + unit[b]));
+      return it->second;
+    };
+    std::vector<std::array<uint32_t, 3>> finer;
+    finer.reserve(4 * faces.size());
+    for (const auto& [a, b, c] : faces) {
+      const uint32_t ab = middle(a, b), bc = middle(b, c), ca = middle(c, a);
+      finer.push_back({a, ab, ca});
+      finer.push_back({b, bc, ab});
+      finer.push_back({c, ca, bc});
+      finer.push_back({ab, bc, ca});
+    }
+    faces = std::move(finer);
+  }
+  TriangleMesh mesh;
+  mesh.triangle = std::move(faces);
+  mesh.position.reserve(unit.size());
+  for (const glm::dvec3& u : unit) mesh.position.push_back(center + radius * u);
+  if (vertex_normals) mesh.normal = std::move(unit);
+  return mesh;
+}
+
+}  // namespace phongfit
