@@ -52,13 +52,16 @@ size_t FirstNonFiniteLine(const fs::path& path) {
   return 0;
 }
 
+// The index a reader gives a vertex need not be the file's (assimp splits and joins them): a text
+// file's line says where the value is; otherwise the index in the mesh as read.
 [[noreturn]] void FailNonFinite(const TriangleMesh& mesh, const std::string& what, size_t vertex,
                                 const glm::dvec3& value) {
-  std::string where = mesh.file.string();
   const size_t line = mesh.file.empty() ? 0 : FirstNonFiniteLine(mesh.file);
-  if (line > 0) where += ":" + std::to_string(line);
-  throw InputError(where + ": vertex " + std::to_string(vertex) + " has a non-finite " + what +
-                   " " + VectorText(value) + " (every coordinate must be a finite number)");
+  const std::string where =
+      line > 0
+          ? mesh.file.string() + ":" + std::to_string(line) + ": a vertex has a non-finite " + what
+          : mesh.file.string() + ": vertex " + std::to_string(vertex) + " has a non-finite " + what;
+  throw InputError(where + " " + VectorText(value) + " (every coordinate must be a finite number)");
 }
 
 glm::dvec3 Transform(const aiMatrix4x4& m, const aiVector3D& v) {
@@ -169,12 +172,21 @@ TriangleMesh ReadMesh(const fs::path& path) {
     throw InputError(path.string() + ": no such mesh file (OBJ or PLY)");
   }
   Assimp::Importer importer;
-  // No normals are generated (a file without them is flat-shaded with face normals, computed from
-  // the triangle, which is what a polygon soup means); identical vertices are joined so that an
-  // OBJ's per-corner vertices are shared again (a third of the memory).
-  const aiScene* scene =
-      importer.ReadFile(path.string(), aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
-                                           aiProcess_ValidateDataStructure);
+  // No normals are generated: a file without them is flat-shaded with face normals, computed from
+  // the triangle, which is what a polygon soup means.
+  const aiScene* scene = importer.ReadFile(path.string(), aiProcess_Triangulate);
+  if (scene == nullptr) {
+    throw InputError(path.string() + ": cannot read the mesh: " + importer.GetErrorString());
+  }
+  // A reader that gives every face corner its own vertex (assimp's OBJ reader does; its PLY
+  // reader keeps the file's) has the corners shared again: a third of the memory. Only then:
+  // joining costs 4 times the reading (measured, 0.6 s for 330k triangles).
+  bool unshared = false;
+  for (unsigned k = 0; k < scene->mNumMeshes; ++k) {
+    const aiMesh& m = *scene->mMeshes[k];
+    unshared = unshared || (m.mNumFaces > 1 && m.mNumVertices >= 3 * m.mNumFaces);
+  }
+  if (unshared) scene = importer.ApplyPostProcessing(aiProcess_JoinIdenticalVertices);
   if (scene == nullptr) {
     throw InputError(path.string() + ": cannot read the mesh: " + importer.GetErrorString());
   }

@@ -136,7 +136,7 @@ TEST(ReadMeshTest, BadFilesNameTheFile) {
   std::ofstream(dir / "nan.obj") << "v 0 0 0\nv 1 0 0\nv 0 nan 0\nf 1 2 3\n";
   const std::string nan_error = ErrorOf([&] { ReadMesh(dir / "nan.obj"); });
   EXPECT_NE(nan_error.find((dir / "nan.obj").string() + ":3: "), std::string::npos) << nan_error;
-  EXPECT_NE(nan_error.find("non-finite position"), std::string::npos) << nan_error;
+  EXPECT_NE(nan_error.find("a vertex has a non-finite position"), std::string::npos) << nan_error;
   // A face referring to a vertex that does not exist: assimp's message, after the file's name.
   std::ofstream(dir / "index.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n";
   const std::string index_error = ErrorOf([&] { ReadMesh(dir / "index.obj"); });
