@@ -203,28 +203,37 @@ void CastMeshRays(const RayTracer& tracer, const Camera& camera, const std::vect
   const bool with_uv = tracer.mesh().HasUvs();
   std::vector<PixelGeometry> rows(static_cast<size_t>(height));
   ParallelFor(rows.size(), 0, [&](size_t row) {
-    PixelGeometry& r = rows[row];
+    // The row's kept pixels' rays, cast together (RayTracer::IntersectMany).
+    std::vector<int32_t> pixel;
+    std::vector<glm::dvec3> origin, direction;
     for (int col = 0; col < width; ++col) {
       const size_t i = row * width + col;
       if (!keep[i]) continue;
-      glm::dvec3 origin, direction;
-      camera.PixelRay(col, static_cast<double>(row), &origin, &direction);
+      glm::dvec3 o, d;
+      camera.PixelRay(col, static_cast<double>(row), &o, &d);
       // An orthographic camera sees the whole line (as it does an analytic sphere): the ray
       // starts behind every point of the mesh (any vertex's distance plus the mesh's diagonal).
       if (camera.type == Camera::Type::kOrthographic) {
-        origin -=
-            (glm::length(origin - tracer.mesh().position.front()) + tracer.Diagonal()) * direction;
+        o -= (glm::length(o - tracer.mesh().position.front()) + tracer.Diagonal()) * d;
       }
-      RayHit hit;
-      if (!tracer.Intersect(origin, direction, &hit)) {
+      pixel.push_back(static_cast<int32_t>(i));
+      origin.push_back(o);
+      direction.push_back(d);
+    }
+    std::vector<RayHit> hits(pixel.size());
+    std::vector<uint8_t> met(pixel.size());
+    tracer.IntersectMany(pixel.size(), origin.data(), direction.data(), hits.data(), met.data());
+    PixelGeometry& r = rows[row];
+    for (size_t j = 0; j < pixel.size(); ++j) {
+      if (!met[j]) {
         ++r.no_geometry;
         continue;
       }
-      r.pixel.push_back(static_cast<int32_t>(i));
-      r.position.push_back(hit.point);
-      r.normal.push_back(hit.normal);
-      r.face_normal.push_back(hit.face_normal);
-      if (with_uv) r.uv.push_back(hit.uv);
+      r.pixel.push_back(pixel[j]);
+      r.position.push_back(hits[j].point);
+      r.normal.push_back(hits[j].normal);
+      r.face_normal.push_back(hits[j].face_normal);
+      if (with_uv) r.uv.push_back(hits[j].uv);
     }
   });
   size_t n = 0;

@@ -45,6 +45,9 @@ struct RayTracer::Impl {
     if (device != nullptr) rtcReleaseDevice(device);
   }
 
+  void FillHit(const glm::dvec3& origin, const glm::dvec3& direction, uint32_t f, float embree_t,
+               float embree_u, float embree_v, RayHit* hit) const;
+
   void SetRay(const glm::dvec3& origin, const glm::dvec3& direction, double t_min, double t_max,
               RTCRay* ray) const {
     const glm::dvec3 o = origin - center;
@@ -124,7 +127,57 @@ bool RayTracer::Intersect(const glm::dvec3& origin, const glm::dvec3& direction,
   rtcIntersect1(m.scene, &context, &ray_hit);
   if (ray_hit.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
 
-  const uint32_t f = ray_hit.hit.primID;
+  impl_->FillHit(origin, direction, ray_hit.hit.primID, ray_hit.ray.tfar, ray_hit.hit.u,
+                 ray_hit.hit.v, hit);
+  return true;
+}
+
+void RayTracer::IntersectMany(size_t n, const glm::dvec3* origin, const glm::dvec3* direction,
+                              RayHit* hit, uint8_t* met) const {
+  const Impl& m = *impl_;
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  // Neighbouring pixels' rays are coherent: Embree traces them 16 at a time.
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  alignas(64) RTCRayHit16 packet;
+  alignas(64) int valid[16];
+  for (size_t begin = 0; begin < n; begin += 16) {
+    const size_t count = std::min<size_t>(16, n - begin);
+    for (size_t j = 0; j < 16; ++j) {
+      valid[j] = j < count ? -1 : 0;
+      if (j >= count) continue;
+      RTCRay ray;
+      m.SetRay(origin[begin + j], direction[begin + j], 0.0,
+               std::numeric_limits<double>::infinity(), &ray);
+      packet.ray.org_x[j] = ray.org_x;
+      packet.ray.org_y[j] = ray.org_y;
+      packet.ray.org_z[j] = ray.org_z;
+      packet.ray.dir_x[j] = ray.dir_x;
+      packet.ray.dir_y[j] = ray.dir_y;
+      packet.ray.dir_z[j] = ray.dir_z;
+      packet.ray.tnear[j] = ray.tnear;
+      packet.ray.tfar[j] = ray.tfar;
+      packet.ray.time[j] = 0.0f;
+      packet.ray.mask[j] = ~0u;
+      packet.ray.id[j] = 0;
+      packet.ray.flags[j] = 0;
+      packet.hit.geomID[j] = RTC_INVALID_GEOMETRY_ID;
+      packet.hit.instID[0][j] = RTC_INVALID_GEOMETRY_ID;
+    }
+    rtcIntersect16(valid, m.scene, &context, &packet);
+    for (size_t j = 0; j < count; ++j) {
+      met[begin + j] = packet.hit.geomID[j] != RTC_INVALID_GEOMETRY_ID;
+      if (!met[begin + j]) continue;
+      m.FillHit(origin[begin + j], direction[begin + j], packet.hit.primID[j], packet.ray.tfar[j],
+                packet.hit.u[j], packet.hit.v[j], &hit[begin + j]);
+    }
+  }
+}
+
+// The hit of triangle f by the ray, recomputed in double precision from Embree's (t, u, v).
+void RayTracer::Impl::FillHit(const glm::dvec3& origin, const glm::dvec3& direction, uint32_t f,
+                              float embree_t, float embree_u, float embree_v, RayHit* hit) const {
+  const Impl& m = *this;
   const std::array<uint32_t, 3>& tri = m.mesh.triangle[f];
   const glm::dvec3& p0 = m.mesh.position[tri[0]];
   const glm::dvec3& p1 = m.mesh.position[tri[1]];
@@ -133,7 +186,7 @@ bool RayTracer::Intersect(const glm::dvec3& origin, const glm::dvec3& direction,
   const glm::dvec3 e1 = p1 - p0, e2 = p2 - p0;
   const glm::dvec3 pvec = glm::cross(direction, e2);
   const double det = glm::dot(e1, pvec);
-  double t = ray_hit.ray.tfar, b1 = ray_hit.hit.u, b2 = ray_hit.hit.v;
+  double t = embree_t, b1 = embree_u, b2 = embree_v;
   // A ray in the triangle's plane to rounding (|det| relative to |e1|·|e2| below 1e-12) has no
   // well-defined double hit: Embree's float one stands.
   if (std::abs(det) > 1e-12 * glm::length(e1) * glm::length(e2)) {
@@ -170,7 +223,6 @@ bool RayTracer::Intersect(const glm::dvec3& origin, const glm::dvec3& direction,
   if (m.mesh.HasUvs()) {
     hit->uv = b0 * m.mesh.uv[tri[0]] + b1 * m.mesh.uv[tri[1]] + b2 * m.mesh.uv[tri[2]];
   }
-  return true;
 }
 
 bool RayTracer::Occluded(const glm::dvec3& origin, const glm::dvec3& direction, double t_min,

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <glm/geometric.hpp>
 #include <random>
+#include <vector>
 
 #include "random_trial.h"
 
@@ -122,6 +123,35 @@ TEST(RayTracerTest, RandomRaysMeetTheTessellatedSphereNearTheSphere) {
     EXPECT_LT(glm::dot(hit.normal, d), 0.0);
   }
   EXPECT_GT(hits, 500);
+}
+
+TEST(RayTracerTest, PacketsGiveTheSingleRaysHits) {
+  const uint64_t seed = TrialSeed();
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  const RayTracer tracer(TessellatedSphere({0, 0, 0}, 1.0, 4, true));
+  // 1000 rays (not a multiple of 16: the last packet is partial) from outside at the sphere.
+  std::vector<glm::dvec3> origin, direction;
+  for (int i = 0; i < 1000; ++i) {
+    origin.push_back(glm::dvec3(0, 0, 4) + glm::dvec3(uniform(rng), uniform(rng), 0.0));
+    direction.push_back(
+        glm::normalize(1.3 * glm::dvec3(uniform(rng), uniform(rng), 0.0) - origin.back()));
+  }
+  std::vector<RayHit> hits(origin.size());
+  std::vector<uint8_t> met(origin.size());
+  tracer.IntersectMany(origin.size(), origin.data(), direction.data(), hits.data(), met.data());
+  size_t count = 0;
+  for (size_t i = 0; i < origin.size(); ++i) {
+    RayHit single;
+    ASSERT_EQ(met[i] != 0, tracer.Intersect(origin[i], direction[i], &single)) << "seed " << seed;
+    if (!met[i]) continue;
+    ++count;
+    EXPECT_EQ(hits[i].triangle, single.triangle);
+    EXPECT_NEAR(glm::length(hits[i].point - single.point), 0.0, 1e-12);
+    EXPECT_EQ(hits[i].normal, single.normal);
+  }
+  EXPECT_GT(count, 300u);
+  EXPECT_LT(count, 1000u);
 }
 
 TEST(RayTracerTest, ShadowRaysLeaveTheirSurfaceAndMeetOccluders) {

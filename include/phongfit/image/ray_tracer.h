@@ -46,6 +46,11 @@ class RayTracer {
   bool Intersect(const glm::dvec3& origin, const glm::dvec3& direction, RayHit* hit,
                  double t_min = 0.0, double t_max = std::numeric_limits<double>::infinity()) const;
 
+  // Intersect for n rays (t in (0, ∞)): met[i] says whether ray i hit, and hit[i] is its hit if
+  // so. Traced in packets of 16, faster for coherent rays (a camera's neighbouring pixels).
+  void IntersectMany(size_t n, const glm::dvec3* origin, const glm::dvec3* direction, RayHit* hit,
+                     uint8_t* met) const;
+
   // Whether anything lies on the segment origin + t · direction, t in (t_min, t_max).
   bool Occluded(const glm::dvec3& origin, const glm::dvec3& direction, double t_min,
                 double t_max) const;
