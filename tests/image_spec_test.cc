@@ -116,6 +116,36 @@ TEST(ImageSpecTest, RejectsBadFieldsNamingThem) {
   EXPECT_NE(ErrorOf(j).find("exactly one of maps, sphere, plane"), std::string::npos);
 }
 
+TEST(ImageSpecTest, MeshGeometryAndItsShadows) {
+  json j = BaseScene();
+  j["images"]["geometry"] = {{"mesh", "scan/object.ply"}};
+  Scene scene = SceneFromJson(j, "dir/scene.json");
+  EXPECT_EQ(scene.images->geometry.type, ImageGeometry::Type::kMesh);
+  EXPECT_EQ(scene.images->geometry.mesh, std::filesystem::path("dir/scan/object.ply"));
+  EXPECT_TRUE(scene.images->shadows);  // the default
+  j["images"]["shadows"] = false;
+  scene = SceneFromJson(j, "dir/scene.json");
+  EXPECT_FALSE(scene.images->shadows);
+  // Written back relative to the scene, and read back the same.
+  const json written = SceneToJson(scene);
+  EXPECT_EQ(written["images"]["geometry"]["mesh"], "scan/object.ply");
+  const Scene again = SceneFromJson(written, "dir/scene.json");
+  EXPECT_EQ(again.images->geometry.mesh, scene.images->geometry.mesh);
+  EXPECT_FALSE(again.images->shadows);
+
+  j["images"]["shadows"] = "no";
+  EXPECT_NE(ErrorOf(j).find("images.shadows"), std::string::npos) << ErrorOf(j);
+  j["images"]["geometry"] = {{"mesh", ""}};
+  j["images"]["shadows"] = true;
+  EXPECT_NE(ErrorOf(j).find("images.geometry.mesh: expected a file name"), std::string::npos)
+      << ErrorOf(j);
+  // Only a mesh casts shadows.
+  j = BaseScene();
+  j["images"]["shadows"] = true;
+  EXPECT_NE(ErrorOf(j).find("images.shadows: shadows are cast by a mesh"), std::string::npos)
+      << ErrorOf(j);
+}
+
 TEST(CameraTest, OrthographicViewIsTheDirectionEverywhere) {
   json j = BaseScene();
   j["images"]["camera"] = {

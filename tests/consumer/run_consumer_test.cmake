@@ -24,7 +24,7 @@ set(header_sources "")
 foreach(header IN LISTS headers)
   file(STRINGS ${prefix}/include/${header} includes REGEX "^[ \t]*#[ \t]*include")
   foreach(line IN LISTS includes)
-    if(line MATCHES "ceres|opencv|Imf|OpenEXR|Eigen" OR
+    if(line MATCHES "ceres|opencv|Imf|OpenEXR|Eigen|assimp|embree" OR
        (line MATCHES "\"" AND NOT line MATCHES "\"phongfit/"))
       message(FATAL_ERROR "${header} includes what a consumer cannot see: ${line}")
     endif()
