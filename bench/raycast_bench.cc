@@ -6,7 +6,6 @@
 // normals) and one light's shadow rays (FindShadows), on every core.
 #include <CLI/CLI.hpp>
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <ctime>
 #include <memory>
@@ -14,6 +13,7 @@
 #include <thread>
 #include <vector>
 
+#include "bench_timing.h"
 #include "phongfit/image/image_scene.h"
 #include "phongfit/image/mesh.h"
 #include "phongfit/image/ray_tracer.h"
@@ -21,11 +21,7 @@
 namespace phongfit {
 namespace {
 
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
+using bench::Median;
 
 // The process's CPU seconds (every thread's): on a machine shared with other work the wall time
 // depends on the others' load, the CPU time much less.
@@ -41,11 +37,9 @@ struct Time {
 
 template <typename Fn>
 Time Seconds(const Fn& fn) {
-  const auto began = std::chrono::steady_clock::now();
   const double cpu = CpuSeconds();
-  fn();
-  return {std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count(),
-          CpuSeconds() - cpu};
+  const double wall = bench::Seconds(fn);
+  return {wall, CpuSeconds() - cpu};
 }
 
 // Medians of the wall and CPU times, as "wall s (cpu s CPU)".

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_timing.h"
 #include "phongfit/core/material_io.h"
 #include "phongfit/core/shading.h"
 #include "phongfit/fit/fit.h"
@@ -29,18 +30,8 @@
 namespace phongfit {
 namespace {
 
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-template <typename Fn>
-double Seconds(const Fn& fn) {
-  const auto began = std::chrono::steady_clock::now();
-  fn();
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
-}
+using bench::Median;
+using bench::Seconds;
 
 struct Timing {
   double uniform = 0.0;  // median seconds

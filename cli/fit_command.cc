@@ -141,6 +141,11 @@ void PrintFitReport(const std::string& scene_path, const SceneFit& fit,
                  "%zu NaN; %zu pixels masked, %zu without geometry), read in %.3f s\n",
                  scene_path.c_str(), s.views, s.total.samples, s.total.saturated, s.total.dark,
                  s.total.nan, s.masked, s.no_geometry, s.seconds);
+    if (s.total.shadowed > 0) {
+      std::fprintf(stderr,
+                   "%s: %zu samples in the mesh's cast shadows (lit by the ambient alone)\n",
+                   scene_path.c_str(), s.total.shadowed);
+    }
   }
   std::fprintf(stderr, "%s: %zu samples, %d iterations, %.3f s, rmse %.6g, %s\n",
                scene_path.c_str(), result.samples, result.iterations, result.seconds, result.rmse,
