@@ -38,8 +38,11 @@ fs::path TempDir(const std::string& name) {
   return dir;
 }
 
-// 327,680 triangles: faces within 0.35/4^7 = 2.1e-5 radii of the sphere.
-constexpr int kSubdivisions = 7;
+// The samples are compared on 81,920 triangles (faces within 0.35/4^6 = 8.5e-5 radii of the
+// sphere), the fits on 327,680 (2.1e-5): the fitted parameters move by about 3 times the depth
+// (measured: 2.9e-4 at 6 subdivisions, 6.9e-5 at 7).
+constexpr int kSampleSubdivisions = 6;
+constexpr int kFitSubdivisions = 7;
 constexpr int kSize = 128;
 
 // A unit sphere at the origin seen by a pinhole camera at `eye`, 128×128, lit by the point lights
@@ -67,11 +70,11 @@ json SphereSceneJson(const glm::dvec3& eye, const json& geometry, const json& li
 
 TEST(MeshSceneTest, TessellatedSphereGivesTheSphereSamples) {
   const fs::path dir = TempDir("sphere_geometry");
-  const TriangleMesh mesh = TessellatedSphere({0, 0, 0}, 1.0, kSubdivisions, true);
+  const TriangleMesh mesh = TessellatedSphere({0, 0, 0}, 1.0, kSampleSubdivisions, true);
   testing::WritePly(dir / "sphere.ply", mesh, true);
   const json sphere = {{"sphere", {{"center", {0, 0, 0}}, {"radius", 1}}}};
   const json lights = json::array({{{"position", {2, 3, 4, 1}}}});
-  const double depth = 0.35 / std::pow(4.0, kSubdivisions);
+  const double depth = 0.35 / std::pow(4.0, kSampleSubdivisions);
   const std::shared_ptr<const RayTracer> tracer =
       std::make_shared<const RayTracer>(ReadMesh(dir / "sphere.ply"));
   // Several poses: along the axes, from below, and from far (fewer, larger pixels on the sphere).
@@ -106,7 +109,7 @@ TEST(MeshSceneTest, TessellatedSphereGivesTheSphereSamples) {
         // The point's own sphere normal is within the edges' angle squared, (1.1/2^s)², of the
         // interpolation of the exact vertex normals; the analytic pixel's point is `offset` away.
         const double normal_error = glm::length(m.normal[i] - a.normal[k]);
-        EXPECT_LT(normal_error, std::pow(1.1 / std::pow(2.0, kSubdivisions), 2) + offset);
+        EXPECT_LT(normal_error, std::pow(1.1 / std::pow(2.0, kSampleSubdivisions), 2) + offset);
         worst_normal = std::max(worst_normal, normal_error);
       }
     }
@@ -148,7 +151,7 @@ double WorstRelativeError(const Material& truth, const Material& fitted) {
 
 TEST(MeshSceneTest, TessellatedSphereFitsTheSphereMaterial) {
   const fs::path dir = TempDir("sphere_fit");
-  testing::WritePly(dir / "sphere.ply", TessellatedSphere({0, 0, 0}, 1.0, kSubdivisions, true),
+  testing::WritePly(dir / "sphere.ply", TessellatedSphere({0, 0, 0}, 1.0, kFitSubdivisions, true),
                     true);
   // Point lights at distances 3.4 to 8.9, so that f_att is observable (image_scene_test's).
   const json lights = json::parse(R"([{"position": [2, 3, 4, 1]}, {"position": [-4, 1, 6, 1]},
@@ -160,15 +163,14 @@ TEST(MeshSceneTest, TessellatedSphereFitsTheSphereMaterial) {
   const Scene meshed =
       SceneFromJson(SphereSceneJson(eye, {{"mesh", "sphere.ply"}}, lights), dir / "m.json");
   const Material truth = testing::MakeMaterial(40.0, {1.0, 0.1, 0.05});
-  // Views of the analytic sphere, fitted through its own geometry and through the mesh's.
-  const FitResult exact = RenderLoadFit(analytic, analytic, truth);
+  // Views of the analytic sphere fitted through the mesh's geometry. Through the sphere's own
+  // they give the truth to 1e-6 (image_scene_test's round trip; measured here 1e-8), so the
+  // difference from the truth is the difference from the analytic sphere's fit, to 1e-6.
   const FitResult fit = RenderLoadFit(analytic, meshed, truth);
-  ASSERT_TRUE(exact.IsUsable()) << exact.termination;
   ASSERT_TRUE(fit.IsUsable()) << fit.termination;
-  const double worst = WorstRelativeError(exact.material, fit.material);
+  const double worst = WorstRelativeError(truth, fit.material);
   std::printf("tessellated vs analytic sphere: worst relative parameter difference %.3g\n", worst);
-  EXPECT_LT(worst, 1e-4);
-  EXPECT_LT(WorstRelativeError(truth, exact.material), 1e-6);
+  EXPECT_LT(worst, 1e-4 - 1e-6);
 }
 
 // An object on the ground: a unit sphere resting on a 10 × 10 square at z = 0 (both with vertex
