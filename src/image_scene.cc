@@ -195,62 +195,89 @@ std::vector<uint8_t> ReadKeepMask(const ImageSetSpec& spec, int width, int heigh
   return keep;
 }
 
-// Every kept pixel's ray cast against the mesh, the rows in parallel (the ray tracer is
-// thread-safe), each row's hits gathered in pixel order and the rows appended in order.
+// Every kept pixel's ray cast against the mesh, blocks of rows in parallel (the ray tracer is
+// thread-safe), each row's rays together (RayTracer::IntersectMany). The hits are written in
+// place, each row at the offset of its first kept pixel, then closed up in pixel order: no
+// per-row arrays to allocate and gather (they cost a quarter of the time at a megapixel, mostly
+// in page faults: 0.61 → 0.45 CPU s in bench/raycast_bench).
 void CastMeshRays(const RayTracer& tracer, const Camera& camera, const std::vector<uint8_t>& keep,
                   PixelGeometry* out) {
-  const int width = out->width, height = out->height;
+  const size_t width = static_cast<size_t>(out->width), height = static_cast<size_t>(out->height);
   const bool with_uv = tracer.mesh().HasUvs();
-  std::vector<PixelGeometry> rows(static_cast<size_t>(height));
-  ParallelFor(rows.size(), 0, [&](size_t row) {
-    // The row's kept pixels' rays, cast together (RayTracer::IntersectMany).
-    std::vector<int32_t> pixel;
-    std::vector<glm::dvec3> origin, direction;
-    for (int col = 0; col < width; ++col) {
-      const size_t i = row * width + col;
-      if (!keep[i]) continue;
-      glm::dvec3 o, d;
-      camera.PixelRay(col, static_cast<double>(row), &o, &d);
-      // An orthographic camera sees the whole line (as it does an analytic sphere): the ray
-      // starts behind every point of the mesh (any vertex's distance plus the mesh's diagonal).
-      if (camera.type == Camera::Type::kOrthographic) {
-        o -= (glm::length(o - tracer.mesh().position.front()) + tracer.Diagonal()) * d;
+  std::vector<size_t> row_start(height + 1, 0), row_hits(height, 0);
+  for (size_t row = 0; row < height; ++row) {
+    row_start[row + 1] = row_start[row];
+    for (size_t col = 0; col < width; ++col) row_start[row + 1] += keep[row * width + col];
+  }
+  const size_t kept = row_start[height];
+  out->pixel.resize(kept);
+  out->position.resize(kept);
+  out->normal.resize(kept);
+  out->face_normal.resize(kept);
+  if (with_uv) out->uv.resize(kept);
+  // 16 rows a job: enough work for the scratch arrays' allocation not to count.
+  const size_t rows_per_job = 16;
+  ParallelFor((height + rows_per_job - 1) / rows_per_job, 0, [&](size_t job) {
+    std::vector<int32_t> pixel(width);
+    std::vector<glm::dvec3> origin(width), direction(width);
+    std::vector<RayHit> hits(width);
+    std::vector<uint8_t> met(width);
+    for (size_t row = job * rows_per_job; row < std::min(height, (job + 1) * rows_per_job); ++row) {
+      size_t n = 0;
+      for (size_t col = 0; col < width; ++col) {
+        const size_t i = row * width + col;
+        if (!keep[i]) continue;
+        camera.PixelRay(static_cast<double>(col), static_cast<double>(row), &origin[n],
+                        &direction[n]);
+        // An orthographic camera sees the whole line (as it does an analytic sphere): the ray
+        // starts behind every point of the mesh (any vertex's distance plus the mesh's diagonal).
+        if (camera.type == Camera::Type::kOrthographic) {
+          origin[n] -=
+              (glm::length(origin[n] - tracer.mesh().position.front()) + tracer.Diagonal()) *
+              direction[n];
+        }
+        pixel[n++] = static_cast<int32_t>(i);
       }
-      pixel.push_back(static_cast<int32_t>(i));
-      origin.push_back(o);
-      direction.push_back(d);
-    }
-    std::vector<RayHit> hits(pixel.size());
-    std::vector<uint8_t> met(pixel.size());
-    tracer.IntersectMany(pixel.size(), origin.data(), direction.data(), hits.data(), met.data());
-    PixelGeometry& r = rows[row];
-    for (size_t j = 0; j < pixel.size(); ++j) {
-      if (!met[j]) {
-        ++r.no_geometry;
-        continue;
+      tracer.IntersectMany(n, origin.data(), direction.data(), hits.data(), met.data());
+      size_t k = row_start[row];
+      for (size_t j = 0; j < n; ++j) {
+        if (!met[j]) continue;
+        out->pixel[k] = pixel[j];
+        out->position[k] = hits[j].point;
+        out->normal[k] = hits[j].normal;
+        out->face_normal[k] = hits[j].face_normal;
+        if (with_uv) out->uv[k] = hits[j].uv;
+        ++k;
       }
-      r.pixel.push_back(pixel[j]);
-      r.position.push_back(hits[j].point);
-      r.normal.push_back(hits[j].normal);
-      r.face_normal.push_back(hits[j].face_normal);
-      if (with_uv) r.uv.push_back(hits[j].uv);
+      row_hits[row] = k - row_start[row];
     }
   });
-  size_t n = 0;
-  for (const PixelGeometry& r : rows) n += r.size();
-  out->pixel.reserve(n);
-  out->position.reserve(n);
-  out->normal.reserve(n);
-  out->face_normal.reserve(n);
-  if (with_uv) out->uv.reserve(n);
-  for (const PixelGeometry& r : rows) {
-    out->no_geometry += r.no_geometry;
-    out->pixel.insert(out->pixel.end(), r.pixel.begin(), r.pixel.end());
-    out->position.insert(out->position.end(), r.position.begin(), r.position.end());
-    out->normal.insert(out->normal.end(), r.normal.begin(), r.normal.end());
-    out->face_normal.insert(out->face_normal.end(), r.face_normal.begin(), r.face_normal.end());
-    out->uv.insert(out->uv.end(), r.uv.begin(), r.uv.end());
+  // Closing up: each row's hits move down to follow the previous row's (never past their own
+  // place, so in one pass).
+  size_t end = 0;
+  for (size_t row = 0; row < height; ++row) {
+    const size_t from = row_start[row], count = row_hits[row];
+    out->no_geometry += (row_start[row + 1] - from) - count;
+    if (from != end) {
+      std::copy(out->pixel.begin() + from, out->pixel.begin() + from + count,
+                out->pixel.begin() + end);
+      std::copy(out->position.begin() + from, out->position.begin() + from + count,
+                out->position.begin() + end);
+      std::copy(out->normal.begin() + from, out->normal.begin() + from + count,
+                out->normal.begin() + end);
+      std::copy(out->face_normal.begin() + from, out->face_normal.begin() + from + count,
+                out->face_normal.begin() + end);
+      if (with_uv) {
+        std::copy(out->uv.begin() + from, out->uv.begin() + from + count, out->uv.begin() + end);
+      }
+    }
+    end += count;
   }
+  out->pixel.resize(end);
+  out->position.resize(end);
+  out->normal.resize(end);
+  out->face_normal.resize(end);
+  if (with_uv) out->uv.resize(end);
 }
 
 }  // namespace

@@ -118,6 +118,36 @@ TEST(MeshSceneTest, TessellatedSphereGivesTheSphereSamples) {
   }
 }
 
+TEST(MeshSceneTest, OrthographicViewOfAMeshWithUvs) {
+  const fs::path dir = TempDir("uv");
+  // A 10 × 10 square in z = −50 (behind the camera's origin plane: an orthographic camera sees
+  // the whole line), UV = (x, y) / 10, wound clockwise as seen from the camera.
+  TriangleMesh mesh;
+  mesh.position = {{0, 0, -50}, {10, 0, -50}, {10, 10, -50}, {0, 10, -50}};
+  for (const glm::dvec3& p : mesh.position) mesh.uv.emplace_back(p.x / 10, p.y / 10);
+  mesh.triangle = {{0, 2, 1}, {0, 3, 2}};
+  testing::WriteObj(dir / "square.obj", mesh);
+  ImageSetSpec spec;
+  spec.views.push_back({});
+  spec.camera.type = Camera::Type::kOrthographic;
+  spec.camera.origin = {0.25, 9.75, 0};  // pixel (u, v) sees x = 0.25 + u/2, y = 9.75 − v/2
+  spec.camera.pixel_size = 0.5;
+  spec.geometry.type = ImageGeometry::Type::kMesh;
+  spec.geometry.mesh = dir / "square.obj";
+  const PixelGeometry g = ComputePixelGeometry(spec, 24, 20);
+  ASSERT_EQ(g.size(), 20u * 20u);  // columns 20–23 lie beyond x = 10
+  EXPECT_EQ(g.no_geometry, 4u * 20u);
+  ASSERT_EQ(g.uv.size(), g.size());
+  for (size_t k = 0; k < g.size(); ++k) {
+    const int u = g.pixel[k] % 24, v = g.pixel[k] / 24;
+    const glm::dvec3 p(0.25 + 0.5 * u, 9.75 - 0.5 * v, -50.0);
+    EXPECT_NEAR(glm::length(g.position[k] - p), 0.0, 1e-12);
+    EXPECT_EQ(g.normal[k], glm::dvec3(0, 0, 1));  // turned to the camera
+    EXPECT_NEAR(g.uv[k].x, p.x / 10, 1e-6);       // assimp reads UVs as float
+    EXPECT_NEAR(g.uv[k].y, p.y / 10, 1e-6);
+  }
+}
+
 // The views rendered from `render` with `truth`, written as OpenEXR, loaded with `load` (the same
 // views) and fitted.
 FitResult RenderLoadFit(const Scene& render, const Scene& load, const Material& truth,
