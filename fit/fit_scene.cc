@@ -26,6 +26,12 @@ SceneFitData BuildSceneFitData(const Scene& scene, std::optional<FitData> sample
       out.image_stats = images.stats;
     }  // the decoded samples are freed before the data are joined
     if (samples_data) {
+      // The image rows may see more lights than the CSV rows: a mesh's shadows add blocked copies
+      // of the scene's lights after them (image_scene.h), which no CSV row refers to.
+      for (size_t l = out.data.lighting.size(); l < image_data.lighting.size(); ++l) {
+        out.data.lighting.push_back(image_data.lighting[l]);
+        out.data.light_directional.push_back(image_data.light_directional[l]);
+      }
       out.data.Append(image_data);
     } else {
       out.data = std::move(image_data);
@@ -127,6 +133,7 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
       stats.total.nan += view.nan;
       stats.total.saturated += view.saturated;
       stats.total.dark += view.dark;
+      stats.total.shadowed += view.shadowed;
     }
     data.Append(BuildPixelFitData(images.scene, images.samples, images.pixel, images.stats.width,
                                   images.stats.height, model, options.num_threads));

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "phongfit/core/error.h"
+#include "phongfit/image/mesh.h"
 #include "util/parallel.h"
 
 namespace phongfit {
@@ -91,6 +92,7 @@ class Decoder {
 struct ViewRows {
   std::vector<int32_t> geometry_index;
   std::vector<Rgb> value;
+  std::vector<uint8_t> shadowed;  // per row: the mesh blocks the view's light
   ImageViewStats stats;
 };
 
@@ -129,7 +131,12 @@ nlohmann::json ImageLoadStatsToJson(const ImageLoadStats& stats, const ImageSetS
     return nlohmann::json{
         {"samples", s.samples}, {"nan", s.nan}, {"saturated", s.saturated}, {"dark", s.dark}};
   };
+  const bool mesh = spec.geometry.type == ImageGeometry::Type::kMesh;
   nlohmann::json out = counts(stats.total);
+  if (mesh) {
+    out["shadows"] = spec.shadows;
+    out["shadowed"] = stats.total.shadowed;
+  }
   out["views"] = stats.views;
   out["width"] = stats.width;
   out["height"] = stats.height;
@@ -141,6 +148,7 @@ nlohmann::json ImageLoadStatsToJson(const ImageLoadStats& stats, const ImageSetS
   for (size_t i = 0; i < stats.per_view.size(); ++i) {
     nlohmann::json v = counts(stats.per_view[i]);
     if (i < spec.views.size()) v["file"] = spec.views[i].file.generic_string();
+    if (mesh) v["shadowed"] = stats.per_view[i].shadowed;
     out["per_view"].push_back(v);
   }
   return out;
@@ -163,10 +171,15 @@ void ResolveImageSize(const ImageSetSpec& spec, int* width, int* height) {
   *height = size.height;
 }
 
-PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int height) {
-  PixelGeometry out;
-  out.width = width;
-  out.height = height;
+std::shared_ptr<const RayTracer> LoadGeometryMesh(const ImageSetSpec& spec) {
+  if (spec.geometry.type != ImageGeometry::Type::kMesh) return nullptr;
+  return std::make_shared<const RayTracer>(ReadMesh(spec.geometry.mesh));
+}
+
+namespace {
+
+// The mask's verdict per pixel (1: use it), all 1 without a mask; counts the excluded ones.
+std::vector<uint8_t> ReadKeepMask(const ImageSetSpec& spec, int width, int height, size_t* masked) {
   const size_t num_pixels = static_cast<size_t>(width) * static_cast<size_t>(height);
   std::vector<uint8_t> keep(num_pixels, 1);
   if (spec.mask) {
@@ -176,11 +189,123 @@ PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int heig
       const float* m = mask.Pixel(i);
       // NaN compares false: a NaN mask entry excludes the pixel.
       keep[i] = (m[0] > 0.0f || m[1] > 0.0f || m[2] > 0.0f) ? 1 : 0;
-      out.masked += 1 - keep[i];
+      *masked += 1 - keep[i];
     }
   }
+  return keep;
+}
+
+// Every kept pixel's ray cast against the mesh, blocks of rows in parallel (the ray tracer is
+// thread-safe), each row's rays together (RayTracer::IntersectMany). The hits are written in
+// place, each row at the offset of its first kept pixel, then closed up in pixel order: no
+// per-row arrays to allocate and gather (they cost a quarter of the time at a megapixel, mostly
+// in page faults: 0.61 → 0.45 CPU s in bench/raycast_bench).
+void CastMeshRays(const RayTracer& tracer, const Camera& camera, const std::vector<uint8_t>& keep,
+                  PixelGeometry* out) {
+  const size_t width = static_cast<size_t>(out->width), height = static_cast<size_t>(out->height);
+  const bool with_uv = tracer.mesh().HasUvs();
+  std::vector<size_t> row_start(height + 1, 0), row_hits(height, 0);
+  for (size_t row = 0; row < height; ++row) {
+    row_start[row + 1] = row_start[row];
+    for (size_t col = 0; col < width; ++col) row_start[row + 1] += keep[row * width + col];
+  }
+  const size_t kept = row_start[height];
+  out->pixel.resize(kept);
+  out->position.resize(kept);
+  out->normal.resize(kept);
+  out->face_normal.resize(kept);
+  if (with_uv) out->uv.resize(kept);
+  // 16 rows a job: enough work for the scratch arrays' allocation not to count.
+  const size_t rows_per_job = 16;
+  ParallelFor((height + rows_per_job - 1) / rows_per_job, 0, [&](size_t job) {
+    std::vector<int32_t> pixel(width);
+    std::vector<glm::dvec3> origin(width), direction(width);
+    std::vector<RayHit> hits(width);
+    std::vector<uint8_t> met(width);
+    for (size_t row = job * rows_per_job; row < std::min(height, (job + 1) * rows_per_job); ++row) {
+      size_t n = 0;
+      for (size_t col = 0; col < width; ++col) {
+        const size_t i = row * width + col;
+        if (!keep[i]) continue;
+        camera.PixelRay(static_cast<double>(col), static_cast<double>(row), &origin[n],
+                        &direction[n]);
+        // An orthographic camera sees the whole line (as it does an analytic sphere): the ray
+        // starts behind every point of the mesh (any vertex's distance plus the mesh's diagonal).
+        if (camera.type == Camera::Type::kOrthographic) {
+          origin[n] -=
+              (glm::length(origin[n] - tracer.mesh().position.front()) + tracer.Diagonal()) *
+              direction[n];
+        }
+        pixel[n++] = static_cast<int32_t>(i);
+      }
+      tracer.IntersectMany(n, origin.data(), direction.data(), hits.data(), met.data());
+      size_t k = row_start[row];
+      for (size_t j = 0; j < n; ++j) {
+        if (!met[j]) continue;
+        out->pixel[k] = pixel[j];
+        out->position[k] = hits[j].point;
+        out->normal[k] = hits[j].normal;
+        out->face_normal[k] = hits[j].face_normal;
+        if (with_uv) out->uv[k] = hits[j].uv;
+        ++k;
+      }
+      row_hits[row] = k - row_start[row];
+    }
+  });
+  // Closing up: each row's hits move down to follow the previous row's (never past their own
+  // place, so in one pass).
+  size_t end = 0;
+  for (size_t row = 0; row < height; ++row) {
+    const size_t from = row_start[row], count = row_hits[row];
+    out->no_geometry += (row_start[row + 1] - from) - count;
+    if (from != end) {
+      std::copy(out->pixel.begin() + from, out->pixel.begin() + from + count,
+                out->pixel.begin() + end);
+      std::copy(out->position.begin() + from, out->position.begin() + from + count,
+                out->position.begin() + end);
+      std::copy(out->normal.begin() + from, out->normal.begin() + from + count,
+                out->normal.begin() + end);
+      std::copy(out->face_normal.begin() + from, out->face_normal.begin() + from + count,
+                out->face_normal.begin() + end);
+      if (with_uv) {
+        std::copy(out->uv.begin() + from, out->uv.begin() + from + count, out->uv.begin() + end);
+      }
+    }
+    end += count;
+  }
+  out->pixel.resize(end);
+  out->position.resize(end);
+  out->normal.resize(end);
+  out->face_normal.resize(end);
+  if (with_uv) out->uv.resize(end);
+}
+
+}  // namespace
+
+PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int height) {
+  return ComputePixelGeometry(spec, spec.camera, width, height);
+}
+
+PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, const Camera& camera, int width,
+                                   int height, std::shared_ptr<const RayTracer> mesh) {
+  PixelGeometry out;
+  out.width = width;
+  out.height = height;
+  const size_t num_pixels = static_cast<size_t>(width) * static_cast<size_t>(height);
+  const std::vector<uint8_t> keep = ReadKeepMask(spec, width, height, &out.masked);
   const ImageGeometry& g = spec.geometry;
-  const bool orthographic = spec.camera.type == Camera::Type::kOrthographic;
+  if (g.type == ImageGeometry::Type::kMesh) {
+    out.mesh = mesh ? std::move(mesh) : LoadGeometryMesh(spec);
+    out.shadows = spec.shadows;
+    CastMeshRays(*out.mesh, camera, keep, &out);
+    if (out.size() == 0) {
+      throw InputError(g.mesh.string() + ": the camera sees none of the mesh (" +
+                       std::to_string(num_pixels - out.masked) +
+                       " pixels' rays miss it): check images.camera's pose and the mesh's units");
+    }
+    return out;
+  }
+  const bool orthographic = camera.type == Camera::Type::kOrthographic;
   ImageRgb normals, positions;
   if (g.type == ImageGeometry::Type::kMaps) {
     normals = ReadImage(g.normal_map);
@@ -202,7 +327,7 @@ PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int heig
       const size_t i = static_cast<size_t>(row) * width + col;
       if (!keep[i]) continue;
       glm::dvec3 origin, direction, p, n;
-      spec.camera.PixelRay(col, row, &origin, &direction);
+      camera.PixelRay(col, row, &origin, &direction);
       bool ok = false;
       if (g.type == ImageGeometry::Type::kMaps) {
         ok = MapNormal(normals.Pixel(i), normals.bits, &n);
@@ -228,12 +353,38 @@ PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int heig
   return out;
 }
 
+std::vector<uint8_t> FindShadows(const PixelGeometry& geometry, const Light& light,
+                                 int num_threads) {
+  std::vector<uint8_t> shadowed(geometry.size(), 0);
+  if (!geometry.mesh || !geometry.shadows) return shadowed;
+  const RayTracer& tracer = *geometry.mesh;
+  ForEachChunk(geometry.size(), kSampleChunkSize, ResolveThreadCount(num_threads),
+               [&](size_t, size_t begin, size_t end) {
+                 for (size_t k = begin; k < end; ++k) {
+                   glm::dvec3 l;
+                   double distance = 0.0;
+                   const glm::dvec3& p = geometry.position[k];
+                   // A point at its light is refused by the shading, not here; a point facing
+                   // away from the light is unlit anyway.
+                   if (!DirectionToLight(light, p, &l, &distance)) continue;
+                   if (!(glm::dot(geometry.normal[k], l) > 0.0)) continue;
+                   if (light.IsDirectional()) distance = std::numeric_limits<double>::infinity();
+                   shadowed[k] = tracer.ShadowBlocked(p, geometry.face_normal[k], l, distance);
+                 }
+               });
+  return shadowed;
+}
+
+int32_t BlockedLightIndex(size_t num_scene_lights, int32_t light) {
+  return static_cast<int32_t>(num_scene_lights) + light;
+}
+
 namespace {
 
 // One view's rows: its pixels with geometry whose values are finite, below saturation and not all
 // dark, decoded to linear values.
 ViewRows ReadViewRows(const ImageSetSpec& spec, const ImageView& view, const Decoder& decode,
-                      const PixelGeometry& geometry) {
+                      const PixelGeometry& geometry, const std::vector<uint8_t>& shadowed) {
   const ImageRgb image = ReadImage(view.file);
   CheckSize(view.file, image, geometry.width, geometry.height);
   const double saturation =
@@ -260,7 +411,9 @@ ViewRows ReadViewRows(const ImageSetSpec& spec, const ImageView& view, const Dec
     for (int c = 0; c < 3; ++c) value[c] = decode(stored[c], image.bits) * view.scale[c];
     r.geometry_index.push_back(static_cast<int32_t>(k));
     r.value.push_back(value);
+    r.shadowed.push_back(shadowed[k]);
     ++r.stats.samples;
+    r.stats.shadowed += shadowed[k];
   }
   return r;
 }
@@ -268,7 +421,8 @@ ViewRows ReadViewRows(const ImageSetSpec& spec, const ImageView& view, const Dec
 // The views' rows as samples, in view order, each view's block at a fixed offset, so the result
 // does not depend on the number of threads.
 void GatherSamples(const ImageSetSpec& spec, const PixelGeometry& geometry,
-                   const std::vector<ViewRows>& rows, int num_threads, ImageSamples* out) {
+                   const std::vector<ViewRows>& rows, size_t num_scene_lights, int num_threads,
+                   ImageSamples* out) {
   const size_t num_views = rows.size();
   std::vector<size_t> offset(num_views + 1, 0);
   for (size_t v = 0; v < num_views; ++v) offset[v + 1] = offset[v] + rows[v].value.size();
@@ -285,7 +439,8 @@ void GatherSamples(const ImageSetSpec& spec, const PixelGeometry& geometry,
     for (size_t j = 0; j < r.value.size(); ++j) {
       const size_t row = offset[v] + j;
       const int32_t k = r.geometry_index[j];
-      samples.light[row] = spec.views[v].light;
+      const int32_t light = spec.views[v].light;
+      samples.light[row] = r.shadowed[j] ? BlockedLightIndex(num_scene_lights, light) : light;
       samples.position[row] = geometry.position[k];
       samples.normal[row] = geometry.normal[k];
       samples.value[row] = r.value[j];
@@ -309,6 +464,7 @@ ImageLoadStats CountStats(const PixelGeometry& geometry, const std::vector<ViewR
     stats.total.nan += r.stats.nan;
     stats.total.saturated += r.stats.saturated;
     stats.total.dark += r.stats.dark;
+    stats.total.shadowed += r.stats.shadowed;
   }
   return stats;
 }
@@ -328,18 +484,30 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
   int width = 0, height = 0;
   ResolveImageSize(spec, &width, &height);
   const PixelGeometry geometry = ComputePixelGeometry(spec, width, height);
+  const size_t num_scene_lights = scene.lights.size();
+  if (geometry.mesh && geometry.shadows) {
+    for (size_t i = 0; i < num_scene_lights; ++i) {
+      Light blocked = scene.lights[i];
+      blocked.diffuse = Rgb{0.0, 0.0, 0.0};
+      blocked.specular = Rgb{0.0, 0.0, 0.0};
+      out.scene.lights.push_back(blocked);
+    }
+  }
   const Decoder decode(spec);
   std::vector<ViewRows> rows(spec.views.size());
   ParallelFor(rows.size(), options.num_threads, [&](size_t v) {
     try {
-      rows[v] = ReadViewRows(spec, spec.views[v], decode, geometry);
+      // One thread per view: the views are the parallel loop.
+      const std::vector<uint8_t> shadowed =
+          FindShadows(geometry, scene.lights[spec.views[v].light], 1);
+      rows[v] = ReadViewRows(spec, spec.views[v], decode, geometry, shadowed);
     } catch (const InputError& e) {
       // Which entry of which scene named the file, before what is wrong with it.
       throw InputError(scene.file.string() + ": images.views[" + std::to_string(v) +
                        "].file: " + e.what());
     }
   });
-  GatherSamples(spec, geometry, rows, options.num_threads, &out);
+  GatherSamples(spec, geometry, rows, num_scene_lights, options.num_threads, &out);
   out.stats = CountStats(geometry, rows);
   out.stats.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
