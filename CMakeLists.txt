@@ -79,6 +79,7 @@ target_compile_options(phongfit_core PRIVATE -Wall -Wextra)
 
 # Images: a consumer that fits samples it measured itself links none of this.
 add_library(phongfit_image
+  src/colmap.cc
   src/diligent.cc
   src/error_map.cc
   src/image_header.cc

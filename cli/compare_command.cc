@@ -64,10 +64,11 @@ int RunCompare(CompareConfig config) {
                config.scene.c_str(), total.samples, total.rms, total.relative_rms,
                total.median_relative);
 
-  PixelGeometry geometry;
+  ViewGeometry geometry;
   std::vector<ImageRgb> predicted_views;
   if (!config.output.empty()) {
-    geometry = ComputePixelGeometry(spec, images.stats.width, images.stats.height);
+    geometry =
+        ComputeViewGeometry(scene, images.stats.width, images.stats.height, config.num_threads);
     predicted_views = PredictViews(scene, geometry, material, maps);
   }
   for (size_t v = 0; v < spec.views.size(); ++v) {
@@ -77,9 +78,10 @@ int RunCompare(CompareConfig config) {
     nlohmann::json entry = PredictionErrorToJson(error);
     entry["file"] = spec.views[v].file.generic_string();
     if (!config.output.empty()) {
-      std::vector<uint8_t> status(geometry.width * static_cast<size_t>(geometry.height),
+      const PixelGeometry& view_geometry = geometry.ForView(v);
+      std::vector<uint8_t> status(view_geometry.width * static_cast<size_t>(view_geometry.height),
                                   kPixelUnused);
-      for (int32_t pixel : geometry.pixel) status[pixel] = kPixelExcluded;
+      for (int32_t pixel : view_geometry.pixel) status[pixel] = kPixelExcluded;
       for (size_t i = 0; i < include.size(); ++i) {
         if (include[i]) status[images.pixel[i]] = kPixelUsed;
       }

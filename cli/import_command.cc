@@ -1,13 +1,18 @@
 // phongfit import diligent DIR -o scene.json: writes an image scene for a DiLiGenT object
 // directory (diligent.h); the scene names the images by path and copies none: it writes only the
 // normal map converted from normal_gt.txt.
+// phongfit import colmap SPARSE_DIR --images DIR --lights LIGHTS.json (--mesh M | --sphere … |
+// --plane …) -o scene.json: an image scene for a COLMAP text model (colmap.h), every view with
+// its own camera.
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "commands.h"
 #include "file_util.h"
 #include "phongfit/core/error.h"
+#include "phongfit/image/colmap.h"
 #include "phongfit/image/diligent.h"
 #include "phongfit/image/image_io.h"
 
@@ -22,9 +27,57 @@ struct ImportConfig {
   std::string geometry;  // "" : the data set's normals where it has them (diligent.h)
   std::string normals_out;
   std::string normals_file;  // "" : normal_gt.txt
+  // colmap only
+  std::string images;
+  std::string lights;
+  std::string mesh;
+  std::vector<double> sphere;  // cx cy cz radius
+  std::vector<double> plane;   // px py pz nx ny nz
+  // Each format's own options, to refuse those of the other (CLI11 cannot tie them to a value of
+  // the positional format).
+  std::vector<CLI::Option*> diligent_options, colmap_options;
 };
 
+int RunImportColmap(const ImportConfig& config) {
+  if (config.images.empty() || config.lights.empty()) {
+    throw InputError(
+        "import colmap: give --images DIR (where the images are) and --lights "
+        "LIGHTS.json (which light lit each)");
+  }
+  ColmapImportOptions options;
+  options.images_dir = config.images;
+  options.lights = config.lights;
+  const int geometries = !config.mesh.empty() + !config.sphere.empty() + !config.plane.empty();
+  if (geometries != 1) {
+    throw InputError("import colmap: give the geometry, exactly one of --mesh, --sphere, --plane");
+  }
+  if (!config.mesh.empty()) {
+    options.geometry = {{"mesh", config.mesh}};
+  } else if (!config.sphere.empty()) {
+    const std::vector<double>& s = config.sphere;
+    if (!(s[3] > 0.0)) throw InputError("--sphere: the radius must be positive");
+    options.geometry = {{"sphere", {{"center", {s[0], s[1], s[2]}}, {"radius", s[3]}}}};
+  } else {
+    const std::vector<double>& p = config.plane;
+    options.geometry = {{"plane", {{"point", {p[0], p[1], p[2]}}, {"normal", {p[3], p[4], p[5]}}}}};
+  }
+  CheckNotSameFile(config.lights, config.output);
+  const nlohmann::json scene = ImportColmap(config.dir, options, config.output);
+  const std::string text = scene.dump(2) + "\n";
+  WriteFileAtomically(config.output, [&](std::ostream& out) { out << text; });
+  std::fprintf(stderr, "wrote %s: %zu views\n", config.output.c_str(),
+               scene["images"]["views"].size());
+  return kExitOk;
+}
+
 int RunImport(const ImportConfig& config) {
+  const bool colmap = config.format == "colmap";
+  for (CLI::Option* option : colmap ? config.diligent_options : config.colmap_options) {
+    if (option->count() > 0) {
+      throw InputError(option->get_name() + " is not an option of import " + config.format);
+    }
+  }
+  if (colmap) return RunImportColmap(config);
   DiligentImportOptions options;
   options.views = config.views == "odd"    ? DiligentImportOptions::Views::kOdd
                   : config.views == "even" ? DiligentImportOptions::Views::kEven
@@ -71,24 +124,46 @@ Command AddImportCommand(CLI::App& parent) {
       parent.add_subcommand("import", "Write an image scene for a data set in a known layout");
   cmd->add_option("format", config.format, "the data set's layout")
       ->required()
-      ->check(CLI::IsMember({"diligent"}));
-  cmd->add_option("dir", config.dir, "its directory")->required()->check(CLI::ExistingDirectory);
+      ->check(CLI::IsMember({"diligent", "colmap"}));
+  cmd->add_option("dir", config.dir,
+                  "its directory (colmap: the sparse model's, with cameras.txt and images.txt)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
   cmd->add_option("-o,--output", config.output, "scene.json to write")->required();
-  cmd->add_option("--views", config.views,
-                  "which views by 1-based number: all, odd or even (cross-validation)")
-      ->check(CLI::IsMember({"all", "odd", "even"}))
-      ->capture_default_str();
-  cmd->add_option("--geometry", config.geometry,
-                  "normals: the data set's (normal_gt.txt or Normal_gt.png; the default where "
-                  "the folder has them); sphere: one fitted to the mask, which must be a disc")
-      ->check(CLI::IsMember({"normals", "sphere"}));
-  cmd->add_option("--normals-out", config.normals_out,
-                  "where to write normal_gt.txt as an OpenEXR normal map for the scene "
-                  "(default: beside the scene, <stem>.normals.exr)");
+  auto& colmap = config.colmap_options;
+  colmap.push_back(cmd->add_option("--images", config.images,
+                                   "colmap: the folder images.txt's names are relative to")
+                       ->check(CLI::ExistingDirectory));
+  colmap.push_back(cmd->add_option("--lights", config.lights,
+                                   "colmap: JSON of the lights and which lit each image "
+                                   "(docs/colmap.md)")
+                       ->check(CLI::ExistingFile));
+  colmap.push_back(cmd->add_option("--mesh", config.mesh, "colmap: the geometry, a mesh file"));
+  colmap.push_back(
+      cmd->add_option("--sphere", config.sphere, "colmap: the geometry, a sphere: CX CY CZ RADIUS")
+          ->expected(4));
+  colmap.push_back(
+      cmd->add_option("--plane", config.plane, "colmap: the geometry, a plane: PX PY PZ NX NY NZ")
+          ->expected(6));
+  auto& diligent = config.diligent_options;
+  diligent.push_back(
+      cmd->add_option("--views", config.views,
+                      "which views by 1-based number: all, odd or even (cross-validation)")
+          ->check(CLI::IsMember({"all", "odd", "even"}))
+          ->capture_default_str());
+  diligent.push_back(
+      cmd->add_option("--geometry", config.geometry,
+                      "normals: the data set's (normal_gt.txt or Normal_gt.png; the default where "
+                      "the folder has them); sphere: one fitted to the mask, which must be a disc")
+          ->check(CLI::IsMember({"normals", "sphere"})));
+  diligent.push_back(cmd->add_option("--normals-out", config.normals_out,
+                                     "where to write normal_gt.txt as an OpenEXR normal map for "
+                                     "the scene (default: beside the scene, <stem>.normals.exr)"));
   AddMaxPixelsOption(cmd);
-  cmd->add_option("--normals-file", config.normals_file,
-                  "the normals' text file in the folder, instead of normal_gt.txt (e.g. "
-                  "normal_gt_odd.txt, estimated from the odd views only)");
+  diligent.push_back(cmd->add_option("--normals-file", config.normals_file,
+                                     "the normals' text file in the folder, instead of "
+                                     "normal_gt.txt (e.g. normal_gt_odd.txt, estimated from the "
+                                     "odd views only)"));
   return {cmd, [config_ptr] { return RunImport(*config_ptr); }, &ImportFlags()};
 }
 

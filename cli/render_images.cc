@@ -41,7 +41,7 @@ int RenderImageViews(const Scene& scene, const Material& material, const Materia
   }
   int width = 0, height = 0;
   ResolveImageSize(spec, &width, &height);
-  const PixelGeometry geometry = ComputePixelGeometry(spec, width, height);
+  const ViewGeometry geometry = ComputeViewGeometry(scene, width, height);
   CheckMapsSize(maps, width, height, "the material", scene.file.string() + "'s views");
   const std::vector<ImageRgb> views = PredictViews(scene, geometry, material, maps);
   for (size_t v = 0; v < views.size(); ++v) {

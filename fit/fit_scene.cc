@@ -85,6 +85,13 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
                      ": samples: a per-pixel fit reads only the images (a CSV row has no pixel); "
                      "remove \"samples\" from the scene");
   }
+  if (scene.images->HasViewCameras()) {
+    // A map's pixel is one surface point only where one camera took every view; with moving
+    // cameras it must be a texel of the surface, which phongfit does not build yet.
+    throw InputError(scene.file.string() +
+                     ": images: per-pixel maps need one camera for all views; texel space is not "
+                     "built yet (the views have cameras of their own: fit without --vary)");
+  }
   ImageLoadOptions load;
   load.num_threads = options.num_threads;
   SceneVaryingFit out;

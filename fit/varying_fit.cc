@@ -56,6 +56,13 @@ PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
     throw InputError("per-pixel fit: " + std::to_string(pixel.size()) + " pixel indices for " +
                      std::to_string(n) + " samples");
   }
+  if (!samples.viewer.empty()) {
+    // Rows with viewers of their own come from views with cameras of their own (LoadImageSamples),
+    // where a pixel index is a different surface point in each view.
+    throw InputError(
+        "per-pixel fit: per-pixel maps need one camera for all views; texel space is not built "
+        "yet (the samples have per-row viewers)");
+  }
   PixelFitData out;
   out.width = width;
   out.height = height;

@@ -1,17 +1,23 @@
 #include "phongfit/image/image_render.h"
 
+#include <stdexcept>
 #include <string>
 
 #include "phongfit/core/error.h"
 
 namespace phongfit {
 
-std::vector<ImageRgb> PredictViews(const Scene& scene, const PixelGeometry& geometry,
-                                   const Material& material, const MaterialMaps& maps) {
+namespace {
+
+// PredictViews, each view v seeing geometry_of(v) from its own camera.
+template <typename GeometryOf>
+std::vector<ImageRgb> PredictViewsFrom(const Scene& scene, const GeometryOf& geometry_of,
+                                       const Material& material, const MaterialMaps& maps) {
   const ImageSetSpec& spec = *scene.images;
-  const Viewer viewer = spec.camera.AsViewer();
   std::vector<ImageRgb> views(spec.views.size());
   for (size_t v = 0; v < spec.views.size(); ++v) {
+    const PixelGeometry& geometry = geometry_of(v);
+    const Viewer viewer = spec.ViewCamera(v).AsViewer();
     ImageRgb& image = views[v];
     image.Resize(geometry.width, geometry.height);
     const int32_t light_index = spec.views[v].light;
@@ -36,6 +42,27 @@ std::vector<ImageRgb> PredictViews(const Scene& scene, const PixelGeometry& geom
     }
   }
   return views;
+}
+
+}  // namespace
+
+std::vector<ImageRgb> PredictViews(const Scene& scene, const ViewGeometry& geometry,
+                                   const Material& material, const MaterialMaps& maps) {
+  return PredictViewsFrom(
+      scene, [&](size_t v) -> const PixelGeometry& { return geometry.ForView(v); }, material, maps);
+}
+
+std::vector<ImageRgb> PredictViews(const Scene& scene, const PixelGeometry& geometry,
+                                   const Material& material, const MaterialMaps& maps) {
+  // One geometry is one camera's: views with cameras of their own need theirs (a programmer's
+  // error, not the user's).
+  if (scene.images->HasViewCameras()) {
+    throw std::invalid_argument(
+        "PredictViews: the views have cameras of their own: pass a "
+        "ViewGeometry (ComputeViewGeometry)");
+  }
+  return PredictViewsFrom(
+      scene, [&](size_t) -> const PixelGeometry& { return geometry; }, material, maps);
 }
 
 void WriteViewImage(const std::filesystem::path& path, const ImageRgb& predicted,

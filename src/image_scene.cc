@@ -137,9 +137,14 @@ nlohmann::json ImageLoadStatsToJson(const ImageLoadStats& stats, const ImageSetS
   out["no_geometry"] = stats.no_geometry;
   out["geometry_pixels"] = stats.geometry_pixels;
   out["seconds"] = stats.seconds;
+  if (stats.cameras > 1) out["cameras"] = stats.cameras;
   out["per_view"] = nlohmann::json::array();
   for (size_t i = 0; i < stats.per_view.size(); ++i) {
     nlohmann::json v = counts(stats.per_view[i]);
+    if (stats.cameras > 1) {
+      v["geometry_pixels"] = stats.per_view[i].geometry_pixels;
+      v["no_geometry"] = stats.per_view[i].no_geometry;
+    }
     if (i < spec.views.size()) v["file"] = spec.views[i].file.generic_string();
     out["per_view"].push_back(v);
   }
@@ -164,6 +169,11 @@ void ResolveImageSize(const ImageSetSpec& spec, int* width, int* height) {
 }
 
 PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int height) {
+  return ComputePixelGeometry(spec, spec.camera, width, height);
+}
+
+PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, const Camera& camera, int width,
+                                   int height) {
   PixelGeometry out;
   out.width = width;
   out.height = height;
@@ -180,7 +190,7 @@ PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int heig
     }
   }
   const ImageGeometry& g = spec.geometry;
-  const bool orthographic = spec.camera.type == Camera::Type::kOrthographic;
+  const bool orthographic = camera.type == Camera::Type::kOrthographic;
   ImageRgb normals, positions;
   if (g.type == ImageGeometry::Type::kMaps) {
     normals = ReadImage(g.normal_map);
@@ -202,7 +212,12 @@ PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int heig
       const size_t i = static_cast<size_t>(row) * width + col;
       if (!keep[i]) continue;
       glm::dvec3 origin, direction, p, n;
-      spec.camera.PixelRay(col, row, &origin, &direction);
+      // A pixel without a ray (beyond the lens's fold: Camera::PixelRay) sees nothing.
+      if (!camera.PixelRay(col, row, &origin, &direction)) {
+        ++out.no_ray;
+        ++out.no_geometry;
+        continue;
+      }
       bool ok = false;
       if (g.type == ImageGeometry::Type::kMaps) {
         ok = MapNormal(normals.Pixel(i), normals.bits, &n);
@@ -228,6 +243,40 @@ PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int heig
   return out;
 }
 
+ViewGeometry ComputeViewGeometry(const Scene& scene, int width, int height, int num_threads) {
+  const ImageSetSpec& spec = *scene.images;
+  ViewGeometry out;
+  std::vector<const Camera*> cameras;
+  std::vector<size_t> first_view;  // per camera: the first view that has it, for messages
+  for (size_t v = 0; v < spec.views.size(); ++v) {
+    const Camera& camera = spec.ViewCamera(v);
+    size_t k = 0;
+    while (k < cameras.size() && *cameras[k] != camera) ++k;
+    if (k == cameras.size()) {
+      cameras.push_back(&camera);
+      first_view.push_back(v);
+    }
+    out.view_camera.push_back(static_cast<int32_t>(k));
+  }
+  out.cameras.resize(cameras.size());
+  ParallelFor(cameras.size(), num_threads, [&](size_t k) {
+    out.cameras[k] = ComputePixelGeometry(spec, *cameras[k], width, height);
+  });
+  if (!spec.HasViewCameras()) return out;
+  for (size_t k = 0; k < cameras.size(); ++k) {
+    const PixelGeometry& g = out.cameras[k];
+    if (g.size() > 0 || g.no_geometry == 0) continue;  // sees something, or the mask keeps nothing
+    const size_t v = first_view[k];
+    throw InputError(
+        scene.file.string() + ": images." +
+        (spec.views[v].camera ? "views[" + std::to_string(v) + "].camera" : std::string("camera")) +
+        " (the camera of " + spec.views[v].file.generic_string() +
+        "): sees none of the geometry (the rays of all " + std::to_string(g.no_geometry) +
+        " pixels in the mask miss it): check its pose and intrinsics");
+  }
+  return out;
+}
+
 namespace {
 
 // One view's rows: its pixels with geometry whose values are finite, below saturation and not all
@@ -240,6 +289,8 @@ ViewRows ReadViewRows(const ImageSetSpec& spec, const ImageView& view, const Dec
       spec.saturation.value_or(image.bits != 0 ? 1.0 : std::numeric_limits<double>::infinity());
   const double dark = spec.dark.value_or(-std::numeric_limits<double>::infinity());
   ViewRows r;
+  r.stats.geometry_pixels = geometry.size();
+  r.stats.no_geometry = geometry.no_geometry;
   r.geometry_index.reserve(geometry.size());
   r.value.reserve(geometry.size());
   for (size_t k = 0; k < geometry.size(); ++k) {
@@ -266,9 +317,11 @@ ViewRows ReadViewRows(const ImageSetSpec& spec, const ImageView& view, const Dec
 }
 
 // The views' rows as samples, in view order, each view's block at a fixed offset, so the result
-// does not depend on the number of threads.
-void GatherSamples(const ImageSetSpec& spec, const PixelGeometry& geometry,
-                   const std::vector<ViewRows>& rows, int num_threads, ImageSamples* out) {
+// does not depend on the number of threads. `per_row_viewer`: each row's viewer is its view's
+// camera centre (the views' cameras differ; image_spec.cc holds them to pinhole cameras then).
+void GatherSamples(const ImageSetSpec& spec, const ViewGeometry& geometries,
+                   const std::vector<ViewRows>& rows, bool per_row_viewer, int num_threads,
+                   ImageSamples* out) {
   const size_t num_views = rows.size();
   std::vector<size_t> offset(num_views + 1, 0);
   for (size_t v = 0; v < num_views; ++v) offset[v + 1] = offset[v] + rows[v].value.size();
@@ -278,10 +331,15 @@ void GatherSamples(const ImageSetSpec& spec, const PixelGeometry& geometry,
   samples.position.resize(n);
   samples.normal.resize(n);
   samples.value.resize(n);
+  if (per_row_viewer) samples.viewer.resize(n);
   out->view.resize(n);
   out->pixel.resize(n);
   ParallelFor(num_views, num_threads, [&](size_t v) {
     const ViewRows& r = rows[v];
+    const PixelGeometry& geometry = geometries.ForView(v);
+    if (per_row_viewer) {
+      std::fill_n(samples.viewer.begin() + offset[v], r.value.size(), spec.ViewCamera(v).center);
+    }
     for (size_t j = 0; j < r.value.size(); ++j) {
       const size_t row = offset[v] + j;
       const int32_t k = r.geometry_index[j];
@@ -295,14 +353,23 @@ void GatherSamples(const ImageSetSpec& spec, const PixelGeometry& geometry,
   });
 }
 
-ImageLoadStats CountStats(const PixelGeometry& geometry, const std::vector<ViewRows>& rows) {
+ImageLoadStats CountStats(const ViewGeometry& geometries, const std::vector<ViewRows>& rows) {
+  const PixelGeometry& geometry = geometries.cameras.front();
   ImageLoadStats stats;
   stats.width = geometry.width;
   stats.height = geometry.height;
   stats.views = rows.size();
-  stats.masked = geometry.masked;
+  stats.cameras = geometries.cameras.size();
+  stats.masked = geometry.masked;  // one mask for every camera
   stats.no_geometry = geometry.no_geometry;
   stats.geometry_pixels = geometry.size();
+  if (stats.cameras > 1) {
+    stats.no_geometry = stats.geometry_pixels = 0;
+    for (const ViewRows& r : rows) {
+      stats.no_geometry += r.stats.no_geometry;
+      stats.geometry_pixels += r.stats.geometry_pixels;
+    }
+  }
   for (const ViewRows& r : rows) {
     stats.per_view.push_back(r.stats);
     stats.total.samples += r.stats.samples;
@@ -324,22 +391,29 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
   ImageSamples out;
   out.scene = scene;
   out.scene.viewer = spec.camera.AsViewer();
+  // One viewer for all rows where every view's camera gives the same (always, without cameras
+  // of their own); else each row's (GatherSamples).
+  bool per_row_viewer = false;
+  for (size_t v = 0; v < spec.views.size(); ++v) {
+    per_row_viewer =
+        per_row_viewer || spec.ViewCamera(v).AsViewer().position != out.scene.viewer.position;
+  }
 
   int width = 0, height = 0;
   ResolveImageSize(spec, &width, &height);
-  const PixelGeometry geometry = ComputePixelGeometry(spec, width, height);
+  const ViewGeometry geometry = ComputeViewGeometry(scene, width, height, options.num_threads);
   const Decoder decode(spec);
   std::vector<ViewRows> rows(spec.views.size());
   ParallelFor(rows.size(), options.num_threads, [&](size_t v) {
     try {
-      rows[v] = ReadViewRows(spec, spec.views[v], decode, geometry);
+      rows[v] = ReadViewRows(spec, spec.views[v], decode, geometry.ForView(v));
     } catch (const InputError& e) {
       // Which entry of which scene named the file, before what is wrong with it.
       throw InputError(scene.file.string() + ": images.views[" + std::to_string(v) +
                        "].file: " + e.what());
     }
   });
-  GatherSamples(spec, geometry, rows, options.num_threads, &out);
+  GatherSamples(spec, geometry, rows, per_row_viewer, options.num_threads, &out);
   out.stats = CountStats(geometry, rows);
   out.stats.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

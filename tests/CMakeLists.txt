@@ -39,6 +39,8 @@ add_dependencies(cli_test phongfit_cli)
 phongfit_test(cli_flags_test)
 target_link_libraries(cli_flags_test PRIVATE phongfit_commands)
 phongfit_test(fit_scene_test)
+phongfit_test(colmap_test)
+add_dependencies(colmap_test phongfit_cli)
 phongfit_test(util_test)
 
 phongfit_test(export_test)

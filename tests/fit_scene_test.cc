@@ -144,5 +144,23 @@ TEST(FitScene, AViewOfTheSamplesGivesTheSameFitToTheBit) {
   for (size_t i = 0; i < rendered.size(); ++i) EXPECT_EQ(rendered[i], renormalised.value[i]) << i;
 }
 
+TEST(FitScene, PerPixelFitRefusesViewsWithCamerasOfTheirOwn) {
+  Scene scene = ReadScene(fs::path(PHONGFIT_SOURCE_DIR) / "data" / "images" / "scene.json");
+  Camera moved = scene.images->camera;
+  moved.center += glm::dvec3(0.5, 0.0, 0.0);
+  scene.images->views[1].camera = moved;
+  VaryingParameters vary;
+  vary.kd = true;
+  try {
+    FitSceneVarying(scene, ShadingModel::kBlinnPhong, FitOptions(), vary);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("images: per-pixel maps need one camera for all views; "
+                                         "texel space is not built yet"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace phongfit

@@ -1,6 +1,7 @@
 // Tests of src/image_scene: per-pixel geometry against the analytic sphere, the exclusion of
 // masked, NaN, saturated and dark pixels (and their counts), and the round trip render → files →
-// load → fit that recovers a known material from OpenEXR and from 8-bit sRGB PNG views.
+// load → fit that recovers a known material from OpenEXR and from 8-bit sRGB PNG views, with one
+// camera and with a camera per view (distorted lenses among them).
 #include "phongfit/image/image_scene.h"
 
 #include <ImfChannelList.h>
@@ -9,6 +10,7 @@
 #include <ImfOutputFile.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <glm/geometric.hpp>
@@ -320,6 +322,131 @@ TEST(ImageRoundTripTest, RecoversTheMaterialFromEightBitSrgbPng) {
   // darkest values that ka is seen through.
   ExpectMaterialNear(truth, fit.material, 1e-2);
   EXPECT_LT(fit.rmse, 1.0 / 510.0);  // below the half-code step of mid-grey codes
+}
+
+// Views of the unit sphere from cameras around it, each view lit by a point light near its camera
+// (distances 3.5 to 6: f_att observable). Views 0 and 1 share a camera (and so their geometry);
+// `distortion` gives every camera a lens (k1 < 0: barrel, with tangential terms).
+Scene ViewCameraScene(const fs::path& dir, bool distortion) {
+  json j = json::parse(R"({
+    "ambient": [0.1, 0.1, 0.12],
+    "lights": [
+      {"position": [1, 2, 5, 1]}, {"position": [-2, 0, 4, 1], "diffuse": [0.9, 0.7, 0.5]},
+      {"position": [4, 1, -1, 1]}, {"position": [-1, 4.5, 2, 1]}
+    ],
+    "images": {"size": [48, 40], "views": [], "geometry": {"sphere": {"center": [0, 0, 0], "radius": 1}}}
+  })");
+  const double positions[3][3] = {{0, 0, 5}, {4, 0.5, 3}, {-1, 4, 3}};
+  for (int i = 0; i < 4; ++i) {
+    const int k = std::max(0, i - 1);  // the camera's index
+    json pinhole = {{"fx", 90},
+                    {"fy", 95},
+                    {"cx", 23.5 + k},
+                    {"cy", 19.5 - k},
+                    {"position", {positions[k][0], positions[k][1], positions[k][2]}},
+                    {"look_at", {0.1 * k, 0, 0}}};
+    if (distortion) {
+      pinhole["distortion"] = {
+          {"k1", -0.2 + 0.02 * k}, {"k2", 0.05}, {"p1", 0.002}, {"p2", -0.001}, {"k3", -0.01}};
+    }
+    j["images"]["views"].push_back({{"file", "view_" + std::to_string(i) + ".exr"},
+                                    {"light", i},
+                                    {"camera", {{"pinhole", pinhole}}}});
+  }
+  return SceneFromJson(j, dir / "scene.json");
+}
+
+// Renders the views with `truth`, writes them as OpenEXR, loads them and checks what loading
+// should give: a geometry per distinct camera, each row seen from its view's camera centre.
+ImageSamples RenderAndLoad(const Scene& scene, const Material& truth) {
+  const ViewGeometry geometry = ComputeViewGeometry(scene, 48, 40);
+  EXPECT_EQ(geometry.cameras.size(), 3u);  // views 0 and 1 share theirs
+  EXPECT_EQ(geometry.view_camera, (std::vector<int32_t>{0, 0, 1, 2}));
+  const std::vector<ImageRgb> views = PredictViews(scene, geometry, truth);
+  for (size_t v = 0; v < views.size(); ++v) {
+    WriteViewImage(scene.images->views[v].file, views[v], *scene.images, scene.images->views[v], 8);
+  }
+  ImageSamples images = LoadImageSamples(scene);
+  EXPECT_EQ(images.stats.cameras, 3u);
+  EXPECT_EQ(images.stats.total.saturated, 0u);
+  size_t candidates = 0;
+  for (size_t v = 0; v < 4; ++v) {
+    EXPECT_EQ(images.stats.per_view[v].geometry_pixels, geometry.ForView(v).size());
+    EXPECT_EQ(images.stats.per_view[v].samples, geometry.ForView(v).size());
+    candidates += geometry.ForView(v).size();
+  }
+  EXPECT_EQ(images.stats.geometry_pixels, candidates);
+  EXPECT_EQ(images.samples.size(), candidates);
+  EXPECT_EQ(images.samples.viewer.size(), images.samples.size());
+  size_t wrong_viewer = 0;
+  for (size_t i = 0; i < images.samples.size(); ++i) {
+    wrong_viewer += images.samples.viewer[i] != scene.images->ViewCamera(images.view[i]).center;
+  }
+  EXPECT_EQ(wrong_viewer, 0u);
+  const json stats = ImageLoadStatsToJson(images.stats, *scene.images);
+  EXPECT_EQ(stats["cameras"], 3);
+  EXPECT_EQ(stats["per_view"][2]["geometry_pixels"], geometry.ForView(2).size());
+  return images;
+}
+
+TEST(ViewCameraRoundTripTest, RecoversTheMaterialFromViewsOfMovingCameras) {
+  const fs::path dir = TempDir("view_cameras");
+  const Scene scene = ViewCameraScene(dir, /*distortion=*/false);
+  const Material truth = testing::MakeMaterial(30.0, {1.0, 0.1, 0.05});
+  const ImageSamples images = RenderAndLoad(scene, truth);
+  const FitResult fit =
+      FitMaterial(BuildFitData(images.scene, images.samples, truth.model), FitOptions());
+  ASSERT_TRUE(fit.IsUsable()) << fit.termination;
+  // As RecoversTheMaterialFromOpenExr: float pixels' rounding (6e-8 relative) averaged by the fit.
+  ExpectMaterialNear(truth, fit.material, 1e-6);
+}
+
+TEST(ViewCameraRoundTripTest, RecoversTheMaterialThroughDistortedLenses) {
+  const fs::path dir = TempDir("distorted_cameras");
+  const Scene scene = ViewCameraScene(dir, /*distortion=*/true);
+  // Every pixel's point lies on its pixel's ray through the lens: it projects back to the pixel.
+  const ViewGeometry geometry = ComputeViewGeometry(scene, 48, 40);
+  for (size_t v = 0; v < 4; ++v) {
+    const PixelGeometry& g = geometry.ForView(v);
+    EXPECT_EQ(g.no_ray, 0u);  // a mild lens: no pixel beyond a fold
+    for (size_t k = 0; k < g.size(); ++k) {
+      double u = 0.0, w = 0.0;
+      ASSERT_TRUE(scene.images->ViewCamera(v).Project(g.position[k], &u, &w));
+      EXPECT_NEAR(u, g.pixel[k] % 48, 1e-9);
+      EXPECT_NEAR(w, g.pixel[k] / 48, 1e-9);
+    }
+  }
+  // The lens moves what the pixels see: the undistorted set's geometry differs.
+  const ViewGeometry straight = ComputeViewGeometry(ViewCameraScene(dir, false), 48, 40);
+  EXPECT_NE(straight.ForView(2).size(), geometry.ForView(2).size());
+  const Material truth = testing::MakeMaterial(30.0, {1.0, 0.1, 0.05});
+  const ImageSamples images = RenderAndLoad(scene, truth);
+  const FitResult fit =
+      FitMaterial(BuildFitData(images.scene, images.samples, truth.model), FitOptions());
+  ASSERT_TRUE(fit.IsUsable()) << fit.termination;
+  ExpectMaterialNear(truth, fit.material, 1e-6);
+}
+
+TEST(ViewCameraRoundTripTest, ACameraThatSeesNothingIsAnError) {
+  const fs::path dir = TempDir("blind_camera");
+  Scene scene = ViewCameraScene(dir, false);
+  // View 3's camera turned round: it looks away from the sphere.
+  Camera& camera = *scene.images->views[3].camera;
+  camera.axis_forward = -camera.axis_forward;
+  camera.axis_right = -camera.axis_right;
+  try {
+    ComputeViewGeometry(scene, 48, 40);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find((dir / "scene.json").string() +
+                                         ": images.views[3].camera (the camera of "),
+              std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("view_3.exr): sees none of the geometry (the rays of "
+                                         "all 1920 pixels in the mask miss it)"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

@@ -22,14 +22,31 @@ namespace phongfit {
 
 // One photograph: the light that lit it and the factor turning its linear pixel values into the
 // observed values the model predicts (exposure, light-intensity normalisation).
-struct ImageView {
-  std::filesystem::path file;  // resolved against the scene file
-  int32_t light = 0;           // index into Scene::lights (inline lights are appended there)
-  Rgb scale{1.0, 1.0, 1.0};    // observed = linear pixel value · scale, per channel
-};
 
 // How the integer codes of PNG / JPEG / TIFF files map to linear values (OpenEXR is linear).
 enum class ImageEncoding { kSrgb, kLinear, kGamma };
+
+// OpenCV's lens distortion, its first five coefficients (cv::calibrateCamera's distCoeffs
+// k1, k2, p1, p2, k3): an undistorted normalised point (x, y) = (X/Z, Y/Z), r² = x² + y², is seen
+// at the distorted point
+//   x_d = x·(1 + k1·r² + k2·r⁴ + k3·r⁶) + 2·p1·x·y + p2·(r² + 2x²)
+//   y_d = y·(1 + k1·r² + k2·r⁴ + k3·r⁶) + p1·(r² + 2y²) + 2·p2·x·y
+// and at pixel (fx·x_d + cx, fy·y_d + cy).
+struct Distortion {
+  double k1 = 0.0, k2 = 0.0, p1 = 0.0, p2 = 0.0, k3 = 0.0;
+
+  bool IsZero() const { return k1 == 0.0 && k2 == 0.0 && p1 == 0.0 && p2 == 0.0 && k3 == 0.0; }
+  bool operator==(const Distortion& o) const {
+    return k1 == o.k1 && k2 == o.k2 && p1 == o.p1 && p2 == o.p2 && k3 == o.k3;
+  }
+  // The distorted point of (x, y), and the Jacobian ∂(x_d, y_d)/∂(x, y) where `jacobian` is not
+  // null (row-major 2×2).
+  void Apply(double x, double y, double* xd, double* yd, double* jacobian = nullptr) const;
+  // The undistorted point seen at (xd, yd), by Newton's method: true where it converged, within
+  // `tolerance` in distorted normalised units, to a point inside the region the lens maps one to
+  // one (see kUndistortTolerancePx in image_spec.cc for what is refused and why).
+  bool Remove(double xd, double yd, double tolerance, double* x, double* y) const;
+};
 
 struct Camera {
   enum class Type { kOrthographic, kPinhole };
@@ -52,11 +69,32 @@ struct Camera {
   glm::dvec3 axis_down{0.0, -1.0, 0.0};
   glm::dvec3 axis_forward{0.0, 0.0, -1.0};
   glm::dvec3 center{0.0, 0.0, 0.0};  // C, the camera centre in the world
+  // Pinhole only: the lens's distortion (zero: none); pixel (fx·x_d + cx, fy·y_d + cy).
+  Distortion distortion;
 
   // The ray through the centre of pixel (u, v): origin and unit direction (away from the camera).
-  void PixelRay(double u, double v, glm::dvec3* ray_origin, glm::dvec3* ray_direction) const;
+  // False where the pixel has no ray: a distorted pixel whose undistortion does not converge or
+  // lies beyond where the lens folds the image (Distortion::Remove); never without distortion.
+  bool PixelRay(double u, double v, glm::dvec3* ray_origin, glm::dvec3* ray_direction) const;
+  // The pixel (u, v) that sees world point X, distortion included: the inverse of PixelRay. False
+  // where X is behind (or in the plane of) a pinhole camera.
+  bool Project(const glm::dvec3& x, double* u, double* v) const;
   // The viewer as the model takes it: a direction (orthographic) or the centre (pinhole).
   Viewer AsViewer() const;
+
+  // Every field equal: views with equal cameras share their pixel geometry.
+  bool operator==(const Camera& o) const;
+  bool operator!=(const Camera& o) const { return !(*this == o); }
+};
+
+// One photograph: the light that lit it, the factor turning its linear pixel values into the
+// observed values the model predicts (exposure, light-intensity normalisation) and, where the
+// camera moved between views, the camera that took it.
+struct ImageView {
+  std::filesystem::path file;    // resolved against the scene file
+  int32_t light = 0;             // index into Scene::lights (inline lights are appended there)
+  Rgb scale{1.0, 1.0, 1.0};      // observed = linear pixel value · scale, per channel
+  std::optional<Camera> camera;  // unset: the set's camera (ImageSetSpec::camera)
 };
 
 // What each pixel sees.
@@ -82,7 +120,7 @@ struct ImageSetSpec {
   // first view. Needed to render views that do not exist yet.
   int width = 0;
   int height = 0;
-  Camera camera;
+  Camera camera;  // every view's that gives none of its own (given none, the first view's)
   ImageGeometry geometry;
   std::optional<std::filesystem::path> mask;  // non-zero in any channel: use the pixel
   ImageEncoding encoding = ImageEncoding::kSrgb;
@@ -92,6 +130,11 @@ struct ImageSetSpec {
   // maximum) for integer files and off for OpenEXR; dark is off.
   std::optional<double> saturation;
   std::optional<double> dark;
+
+  // The camera view v was taken with.
+  const Camera& ViewCamera(size_t v) const { return views[v].camera ? *views[v].camera : camera; }
+  // Whether some view's camera differs from the set's (then the pixels' geometry differs by view).
+  bool HasViewCameras() const;
 };
 
 // Parses the "images" block. Inline lights of views are appended to `lights` (which holds the
@@ -100,6 +143,8 @@ struct ImageSetSpec {
 ImageSetSpec ImageSetSpecFromJson(const JsonNode& node, const std::filesystem::path& file,
                                   std::vector<Light>* lights);
 nlohmann::json ImageSetSpecToJson(const ImageSetSpec& spec, const std::filesystem::path& file);
+// A camera as "images.camera" and "views[i].camera" take it (a pinhole's pose as R and t).
+nlohmann::json CameraToJson(const Camera& camera);
 
 }  // namespace phongfit
 

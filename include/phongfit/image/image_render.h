@@ -18,9 +18,14 @@
 
 namespace phongfit {
 
-// The predicted value of every pixel of every view (observed units). Pixels without geometry
-// are 0. Throws InputError if a pixel's point coincides with its point light.
-// With `maps` (the views' size: CheckMapsSize), each pixel takes the maps' values there.
+// The predicted value of every pixel of every view (observed units), each seen from its view's
+// camera (ComputeViewGeometry). Pixels without geometry are 0. Throws InputError if a pixel's
+// point coincides with its point light. With `maps` (the views' size: CheckMapsSize), each pixel
+// takes the maps' values there.
+std::vector<ImageRgb> PredictViews(const Scene& scene, const ViewGeometry& geometry,
+                                   const Material& material,
+                                   const MaterialMaps& maps = MaterialMaps());
+// The same where every view has the set's camera (std::invalid_argument otherwise).
 std::vector<ImageRgb> PredictViews(const Scene& scene, const PixelGeometry& geometry,
                                    const Material& material,
                                    const MaterialMaps& maps = MaterialMaps());

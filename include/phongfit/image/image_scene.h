@@ -1,12 +1,13 @@
 // Samples from photographs: the loader behind scene.json's "images" block (image_spec.h).
 //
-// First, once per scene, the geometry of every pixel the mask keeps: the camera's ray through
-// the pixel's centre meets the geometry (an analytic sphere or plane, or the normal and position
-// maps) at point p with unit normal n. Then, for every view in parallel, the pixels' stored
-// values are classified (non-finite, saturated, dark: excluded and counted) and the usable ones
-// decoded to linear (sRGB, gamma or linear codes; OpenEXR is linear) and multiplied by the view's
-// scale. The rows go straight into the flat arrays of a SampleSet; nothing excluded gets that far,
-// and no shading term is computed here (BuildFitData computes each once per row).
+// First, once per camera (once per scene where every view has the set's camera; views whose
+// cameras are equal share one), the geometry of every pixel the mask keeps: the camera's ray
+// through the pixel's centre meets the geometry (an analytic sphere or plane, or the normal and
+// position maps) at point p with unit normal n. Then, for every view in parallel, the pixels'
+// stored values are classified (non-finite, saturated, dark: excluded and counted) and the usable
+// ones decoded to linear (sRGB, gamma or linear codes; OpenEXR is linear) and multiplied by the
+// view's scale. The rows go straight into the flat arrays of a SampleSet; nothing excluded gets
+// that far, and no shading term is computed here (BuildFitData computes each once per row).
 #ifndef PHONGFIT_IMAGE_IMAGE_SCENE_H_
 #define PHONGFIT_IMAGE_IMAGE_SCENE_H_
 
@@ -24,18 +25,24 @@
 namespace phongfit {
 
 // What loading kept and what it excluded. Pixel counts are per pixel (once, whatever the number
-// of views); value counts are per (pixel, view) among the pixels with geometry.
+// of views, where the views share one camera; summed over the views where they have cameras of
+// their own); value counts are per (pixel, view) among the pixels with geometry.
 struct ImageViewStats {
   size_t samples = 0;    // rows kept
   size_t nan = 0;        // a channel is NaN or infinite
   size_t saturated = 0;  // a channel at or above the saturation level
   size_t dark = 0;       // every channel below the dark level
+  // The view's candidates (samples + nan + saturated + dark) and the pixels in the mask whose ray
+  // misses the geometry, as its camera sees it.
+  size_t geometry_pixels = 0;
+  size_t no_geometry = 0;
 };
 
 struct ImageLoadStats {
   int width = 0;
   int height = 0;
   size_t views = 0;
+  size_t cameras = 1;      // distinct cameras among the views
   size_t masked = 0;       // pixels the mask excludes
   size_t no_geometry = 0;  // pixels in the mask whose ray misses the geometry (or map entry bad)
   size_t geometry_pixels = 0;  // pixels with geometry: the candidates in each view
@@ -45,7 +52,9 @@ struct ImageLoadStats {
 };
 
 // {"views", "width", "height", "masked", "no_geometry", "geometry_pixels", "samples", "nan",
-// "saturated", "dark", "seconds", "per_view": [{"file", "samples", "nan", "saturated", "dark"}]}.
+// "saturated", "dark", "seconds", "per_view": [{"file", "samples", "nan", "saturated", "dark"}]};
+// where the views have cameras of their own, also "cameras" and, per view, "geometry_pixels" and
+// "no_geometry" (the top-level ones are then their sums).
 nlohmann::json ImageLoadStatsToJson(const ImageLoadStats& stats, const ImageSetSpec& spec);
 
 // The pixels that see the geometry, in flat arrays.
@@ -57,22 +66,42 @@ struct PixelGeometry {
   std::vector<glm::dvec3> normal;
   size_t masked = 0;
   size_t no_geometry = 0;
+  size_t no_ray = 0;  // of no_geometry: distorted pixels without a ray (Camera::PixelRay)
   size_t size() const { return pixel.size(); }
 };
 
 // The views' size: the spec's "size", else the mask's, the normal map's or the first view's.
 void ResolveImageSize(const ImageSetSpec& spec, int* width, int* height);
 
-// Reads the mask and maps (if any) and intersects every pixel's ray with the geometry. Throws
-// InputError for a missing or unreadable file or a size that differs from width × height.
+// Reads the mask and maps (if any) and intersects every pixel's ray from `camera` with the
+// geometry. Throws InputError for a missing or unreadable file or a size that differs from
+// width × height. Without `camera`: the set's (ImageSetSpec::camera).
+PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, const Camera& camera, int width,
+                                   int height);
 PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int height);
+
+// The pixel geometry of every view: one PixelGeometry per distinct camera, shared by the views
+// whose cameras are equal (one for the whole set where no view has a camera of its own).
+struct ViewGeometry {
+  std::vector<PixelGeometry> cameras;
+  std::vector<int32_t> view_camera;  // per view: its index into `cameras`
+  const PixelGeometry& ForView(size_t v) const { return cameras[view_camera[v]]; }
+};
+
+// ComputePixelGeometry for each distinct camera of the scene's views (`num_threads` at once; 0:
+// as many as the machine has). Where the views have cameras of their own, a camera that sees none
+// of the geometry (every ray in the mask misses it) is an InputError naming the scene file and
+// the first view that has it: that pose or those intrinsics are wrong.
+ViewGeometry ComputeViewGeometry(const Scene& scene, int width, int height, int num_threads = 0);
 
 struct ImageLoadOptions {
   int num_threads = 0;  // views decoded at once; 0: as many as the machine has
 };
 
 struct ImageSamples {
-  Scene scene;                 // the input scene with the camera as its viewer
+  // The input scene with the camera as its viewer; where the views' cameras differ, each row's
+  // viewer is its view's camera centre (SampleSet::viewer).
+  Scene scene;
   SampleSet samples;           // one row per usable (pixel, view), views in order
   std::vector<int32_t> view;   // per row: the view it came from
   std::vector<int32_t> pixel;  // per row: row·width + column
