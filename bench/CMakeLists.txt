@@ -14,3 +14,6 @@ target_link_libraries(crb_bench PRIVATE phongfit_internal CLI11::CLI11)
 
 add_executable(varying_bench varying_bench.cc)
 target_link_libraries(varying_bench PRIVATE phongfit_internal CLI11::CLI11)
+
+add_executable(camera_bench camera_bench.cc)
+target_link_libraries(camera_bench PRIVATE phongfit_internal benchmark::benchmark benchmark::benchmark_main)
