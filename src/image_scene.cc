@@ -89,9 +89,12 @@ class Decoder {
 
 // One view's usable pixels, before they are copied into the sample set.
 struct ViewRows {
-  std::vector<int32_t> geometry_index;
+  std::vector<int32_t> geometry_index;  // into the set's geometry, or into `own`
   std::vector<Rgb> value;
   ImageViewStats stats;
+  // Where the views have cameras of their own: the geometry of the kept rows alone (the camera's
+  // is dropped once its views are read, so memory holds one per thread, not one per view).
+  PixelGeometry own;
 };
 
 }  // namespace
@@ -243,37 +246,55 @@ PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, const Camera& camer
   return out;
 }
 
+namespace {
+
+// The scene's distinct cameras, the first view that has each (for messages) and each view's.
+struct DistinctCameras {
+  std::vector<const Camera*> cameras;
+  std::vector<size_t> first_view;
+  std::vector<int32_t> view_camera;
+
+  explicit DistinctCameras(const ImageSetSpec& spec) {
+    for (size_t v = 0; v < spec.views.size(); ++v) {
+      const Camera& camera = spec.ViewCamera(v);
+      size_t k = 0;
+      while (k < cameras.size() && *cameras[k] != camera) ++k;
+      if (k == cameras.size()) {
+        cameras.push_back(&camera);
+        first_view.push_back(v);
+      }
+      view_camera.push_back(static_cast<int32_t>(k));
+    }
+  }
+};
+
+// Where views have cameras of their own, one that sees none of the geometry is a wrong pose or
+// wrong intrinsics, not a view to skip in silence. (With one camera, nothing changes: an empty
+// view set is reported by the fit.)
+void CheckSeesSomething(const Scene& scene, const PixelGeometry& g, size_t v) {
+  const ImageSetSpec& spec = *scene.images;
+  if (!spec.HasViewCameras()) return;
+  if (g.size() > 0 || g.no_geometry == 0) return;  // sees something, or the mask keeps nothing
+  throw InputError(
+      scene.file.string() + ": images." +
+      (spec.views[v].camera ? "views[" + std::to_string(v) + "].camera" : std::string("camera")) +
+      " (the camera of " + spec.views[v].file.generic_string() +
+      "): sees none of the geometry (the rays of all " + std::to_string(g.no_geometry) +
+      " pixels in the mask miss it): check its pose and intrinsics");
+}
+
+}  // namespace
+
 ViewGeometry ComputeViewGeometry(const Scene& scene, int width, int height, int num_threads) {
   const ImageSetSpec& spec = *scene.images;
+  const DistinctCameras distinct(spec);
   ViewGeometry out;
-  std::vector<const Camera*> cameras;
-  std::vector<size_t> first_view;  // per camera: the first view that has it, for messages
-  for (size_t v = 0; v < spec.views.size(); ++v) {
-    const Camera& camera = spec.ViewCamera(v);
-    size_t k = 0;
-    while (k < cameras.size() && *cameras[k] != camera) ++k;
-    if (k == cameras.size()) {
-      cameras.push_back(&camera);
-      first_view.push_back(v);
-    }
-    out.view_camera.push_back(static_cast<int32_t>(k));
-  }
-  out.cameras.resize(cameras.size());
-  ParallelFor(cameras.size(), num_threads, [&](size_t k) {
-    out.cameras[k] = ComputePixelGeometry(spec, *cameras[k], width, height);
+  out.view_camera = distinct.view_camera;
+  out.cameras.resize(distinct.cameras.size());
+  ParallelFor(distinct.cameras.size(), num_threads, [&](size_t k) {
+    out.cameras[k] = ComputePixelGeometry(spec, *distinct.cameras[k], width, height);
+    CheckSeesSomething(scene, out.cameras[k], distinct.first_view[k]);
   });
-  if (!spec.HasViewCameras()) return out;
-  for (size_t k = 0; k < cameras.size(); ++k) {
-    const PixelGeometry& g = out.cameras[k];
-    if (g.size() > 0 || g.no_geometry == 0) continue;  // sees something, or the mask keeps nothing
-    const size_t v = first_view[k];
-    throw InputError(
-        scene.file.string() + ": images." +
-        (spec.views[v].camera ? "views[" + std::to_string(v) + "].camera" : std::string("camera")) +
-        " (the camera of " + spec.views[v].file.generic_string() +
-        "): sees none of the geometry (the rays of all " + std::to_string(g.no_geometry) +
-        " pixels in the mask miss it): check its pose and intrinsics");
-  }
   return out;
 }
 
@@ -316,10 +337,27 @@ ViewRows ReadViewRows(const ImageSetSpec& spec, const ImageView& view, const Dec
   return r;
 }
 
+// Keeps of `geometry` only the entries r's rows use, in r.own, and points the rows there.
+void KeepOwnGeometry(const PixelGeometry& geometry, ViewRows* r) {
+  PixelGeometry& own = r->own;
+  own.width = geometry.width;
+  own.height = geometry.height;
+  own.pixel.reserve(r->geometry_index.size());
+  own.position.reserve(r->geometry_index.size());
+  own.normal.reserve(r->geometry_index.size());
+  for (int32_t& k : r->geometry_index) {
+    own.pixel.push_back(geometry.pixel[k]);
+    own.position.push_back(geometry.position[k]);
+    own.normal.push_back(geometry.normal[k]);
+    k = static_cast<int32_t>(own.pixel.size() - 1);
+  }
+}
+
 // The views' rows as samples, in view order, each view's block at a fixed offset, so the result
 // does not depend on the number of threads. `per_row_viewer`: each row's viewer is its view's
 // camera centre (the views' cameras differ; image_spec.cc holds them to pinhole cameras then).
-void GatherSamples(const ImageSetSpec& spec, const ViewGeometry& geometries,
+// `geometry`: the set's, where the views' rows point into it; else each view's own.
+void GatherSamples(const ImageSetSpec& spec, const PixelGeometry* geometry_of_set,
                    const std::vector<ViewRows>& rows, bool per_row_viewer, int num_threads,
                    ImageSamples* out) {
   const size_t num_views = rows.size();
@@ -336,7 +374,7 @@ void GatherSamples(const ImageSetSpec& spec, const ViewGeometry& geometries,
   out->pixel.resize(n);
   ParallelFor(num_views, num_threads, [&](size_t v) {
     const ViewRows& r = rows[v];
-    const PixelGeometry& geometry = geometries.ForView(v);
+    const PixelGeometry& geometry = geometry_of_set ? *geometry_of_set : r.own;
     if (per_row_viewer) {
       std::fill_n(samples.viewer.begin() + offset[v], r.value.size(), spec.ViewCamera(v).center);
     }
@@ -353,18 +391,19 @@ void GatherSamples(const ImageSetSpec& spec, const ViewGeometry& geometries,
   });
 }
 
-ImageLoadStats CountStats(const ViewGeometry& geometries, const std::vector<ViewRows>& rows) {
-  const PixelGeometry& geometry = geometries.cameras.front();
+ImageLoadStats CountStats(int width, int height, size_t masked, size_t cameras,
+                          const std::vector<ViewRows>& rows) {
   ImageLoadStats stats;
-  stats.width = geometry.width;
-  stats.height = geometry.height;
+  stats.width = width;
+  stats.height = height;
   stats.views = rows.size();
-  stats.cameras = geometries.cameras.size();
-  stats.masked = geometry.masked;  // one mask for every camera
-  stats.no_geometry = geometry.no_geometry;
-  stats.geometry_pixels = geometry.size();
-  if (stats.cameras > 1) {
-    stats.no_geometry = stats.geometry_pixels = 0;
+  stats.cameras = cameras;
+  stats.masked = masked;  // one mask for every camera
+  if (cameras == 1) {
+    // Per pixel, once: every view has the same.
+    stats.no_geometry = rows.front().stats.no_geometry;
+    stats.geometry_pixels = rows.front().stats.geometry_pixels;
+  } else {
     for (const ViewRows& r : rows) {
       stats.no_geometry += r.stats.no_geometry;
       stats.geometry_pixels += r.stats.geometry_pixels;
@@ -401,20 +440,41 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
 
   int width = 0, height = 0;
   ResolveImageSize(spec, &width, &height);
-  const ViewGeometry geometry = ComputeViewGeometry(scene, width, height, options.num_threads);
   const Decoder decode(spec);
   std::vector<ViewRows> rows(spec.views.size());
-  ParallelFor(rows.size(), options.num_threads, [&](size_t v) {
+  auto read_view = [&](size_t v, const PixelGeometry& geometry) {
     try {
-      rows[v] = ReadViewRows(spec, spec.views[v], decode, geometry.ForView(v));
+      rows[v] = ReadViewRows(spec, spec.views[v], decode, geometry);
     } catch (const InputError& e) {
       // Which entry of which scene named the file, before what is wrong with it.
       throw InputError(scene.file.string() + ": images.views[" + std::to_string(v) +
                        "].file: " + e.what());
     }
-  });
-  GatherSamples(spec, geometry, rows, per_row_viewer, options.num_threads, &out);
-  out.stats = CountStats(geometry, rows);
+  };
+  if (!spec.HasViewCameras()) {
+    // One camera: its geometry once, the views decoded in parallel against it.
+    const PixelGeometry geometry = ComputePixelGeometry(spec, width, height);
+    ParallelFor(rows.size(), options.num_threads, [&](size_t v) { read_view(v, geometry); });
+    GatherSamples(spec, &geometry, rows, per_row_viewer, options.num_threads, &out);
+    out.stats = CountStats(width, height, geometry.masked, 1, rows);
+  } else {
+    // A geometry per distinct camera, computed where its views are read and dropped after them.
+    const DistinctCameras distinct(spec);
+    std::vector<size_t> masked(distinct.cameras.size(), 0);
+    ParallelFor(distinct.cameras.size(), options.num_threads, [&](size_t k) {
+      const PixelGeometry geometry =
+          ComputePixelGeometry(spec, *distinct.cameras[k], width, height);
+      CheckSeesSomething(scene, geometry, distinct.first_view[k]);
+      masked[k] = geometry.masked;
+      for (size_t v = 0; v < rows.size(); ++v) {
+        if (distinct.view_camera[v] != static_cast<int32_t>(k)) continue;
+        read_view(v, geometry);
+        KeepOwnGeometry(geometry, &rows[v]);
+      }
+    });
+    GatherSamples(spec, nullptr, rows, per_row_viewer, options.num_threads, &out);
+    out.stats = CountStats(width, height, masked.front(), distinct.cameras.size(), rows);
+  }
   out.stats.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;

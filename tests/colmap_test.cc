@@ -236,18 +236,18 @@ TEST(ColmapTest, TheCommandLineTakesOneGeometryAndItsOwnOptions) {
       << run.err;
 }
 
-// Image 2 of kImages looks away from the sphere (C = (0, 0, −5), forward −z): the scene imports,
-// and every command that reads it refuses it, naming the view and its file.
+// Image 1 looks away from the sphere (C = (0, 0, −5), forward −z): the scene imports, and every
+// command that reads it refuses it, naming the view and its file (before its file is read).
 TEST(ColmapTest, ACameraThatSeesNothingIsRefused) {
   const ScratchDir scratch;
   const fs::path dir = scratch / "model";
-  WriteModel(dir, kCameras, kImages);
+  WriteModel(dir, kCameras, "1 0 0 1 0 0 0 -5 1 a.exr\n\n2 1 0 0 0 0 0 5 1 b.exr\n\n");
   ASSERT_EQ(Import(dir).exit_code, 0);
   const RunResult run = RunPhongfit({"check", (dir / "scene.json").string()});
   EXPECT_EQ(run.exit_code, 2) << run.err;
   EXPECT_NE(
-      run.err.find((dir / "scene.json").string() + ": images.views[1].camera (the camera of " +
-                   (dir / "images" / "b.exr").generic_string() + "): sees none of the geometry"),
+      run.err.find((dir / "scene.json").string() + ": images.views[0].camera (the camera of " +
+                   (dir / "images" / "a.exr").generic_string() + "): sees none of the geometry"),
       std::string::npos)
       << run.err;
 }

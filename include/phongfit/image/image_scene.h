@@ -109,7 +109,10 @@ struct ImageSamples {
 };
 
 // Loads the scene's images (it must have an "images" block). Throws InputError naming the file
-// for an unreadable image or a view whose size differs from the others.
+// for an unreadable image or a view whose size differs from the others, and (as
+// ComputeViewGeometry) for a camera of a view's own that sees nothing. Where views have cameras
+// of their own, each distinct camera's geometry is computed where its views are read and then
+// dropped: memory holds one per thread, not one per view.
 ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& options = {});
 
 // A stored value (code / (2^bits − 1) for integer files) as linear, and back. bits 0 (OpenEXR,
