@@ -34,6 +34,25 @@ void ExpectVecNear(const glm::dvec3& a, const glm::dvec3& b, double tolerance) {
   EXPECT_NEAR(a.z, b.z, tolerance);
 }
 
+struct Intrinsics {
+  double fx, fy, cx, cy;
+};
+
+// The camera's intrinsics and pose to 1e-12 (the image's rows run down: axis_down is
+// axis_forward × axis_right).
+void ExpectCamera(const Camera& camera, const Intrinsics& k, const glm::dvec3& center,
+                  const glm::dvec3& right, const glm::dvec3& forward) {
+  const double tol = 1e-12;
+  EXPECT_NEAR(camera.fx, k.fx, tol);
+  EXPECT_NEAR(camera.fy, k.fy, tol);
+  EXPECT_NEAR(camera.cx, k.cx, tol);
+  EXPECT_NEAR(camera.cy, k.cy, tol);
+  ExpectVecNear(camera.center, center, tol);
+  ExpectVecNear(camera.axis_right, right, tol);
+  ExpectVecNear(camera.axis_down, glm::cross(forward, right), tol);
+  ExpectVecNear(camera.axis_forward, forward, tol);
+}
+
 ColmapImportOptions SphereOptions() {
   ColmapImportOptions options;
   options.images_dir = "images";
@@ -55,50 +74,25 @@ TEST(ColmapTest, ReadsTheCamerasTheModelSays) {
   EXPECT_EQ(spec.height, 40);
   EXPECT_EQ(spec.views[0].file, fs::path("out") / "../images/a.exr");
   EXPECT_TRUE(spec.HasViewCameras());
-  const double tol = 1e-12;
 
-  const Camera& a = spec.ViewCamera(0);  // 1 PINHOLE 48 40 90 95 24 20
-  EXPECT_NEAR(a.fx, 90, tol);
-  EXPECT_NEAR(a.fy, 95, tol);
-  EXPECT_NEAR(a.cx, 23.5, tol);
-  EXPECT_NEAR(a.cy, 19.5, tol);
-  EXPECT_TRUE(a.distortion.IsZero());
-  ExpectVecNear(a.center, {0, 0, -5}, tol);
-  ExpectVecNear(a.axis_right, {1, 0, 0}, tol);
-  ExpectVecNear(a.axis_down, {0, 1, 0}, tol);
-  ExpectVecNear(a.axis_forward, {0, 0, 1}, tol);
-
-  const Camera& b = spec.ViewCamera(1);  // 2 SIMPLE_RADIAL 48 40 100 24.5 19.5 -0.05
-  EXPECT_NEAR(b.fx, 100, tol);
-  EXPECT_NEAR(b.fy, 100, tol);
-  EXPECT_NEAR(b.cx, 24.0, tol);
-  EXPECT_NEAR(b.cy, 19.0, tol);
+  // 1 PINHOLE 48 40 90 95 24 20, q = 1, t = (0, 0, 5)
+  ExpectCamera(spec.ViewCamera(0), {90, 95, 23.5, 19.5}, {0, 0, -5}, {1, 0, 0}, {0, 0, 1});
+  EXPECT_TRUE(spec.ViewCamera(0).distortion.IsZero());
+  // 2 SIMPLE_RADIAL 48 40 100 24.5 19.5 -0.05, q = (0, 0, 1, 0), t = (0, 0, 5)
+  const Camera& b = spec.ViewCamera(1);
+  ExpectCamera(b, {100, 100, 24.0, 19.0}, {0, 0, 5}, {-1, 0, 0}, {0, 0, -1});
   EXPECT_EQ(b.distortion.k1, -0.05);
   EXPECT_EQ(b.distortion.k2, 0.0);
-  ExpectVecNear(b.center, {0, 0, 5}, tol);
-  ExpectVecNear(b.axis_right, {-1, 0, 0}, tol);
-  ExpectVecNear(b.axis_down, {0, 1, 0}, tol);
-  ExpectVecNear(b.axis_forward, {0, 0, -1}, tol);
-
-  const Camera& c = spec.ViewCamera(2);  // 3 OPENCV 48 40 92 93 23 21 -0.1 0.02 0.001 -0.002
-  EXPECT_NEAR(c.fx, 92, tol);
-  EXPECT_NEAR(c.fy, 93, tol);
-  EXPECT_NEAR(c.cx, 22.5, tol);
-  EXPECT_NEAR(c.cy, 20.5, tol);
+  // 3 OPENCV 48 40 92 93 23 21 -0.1 0.02 0.001 -0.002, q = (√½, 0, √½, 0), t = (0, 0, 5)
+  const Camera& c = spec.ViewCamera(2);
+  ExpectCamera(c, {92, 93, 22.5, 20.5}, {5, 0, 0}, {0, 0, 1}, {-1, 0, 0});
   EXPECT_EQ(c.distortion.k1, -0.1);
   EXPECT_EQ(c.distortion.k2, 0.02);
   EXPECT_EQ(c.distortion.p1, 0.001);
   EXPECT_EQ(c.distortion.p2, -0.002);
   EXPECT_EQ(c.distortion.k3, 0.0);
-  ExpectVecNear(c.center, {5, 0, 0}, tol);
-  ExpectVecNear(c.axis_right, {0, 0, 1}, tol);
-  ExpectVecNear(c.axis_down, {0, 1, 0}, tol);
-  ExpectVecNear(c.axis_forward, {-1, 0, 0}, tol);
-
-  const Camera& d = spec.ViewCamera(3);  // q = (2, 0, 0, 0), t = (0.3, −0.2, 6), camera 1
-  EXPECT_NEAR(d.fx, 90, tol);
-  ExpectVecNear(d.center, {-0.3, 0.2, -6}, tol);
-  ExpectVecNear(d.axis_forward, {0, 0, 1}, tol);
+  // Camera 1 again, q = (2, 0, 0, 0): the identity once normalised; t = (0.3, −0.2, 6).
+  ExpectCamera(spec.ViewCamera(3), {90, 95, 23.5, 19.5}, {-0.3, 0.2, -6}, {1, 0, 0}, {0, 0, 1});
 
   // Every camera looks at the sphere: the world origin projects near the principal point.
   for (size_t v = 0; v < 3; ++v) {
@@ -272,16 +266,9 @@ TEST(ColmapTest, ImportRenderFitRoundTrip) {
   run = RunPhongfit(
       {"fit", (scratch / "scene.json").string(), "-q", "-o", (scratch / "fit.json").string()});
   ASSERT_EQ(run.exit_code, 0) << run.err;
-  const Material fitted = ReadMaterial(scratch / "fit.json");
-  // As RecoversTheMaterialFromOpenExr: float pixels' rounding (6e-8 relative) averaged by the fit.
-  const double rel = 1e-6;
-  for (int c = 0; c < 3; ++c) {
-    EXPECT_NEAR(fitted.ka[c], truth.ka[c], rel * truth.ka[c]) << "ka " << c;
-    EXPECT_NEAR(fitted.kd[c], truth.kd[c], rel * truth.kd[c]) << "kd " << c;
-    EXPECT_NEAR(fitted.ks[c], truth.ks[c], rel * truth.ks[c]) << "ks " << c;
-  }
-  EXPECT_NEAR(fitted.shininess, truth.shininess, rel * truth.shininess);
-  EXPECT_NEAR(fitted.attenuation.linear, truth.attenuation.linear, rel * truth.attenuation.linear);
+  // As image_scene_test's RecoversTheMaterialFromOpenExr: float pixels' rounding (6e-8 relative)
+  // averaged by the fit.
+  testing::ExpectMaterialNear(truth, ReadMaterial(scratch / "fit.json"), 1e-6);
   // The fit's image counts are per view, each seen by its own camera.
   const json out = json::parse(std::ifstream(scratch / "fit.json"));
   EXPECT_EQ(out["fit"]["images"]["cameras"], 4);

@@ -288,17 +288,7 @@ FitResult RoundTrip(const std::string& ext, const Material& truth) {
   return FitMaterial(BuildFitData(images.scene, images.samples, truth.model), options);
 }
 
-void ExpectMaterialNear(const Material& truth, const Material& fitted, double rel) {
-  for (int c = 0; c < 3; ++c) {
-    EXPECT_NEAR(fitted.ka[c], truth.ka[c], rel * truth.ka[c]) << "ka " << c;
-    EXPECT_NEAR(fitted.kd[c], truth.kd[c], rel * truth.kd[c]) << "kd " << c;
-    EXPECT_NEAR(fitted.ks[c], truth.ks[c], rel * truth.ks[c]) << "ks " << c;
-  }
-  EXPECT_NEAR(fitted.shininess, truth.shininess, rel * truth.shininess);
-  EXPECT_NEAR(fitted.attenuation.linear, truth.attenuation.linear, rel * truth.attenuation.linear);
-  EXPECT_NEAR(fitted.attenuation.quadratic, truth.attenuation.quadratic,
-              rel * truth.attenuation.quadratic);
-}
+using testing::ExpectMaterialNear;
 
 TEST(ImageRoundTripTest, RecoversTheMaterialFromOpenExr) {
   for (ShadingModel model : {ShadingModel::kBlinnPhong, ShadingModel::kPhong}) {
@@ -389,9 +379,8 @@ ImageSamples RenderAndLoad(const Scene& scene, const Material& truth) {
   return images;
 }
 
-TEST(ViewCameraRoundTripTest, RecoversTheMaterialFromViewsOfMovingCameras) {
-  const fs::path dir = TempDir("view_cameras");
-  const Scene scene = ViewCameraScene(dir, /*distortion=*/false);
+// The round trip: rendered, loaded, fitted; the uniform fit recovers the material.
+void RenderLoadAndFit(const Scene& scene) {
   const Material truth = testing::MakeMaterial(30.0, {1.0, 0.1, 0.05});
   const ImageSamples images = RenderAndLoad(scene, truth);
   const FitResult fit =
@@ -399,6 +388,12 @@ TEST(ViewCameraRoundTripTest, RecoversTheMaterialFromViewsOfMovingCameras) {
   ASSERT_TRUE(fit.IsUsable()) << fit.termination;
   // As RecoversTheMaterialFromOpenExr: float pixels' rounding (6e-8 relative) averaged by the fit.
   ExpectMaterialNear(truth, fit.material, 1e-6);
+}
+
+TEST(ViewCameraRoundTripTest, RecoversTheMaterialFromViewsOfMovingCameras) {
+  const fs::path dir = TempDir("view_cameras");
+  const Scene scene = ViewCameraScene(dir, /*distortion=*/false);
+  RenderLoadAndFit(scene);
 }
 
 TEST(ViewCameraRoundTripTest, RecoversTheMaterialThroughDistortedLenses) {
@@ -419,12 +414,7 @@ TEST(ViewCameraRoundTripTest, RecoversTheMaterialThroughDistortedLenses) {
   // The lens moves what the pixels see: the undistorted set's geometry differs.
   const ViewGeometry straight = ComputeViewGeometry(ViewCameraScene(dir, false), 48, 40);
   EXPECT_NE(straight.ForView(2).size(), geometry.ForView(2).size());
-  const Material truth = testing::MakeMaterial(30.0, {1.0, 0.1, 0.05});
-  const ImageSamples images = RenderAndLoad(scene, truth);
-  const FitResult fit =
-      FitMaterial(BuildFitData(images.scene, images.samples, truth.model), FitOptions());
-  ASSERT_TRUE(fit.IsUsable()) << fit.termination;
-  ExpectMaterialNear(truth, fit.material, 1e-6);
+  RenderLoadAndFit(scene);
 }
 
 TEST(ViewCameraRoundTripTest, ACameraThatSeesNothingIsAnError) {

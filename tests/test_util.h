@@ -2,6 +2,8 @@
 #ifndef PHONGFIT_TESTS_TEST_UTIL_H_
 #define PHONGFIT_TESTS_TEST_UTIL_H_
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
@@ -52,6 +54,20 @@ inline FitData DirectionalLightData(Rgb ambient) {
   data.lighting.push_back(lighting);
   data.light_directional.push_back(1);
   return data;
+}
+
+// Every parameter of `fitted` within `rel` of `truth`'s, relative (the constant attenuation is
+// the gauge, 1 in both).
+inline void ExpectMaterialNear(const Material& truth, const Material& fitted, double rel) {
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_NEAR(fitted.ka[c], truth.ka[c], rel * truth.ka[c]) << "ka " << c;
+    EXPECT_NEAR(fitted.kd[c], truth.kd[c], rel * truth.kd[c]) << "kd " << c;
+    EXPECT_NEAR(fitted.ks[c], truth.ks[c], rel * truth.ks[c]) << "ks " << c;
+  }
+  EXPECT_NEAR(fitted.shininess, truth.shininess, rel * truth.shininess);
+  EXPECT_NEAR(fitted.attenuation.linear, truth.attenuation.linear, rel * truth.attenuation.linear);
+  EXPECT_NEAR(fitted.attenuation.quadratic, truth.attenuation.quadratic,
+              rel * truth.attenuation.quadratic);
 }
 
 inline Material MakeMaterial(double shininess, Attenuation att = {1.0, 0.1, 0.05},

@@ -174,6 +174,7 @@ def load_samples(scene, *, base_dir=None, threads=0):
     """The samples an image scene's views yield, as fit() takes them from the images: a dict of
     arrays named like samples.csv's columns, plus "view" (the view each row came from) and
     "pixel" (row·width + column). The rows are seen by the scene's images.camera, not its
-    viewer."""
+    viewer; where the views have cameras of their own, each row by its view's (columns vx, vy,
+    vz: the camera's centre)."""
     scene_json, scene_path, base = _scene_args(scene, base_dir)
     return _phongfit.load_samples(scene_json, scene_path, base, int(threads))
