@@ -13,6 +13,7 @@
 #include "phongfit/core/error.h"
 #include "phongfit/core/scene.h"
 #include "phongfit/core/synth.h"
+#include "random_trial.h"
 
 namespace phongfit {
 namespace {
@@ -204,9 +205,11 @@ Camera DistortedCamera(double fx, const Distortion& distortion) {
 // (u, v) within 1e-9 px, on random pixels of random lenses (barrel and pincushion, with tangential
 // terms, as calibrations of real lenses give: |k1| ≤ 0.4, |k2| ≤ 0.2, |k3| ≤ 0.1, |p| ≤ 0.01).
 TEST(DistortionTest, PixelRayInvertsTheProjectionOnRandomLenses) {
-  const uint64_t seed =
-      static_cast<uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count());
-  SCOPED_TRACE("seed " + std::to_string(seed));
+  // A new seed each run (PHONGFIT_DISTORTION_SEED repeats one), printed and named in failures.
+  const uint64_t seed = testing::EnvOr(
+      "PHONGFIT_DISTORTION_SEED",
+      static_cast<uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()));
+  SCOPED_TRACE("seed " + std::to_string(seed) + " (PHONGFIT_DISTORTION_SEED repeats it)");
   std::printf("DistortionTest seed %llu\n", static_cast<unsigned long long>(seed));
   Random random(seed);
   auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * random.Uniform(); };
