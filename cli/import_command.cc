@@ -61,7 +61,6 @@ int RunImportColmap(const ImportConfig& config) {
     const std::vector<double>& p = config.plane;
     options.geometry = {{"plane", {{"point", {p[0], p[1], p[2]}}, {"normal", {p[3], p[4], p[5]}}}}};
   }
-  CheckNotSameFile(config.lights, config.output);
   const nlohmann::json scene = ImportColmap(config.dir, options, config.output);
   const std::string text = scene.dump(2) + "\n";
   WriteFileAtomically(config.output, [&](std::ostream& out) { out << text; });

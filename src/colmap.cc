@@ -7,6 +7,7 @@
 #include <sstream>
 #include <string_view>
 
+#include "file_util.h"
 #include "phongfit/core/error.h"
 #include "phongfit/core/json_util.h"
 #include "phongfit/core/scene.h"
@@ -69,6 +70,7 @@ class TextLine {
 };
 
 std::ifstream OpenText(const fs::path& path) {
+  NoteInput(path);  // no output of the run may replace it (file_util.h)
   std::ifstream in(path);
   if (!in) throw InputError(path.string() + ": cannot open the file");
   return in;

@@ -228,6 +228,12 @@ TEST(ColmapTest, TheCommandLineTakesOneGeometryAndItsOwnOptions) {
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("--views is not an option of import colmap"), std::string::npos)
       << run.err;
+  // No output replaces an input.
+  run = RunPhongfit({"import", "colmap", dir.string(), "--images", (dir / "images").string(),
+                     "--lights", (dir / "lights.json").string(), "--sphere", "0", "0", "0", "1",
+                     "-o", (dir / "images.txt").string()});
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("refusing to overwrite the input file"), std::string::npos) << run.err;
 }
 
 // Image 1 looks away from the sphere (C = (0, 0, −5), forward −z): the scene imports, and every
