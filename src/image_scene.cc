@@ -356,7 +356,7 @@ void KeepOwnGeometry(const PixelGeometry& geometry, ViewRows* r) {
 // The views' rows as samples, in view order, each view's block at a fixed offset, so the result
 // does not depend on the number of threads. `per_row_viewer`: each row's viewer is its view's
 // camera centre (the views' cameras differ; image_spec.cc holds them to pinhole cameras then).
-// `geometry`: the set's, where the views' rows point into it; else each view's own.
+// `geometry_of_set`: the set's, where the views' rows point into it; null: each view's own.
 void GatherSamples(const ImageSetSpec& spec, const PixelGeometry* geometry_of_set,
                    const std::vector<ViewRows>& rows, bool per_row_viewer, int num_threads,
                    ImageSamples* out) {
