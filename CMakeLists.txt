@@ -96,6 +96,7 @@ set_target_properties(phongfit_codecs PROPERTIES PREFIX "lib"
   LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR} CXX_VISIBILITY_PRESET hidden)
 install(TARGETS phongfit_codecs LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/phongfit)
 add_library(phongfit_image
+  src/colmap.cc
   src/diligent.cc
   src/error_map.cc
   src/image_codecs.cc

@@ -90,10 +90,13 @@ class Decoder {
 
 // One view's usable pixels, before they are copied into the sample set.
 struct ViewRows {
-  std::vector<int32_t> geometry_index;
+  std::vector<int32_t> geometry_index;  // into the set's geometry, or into `own`
   std::vector<Rgb> value;
   std::vector<uint8_t> shadowed;  // per row: the mesh blocks the view's light
   ImageViewStats stats;
+  // Where the views have cameras of their own: the geometry of the kept rows alone (the camera's
+  // is dropped once its views are read, so memory holds one per thread, not one per view).
+  PixelGeometry own;
 };
 
 }  // namespace
@@ -144,9 +147,14 @@ nlohmann::json ImageLoadStatsToJson(const ImageLoadStats& stats, const ImageSetS
   out["no_geometry"] = stats.no_geometry;
   out["geometry_pixels"] = stats.geometry_pixels;
   out["seconds"] = stats.seconds;
+  if (stats.cameras > 1) out["cameras"] = stats.cameras;
   out["per_view"] = nlohmann::json::array();
   for (size_t i = 0; i < stats.per_view.size(); ++i) {
     nlohmann::json v = counts(stats.per_view[i]);
+    if (stats.cameras > 1) {
+      v["geometry_pixels"] = stats.per_view[i].geometry_pixels;
+      v["no_geometry"] = stats.per_view[i].no_geometry;
+    }
     if (i < spec.views.size()) v["file"] = spec.views[i].file.generic_string();
     if (mesh) v["shadowed"] = stats.per_view[i].shadowed;
     out["per_view"].push_back(v);
@@ -227,8 +235,12 @@ void CastMeshRays(const RayTracer& tracer, const Camera& camera, const std::vect
       for (size_t col = 0; col < width; ++col) {
         const size_t i = row * width + col;
         if (!keep[i]) continue;
-        camera.PixelRay(static_cast<double>(col), static_cast<double>(row), &origin[n],
-                        &direction[n]);
+        // A pixel without a ray (beyond a lens's fold: Camera::PixelRay) sees nothing: it is
+        // counted with the pixels whose rays miss (no_geometry) below.
+        if (!camera.PixelRay(static_cast<double>(col), static_cast<double>(row), &origin[n],
+                             &direction[n])) {
+          continue;
+        }
         // An orthographic camera sees the whole line (as it does an analytic sphere): the ray
         // starts behind every point of the mesh (any vertex's distance plus the mesh's diagonal).
         if (camera.type == Camera::Type::kOrthographic) {
@@ -327,7 +339,12 @@ PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, const Camera& camer
       const size_t i = static_cast<size_t>(row) * width + col;
       if (!keep[i]) continue;
       glm::dvec3 origin, direction, p, n;
-      camera.PixelRay(col, row, &origin, &direction);
+      // A pixel without a ray (beyond the lens's fold: Camera::PixelRay) sees nothing.
+      if (!camera.PixelRay(col, row, &origin, &direction)) {
+        ++out.no_ray;
+        ++out.no_geometry;
+        continue;
+      }
       bool ok = false;
       if (g.type == ImageGeometry::Type::kMaps) {
         ok = MapNormal(normals.Pixel(i), normals.bits, &n);
@@ -381,6 +398,59 @@ int32_t BlockedLightIndex(size_t num_scene_lights, int32_t light) {
 
 namespace {
 
+// The scene's distinct cameras, the first view that has each (for messages) and each view's.
+struct DistinctCameras {
+  std::vector<const Camera*> cameras;
+  std::vector<size_t> first_view;
+  std::vector<int32_t> view_camera;
+
+  explicit DistinctCameras(const ImageSetSpec& spec) {
+    for (size_t v = 0; v < spec.views.size(); ++v) {
+      const Camera& camera = spec.ViewCamera(v);
+      size_t k = 0;
+      while (k < cameras.size() && *cameras[k] != camera) ++k;
+      if (k == cameras.size()) {
+        cameras.push_back(&camera);
+        first_view.push_back(v);
+      }
+      view_camera.push_back(static_cast<int32_t>(k));
+    }
+  }
+};
+
+// Where views have cameras of their own, one that sees none of the geometry is a wrong pose or
+// wrong intrinsics, not a view to skip in silence. (With one camera, nothing changes: an empty
+// view set is reported by the fit.)
+void CheckSeesSomething(const Scene& scene, const PixelGeometry& g, size_t v) {
+  const ImageSetSpec& spec = *scene.images;
+  if (!spec.HasViewCameras()) return;
+  if (g.size() > 0 || g.no_geometry == 0) return;  // sees something, or the mask keeps nothing
+  throw InputError(
+      scene.file.string() + ": images." +
+      (spec.views[v].camera ? "views[" + std::to_string(v) + "].camera" : std::string("camera")) +
+      " (the camera of " + spec.views[v].file.generic_string() +
+      "): sees none of the geometry (the rays of all " + std::to_string(g.no_geometry) +
+      " pixels in the mask miss it): check its pose and intrinsics");
+}
+
+}  // namespace
+
+ViewGeometry ComputeViewGeometry(const Scene& scene, int width, int height, int num_threads) {
+  const ImageSetSpec& spec = *scene.images;
+  const DistinctCameras distinct(spec);
+  ViewGeometry out;
+  out.view_camera = distinct.view_camera;
+  out.cameras.resize(distinct.cameras.size());
+  const std::shared_ptr<const RayTracer> mesh = LoadGeometryMesh(spec);
+  ParallelFor(distinct.cameras.size(), num_threads, [&](size_t k) {
+    out.cameras[k] = ComputePixelGeometry(spec, *distinct.cameras[k], width, height, mesh);
+    CheckSeesSomething(scene, out.cameras[k], distinct.first_view[k]);
+  });
+  return out;
+}
+
+namespace {
+
 // One view's rows: its pixels with geometry whose values are finite, below saturation and not all
 // dark, decoded to linear values.
 ViewRows ReadViewRows(const ImageSetSpec& spec, const ImageView& view, const Decoder& decode,
@@ -391,6 +461,8 @@ ViewRows ReadViewRows(const ImageSetSpec& spec, const ImageView& view, const Dec
       spec.saturation.value_or(image.bits != 0 ? 1.0 : std::numeric_limits<double>::infinity());
   const double dark = spec.dark.value_or(-std::numeric_limits<double>::infinity());
   ViewRows r;
+  r.stats.geometry_pixels = geometry.size();
+  r.stats.no_geometry = geometry.no_geometry;
   r.geometry_index.reserve(geometry.size());
   r.value.reserve(geometry.size());
   for (size_t k = 0; k < geometry.size(); ++k) {
@@ -418,11 +490,29 @@ ViewRows ReadViewRows(const ImageSetSpec& spec, const ImageView& view, const Dec
   return r;
 }
 
+// Keeps of `geometry` only the entries r's rows use, in r.own, and points the rows there.
+void KeepOwnGeometry(const PixelGeometry& geometry, ViewRows* r) {
+  PixelGeometry& own = r->own;
+  own.width = geometry.width;
+  own.height = geometry.height;
+  own.pixel.reserve(r->geometry_index.size());
+  own.position.reserve(r->geometry_index.size());
+  own.normal.reserve(r->geometry_index.size());
+  for (int32_t& k : r->geometry_index) {
+    own.pixel.push_back(geometry.pixel[k]);
+    own.position.push_back(geometry.position[k]);
+    own.normal.push_back(geometry.normal[k]);
+    k = static_cast<int32_t>(own.pixel.size() - 1);
+  }
+}
+
 // The views' rows as samples, in view order, each view's block at a fixed offset, so the result
-// does not depend on the number of threads.
-void GatherSamples(const ImageSetSpec& spec, const PixelGeometry& geometry,
-                   const std::vector<ViewRows>& rows, size_t num_scene_lights, int num_threads,
-                   ImageSamples* out) {
+// does not depend on the number of threads. `per_row_viewer`: each row's viewer is its view's
+// camera centre (the views' cameras differ; image_spec.cc holds them to pinhole cameras then).
+// `geometry_of_set`: the set's, where the views' rows point into it; null: each view's own.
+void GatherSamples(const ImageSetSpec& spec, const PixelGeometry* geometry_of_set,
+                   const std::vector<ViewRows>& rows, size_t num_scene_lights, bool per_row_viewer,
+                   int num_threads, ImageSamples* out) {
   const size_t num_views = rows.size();
   std::vector<size_t> offset(num_views + 1, 0);
   for (size_t v = 0; v < num_views; ++v) offset[v + 1] = offset[v] + rows[v].value.size();
@@ -432,10 +522,15 @@ void GatherSamples(const ImageSetSpec& spec, const PixelGeometry& geometry,
   samples.position.resize(n);
   samples.normal.resize(n);
   samples.value.resize(n);
+  if (per_row_viewer) samples.viewer.resize(n);
   out->view.resize(n);
   out->pixel.resize(n);
   ParallelFor(num_views, num_threads, [&](size_t v) {
     const ViewRows& r = rows[v];
+    const PixelGeometry& geometry = geometry_of_set ? *geometry_of_set : r.own;
+    if (per_row_viewer) {
+      std::fill_n(samples.viewer.begin() + offset[v], r.value.size(), spec.ViewCamera(v).center);
+    }
     for (size_t j = 0; j < r.value.size(); ++j) {
       const size_t row = offset[v] + j;
       const int32_t k = r.geometry_index[j];
@@ -450,14 +545,24 @@ void GatherSamples(const ImageSetSpec& spec, const PixelGeometry& geometry,
   });
 }
 
-ImageLoadStats CountStats(const PixelGeometry& geometry, const std::vector<ViewRows>& rows) {
+ImageLoadStats CountStats(int width, int height, size_t masked, size_t cameras,
+                          const std::vector<ViewRows>& rows) {
   ImageLoadStats stats;
-  stats.width = geometry.width;
-  stats.height = geometry.height;
+  stats.width = width;
+  stats.height = height;
   stats.views = rows.size();
-  stats.masked = geometry.masked;
-  stats.no_geometry = geometry.no_geometry;
-  stats.geometry_pixels = geometry.size();
+  stats.cameras = cameras;
+  stats.masked = masked;  // one mask for every camera
+  if (cameras == 1) {
+    // Per pixel, once: every view has the same.
+    stats.no_geometry = rows.front().stats.no_geometry;
+    stats.geometry_pixels = rows.front().stats.geometry_pixels;
+  } else {
+    for (const ViewRows& r : rows) {
+      stats.no_geometry += r.stats.no_geometry;
+      stats.geometry_pixels += r.stats.geometry_pixels;
+    }
+  }
   for (const ViewRows& r : rows) {
     stats.per_view.push_back(r.stats);
     stats.total.samples += r.stats.samples;
@@ -480,12 +585,20 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
   ImageSamples out;
   out.scene = scene;
   out.scene.viewer = spec.camera.AsViewer();
+  // One viewer for all rows where every view's camera gives the same (always, without cameras
+  // of their own); else each row's (GatherSamples).
+  bool per_row_viewer = false;
+  for (size_t v = 0; v < spec.views.size(); ++v) {
+    per_row_viewer =
+        per_row_viewer || spec.ViewCamera(v).AsViewer().position != out.scene.viewer.position;
+  }
 
   int width = 0, height = 0;
   ResolveImageSize(spec, &width, &height);
-  const PixelGeometry geometry = ComputePixelGeometry(spec, width, height);
+  // The mesh, read once for every camera; null for other geometry.
+  const std::shared_ptr<const RayTracer> mesh = LoadGeometryMesh(spec);
   const size_t num_scene_lights = scene.lights.size();
-  if (geometry.mesh && geometry.shadows) {
+  if (mesh && spec.shadows) {
     for (size_t i = 0; i < num_scene_lights; ++i) {
       Light blocked = scene.lights[i];
       blocked.diffuse = Rgb{0.0, 0.0, 0.0};
@@ -495,7 +608,7 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
   }
   const Decoder decode(spec);
   std::vector<ViewRows> rows(spec.views.size());
-  ParallelFor(rows.size(), options.num_threads, [&](size_t v) {
+  auto read_view = [&](size_t v, const PixelGeometry& geometry) {
     try {
       // One thread per view: the views are the parallel loop.
       const std::vector<uint8_t> shadowed =
@@ -506,9 +619,32 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
       throw InputError(scene.file.string() + ": images.views[" + std::to_string(v) +
                        "].file: " + e.what());
     }
-  });
-  GatherSamples(spec, geometry, rows, num_scene_lights, options.num_threads, &out);
-  out.stats = CountStats(geometry, rows);
+  };
+  if (!spec.HasViewCameras()) {
+    // One camera: its geometry once, the views decoded in parallel against it.
+    const PixelGeometry geometry = ComputePixelGeometry(spec, spec.camera, width, height, mesh);
+    ParallelFor(rows.size(), options.num_threads, [&](size_t v) { read_view(v, geometry); });
+    GatherSamples(spec, &geometry, rows, num_scene_lights, per_row_viewer, options.num_threads,
+                  &out);
+    out.stats = CountStats(width, height, geometry.masked, 1, rows);
+  } else {
+    // A geometry per distinct camera, computed where its views are read and dropped after them.
+    const DistinctCameras distinct(spec);
+    std::vector<size_t> masked(distinct.cameras.size(), 0);
+    ParallelFor(distinct.cameras.size(), options.num_threads, [&](size_t k) {
+      const PixelGeometry geometry =
+          ComputePixelGeometry(spec, *distinct.cameras[k], width, height, mesh);
+      CheckSeesSomething(scene, geometry, distinct.first_view[k]);
+      masked[k] = geometry.masked;
+      for (size_t v = 0; v < rows.size(); ++v) {
+        if (distinct.view_camera[v] != static_cast<int32_t>(k)) continue;
+        read_view(v, geometry);
+        KeepOwnGeometry(geometry, &rows[v]);
+      }
+    });
+    GatherSamples(spec, nullptr, rows, num_scene_lights, per_row_viewer, options.num_threads, &out);
+    out.stats = CountStats(width, height, masked.front(), distinct.cameras.size(), rows);
+  }
   out.stats.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;

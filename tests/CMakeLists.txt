@@ -45,6 +45,8 @@ phongfit_test(render_images_test)
 target_link_libraries(render_images_test PRIVATE phongfit_commands)
 phongfit_test(fit_scene_test)
 phongfit_test(fit_data_test)
+phongfit_test(colmap_test)
+add_dependencies(colmap_test phongfit_cli)
 phongfit_test(util_test)
 
 phongfit_test(export_test)

@@ -1,13 +1,14 @@
 // Samples from photographs: the loader behind scene.json's "images" block (image_spec.h).
 //
-// First, once per scene, the geometry of every pixel the mask keeps: the camera's ray through
-// the pixel's centre meets the geometry (an analytic sphere or plane, a triangle mesh through the
-// ray tracer, or the normal and position maps) at point p with unit normal n. Then, for every view
-// in parallel, the pixels' stored values are classified (non-finite, saturated, dark: excluded and
-// counted) and the usable ones decoded to linear (sRGB, gamma or linear codes; OpenEXR is linear)
-// and multiplied by the view's scale. The rows go straight into the flat arrays of a SampleSet;
-// nothing excluded gets that far, and no shading term is computed here (BuildFitData computes
-// each once per row).
+// First, once per camera (once per scene where every view has the set's camera; views whose
+// cameras are equal share one), the geometry of every pixel the mask keeps: the camera's ray
+// through the pixel's centre meets the geometry (an analytic sphere or plane, a triangle mesh
+// through the ray tracer, or the normal and position maps) at point p with unit normal n. Then,
+// for every view in parallel, the pixels' stored values are classified (non-finite, saturated,
+// dark: excluded and counted) and the usable ones decoded to linear (sRGB, gamma or linear codes;
+// OpenEXR is linear) and multiplied by the view's scale. The rows go straight into the flat arrays
+// of a SampleSet; nothing excluded gets that far, and no shading term is computed here
+// (BuildFitData computes each once per row).
 //
 // Cast shadows (a mesh, images.shadows on): for each view, a row whose light the mesh blocks
 // (FindShadows) gets the index of a blocked copy of its light, one with the same position and no
@@ -33,20 +34,26 @@
 namespace phongfit {
 
 // What loading kept and what it excluded. Pixel counts are per pixel (once, whatever the number
-// of views); value counts are per (pixel, view) among the pixels with geometry.
+// of views, where the views share one camera; summed over the views where they have cameras of
+// their own); value counts are per (pixel, view) among the pixels with geometry.
 struct ImageViewStats {
   size_t samples = 0;    // rows kept
   size_t nan = 0;        // a channel is NaN or infinite
   size_t saturated = 0;  // a channel at or above the saturation level
   size_t dark = 0;       // every channel below the dark level
   size_t shadowed = 0;   // rows kept whose light the mesh blocks (lit by the ambient light alone)
+  // The view's candidates (samples + nan + saturated + dark) and the pixels in the mask whose ray
+  // misses the geometry, as its camera sees it.
+  size_t geometry_pixels = 0;
+  size_t no_geometry = 0;
 };
 
 struct ImageLoadStats {
   int width = 0;
   int height = 0;
   size_t views = 0;
-  size_t masked = 0;  // pixels the mask excludes
+  size_t cameras = 1;  // distinct cameras among the views
+  size_t masked = 0;   // pixels the mask excludes
   // Pixels in the mask whose ray misses the geometry (the background, for a mesh), or whose map
   // entry is bad.
   size_t no_geometry = 0;
@@ -58,7 +65,9 @@ struct ImageLoadStats {
 
 // {"views", "width", "height", "masked", "no_geometry", "geometry_pixels", "samples", "nan",
 // "saturated", "dark", "seconds", "per_view": [{"file", "samples", "nan", "saturated", "dark"}]},
-// and for a mesh "shadows" (whether they were tested) and "shadowed", in total and per view.
+// for a mesh "shadows" (whether they were tested) and "shadowed", in total and per view; where the
+// views have cameras of their own, also "cameras" and, per view, "geometry_pixels" and
+// "no_geometry" (the top-level ones are then their sums).
 nlohmann::json ImageLoadStatsToJson(const ImageLoadStats& stats, const ImageSetSpec& spec);
 
 // The pixels that see the geometry, in flat arrays.
@@ -78,6 +87,7 @@ struct PixelGeometry {
   bool shadows = false;
   size_t masked = 0;
   size_t no_geometry = 0;
+  size_t no_ray = 0;  // of no_geometry: distorted pixels without a ray (Camera::PixelRay)
   size_t size() const { return pixel.size(); }
 };
 
@@ -98,6 +108,20 @@ PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, const Camera& camer
 // The same for the scene's camera.
 PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, int width, int height);
 
+// The pixel geometry of every view: one PixelGeometry per distinct camera, shared by the views
+// whose cameras are equal (one for the whole set where no view has a camera of its own).
+struct ViewGeometry {
+  std::vector<PixelGeometry> cameras;
+  std::vector<int32_t> view_camera;  // per view: its index into `cameras`
+  const PixelGeometry& ForView(size_t v) const { return cameras[view_camera[v]]; }
+};
+
+// ComputePixelGeometry for each distinct camera of the scene's views (`num_threads` at once; 0:
+// as many as the machine has), the mesh read once. Where the views have cameras of their own, a
+// camera that sees none of the geometry (every ray in the mask misses it) is an InputError naming
+// the scene file and the first view that has it: that pose or those intrinsics are wrong.
+ViewGeometry ComputeViewGeometry(const Scene& scene, int width, int height, int num_threads = 0);
+
 // Per pixel of `geometry`: 1 where the mesh blocks `light` from the pixel's point and the light
 // would light it (n·l > 0 with the pixel's normal: a point facing away is unlit whether or not
 // anything is in the way, and is not counted); all 0 without a mesh or with shadows off. The
@@ -115,7 +139,8 @@ struct ImageLoadOptions {
 
 struct ImageSamples {
   // The input scene with the camera as its viewer, and, where shadows are tested, the blocked
-  // copies of its lights (BlockedLightIndex).
+  // copies of its lights (BlockedLightIndex); where the views' cameras differ, each row's viewer
+  // is its view's camera centre (SampleSet::viewer).
   Scene scene;
   SampleSet samples;           // one row per usable (pixel, view), views in order
   std::vector<int32_t> view;   // per row: the view it came from
@@ -124,7 +149,10 @@ struct ImageSamples {
 };
 
 // Loads the scene's images (it must have an "images" block). Throws InputError naming the file
-// for an unreadable image or a view whose size differs from the others.
+// for an unreadable image or a view whose size differs from the others, and (as
+// ComputeViewGeometry) for a camera of a view's own that sees nothing. Where views have cameras
+// of their own, each distinct camera's geometry is computed where its views are read and then
+// dropped: memory holds one per thread, not one per view.
 ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& options = {});
 
 // A stored value (code / (2^bits − 1) for integer files) as linear, and back. bits 0 (OpenEXR,
