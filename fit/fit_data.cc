@@ -172,15 +172,19 @@ FitData BuildFitDataFrom(const Scene& scene, size_t n, bool has_weight, ShadingM
                          int num_threads, const FillRow& fill_row) {
   FitData data = EmptyFitData(scene, model);
   ReserveAdvised(n, has_weight, &data);
+  // Every per-sample array at `rows` rows (the weights only where the input has them).
+  auto resize = [&](size_t rows) {
+    data.n_dot_l.resize(rows);
+    data.spec_base.resize(rows);
+    data.log_spec.resize(rows);
+    data.distance.resize(rows);
+    data.light.resize(rows);
+    data.observed.resize(rows);
+    if (has_weight) data.weight.resize(rows);
+  };
   // Zero-filled on this thread: with the huge-page advice, a few dozen page faults and a memset;
   // the terms are the work worth spreading.
-  data.n_dot_l.resize(n);
-  data.spec_base.resize(n);
-  data.log_spec.resize(n);
-  data.distance.resize(n);
-  data.light.resize(n);
-  data.observed.resize(n);
-  if (has_weight) data.weight.resize(n);
+  resize(n);
   constexpr int32_t kUnusable = -1;  // in `light`: the row is dropped below
   std::atomic<size_t> dropped{0};
   ForEachChunk(n, kSampleChunkSize, ResolveThreadCount(num_threads),
@@ -218,13 +222,7 @@ FitData BuildFitDataFrom(const Scene& scene, size_t n, bool has_weight, ShadingM
       if (has_weight) data.weight[kept] = data.weight[i];
       ++kept;
     }
-    data.n_dot_l.resize(kept);
-    data.spec_base.resize(kept);
-    data.log_spec.resize(kept);
-    data.distance.resize(kept);
-    data.light.resize(kept);
-    data.observed.resize(kept);
-    if (has_weight) data.weight.resize(kept);
+    resize(kept);
   }
   // As Add keeps them: no weights where every kept row's is 1.
   if (std::all_of(data.weight.begin(), data.weight.end(), [](double w) { return w == 1.0; })) {
