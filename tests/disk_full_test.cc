@@ -29,17 +29,6 @@ using testing::ScratchDir;
 
 const fs::path kData = fs::path(PHONGFIT_SOURCE_DIR) / "data";
 
-std::map<std::string, std::string> Snapshot(const fs::path& dir) {
-  std::map<std::string, std::string> files;
-  for (const auto& entry : fs::directory_iterator(dir)) {
-    std::ifstream in(entry.path(), std::ios::binary);
-    std::ostringstream bytes;
-    bytes << in.rdbuf();
-    files[entry.path().filename().string()] = bytes.str();
-  }
-  return files;
-}
-
 class DiskFullTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -80,12 +69,12 @@ class DiskFullTest : public ::testing::Test {
   // Runs `args` in the scratch folder; it must fail with exit 2, name `file` and the disk being
   // full, and leave the disk's files byte for byte as they were (no temporary added).
   void ExpectNothingReplaced(const std::vector<std::string>& args, const std::string& file) {
-    const auto before = Snapshot(disk_);
+    const auto before = testing::SnapshotFiles(disk_);
     const RunResult run = RunPhongfit(args, {dir_.path()});
     EXPECT_EQ(run.exit_code, 2) << run.err;
     EXPECT_NE(run.err.find(file), std::string::npos) << run.err;
     EXPECT_NE(run.err.find("No space left on device"), std::string::npos) << run.err;
-    EXPECT_EQ(Snapshot(disk_), before);
+    EXPECT_EQ(testing::SnapshotFiles(disk_), before);
   }
 
   ScratchDir dir_;

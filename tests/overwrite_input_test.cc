@@ -32,17 +32,6 @@ std::string ReadBytes(const fs::path& path) {
   return text.str();
 }
 
-// Every regular file under `dir` (relative name → bytes).
-std::map<std::string, std::string> Snapshot(const fs::path& dir) {
-  std::map<std::string, std::string> files;
-  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
-    if (entry.is_regular_file()) {
-      files[entry.path().lexically_relative(dir).string()] = ReadBytes(entry.path());
-    }
-  }
-  return files;
-}
-
 // A folder with the repository's image scene (views view_0.exr … view_5.png), its view 3 renamed
 // v_003.png (the name render and compare derive for view 3 of `-o v.png`), the example material
 // and scene, and samples for the example scene.
@@ -69,13 +58,13 @@ class OverwriteInputTest : public ::testing::Test {
     std::string command;
     for (const std::string& a : args) command += " " + a;
     SCOPED_TRACE(command);
-    const auto before = Snapshot(dir_.path());
+    const auto before = testing::SnapshotFiles(dir_.path());
     const RunResult r = RunPhongfit(args, {dir_.path()});
     EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_NE(r.err.find(output + ": refusing to overwrite the input file " + input),
               std::string::npos)
         << r.err;
-    const auto after = Snapshot(dir_.path());
+    const auto after = testing::SnapshotFiles(dir_.path());
     EXPECT_EQ(after.size(), before.size()) << "files were added";
     for (const auto& [name, bytes] : before) {
       EXPECT_TRUE(after.count(name) && after.at(name) == bytes) << name << " changed";

@@ -16,6 +16,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -45,6 +46,18 @@ class ScratchDir {
  private:
   std::filesystem::path path_;
 };
+
+// Every regular file under `dir`, by its name relative to `dir`, with its bytes: what a refused
+// run must leave as it was.
+inline std::map<std::string, std::string> SnapshotFiles(const std::filesystem::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(dir)) {
+    if (entry.is_regular_file()) {
+      files[entry.path().lexically_relative(dir).string()] = ReadTextFile(entry.path());
+    }
+  }
+  return files;
+}
 
 struct RunResult {
   int exit_code = -1;  // -1 if killed by a signal
