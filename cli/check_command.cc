@@ -11,6 +11,7 @@
 #include "phongfit/core/error.h"
 #include "phongfit/core/material_io.h"
 #include "phongfit/fit/fit_scene.h"
+#include "progress.h"
 
 namespace phongfit {
 namespace {
@@ -36,8 +37,10 @@ int RunCheck(const CheckConfig& config) {
     SceneFitInputs inputs =
         ReadSceneFitInputs(&scene, config.samples, "-", config.quiet, ShadingModel::kBlinnPhong);
     num_samples = inputs.rows;
+    ProgressBar views("decoding " + config.scene + "'s views", !config.quiet && scene.images,
+                      ProgressUnit::kViews);
     image_stats = BuildSceneFitData(scene, std::move(inputs.data), ShadingModel::kBlinnPhong,
-                                    /*num_threads=*/0)
+                                    /*num_threads=*/0, views.Callback())
                       .image_stats;
   }
   if (!config.quiet) {

@@ -95,6 +95,7 @@ void NoteSceneInputs(const Scene& scene, bool views) {
   if (spec.geometry.type == ImageGeometry::Type::kMaps) {
     NoteInput(spec.geometry.normal_map);
     if (spec.geometry.position_map) NoteInput(*spec.geometry.position_map);
+    if (spec.geometry.uv_map) NoteInput(*spec.geometry.uv_map);
   }
   if (spec.geometry.type == ImageGeometry::Type::kMesh) NoteInput(spec.geometry.mesh);
   if (views) {

@@ -14,6 +14,7 @@
 #include "phongfit/image/error_map.h"
 #include "phongfit/image/image_render.h"
 #include "phongfit/image/material_maps_io.h"
+#include "progress.h"
 
 namespace phongfit {
 namespace {
@@ -26,6 +27,7 @@ struct CompareConfig {
   std::string metrics;  // "": standard output where no pictures are asked for, else none
   ComparisonOptions picture;
   int num_threads = 0;
+  bool quiet = false;
 };
 
 int RunCompare(CompareConfig config) {
@@ -46,12 +48,23 @@ int RunCompare(CompareConfig config) {
   const MaterialMaps maps = ReadMaterialMaps(config.material);
   ImageLoadOptions load;
   load.num_threads = config.num_threads;
-  const ImageSamples images = LoadImageSamples(scene, load);
+  // Texture-space maps: each row reads its texel, from its pixel's UV.
+  const bool texels = !maps.empty() && maps.space == MapSpace::kTexels;
+  if (texels) {
+    load.texel_width = maps.width;
+    load.texel_height = maps.height;
+  }
+  ImageSamples images;
+  {
+    ProgressBar views("decoding " + config.scene + "'s views", !config.quiet, ProgressUnit::kViews);
+    load.progress = views.Callback();
+    images = LoadImageSamples(scene, load);
+  }
   const ImageSetSpec& spec = *scene.images;
   CheckMapsSize(maps, images.stats.width, images.stats.height, config.material,
                 config.scene + "'s views");
-  const std::vector<Rgb> predicted =
-      PredictSamples(images.scene, images.samples, material, maps, images.pixel);
+  const std::vector<Rgb> predicted = PredictSamples(images.scene, images.samples, material, maps,
+                                                    texels ? images.texel : images.pixel);
 
   const PredictionError total = ComputePredictionError(images.samples, predicted);
   nlohmann::json out;
@@ -60,9 +73,11 @@ int RunCompare(CompareConfig config) {
   out["all"] = PredictionErrorToJson(total);
   out["images"] = ImageLoadStatsToJson(images.stats, spec);
   out["per_view"] = nlohmann::json::array();
-  std::fprintf(stderr, "%s: %zu samples, rms %.6g, relative rms %.4f, median relative %.4f\n",
-               config.scene.c_str(), total.samples, total.rms, total.relative_rms,
-               total.median_relative);
+  if (!config.quiet) {
+    std::fprintf(stderr, "%s: %zu samples, rms %.6g, relative rms %.4f, median relative %.4f\n",
+                 config.scene.c_str(), total.samples, total.rms, total.relative_rms,
+                 total.median_relative);
+  }
 
   ViewGeometry geometry;
   std::vector<ImageRgb> predicted_views;
@@ -133,6 +148,7 @@ Command AddCompareCommand(CLI::App& parent) {
                   "value shown white in input and fit (0: the 99.5th percentile of the input)")
       ->check(NonNegative())
       ->capture_default_str();
+  cmd->add_flag("-q,--quiet", config.quiet, "print nothing but errors");
   cmd->add_option("--threads", config.num_threads, "threads decoding images (0: all cores)")
       ->check(NonNegative())
       ->capture_default_str();

@@ -52,6 +52,8 @@ SceneOutcome FitOneScene(const fs::path& scene_path, const fs::path& output,
       varying.model = config.model;
       varying.options = options;
       varying.vary = *config.vary;
+      varying.map_size = config.map_size;
+      varying.progress = false;  // the batch's bar, not one per scene's views
       varying.flags = config.output.flags;
       varying.exports = config.output.exports;
       varying.export_options = config.output.export_options;

@@ -34,6 +34,7 @@ struct BatchConfig {
   bool progress = false;    // draw a progress bar on standard error
   // --vary: the per-pixel fit of each (image) scene, its maps beside each material.json.
   std::optional<VaryingParameters> vary;
+  int map_size = 0;  // with vary: texture-space maps (VaryingFitConfig::map_size)
 };
 
 // The scenes the inputs name, in order: a file is itself; a folder gives its *.json files

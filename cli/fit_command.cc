@@ -21,6 +21,7 @@
 #include "phongfit/core/material_io.h"
 #include "phongfit/fit/fit.h"
 #include "phongfit/fit/fit_scene.h"
+#include "progress.h"
 
 #ifndef PHONGFIT_VERSION
 #define PHONGFIT_VERSION "0.0.0"
@@ -49,6 +50,7 @@ struct FitConfig {
   std::vector<std::string> exports;
   std::string export_name = "phongfit";
   std::string vary;  // parameters that vary per pixel (fit_varying.h); empty: none
+  int map_size = 0;  // --vary: texture-space maps of map_size² texels; 0: the views' pixels
 };
 
 // The fitted material beside the truth, with each parameter's standard error ("-" where the fit
@@ -165,7 +167,12 @@ int RunFitOne(const FitConfig& config, const FitPlan& plan) {
   SceneFitInputs inputs =
       ReadSceneFitInputs(&scene, config.samples, config.output, config.quiet, plan.model);
   CheckExportPaths(config.output, plan.output);
-  const SceneFit fit = FitScene(scene, std::move(inputs.data), plan.model, plan.options);
+  SceneFit fit;
+  {
+    ProgressBar views("decoding " + scene_path + "'s views", !config.quiet && scene.images,
+                      ProgressUnit::kViews);
+    fit = FitScene(scene, std::move(inputs.data), plan.model, plan.options, views.Callback());
+  }
   const WrittenFit written = WriteSceneFit(fit, scene, config.output, plan.output, config.output);
   if (!written.written) {
     std::fprintf(stderr, "phongfit: %s\n", written.message.c_str());
@@ -200,11 +207,16 @@ int RunFitVaryingScenes(const FitConfig& config, const FitPlan& plan) {
   std::vector<std::string> errors;
   if (!config.samples.empty()) errors.push_back("--vary fits the images; --samples has no pixels");
   if (!config.truth.empty()) errors.push_back("--truth is for a uniform material");
+  if (config.map_size < 0) {
+    errors.push_back("--map-size: expected a number of texels >= 1, got " +
+                     std::to_string(config.map_size));
+  }
   if (!errors.empty()) throw InputError(JoinErrors(errors));
   const VaryingParameters vary = ParseVaryingParameters(config.vary, "--vary");
   if (plan.batch) {
     BatchConfig batch = BatchOf(config, plan);
     batch.vary = vary;
+    batch.map_size = config.map_size;
     return RunFitBatch(batch, plan.options);
   }
   VaryingFitConfig varying;
@@ -213,6 +225,7 @@ int RunFitVaryingScenes(const FitConfig& config, const FitPlan& plan) {
   varying.model = plan.model;
   varying.options = plan.options;
   varying.vary = vary;
+  varying.map_size = config.map_size;
   varying.exports = plan.output.exports;
   varying.export_options = plan.output.export_options;
   varying.quiet = config.quiet;
@@ -291,6 +304,12 @@ Command AddFitCommand(CLI::App& parent) {
   cmd->add_option("--vary", config.vary,
                   "image scene: parameters fitted per pixel, the rest shared (kd or kd,ks); "
                   "writes the maps as OpenEXR beside material.json");
+  cmd->add_option("--map-size", config.map_size,
+                  "with --vary: maps in the surface's texture space, N x N texels, filled by "
+                  "every view through its UVs (a mesh with UVs, or a UV map; views may have "
+                  "cameras of their own); 0: the views' pixels")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   return {cmd,
           [config_ptr, output] {
             FitConfig& c = *config_ptr;

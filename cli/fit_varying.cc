@@ -8,6 +8,7 @@
 #include "phongfit/core/error.h"
 #include "phongfit/fit/fit_scene.h"
 #include "phongfit/image/material_maps_io.h"
+#include "progress.h"
 
 namespace phongfit {
 
@@ -20,13 +21,15 @@ void PrintReport(const VaryingFitConfig& config, const SceneVaryingFit& fit) {
   const VaryingFitResult& r = fit.result;
   std::fprintf(stderr, "%s: %zu views, %zu samples from images, read in %.3f s\n",
                config.scene.c_str(), s.views, s.total.samples, s.seconds);
+  const bool texels = r.maps.space == MapSpace::kTexels;
+  const char* unit = texels ? "texel" : "pixel";
   const std::string ks_pixels =
       r.vary.ks ? ", ks of " + std::to_string(r.pixels_fitted_ks) + " of them" : "";
   std::fprintf(stderr,
-               "%s: %s per pixel: %zu of %zu pixels fitted%s, %d iterations, %.3f s, rmse %.6g "
+               "%s: %s per %s: %zu of %zu %ss fitted%s, %d iterations, %.3f s, rmse %.6g "
                "(one material: %.6g), %s\n",
-               config.scene.c_str(), r.vary.ks ? "kd, ks" : "kd", r.pixels_fitted, r.pixels,
-               ks_pixels.c_str(), r.iterations, r.seconds, r.rmse, r.uniform_rmse,
+               config.scene.c_str(), r.vary.ks ? "kd, ks" : "kd", unit, r.pixels_fitted, r.pixels,
+               unit, ks_pixels.c_str(), r.iterations, r.seconds, r.rmse, r.uniform_rmse,
                r.converged ? "converged" : "NOT converged");
   for (const std::string& warning : r.warnings) {
     std::fprintf(stderr, "warning: %s\n", ToFlags(warning, *config.flags).c_str());
@@ -57,7 +60,12 @@ WrittenVaryingFit FitAndWriteVarying(const VaryingFitConfig& config) {
     for (const fs::path& texture : ExportTexturePaths(path)) CheckNotAnInput(texture);
   }
   WrittenVaryingFit out;
-  out.fit = FitSceneVarying(scene, config.model, config.options, config.vary);
+  {
+    ProgressBar views("decoding " + config.scene + "'s views", config.progress && !config.quiet,
+                      ProgressUnit::kViews);
+    out.fit = FitSceneVarying(scene, config.model, config.options, config.vary, config.map_size,
+                              views.Callback());
+  }
   const VaryingFitResult& result = out.fit.result;
   const std::vector<MapFile> maps = EncodeMaterialMaps(result.maps, output);
   std::vector<std::pair<std::string, std::string>> names;

@@ -23,10 +23,13 @@ struct VaryingFitConfig {
   ShadingModel model = ShadingModel::kBlinnPhong;
   FitOptions options;
   VaryingParameters vary;
+  int map_size = 0;  // > 0: texture-space maps, map_size × map_size texels (FitSceneVarying)
   // Written beside material.json with the maps as textures (ExportWithMaps): mtl or gltf.
   std::vector<ExportFormat> exports;
   ExportOptions export_options;
   bool quiet = false;
+  bool progress =
+      true;  // the views' decoding shown (unless quiet); off in a batch, which has its own
   const FlagTable* flags = &FitFlags();
 };
 

@@ -8,7 +8,8 @@
 namespace phongfit {
 
 SceneFitData BuildSceneFitData(const Scene& scene, std::optional<FitData> samples_data,
-                               ShadingModel model, int num_threads) {
+                               ShadingModel model, int num_threads,
+                               const ProgressCallback& view_progress) {
   if (!samples_data && !scene.images) {
     throw InputError(scene.file.string() + ": the scene names neither samples nor images");
   }
@@ -18,6 +19,7 @@ SceneFitData BuildSceneFitData(const Scene& scene, std::optional<FitData> sample
   if (scene.images) {
     ImageLoadOptions options;
     options.num_threads = num_threads;
+    options.progress = view_progress;
     FitData image_data;
     {
       const ImageSamples images = LoadImageSamples(scene, options);
@@ -41,9 +43,9 @@ SceneFitData BuildSceneFitData(const Scene& scene, std::optional<FitData> sample
 }
 
 SceneFit FitScene(const Scene& scene, std::optional<FitData> samples_data, ShadingModel model,
-                  const FitOptions& options) {
+                  const FitOptions& options, const ProgressCallback& view_progress) {
   const SceneFitData input =
-      BuildSceneFitData(scene, std::move(samples_data), model, options.num_threads);
+      BuildSceneFitData(scene, std::move(samples_data), model, options.num_threads, view_progress);
   SceneFit out;
   out.result = FitMaterial(input.data, options);
   out.image_stats = input.image_stats;
@@ -84,7 +86,8 @@ nlohmann::json SceneFitToJson(const SceneFit& fit, const Scene& scene) {
 }
 
 SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const FitOptions& options,
-                                const VaryingParameters& vary) {
+                                const VaryingParameters& vary, int map_size,
+                                const ProgressCallback& view_progress) {
   if (!scene.images) {
     throw InputError(
         scene.file.string() +
@@ -95,15 +98,25 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
                      ": samples: a per-pixel fit reads only the images (a CSV row has no pixel); "
                      "remove \"samples\" from the scene");
   }
-  if (scene.images->HasViewCameras()) {
+  if (map_size < 0) {
+    throw InputError("--map-size: expected a number of texels >= 1, got " +
+                     std::to_string(map_size));
+  }
+  const bool texels = map_size > 0;
+  if (!texels && scene.images->HasViewCameras()) {
     // A map's pixel is one surface point only where one camera took every view; with moving
-    // cameras it must be a texel of the surface, which phongfit does not build yet.
+    // cameras the maps must be in the surface's texture space.
     throw InputError(scene.file.string() +
-                     ": images: per-pixel maps need one camera for all views; texel space is not "
-                     "built yet (the views have cameras of their own: fit without --vary)");
+                     ": images: per-pixel maps need one camera for all views, and these have "
+                     "cameras of their own: fit texture-space maps (--map-size N; the geometry "
+                     "needs UVs)");
   }
   ImageLoadOptions load;
   load.num_threads = options.num_threads;
+  load.texel_width = map_size;
+  load.texel_height = map_size;
+  load.progress = view_progress;
+  load.view_total = scene.images->views.size();
   SceneVaryingFit out;
   PixelFitData data;
   // The views are decoded a few at a time (as many as there are threads) and each batch's rows
@@ -123,6 +136,7 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
     part.images->height = height;
     part.images->views.assign(views.begin() + begin,
                               views.begin() + std::min(views.size(), begin + batch));
+    load.view_offset = begin;
     const ImageSamples images = LoadImageSamples(part, load);
     if (begin == 0) {
       stats = images.stats;
@@ -142,10 +156,14 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
       stats.total.dark += view.dark;
       stats.total.shadowed += view.shadowed;
     }
-    data.Append(BuildPixelFitData(images.scene, images.samples, images.pixel, images.stats.width,
-                                  images.stats.height, model, options.num_threads));
+    data.Append(texels ? BuildPixelFitData(images.scene, images.samples, images.texel, map_size,
+                                           map_size, model, options.num_threads)
+                       : BuildPixelFitData(images.scene, images.samples, images.pixel,
+                                           images.stats.width, images.stats.height, model,
+                                           options.num_threads));
   }
   out.result = FitVaryingMaterial(data, options, vary);
+  if (texels) out.result.maps.space = MapSpace::kTexels;
   return out;
 }
 

@@ -57,13 +57,9 @@ PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
     throw InputError("per-pixel fit: " + std::to_string(pixel.size()) + " pixel indices for " +
                      std::to_string(n) + " samples");
   }
-  if (!samples.viewer.empty()) {
-    // Rows with viewers of their own come from views with cameras of their own (LoadImageSamples),
-    // where a pixel index is a different surface point in each view.
-    throw InputError(
-        "per-pixel fit: per-pixel maps need one camera for all views; texel space is not built "
-        "yet (the samples have per-row viewers)");
-  }
+  // Rows with viewers of their own (views with cameras of their own, LoadImageSamples) are
+  // welcome: their indices are texels (FitSceneVarying), the same surface point in every view.
+  // Pixel indices of such views would not be, and FitSceneVarying refuses them.
   PixelFitData out;
   out.width = width;
   out.height = height;
@@ -1055,6 +1051,7 @@ nlohmann::json VaryingFitToJson(const VaryingFitResult& result,
                                 const std::vector<std::pair<std::string, std::string>>& map_files) {
   nlohmann::json out = MaterialToJson(result.material);
   nlohmann::json maps = nlohmann::json::object();
+  if (result.maps.space == MapSpace::kTexels) maps["space"] = "uv";
   for (const auto& [name, file] : map_files) maps[name] = file;
   out["maps"] = maps;
   nlohmann::json fit;

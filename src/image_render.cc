@@ -26,6 +26,13 @@ std::vector<ImageRgb> PredictViewsFrom(const Scene& scene, const GeometryOf& geo
     // What the loader gives a row in the mesh's shadow (its light's blocked copy): the ambient.
     const SampleLighting blocked{scene.ambient, Rgb{0.0, 0.0, 0.0}, Rgb{0.0, 0.0, 0.0}};
     const std::vector<uint8_t> shadowed = FindShadows(geometry, light);
+    const bool texels = !maps.empty() && maps.space == MapSpace::kTexels;
+    if (texels && geometry.uv.size() != geometry.size()) {
+      throw InputError(scene.file.string() +
+                       ": images.geometry: the material's maps are in texture space, and the "
+                       "geometry gives no texture coordinates (a mesh with UVs, or maps with a "
+                       "\"uv\" map)");
+    }
     for (size_t k = 0; k < geometry.size(); ++k) {
       glm::dvec3 l, view_dir;
       double distance = 0.0;
@@ -38,7 +45,10 @@ std::vector<ImageRgb> PredictViewsFrom(const Scene& scene, const GeometryOf& geo
       }
       const SampleGeometry g = ComputeGeometry(material.model, geometry.normal[k], l, view_dir,
                                                distance, light.IsDirectional());
-      const Rgb rgb = Shade(maps.empty() ? material : maps.At(material, geometry.pixel[k]), g,
+      const size_t map_index =
+          texels ? TexelIndex(geometry.uv[k].x, geometry.uv[k].y, maps.width, maps.height)
+                 : geometry.pixel[k];
+      const Rgb rgb = Shade(maps.empty() ? material : maps.At(material, map_index), g,
                             shadowed[k] ? blocked : lighting);
       float* out = image.Pixel(geometry.pixel[k]);
       for (int c = 0; c < 3; ++c) out[c] = static_cast<float>(rgb[c]);

@@ -5,9 +5,11 @@
 #include <cmath>
 #include <glm/geometric.hpp>
 #include <limits>
+#include <mutex>
 #include <string>
 
 #include "phongfit/core/error.h"
+#include "phongfit/core/material_maps.h"
 #include "phongfit/image/mesh.h"
 #include "util/parallel.h"
 
@@ -318,8 +320,18 @@ PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, const Camera& camer
     return out;
   }
   const bool orthographic = camera.type == Camera::Type::kOrthographic;
-  ImageRgb normals, positions;
+  ImageRgb normals, positions, uvs;
   if (g.type == ImageGeometry::Type::kMaps) {
+    if (g.uv_map) {
+      uvs = ReadImage(*g.uv_map);
+      CheckSize(*g.uv_map, uvs, width, height);
+      // Texture coordinates from 8-bit codes would put every point within 1/255 of a texel
+      // boundary of a 256 texture, no finer: float only.
+      if (uvs.bits != 0) {
+        throw InputError(g.uv_map->string() +
+                         ": a UV map must store floating-point values (OpenEXR: u in R, v in G)");
+      }
+    }
     normals = ReadImage(g.normal_map);
     CheckSize(g.normal_map, normals, width, height);
     if (g.position_map) {
@@ -354,6 +366,12 @@ PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, const Camera& camer
           ok = ok && std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z);
         } else {
           p = origin;  // orthographic only (image_spec.cc): the plane through the camera origin
+        }
+        // A pixel without a texture coordinate has no texel: it sees no surface of the maps.
+        if (uvs.width > 0) {
+          const float* q = uvs.Pixel(i);
+          ok = ok && std::isfinite(q[0]) && std::isfinite(q[1]);
+          if (ok) out.uv.emplace_back(q[0], q[1]);
         }
       } else {
         ok = IntersectAnalytic(g, origin, direction, orthographic, &p, &n);
@@ -498,10 +516,13 @@ void KeepOwnGeometry(const PixelGeometry& geometry, ViewRows* r) {
   own.pixel.reserve(r->geometry_index.size());
   own.position.reserve(r->geometry_index.size());
   own.normal.reserve(r->geometry_index.size());
+  const bool with_uv = !geometry.uv.empty();
+  if (with_uv) own.uv.reserve(r->geometry_index.size());
   for (int32_t& k : r->geometry_index) {
     own.pixel.push_back(geometry.pixel[k]);
     own.position.push_back(geometry.position[k]);
     own.normal.push_back(geometry.normal[k]);
+    if (with_uv) own.uv.push_back(geometry.uv[k]);
     k = static_cast<int32_t>(own.pixel.size() - 1);
   }
 }
@@ -510,9 +531,10 @@ void KeepOwnGeometry(const PixelGeometry& geometry, ViewRows* r) {
 // does not depend on the number of threads. `per_row_viewer`: each row's viewer is its view's
 // camera centre (the views' cameras differ; image_spec.cc holds them to pinhole cameras then).
 // `geometry_of_set`: the set's, where the views' rows point into it; null: each view's own.
+// With options.texel_width, each row's texel too (the geometry has UVs: CheckHasUvs).
 void GatherSamples(const ImageSetSpec& spec, const PixelGeometry* geometry_of_set,
                    const std::vector<ViewRows>& rows, size_t num_scene_lights, bool per_row_viewer,
-                   int num_threads, ImageSamples* out) {
+                   const ImageLoadOptions& options, ImageSamples* out) {
   const size_t num_views = rows.size();
   std::vector<size_t> offset(num_views + 1, 0);
   for (size_t v = 0; v < num_views; ++v) offset[v + 1] = offset[v] + rows[v].value.size();
@@ -525,7 +547,9 @@ void GatherSamples(const ImageSetSpec& spec, const PixelGeometry* geometry_of_se
   if (per_row_viewer) samples.viewer.resize(n);
   out->view.resize(n);
   out->pixel.resize(n);
-  ParallelFor(num_views, num_threads, [&](size_t v) {
+  const bool texels = options.texel_width > 0;
+  if (texels) out->texel.resize(n);
+  ParallelFor(num_views, options.num_threads, [&](size_t v) {
     const ViewRows& r = rows[v];
     const PixelGeometry& geometry = geometry_of_set ? *geometry_of_set : r.own;
     if (per_row_viewer) {
@@ -541,8 +565,33 @@ void GatherSamples(const ImageSetSpec& spec, const PixelGeometry* geometry_of_se
       samples.value[row] = r.value[j];
       out->view[row] = static_cast<int32_t>(v);
       out->pixel[row] = geometry.pixel[k];
+      if (texels) {
+        out->texel[row] = TexelIndex(geometry.uv[k].x, geometry.uv[k].y, options.texel_width,
+                                     options.texel_height);
+      }
     }
   });
+}
+
+// InputError unless the scene's geometry gives each pixel a texture coordinate: a mesh (`mesh`)
+// with UVs, or maps with a UV map.
+void CheckHasUvs(const Scene& scene, const RayTracer* mesh) {
+  const ImageGeometry& g = scene.images->geometry;
+  const std::string why = ": texture-space maps (--map-size) need each pixel's texture coordinate";
+  if (g.type == ImageGeometry::Type::kMesh) {
+    if (!mesh->mesh().HasUvs()) {
+      throw InputError(g.mesh.string() + why + ", and the mesh has no UVs");
+    }
+  } else if (g.type == ImageGeometry::Type::kMaps) {
+    if (!g.uv_map) {
+      throw InputError(scene.file.string() + ": images.geometry.maps" + why +
+                       ": give a \"uv\" map (OpenEXR, u in R, v in G)");
+    }
+  } else {
+    throw InputError(scene.file.string() + ": images.geometry" + why +
+                     ", which a sphere or a plane does not give: use a mesh with UVs, or maps "
+                     "with a \"uv\" map");
+  }
 }
 
 ImageLoadStats CountStats(int width, int height, size_t masked, size_t cameras,
@@ -606,8 +655,12 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
       out.scene.lights.push_back(blocked);
     }
   }
+  if (options.texel_width > 0) CheckHasUvs(scene, mesh.get());
   const Decoder decode(spec);
   std::vector<ViewRows> rows(spec.views.size());
+  std::mutex progress_mutex;
+  size_t decoded = 0;
+  const size_t view_total = options.view_total != 0 ? options.view_total : spec.views.size();
   auto read_view = [&](size_t v, const PixelGeometry& geometry) {
     try {
       // One thread per view: the views are the parallel loop.
@@ -619,13 +672,16 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
       throw InputError(scene.file.string() + ": images.views[" + std::to_string(v) +
                        "].file: " + e.what());
     }
+    if (options.progress) {
+      const std::lock_guard<std::mutex> lock(progress_mutex);
+      options.progress(options.view_offset + ++decoded, view_total);
+    }
   };
   if (!spec.HasViewCameras()) {
     // One camera: its geometry once, the views decoded in parallel against it.
     const PixelGeometry geometry = ComputePixelGeometry(spec, spec.camera, width, height, mesh);
     ParallelFor(rows.size(), options.num_threads, [&](size_t v) { read_view(v, geometry); });
-    GatherSamples(spec, &geometry, rows, num_scene_lights, per_row_viewer, options.num_threads,
-                  &out);
+    GatherSamples(spec, &geometry, rows, num_scene_lights, per_row_viewer, options, &out);
     out.stats = CountStats(width, height, geometry.masked, 1, rows);
   } else {
     // A geometry per distinct camera, computed where its views are read and dropped after them.
@@ -642,7 +698,7 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
         KeepOwnGeometry(geometry, &rows[v]);
       }
     });
-    GatherSamples(spec, nullptr, rows, num_scene_lights, per_row_viewer, options.num_threads, &out);
+    GatherSamples(spec, nullptr, rows, num_scene_lights, per_row_viewer, options, &out);
     out.stats = CountStats(width, height, masked.front(), distinct.cameras.size(), rows);
   }
   out.stats.seconds =

@@ -152,7 +152,7 @@ ImageGeometry GeometryFromJson(const JsonNode& node, const fs::path& file, const
     geometry.mesh = ResolvePath(node["mesh"], file);
   } else if (node.Has("maps")) {
     const JsonNode maps = node["maps"];
-    maps.CheckObject({"normal", "position"});
+    maps.CheckObject({"normal", "position", "uv"});
     if (view_cameras) {
       maps.Fail(
           "maps hold one point per pixel, for one camera; the views have cameras of their "
@@ -160,6 +160,7 @@ ImageGeometry GeometryFromJson(const JsonNode& node, const fs::path& file, const
     }
     geometry.type = ImageGeometry::Type::kMaps;
     geometry.normal_map = ResolvePath(maps["normal"], file);
+    if (maps.Has("uv")) geometry.uv_map = ResolvePath(maps["uv"], file);
     if (maps.Has("position")) {
       geometry.position_map = ResolvePath(maps["position"], file);
     } else if (camera.type != Camera::Type::kOrthographic) {
@@ -538,6 +539,7 @@ json ImageSetSpecToJson(const ImageSetSpec& spec, const fs::path& file) {
     case ImageGeometry::Type::kMaps:
       out["geometry"]["maps"]["normal"] = RelativeName(g.normal_map, file);
       if (g.position_map) out["geometry"]["maps"]["position"] = RelativeName(*g.position_map, file);
+      if (g.uv_map) out["geometry"]["maps"]["uv"] = RelativeName(*g.uv_map, file);
       break;
     case ImageGeometry::Type::kSphere:
       out["geometry"]["sphere"] = {{"center", vec(g.center)}, {"radius", g.radius}};

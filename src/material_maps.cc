@@ -1,10 +1,24 @@
 #include "phongfit/core/material_maps.h"
 
+#include <algorithm>
+#include <cmath>
 #include <sstream>
 
 #include "phongfit/core/error.h"
 
 namespace phongfit {
+
+int32_t TexelIndex(double u, double v, int width, int height) {
+  if (!std::isfinite(u) || !std::isfinite(v)) return -1;
+  u -= std::floor(u);
+  v -= std::floor(v);
+  // u − ⌊u⌋ is in [0, 1] (1 where u is a tiny negative number and the subtraction rounds up),
+  // so the products are in [0, width] and [0, height]: the far edge is clamped into the last
+  // texel.
+  const int column = std::min(static_cast<int>(u * width), width - 1);
+  const int row = std::min(static_cast<int>((1.0 - v) * height), height - 1);
+  return row * width + column;
+}
 
 VaryingParameters ParseVaryingParameters(const std::string& list, const std::string& field) {
   VaryingParameters out;

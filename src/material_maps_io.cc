@@ -113,7 +113,11 @@ std::vector<MapFile> EncodeMaterialMaps(const MaterialMaps& maps, const fs::path
 
 void CheckMapsSize(const MaterialMaps& maps, int width, int height, const std::string& what,
                    const std::string& against) {
-  if (maps.empty() || (maps.width == width && maps.height == height)) return;
+  // Texture-space maps have a size of their own: any view reads them through its UVs.
+  if (maps.empty() || maps.space == MapSpace::kTexels ||
+      (maps.width == width && maps.height == height)) {
+    return;
+  }
   throw InputError(what + ": the maps are " + std::to_string(maps.width) + "×" +
                    std::to_string(maps.height) + " pixels, but " + against + " are " +
                    std::to_string(width) + "×" + std::to_string(height));
@@ -124,9 +128,19 @@ MaterialMaps ReadMaterialMaps(const nlohmann::json& material, const fs::path& js
   const JsonNode root(material, json_path.string(), "");
   if (!root.Has("maps")) return maps;
   const JsonNode node = root["maps"];
-  node.CheckObject(
-      {"kd", "kd_standard_error", "ks", "ks_standard_error", "fitted", "kd_preview", "ks_preview"});
+  node.CheckObject({"space", "kd", "kd_standard_error", "ks", "ks_standard_error", "fitted",
+                    "kd_preview", "ks_preview"});
   if (!node.Has("kd") && !node.Has("ks")) node.Fail("expected a \"kd\" or \"ks\" map");
+  if (node.Has("space")) {
+    const std::string space = node["space"].String();
+    if (space == "uv") {
+      maps.space = MapSpace::kTexels;
+    } else if (space != "pixels") {
+      node["space"].Fail(
+          "expected \"pixels\" (the views' pixels) or \"uv\" (texture space), got \"" + space +
+          "\"");
+    }
+  }
   const fs::path dir = json_path.parent_path();
   auto read = [&](const char* key) {
     const JsonNode entry = node[key];

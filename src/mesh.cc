@@ -10,6 +10,7 @@
 #include <fstream>
 #include <glm/geometric.hpp>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <unordered_map>
 
@@ -247,6 +248,37 @@ TriangleMesh TessellatedSphere(const glm::dvec3& center, double radius, int subd
   mesh.position.reserve(unit.size());
   for (const glm::dvec3& u : unit) mesh.position.push_back(center + radius * u);
   if (vertex_normals) mesh.normal = std::move(unit);
+  return mesh;
+}
+
+TriangleMesh UvSphere(const glm::dvec3& center, double radius, int rings, int segments) {
+  if (rings < 2 || segments < 3 || !(radius > 0.0)) {
+    throw std::invalid_argument("UvSphere: needs rings >= 2, segments >= 3 and a radius > 0");
+  }
+  const double pi = std::acos(-1.0);
+  TriangleMesh mesh;
+  const auto vertex = [&](int i, int j) { return static_cast<uint32_t>(i * (segments + 1) + j); };
+  for (int i = 0; i <= rings; ++i) {
+    const double theta = pi * i / rings;
+    for (int j = 0; j <= segments; ++j) {
+      const double phi = 2.0 * pi * j / segments;
+      const glm::dvec3 n(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi),
+                         std::cos(theta));
+      mesh.position.push_back(center + radius * n);
+      mesh.normal.push_back(n);
+      mesh.uv.emplace_back(static_cast<double>(j) / segments, 1.0 - static_cast<double>(i) / rings);
+    }
+  }
+  for (int i = 0; i < rings; ++i) {
+    for (int j = 0; j < segments; ++j) {
+      // The quad (i, j), (i+1, j), (i+1, j+1), (i, j+1), counter-clockwise seen from outside; at
+      // a pole one of its triangles has two vertices at the pole (no area) and is left out.
+      if (i != 0) mesh.triangle.push_back({vertex(i, j), vertex(i + 1, j + 1), vertex(i, j + 1)});
+      if (i != rings - 1) {
+        mesh.triangle.push_back({vertex(i, j), vertex(i + 1, j), vertex(i + 1, j + 1)});
+      }
+    }
+  }
   return mesh;
 }
 

@@ -161,10 +161,11 @@ TEST(FitScene, PerPixelFitRefusesViewsWithCamerasOfTheirOwn) {
     FitSceneVarying(scene, ShadingModel::kBlinnPhong, FitOptions(), vary);
     FAIL() << "no error";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("images: per-pixel maps need one camera for all views; "
-                                         "texel space is not built yet"),
+    // Pixel maps are refused, naming texture space as the way out.
+    EXPECT_NE(std::string(e.what()).find("images: per-pixel maps need one camera for all views"),
               std::string::npos)
         << e.what();
+    EXPECT_NE(std::string(e.what()).find("--map-size"), std::string::npos) << e.what();
   }
 }
 

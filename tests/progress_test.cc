@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "process_util.h"
 
@@ -108,6 +110,42 @@ TEST(LogJsonTest, LongWorkReportsJsonLines) {
   const testing::RunResult plain =
       testing::RunPhongfit({"fit", data + "scene.json", "--samples", samples, "-o", "-"});
   EXPECT_EQ(plain.err.find('{'), std::string::npos) << plain.err;
+}
+
+// The views' decoding of an image scene is long work too: fit (uniform and --vary), check and
+// compare report it as JSON lines of views, the last one finished with every view decoded.
+TEST(LogJsonTest, ImageDecodingReportsViews) {
+  testing::ScratchDir dir;
+  const std::string scene = std::string(PHONGFIT_SOURCE_DIR) + "/data/images/scene.json";
+  const size_t views = nlohmann::json::parse(std::ifstream(scene))["images"]["views"].size();
+  ASSERT_GT(views, 1u);
+  const std::string material = (dir.path() / "m.json").string();
+  const std::vector<std::vector<std::string>> runs = {
+      {"fit", scene, "--log-json", "-o", material},
+      {"fit", scene, "--vary", "kd", "--log-json", "-o", (dir.path() / "v.json").string()},
+      {"check", scene, "--log-json"},
+      {"compare", scene, "-m", material, "--log-json", "--metrics",
+       (dir.path() / "metrics.json").string()}};
+  for (const std::vector<std::string>& args : runs) {
+    const testing::RunResult run = testing::RunPhongfit(args);
+    ASSERT_EQ(run.exit_code, 0) << args[0] << ": " << run.err;
+    std::istringstream in(run.err);
+    std::string line;
+    nlohmann::json last;
+    size_t lines = 0;
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] != '{') continue;  // the commands' own summaries
+      const nlohmann::json entry = nlohmann::json::parse(line);
+      if (entry["unit"] != "views") continue;
+      EXPECT_NE(entry["progress"].get<std::string>().find("views"), std::string::npos) << line;
+      EXPECT_EQ(entry["total"], views) << line;
+      last = entry;
+      ++lines;
+    }
+    ASSERT_GE(lines, 1u) << args[0] << " reported no views: " << run.err;
+    EXPECT_EQ(last["done"], views) << args[0];
+    EXPECT_EQ(last["finished"], true) << args[0];
+  }
 }
 
 }  // namespace

@@ -106,6 +106,9 @@ struct ImageGeometry {
   // ray meets the plane through the camera's origin (orthographic cameras only).
   std::filesystem::path normal_map;
   std::optional<std::filesystem::path> position_map;
+  // kMaps, optional: per-pixel texture coordinates (OpenEXR float, u in R and v in G, as a DCC
+  // tool renders them), for maps in texture space (material_maps.h: MapSpace::kTexels).
+  std::optional<std::filesystem::path> uv_map;
   // kSphere: in world units; a sphere given in pixels is converted on reading (orthographic).
   glm::dvec3 center{0.0, 0.0, 0.0};
   double radius = 1.0;

@@ -1,8 +1,9 @@
-// A material that varies over the surface: the shared parameters of a Material plus per-pixel
-// maps of the ones that vary (the diffuse colour kd, and the specular colour ks), in the pixel
-// coordinates of an image scene's views (all views share one camera). Which pixel the data
-// determined is recorded: a pixel no sample lit keeps the shared value, and its `fitted` flag says
-// so.
+// A material that varies over the surface: the shared parameters of a Material plus maps of the
+// ones that vary (the diffuse colour kd, and the specular colour ks), either in the pixel
+// coordinates of an image scene's views (all views share one camera) or in the surface's texture
+// space (its UVs: a texture of any size, filled by every view that sees the surface, whatever its
+// camera). Which pixel or texel the data determined is recorded: one no sample lit keeps the
+// shared value, and its `fitted` flag says so.
 //
 // On disk (image/material_maps_io.h) each map is a float OpenEXR file beside material.json, named
 // in its "maps" object.
@@ -30,14 +31,30 @@ struct VaryingParameters {
 // vary yet).
 VaryingParameters ParseVaryingParameters(const std::string& list, const std::string& field);
 
+// Where a map's pixels are.
+enum class MapSpace {
+  kPixels,  // the views' pixels: index row·width + column of the view
+  kTexels,  // texture space: the texel TexelIndex gives a point's UV
+};
+
+// The texel of a `width` × `height` texture that texture coordinate (u, v) falls in, as index
+// row·width + column: (u, v) wrapped into [0, 1) (repeat: glTF's default sampler, and what OBJ
+// files expect), column ⌊u·width⌋, row ⌊(1 − v)·height⌋ (v = 1 is the image's top row, as in OBJ
+// and OpenGL). The nearest texel, not a filtered lookup: the fit gives each texel the samples
+// whose point falls in it, and every renderer of the maps here reads them back the same way, so
+// a round trip is exact. −1 for a non-finite coordinate.
+int32_t TexelIndex(double u, double v, int width, int height);
+
 struct MaterialMaps {
+  MapSpace space = MapSpace::kPixels;
   int width = 0;
   int height = 0;
   // The bits of `fitted`: what the data determined at a pixel.
   static constexpr uint8_t kFittedKd = 1;  // some sample lit it
   static constexpr uint8_t kFittedKs = 2;  // enough samples showed its highlight to fit its ks
 
-  // Per pixel, row-major from the top row (index row·width + column); empty where kd is shared.
+  // Per pixel (or texel), row-major from the top row (index row·width + column); empty where kd
+  // is shared.
   std::vector<Rgb> kd;
   // Per pixel likewise; empty where ks is shared. A pixel whose ks was not fitted holds the
   // shared ks.

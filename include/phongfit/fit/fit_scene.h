@@ -33,9 +33,11 @@ SceneFitData BuildSceneFitData(const Scene& scene, const SampleSet* samples, Sha
                                int num_threads);
 // The same from the samples' fit data already built (the samples file read straight into it by a
 // FitDataBuilder; empty where there is none): it is moved, not copied, and the images' rows
-// appended to it.
+// appended to it. `view_progress` (if set) is called as the views are decoded
+// (ImageLoadOptions::progress).
 SceneFitData BuildSceneFitData(const Scene& scene, std::optional<FitData> samples_data,
-                               ShadingModel model, int num_threads);
+                               ShadingModel model, int num_threads,
+                               const ProgressCallback& view_progress = nullptr);
 
 // The same with the rows of columns held elsewhere (read in place, BuildFitData's SampleView
 // form) in place of a SampleSet.
@@ -51,7 +53,7 @@ struct SceneFit {
 SceneFit FitScene(const Scene& scene, const SampleSet* samples, ShadingModel model,
                   const FitOptions& options);
 SceneFit FitScene(const Scene& scene, std::optional<FitData> samples_data, ShadingModel model,
-                  const FitOptions& options);
+                  const FitOptions& options, const ProgressCallback& view_progress = nullptr);
 
 SceneFit FitScene(const Scene& scene, const SampleView& samples, ShadingModel model,
                   const FitOptions& options);
@@ -65,10 +67,15 @@ struct SceneVaryingFit {
   ImageLoadStats image_stats;
 };
 
-// The per-pixel fit (varying_fit.h) of an image scene's views, decoded on options.num_threads.
+// The per-pixel fit (varying_fit.h) of an image scene's views, decoded on options.num_threads,
+// with maps in the views' pixels (`map_size` 0: every view must have the set's camera) or in the
+// surface's texture space, `map_size` × `map_size` texels (MapSpace::kTexels: the geometry must
+// have UVs; the views may have cameras of their own, and every view that sees a texel adds its
+// samples to it). `view_progress` (if set) is called as views are decoded (ImageLoadOptions).
 // Throws InputError where the scene has no images, or names samples too (a CSV row has no pixel).
 SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const FitOptions& options,
-                                const VaryingParameters& vary);
+                                const VaryingParameters& vary, int map_size = 0,
+                                const ProgressCallback& view_progress = nullptr);
 
 // VaryingFitToJson with the image statistics in "fit.images".
 nlohmann::json SceneVaryingFitToJson(

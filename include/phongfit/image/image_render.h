@@ -22,7 +22,8 @@ namespace phongfit {
 // camera (ComputeViewGeometry). Pixels without geometry are 0; a pixel in the mesh's shadow
 // (FindShadows) is lit by the ambient light alone, as the loader takes it. Throws InputError if a
 // pixel's point coincides with its point light. With `maps` (the views' size: CheckMapsSize), each
-// pixel takes the maps' values there.
+// pixel takes the maps' values there; with texture-space maps (MapSpace::kTexels, any size), the
+// values of the texel its UV falls in (TexelIndex; InputError where the geometry has no UVs).
 std::vector<ImageRgb> PredictViews(const Scene& scene, const ViewGeometry& geometry,
                                    const Material& material,
                                    const MaterialMaps& maps = MaterialMaps());

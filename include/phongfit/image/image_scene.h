@@ -77,9 +77,11 @@ struct PixelGeometry {
   std::vector<int32_t> pixel;  // row·width + column
   std::vector<glm::dvec3> position;
   std::vector<glm::dvec3> normal;
-  // A mesh's: per pixel, the hit triangle's face normal (turned to the camera, ray_tracer.h), and
-  // the interpolated UV where the mesh has UVs; both empty for other geometry.
+  // A mesh's: per pixel, the hit triangle's face normal (turned to the camera, ray_tracer.h);
+  // empty for other geometry.
   std::vector<glm::dvec3> face_normal;
+  // Per pixel, the texture coordinate: a mesh's interpolated UV where the mesh has UVs, or the
+  // UV map's (images.geometry.maps.uv); empty for other geometry.
   std::vector<glm::dvec2> uv;
   // The mesh the rays were cast against, for the shadow rays (null for other geometry), and
   // whether shadows are tested (images.shadows).
@@ -135,6 +137,16 @@ int32_t BlockedLightIndex(size_t num_scene_lights, int32_t light);
 
 struct ImageLoadOptions {
   int num_threads = 0;  // views decoded at once; 0: as many as the machine has
+  // > 0: ImageSamples::texel gives each row its texel of a texel_width × texel_height texture
+  // (TexelIndex of its pixel's UV); the geometry must have UVs (InputError otherwise).
+  int texel_width = 0;
+  int texel_height = 0;
+  // Called with (views decoded, views in all) as views are decoded, from one thread at a time
+  // (not necessarily the caller's); `view_offset` is added to the first and `view_total` (if not
+  // 0) replaces the second, for a caller that loads a scene's views in parts.
+  ProgressCallback progress;
+  size_t view_offset = 0;
+  size_t view_total = 0;
 };
 
 struct ImageSamples {
@@ -145,6 +157,7 @@ struct ImageSamples {
   SampleSet samples;           // one row per usable (pixel, view), views in order
   std::vector<int32_t> view;   // per row: the view it came from
   std::vector<int32_t> pixel;  // per row: row·width + column
+  std::vector<int32_t> texel;  // per row, with ImageLoadOptions::texel_width: its texel
   ImageLoadStats stats;
 };
 

@@ -7,7 +7,10 @@
 //                       kd, 2 ks, so 0 to 3 (all three channels alike); 0 keeps the shared values
 //   "kd_preview", "ks_preview"  8-bit sRGB PNGs of kd and ks, for looking at only: never read
 //                       back
-// The images are in the views' pixel coordinates, the size of the views.
+//   "space"             "pixels" (the default): the images are in the views' pixel coordinates,
+//                       the size of the views; "uv": they are textures for the surface's UVs
+//                       (the mesh's, or the scene's UV map), of any size, read at the nearest
+//                       texel (MaterialMaps, TexelIndex)
 #ifndef PHONGFIT_IMAGE_MATERIAL_MAPS_IO_H_
 #define PHONGFIT_IMAGE_MATERIAL_MAPS_IO_H_
 
@@ -61,8 +64,8 @@ std::vector<std::filesystem::path> ExportTexturePaths(const std::filesystem::pat
 // A linear colour as the 8-bit previews and textures encode it: clipped to [0, 1], then sRGB.
 Rgb SrgbEncoded(const Rgb& linear);
 
-// InputError unless `maps` (if any) are `width` × `height`: `what` names the maps' file and
-// `against` what fixes the size (the scene's views).
+// InputError unless pixel maps (if any) are `width` × `height`: `what` names the maps' file and
+// `against` what fixes the size (the scene's views). Texture-space maps pass (any size).
 void CheckMapsSize(const MaterialMaps& maps, int width, int height, const std::string& what,
                    const std::string& against);
 

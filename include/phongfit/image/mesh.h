@@ -47,6 +47,13 @@ void CheckMesh(const TriangleMesh& mesh);
 TriangleMesh TessellatedSphere(const glm::dvec3& center, double radius, int subdivisions,
                                bool vertex_normals);
 
+// A sphere as a latitude-longitude grid with UVs, for texture-space tests and synthetic scenes:
+// `rings` ≥ 2 bands from the north pole (+z) to the south, `segments` ≥ 3 around, vertices on
+// the sphere at θ = π·i/rings from +z and φ = 2π·j/segments from +x towards +y, with
+// u = j/segments and v = 1 − i/rings (the seam's column and the poles repeated, so that every
+// vertex has one UV), the exact sphere normals, outward winding; the poles' rings are triangles.
+TriangleMesh UvSphere(const glm::dvec3& center, double radius, int rings, int segments);
+
 }  // namespace phongfit
 
 #endif  // PHONGFIT_IMAGE_MESH_H_
