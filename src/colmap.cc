@@ -209,13 +209,10 @@ std::vector<ColmapImage> ReadColmapImages(const fs::path& path,
     if (!(norm > 1e-12)) line.Fail("the quaternion QW QX QY QZ has zero norm");
     const double w = q[0] / norm, x = q[1] / norm, y = q[2] / norm, z = q[3] / norm;
     image.camera = camera->second.camera;
-    Camera& c = image.camera;
-    // The rows of R(q), world → camera.
-    c.axis_right = {1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)};
-    c.axis_down = {2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)};
-    c.axis_forward = {2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)};
-    // C = −Rᵀ·t.
-    c.center = -(t.x * c.axis_right + t.y * c.axis_down + t.z * c.axis_forward);
+    SetWorldToCamera({1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)},
+                     {2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)},
+                     {2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)}, t,
+                     &image.camera);
     images.push_back(image);
   }
   if (images.empty()) throw InputError(path.string() + ": lists no image");
@@ -233,13 +230,17 @@ std::string RelativeTo(const fs::path& path, const fs::path& scene_file) {
 
 }  // namespace
 
-json ImportColmap(const fs::path& sparse_dir, const ColmapImportOptions& options,
-                  const fs::path& scene_file) {
-  const fs::path cameras_path = sparse_dir / "cameras.txt";
-  const fs::path images_path = sparse_dir / "images.txt";
-  const std::map<int64_t, ColmapCamera> cameras = ReadColmapCameras(cameras_path);
-  const std::vector<ColmapImage> images = ReadColmapImages(images_path, cameras);
+void SetWorldToCamera(const glm::dvec3& r0, const glm::dvec3& r1, const glm::dvec3& r2,
+                      const glm::dvec3& t, Camera* camera) {
+  camera->axis_right = r0;
+  camera->axis_down = r1;
+  camera->axis_forward = r2;
+  camera->center = -(t.x * r0 + t.y * r1 + t.z * r2);
+}
 
+json PosedImagesToScene(const std::vector<PosedImage>& images, int width, int height,
+                        const PosedImportOptions& options, const fs::path& scene_file,
+                        const std::string& source) {
   // The lights file, checked as the scene will check it (LightFromJson), so that its errors name
   // it and not the scene written from it.
   const json lights_json = ParseJsonFile(options.lights);
@@ -275,6 +276,42 @@ json ImportColmap(const fs::path& sparse_dir, const ColmapImportOptions& options
   scene["lights"] = lights.value();
   json& block = scene["images"];
   block["views"] = json::array();
+  for (const PosedImage& image : images) {
+    json view;
+    view["file"] = RelativeTo(options.images_dir / image.name, scene_file);
+    const auto light = named.find(image.name);
+    if (light != named.end()) {
+      view["light"] = root["views"][image.name].value();
+      light->second = true;
+    } else if (has_default) {
+      view["light"] = root["default"].value();
+    } else {
+      throw InputError(image.where + ": image " + image.name + " has no light: " +
+                       options.lights.string() + " gives it none in \"views\" and no \"default\"");
+    }
+    view["camera"] = CameraToJson(image.camera);
+    block["views"].push_back(view);
+  }
+  for (const auto& [name, used] : named) {
+    // A name that matches no image is a typo, or the lights of another model.
+    if (!used) root["views"][name].Fail("no image of " + source + " has this name");
+  }
+  block["size"] = {width, height};
+  json geometry = options.geometry;
+  if (geometry.contains("mesh") && geometry["mesh"].is_string()) {
+    geometry["mesh"] = RelativeTo(geometry["mesh"].get<std::string>(), scene_file);
+  }
+  block["geometry"] = geometry;
+  return scene;
+}
+
+json ImportColmap(const fs::path& sparse_dir, const ColmapImportOptions& options,
+                  const fs::path& scene_file) {
+  const fs::path cameras_path = sparse_dir / "cameras.txt";
+  const fs::path images_path = sparse_dir / "images.txt";
+  const std::map<int64_t, ColmapCamera> cameras = ReadColmapCameras(cameras_path);
+  const std::vector<ColmapImage> images = ReadColmapImages(images_path, cameras);
+  std::vector<PosedImage> posed;
   const ColmapCamera* first = nullptr;
   for (const ColmapImage& image : images) {
     const ColmapCamera& camera = cameras.at(image.camera_id);
@@ -287,33 +324,11 @@ json ImportColmap(const fs::path& sparse_dir, const ColmapImportOptions& options
                        std::to_string(first->width) + "x" + std::to_string(first->height) +
                        ": phongfit's views share one size");
     }
-    json view;
-    view["file"] = RelativeTo(options.images_dir / image.name, scene_file);
-    const auto light = named.find(image.name);
-    if (light != named.end()) {
-      view["light"] = root["views"][image.name].value();
-      light->second = true;
-    } else if (has_default) {
-      view["light"] = root["default"].value();
-    } else {
-      throw InputError(images_path.string() + ":" + std::to_string(image.line) + ": image " +
-                       image.name + " has no light: " + options.lights.string() +
-                       " gives it none in \"views\" and no \"default\"");
-    }
-    view["camera"] = CameraToJson(image.camera);
-    block["views"].push_back(view);
+    posed.push_back(
+        {image.name, image.camera, images_path.string() + ":" + std::to_string(image.line)});
   }
-  for (const auto& [name, used] : named) {
-    // A name that matches no image is a typo, or the lights of another model.
-    if (!used) root["views"][name].Fail("no image of " + images_path.string() + " has this name");
-  }
-  block["size"] = {first->width, first->height};
-  json geometry = options.geometry;
-  if (geometry.contains("mesh") && geometry["mesh"].is_string()) {
-    geometry["mesh"] = RelativeTo(geometry["mesh"].get<std::string>(), scene_file);
-  }
-  block["geometry"] = geometry;
-  return scene;
+  return PosedImagesToScene(posed, first->width, first->height, options, scene_file,
+                            images_path.string());
 }
 
 }  // namespace phongfit

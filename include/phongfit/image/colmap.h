@@ -55,14 +55,40 @@ std::map<int64_t, ColmapCamera> ReadColmapCameras(const std::filesystem::path& p
 std::vector<ColmapImage> ReadColmapImages(const std::filesystem::path& path,
                                           const std::map<int64_t, ColmapCamera>& cameras);
 
-struct ColmapImportOptions {
-  std::filesystem::path images_dir;  // the folder the NAMEs are relative to
+// What an importer of posed photographs (import colmap, import opencv) takes beside its own files.
+struct PosedImportOptions {
+  std::filesystem::path images_dir;  // the folder the images' NAMEs are relative to
   std::filesystem::path lights;      // the lights JSON (the file comment)
   // The geometry block ("images.geometry") as scene.json takes it; a mesh path in it
   // ({"mesh": "path"}) is given relative to the current directory and written relative to the
   // scene.
   nlohmann::json geometry;
 };
+using ColmapImportOptions = PosedImportOptions;
+
+// One photograph an importer read: its name (relative to images_dir, the key of the lights file's
+// "views") and camera (intrinsics and pose), and where its input gives it, for messages
+// ("images.txt:3", "list.yml: images[2]").
+struct PosedImage {
+  std::string name;
+  Camera camera;
+  std::string where;
+};
+
+// The scene JSON for `images` (in their order), to be written at `scene_file` (its paths are
+// relative to it), every image a view of `width` x `height` pixels with its own camera and its
+// light from the lights file. Throws InputError for a lights file that is malformed (naming it and
+// the JSON path), gives an image no light (naming the image's `where`) or names in "views" an
+// image that is not in `images` (`source` says where they come from).
+nlohmann::json PosedImagesToScene(const std::vector<PosedImage>& images, int width, int height,
+                                  const PosedImportOptions& options,
+                                  const std::filesystem::path& scene_file,
+                                  const std::string& source);
+
+// Sets `camera`'s pose from a world → camera rotation R (its rows) and translation t,
+// x_cam = R·X + t: its axes are R's rows and its centre C = −Rᵀ·t.
+void SetWorldToCamera(const glm::dvec3& r0, const glm::dvec3& r1, const glm::dvec3& r2,
+                      const glm::dvec3& t, Camera* camera);
 
 // The scene JSON for the model in `sparse_dir`, to be written at `scene_file` (its paths are
 // relative to it): every image a view with its own camera, in images.txt's order, with the views'
