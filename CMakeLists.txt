@@ -97,6 +97,7 @@ set_target_properties(phongfit_codecs PROPERTIES PREFIX "lib"
 install(TARGETS phongfit_codecs LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/phongfit)
 add_library(phongfit_image
   src/colmap.cc
+  src/opencv_calibration.cc
   src/diligent.cc
   src/error_map.cc
   src/image_codecs.cc

@@ -4,6 +4,9 @@
 // phongfit import colmap SPARSE_DIR --images DIR --lights LIGHTS.json (--mesh M | --sphere … |
 // --plane …) -o scene.json: an image scene for a COLMAP text model (colmap.h), every view with
 // its own camera.
+// phongfit import opencv CALIBRATION.yml (--image-list LIST.yml | --poses POSES.yml) [--images DIR]
+// --lights LIGHTS.json (--mesh M | --sphere … | --plane …) -o scene.json: the same for OpenCV's
+// calibration output (opencv_calibration.h).
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -15,6 +18,7 @@
 #include "phongfit/image/colmap.h"
 #include "phongfit/image/diligent.h"
 #include "phongfit/image/image_io.h"
+#include "phongfit/image/opencv_calibration.h"
 
 namespace phongfit {
 namespace {
@@ -27,29 +31,32 @@ struct ImportConfig {
   std::string geometry;  // "" : the data set's normals where it has them (diligent.h)
   std::string normals_out;
   std::string normals_file;  // "" : normal_gt.txt
-  // colmap only
+  // colmap and opencv
   std::string images;
   std::string lights;
   std::string mesh;
   std::vector<double> sphere;  // cx cy cz radius
   std::vector<double> plane;   // px py pz nx ny nz
-  // Each format's own options, to refuse those of the other (CLI11 cannot tie them to a value of
-  // the positional format).
-  std::vector<CLI::Option*> diligent_options, colmap_options;
+  // opencv only
+  std::string image_list;
+  std::string poses;
+  // Each format's own options, to refuse those of another (CLI11 cannot tie them to a value of
+  // the positional format): diligent's, those of colmap and opencv, opencv's alone.
+  std::vector<CLI::Option*> diligent_options, posed_options, opencv_options;
 };
 
-int RunImportColmap(const ImportConfig& config) {
-  if (config.images.empty() || config.lights.empty()) {
-    throw InputError(
-        "import colmap: give --images DIR (where the images are) and --lights "
-        "LIGHTS.json (which light lit each)");
+// The options colmap and opencv share: the lights and the geometry.
+PosedImportOptions PosedOptions(const ImportConfig& config) {
+  const std::string command = "import " + config.format;
+  if (config.lights.empty()) {
+    throw InputError(command + ": give --lights LIGHTS.json (which light lit each image)");
   }
-  ColmapImportOptions options;
+  PosedImportOptions options;
   options.images_dir = config.images;
   options.lights = config.lights;
   const int geometries = !config.mesh.empty() + !config.sphere.empty() + !config.plane.empty();
   if (geometries != 1) {
-    throw InputError("import colmap: give the geometry, exactly one of --mesh, --sphere, --plane");
+    throw InputError(command + ": give the geometry, exactly one of --mesh, --sphere, --plane");
   }
   if (!config.mesh.empty()) {
     options.geometry = {{"mesh", config.mesh}};
@@ -61,7 +68,10 @@ int RunImportColmap(const ImportConfig& config) {
     const std::vector<double>& p = config.plane;
     options.geometry = {{"plane", {{"point", {p[0], p[1], p[2]}}, {"normal", {p[3], p[4], p[5]}}}}};
   }
-  const nlohmann::json scene = ImportColmap(config.dir, options, config.output);
+  return options;
+}
+
+int WriteScene(const ImportConfig& config, const nlohmann::json& scene) {
   const std::string text = scene.dump(2) + "\n";
   WriteFileAtomically(config.output, [&](std::ostream& out) { out << text; });
   std::fprintf(stderr, "wrote %s: %zu views\n", config.output.c_str(),
@@ -69,14 +79,50 @@ int RunImportColmap(const ImportConfig& config) {
   return kExitOk;
 }
 
+int RunImportColmap(const ImportConfig& config) {
+  if (config.images.empty() || config.lights.empty()) {
+    throw InputError(
+        "import colmap: give --images DIR (where the images are) and --lights "
+        "LIGHTS.json (which light lit each)");
+  }
+  return WriteScene(config, ImportColmap(config.dir, PosedOptions(config), config.output));
+}
+
+int RunImportOpenCv(const ImportConfig& config) {
+  if (config.image_list.empty() == config.poses.empty()) {
+    throw InputError(
+        "import opencv: give the poses, exactly one of --image-list LIST.yml (paired by order "
+        "with the calibration's extrinsic_parameters) and --poses POSES.yml");
+  }
+  OpenCvImportOptions options;
+  static_cast<PosedImportOptions&>(options) = PosedOptions(config);
+  // OpenCV's tools open the list's names as given: relative to the current directory.
+  if (config.images.empty()) options.images_dir = ".";
+  options.image_list = config.image_list;
+  options.poses = config.poses;
+  return WriteScene(config, ImportOpenCv(config.dir, options, config.output));
+}
+
 int RunImport(const ImportConfig& config) {
-  const bool colmap = config.format == "colmap";
-  for (CLI::Option* option : colmap ? config.diligent_options : config.colmap_options) {
+  const bool diligent = config.format == "diligent", opencv = config.format == "opencv";
+  // The options of the other formats: diligent takes none of colmap's and opencv's, colmap none of
+  // diligent's and opencv's own, opencv none of diligent's.
+  std::vector<CLI::Option*> foreign = diligent ? config.posed_options : config.diligent_options;
+  if (!opencv) {
+    foreign.insert(foreign.end(), config.opencv_options.begin(), config.opencv_options.end());
+  }
+  for (CLI::Option* option : foreign) {
     if (option->count() > 0) {
       throw InputError(option->get_name() + " is not an option of import " + config.format);
     }
   }
-  if (colmap) return RunImportColmap(config);
+  // opencv's is the calibration file, the others' a folder.
+  if (opencv != std::filesystem::is_regular_file(config.dir)) {
+    throw InputError("import " + config.format + ": " + config.dir + ": expected " +
+                     (opencv ? "the calibration file" : "a directory"));
+  }
+  if (opencv) return RunImportOpenCv(config);
+  if (!diligent) return RunImportColmap(config);
   DiligentImportOptions options;
   options.views = config.views == "odd"    ? DiligentImportOptions::Views::kOdd
                   : config.views == "even" ? DiligentImportOptions::Views::kEven
@@ -106,12 +152,7 @@ int RunImport(const ImportConfig& config) {
     }
     options.normals_file = config.normals_file;
   }
-  const nlohmann::json scene = ImportDiligent(config.dir, config.output, options);
-  const std::string text = scene.dump(2) + "\n";
-  WriteFileAtomically(config.output, [&](std::ostream& out) { out << text; });
-  std::fprintf(stderr, "wrote %s: %zu views\n", config.output.c_str(),
-               scene["images"]["views"].size());
-  return kExitOk;
+  return WriteScene(config, ImportDiligent(config.dir, config.output, options));
 }
 
 }  // namespace
@@ -123,27 +164,39 @@ Command AddImportCommand(CLI::App& parent) {
       parent.add_subcommand("import", "Write an image scene for a data set in a known layout");
   cmd->add_option("format", config.format, "the data set's layout")
       ->required()
-      ->check(CLI::IsMember({"diligent", "colmap"}));
+      ->check(CLI::IsMember({"diligent", "colmap", "opencv"}));
   cmd->add_option("dir", config.dir,
-                  "its directory (colmap: the sparse model's, with cameras.txt and images.txt)")
+                  "its directory (colmap: the sparse model's, with cameras.txt and images.txt; "
+                  "opencv: the calibration file, YAML, XML or JSON)")
       ->required()
-      ->check(CLI::ExistingDirectory);
+      ->check(CLI::ExistingPath);
   cmd->add_option("-o,--output", config.output, "scene.json to write")->required();
-  auto& colmap = config.colmap_options;
-  colmap.push_back(cmd->add_option("--images", config.images,
-                                   "colmap: the folder images.txt's names are relative to")
-                       ->check(CLI::ExistingDirectory));
-  colmap.push_back(cmd->add_option("--lights", config.lights,
-                                   "colmap: JSON of the lights and which lit each image "
-                                   "(docs/colmap.md)")
+  auto& posed = config.posed_options;
+  posed.push_back(cmd->add_option("--images", config.images,
+                                  "colmap, opencv: the folder the images' names are relative to "
+                                  "(opencv: default the current directory)")
+                      ->check(CLI::ExistingDirectory));
+  posed.push_back(cmd->add_option("--lights", config.lights,
+                                  "colmap, opencv: JSON of the lights and which lit each image "
+                                  "(docs/colmap.md)")
+                      ->check(CLI::ExistingFile));
+  posed.push_back(
+      cmd->add_option("--mesh", config.mesh, "colmap, opencv: the geometry, a mesh file"));
+  posed.push_back(cmd->add_option("--sphere", config.sphere,
+                                  "colmap, opencv: the geometry, a sphere: CX CY CZ RADIUS")
+                      ->expected(4));
+  posed.push_back(cmd->add_option("--plane", config.plane,
+                                  "colmap, opencv: the geometry, a plane: PX PY PZ NX NY NZ")
+                      ->expected(6));
+  auto& opencv = config.opencv_options;
+  opencv.push_back(cmd->add_option("--image-list", config.image_list,
+                                   "opencv: imagelist_creator's list, paired by order with the "
+                                   "calibration's extrinsic_parameters (docs/opencv.md)")
                        ->check(CLI::ExistingFile));
-  colmap.push_back(cmd->add_option("--mesh", config.mesh, "colmap: the geometry, a mesh file"));
-  colmap.push_back(
-      cmd->add_option("--sphere", config.sphere, "colmap: the geometry, a sphere: CX CY CZ RADIUS")
-          ->expected(4));
-  colmap.push_back(
-      cmd->add_option("--plane", config.plane, "colmap: the geometry, a plane: PX PY PZ NX NY NZ")
-          ->expected(6));
+  opencv.push_back(cmd->add_option("--poses", config.poses,
+                                   "opencv: per view its image, rvec and tvec (e.g. from "
+                                   "solvePnP; docs/opencv.md)")
+                       ->check(CLI::ExistingFile));
   auto& diligent = config.diligent_options;
   diligent.push_back(
       cmd->add_option("--views", config.views,

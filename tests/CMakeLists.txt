@@ -47,6 +47,20 @@ phongfit_test(fit_scene_test)
 phongfit_test(fit_data_test)
 phongfit_test(colmap_test)
 add_dependencies(colmap_test phongfit_cli)
+phongfit_test(opencv_calibration_test)
+add_dependencies(opencv_calibration_test phongfit_cli)
+# phongfit links no calib3d; where it is installed (libopencv-calib3d-dev), the test also holds the
+# importer's Rodrigues and projection against cv::Rodrigues and cv::projectPoints live, beside the
+# values tests/data/opencv/make_data.cc recorded from them.
+find_library(PHONGFIT_OPENCV_CALIB3D_LIBRARY opencv_calib3d)
+find_path(PHONGFIT_OPENCV_CALIB3D_INCLUDE opencv2/calib3d.hpp PATH_SUFFIXES opencv4)
+mark_as_advanced(PHONGFIT_OPENCV_CALIB3D_LIBRARY PHONGFIT_OPENCV_CALIB3D_INCLUDE)
+if(PHONGFIT_OPENCV_CALIB3D_LIBRARY AND PHONGFIT_OPENCV_CALIB3D_INCLUDE)
+  target_include_directories(opencv_calibration_test PRIVATE ${PHONGFIT_OPENCV_CALIB3D_INCLUDE})
+  target_link_libraries(opencv_calibration_test PRIVATE ${PHONGFIT_OPENCV_CALIB3D_LIBRARY}
+    OpenCV::core)
+  target_compile_definitions(opencv_calibration_test PRIVATE PHONGFIT_HAVE_CALIB3D=1)
+endif()
 phongfit_test(util_test)
 
 phongfit_test(export_test)
