@@ -3,6 +3,8 @@
 #include <cfloat>
 #include <cmath>
 #include <cstdio>
+#include <glm/geometric.hpp>
+#include <glm/gtc/quaternion.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utils/logger.hpp>
 
@@ -309,23 +311,12 @@ std::vector<OpenCvPosedName> ReadOpenCvPoses(const fs::path& path) {
 }
 
 glm::dmat3 RodriguesToMatrix(const glm::dvec3& rvec) {
-  const double theta = std::sqrt(rvec.x * rvec.x + rvec.y * rvec.y + rvec.z * rvec.z);
-  glm::dmat3 r(1.0);
-  // cv::Rodrigues's threshold: below it k = rvec/θ is not defined and R is I to within rounding.
-  if (theta < DBL_EPSILON) return r;
-  const glm::dvec3 k = rvec / theta;
-  const double c = std::cos(theta), s = std::sin(theta);
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) r[j][i] = (i == j ? c : 0.0) + (1.0 - c) * k[i] * k[j];
-  }
-  // + sin θ·[k]×, [k]× = [0 −kz ky; kz 0 −kx; −ky kx 0].
-  r[1][0] -= s * k.z;
-  r[2][0] += s * k.y;
-  r[0][1] += s * k.z;
-  r[2][1] -= s * k.x;
-  r[0][2] -= s * k.y;
-  r[1][2] += s * k.x;
-  return r;
+  const double theta = glm::length(rvec);
+  // cv::Rodrigues's threshold: below it the axis rvec/θ is not defined and R is I to within
+  // rounding.
+  if (theta < DBL_EPSILON) return glm::dmat3(1.0);
+  // A rotation by θ about the unit axis (right-handed), as cv::Rodrigues gives it.
+  return glm::mat3_cast(glm::angleAxis(theta, rvec / theta));
 }
 
 Camera WithOpenCvPose(const Camera& intrinsics, const OpenCvPose& pose) {

@@ -64,8 +64,9 @@ std::vector<std::string> ReadOpenCvImageList(const std::filesystem::path& path);
 std::vector<OpenCvPosedName> ReadOpenCvPoses(const std::filesystem::path& path);
 
 // R = Rodrigues(rvec), as cv::Rodrigues (phongfit links no calib3d): the rotation by θ = |rvec|
-// about k = rvec/θ, R = cos θ·I + (1 − cos θ)·k·kᵀ + sin θ·[k]×; the identity for θ below
-// DBL_EPSILON (as OpenCV). glm's matrices are column-major: R[j][i] is row i, column j.
+// about k = rvec/θ (glm's axis-angle rotation), R = cos θ·I + (1 − cos θ)·k·kᵀ + sin θ·[k]×; the
+// identity for θ below DBL_EPSILON (as OpenCV). glm's matrices are column-major: R[j][i] is row
+// i, column j.
 glm::dmat3 RodriguesToMatrix(const glm::dvec3& rvec);
 // `intrinsics` with the pose x_cam = Rodrigues(rvec)·X + tvec.
 Camera WithOpenCvPose(const Camera& intrinsics, const OpenCvPose& pose);
