@@ -1,6 +1,7 @@
 // phongfit export: writes a material.json as Wavefront MTL, an OpenGL snippet or glTF (export.h).
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -10,6 +11,7 @@
 #include "phongfit/core/export.h"
 #include "phongfit/core/material_io.h"
 #include "phongfit/image/material_maps_io.h"
+#include "phongfit/image/mesh.h"
 
 #ifndef PHONGFIT_VERSION
 #define PHONGFIT_VERSION "0.0.0"
@@ -23,6 +25,7 @@ struct ExportConfig {
   std::string format = "mtl";
   std::string output = "-";
   bool quiet = false;
+  std::string mesh;  // texture-space maps' mesh (OBJ or PLY with UVs); empty: a preview quad
   ExportOptions options;
 };
 
@@ -35,10 +38,23 @@ int RunExport(const ExportConfig& config) {
   const Material material = ReadMaterial(config.material);
   // The maps it names (read here, so that they are inputs no texture may replace).
   const MaterialMaps maps = ReadMaterialMaps(config.material);
+  // The mesh texture-space maps go on (their UVs are its).
+  std::optional<TriangleMesh> mesh;
+  if (!config.mesh.empty()) {
+    NoteInput(config.mesh);
+    if (maps.space != MapSpace::kTexels) {
+      throw InputError("--mesh: " + config.material +
+                       " has no texture-space maps (\"maps\": {\"space\": \"uv\"}) to put on it");
+    }
+    mesh = ReadMesh(config.mesh);
+    if (!mesh->HasUvs()) {
+      throw InputError("--mesh: " + config.mesh + ": the mesh has no UVs for the maps");
+    }
+  }
   OutputSet outputs;
   const std::vector<std::string> warnings =
       AddExport(material, *ParseExportFormat(config.format), options, config.output,
-                config.material, ExportFlags(), &outputs, &maps);
+                config.material, ExportFlags(), &outputs, &maps, mesh ? &*mesh : nullptr);
   outputs.Commit();
   if (!config.quiet) {
     for (const std::string& line : warnings) std::fprintf(stderr, "%s\n", line.c_str());
@@ -52,7 +68,7 @@ std::vector<std::string> AddExport(const Material& material, ExportFormat format
                                    const ExportOptions& options,
                                    const std::filesystem::path& output, const std::string& label,
                                    const FlagTable& flags, OutputSet* outputs,
-                                   const MaterialMaps* maps) {
+                                   const MaterialMaps* maps, const TriangleMesh* mesh) {
   ExportResult result;
   if (maps != nullptr && !maps->empty()) {
     if (output == "-") {
@@ -60,7 +76,7 @@ std::vector<std::string> AddExport(const Material& material, ExportFormat format
                        std::string(ToString(format)) +
                        " export writes textures beside the output: give -o FILE");
     }
-    TexturedExport textured = ExportWithMaps(material, *maps, format, options, output);
+    TexturedExport textured = ExportWithMaps(material, *maps, format, options, output, mesh);
     for (const MapFile& file : textured.files) {
       outputs->Add(file.path, [&](std::ostream& out) { out << file.bytes; });
     }
@@ -98,6 +114,10 @@ Command AddExportCommand(CLI::App& parent) {
   cmd->add_option("--name", config.options.name,
                   "material name (MTL newmtl, glTF name, prefix of the GL functions)")
       ->capture_default_str();
+  cmd->add_option("--mesh", config.mesh,
+                  "texture-space maps (fit --vary --map-size): the mesh whose UVs they are in "
+                  "(OBJ or PLY), written with them in place of the preview quad")
+      ->check(CLI::ExistingFile);
   cmd->add_flag("-q,--quiet", config.quiet,
                 "no warnings on standard error (they stay in the file's comments)");
   return {cmd, [config_ptr] { return RunExport(*config_ptr); }, &ExportFlags()};

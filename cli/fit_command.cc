@@ -49,8 +49,9 @@ struct FitConfig {
   // Formats written beside each material.json (export.h).
   std::vector<std::string> exports;
   std::string export_name = "phongfit";
-  std::string vary;  // parameters that vary per pixel (fit_varying.h); empty: none
-  int map_size = 0;  // --vary: texture-space maps of map_size² texels; 0: the views' pixels
+  std::string vary;         // parameters that vary per pixel (fit_varying.h); empty: none
+  bool vary_given = false;  // --vary was on the command line (even empty: then an error)
+  int map_size = 0;         // --vary: texture-space maps of map_size² texels; 0: the views' pixels
 };
 
 // The fitted material beside the truth, with each parameter's standard error ("-" where the fit
@@ -207,10 +208,6 @@ int RunFitVaryingScenes(const FitConfig& config, const FitPlan& plan) {
   std::vector<std::string> errors;
   if (!config.samples.empty()) errors.push_back("--vary fits the images; --samples has no pixels");
   if (!config.truth.empty()) errors.push_back("--truth is for a uniform material");
-  if (config.map_size < 0) {
-    errors.push_back("--map-size: expected a number of texels >= 1, got " +
-                     std::to_string(config.map_size));
-  }
   if (!errors.empty()) throw InputError(JoinErrors(errors));
   const VaryingParameters vary = ParseVaryingParameters(config.vary, "--vary");
   if (plan.batch) {
@@ -235,7 +232,7 @@ int RunFitVaryingScenes(const FitConfig& config, const FitPlan& plan) {
 
 int RunFit(const FitConfig& config) {
   const FitPlan plan = CheckFitConfig(config);
-  if (!config.vary.empty()) return RunFitVaryingScenes(config, plan);
+  if (config.vary_given) return RunFitVaryingScenes(config, plan);
   if (!plan.batch) return RunFitOne(config, plan);
   return RunFitBatch(BatchOf(config, plan), plan.options);
 }
@@ -301,19 +298,25 @@ Command AddFitCommand(CLI::App& parent) {
       ->check(CLI::IsMember({"mtl", "gl", "gltf"}));
   cmd->add_option("--export-name", config.export_name, "material name in the exported files")
       ->capture_default_str();
-  cmd->add_option("--vary", config.vary,
-                  "image scene: parameters fitted per pixel, the rest shared (kd or kd,ks); "
-                  "writes the maps as OpenEXR beside material.json");
-  cmd->add_option("--map-size", config.map_size,
-                  "with --vary: maps in the surface's texture space, N x N texels, filled by "
-                  "every view through its UVs (a mesh with UVs, or a UV map; views may have "
-                  "cameras of their own); 0: the views' pixels")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
+  CLI::Option* vary =
+      cmd->add_option("--vary", config.vary,
+                      "image scene: parameters fitted per pixel, the rest shared (kd or kd,ks); "
+                      "writes the maps as OpenEXR beside material.json");
+  CLI::Option* map_size =
+      cmd->add_option("--map-size", config.map_size,
+                      "with --vary: maps in the surface's texture space, N x N texels, filled by "
+                      "every view through its UVs (a mesh with UVs, or a UV map; views may have "
+                      "cameras of their own); 0: the views' pixels")
+          ->check(CLI::Range(0, kMaxMapSize))
+          ->capture_default_str();
   return {cmd,
-          [config_ptr, output] {
+          [config_ptr, output, vary, map_size] {
             FitConfig& c = *config_ptr;
             c.output_given = output->count() > 0;
+            c.vary_given = vary->count() > 0;  // --vary "" is an error, not a uniform fit
+            if (map_size->count() > 0 && !c.vary_given) {
+              throw InputError("--map-size: the maps of a varying fit: give --vary too");
+            }
             c.scenes.insert(c.scenes.end(), c.scene_flags.begin(), c.scene_flags.end());
             if (c.scenes.empty()) {
               throw InputError("no scene: give scene.json as an argument or with --scene");

@@ -1,6 +1,7 @@
 #include "fit_varying.h"
 
 #include <cstdio>
+#include <optional>
 
 #include "commands.h"
 #include "file_util.h"
@@ -8,6 +9,7 @@
 #include "phongfit/core/error.h"
 #include "phongfit/fit/fit_scene.h"
 #include "phongfit/image/material_maps_io.h"
+#include "phongfit/image/mesh.h"
 #include "progress.h"
 
 namespace phongfit {
@@ -79,10 +81,16 @@ WrittenVaryingFit FitAndWriteVarying(const VaryingFitConfig& config) {
   for (const MapFile& map : maps) {
     outputs.Add(map.path, [&](std::ostream& stream) { stream << map.bytes; });
   }
+  // Texture-space maps are exported on the scene's mesh, whose UVs they are in.
+  std::optional<TriangleMesh> mesh;
+  if (!config.exports.empty() && result.maps.space == MapSpace::kTexels &&
+      scene.images->geometry.type == ImageGeometry::Type::kMesh) {
+    mesh = ReadMesh(scene.images->geometry.mesh);
+  }
   for (ExportFormat format : config.exports) {
     const std::vector<std::string> lines =
         AddExport(result.material, format, config.export_options, ExportPathFor(output, format),
-                  config.scene, *config.flags, &outputs, &result.maps);
+                  config.scene, *config.flags, &outputs, &result.maps, mesh ? &*mesh : nullptr);
     out.export_warnings.insert(out.export_warnings.end(), lines.begin(), lines.end());
   }
   outputs.Commit();

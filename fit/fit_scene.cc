@@ -98,9 +98,13 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
                      ": samples: a per-pixel fit reads only the images (a CSV row has no pixel); "
                      "remove \"samples\" from the scene");
   }
-  if (map_size < 0) {
-    throw InputError("--map-size: expected a number of texels >= 1, got " +
-                     std::to_string(map_size));
+  // A texel's index is an int32 (row·size + column), and each texel holds a few dozen bytes in
+  // the fit: 16384² = 2^28 texels is the largest texture that both allow on a machine's memory.
+  if (map_size < 0 || map_size > kMaxMapSize) {
+    throw InputError(
+        "--map-size: expected 0 (maps in the views' pixels) or a number of texels "
+        "from 1 to " +
+        std::to_string(kMaxMapSize) + ", got " + std::to_string(map_size));
   }
   const bool texels = map_size > 0;
   if (!texels && scene.images->HasViewCameras()) {

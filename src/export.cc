@@ -128,53 +128,67 @@ void AppendFloat(float x, std::string* out) {
   AppendLittleEndian(word, out);
 }
 
-// The preview quad as glTF: one buffer (a data URI: no file beside the .gltf but the textures)
-// with positions, normals, UVs and indices, their views and accessors, a mesh of one primitive
-// with `material`, and the node and scene that show it.
-void AddPreviewMesh(const ExportTextures& textures, const std::string& name, nlohmann::json* gltf) {
-  const PreviewQuad quad = MakePreviewQuad(textures.width, textures.height);
+// The textures' mesh as glTF: one buffer (a data URI: no file beside the .gltf but the textures)
+// with positions, normals (where the mesh has them), UVs and indices, their views and accessors,
+// a mesh of one primitive with `material`, and the node and scene that show it.
+void AddTexturedMesh(const ExportMesh& mesh, const std::string& name, nlohmann::json* gltf) {
+  constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
+  constexpr int kFloat = 5126, kUnsignedInt = 5125;
   std::string bytes;
-  for (const auto& p : quad.position) {
-    for (float x : p) AppendFloat(x, &bytes);
+  nlohmann::json views = nlohmann::json::array(), accessors = nlohmann::json::array();
+  nlohmann::json attributes = nlohmann::json::object();
+  // The array written to the buffer from `offset` on as a view of it (4-byte components: every
+  // offset stays aligned) and an accessor of `count` elements of `type`.
+  auto add_view = [&](size_t offset, const char* attribute, size_t count, const char* type,
+                      int component, int target) {
+    views.push_back({{"buffer", 0},
+                     {"byteOffset", offset},
+                     {"byteLength", bytes.size() - offset},
+                     {"target", target}});
+    if (attribute != nullptr) attributes[attribute] = accessors.size();
+    accessors.push_back({{"bufferView", views.size() - 1},
+                         {"componentType", component},
+                         {"count", count},
+                         {"type", type}});
+  };
+  std::array<float, 3> min{}, max{};
+  for (size_t i = 0; i < mesh.position.size(); ++i) {
+    for (int k = 0; k < 3; ++k) {
+      const float x = mesh.position[i][k];
+      AppendFloat(x, &bytes);
+      min[k] = i == 0 ? x : std::min(min[k], x);
+      max[k] = i == 0 ? x : std::max(max[k], x);
+    }
   }
-  for (int k = 0; k < 4; ++k) {
-    for (float x : {0.0f, 0.0f, 1.0f}) AppendFloat(x, &bytes);
+  add_view(0, "POSITION", mesh.position.size(), "VEC3", kFloat, kArrayBuffer);
+  // POSITION must carry its bounds (glTF 2.0, 3.6.2.4).
+  accessors.back()["min"] = min;
+  accessors.back()["max"] = max;
+  if (!mesh.normal.empty()) {
+    const size_t offset = bytes.size();
+    for (const auto& n : mesh.normal) {
+      for (float x : n) AppendFloat(x, &bytes);
+    }
+    add_view(offset, "NORMAL", mesh.normal.size(), "VEC3", kFloat, kArrayBuffer);
   }
-  for (const auto& uv : quad.uv) {
+  size_t offset = bytes.size();
+  for (const auto& uv : mesh.uv) {
     for (float x : uv) AppendFloat(x, &bytes);
   }
-  const uint16_t indices[6] = {0, 1, 2, 0, 2, 3};
-  for (uint16_t i : indices) {
-    bytes.push_back(static_cast<char>(i & 0xff));
-    bytes.push_back(static_cast<char>(i >> 8));
+  add_view(offset, "TEXCOORD_0", mesh.uv.size(), "VEC2", kFloat, kArrayBuffer);
+  offset = bytes.size();
+  for (const auto& t : mesh.triangle) {
+    for (uint32_t i : t) AppendLittleEndian(i, &bytes);
   }
-  constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
-  constexpr int kFloat = 5126, kUnsignedShort = 5123;
+  add_view(offset, nullptr, 3 * mesh.triangle.size(), "SCALAR", kUnsignedInt, kElementArrayBuffer);
   (*gltf)["buffers"] = {{{"byteLength", bytes.size()},
                          {"uri", "data:application/octet-stream;base64," + Base64(bytes)}}};
-  (*gltf)["bufferViews"] = {
-      {{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 48}, {"target", kArrayBuffer}},
-      {{"buffer", 0}, {"byteOffset", 48}, {"byteLength", 48}, {"target", kArrayBuffer}},
-      {{"buffer", 0}, {"byteOffset", 96}, {"byteLength", 32}, {"target", kArrayBuffer}},
-      {{"buffer", 0}, {"byteOffset", 128}, {"byteLength", 12}, {"target", kElementArrayBuffer}}};
-  // POSITION must carry its bounds (glTF 2.0, 3.6.2.4).
-  nlohmann::json min = {quad.position[0][0], quad.position[0][1], 0.0f};
-  nlohmann::json max = {quad.position[2][0], quad.position[2][1], 0.0f};
-  (*gltf)["accessors"] = {
-      {{"bufferView", 0},
-       {"componentType", kFloat},
-       {"count", 4},
-       {"type", "VEC3"},
-       {"min", min},
-       {"max", max}},
-      {{"bufferView", 1}, {"componentType", kFloat}, {"count", 4}, {"type", "VEC3"}},
-      {{"bufferView", 2}, {"componentType", kFloat}, {"count", 4}, {"type", "VEC2"}},
-      {{"bufferView", 3}, {"componentType", kUnsignedShort}, {"count", 6}, {"type", "SCALAR"}}};
-  (*gltf)["meshes"] = {{{"name", name},
-                        {"primitives",
-                         {{{"attributes", {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 2}}},
-                           {"indices", 3},
-                           {"material", 0}}}}}};
+  (*gltf)["bufferViews"] = views;
+  (*gltf)["accessors"] = accessors;
+  (*gltf)["meshes"] = {
+      {{"name", name},
+       {"primitives",
+        {{{"attributes", attributes}, {"indices", accessors.size() - 1}, {"material", 0}}}}}};
   (*gltf)["nodes"] = {{{"name", name}, {"mesh", 0}}};
   (*gltf)["scenes"] = {{{"nodes", {0}}}};
   (*gltf)["scene"] = 0;
@@ -244,34 +258,53 @@ double RoughnessToShininess(double roughness) {
   return 2.0 / (alpha * alpha) - 2.0;
 }
 
-PreviewQuad MakePreviewQuad(int width, int height) {
+ExportMesh MakePreviewQuad(int width, int height) {
   const double longer = std::max({width, height, 1});
   const float x = static_cast<float>(0.5 * width / longer),
               y = static_cast<float>(0.5 * height / longer);
-  return PreviewQuad{{{-x, -y, 0.0f}, {x, -y, 0.0f}, {x, y, 0.0f}, {-x, y, 0.0f}},
-                     {{0.0f, 1.0f}, {1.0f, 1.0f}, {1.0f, 0.0f}, {0.0f, 0.0f}}};
+  ExportMesh quad;
+  quad.description = "the maps' " + std::to_string(width) + "x" + std::to_string(height) +
+                     " pixel grid as one quad";
+  quad.position = {{-x, -y, 0.0f}, {x, -y, 0.0f}, {x, y, 0.0f}, {-x, y, 0.0f}};
+  quad.normal.assign(4, {0.0f, 0.0f, 1.0f});
+  quad.uv = {{0.0f, 1.0f}, {1.0f, 1.0f}, {1.0f, 0.0f}, {0.0f, 0.0f}};
+  quad.triangle = {{0, 1, 2}, {0, 2, 3}};
+  return quad;
 }
 
 std::string ExportPreviewObj(const ExportTextures& textures, const std::string& mtl_file,
                              const ExportOptions& options) {
-  const PreviewQuad quad = MakePreviewQuad(textures.width, textures.height);
+  const ExportMesh quad =
+      textures.mesh == nullptr ? MakePreviewQuad(textures.width, textures.height) : ExportMesh();
+  const ExportMesh& mesh = textures.mesh == nullptr ? quad : *textures.mesh;
   std::ostringstream out;
-  out << "# " << options.name << ": the preview mesh of a material with maps (" << options.generator
-      << "):\n# the maps' " << textures.width << "x" << textures.height
-      << " pixel grid as one quad, textured by " << mtl_file << "\n"
+  out << "# " << options.name << ": the mesh of a material with maps (" << options.generator
+      << "):\n# " << mesh.description << ", textured by " << mtl_file << "\n"
       << "mtllib " << mtl_file << "\n";
-  for (const auto& p : quad.position) {
+  for (const auto& p : mesh.position) {
     out << "v " << FormatShortest(p[0]) << " " << FormatShortest(p[1]) << " "
         << FormatShortest(p[2]) << "\n";
   }
   // OBJ's v runs up from the image's bottom row.
-  for (const auto& uv : quad.uv) {
+  for (const auto& uv : mesh.uv) {
     out << "vt " << FormatShortest(uv[0]) << " " << FormatShortest(1.0f - uv[1]) << "\n";
   }
-  out << "vn 0 0 1\n"
-      << "usemtl " << options.name << "\n"
-      << "f 1/1/1 2/2/1 3/3/1\n"
-      << "f 1/1/1 3/3/1 4/4/1\n";
+  for (const auto& n : mesh.normal) {
+    out << "vn " << FormatShortest(n[0]) << " " << FormatShortest(n[1]) << " "
+        << FormatShortest(n[2]) << "\n";
+  }
+  out << "usemtl " << options.name << "\n";
+  const bool normals = !mesh.normal.empty();
+  for (const auto& t : mesh.triangle) {
+    out << "f";
+    for (uint32_t i : t) {
+      // OBJ counts from 1; every vertex has its own UV (and normal).
+      const std::string k = std::to_string(i + 1);
+      out << " " << k << "/" << k;
+      if (normals) out << "/" << k;
+    }
+    out << "\n";
+  }
   return out.str();
 }
 
@@ -444,21 +477,24 @@ ExportResult ExportGltf(const Material& material, const ExportOptions& options,
                                            {"metallicFactor", 0.0},
                                            {"roughnessFactor", roughness}};
   if (textures != nullptr && (kd_map || ks_map)) {
-    // The textures, in their order (kd, then ks), each an image sampled linearly and clamped at
-    // the edges, on the preview quad.
+    // The textures, in their order (kd, then ks), each an image sampled linearly, clamped at the
+    // edges of the preview quad or repeated over the scene's mesh (ExportMesh::repeat).
     nlohmann::json images = nlohmann::json::array(), texture_list = nlohmann::json::array();
     for (const std::string* file : {&textures->kd, &textures->ks}) {
       if (file->empty()) continue;
       images.push_back({{"uri", *file}});
       texture_list.push_back({{"source", texture_list.size()}, {"sampler", 0}});
     }
-    constexpr int kLinear = 9729, kClampToEdge = 33071;
+    constexpr int kLinear = 9729, kClampToEdge = 33071, kRepeat = 10497;
+    const ExportMesh quad = textures->mesh == nullptr
+                                ? MakePreviewQuad(textures->width, textures->height)
+                                : ExportMesh();
+    const ExportMesh& mesh = textures->mesh == nullptr ? quad : *textures->mesh;
+    const int wrap = mesh.repeat ? kRepeat : kClampToEdge;
     gltf["images"] = images;
     gltf["textures"] = texture_list;
-    gltf["samplers"] = {{{"magFilter", kLinear},
-                         {"minFilter", kLinear},
-                         {"wrapS", kClampToEdge},
-                         {"wrapT", kClampToEdge}}};
+    gltf["samplers"] = {
+        {{"magFilter", kLinear}, {"minFilter", kLinear}, {"wrapS", wrap}, {"wrapT", wrap}}};
     if (kd_map) gltf_material["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", 0}};
     if (ks_map) {
       const double ks_factor = FoldedFactor(m.ks, material.ks);
@@ -468,7 +504,7 @@ ExportResult ExportGltf(const Material& material, const ExportOptions& options,
       gltf["extensionsUsed"] = {"KHR_materials_specular"};
     }
     extras["textures"] = {{"kd", textures->kd}, {"ks", textures->ks}};
-    AddPreviewMesh(*textures, options.name, &gltf);
+    AddTexturedMesh(mesh, options.name, &gltf);
   }
   gltf_material["extras"] = {{"phongfit", extras}};
   gltf["materials"] = nlohmann::json::array({gltf_material});

@@ -7,6 +7,7 @@
 #include "phongfit/core/error.h"
 #include "phongfit/core/json_util.h"
 #include "phongfit/image/image_io.h"
+#include "phongfit/image/mesh.h"
 
 namespace phongfit {
 
@@ -214,9 +215,36 @@ std::vector<fs::path> ExportTexturePaths(const fs::path& output) {
   return paths;
 }
 
+namespace {
+
+// `mesh` as the textures' mesh: its UVs turned to glTF's convention (v down from the image's
+// top), repeating as the fit's texels do.
+ExportMesh TexturedMeshOf(const TriangleMesh& mesh) {
+  ExportMesh out;
+  out.description = "the scene's mesh " + mesh.file.filename().string() + " (" +
+                    std::to_string(mesh.NumTriangles()) + " triangles), in the maps' UV space";
+  out.repeat = true;
+  out.position.reserve(mesh.position.size());
+  for (const glm::dvec3& p : mesh.position) {
+    out.position.push_back(
+        {static_cast<float>(p.x), static_cast<float>(p.y), static_cast<float>(p.z)});
+  }
+  for (const glm::dvec3& n : mesh.normal) {
+    out.normal.push_back(
+        {static_cast<float>(n.x), static_cast<float>(n.y), static_cast<float>(n.z)});
+  }
+  for (const glm::dvec2& uv : mesh.uv) {
+    out.uv.push_back({static_cast<float>(uv.x), static_cast<float>(1.0 - uv.y)});
+  }
+  out.triangle = mesh.triangle;
+  return out;
+}
+
+}  // namespace
+
 TexturedExport ExportWithMaps(const Material& material, const MaterialMaps& maps,
                               ExportFormat format, const ExportOptions& options,
-                              const fs::path& output) {
+                              const fs::path& output, const TriangleMesh* mesh) {
   if (format == ExportFormat::kGl) {
     throw InputError(output.string() +
                      ": the OpenGL snippet has no textures, and the material varies per pixel: "
@@ -228,6 +256,18 @@ TexturedExport ExportWithMaps(const Material& material, const MaterialMaps& maps
   textures.width = maps.width;
   textures.height = maps.height;
   std::vector<std::string> clipped;
+  // Texture-space maps go on the mesh whose UVs they are in, where the caller has it.
+  ExportMesh textured_mesh;
+  if (maps.space == MapSpace::kTexels) {
+    if (mesh != nullptr && mesh->HasUvs()) {
+      textured_mesh = TexturedMeshOf(*mesh);
+      textures.mesh = &textured_mesh;
+    } else {
+      clipped.push_back(
+          "the maps are textures in the scene's UV space; without its mesh they are shown on a "
+          "preview quad (export from fit --vary with the scene to put them on the mesh)");
+    }
+  }
   auto add_texture = [&](const char* name, const std::vector<Rgb>& map, const fs::path& path,
                          std::string* uri) {
     if (map.empty()) return;

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <glm/geometric.hpp>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -224,6 +225,48 @@ TEST(TexelMapsTest, RoundTripThroughTheCommandLine) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const json metrics = ParseJsonFile(dir / "metrics.json");
   EXPECT_LT(metrics["all"]["relative_rms"].get<double>(), 1e-5);
+  // Exported, the textures go on the scene's mesh: the glTF holds its vertices with their UVs
+  // in glTF's convention (v down), repeating; the OBJ beside the MTL is the mesh.
+  // As read back (assimp leaves out the two vertices no triangle uses: the poles' seam copies).
+  const TriangleMesh sphere = ReadMesh(dir / "sphere.obj");
+  r = run("fit scene.json --vary kd --map-size 16 -o exported.json --export gltf --export mtl -q");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json gltf = ParseJsonFile(dir / "exported.gltf");
+  const json& attributes = gltf["meshes"][0]["primitives"][0]["attributes"];
+  EXPECT_EQ(gltf["accessors"][attributes["POSITION"].get<size_t>()]["count"],
+            sphere.position.size());
+  EXPECT_EQ(gltf["accessors"][gltf["meshes"][0]["primitives"][0]["indices"].get<size_t>()]["count"],
+            3 * sphere.NumTriangles());
+  EXPECT_EQ(gltf["samplers"][0]["wrapS"], 10497);  // REPEAT, as TexelIndex wraps
+  {
+    const std::string uri = gltf["buffers"][0]["uri"];
+    const std::string prefix = "data:application/octet-stream;base64,";
+    ASSERT_EQ(uri.rfind(prefix, 0), 0u);
+    // The first vertex's UV (the north pole at u = 0, v = 1) as glTF stores it: (0, 0).
+    const json& uv_accessor = gltf["accessors"][attributes["TEXCOORD_0"].get<size_t>()];
+    const size_t uv_offset =
+        gltf["bufferViews"][uv_accessor["bufferView"].get<size_t>()]["byteOffset"];
+    EXPECT_EQ(uv_offset % 4, 0u);
+    EXPECT_EQ(uv_accessor["count"], sphere.uv.size());
+  }
+  const std::string obj = [&] {
+    std::ifstream in(dir / "exported.obj");
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  }();
+  size_t vertices = 0;
+  for (size_t at = obj.find("\nv "); at != std::string::npos; at = obj.find("\nv ", at + 1)) {
+    ++vertices;
+  }
+  EXPECT_EQ(vertices, sphere.position.size());
+  // phongfit export puts them on the mesh given, and warns where it has none.
+  r = run("export exported.json -f gltf --mesh sphere.obj -o again.gltf");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(ParseJsonFile(dir / "again.gltf")["accessors"][0]["count"], sphere.position.size());
+  r = run("export exported.json -f gltf -o quad.gltf");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("preview quad"), std::string::npos) << r.err;
+  EXPECT_EQ(ParseJsonFile(dir / "quad.gltf")["accessors"][0]["count"], 4);
+
   // Per-pixel maps need one camera: refused, naming the way out.
   r = run("fit scene.json --vary kd -o pixels.json");
   EXPECT_EQ(r.exit_code, 2);

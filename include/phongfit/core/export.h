@@ -18,13 +18,16 @@
 // A material whose kd or ks varies (material_maps.h) is exported with textures: the caller
 // encodes them (image/material_maps_io.h, ExportWithMaps) and names them in ExportTextures; glTF
 // then carries kd as baseColorTexture and ks as KHR_materials_specular's specularColorTexture, MTL
-// as map_Kd and map_Ks, each on a preview mesh with UVs (the maps' pixel grid as one quad:
-// ExportPreviewObj for MTL, inside the glTF) so that a viewer shows them.
+// as map_Kd and map_Ks, each on a mesh with UVs so that a viewer shows them (ExportPreviewObj for
+// MTL, inside the glTF): the maps' pixel grid as one quad, or the scene's mesh for maps in its
+// texture space.
 //
 // The functions are pure: Material in, text and warnings out; the caller writes the file.
 #ifndef PHONGFIT_CORE_EXPORT_H_
 #define PHONGFIT_CORE_EXPORT_H_
 
+#include <array>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -69,6 +72,26 @@ constexpr double kGlMaxShininess = 128.0;    // GL_SHININESS outside [0, 128] is
 double ShininessToRoughness(double shininess);
 double RoughnessToShininess(double roughness);
 
+// The mesh a material's textures are shown on: per vertex a position, a unit normal (empty:
+// none, and a viewer shades the triangles flat) and a texture coordinate with (0, 0) at the
+// image's top left (glTF's convention; OBJ's v runs the other way, ExportPreviewObj flips it);
+// triangles of vertex indices, counter-clockwise seen from the side that faces out.
+struct ExportMesh {
+  std::string description;  // what it is, for the OBJ's comment
+  std::vector<std::array<float, 3>> position;
+  std::vector<std::array<float, 3>> normal;
+  std::vector<std::array<float, 2>> uv;
+  std::vector<std::array<uint32_t, 3>> triangle;
+  // Texture coordinates outside [0, 1] repeat the texture (texture-space maps, as the fit reads
+  // them: material_maps.h, TexelIndex); false: clamped to its edges (the preview quad).
+  bool repeat = false;
+};
+
+// The preview mesh of pixel maps: the maps' pixel grid as a quad in the z = 0 plane facing +z,
+// the longer side 1 long, centred on the origin, normals +z, the image's top row at the top.
+// Counter-clockwise from the bottom left; two triangles (0, 1, 2) and (0, 2, 3).
+ExportMesh MakePreviewQuad(int width, int height);
+
 // The textures of a material with maps, as the exported file names them (relative to it): 8-bit
 // sRGB PNGs of the maps' linear values clipped to [0, 1], `width` × `height` pixels, row 0 the
 // top. An empty name: that colour is shared (the material's).
@@ -77,17 +100,10 @@ struct ExportTextures {
   std::string ks;
   int width = 0;
   int height = 0;
+  // What they are shown on: for texture-space maps the scene's mesh (its UVs are the maps');
+  // null: the preview quad (MakePreviewQuad).
+  const ExportMesh* mesh = nullptr;
 };
-
-// The preview mesh's four corners: the maps' pixel grid as a quad in the z = 0 plane facing +z,
-// the longer side 1 long, centred on the origin; UVs with (0, 0) at the image's top left (glTF's
-// convention; OBJ's v runs the other way, ExportPreviewObj flips it). Counter-clockwise from the
-// bottom left; two triangles (0, 1, 2) and (0, 2, 3).
-struct PreviewQuad {
-  float position[4][3];
-  float uv[4][2];
-};
-PreviewQuad MakePreviewQuad(int width, int height);
 
 // `textures` (may be null: no maps) adds the maps to MTL and glTF; the OpenGL snippet has none.
 ExportResult ExportMtl(const Material& material, const ExportOptions& options,
@@ -98,8 +114,8 @@ ExportResult ExportGltf(const Material& material, const ExportOptions& options,
 ExportResult ExportMaterial(const Material& material, ExportFormat format,
                             const ExportOptions& options, const ExportTextures* textures = nullptr);
 
-// The preview mesh as Wavefront OBJ, using `mtl_file` (the MTL beside it) and the material
-// options.name.
+// The textures' mesh (ExportTextures::mesh, or the preview quad) as Wavefront OBJ, using
+// `mtl_file` (the MTL beside it) and the material options.name.
 std::string ExportPreviewObj(const ExportTextures& textures, const std::string& mtl_file,
                              const ExportOptions& options);
 

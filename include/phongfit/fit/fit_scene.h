@@ -73,6 +73,7 @@ struct SceneVaryingFit {
 // have UVs; the views may have cameras of their own, and every view that sees a texel adds its
 // samples to it). `view_progress` (if set) is called as views are decoded (ImageLoadOptions).
 // Throws InputError where the scene has no images, or names samples too (a CSV row has no pixel).
+constexpr int kMaxMapSize = 16384;  // the largest `map_size` (FitSceneVarying)
 SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const FitOptions& options,
                                 const VaryingParameters& vary, int map_size = 0,
                                 const ProgressCallback& view_progress = nullptr);

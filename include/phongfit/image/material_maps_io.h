@@ -21,6 +21,7 @@
 
 #include "phongfit/core/export.h"
 #include "phongfit/core/material_maps.h"
+#include "phongfit/image/mesh.h"
 
 namespace phongfit {
 
@@ -49,15 +50,19 @@ MaterialMaps ReadMaterialMaps(const std::filesystem::path& json_path);
 // An export (core/export.h) of `material` with `maps` to `output` (mtl or gltf; the OpenGL
 // snippet has no textures: InputError): the material's text, and the files beside it that it
 // names (ExportTexturePaths): <stem>.kd.png and <stem>.ks.png, the maps as 8-bit sRGB
-// textures (SrgbEncoded), and for MTL the preview mesh <stem>.obj (<stem> is output's name
+// textures (SrgbEncoded), and for MTL the textures' mesh <stem>.obj (<stem> is output's name
 // without its extension). A texture that clips values above 1 is named in the warnings.
 struct TexturedExport {
   ExportResult result;
   std::vector<MapFile> files;  // name: "kd", "ks" or "obj"
 };
+// Texture-space maps (MapSpace::kTexels) are put on `mesh` (the scene's, with UVs) where it is
+// given: the glTF holds it and the OBJ beside the MTL is it; without it, the preview quad, with a
+// warning.
 TexturedExport ExportWithMaps(const Material& material, const MaterialMaps& maps,
                               ExportFormat format, const ExportOptions& options,
-                              const std::filesystem::path& output);
+                              const std::filesystem::path& output,
+                              const TriangleMesh* mesh = nullptr);
 // The files beside `output` ExportWithMaps may write (whatever the maps hold).
 std::vector<std::filesystem::path> ExportTexturePaths(const std::filesystem::path& output);
 
