@@ -3,6 +3,7 @@
     import phongfit
     samples = phongfit.synth(scene, material, 100000, noise=0.01)   # dict of arrays
     result = phongfit.fit(scene, samples)                            # material.json as a dict
+    varying = phongfit.fit_varying("scene.json", vary="kd")          # its maps as arrays
 
 Scenes and materials are dicts with the keys of scene.json and material.json (README.md), or
 paths to such files. Samples are a dict of 1-D arrays named like samples.csv's columns (light, px,
@@ -23,7 +24,7 @@ from ._phongfit import InputError
 
 InputError.__module__ = "phongfit"  # shown as phongfit.InputError in tracebacks
 
-__all__ = ["fit", "synth", "render", "load_samples", "InputError", "COLUMNS"]
+__all__ = ["fit", "fit_varying", "synth", "render", "load_samples", "InputError", "COLUMNS"]
 
 # samples.csv's columns: the required ones, then the optional ones.
 REQUIRED_COLUMNS = ("light", "px", "py", "pz", "nx", "ny", "nz", "r", "g", "b")
@@ -140,6 +141,41 @@ def fit(scene, samples=None, *, base_dir=None, model="blinn-phong", fix=None, lo
                          float(loss_scale), int(threads))
 
 
+def fit_varying(scene, *, vary="kd", map_size=0, model="blinn-phong", fix=None, threads=0,
+                base_dir=None):
+    """Fits a material that varies over the surface to an image scene's views, as
+    `phongfit fit SCENE --vary VARY [--map-size N] -o material.json` does (docs/varying.md), and
+    returns the dict it writes to material.json (the shared parameters, and "fit": cost, rmse,
+    pixels, pixels_fitted, standard_errors, kd_over_pixels, uniform, images, warnings, ...), but
+    with the maps themselves in "maps" in place of their file names: "kd" (and with vary
+    "kd,ks" "ks") as (H, W, 3) float64 arrays, "kd_standard_error" (and "ks_standard_error")
+    likewise, "fitted" an (H, W) uint8 array of bits (1: the data determined the kd, 2: the ks;
+    0 keeps the shared values), and "space". Row 0 is the top row, as in the command line's
+    OpenEXR maps, which hold the same values rounded to float32. Nothing is written.
+
+    scene: an image scene (dict or path; no samples CSV), as for fit().
+    vary: "kd" or "kd,ks" (or ["kd", "ks"]): the --vary list.
+    map_size: 0, maps in the views' pixels (H x W the views' size; every view has the set's
+        camera; "space": "pixels"); N > 0, maps in the surface's texture space, N x N texels
+        (the geometry needs UVs; the views may have cameras of their own; "space": "uv").
+    model, fix, threads: as for fit(). The fit is plain least squares (no loss argument).
+
+    The GIL is released while the library loads the views and fits. Raises InputError (a
+    ValueError) for bad input, with the command line's message naming the argument.
+    """
+    if isinstance(vary, (list, tuple)) and all(isinstance(name, str) for name in vary):
+        vary = ",".join(vary)
+    elif not isinstance(vary, str):
+        raise InputError(f"vary: expected \"kd\" or \"kd,ks\", got {vary!r}")
+    if isinstance(map_size, (bool, np.bool_)) or not isinstance(map_size, (int, np.integer)) or (
+            map_size >= 2**31):
+        raise InputError(f"map_size: expected a number of texels >= 1 (0: the views' pixels), "
+                         f"got {map_size!r}")
+    scene_json, scene_path, base = _scene_args(scene, base_dir)
+    return _phongfit.fit_varying(scene_json, scene_path, base, vary, int(map_size), model,
+                                 _fix_values(fix), int(threads))
+
+
 def synth(scene, material, n, *, noise=0.0, noise_mode="relative", seed=1, base_dir=None):
     """Draws `n` points on the scene's sphere, keeps those the viewer sees and their light lights,
     renders them with `material` and adds Gaussian noise (noise·value, or noise with
@@ -159,7 +195,8 @@ def synth(scene, material, n, *, noise=0.0, noise_mode="relative", seed=1, base_
 
 def render(scene, material, samples, *, base_dir=None):
     """The material's prediction for each row of `samples` seen in `scene`, as an (n, 3) float64
-    array (r, g, b), as `phongfit render` computes it. The samples' r, g, b are not needed."""
+    array (r, g, b), as `phongfit render` computes it. The samples' r, g, b are not needed.
+    A material with "maps" (fit_varying's result) is refused: samples have no pixel."""
     columns = _columns(samples)
     # Shading needs no observed values; the view wants its columns, so zeros stand in for them.
     for name in ("r", "g", "b"):

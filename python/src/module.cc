@@ -4,7 +4,8 @@
 // SampleView: nothing is copied on the way to BuildFitData. The scene, the material and the
 // result cross as JSON values, so their keys are the files' keys; the library's InputError is
 // phongfit.InputError, a ValueError, with the library's message. The GIL is released while the
-// library reads files, loads images, synthesises, renders or fits.
+// library reads files, loads images, synthesises, renders or fits. A varying fit's maps come out
+// as NumPy arrays, rows from the top as in their OpenEXR files.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -21,7 +22,9 @@
 #include <vector>
 
 #include "phongfit/core/error.h"
+#include "phongfit/core/json_util.h"
 #include "phongfit/core/material_io.h"
+#include "phongfit/core/material_maps.h"
 #include "phongfit/core/samples.h"
 #include "phongfit/core/scene.h"
 #include "phongfit/core/shading.h"
@@ -30,6 +33,7 @@
 #include "phongfit/fit/fit_data.h"
 #include "phongfit/fit/fit_options.h"
 #include "phongfit/fit/fit_scene.h"
+#include "phongfit/image/image_io.h"
 #include "phongfit/image/image_scene.h"
 
 namespace py = pybind11;
@@ -141,6 +145,21 @@ Material ReadMaterialArgument(const py::object& material, const std::optional<st
   return MaterialFromJson(ToJson(material, "material", ""), "material");
 }
 
+// A material with maps (fit_varying's result, or a material.json naming its map files) varies
+// over the surface, and samples have no pixel or texel: refused, as `phongfit render` refuses it,
+// rather than shaded with the shared parameters alone.
+void RefuseMaps(const py::object& material, const std::optional<std::string>& path) {
+  const bool maps =
+      path ? ParseJsonFile(*path).contains("maps")
+           : py::isinstance<py::dict>(material) && material.cast<py::dict>().contains("maps");
+  if (maps) {
+    throw InputError((path ? *path : std::string("material")) +
+                     ": maps: the material varies per pixel of an image scene's views (or texel "
+                     "of its surface), and samples have no pixel: render the image scene with "
+                     "`phongfit render`, or drop \"maps\" to shade the shared material");
+  }
+}
+
 // ---- samples ----
 
 constexpr std::array<const char*, 14> kColumns = {"light", "px", "py", "pz", "nx", "ny", "nz",
@@ -194,6 +213,19 @@ SampleView ViewColumns(const py::dict& samples, std::vector<py::array>* keep) {
     if (!known) throw InputError("samples: unknown column '" + Printable(name) + "'");
   }
   return view;
+}
+
+// `values` as a float64 array of shape `shape` + (3,) (the shape's product is values->size()):
+// the vector's own memory, freed with the array, not a copy.
+py::array_t<double> RgbArray(std::unique_ptr<std::vector<Rgb>> values,
+                             std::vector<py::ssize_t> shape) {
+  static_assert(sizeof(Rgb) == 3 * sizeof(double), "Rgb is three packed doubles");
+  shape.push_back(3);
+  std::vector<py::ssize_t> strides(shape.size(), py::ssize_t{sizeof(double)});  // C order
+  for (size_t k = shape.size() - 1; k-- > 0;) strides[k] = strides[k + 1] * shape[k + 1];
+  double* data = values->empty() ? nullptr : values->front().data();
+  py::capsule owner(values.release(), [](void* p) { delete static_cast<std::vector<Rgb>*>(p); });
+  return py::array_t<double>(shape, strides, data, owner);
 }
 
 template <typename T>
@@ -332,6 +364,7 @@ py::array_t<double> Render(const py::object& scene_argument,
                            const std::optional<std::string>& material_path,
                            const py::dict& columns) {
   const Scene scene = ReadSceneArgument(scene_argument, base_dir, scene_path);
+  RefuseMaps(material_argument, material_path);  // before a varying fit's maps go to JSON
   const Material material = ReadMaterialArgument(material_argument, material_path);
   std::vector<py::array> keep;
   const SampleView view = ViewColumns(columns, &keep);
@@ -340,13 +373,8 @@ py::array_t<double> Render(const py::object& scene_argument,
     py::gil_scoped_release release;
     *values = RenderSampleView(scene, material, view);
   }
-  // The (n, 3) result is the vector's own memory, freed with the array.
   const auto n = static_cast<py::ssize_t>(values->size());
-  double* data = values->empty() ? nullptr : values->front().data();
-  static_assert(sizeof(Rgb) == 3 * sizeof(double), "Rgb is three packed doubles");
-  py::capsule owner(values.release(), [](void* p) { delete static_cast<std::vector<Rgb>*>(p); });
-  return py::array_t<double>({n, py::ssize_t{3}},
-                             {py::ssize_t{sizeof(Rgb)}, py::ssize_t{sizeof(double)}}, data, owner);
+  return RgbArray(std::move(values), {n});
 }
 
 py::dict LoadSamples(const py::object& scene_argument, const std::optional<std::string>& scene_path,
@@ -369,6 +397,70 @@ py::dict LoadSamples(const py::object& scene_argument, const std::optional<std::
   py::dict out = SampleSetToColumns(images.samples);
   out["view"] = ToArray(images.view);
   out["pixel"] = ToArray(images.pixel);
+  return out;
+}
+
+// A varying fit's maps as NumPy arrays, under the keys material.json's "maps" gives their files:
+// kd, kd_standard_error, ks, ks_standard_error (those the fit made) as (height, width, 3) float64,
+// fitted as (height, width) uint8 (the bits MaterialMaps::kFittedKd | kFittedKs), and "space".
+// The Rgb maps are moved out of `maps`, not copied.
+py::dict MapsToArrays(MaterialMaps* maps) {
+  const std::vector<py::ssize_t> shape = {maps->height, maps->width};
+  py::dict out;
+  out["space"] = maps->space == MapSpace::kTexels ? "uv" : "pixels";
+  auto add = [&](const char* name, std::vector<Rgb>* map) {
+    if (!map->empty())
+      out[name] = RgbArray(std::make_unique<std::vector<Rgb>>(std::move(*map)), shape);
+  };
+  add("kd", &maps->kd);
+  add("kd_standard_error", &maps->kd_standard_error);
+  add("ks", &maps->ks);
+  add("ks_standard_error", &maps->ks_standard_error);
+  if (!maps->fitted.empty()) {
+    py::array_t<uint8_t> fitted(shape);
+    std::copy(maps->fitted.begin(), maps->fitted.end(), fitted.mutable_data());
+    out["fitted"] = fitted;
+  }
+  return out;
+}
+
+// `phongfit fit SCENE --vary VARY [--map-size N]` without the files: material.json's dict
+// (SceneVaryingFitToJson) with the maps themselves in "maps" (MapsToArrays).
+py::dict FitVarying(const py::object& scene_argument, const std::optional<std::string>& scene_path,
+                    const std::optional<std::string>& base_dir, const std::string& vary_list,
+                    int map_size, const std::string& model_name,
+                    const std::map<std::string, std::vector<double>>& fix, int threads) {
+  const ShadingModel model = ParseModelArgument(model_name);
+  // A varying fit is plain least squares (FitVaryingMaterial refuses a robust loss).
+  const FitOptions options = MakeFitOptions(fix, "none", 0.0, threads);
+  // FitSceneVarying checks it too, in the command line's words (--map-size).
+  if (map_size < 0) {
+    throw InputError("map_size: expected a number of texels >= 1, got " + std::to_string(map_size));
+  }
+  const VaryingParameters vary = ParseVaryingParameters(vary_list, "vary");
+  const Scene scene = ReadSceneArgument(scene_argument, base_dir, scene_path);
+  SceneVaryingFit fit;
+  nlohmann::json json;
+  {
+    py::gil_scoped_release release;
+    fit = FitSceneVarying(scene, model, options, vary, map_size);
+    json = SceneVaryingFitToJson(fit, scene, {});
+  }
+  py::dict out = FromJson(json);
+  out["maps"] = MapsToArrays(&fit.result.maps);
+  return out;
+}
+
+// An image file as ReadImage reads it, (height, width, 3) float32: for the tests, which compare
+// the command line's OpenEXR maps with fit_varying's.
+py::array_t<float> ReadImageArray(const std::string& path) {
+  ImageRgb image;
+  {
+    py::gil_scoped_release release;
+    image = ReadImage(path);
+  }
+  py::array_t<float> out({py::ssize_t{image.height}, py::ssize_t{image.width}, py::ssize_t{3}});
+  std::copy(image.rgb.begin(), image.rgb.end(), out.mutable_data());
   return out;
 }
 
@@ -427,6 +519,9 @@ PYBIND11_MODULE(_phongfit, m) {
         py::arg("material"), py::arg("material_path"), py::arg("samples"));
   m.def("load_samples", &LoadSamples, py::arg("scene"), py::arg("scene_path"), py::arg("base_dir"),
         py::arg("threads"));
+  m.def("fit_varying", &FitVarying, py::arg("scene"), py::arg("scene_path"), py::arg("base_dir"),
+        py::arg("vary"), py::arg("map_size"), py::arg("model"), py::arg("fix"), py::arg("threads"));
+  m.def("read_image", &ReadImageArray, py::arg("path"));
   m.def("view_addresses", &ViewAddresses, py::arg("samples"));
   m.def("time_build_fit_data", &TimeBuildFitData, py::arg("scene"), py::arg("samples"),
         py::arg("model"));

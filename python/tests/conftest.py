@@ -1,4 +1,5 @@
-"""Shared fixtures: the bundled example scene and material, and the built program."""
+"""Shared fixtures and helpers: the bundled example scene and material, the built program, the
+comparison of a result with the command line's, and the check of an error's message."""
 import json
 import os
 import pathlib
@@ -6,6 +7,8 @@ import subprocess
 
 import numpy as np
 import pytest
+
+import phongfit
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 BUILD = pathlib.Path(os.environ.get("PHONGFIT_BUILD_DIR", REPO / "build"))
@@ -58,3 +61,37 @@ def run(binary, *args):
     done = subprocess.run([str(binary), *map(str, args)], capture_output=True, text=True)
     assert done.returncode in (0, 1), done.stderr
     return done.returncode
+
+
+def compare(module, cli, path=""):
+    """Same keys everywhere, the same numbers bit for bit (but the seconds), the same strings
+    wherever the library's words are not rewritten into the command line's flags."""
+    assert type(module) is type(cli), (path, module, cli)
+    if isinstance(module, dict):
+        assert module.keys() == cli.keys(), path
+        for key in module:
+            compare(module[key], cli[key], f"{path}.{key}")
+    elif isinstance(module, list):
+        assert len(module) == len(cli), path
+        for i, (a, b) in enumerate(zip(module, cli)):
+            compare(a, b, f"{path}[{i}]")
+    elif isinstance(module, float):
+        if not path.endswith("seconds"):
+            assert module.hex() == cli.hex(), (path, module, cli)
+    elif isinstance(module, str):
+        if "FitOptions::" not in module and "FitData::" not in module:
+            assert module == cli, path
+    else:
+        assert module == cli, path
+
+
+def expect_error(call, *words):
+    """`call()` raises phongfit.InputError (a ValueError) whose message holds every one of
+    `words`; returns the message."""
+    with pytest.raises(ValueError) as raised:
+        call()
+    assert isinstance(raised.value, phongfit.InputError)
+    message = str(raised.value)
+    for word in words:
+        assert word in message, (word, message)
+    return message

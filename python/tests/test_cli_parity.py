@@ -6,29 +6,7 @@ import numpy as np
 import pytest
 
 import phongfit
-from conftest import read_csv, run, write_csv
-
-
-def compare(module, cli, path=""):
-    """Same keys everywhere, the same numbers bit for bit (but the seconds), the same strings
-    wherever the library's words are not rewritten into the command line's flags."""
-    assert type(module) is type(cli), (path, module, cli)
-    if isinstance(module, dict):
-        assert module.keys() == cli.keys(), path
-        for key in module:
-            compare(module[key], cli[key], f"{path}.{key}")
-    elif isinstance(module, list):
-        assert len(module) == len(cli), path
-        for i, (a, b) in enumerate(zip(module, cli)):
-            compare(a, b, f"{path}[{i}]")
-    elif isinstance(module, float):
-        if not path.endswith("seconds"):
-            assert module.hex() == cli.hex(), (path, module, cli)
-    elif isinstance(module, str):
-        if "FitOptions::" not in module and "FitData::" not in module:
-            assert module == cli, path
-    else:
-        assert module == cli, path
+from conftest import compare, read_csv, run, write_csv
 
 
 def cli_fit(binary, tmp_path, scene, samples, *flags):

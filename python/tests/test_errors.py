@@ -6,21 +6,12 @@ import numpy as np
 import pytest
 
 import phongfit
+from conftest import expect_error
 
 
 @pytest.fixture()
 def samples(scene, material):
     return phongfit.synth(scene, material, 200, seed=21)
-
-
-def expect_error(call, *words):
-    with pytest.raises(ValueError) as raised:
-        call()
-    assert isinstance(raised.value, phongfit.InputError)
-    message = str(raised.value)
-    for word in words:
-        assert word in message, (word, message)
-    return message
 
 
 def without(samples, name):
