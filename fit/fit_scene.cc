@@ -102,7 +102,7 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
   // the fit: 16384² = 2^28 texels is the largest texture that both allow on a machine's memory.
   if (map_size < 0 || map_size > kMaxMapSize) {
     throw InputError(
-        "--map-size: expected 0 (maps in the views' pixels) or a number of texels "
+        "map size: expected 0 (maps in the views' pixels) or a number of texels "
         "from 1 to " +
         std::to_string(kMaxMapSize) + ", got " + std::to_string(map_size));
   }

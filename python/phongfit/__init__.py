@@ -169,8 +169,8 @@ def fit_varying(scene, *, vary="kd", map_size=0, model="blinn-phong", fix=None, 
         raise InputError(f"vary: expected \"kd\" or \"kd,ks\", got {vary!r}")
     if isinstance(map_size, (bool, np.bool_)) or not isinstance(map_size, (int, np.integer)) or (
             map_size >= 2**31):
-        raise InputError(f"map_size: expected a number of texels >= 1 (0: the views' pixels), "
-                         f"got {map_size!r}")
+        raise InputError(f"map_size: expected 0 (maps in the views' pixels) or a number of "
+                         f"texels, got {map_size!r}")
     scene_json, scene_path, base = _scene_args(scene, base_dir)
     return _phongfit.fit_varying(scene_json, scene_path, base, vary, int(map_size), model,
                                  _fix_values(fix), int(threads))

@@ -433,10 +433,7 @@ py::dict FitVarying(const py::object& scene_argument, const std::optional<std::s
   const ShadingModel model = ParseModelArgument(model_name);
   // A varying fit is plain least squares (FitVaryingMaterial refuses a robust loss).
   const FitOptions options = MakeFitOptions(fix, "none", 0.0, threads);
-  // FitSceneVarying checks it too, in the command line's words (--map-size).
-  if (map_size < 0) {
-    throw InputError("map_size: expected a number of texels >= 1, got " + std::to_string(map_size));
-  }
+  // FitSceneVarying checks map_size's range.
   const VaryingParameters vary = ParseVaryingParameters(vary_list, "vary");
   const Scene scene = ReadSceneArgument(scene_argument, base_dir, scene_path);
   SceneVaryingFit fit;

@@ -120,8 +120,10 @@ def test_bad_vary_is_the_command_lines_message(binary, tmp_path, repo, vary):
 def test_bad_map_size(repo):
     scene_file = repo / "data/images/scene.json"
     # The library's words (on the command line CLI11's range check says it first).
-    assert expect_error(lambda: phongfit.fit_varying(scene_file, map_size=-1)) == (
-        "map_size: expected a number of texels >= 1, got -1")
+    for bad in (-1, 16385):
+        assert expect_error(lambda: phongfit.fit_varying(scene_file, map_size=bad)) == (
+            "map size: expected 0 (maps in the views' pixels) or a number of texels from 1 to "
+            f"16384, got {bad}")
     for bad in (2.5, "8", True, 2**40):
         expect_error(lambda: phongfit.fit_varying(scene_file, map_size=bad), "map_size",
                      repr(bad))
