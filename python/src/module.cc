@@ -480,6 +480,22 @@ py::tuple TimeBuildFitData(const py::object& scene_argument, const py::dict& col
   return py::make_tuple(seconds, rows);
 }
 
+// The library's own fit of the same columns, timed in C++ (the search, the solve, the
+// uncertainty and the checks, and the result as JSON: what `phongfit fit` does once the samples
+// are read), for the benchmark's cost of the way in: phongfit.fit()'s time less this one.
+double TimeLibraryFit(const py::object& scene_argument, const py::dict& columns,
+                      const std::string& model_name, int threads) {
+  const Scene scene = ReadSceneArgument(scene_argument, std::nullopt, std::nullopt);
+  const ShadingModel model = ParseModelArgument(model_name);
+  const FitOptions options = MakeFitOptions({}, "none", 0.0, threads);
+  std::vector<py::array> keep;
+  const SampleView view = ViewColumns(columns, &keep);
+  py::gil_scoped_release release;
+  const auto began = std::chrono::steady_clock::now();
+  const nlohmann::json json = SceneFitToJson(FitScene(scene, view, model, options), scene);
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
+}
+
 // Where the library reads each column: (address, stride in bytes), for the tests' zero-copy check.
 py::dict ViewAddresses(const py::dict& columns) {
   std::vector<py::array> keep;
@@ -522,4 +538,6 @@ PYBIND11_MODULE(_phongfit, m) {
   m.def("view_addresses", &ViewAddresses, py::arg("samples"));
   m.def("time_build_fit_data", &TimeBuildFitData, py::arg("scene"), py::arg("samples"),
         py::arg("model"));
+  m.def("time_library_fit", &TimeLibraryFit, py::arg("scene"), py::arg("samples"), py::arg("model"),
+        py::arg("threads"));
 }
