@@ -22,6 +22,7 @@
 #include "phongfit/fit/fit.h"
 #include "phongfit/fit/fit_scene.h"
 #include "progress.h"
+#include "util/format.h"
 
 #ifndef PHONGFIT_VERSION
 #define PHONGFIT_VERSION "0.0.0"
@@ -51,6 +52,9 @@ struct FitConfig {
   std::string export_name = "phongfit";
   std::string vary;  // parameters that vary per pixel (fit_varying.h); empty: none
   int map_size = 0;  // --vary: texture-space maps of map_size² texels; 0: the views' pixels
+  // --vary: each pixel's kd (and ks) shrunk towards the shared material's by this many
+  // pseudo-samples (VaryingParameters::shrink); 0: off.
+  double shrink = 0.0;
 };
 
 // The fitted material beside the truth, with each parameter's standard error ("-" where the fit
@@ -211,8 +215,14 @@ int RunFitVaryingScenes(const FitConfig& config, const FitPlan& plan) {
     errors.push_back("--map-size: expected a number of texels >= 1, got " +
                      std::to_string(config.map_size));
   }
+  // CLI11 reads "nan" and "inf" as numbers: refused here, with negative ones.
+  if (!(config.shrink >= 0.0) || !std::isfinite(config.shrink)) {
+    errors.push_back("--shrink: expected a number of pseudo-samples >= 0, got " +
+                     FormatShort(config.shrink));
+  }
   if (!errors.empty()) throw InputError(JoinErrors(errors));
-  const VaryingParameters vary = ParseVaryingParameters(config.vary, "--vary");
+  VaryingParameters vary = ParseVaryingParameters(config.vary, "--vary");
+  vary.shrink = config.shrink;
   if (plan.batch) {
     BatchConfig batch = BatchOf(config, plan);
     batch.vary = vary;
@@ -234,6 +244,9 @@ int RunFitVaryingScenes(const FitConfig& config, const FitPlan& plan) {
 }
 
 int RunFit(const FitConfig& config) {
+  if (config.vary.empty() && config.shrink != 0.0) {
+    throw InputError("--shrink pulls per-pixel values towards the shared ones: it needs --vary");
+  }
   const FitPlan plan = CheckFitConfig(config);
   if (!config.vary.empty()) return RunFitVaryingScenes(config, plan);
   if (!plan.batch) return RunFitOne(config, plan);
@@ -309,6 +322,12 @@ Command AddFitCommand(CLI::App& parent) {
                   "every view through its UVs (a mesh with UVs, or a UV map; views may have "
                   "cameras of their own); 0: the views' pixels")
       ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  // Checked in RunFitVaryingScenes (an InputError naming the flag, as every other value).
+  cmd->add_option("--shrink", config.shrink,
+                  "with --vary: shrink each pixel's kd (and ks) towards the shared material's "
+                  "by this many pseudo-samples (a pixel of n samples moves by shrink/(n+shrink)); "
+                  "0: off")
       ->capture_default_str();
   return {cmd,
           [config_ptr, output] {

@@ -31,6 +31,12 @@ void PrintReport(const VaryingFitConfig& config, const SceneVaryingFit& fit) {
                config.scene.c_str(), r.vary.ks ? "kd, ks" : "kd", unit, r.pixels_fitted, r.pixels,
                unit, ks_pixels.c_str(), r.iterations, r.seconds, r.rmse, r.uniform_rmse,
                r.converged ? "converged" : "NOT converged");
+  if (r.vary.shrink > 0.0) {
+    std::fprintf(stderr,
+                 "%s: shrunk towards the shared material by %g pseudo-samples a %s: cost %.6g "
+                 "(%.6g without), the prior's %.6g\n",
+                 config.scene.c_str(), r.vary.shrink, unit, r.cost, r.unshrunk_cost, r.prior_cost);
+  }
   for (const std::string& warning : r.warnings) {
     std::fprintf(stderr, "warning: %s\n", ToFlags(warning, *config.flags).c_str());
   }

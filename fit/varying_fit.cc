@@ -170,12 +170,22 @@ constexpr double kMinKsSeparation = 1e-3;
 // at the last solve's θ (the choice depends on the lobe's width): it settles in one or two.
 constexpr int kMaxKsRounds = 3;
 
+// The prior of a shrinkage pass (varying_fit.h): λ pseudo-samples per pixel that say kd = kd0
+// (and, for an own ks, ks = ks0).
+struct Shrinkage {
+  double weight = 0.0;  // λ; 0: no prior
+  Rgb kd{};             // kd0
+  Rgb ks{};             // ks0
+};
+
 // How a pass treats the pixels: the kd (and ks) of a channel no sample lights (it changes no
-// value there), and which pixels (of the index) fit their own ks; empty: none (--vary kd), every
-// pixel then uses θ's shared ks.
+// value there), which pixels (of the index) fit their own ks (empty: none, --vary kd; every
+// pixel then uses θ's shared ks), and the shrinkage of the final maps (weight 0 in every pass of
+// the solve: θ is fitted without it).
 struct Projection {
   Rgb fallback{};
   std::vector<uint8_t> own_ks;
+  Shrinkage shrink;
   bool OwnKs(size_t k) const { return !own_ks.empty() && own_ks[k] != 0; }
 };
 
@@ -183,7 +193,8 @@ struct Projection {
 // parameters with every pixel's kd (and own ks) eliminated (the Schur complement), over all 13
 // entries of θ (kd's rows and columns stay 0; ks's gather the pixels that keep the shared ks).
 struct ProjectedSums {
-  double cost = 0.0;  // ½Σ w·r² with every per-pixel value at its optimum
+  double cost = 0.0;        // ½Σ w·r² with every per-pixel value at its optimum
+  double prior_cost = 0.0;  // ½Σ p·(x − x0)² of a shrinkage pass (Shrinkage); 0 without
   Eigen::Matrix<double, kNumParameters, kNumParameters> jtj =
       Eigen::Matrix<double, kNumParameters, kNumParameters>::Zero();
   Eigen::Matrix<double, kNumParameters, 1> jtr = Eigen::Matrix<double, kNumParameters, 1>::Zero();
@@ -233,16 +244,21 @@ struct RowTerms {
 // (SolveKdKs, v = ∂I/∂ks, g then the ambient term alone), then its residuals' normal equations
 // with those eliminated, added to `sums`. The value and partials are ShadeRgbWithPartials'
 // (phong_kernel.h), assembled from the row's terms (tests/varying_fit_test.cc holds the result
-// against a dense solve).
+// against a dense solve). With `shrink` the pixel's values have its prior (varying_fit.h): p =
+// λ·Σ(w·u²)²/Σw·u² on each diagonal of their block, p·x0 on the right-hand side, in the solve,
+// the elimination and the standard errors (and p·(x − x0) in the gradient: sums of the joint
+// cost with p held, which no solve uses).
 void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const double* theta,
-                  double shininess, const Rgb& fallback, bool own_ks, const SharedErrors* errors,
-                  ProjectedSums* sums, PixelOutcome* outcome) {
+                  double shininess, const Rgb& fallback, bool own_ks, const Shrinkage* shrink,
+                  const SharedErrors* errors, ProjectedSums* sums, PixelOutcome* outcome) {
   thread_local std::vector<RowTerms> terms;
   terms.resize(count);
   const double att_a = theta[kAttConstant], att_b = theta[kAttLinear], att_c = theta[kAttQuadratic];
   double a[3] = {0.0, 0.0, 0.0}, b[3] = {0.0, 0.0, 0.0};
   // The ks column's sums: Σw·u·v, Σw·v², Σw·v·(y − ambient).
   double a_uv[3] = {0.0, 0.0, 0.0}, a_vv[3] = {0.0, 0.0, 0.0}, b_v[3] = {0.0, 0.0, 0.0};
+  // With `shrink`: Σ(w·u²)² and Σ(w·v²)², for the prior's weight.
+  double a_uu2[3] = {0.0, 0.0, 0.0}, a_vv2[3] = {0.0, 0.0, 0.0};
   int highlight_samples = 0;
   for (size_t k = 0; k < count; ++k) {
     const uint32_t i = rows[k];
@@ -271,6 +287,10 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
       a[c] += w * u * u;
       a_uv[c] += w * u * v;
       a_vv[c] += w * v * v;
+      if (shrink != nullptr) {
+        a_uu2[c] += (w * u * u) * (w * u * u);
+        a_vv2[c] += (w * v * v) * (w * v * v);
+      }
       if (own_ks) {
         b[c] += w * u * (data.observed[i][c] - ambient);
         b_v[c] += w * v * (data.observed[i][c] - ambient);
@@ -280,19 +300,35 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
       }
     }
   }
+  // The prior's weight on each value (0 without shrinkage, and where no sample sees the value:
+  // a zero diagonal keeps its fallback, and the fitted map its 0), λ·Σ(w·u²)²/Σw·u², and the
+  // regularised system: p on the diagonal, p·x0 on the right-hand side.
+  double prior_kd[3] = {0.0, 0.0, 0.0}, prior_ks[3] = {0.0, 0.0, 0.0};
+  double a_kd[3], a_ks[3], b_kd[3], b_ks[3];
+  for (int c = 0; c < 3; ++c) {
+    if (shrink != nullptr) {
+      if (a[c] > 0.0) prior_kd[c] = shrink->weight * a_uu2[c] / a[c];
+      if (own_ks && a_vv[c] > 0.0) prior_ks[c] = shrink->weight * a_vv2[c] / a_vv[c];
+    }
+    a_kd[c] = a[c] + prior_kd[c];
+    a_ks[c] = a_vv[c] + prior_ks[c];
+    b_kd[c] = shrink != nullptr ? b[c] + prior_kd[c] * shrink->kd[c] : b[c];
+    b_ks[c] = shrink != nullptr ? b_v[c] + prior_ks[c] * shrink->ks[c] : b_v[c];
+  }
   // Per channel: which of kd, ks are off their bound (eliminated), and their values.
   bool eliminate[3][2] = {{false, false}, {false, false}, {false, false}};
   double kd[3], ks[3];
   for (int c = 0; c < 3; ++c) {
     if (own_ks) {
-      SolveKdKs(a[c], a_uv[c], a_vv[c], b[c], b_v[c], fallback[c], theta[kKs + c], &kd[c], &ks[c],
-                eliminate[c]);
+      SolveKdKs(a_kd[c], a_uv[c], a_ks[c], b_kd[c], b_ks[c], fallback[c], theta[kKs + c], &kd[c],
+                &ks[c], eliminate[c]);
       continue;
     }
     // The one-unknown least squares with kd ≥ 0: its unconstrained optimum, or the bound where
-    // that is negative (exact for one unknown: the cost is a parabola in kd).
-    eliminate[c][0] = a[c] > 0.0 && b[c] > 0.0;
-    kd[c] = a[c] > 0.0 ? std::max(b[c] / a[c], 0.0) : fallback[c];
+    // that is negative (exact for one unknown: the cost is a parabola in kd, with or without the
+    // prior, whose kd0 ≥ 0).
+    eliminate[c][0] = a_kd[c] > 0.0 && b_kd[c] > 0.0;
+    kd[c] = a_kd[c] > 0.0 ? std::max(b_kd[c] / a_kd[c], 0.0) : fallback[c];
     ks[c] = theta[kKs + c];
   }
   // Per channel, the lower triangle of Σ w·∂I∂Iᵀ and Σ w·r·∂I over [ka, kd, ks, log s, a, b, c].
@@ -327,6 +363,14 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
     }
   }
   sums->cost += 0.5 * cost;
+  if (shrink != nullptr) {
+    double prior_cost = 0.0;
+    for (int c = 0; c < 3; ++c) {
+      prior_cost += prior_kd[c] * (kd[c] - shrink->kd[c]) * (kd[c] - shrink->kd[c]);
+      prior_cost += prior_ks[c] * (ks[c] - shrink->ks[c]) * (ks[c] - shrink->ks[c]);
+    }
+    sums->prior_cost += 0.5 * prior_cost;
+  }
   // The channel's own values among its 7 parameters: kd, and ks where the pixel fits its own.
   auto is_local = [&](int p) { return p == kChannelKd || (own_ks && p == kChannelKs); };
   for (int c = 0; c < 3; ++c) {
@@ -335,6 +379,13 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
       for (int q = 0; q <= p; ++q) full(p, q) = full(q, p) = h[c][p][q];
     }
     Eigen::Map<Eigen::Matrix<double, kChannelParameters, 1>> gc(g[c]);
+    if (shrink != nullptr) {
+      // The prior's curvature and gradient on the pixel's own values (0 on a shared ks).
+      full(kChannelKd, kChannelKd) += prior_kd[c];
+      gc(kChannelKd) += prior_kd[c] * (kd[c] - shrink->kd[c]);
+      full(kChannelKs, kChannelKs) += prior_ks[c];
+      gc(kChannelKs) += prior_ks[c] * (ks[c] - shrink->ks[c]);
+    }
     // H_θl·H_ll⁻¹ (columns kd, ks) and H_ll⁻¹'s diagonal, for the standard errors.
     Eigen::Matrix<double, kChannelParameters, 2> coupling =
         Eigen::Matrix<double, kChannelParameters, 2>::Zero();
@@ -378,13 +429,17 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
     outcome->curvature[c] = a[c];
     outcome->ks_curvature[c] = a_vv[c];
     if (errors == nullptr) continue;
+    // The data's curvature (0: nothing seen, no error), and with the prior's (the regularised
+    // estimate's: its block is H_ll + P, so its errors are those of the joint problem with the
+    // pseudo-samples among the data).
     const double curvature[2] = {a[c], a_vv[c]};
+    const double regularised[2] = {a_kd[c], a_ks[c]};
     double* standard_error[2] = {&outcome->kd_standard_error[c], &outcome->ks_standard_error[c]};
     for (int j = 0; j < (own_ks ? 2 : 1); ++j) {
       *standard_error[j] = 0.0;
       if (!(curvature[j] > 0.0)) continue;
       if (!eliminate[c][j]) {
-        *standard_error[j] = std::sqrt(errors->sigma2 / curvature[j]);  // on its bound
+        *standard_error[j] = std::sqrt(errors->sigma2 / regularised[j]);  // on its bound
         continue;
       }
       Eigen::Matrix<double, kNumParameters, 1> v = Eigen::Matrix<double, kNumParameters, 1>::Zero();
@@ -393,7 +448,7 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
       }
       // One value alone: its block is its curvature Σw·u² itself.
       const double variance = (eliminate[c][1 - j] && own_ks ? errors->sigma2 * local_inverse[j]
-                                                             : errors->sigma2 / curvature[j]) +
+                                                             : errors->sigma2 / regularised[j]) +
                               v.dot(*errors->covariance * v);
       *standard_error[j] = std::sqrt(std::max(variance, 0.0));
     }
@@ -415,19 +470,21 @@ void ProjectAll(const PixelFitData& input, const PixelIndex& index, const double
                 const Projection& projection, int num_threads, ProjectedSums* out,
                 std::vector<PixelOutcome>* outcomes, const SharedErrors* errors = nullptr) {
   const double shininess = std::exp(theta[kLogShininess]);
+  const Shrinkage* shrink = projection.shrink.weight > 0.0 ? &projection.shrink : nullptr;
   const size_t num_chunks = (index.size() + kPixelChunk - 1) / kPixelChunk;
   std::vector<ProjectedSums> chunks(num_chunks);
   ForEachChunk(index.size(), kPixelChunk, num_threads, [&](size_t k, size_t begin, size_t end) {
     for (size_t p = begin; p < end; ++p) {
       ProjectPixel(input.data, index.rows.data() + index.offset[p],
                    index.offset[p + 1] - index.offset[p], theta, shininess, projection.fallback,
-                   projection.OwnKs(p), errors, &chunks[k],
+                   projection.OwnKs(p), shrink, errors, &chunks[k],
                    outcomes != nullptr ? &(*outcomes)[p] : nullptr);
     }
   });
   *out = ProjectedSums();
   for (const ProjectedSums& chunk : chunks) {
     out->cost += chunk.cost;
+    out->prior_cost += chunk.prior_cost;
     out->jtj += chunk.jtj;
     out->jtr += chunk.jtr;
     out->fitted_values += chunk.fitted_values;
@@ -452,7 +509,7 @@ KsChoice ChooseOwnKs(const PixelFitData& input, const PixelIndex& index, const d
                      const Rgb& fallback, int num_threads) {
   std::vector<PixelOutcome> outcomes(index.size());
   ProjectedSums sums;
-  ProjectAll(input, index, theta, Projection{fallback, {}}, num_threads, &sums, &outcomes);
+  ProjectAll(input, index, theta, Projection{fallback, {}, {}}, num_threads, &sums, &outcomes);
   KsChoice choice;
   choice.own.assign(index.size(), 0);
   for (size_t k = 0; k < index.size(); ++k) {
@@ -775,7 +832,7 @@ std::array<double, kNumParameters> ChooseProjectedStart(
   for (double log_s : starts) {
     std::array<double, kNumParameters> theta = uniform_theta;
     theta[kLogShininess] = log_s;
-    Projection projection{fallback, {}};
+    Projection projection{fallback, {}, {}};
     std::vector<int> start_free = free;
     if (vary_ks) {
       KsChoice choice = ChooseOwnKs(subset, subset_index, theta.data(), fallback, num_threads);
@@ -816,6 +873,10 @@ void CheckVaryingOptions(const FitData& data, const FitOptions& options,
   if (options.loss != LossType::kNone) {
     throw InputError("FitOptions::loss: a per-pixel fit is plain least squares only, got " +
                      std::string(ToString(options.loss)));
+  }
+  if (!(vary.shrink >= 0.0) || !std::isfinite(vary.shrink)) {
+    throw InputError("VaryingParameters::shrink: expected a number of pseudo-samples >= 0, got " +
+                     FormatShort(vary.shrink));
   }
   for (const auto& [index, value] : options.fixed) {
     if ((index >= kKd && index < kKd + 3) || (vary.ks && index >= kKs && index < kKs + 3)) {
@@ -886,7 +947,7 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
   // With ks per pixel, which pixels fit their own ks depends on the lobe (ChooseOwnKs): chosen at
   // the start, then again at each solve's end, and solved again until the choice holds (at most
   // kMaxKsRounds solves). The shared ks is then a parameter of θ that only the other pixels use.
-  Projection projection{uniform.kd, {}};
+  Projection projection{uniform.kd, {}, {}};
   KsChoice choice;
   const std::vector<int> plan_free = free;
   if (vary.ks) {
@@ -958,13 +1019,28 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
     result.standard_error[i] = se;
   }
   std::vector<PixelOutcome> outcomes(index.size());
+  const SharedErrors errors{&covariance, result.residual_sigma * result.residual_sigma};
   {
-    const SharedErrors errors{&covariance, result.residual_sigma * result.residual_sigma};
     ProjectedSums again;
     ProjectAll(input, index, theta.data(), projection, num_threads, &again, &outcomes, &errors);
   }
   result.material = ThetaToMaterial(theta.data(), input.data.model);
   result.material.kd = MeanKd(index, outcomes, uniform.kd);
+  if (vary.shrink > 0.0) {
+    // The maps again at the same θ with the prior, towards the shared material (the λ = 0 maps'
+    // mean kd, θ's ks), their errors those of the regularised estimate. σ̂ and the shared
+    // covariance stay the λ = 0 fit's: the residuals of the shrunk maps hold the prior's bias,
+    // which is no noise, and θ was fitted without the prior.
+    projection.shrink = Shrinkage{vary.shrink, result.material.kd, result.material.ks};
+    ProjectedSums shrunk;
+    ProjectAll(input, index, theta.data(), projection, num_threads, &shrunk, &outcomes, &errors);
+    result.shrink_kd = projection.shrink.kd;
+    result.shrink_ks = projection.shrink.ks;
+    result.unshrunk_cost = result.cost;
+    result.cost = shrunk.cost;
+    result.prior_cost = shrunk.prior_cost;
+    result.rmse = total_weight > 0.0 ? std::sqrt(2.0 * shrunk.cost / (3.0 * total_weight)) : 0.0;
+  }
   FillMaps(input, index, outcomes, result.material, vary.ks, &result);
 
   // Shared parameters the solve left on a bound (Ceres' box constraints stop exactly there).
@@ -1089,6 +1165,16 @@ nlohmann::json VaryingFitToJson(const VaryingFitResult& result,
   if (result.vary.ks) {
     fit["ks_over_pixels"] = MapSummary(result.maps, result.maps.ks, result.maps.ks_standard_error,
                                        MaterialMaps::kFittedKs);
+  }
+  if (result.vary.shrink > 0.0) {
+    // "cost" and "rmse" are the data's, of the shrunk maps; the prior's cost beside them, and the
+    // data cost the maps had without it (at the same shared parameters).
+    nlohmann::json towards = {{"kd", result.shrink_kd}};
+    if (result.vary.ks) towards["ks"] = result.shrink_ks;
+    fit["shrinkage"] = {{"weight", result.vary.shrink},
+                        {"towards", towards},
+                        {"prior_cost", result.prior_cost},
+                        {"cost_without", result.unshrunk_cost}};
   }
   fit["warnings"] = result.warnings;
   if (!result.usable) fit["unusable_reason"] = result.unusable_reason;

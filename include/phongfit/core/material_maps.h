@@ -23,6 +23,9 @@ namespace phongfit {
 struct VaryingParameters {
   bool kd = false;
   bool ks = false;  // only with kd
+  // The shrinkage of each pixel's kd (and own ks) towards the shared material's, as a number of
+  // pseudo-samples (fit/varying_fit.h, `phongfit fit --shrink`): ≥ 0 and finite; 0 is off.
+  double shrink = 0.0;
   bool Any() const { return kd || ks; }
 };
 

@@ -13,6 +13,20 @@
 // is the samples' plus a few numbers per pixel). The start is the uniform fit of the same samples
 // (fit.h: its global search), then a multi-start over the shininess; which shared parameters are
 // fitted follows the plan's rules for the scene and options (parameter_plan.h).
+//
+// Shrinkage (VaryingParameters::shrink = λ > 0, `fit --shrink λ`): where a pixel has few samples
+// its kd is mostly noise, so λ pseudo-samples that say "kd = kd0" are added to its least squares,
+// each as informative as a typical one of its own rows. Per pixel and channel, with u = ∂I/∂kd:
+//   (Σw·u² + p)·kd = Σw·u·(y − g) + p·kd0,   p = λ·Σ(w·u²)² / Σw·u²,
+// i.e. p = λ·Σw·u² / n_eff with n_eff = (Σw·u²)² / Σ(w·u²)² the pixel's effective number of
+// samples (n for n rows of equal weight and basis; a row with u = 0 counts for none). A pixel of
+// n such rows is pulled towards kd0 by λ/(n + λ), whatever the units of the lights and weights;
+// kd ≥ 0 holds as without it. With an own ks (--vary kd,ks) the same with v = ∂I/∂ks, towards ks0,
+// in the two-unknown problem (p added to each diagonal, p·x0 to each right-hand side). kd0 is the
+// shared material's kd (the samples-weighted mean of the λ = 0 maps), ks0 its ks (θ's): the values
+// at the solution's θ that a pixel with no data of its own would take. θ is fitted without the
+// prior (it trades a thin pixel's variance for bias and says nothing of θ); the maps are then
+// solved at the final θ with it. λ = 0 is exactly the fit without it.
 #ifndef PHONGFIT_FIT_VARYING_FIT_H_
 #define PHONGFIT_FIT_VARYING_FIT_H_
 
@@ -67,8 +81,17 @@ struct VaryingFitResult {
   Material material;
   MaterialMaps maps;
   double initial_cost = 0.0;  // at the projected solve's start (the multi-start's choice)
-  double cost = 0.0;          // ½Σ w·r² at the solution
-  double rmse = 0.0;          // √(Σ w·r² / (3·Σ w))
+  // ½Σ w·r² at the solution: the data's cost, of the maps as written (with shrinkage, of the
+  // shrunk maps; the prior's own cost is prior_cost, beside it).
+  double cost = 0.0;
+  double rmse = 0.0;  // √(Σ w·r² / (3·Σ w)), of the same residuals
+  // Shrinkage (vary.shrink > 0; all 0 otherwise): the values the pixels are pulled towards (the
+  // shared material's kd, the λ = 0 maps' mean, and θ's ks), the prior's cost ½Σ p·(x − x0)² over
+  // every pixel's pulled values, and the data cost of the λ = 0 maps at the same θ.
+  Rgb shrink_kd{};
+  Rgb shrink_ks{};
+  double prior_cost = 0.0;
+  double unshrunk_cost = 0.0;
   int iterations = 0;
   bool converged = false;
   std::string termination;
@@ -92,8 +115,10 @@ struct VaryingFitResult {
 };
 
 // Fits kd per pixel (`vary` must name kd), ks per pixel where `vary` names it and a pixel's
-// samples determine it, and the other parameters shared. Plain least squares only: a robust loss
-// is refused (InputError), as is FitOptions::fixed holding kd (or ks where it varies).
+// samples determine it, and the other parameters shared; with vary.shrink > 0 the maps shrunk
+// towards the shared material (above). Plain least squares only: a robust loss is refused
+// (InputError), as is FitOptions::fixed holding kd (or ks where it varies), and a shrink that is
+// negative or not finite.
 VaryingFitResult FitVaryingMaterial(const PixelFitData& data, const FitOptions& options,
                                     const VaryingParameters& vary);
 
