@@ -654,17 +654,13 @@ void SolveProjected(const PixelFitData& input, const PixelIndex& index,
   result->termination = summary.message;
 }
 
-// σ̂ and the shared parameters' covariance σ̂²·H⁻¹ (H the Schur-reduced normal equations at the
-// solution: the shared block of the joint problem's Gauss-Newton covariance), over θ's 13
-// entries (0 where held). A free shared direction the data do not determine makes the fit not
-// usable and is named.
-Eigen::MatrixXd SharedCovariance(const ProjectedSums& sums, const std::vector<int>& free,
-                                 size_t residuals, VaryingFitResult* result) {
+// The shared parameters' covariance σ̂²·H⁻¹ (H the Schur-reduced normal equations `sums.jtj`
+// at the solution: the shared block of the joint problem's Gauss-Newton covariance), over θ's 13
+// entries (0 where held). The parameters that move along a free shared direction the data do not
+// determine are named in `*undetermined_out` ("" where there is none).
+Eigen::MatrixXd CovarianceOf(const ProjectedSums& sums, const std::vector<int>& free, double sigma2,
+                             std::string* undetermined_out) {
   const int p = static_cast<int>(free.size());
-  const double dof = static_cast<double>(residuals) - p - static_cast<double>(sums.fitted_values);
-  // No degree of freedom left (as many unknowns as values): σ̂ is unknown, reported as 0.
-  const double sigma2 = dof > 0.0 ? 2.0 * sums.cost / dof : 0.0;
-  result->residual_sigma = std::sqrt(sigma2);
   Eigen::MatrixXd covariance = Eigen::MatrixXd::Zero(kNumParameters, kNumParameters);
   if (p == 0) return covariance;
   Eigen::MatrixXd h(p, p);
@@ -698,11 +694,26 @@ Eigen::MatrixXd SharedCovariance(const ProjectedSums& sums, const std::vector<in
       }
     }
   }
-  if (!undetermined.empty()) result->unusable_reason = "the data do not determine " + undetermined;
+  *undetermined_out = undetermined;
   inverse = scale.cwiseInverse().asDiagonal() * inverse * scale.cwiseInverse().asDiagonal();
   for (int a = 0; a < p; ++a) {
     for (int b = 0; b < p; ++b) covariance(free[a], free[b]) = sigma2 * inverse(a, b);
   }
+  return covariance;
+}
+
+// σ̂ and CovarianceOf the solve's final pass; a free shared direction the data do not determine
+// makes the fit not usable and is named.
+Eigen::MatrixXd SharedCovariance(const ProjectedSums& sums, const std::vector<int>& free,
+                                 size_t residuals, VaryingFitResult* result) {
+  const int p = static_cast<int>(free.size());
+  const double dof = static_cast<double>(residuals) - p - static_cast<double>(sums.fitted_values);
+  // No degree of freedom left (as many unknowns as values): σ̂ is unknown, reported as 0.
+  const double sigma2 = dof > 0.0 ? 2.0 * sums.cost / dof : 0.0;
+  result->residual_sigma = std::sqrt(sigma2);
+  std::string undetermined;
+  Eigen::MatrixXd covariance = CovarianceOf(sums, free, sigma2, &undetermined);
+  if (!undetermined.empty()) result->unusable_reason = "the data do not determine " + undetermined;
   return covariance;
 }
 
@@ -1028,12 +1039,23 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
   result.material.kd = MeanKd(index, outcomes, uniform.kd);
   if (vary.shrink > 0.0) {
     // The maps again at the same θ with the prior, towards the shared material (the λ = 0 maps'
-    // mean kd, θ's ks), their errors those of the regularised estimate. σ̂ and the shared
-    // covariance stay the λ = 0 fit's: the residuals of the shrunk maps hold the prior's bias,
-    // which is no noise, and θ was fitted without the prior.
+    // mean kd, θ's ks). Their standard errors are those of the joint problem with the
+    // pseudo-samples among the data, σ̂²·(JᵀJ + P)⁻¹: a pass with the prior gives the Schur
+    // complement with H_ll + P, whose inverse is that problem's shared block, and a second pass
+    // each pixel's errors from it. σ̂ stays the λ = 0 fit's (the shrunk maps' residuals hold the
+    // prior's bias, which is no noise), and so do the shared parameters' reported errors: θ was
+    // fitted without the prior.
     projection.shrink = Shrinkage{vary.shrink, result.material.kd, result.material.ks};
     ProjectedSums shrunk;
-    ProjectAll(input, index, theta.data(), projection, num_threads, &shrunk, &outcomes, &errors);
+    ProjectAll(input, index, theta.data(), projection, num_threads, &shrunk, nullptr);
+    // The prior adds curvature to the pixels' values only: a shared direction it leaves
+    // undetermined is one the λ = 0 analysis above has named already.
+    std::string undetermined;
+    const Eigen::MatrixXd shrunk_covariance =
+        CovarianceOf(shrunk, free, errors.sigma2, &undetermined);
+    const SharedErrors shrunk_errors{&shrunk_covariance, errors.sigma2};
+    ProjectAll(input, index, theta.data(), projection, num_threads, &shrunk, &outcomes,
+               &shrunk_errors);
     result.shrink_kd = projection.shrink.kd;
     result.shrink_ks = projection.shrink.ks;
     result.unshrunk_cost = result.cost;

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <glm/geometric.hpp>
+#include <limits>
 #include <random>
 
 #include "phong_kernel.h"
@@ -100,13 +101,14 @@ Rgb Pattern(int x, int y) {
 }
 
 VaryingFitResult Fit(const Scene& scene, const PixelSet& set, FitOptions options = {},
-                     bool vary_ks = false) {
+                     bool vary_ks = false, double shrink = 0.0) {
   options.num_threads = 2;
   const PixelFitData data = BuildPixelFitData(scene, set.samples, set.pixel, set.width, set.height,
                                               ShadingModel::kBlinnPhong);
   VaryingParameters vary;
   vary.kd = true;
   vary.ks = vary_ks;
+  vary.shrink = shrink;
   return FitVaryingMaterial(data, options, vary);
 }
 
@@ -152,7 +154,11 @@ TEST(VaryingFit, RecoversEveryPixelOnExactData) {
 
 // The standard errors are the joint problem's Gauss-Newton ones: σ̂²·(JᵀJ)⁻¹ over every kd (and
 // own ks) of every pixel and the shared parameters at once, which the fit never forms. Here it
-// is formed, densely, from the analytic partials (phong_kernel.h), and inverted.
+// is formed, densely, from the analytic partials (phong_kernel.h), and inverted. With shrinkage
+// (fit.vary.shrink = λ > 0) the pixels' errors are those of JᵀJ + P, P the prior's weight on each
+// pixel's value, λ·Σ(w·d²)²/Σw·d² over its rows (d its partial), added to its diagonal here; the
+// shared parameters' reported errors are then the fit's without the prior (θ is fitted so), and
+// are not compared.
 void ExpectJointStandardErrors(const Scene& scene, const PixelSet& set,
                                const VaryingFitResult& fit) {
   ASSERT_TRUE(fit.usable) << fit.unusable_reason;
@@ -176,6 +182,8 @@ void ExpectJointStandardErrors(const Scene& scene, const PixelSet& set,
   const int first_shared = columns;
   columns += static_cast<int>(shared.size());
   Eigen::MatrixXd jtj = Eigen::MatrixXd::Zero(columns, columns);
+  // Per pixel column: Σ w·d² and Σ (w·d²)², for the prior's weight.
+  std::vector<double> information(columns, 0.0), information2(columns, 0.0);
   for (size_t i = 0; i < data.data.size(); ++i) {
     const int32_t p = data.pixel[i];
     double theta[kNumParameters];
@@ -196,8 +204,11 @@ void ExpectJointStandardErrors(const Scene& scene, const PixelSet& set,
                          d.distance[i], d.Directional(i), d.lighting[d.light[i]], rgb, partials);
     for (int c = 0; c < 3; ++c) {
       Eigen::VectorXd row = Eigen::VectorXd::Zero(columns);
-      row(column_of_pixel[p] + c) = partials[c].d[1];
-      if (own_ks(p)) row(column_of_pixel[p] + 3 + c) = partials[c].d[2];
+      // A pixel no sample lights (a thin one, ShrunkKdIsTheClosedForm) has no column of its own:
+      // its rows inform only the shared parameters (its kd's partial is 0).
+      const bool fitted = column_of_pixel[p] >= 0;
+      if (fitted) row(column_of_pixel[p] + c) = partials[c].d[1];
+      if (fitted && own_ks(p)) row(column_of_pixel[p] + 3 + c) = partials[c].d[2];
       const int channel_index[7] = {kKa + c,      kKd + c,    kKs + c,      kLogShininess,
                                     kAttConstant, kAttLinear, kAttQuadratic};
       for (size_t k = 0; k < shared.size(); ++k) {
@@ -207,7 +218,16 @@ void ExpectJointStandardErrors(const Scene& scene, const PixelSet& set,
         }
       }
       jtj += row * row.transpose();
+      if (!fitted) continue;
+      for (int k = column_of_pixel[p]; k < column_of_pixel[p] + (own_ks(p) ? 6 : 3); ++k) {
+        const double wd2 = data.data.Weight(i) * row(k) * row(k);
+        information[k] += wd2;
+        information2[k] += wd2 * wd2;
+      }
     }
+  }
+  for (int k = 0; k < first_shared; ++k) {
+    if (information[k] > 0.0) jtj(k, k) += fit.vary.shrink * information2[k] / information[k];
   }
   const Eigen::MatrixXd covariance = fit.residual_sigma * fit.residual_sigma * jtj.inverse();
   size_t own = 0;
@@ -224,6 +244,7 @@ void ExpectJointStandardErrors(const Scene& scene, const PixelSet& set,
     own += own_ks(p);
   }
   if (vary_ks) EXPECT_GT(own, 10u);
+  if (fit.vary.shrink > 0.0) return;
   for (size_t k = 0; k < shared.size(); ++k) {
     double dense = std::sqrt(covariance(first_shared + k, first_shared + k));
     if (shared[k] == kLogShininess) dense *= fit.material.shininess;
@@ -511,6 +532,302 @@ TEST(VaryingFit, PixelKsErrorsMatchTheirStandardErrors) {
   EXPECT_GT(total, 2000u);
   EXPECT_GT(coverage, 0.92);
   EXPECT_LT(coverage, 0.98);
+}
+
+// Shrinkage (VaryingParameters::shrink, varying_fit.h).
+
+// `set` with thin pixels: of each pixel that `keep` gives a count for (> 0), only its rows under
+// the first `keep` lights stay; the others keep every row.
+PixelSet Thin(const PixelSet& set, const std::function<int(int32_t)>& keep) {
+  PixelSet out = set;
+  SampleSet& s = out.samples;
+  s = SampleSet();
+  out.pixel.clear();
+  const SampleSet& in = set.samples;
+  for (size_t i = 0; i < in.size(); ++i) {
+    const int k = keep(set.pixel[i]);
+    if (k > 0 && in.light[i] >= k) continue;
+    s.light.push_back(in.light[i]);
+    s.position.push_back(in.position[i]);
+    s.normal.push_back(in.normal[i]);
+    s.value.push_back(in.value[i]);
+    if (!in.weight.empty()) s.weight.push_back(in.weight[i]);
+    out.pixel.push_back(set.pixel[i]);
+  }
+  return out;
+}
+
+// A third of the pixels keep 1 or 2 of their rows.
+int ThinPixels(int32_t id) {
+  if (id % 3 != 0) return 0;
+  return 1 + (id / 3) % 2;
+}
+
+// Every shrunk value of `fit` against the closed form, computed here from the pixel's rows at
+// the fit's shared parameters: per channel a = Σw·u², b = Σw·u·(y − g) and p = λ·Σ(w·u²)²/a; a
+// pixel with kd alone has kd = max((b + p·kd0)/(a + p), 0); one with its own ks meets the
+// two-unknown problem's optimality (KKT) conditions with p_u, p_v on the diagonal and p·x0 on the
+// right-hand side. The prior's cost ½Σ p·(x − x0)² is the fit's.
+void ExpectShrunkClosedForm(const Scene& scene, const PixelSet& set, const VaryingFitResult& fit) {
+  const double lambda = fit.vary.shrink;
+  ASSERT_GT(lambda, 0.0);
+  const PixelFitData data = BuildPixelFitData(scene, set.samples, set.pixel, set.width, set.height,
+                                              ShadingModel::kBlinnPhong);
+  struct Sums {
+    double a[3] = {}, b[3] = {}, a2[3] = {}, a_uv[3] = {}, a_vv[3] = {}, b_v[3] = {}, a_vv2[3] = {};
+  };
+  std::vector<Sums> sums(set.kd.size());
+  auto own_ks = [&](size_t p) { return (fit.maps.fitted[p] & MaterialMaps::kFittedKs) != 0; };
+  const FitData& d = data.data;
+  for (size_t i = 0; i < d.size(); ++i) {
+    const int32_t p = data.pixel[i];
+    // The value without the pixel's own terms: kd = 0, and ks = 0 where it has its own.
+    double theta[kNumParameters];
+    for (int c = 0; c < 3; ++c) {
+      theta[kKa + c] = fit.material.ka[c];
+      theta[kKd + c] = 0.0;
+      theta[kKs + c] = own_ks(p) ? 0.0 : fit.material.ks[c];
+    }
+    theta[kLogShininess] = std::log(fit.material.shininess);
+    theta[kAttConstant] = fit.material.attenuation.constant;
+    theta[kAttLinear] = fit.material.attenuation.linear;
+    theta[kAttQuadratic] = fit.material.attenuation.quadratic;
+    double g[3];
+    ChannelPartials partials[3];
+    ShadeRgbWithPartials(theta, fit.material.shininess, d.n_dot_l[i], d.spec_base[i], d.log_spec[i],
+                         d.distance[i], d.Directional(i), d.lighting[d.light[i]], g, partials);
+    const double w = d.Weight(i);
+    Sums& s = sums[p];
+    for (int c = 0; c < 3; ++c) {
+      const double u = partials[c].d[1], v = partials[c].d[2], y = d.observed[i][c];
+      s.a[c] += w * u * u;
+      s.b[c] += w * u * (y - g[c]);
+      s.a2[c] += (w * u * u) * (w * u * u);
+      s.a_uv[c] += w * u * v;
+      s.a_vv[c] += w * v * v;
+      s.b_v[c] += w * v * (y - g[c]);
+      s.a_vv2[c] += (w * v * v) * (w * v * v);
+    }
+  }
+  double prior_cost = 0.0, worst = 0.0;
+  size_t checked = 0, own = 0;
+  for (size_t p = 0; p < set.kd.size(); ++p) {
+    if (!fit.maps.fitted[p]) continue;
+    const Sums& s = sums[p];
+    own += own_ks(p);
+    for (int c = 0; c < 3; ++c) {
+      if (!(s.a[c] > 0.0)) continue;
+      const double p_u = lambda * s.a2[c] / s.a[c];
+      const double kd0 = fit.shrink_kd[c], kd = fit.maps.kd[p][c];
+      ++checked;
+      if (!own_ks(p)) {
+        const double expected = std::max((s.b[c] + p_u * kd0) / (s.a[c] + p_u), 0.0);
+        worst = std::max(worst, std::abs(kd - expected) / std::max(expected, 1e-3));
+        prior_cost += 0.5 * p_u * (kd - kd0) * (kd - kd0);
+        continue;
+      }
+      const double p_v = lambda * s.a_vv2[c] / s.a_vv[c];
+      const double ks0 = fit.shrink_ks[c], ks = fit.maps.ks[p][c];
+      const double a_uu = s.a[c] + p_u, a_vv = s.a_vv[c] + p_v;
+      const double grad[2] = {a_uu * kd + s.a_uv[c] * ks - (s.b[c] + p_u * kd0),
+                              s.a_uv[c] * kd + a_vv * ks - (s.b_v[c] + p_v * ks0)};
+      const double x[2] = {kd, ks}, scale[2] = {std::abs(s.b[c]) + std::abs(p_u * kd0),
+                                                std::abs(s.b_v[c]) + std::abs(p_v * ks0)};
+      for (int j = 0; j < 2; ++j) {
+        EXPECT_GE(x[j], 0.0);
+        // Zero where the value is off its bound, non-negative on it (to rounding).
+        if (x[j] > 0.0) {
+          worst = std::max(worst, std::abs(grad[j]) / scale[j]);
+        } else {
+          EXPECT_GT(grad[j], -1e-12 * scale[j]) << p << " " << c << " " << j;
+        }
+      }
+      prior_cost += 0.5 * (p_u * (kd - kd0) * (kd - kd0) + p_v * (ks - ks0) * (ks - ks0));
+    }
+  }
+  std::printf("%zu values (%zu pixels with their own ks): worst relative difference %.3g\n",
+              checked, own, worst);
+  EXPECT_GT(checked, 100u);
+  EXPECT_LT(worst, 1e-12);
+  EXPECT_LT(RelativeError(fit.prior_cost, prior_cost), 1e-10);
+}
+
+// The shared parameters and kd0, ks0: the λ = 0 fit's, bit for bit (θ is fitted without the
+// prior); the data cost of the λ = 0 maps is the λ = 0 fit's.
+void ExpectSharedAsWithout(const VaryingFitResult& shrunk, const VaryingFitResult& without) {
+  const std::array<double, kNumParameters> a = MaterialToTheta(shrunk.material),
+                                           b = MaterialToTheta(without.material);
+  for (int i = 0; i < kNumParameters; ++i) EXPECT_EQ(a[i], b[i]) << ParameterName(i);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_EQ(shrunk.shrink_kd[c], without.material.kd[c]);
+    EXPECT_EQ(shrunk.shrink_ks[c], without.material.ks[c]);
+  }
+  EXPECT_EQ(shrunk.unshrunk_cost, without.cost);
+  EXPECT_EQ(shrunk.residual_sigma, without.residual_sigma);
+  EXPECT_GE(shrunk.cost, without.cost);  // the data cost of the maps, which the prior moved
+  EXPECT_GT(shrunk.prior_cost, 0.0);
+  EXPECT_EQ(without.prior_cost, 0.0);
+}
+
+TEST(VaryingFit, ShrunkKdIsTheClosedForm) {
+  const Scene scene = ThreeLights();
+  const PixelSet set =
+      Thin(Noise(20260313, 0.005).Draw(MakePixelSet(scene, MakeMaterial(40.0), 16, 16, Pattern)),
+           ThinPixels);
+  const VaryingFitResult without = Fit(scene, set);
+  const VaryingFitResult fit = Fit(scene, set, {}, false, 2.5);
+  ASSERT_TRUE(fit.usable) << fit.unusable_reason;
+  ExpectSharedAsWithout(fit, without);
+  ExpectShrunkClosedForm(scene, set, fit);
+  // The errors of the regularised estimate: the joint problem's with the pseudo-samples among
+  // the data (σ̂²·(JᵀJ + P)⁻¹), formed densely.
+  ExpectJointStandardErrors(scene, set, fit);
+  // Smaller than without the prior, most of all where the data are thin.
+  for (size_t p = 0; p < set.kd.size(); ++p) {
+    if (!fit.maps.fitted[p]) continue;
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_LT(fit.maps.kd_standard_error[p][c], without.maps.kd_standard_error[p][c]) << p;
+    }
+  }
+  // In material.json: the weight and what the pixels are pulled towards; none without.
+  const nlohmann::json json = VaryingFitToJson(fit, {});
+  EXPECT_EQ(json["fit"]["shrinkage"]["weight"].get<double>(), 2.5);
+  EXPECT_EQ(json["fit"]["shrinkage"]["towards"]["kd"].get<Rgb>(), fit.shrink_kd);
+  EXPECT_FALSE(json["fit"]["shrinkage"]["towards"].contains("ks"));  // ks is shared here
+  EXPECT_EQ(json["fit"]["shrinkage"]["prior_cost"].get<double>(), fit.prior_cost);
+  EXPECT_EQ(json["fit"]["shrinkage"]["cost_without"].get<double>(), without.cost);
+  EXPECT_EQ(json["fit"]["cost"].get<double>(), fit.cost);
+  EXPECT_FALSE(VaryingFitToJson(without, {})["fit"].contains("shrinkage"));
+}
+
+TEST(VaryingFit, ShrunkKdKsIsTheClosedForm) {
+  const Scene scene = RingLights();
+  const PixelSet set =
+      Noise(20260314, 0.005).Draw(MakePixelSet(scene, MakeMaterial(10.0), 10, 10, Pattern));
+  FitOptions options;
+  options.multi_start = false;  // near the truth from the uniform fit; the start is not tested
+  const VaryingFitResult without = FitKdKs(scene, set, options);
+  const VaryingFitResult fit = Fit(scene, set, options, true, 4.0);
+  ASSERT_TRUE(fit.usable) << fit.unusable_reason;
+  EXPECT_GT(fit.pixels_fitted_ks, 10u);
+  EXPECT_EQ(fit.maps.fitted, without.maps.fitted);  // the prior changes no pixel's choice
+  ExpectSharedAsWithout(fit, without);
+  ExpectShrunkClosedForm(scene, set, fit);
+  ExpectJointStandardErrors(scene, set, fit);
+  const nlohmann::json json = VaryingFitToJson(fit, {});
+  EXPECT_EQ(json["fit"]["shrinkage"]["towards"]["ks"].get<Rgb>(), fit.material.ks);
+}
+
+// The prior has no units: lights k times brighter give every shrunk kd, kd0 and standard error
+// k times smaller, and weights k times larger change nothing, to rounding. (The shared parameters
+// are held, at the truth scaled likewise, so that the solver's tolerance does not enter: the
+// maps are then closed forms of the data alone.)
+TEST(VaryingFit, ShrinkageHasNoUnits) {
+  const Material truth = MakeMaterial(40.0);
+  const Scene scene = ThreeLights();
+  const PixelSet set =
+      Thin(Noise(20260315, 0.005).Draw(MakePixelSet(scene, truth, 16, 16, Pattern)), ThinPixels);
+  auto held_at = [&](double k) {
+    FitOptions options;
+    for (int c = 0; c < 3; ++c) {
+      options.fixed[kKa + c] = truth.ka[c] / k;
+      options.fixed[kKs + c] = truth.ks[c] / k;
+    }
+    options.fixed[kLogShininess] = truth.shininess;
+    options.fixed[kAttConstant] = truth.attenuation.constant;
+    options.fixed[kAttLinear] = truth.attenuation.linear;
+    options.fixed[kAttQuadratic] = truth.attenuation.quadratic;
+    return options;
+  };
+  const double lambda = 3.0;
+  const VaryingFitResult base = Fit(scene, set, held_at(1.0), false, lambda);
+  ASSERT_TRUE(base.usable) << base.unusable_reason;
+  ASSERT_GT(base.prior_cost, 0.0);
+  auto expect_scaled = [&](const VaryingFitResult& fit, double k, const char* what) {
+    double worst = 0.0;
+    for (size_t p = 0; p < set.kd.size(); ++p) {
+      if (!base.maps.fitted[p]) continue;
+      for (int c = 0; c < 3; ++c) {
+        worst = std::max(worst, RelativeError(fit.maps.kd[p][c] * k, base.maps.kd[p][c]));
+        worst = std::max(worst, RelativeError(fit.maps.kd_standard_error[p][c] * k,
+                                              base.maps.kd_standard_error[p][c]));
+      }
+    }
+    for (int c = 0; c < 3; ++c) {
+      worst = std::max(worst, RelativeError(fit.shrink_kd[c] * k, base.shrink_kd[c]));
+    }
+    std::printf("%s %g: worst relative difference %.3g\n", what, k, worst);
+    EXPECT_LT(worst, 1e-12) << what << " " << k;
+  };
+  for (double k : {1e-3, 1e3}) {
+    Scene scaled = scene;
+    for (Light& light : scaled.lights) {
+      for (int c = 0; c < 3; ++c) light.diffuse[c] *= k, light.specular[c] *= k;
+    }
+    scaled.ambient = {scene.ambient[0] * k, scene.ambient[1] * k, scene.ambient[2] * k};
+    expect_scaled(Fit(scaled, set, held_at(k), false, lambda), k, "lights");
+    PixelSet weighted = set;
+    weighted.samples.weight.assign(set.samples.size(), k);
+    expect_scaled(Fit(scene, weighted, held_at(1.0), false, lambda), 1.0,
+                  k < 1.0 ? "weights 1e-3, lights" : "weights 1e3, lights");
+  }
+}
+
+// On noisy data whose pixels are one material up to a little variation, the prior lowers the
+// error of kd against the truth where a pixel has 1 or 2 samples: their least squares is mostly
+// noise there. (Randomised: the seed is printed; 8 draws, about a second.)
+TEST(VaryingFit, ShrinkageLowersTheErrorOfThinPixels) {
+  // PixelErrorsMatchTheirStandardErrors' lights and broad highlights: every draw determines the
+  // shared parameters.
+  const Scene scene = SphereScene({PointLight(1.5, 0.5, 1.5), PointLight(-4, 1, 6, {0.9, 0.7, 0.5}),
+                                   PointLight(1, -3, 3, {0.6, 0.8, 1.0}), PointLight(0, 0.5, 9)});
+  const uint64_t seed = 20260316;
+  std::printf("truth's seed %llu\n", static_cast<unsigned long long>(seed));
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> spread(-0.05, 0.05);
+  std::vector<Rgb> truth_kd(16 * 16);
+  for (Rgb& kd : truth_kd) kd = {0.6 + spread(rng), 0.4 + spread(rng), 0.3 + spread(rng)};
+  const PixelSet exact = MakePixelSet(scene, MakeMaterial(15.0), 16, 16,
+                                      [&](int x, int y) { return truth_kd[y * 16 + x]; });
+  Noise noise(seed + 1, 0.015);
+  double thin_error[2] = {0.0, 0.0}, thick_error[2] = {0.0, 0.0};
+  size_t thin = 0, thick = 0;
+  for (int draw = 0; draw < 8; ++draw) {
+    const PixelSet set = Thin(noise.Draw(exact), ThinPixels);
+    const VaryingFitResult fits[2] = {Fit(scene, set), Fit(scene, set, {}, false, 2.0)};
+    for (const VaryingFitResult& fit : fits) ASSERT_TRUE(fit.usable) << draw << fit.unusable_reason;
+    for (size_t p = 0; p < set.kd.size(); ++p) {
+      if (!fits[0].maps.fitted[p]) continue;
+      const bool is_thin = ThinPixels(static_cast<int32_t>(p)) > 0;
+      (is_thin ? thin : thick) += 3;
+      for (int j = 0; j < 2; ++j) {
+        for (int c = 0; c < 3; ++c) {
+          const double e = fits[j].maps.kd[p][c] - set.kd[p][c];
+          (is_thin ? thin_error : thick_error)[j] += e * e;
+        }
+      }
+    }
+  }
+  std::printf(
+      "mean squared error of kd, without | with shrinkage 2: thin pixels (%zu values) %.3g | "
+      "%.3g, the others (%zu) %.3g | %.3g\n",
+      thin, thin_error[0] / thin, thin_error[1] / thin, thick, thick_error[0] / thick,
+      thick_error[1] / thick);
+  EXPECT_GT(thin, 500u);
+  EXPECT_LT(thin_error[1], 0.7 * thin_error[0]);
+}
+
+TEST(VaryingFit, RefusesAShrinkThatIsNotANumberOfSamples) {
+  const Scene scene = ThreeLights();
+  const PixelSet set = MakePixelSet(scene, MakeMaterial(40.0), 8, 8, Pattern);
+  for (double bad : {-1.0, -1e-300, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    try {
+      Fit(scene, set, {}, false, bad);
+      FAIL() << bad;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("shrink"), std::string::npos) << e.what();
+    }
+  }
 }
 
 // The two-unknown non-negative least squares against its optimality (KKT) conditions on random
