@@ -776,6 +776,28 @@ Rgb MeanKd(const PixelIndex& index, const std::vector<PixelOutcome>& outcomes,
   return sum;
 }
 
+// The value a shrinkage pulls kd towards: the fitted pixels' kd averaged with their precision,
+// Σ_p a_p·kd_p / Σ_p a_p per channel (a_p = Σw·u², the inverse of kd_p's variance up to σ̂²).
+// Where every pixel has kd alone and none is on its bound this is Σb/Σa, the one kd that best fits
+// every sample at θ. A mean over pixels instead would follow the few pixels lit only at grazing
+// angles, whose kd = y/u is large and mostly noise (measured on 3 views of the DiLiGenT ball: the
+// samples-weighted mean 0.172 in red, the precision-weighted 0.161, the uniform fit 0.161).
+Rgb PrecisionWeightedKd(const std::vector<PixelOutcome>& outcomes, const Rgb& fallback) {
+  Rgb sum{0.0, 0.0, 0.0}, weight{0.0, 0.0, 0.0};
+  for (const PixelOutcome& o : outcomes) {
+    for (int c = 0; c < 3; ++c) {
+      if (!(o.curvature[c] > 0.0)) continue;
+      sum[c] += o.curvature[c] * o.kd[c];
+      weight[c] += o.curvature[c];
+    }
+  }
+  Rgb out = fallback;
+  for (int c = 0; c < 3; ++c) {
+    if (weight[c] > 0.0) out[c] = sum[c] / weight[c];
+  }
+  return out;
+}
+
 // Above this many samples the start's uniform fit runs on a subset of the pixels (every k-th,
 // with all its samples): at 300000 samples it takes a fraction of a second, and the DiLiGenT ball
 // (1.5M samples) keeps 3200 of its 15800 pixels, each under all 96 lights.
@@ -1039,13 +1061,14 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
   result.material.kd = MeanKd(index, outcomes, uniform.kd);
   if (vary.shrink > 0.0) {
     // The maps again at the same θ with the prior, towards the shared material (the λ = 0 maps'
-    // mean kd, θ's ks). Their standard errors are those of the joint problem with the
+    // precision-weighted kd, θ's ks). Their standard errors are those of the joint problem with the
     // pseudo-samples among the data, σ̂²·(JᵀJ + P)⁻¹: a pass with the prior gives the Schur
     // complement with H_ll + P, whose inverse is that problem's shared block, and a second pass
     // each pixel's errors from it. σ̂ stays the λ = 0 fit's (the shrunk maps' residuals hold the
     // prior's bias, which is no noise), and so do the shared parameters' reported errors: θ was
     // fitted without the prior.
-    projection.shrink = Shrinkage{vary.shrink, result.material.kd, result.material.ks};
+    projection.shrink = Shrinkage{vary.shrink, PrecisionWeightedKd(outcomes, result.material.kd),
+                                  result.material.ks};
     ProjectedSums shrunk;
     ProjectAll(input, index, theta.data(), projection, num_threads, &shrunk, nullptr);
     // The prior adds curvature to the pixels' values only: a shared direction it leaves

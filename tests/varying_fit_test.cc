@@ -567,8 +567,10 @@ int ThinPixels(int32_t id) {
 // the fit's shared parameters: per channel a = Σw·u², b = Σw·u·(y − g) and p = λ·Σ(w·u²)²/a; a
 // pixel with kd alone has kd = max((b + p·kd0)/(a + p), 0); one with its own ks meets the
 // two-unknown problem's optimality (KKT) conditions with p_u, p_v on the diagonal and p·x0 on the
-// right-hand side. The prior's cost ½Σ p·(x − x0)² is the fit's.
-void ExpectShrunkClosedForm(const Scene& scene, const PixelSet& set, const VaryingFitResult& fit) {
+// right-hand side. kd0 is the λ = 0 fit's (`without`) kd averaged with each pixel's a, ks0 its
+// shared ks. The prior's cost ½Σ p·(x − x0)² is the fit's.
+void ExpectShrunkClosedForm(const Scene& scene, const PixelSet& set, const VaryingFitResult& fit,
+                            const VaryingFitResult& without) {
   const double lambda = fit.vary.shrink;
   ASSERT_GT(lambda, 0.0);
   const PixelFitData data = BuildPixelFitData(scene, set.samples, set.pixel, set.width, set.height,
@@ -609,6 +611,18 @@ void ExpectShrunkClosedForm(const Scene& scene, const PixelSet& set, const Varyi
       s.a_vv2[c] += (w * v * v) * (w * v * v);
     }
   }
+  Rgb kd0{0.0, 0.0, 0.0}, information{0.0, 0.0, 0.0};
+  for (size_t p = 0; p < set.kd.size(); ++p) {
+    for (int c = 0; c < 3; ++c) {
+      kd0[c] += sums[p].a[c] * without.maps.kd[p][c];
+      information[c] += sums[p].a[c];
+    }
+  }
+  for (int c = 0; c < 3; ++c) {
+    kd0[c] /= information[c];
+    EXPECT_LT(RelativeError(fit.shrink_kd[c], kd0[c]), 1e-12) << c;
+    EXPECT_EQ(fit.shrink_ks[c], without.material.ks[c]) << c;
+  }
   double prior_cost = 0.0, worst = 0.0;
   size_t checked = 0, own = 0;
   for (size_t p = 0; p < set.kd.size(); ++p) {
@@ -618,20 +632,20 @@ void ExpectShrunkClosedForm(const Scene& scene, const PixelSet& set, const Varyi
     for (int c = 0; c < 3; ++c) {
       if (!(s.a[c] > 0.0)) continue;
       const double p_u = lambda * s.a2[c] / s.a[c];
-      const double kd0 = fit.shrink_kd[c], kd = fit.maps.kd[p][c];
+      const double kd = fit.maps.kd[p][c];
       ++checked;
       if (!own_ks(p)) {
-        const double expected = std::max((s.b[c] + p_u * kd0) / (s.a[c] + p_u), 0.0);
+        const double expected = std::max((s.b[c] + p_u * kd0[c]) / (s.a[c] + p_u), 0.0);
         worst = std::max(worst, std::abs(kd - expected) / std::max(expected, 1e-3));
-        prior_cost += 0.5 * p_u * (kd - kd0) * (kd - kd0);
+        prior_cost += 0.5 * p_u * (kd - kd0[c]) * (kd - kd0[c]);
         continue;
       }
       const double p_v = lambda * s.a_vv2[c] / s.a_vv[c];
       const double ks0 = fit.shrink_ks[c], ks = fit.maps.ks[p][c];
       const double a_uu = s.a[c] + p_u, a_vv = s.a_vv[c] + p_v;
-      const double grad[2] = {a_uu * kd + s.a_uv[c] * ks - (s.b[c] + p_u * kd0),
+      const double grad[2] = {a_uu * kd + s.a_uv[c] * ks - (s.b[c] + p_u * kd0[c]),
                               s.a_uv[c] * kd + a_vv * ks - (s.b_v[c] + p_v * ks0)};
-      const double x[2] = {kd, ks}, scale[2] = {std::abs(s.b[c]) + std::abs(p_u * kd0),
+      const double x[2] = {kd, ks}, scale[2] = {std::abs(s.b[c]) + std::abs(p_u * kd0[c]),
                                                 std::abs(s.b_v[c]) + std::abs(p_v * ks0)};
       for (int j = 0; j < 2; ++j) {
         EXPECT_GE(x[j], 0.0);
@@ -642,7 +656,7 @@ void ExpectShrunkClosedForm(const Scene& scene, const PixelSet& set, const Varyi
           EXPECT_GT(grad[j], -1e-12 * scale[j]) << p << " " << c << " " << j;
         }
       }
-      prior_cost += 0.5 * (p_u * (kd - kd0) * (kd - kd0) + p_v * (ks - ks0) * (ks - ks0));
+      prior_cost += 0.5 * (p_u * (kd - kd0[c]) * (kd - kd0[c]) + p_v * (ks - ks0) * (ks - ks0));
     }
   }
   std::printf("%zu values (%zu pixels with their own ks): worst relative difference %.3g\n",
@@ -652,16 +666,12 @@ void ExpectShrunkClosedForm(const Scene& scene, const PixelSet& set, const Varyi
   EXPECT_LT(RelativeError(fit.prior_cost, prior_cost), 1e-10);
 }
 
-// The shared parameters and kd0, ks0: the λ = 0 fit's, bit for bit (θ is fitted without the
-// prior); the data cost of the λ = 0 maps is the λ = 0 fit's.
+// The shared material: the λ = 0 fit's, bit for bit (θ is fitted without the prior); the data
+// cost of the λ = 0 maps is the λ = 0 fit's.
 void ExpectSharedAsWithout(const VaryingFitResult& shrunk, const VaryingFitResult& without) {
   const std::array<double, kNumParameters> a = MaterialToTheta(shrunk.material),
                                            b = MaterialToTheta(without.material);
   for (int i = 0; i < kNumParameters; ++i) EXPECT_EQ(a[i], b[i]) << ParameterName(i);
-  for (int c = 0; c < 3; ++c) {
-    EXPECT_EQ(shrunk.shrink_kd[c], without.material.kd[c]);
-    EXPECT_EQ(shrunk.shrink_ks[c], without.material.ks[c]);
-  }
   EXPECT_EQ(shrunk.unshrunk_cost, without.cost);
   EXPECT_EQ(shrunk.residual_sigma, without.residual_sigma);
   EXPECT_GE(shrunk.cost, without.cost);  // the data cost of the maps, which the prior moved
@@ -678,7 +688,7 @@ TEST(VaryingFit, ShrunkKdIsTheClosedForm) {
   const VaryingFitResult fit = Fit(scene, set, {}, false, 2.5);
   ASSERT_TRUE(fit.usable) << fit.unusable_reason;
   ExpectSharedAsWithout(fit, without);
-  ExpectShrunkClosedForm(scene, set, fit);
+  ExpectShrunkClosedForm(scene, set, fit, without);
   // The errors of the regularised estimate: the joint problem's with the pseudo-samples among
   // the data (σ̂²·(JᵀJ + P)⁻¹), formed densely.
   ExpectJointStandardErrors(scene, set, fit);
@@ -712,7 +722,7 @@ TEST(VaryingFit, ShrunkKdKsIsTheClosedForm) {
   EXPECT_GT(fit.pixels_fitted_ks, 10u);
   EXPECT_EQ(fit.maps.fitted, without.maps.fitted);  // the prior changes no pixel's choice
   ExpectSharedAsWithout(fit, without);
-  ExpectShrunkClosedForm(scene, set, fit);
+  ExpectShrunkClosedForm(scene, set, fit, without);
   ExpectJointStandardErrors(scene, set, fit);
   const nlohmann::json json = VaryingFitToJson(fit, {});
   EXPECT_EQ(json["fit"]["shrinkage"]["towards"]["ks"].get<Rgb>(), fit.material.ks);

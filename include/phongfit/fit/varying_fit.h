@@ -23,8 +23,9 @@
 // n such rows is pulled towards kd0 by λ/(n + λ), whatever the units of the lights and weights;
 // kd ≥ 0 holds as without it. With an own ks (--vary kd,ks) the same with v = ∂I/∂ks, towards ks0,
 // in the two-unknown problem (p added to each diagonal, p·x0 to each right-hand side). kd0 is the
-// shared material's kd (the samples-weighted mean of the λ = 0 maps), ks0 its ks (θ's): the values
-// at the solution's θ that a pixel with no data of its own would take. θ is fitted without the
+// λ = 0 maps' kd averaged with each pixel's precision (Σ_p a_p·kd_p / Σ_p a_p, a_p = Σw·u²: the one
+// kd that best fits every sample at the solution's θ, where no kd is on its bound), ks0 the shared
+// ks (θ's): one material at the solution's shared parameters. θ is fitted without the
 // prior (it trades a thin pixel's variance for bias and says nothing of θ); the maps are then
 // solved at the final θ with it. λ = 0 is exactly the fit without it.
 #ifndef PHONGFIT_FIT_VARYING_FIT_H_
@@ -85,9 +86,10 @@ struct VaryingFitResult {
   // shrunk maps; the prior's own cost is prior_cost, beside it).
   double cost = 0.0;
   double rmse = 0.0;  // √(Σ w·r² / (3·Σ w)), of the same residuals
-  // Shrinkage (vary.shrink > 0; all 0 otherwise): the values the pixels are pulled towards (the
-  // shared material's kd, the λ = 0 maps' mean, and θ's ks), the prior's cost ½Σ p·(x − x0)² over
-  // every pixel's pulled values, and the data cost of the λ = 0 maps at the same θ.
+  // Shrinkage (vary.shrink > 0; all 0 otherwise): the values the pixels are pulled towards (kd0,
+  // the λ = 0 maps' precision-weighted kd, and ks0, θ's ks), the prior's cost ½Σ p·(x − x0)² over
+  // every pixel's pulled values, and the data cost of the λ = 0 maps at the same θ. `material`
+  // (its kd the samples-weighted mean of the λ = 0 maps) is the fit's without shrinkage.
   Rgb shrink_kd{};
   Rgb shrink_ks{};
   double prior_cost = 0.0;
