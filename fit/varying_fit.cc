@@ -171,11 +171,15 @@ constexpr double kMinKsSeparation = 1e-3;
 constexpr int kMaxKsRounds = 3;
 
 // The prior of a shrinkage pass (varying_fit.h): λ pseudo-samples per pixel that say kd = kd0
-// (and, for an own ks, ks = ks0).
+// (and, for an own ks, ks = ks0), each with a typical sample's information.
 struct Shrinkage {
   double weight = 0.0;  // λ; 0: no prior
   Rgb kd{};             // kd0
   Rgb ks{};             // ks0
+  // Per channel, a typical sample's w·u² (and w·v² among the pixels with their own ks): the
+  // information-weighted mean Σ(w·u²)²/Σw·u² over the rows (TypicalInformation).
+  Rgb kd_information{};
+  Rgb ks_information{};
 };
 
 // How a pass treats the pixels: the kd (and ks) of a channel no sample lights (it changes no
@@ -221,6 +225,9 @@ struct PixelOutcome {
   // error of the one-unknown fit without the bound (the scale of what the data resolve there).
   Rgb kd_standard_error{};
   Rgb ks_standard_error{};
+  // Σ(w·u²)² and Σ(w·v²)² per channel, for a shrinkage's typical sample (TypicalInformation).
+  Rgb information2{};
+  Rgb ks_information2{};
   bool own_ks = false;
   // At this pass's θ: the samples that show the pixel's highlight (kHighlightLobe), and the
   // least over the channels of 1 − ρ², how well kd and ks separate (0 where either is unseen).
@@ -245,7 +252,8 @@ struct RowTerms {
 // with those eliminated, added to `sums`. The value and partials are ShadeRgbWithPartials'
 // (phong_kernel.h), assembled from the row's terms (tests/varying_fit_test.cc holds the result
 // against a dense solve). With `shrink` the pixel's values have its prior (varying_fit.h): p =
-// λ·Σ(w·u²)²/Σw·u² on each diagonal of their block, p·x0 on the right-hand side, in the solve,
+// λ·(a typical sample's w·u²) on each diagonal of their block, p·x0 on the right-hand side, in
+// the solve,
 // the elimination and the standard errors (and p·(x − x0) in the gradient: sums of the joint
 // cost with p held, which no solve uses).
 void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const double* theta,
@@ -257,7 +265,7 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
   double a[3] = {0.0, 0.0, 0.0}, b[3] = {0.0, 0.0, 0.0};
   // The ks column's sums: Σw·u·v, Σw·v², Σw·v·(y − ambient).
   double a_uv[3] = {0.0, 0.0, 0.0}, a_vv[3] = {0.0, 0.0, 0.0}, b_v[3] = {0.0, 0.0, 0.0};
-  // With `shrink`: Σ(w·u²)² and Σ(w·v²)², for the prior's weight.
+  // Where `outcome` is asked for: Σ(w·u²)² and Σ(w·v²)², for a shrinkage's typical sample.
   double a_uu2[3] = {0.0, 0.0, 0.0}, a_vv2[3] = {0.0, 0.0, 0.0};
   int highlight_samples = 0;
   for (size_t k = 0; k < count; ++k) {
@@ -287,7 +295,7 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
       a[c] += w * u * u;
       a_uv[c] += w * u * v;
       a_vv[c] += w * v * v;
-      if (shrink != nullptr) {
+      if (outcome != nullptr) {
         a_uu2[c] += (w * u * u) * (w * u * u);
         a_vv2[c] += (w * v * v) * (w * v * v);
       }
@@ -301,14 +309,14 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
     }
   }
   // The prior's weight on each value (0 without shrinkage, and where no sample sees the value:
-  // a zero diagonal keeps its fallback, and the fitted map its 0), λ·Σ(w·u²)²/Σw·u², and the
-  // regularised system: p on the diagonal, p·x0 on the right-hand side.
+  // a zero diagonal keeps its fallback, and the fitted map its 0), λ·(a typical sample's w·u²),
+  // and the regularised system: p on the diagonal, p·x0 on the right-hand side.
   double prior_kd[3] = {0.0, 0.0, 0.0}, prior_ks[3] = {0.0, 0.0, 0.0};
   double a_kd[3], a_ks[3], b_kd[3], b_ks[3];
   for (int c = 0; c < 3; ++c) {
     if (shrink != nullptr) {
-      if (a[c] > 0.0) prior_kd[c] = shrink->weight * a_uu2[c] / a[c];
-      if (own_ks && a_vv[c] > 0.0) prior_ks[c] = shrink->weight * a_vv2[c] / a_vv[c];
+      if (a[c] > 0.0) prior_kd[c] = shrink->weight * shrink->kd_information[c];
+      if (own_ks && a_vv[c] > 0.0) prior_ks[c] = shrink->weight * shrink->ks_information[c];
     }
     a_kd[c] = a[c] + prior_kd[c];
     a_ks[c] = a_vv[c] + prior_ks[c];
@@ -454,6 +462,10 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
     }
   }
   if (outcome == nullptr) return;
+  for (int c = 0; c < 3; ++c) {
+    outcome->information2[c] = a_uu2[c];
+    outcome->ks_information2[c] = a_vv2[c];
+  }
   outcome->own_ks = own_ks;
   outcome->highlight_samples = highlight_samples;
   outcome->separation = 1.0;
@@ -798,6 +810,28 @@ Rgb PrecisionWeightedKd(const std::vector<PixelOutcome>& outcomes, const Rgb& fa
   return out;
 }
 
+// A shrinkage's typical sample per channel: the information-weighted mean of each row's w·u²,
+// Σ(w·u²)² / Σw·u² over every row of the lit pixels (w·v² likewise over the rows of the pixels
+// with their own ks). n rows of it carry n times its information, so a pixel of n typical rows
+// is pulled by λ/(n + λ), one of weaker rows (lit at grazing angles, far from the light) more.
+void TypicalInformation(const std::vector<PixelOutcome>& outcomes, Shrinkage* shrink) {
+  Rgb kd_sum{}, kd_sum2{}, ks_sum{}, ks_sum2{};
+  for (const PixelOutcome& o : outcomes) {
+    for (int c = 0; c < 3; ++c) {
+      kd_sum[c] += o.curvature[c];
+      kd_sum2[c] += o.information2[c];
+      if (!o.own_ks) continue;
+      ks_sum[c] += o.ks_curvature[c];
+      ks_sum2[c] += o.ks_information2[c];
+    }
+  }
+  for (int c = 0; c < 3; ++c) {
+    // 0 where nothing is seen: no pixel then has a value of its own to pull.
+    shrink->kd_information[c] = kd_sum[c] > 0.0 ? kd_sum2[c] / kd_sum[c] : 0.0;
+    shrink->ks_information[c] = ks_sum[c] > 0.0 ? ks_sum2[c] / ks_sum[c] : 0.0;
+  }
+}
+
 // Above this many samples the start's uniform fit runs on a subset of the pixels (every k-th,
 // with all its samples): at 300000 samples it takes a fraction of a second, and the DiLiGenT ball
 // (1.5M samples) keeps 3200 of its 15800 pixels, each under all 96 lights.
@@ -1067,8 +1101,10 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
     // each pixel's errors from it. σ̂ stays the λ = 0 fit's (the shrunk maps' residuals hold the
     // prior's bias, which is no noise), and so do the shared parameters' reported errors: θ was
     // fitted without the prior.
-    projection.shrink = Shrinkage{vary.shrink, PrecisionWeightedKd(outcomes, result.material.kd),
-                                  result.material.ks};
+    projection.shrink.weight = vary.shrink;
+    projection.shrink.kd = PrecisionWeightedKd(outcomes, result.material.kd);
+    projection.shrink.ks = result.material.ks;
+    TypicalInformation(outcomes, &projection.shrink);
     ProjectedSums shrunk;
     ProjectAll(input, index, theta.data(), projection, num_threads, &shrunk, nullptr);
     // The prior adds curvature to the pixels' values only: a shared direction it leaves

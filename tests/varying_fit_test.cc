@@ -156,9 +156,9 @@ TEST(VaryingFit, RecoversEveryPixelOnExactData) {
 // own ks) of every pixel and the shared parameters at once, which the fit never forms. Here it
 // is formed, densely, from the analytic partials (phong_kernel.h), and inverted. With shrinkage
 // (fit.vary.shrink = λ > 0) the pixels' errors are those of JᵀJ + P, P the prior's weight on each
-// pixel's value, λ·Σ(w·d²)²/Σw·d² over its rows (d its partial), added to its diagonal here; the
-// shared parameters' reported errors are then the fit's without the prior (θ is fitted so), and
-// are not compared.
+// pixel's value, λ·Σ(w·d²)²/Σw·d² per channel over the rows of every pixel with such a value (d
+// its partial), added to its diagonal here; the shared parameters' reported errors are then the
+// fit's without the prior (θ is fitted so), and are not compared.
 void ExpectJointStandardErrors(const Scene& scene, const PixelSet& set,
                                const VaryingFitResult& fit) {
   ASSERT_TRUE(fit.usable) << fit.unusable_reason;
@@ -182,8 +182,10 @@ void ExpectJointStandardErrors(const Scene& scene, const PixelSet& set,
   const int first_shared = columns;
   columns += static_cast<int>(shared.size());
   Eigen::MatrixXd jtj = Eigen::MatrixXd::Zero(columns, columns);
-  // Per pixel column: Σ w·d² and Σ (w·d²)², for the prior's weight.
-  std::vector<double> information(columns, 0.0), information2(columns, 0.0);
+  // Per pixel column Σ w·d², and per channel of kd (0–2) and ks (3–5) Σ w·d² and Σ (w·d²)², for
+  // the prior's weight.
+  std::vector<double> information(columns, 0.0);
+  double channel_information[6] = {}, channel_information2[6] = {};
   for (size_t i = 0; i < data.data.size(); ++i) {
     const int32_t p = data.pixel[i];
     double theta[kNumParameters];
@@ -219,15 +221,23 @@ void ExpectJointStandardErrors(const Scene& scene, const PixelSet& set,
       }
       jtj += row * row.transpose();
       if (!fitted) continue;
-      for (int k = column_of_pixel[p]; k < column_of_pixel[p] + (own_ks(p) ? 6 : 3); ++k) {
+      for (int j = 0; j < (own_ks(p) ? 6 : 3); ++j) {
+        const int k = column_of_pixel[p] + j;
         const double wd2 = data.data.Weight(i) * row(k) * row(k);
         information[k] += wd2;
-        information2[k] += wd2 * wd2;
+        channel_information[j] += wd2;
+        channel_information2[j] += wd2 * wd2;
       }
     }
   }
-  for (int k = 0; k < first_shared; ++k) {
-    if (information[k] > 0.0) jtj(k, k) += fit.vary.shrink * information2[k] / information[k];
+  for (size_t p = 0; p < set.kd.size(); ++p) {
+    if (column_of_pixel[p] < 0) continue;
+    for (int j = 0; j < (own_ks(p) ? 6 : 3); ++j) {
+      const int k = column_of_pixel[p] + j;
+      if (information[k] > 0.0) {
+        jtj(k, k) += fit.vary.shrink * channel_information2[j] / channel_information[j];
+      }
+    }
   }
   const Eigen::MatrixXd covariance = fit.residual_sigma * fit.residual_sigma * jtj.inverse();
   size_t own = 0;
@@ -564,8 +574,9 @@ int ThinPixels(int32_t id) {
 }
 
 // Every shrunk value of `fit` against the closed form, computed here from the pixel's rows at
-// the fit's shared parameters: per channel a = Σw·u², b = Σw·u·(y − g) and p = λ·Σ(w·u²)²/a; a
-// pixel with kd alone has kd = max((b + p·kd0)/(a + p), 0); one with its own ks meets the
+// the fit's shared parameters: per channel a = Σw·u², b = Σw·u·(y − g) and p = λ·ā, ā = Σ(w·u²)²
+// / Σw·u² over every row (a typical row's w·u²; for ks over the rows of the pixels with their
+// own); a pixel with kd alone has kd = max((b + p·kd0)/(a + p), 0); one with its own ks meets the
 // two-unknown problem's optimality (KKT) conditions with p_u, p_v on the diagonal and p·x0 on the
 // right-hand side. kd0 is the λ = 0 fit's (`without`) kd averaged with each pixel's a, ks0 its
 // shared ks. The prior's cost ½Σ p·(x − x0)² is the fit's.
@@ -618,7 +629,20 @@ void ExpectShrunkClosedForm(const Scene& scene, const PixelSet& set, const Varyi
       information[c] += sums[p].a[c];
     }
   }
+  double typical[2][3] = {}, typical_sum[2][3] = {};  // ā of kd and ks: Σ(w·u²)², then / Σw·u²
+  for (size_t p = 0; p < set.kd.size(); ++p) {
+    for (int c = 0; c < 3; ++c) {
+      typical[0][c] += sums[p].a2[c];
+      typical_sum[0][c] += sums[p].a[c];
+      if (!own_ks(p)) continue;
+      typical[1][c] += sums[p].a_vv2[c];
+      typical_sum[1][c] += sums[p].a_vv[c];
+    }
+  }
   for (int c = 0; c < 3; ++c) {
+    for (int j = 0; j < 2; ++j) {
+      if (typical_sum[j][c] > 0.0) typical[j][c] /= typical_sum[j][c];
+    }
     kd0[c] /= information[c];
     EXPECT_LT(RelativeError(fit.shrink_kd[c], kd0[c]), 1e-12) << c;
     EXPECT_EQ(fit.shrink_ks[c], without.material.ks[c]) << c;
@@ -631,7 +655,7 @@ void ExpectShrunkClosedForm(const Scene& scene, const PixelSet& set, const Varyi
     own += own_ks(p);
     for (int c = 0; c < 3; ++c) {
       if (!(s.a[c] > 0.0)) continue;
-      const double p_u = lambda * s.a2[c] / s.a[c];
+      const double p_u = lambda * typical[0][c];
       const double kd = fit.maps.kd[p][c];
       ++checked;
       if (!own_ks(p)) {
@@ -640,7 +664,7 @@ void ExpectShrunkClosedForm(const Scene& scene, const PixelSet& set, const Varyi
         prior_cost += 0.5 * p_u * (kd - kd0[c]) * (kd - kd0[c]);
         continue;
       }
-      const double p_v = lambda * s.a_vv2[c] / s.a_vv[c];
+      const double p_v = lambda * typical[1][c];
       const double ks0 = fit.shrink_ks[c], ks = fit.maps.ks[p][c];
       const double a_uu = s.a[c] + p_u, a_vv = s.a_vv[c] + p_v;
       const double grad[2] = {a_uu * kd + s.a_uv[c] * ks - (s.b[c] + p_u * kd0[c]),
@@ -824,7 +848,7 @@ TEST(VaryingFit, ShrinkageLowersTheErrorOfThinPixels) {
       thin, thin_error[0] / thin, thin_error[1] / thin, thick, thick_error[0] / thick,
       thick_error[1] / thick);
   EXPECT_GT(thin, 500u);
-  EXPECT_LT(thin_error[1], 0.7 * thin_error[0]);
+  EXPECT_LT(thin_error[1], 0.5 * thin_error[0]);
 }
 
 TEST(VaryingFit, RefusesAShrinkThatIsNotANumberOfSamples) {

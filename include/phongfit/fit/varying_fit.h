@@ -16,18 +16,19 @@
 //
 // Shrinkage (VaryingParameters::shrink = λ > 0, `fit --shrink λ`): where a pixel has few samples
 // its kd is mostly noise, so λ pseudo-samples that say "kd = kd0" are added to its least squares,
-// each as informative as a typical one of its own rows. Per pixel and channel, with u = ∂I/∂kd:
-//   (Σw·u² + p)·kd = Σw·u·(y − g) + p·kd0,   p = λ·Σ(w·u²)² / Σw·u²,
-// i.e. p = λ·Σw·u² / n_eff with n_eff = (Σw·u²)² / Σ(w·u²)² the pixel's effective number of
-// samples (n for n rows of equal weight and basis; a row with u = 0 counts for none). A pixel of
-// n such rows is pulled towards kd0 by λ/(n + λ), whatever the units of the lights and weights;
-// kd ≥ 0 holds as without it. With an own ks (--vary kd,ks) the same with v = ∂I/∂ks, towards ks0,
-// in the two-unknown problem (p added to each diagonal, p·x0 to each right-hand side). kd0 is the
-// λ = 0 maps' kd averaged with each pixel's precision (Σ_p a_p·kd_p / Σ_p a_p, a_p = Σw·u²: the one
-// kd that best fits every sample at the solution's θ, where no kd is on its bound), ks0 the shared
-// ks (θ's): one material at the solution's shared parameters. θ is fitted without the
-// prior (it trades a thin pixel's variance for bias and says nothing of θ); the maps are then
-// solved at the final θ with it. λ = 0 is exactly the fit without it.
+// each as informative as a typical row of the data. Per pixel and channel, with u = ∂I/∂kd:
+//   (Σw·u² + p)·kd = Σw·u·(y − g) + p·kd0,   p = λ·ā,   ā = Σ(w·u²)² / Σw·u² over every row,
+// ā the information-weighted mean of a row's w·u². A pixel of n rows of that information is
+// pulled towards kd0 by λ/(n + λ), one of weaker rows (grazing light, far from it) by more; the
+// answer has no units (scaling the lights or the weights scales p as the data), and kd ≥ 0 holds
+// as without it. With an own ks (--vary kd,ks) the same with v = ∂I/∂ks (ā over the rows of the
+// pixels with their own ks), towards ks0, in the two-unknown problem (p added to each diagonal,
+// p·x0 to each right-hand side). kd0 is the λ = 0 maps' kd averaged with each pixel's precision
+// (Σ_p a_p·kd_p / Σ_p a_p, a_p = Σw·u²: the one kd that best fits every sample at the solution's
+// θ, where no kd is on its bound), ks0 the shared ks (θ's): one material at the solution's shared
+// parameters. θ is fitted without the prior (it trades a thin pixel's variance for bias and says
+// nothing of θ); the maps are then solved at the final θ with it. λ = 0 is exactly the fit
+// without it.
 #ifndef PHONGFIT_FIT_VARYING_FIT_H_
 #define PHONGFIT_FIT_VARYING_FIT_H_
 
