@@ -324,10 +324,12 @@ Command AddFitCommand(CLI::App& parent) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   // Checked in RunFitVaryingScenes (an InputError naming the flag, as every other value).
-  cmd->add_option("--shrink", config.shrink,
-                  "with --vary: shrink each pixel's kd (and ks) towards the shared material's "
-                  "by this many pseudo-samples (a pixel of n samples moves by shrink/(n+shrink)); "
-                  "0: off")
+  cmd->add_option(
+         "--shrink", config.shrink,
+         "with --vary: shrink each pixel's kd (and ks) towards the shared material's "
+         "by this many pseudo-samples, each a typical sample (a pixel of n typical samples "
+         "moves by shrink/(n+shrink)); "
+         "0: off")
       ->capture_default_str();
   return {cmd,
           [config_ptr, output] {
