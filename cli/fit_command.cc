@@ -22,6 +22,7 @@
 #include "phongfit/fit/fit.h"
 #include "phongfit/fit/fit_scene.h"
 #include "progress.h"
+#include "util/format.h"
 
 #ifndef PHONGFIT_VERSION
 #define PHONGFIT_VERSION "0.0.0"
@@ -52,6 +53,9 @@ struct FitConfig {
   std::string vary;         // parameters that vary per pixel (fit_varying.h); empty: none
   bool vary_given = false;  // --vary was on the command line (even empty: then an error)
   int map_size = 0;         // --vary: texture-space maps of map_size² texels; 0: the views' pixels
+  // --vary: each pixel's kd (and ks) shrunk towards the shared material's by this many
+  // pseudo-samples (VaryingParameters::shrink); 0: off.
+  double shrink = 0.0;
 };
 
 // The fitted material beside the truth, with each parameter's standard error ("-" where the fit
@@ -208,8 +212,14 @@ int RunFitVaryingScenes(const FitConfig& config, const FitPlan& plan) {
   std::vector<std::string> errors;
   if (!config.samples.empty()) errors.push_back("--vary fits the images; --samples has no pixels");
   if (!config.truth.empty()) errors.push_back("--truth is for a uniform material");
+  // CLI11 reads "nan" and "inf" as numbers: refused here, with negative ones.
+  if (!(config.shrink >= 0.0) || !std::isfinite(config.shrink)) {
+    errors.push_back("--shrink: expected a number of pseudo-samples >= 0, got " +
+                     FormatShort(config.shrink));
+  }
   if (!errors.empty()) throw InputError(JoinErrors(errors));
-  const VaryingParameters vary = ParseVaryingParameters(config.vary, "--vary");
+  VaryingParameters vary = ParseVaryingParameters(config.vary, "--vary");
+  vary.shrink = config.shrink;
   if (plan.batch) {
     BatchConfig batch = BatchOf(config, plan);
     batch.vary = vary;
@@ -231,6 +241,9 @@ int RunFitVaryingScenes(const FitConfig& config, const FitPlan& plan) {
 }
 
 int RunFit(const FitConfig& config) {
+  if (!config.vary_given && config.shrink != 0.0) {
+    throw InputError("--shrink pulls per-pixel values towards the shared ones: it needs --vary");
+  }
   const FitPlan plan = CheckFitConfig(config);
   if (config.vary_given) return RunFitVaryingScenes(config, plan);
   if (!plan.batch) return RunFitOne(config, plan);
@@ -309,6 +322,12 @@ Command AddFitCommand(CLI::App& parent) {
                       "cameras of their own); 0: the views' pixels")
           ->check(CLI::Range(0, kMaxMapSize))
           ->capture_default_str();
+  // Checked in RunFitVaryingScenes (an InputError naming the flag, as every other value).
+  cmd->add_option("--shrink", config.shrink,
+                  "with --vary: shrink each pixel's kd (and ks) towards the shared material's "
+                  "by this many pseudo-samples, each a typical sample (a pixel of n typical "
+                  "samples moves by shrink/(n+shrink)); 0: off")
+      ->capture_default_str();
   return {cmd,
           [config_ptr, output, vary, map_size] {
             FitConfig& c = *config_ptr;

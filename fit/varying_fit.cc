@@ -170,12 +170,26 @@ constexpr double kMinKsSeparation = 1e-3;
 // at the last solve's θ (the choice depends on the lobe's width): it settles in one or two.
 constexpr int kMaxKsRounds = 3;
 
+// The prior of a shrinkage pass (varying_fit.h): λ pseudo-samples per pixel that say kd = kd0
+// (and, for an own ks, ks = ks0), each with a typical sample's information.
+struct Shrinkage {
+  double weight = 0.0;  // λ; 0: no prior
+  Rgb kd{};             // kd0
+  Rgb ks{};             // ks0
+  // Per channel, a typical sample's w·u² (and w·v² among the pixels with their own ks): the
+  // information-weighted mean Σ(w·u²)²/Σw·u² over the rows (TypicalInformation).
+  Rgb kd_information{};
+  Rgb ks_information{};
+};
+
 // How a pass treats the pixels: the kd (and ks) of a channel no sample lights (it changes no
-// value there), and which pixels (of the index) fit their own ks; empty: none (--vary kd), every
-// pixel then uses θ's shared ks.
+// value there), which pixels (of the index) fit their own ks (empty: none, --vary kd; every
+// pixel then uses θ's shared ks), and the shrinkage of the final maps (weight 0 in every pass of
+// the solve: θ is fitted without it).
 struct Projection {
   Rgb fallback{};
   std::vector<uint8_t> own_ks;
+  Shrinkage shrink;
   bool OwnKs(size_t k) const { return !own_ks.empty() && own_ks[k] != 0; }
 };
 
@@ -183,7 +197,8 @@ struct Projection {
 // parameters with every pixel's kd (and own ks) eliminated (the Schur complement), over all 13
 // entries of θ (kd's rows and columns stay 0; ks's gather the pixels that keep the shared ks).
 struct ProjectedSums {
-  double cost = 0.0;  // ½Σ w·r² with every per-pixel value at its optimum
+  double cost = 0.0;        // ½Σ w·r² with every per-pixel value at its optimum
+  double prior_cost = 0.0;  // ½Σ p·(x − x0)² of a shrinkage pass (Shrinkage); 0 without
   Eigen::Matrix<double, kNumParameters, kNumParameters> jtj =
       Eigen::Matrix<double, kNumParameters, kNumParameters>::Zero();
   Eigen::Matrix<double, kNumParameters, 1> jtr = Eigen::Matrix<double, kNumParameters, 1>::Zero();
@@ -210,6 +225,9 @@ struct PixelOutcome {
   // error of the one-unknown fit without the bound (the scale of what the data resolve there).
   Rgb kd_standard_error{};
   Rgb ks_standard_error{};
+  // Σ(w·u²)² and Σ(w·v²)² per channel, for a shrinkage's typical sample (TypicalInformation).
+  Rgb information2{};
+  Rgb ks_information2{};
   bool own_ks = false;
   // At this pass's θ: the samples that show the pixel's highlight (kHighlightLobe), and the
   // least over the channels of 1 − ρ², how well kd and ks separate (0 where either is unseen).
@@ -233,16 +251,22 @@ struct RowTerms {
 // (SolveKdKs, v = ∂I/∂ks, g then the ambient term alone), then its residuals' normal equations
 // with those eliminated, added to `sums`. The value and partials are ShadeRgbWithPartials'
 // (phong_kernel.h), assembled from the row's terms (tests/varying_fit_test.cc holds the result
-// against a dense solve).
+// against a dense solve). With `shrink` the pixel's values have its prior (varying_fit.h): p =
+// λ·(a typical sample's w·u²) on each diagonal of their block, p·x0 on the right-hand side, in
+// the solve,
+// the elimination and the standard errors (and p·(x − x0) in the gradient: sums of the joint
+// cost with p held, which no solve uses).
 void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const double* theta,
-                  double shininess, const Rgb& fallback, bool own_ks, const SharedErrors* errors,
-                  ProjectedSums* sums, PixelOutcome* outcome) {
+                  double shininess, const Rgb& fallback, bool own_ks, const Shrinkage* shrink,
+                  const SharedErrors* errors, ProjectedSums* sums, PixelOutcome* outcome) {
   thread_local std::vector<RowTerms> terms;
   terms.resize(count);
   const double att_a = theta[kAttConstant], att_b = theta[kAttLinear], att_c = theta[kAttQuadratic];
   double a[3] = {0.0, 0.0, 0.0}, b[3] = {0.0, 0.0, 0.0};
   // The ks column's sums: Σw·u·v, Σw·v², Σw·v·(y − ambient).
   double a_uv[3] = {0.0, 0.0, 0.0}, a_vv[3] = {0.0, 0.0, 0.0}, b_v[3] = {0.0, 0.0, 0.0};
+  // Where `outcome` is asked for: Σ(w·u²)² and Σ(w·v²)², for a shrinkage's typical sample.
+  double a_uu2[3] = {0.0, 0.0, 0.0}, a_vv2[3] = {0.0, 0.0, 0.0};
   int highlight_samples = 0;
   for (size_t k = 0; k < count; ++k) {
     const uint32_t i = rows[k];
@@ -271,6 +295,10 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
       a[c] += w * u * u;
       a_uv[c] += w * u * v;
       a_vv[c] += w * v * v;
+      if (outcome != nullptr) {
+        a_uu2[c] += (w * u * u) * (w * u * u);
+        a_vv2[c] += (w * v * v) * (w * v * v);
+      }
       if (own_ks) {
         b[c] += w * u * (data.observed[i][c] - ambient);
         b_v[c] += w * v * (data.observed[i][c] - ambient);
@@ -280,19 +308,35 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
       }
     }
   }
+  // The prior's weight on each value (0 without shrinkage, and where no sample sees the value:
+  // a zero diagonal keeps its fallback, and the fitted map its 0), λ·(a typical sample's w·u²),
+  // and the regularised system: p on the diagonal, p·x0 on the right-hand side.
+  double prior_kd[3] = {0.0, 0.0, 0.0}, prior_ks[3] = {0.0, 0.0, 0.0};
+  double a_kd[3], a_ks[3], b_kd[3], b_ks[3];
+  for (int c = 0; c < 3; ++c) {
+    if (shrink != nullptr) {
+      if (a[c] > 0.0) prior_kd[c] = shrink->weight * shrink->kd_information[c];
+      if (own_ks && a_vv[c] > 0.0) prior_ks[c] = shrink->weight * shrink->ks_information[c];
+    }
+    a_kd[c] = a[c] + prior_kd[c];
+    a_ks[c] = a_vv[c] + prior_ks[c];
+    b_kd[c] = shrink != nullptr ? b[c] + prior_kd[c] * shrink->kd[c] : b[c];
+    b_ks[c] = shrink != nullptr ? b_v[c] + prior_ks[c] * shrink->ks[c] : b_v[c];
+  }
   // Per channel: which of kd, ks are off their bound (eliminated), and their values.
   bool eliminate[3][2] = {{false, false}, {false, false}, {false, false}};
   double kd[3], ks[3];
   for (int c = 0; c < 3; ++c) {
     if (own_ks) {
-      SolveKdKs(a[c], a_uv[c], a_vv[c], b[c], b_v[c], fallback[c], theta[kKs + c], &kd[c], &ks[c],
-                eliminate[c]);
+      SolveKdKs(a_kd[c], a_uv[c], a_ks[c], b_kd[c], b_ks[c], fallback[c], theta[kKs + c], &kd[c],
+                &ks[c], eliminate[c]);
       continue;
     }
     // The one-unknown least squares with kd ≥ 0: its unconstrained optimum, or the bound where
-    // that is negative (exact for one unknown: the cost is a parabola in kd).
-    eliminate[c][0] = a[c] > 0.0 && b[c] > 0.0;
-    kd[c] = a[c] > 0.0 ? std::max(b[c] / a[c], 0.0) : fallback[c];
+    // that is negative (exact for one unknown: the cost is a parabola in kd, with or without the
+    // prior, whose kd0 ≥ 0).
+    eliminate[c][0] = a_kd[c] > 0.0 && b_kd[c] > 0.0;
+    kd[c] = a_kd[c] > 0.0 ? std::max(b_kd[c] / a_kd[c], 0.0) : fallback[c];
     ks[c] = theta[kKs + c];
   }
   // Per channel, the lower triangle of Σ w·∂I∂Iᵀ and Σ w·r·∂I over [ka, kd, ks, log s, a, b, c].
@@ -327,6 +371,14 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
     }
   }
   sums->cost += 0.5 * cost;
+  if (shrink != nullptr) {
+    double prior_cost = 0.0;
+    for (int c = 0; c < 3; ++c) {
+      prior_cost += prior_kd[c] * (kd[c] - shrink->kd[c]) * (kd[c] - shrink->kd[c]);
+      prior_cost += prior_ks[c] * (ks[c] - shrink->ks[c]) * (ks[c] - shrink->ks[c]);
+    }
+    sums->prior_cost += 0.5 * prior_cost;
+  }
   // The channel's own values among its 7 parameters: kd, and ks where the pixel fits its own.
   auto is_local = [&](int p) { return p == kChannelKd || (own_ks && p == kChannelKs); };
   for (int c = 0; c < 3; ++c) {
@@ -335,6 +387,13 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
       for (int q = 0; q <= p; ++q) full(p, q) = full(q, p) = h[c][p][q];
     }
     Eigen::Map<Eigen::Matrix<double, kChannelParameters, 1>> gc(g[c]);
+    if (shrink != nullptr) {
+      // The prior's curvature and gradient on the pixel's own values (0 on a shared ks).
+      full(kChannelKd, kChannelKd) += prior_kd[c];
+      gc(kChannelKd) += prior_kd[c] * (kd[c] - shrink->kd[c]);
+      full(kChannelKs, kChannelKs) += prior_ks[c];
+      gc(kChannelKs) += prior_ks[c] * (ks[c] - shrink->ks[c]);
+    }
     // H_θl·H_ll⁻¹ (columns kd, ks) and H_ll⁻¹'s diagonal, for the standard errors.
     Eigen::Matrix<double, kChannelParameters, 2> coupling =
         Eigen::Matrix<double, kChannelParameters, 2>::Zero();
@@ -378,13 +437,17 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
     outcome->curvature[c] = a[c];
     outcome->ks_curvature[c] = a_vv[c];
     if (errors == nullptr) continue;
+    // The data's curvature (0: nothing seen, no error), and with the prior's (the regularised
+    // estimate's: its block is H_ll + P, so its errors are those of the joint problem with the
+    // pseudo-samples among the data).
     const double curvature[2] = {a[c], a_vv[c]};
+    const double regularised[2] = {a_kd[c], a_ks[c]};
     double* standard_error[2] = {&outcome->kd_standard_error[c], &outcome->ks_standard_error[c]};
     for (int j = 0; j < (own_ks ? 2 : 1); ++j) {
       *standard_error[j] = 0.0;
       if (!(curvature[j] > 0.0)) continue;
       if (!eliminate[c][j]) {
-        *standard_error[j] = std::sqrt(errors->sigma2 / curvature[j]);  // on its bound
+        *standard_error[j] = std::sqrt(errors->sigma2 / regularised[j]);  // on its bound
         continue;
       }
       Eigen::Matrix<double, kNumParameters, 1> v = Eigen::Matrix<double, kNumParameters, 1>::Zero();
@@ -393,12 +456,16 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
       }
       // One value alone: its block is its curvature Σw·u² itself.
       const double variance = (eliminate[c][1 - j] && own_ks ? errors->sigma2 * local_inverse[j]
-                                                             : errors->sigma2 / curvature[j]) +
+                                                             : errors->sigma2 / regularised[j]) +
                               v.dot(*errors->covariance * v);
       *standard_error[j] = std::sqrt(std::max(variance, 0.0));
     }
   }
   if (outcome == nullptr) return;
+  for (int c = 0; c < 3; ++c) {
+    outcome->information2[c] = a_uu2[c];
+    outcome->ks_information2[c] = a_vv2[c];
+  }
   outcome->own_ks = own_ks;
   outcome->highlight_samples = highlight_samples;
   outcome->separation = 1.0;
@@ -415,19 +482,21 @@ void ProjectAll(const PixelFitData& input, const PixelIndex& index, const double
                 const Projection& projection, int num_threads, ProjectedSums* out,
                 std::vector<PixelOutcome>* outcomes, const SharedErrors* errors = nullptr) {
   const double shininess = std::exp(theta[kLogShininess]);
+  const Shrinkage* shrink = projection.shrink.weight > 0.0 ? &projection.shrink : nullptr;
   const size_t num_chunks = (index.size() + kPixelChunk - 1) / kPixelChunk;
   std::vector<ProjectedSums> chunks(num_chunks);
   ForEachChunk(index.size(), kPixelChunk, num_threads, [&](size_t k, size_t begin, size_t end) {
     for (size_t p = begin; p < end; ++p) {
       ProjectPixel(input.data, index.rows.data() + index.offset[p],
                    index.offset[p + 1] - index.offset[p], theta, shininess, projection.fallback,
-                   projection.OwnKs(p), errors, &chunks[k],
+                   projection.OwnKs(p), shrink, errors, &chunks[k],
                    outcomes != nullptr ? &(*outcomes)[p] : nullptr);
     }
   });
   *out = ProjectedSums();
   for (const ProjectedSums& chunk : chunks) {
     out->cost += chunk.cost;
+    out->prior_cost += chunk.prior_cost;
     out->jtj += chunk.jtj;
     out->jtr += chunk.jtr;
     out->fitted_values += chunk.fitted_values;
@@ -452,7 +521,7 @@ KsChoice ChooseOwnKs(const PixelFitData& input, const PixelIndex& index, const d
                      const Rgb& fallback, int num_threads) {
   std::vector<PixelOutcome> outcomes(index.size());
   ProjectedSums sums;
-  ProjectAll(input, index, theta, Projection{fallback, {}}, num_threads, &sums, &outcomes);
+  ProjectAll(input, index, theta, Projection{fallback, {}, {}}, num_threads, &sums, &outcomes);
   KsChoice choice;
   choice.own.assign(index.size(), 0);
   for (size_t k = 0; k < index.size(); ++k) {
@@ -597,17 +666,13 @@ void SolveProjected(const PixelFitData& input, const PixelIndex& index,
   result->termination = summary.message;
 }
 
-// σ̂ and the shared parameters' covariance σ̂²·H⁻¹ (H the Schur-reduced normal equations at the
-// solution: the shared block of the joint problem's Gauss-Newton covariance), over θ's 13
-// entries (0 where held). A free shared direction the data do not determine makes the fit not
-// usable and is named.
-Eigen::MatrixXd SharedCovariance(const ProjectedSums& sums, const std::vector<int>& free,
-                                 size_t residuals, VaryingFitResult* result) {
+// The shared parameters' covariance σ̂²·H⁻¹ (H the Schur-reduced normal equations `sums.jtj`
+// at the solution: the shared block of the joint problem's Gauss-Newton covariance), over θ's 13
+// entries (0 where held). The parameters that move along a free shared direction the data do not
+// determine are named in `*undetermined_out` ("" where there is none).
+Eigen::MatrixXd CovarianceOf(const ProjectedSums& sums, const std::vector<int>& free, double sigma2,
+                             std::string* undetermined_out) {
   const int p = static_cast<int>(free.size());
-  const double dof = static_cast<double>(residuals) - p - static_cast<double>(sums.fitted_values);
-  // No degree of freedom left (as many unknowns as values): σ̂ is unknown, reported as 0.
-  const double sigma2 = dof > 0.0 ? 2.0 * sums.cost / dof : 0.0;
-  result->residual_sigma = std::sqrt(sigma2);
   Eigen::MatrixXd covariance = Eigen::MatrixXd::Zero(kNumParameters, kNumParameters);
   if (p == 0) return covariance;
   Eigen::MatrixXd h(p, p);
@@ -641,11 +706,26 @@ Eigen::MatrixXd SharedCovariance(const ProjectedSums& sums, const std::vector<in
       }
     }
   }
-  if (!undetermined.empty()) result->unusable_reason = "the data do not determine " + undetermined;
+  *undetermined_out = undetermined;
   inverse = scale.cwiseInverse().asDiagonal() * inverse * scale.cwiseInverse().asDiagonal();
   for (int a = 0; a < p; ++a) {
     for (int b = 0; b < p; ++b) covariance(free[a], free[b]) = sigma2 * inverse(a, b);
   }
+  return covariance;
+}
+
+// σ̂ and CovarianceOf the solve's final pass; a free shared direction the data do not determine
+// makes the fit not usable and is named.
+Eigen::MatrixXd SharedCovariance(const ProjectedSums& sums, const std::vector<int>& free,
+                                 size_t residuals, VaryingFitResult* result) {
+  const int p = static_cast<int>(free.size());
+  const double dof = static_cast<double>(residuals) - p - static_cast<double>(sums.fitted_values);
+  // No degree of freedom left (as many unknowns as values): σ̂ is unknown, reported as 0.
+  const double sigma2 = dof > 0.0 ? 2.0 * sums.cost / dof : 0.0;
+  result->residual_sigma = std::sqrt(sigma2);
+  std::string undetermined;
+  Eigen::MatrixXd covariance = CovarianceOf(sums, free, sigma2, &undetermined);
+  if (!undetermined.empty()) result->unusable_reason = "the data do not determine " + undetermined;
   return covariance;
 }
 
@@ -706,6 +786,50 @@ Rgb MeanKd(const PixelIndex& index, const std::vector<PixelOutcome>& outcomes,
   if (weight == 0.0) return fallback;
   for (double& x : sum) x /= weight;
   return sum;
+}
+
+// The value a shrinkage pulls kd towards: the fitted pixels' kd averaged with their precision,
+// Σ_p a_p·kd_p / Σ_p a_p per channel (a_p = Σw·u², the inverse of kd_p's variance up to σ̂²).
+// Where every pixel has kd alone and none is on its bound this is Σb/Σa, the one kd that best fits
+// every sample at θ. A mean over pixels instead would follow the few pixels lit only at grazing
+// angles, whose kd = y/u is large and mostly noise (measured on 3 views of the DiLiGenT ball: the
+// samples-weighted mean 0.172 in red, the precision-weighted 0.161, the uniform fit 0.161).
+Rgb PrecisionWeightedKd(const std::vector<PixelOutcome>& outcomes, const Rgb& fallback) {
+  Rgb sum{0.0, 0.0, 0.0}, weight{0.0, 0.0, 0.0};
+  for (const PixelOutcome& o : outcomes) {
+    for (int c = 0; c < 3; ++c) {
+      if (!(o.curvature[c] > 0.0)) continue;
+      sum[c] += o.curvature[c] * o.kd[c];
+      weight[c] += o.curvature[c];
+    }
+  }
+  Rgb out = fallback;
+  for (int c = 0; c < 3; ++c) {
+    if (weight[c] > 0.0) out[c] = sum[c] / weight[c];
+  }
+  return out;
+}
+
+// A shrinkage's typical sample per channel: the information-weighted mean of each row's w·u²,
+// Σ(w·u²)² / Σw·u² over every row of the lit pixels (w·v² likewise over the rows of the pixels
+// with their own ks). n rows of it carry n times its information, so a pixel of n typical rows
+// is pulled by λ/(n + λ), one of weaker rows (lit at grazing angles, far from the light) more.
+void TypicalInformation(const std::vector<PixelOutcome>& outcomes, Shrinkage* shrink) {
+  Rgb kd_sum{}, kd_sum2{}, ks_sum{}, ks_sum2{};
+  for (const PixelOutcome& o : outcomes) {
+    for (int c = 0; c < 3; ++c) {
+      kd_sum[c] += o.curvature[c];
+      kd_sum2[c] += o.information2[c];
+      if (!o.own_ks) continue;
+      ks_sum[c] += o.ks_curvature[c];
+      ks_sum2[c] += o.ks_information2[c];
+    }
+  }
+  for (int c = 0; c < 3; ++c) {
+    // 0 where nothing is seen: no pixel then has a value of its own to pull.
+    shrink->kd_information[c] = kd_sum[c] > 0.0 ? kd_sum2[c] / kd_sum[c] : 0.0;
+    shrink->ks_information[c] = ks_sum[c] > 0.0 ? ks_sum2[c] / ks_sum[c] : 0.0;
+  }
 }
 
 // Above this many samples the start's uniform fit runs on a subset of the pixels (every k-th,
@@ -775,7 +899,7 @@ std::array<double, kNumParameters> ChooseProjectedStart(
   for (double log_s : starts) {
     std::array<double, kNumParameters> theta = uniform_theta;
     theta[kLogShininess] = log_s;
-    Projection projection{fallback, {}};
+    Projection projection{fallback, {}, {}};
     std::vector<int> start_free = free;
     if (vary_ks) {
       KsChoice choice = ChooseOwnKs(subset, subset_index, theta.data(), fallback, num_threads);
@@ -816,6 +940,10 @@ void CheckVaryingOptions(const FitData& data, const FitOptions& options,
   if (options.loss != LossType::kNone) {
     throw InputError("FitOptions::loss: a per-pixel fit is plain least squares only, got " +
                      std::string(ToString(options.loss)));
+  }
+  if (!(vary.shrink >= 0.0) || !std::isfinite(vary.shrink)) {
+    throw InputError("VaryingParameters::shrink: expected a number of pseudo-samples >= 0, got " +
+                     FormatShort(vary.shrink));
   }
   for (const auto& [index, value] : options.fixed) {
     if ((index >= kKd && index < kKd + 3) || (vary.ks && index >= kKs && index < kKs + 3)) {
@@ -886,7 +1014,7 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
   // With ks per pixel, which pixels fit their own ks depends on the lobe (ChooseOwnKs): chosen at
   // the start, then again at each solve's end, and solved again until the choice holds (at most
   // kMaxKsRounds solves). The shared ks is then a parameter of θ that only the other pixels use.
-  Projection projection{uniform.kd, {}};
+  Projection projection{uniform.kd, {}, {}};
   KsChoice choice;
   const std::vector<int> plan_free = free;
   if (vary.ks) {
@@ -958,13 +1086,42 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
     result.standard_error[i] = se;
   }
   std::vector<PixelOutcome> outcomes(index.size());
+  const SharedErrors errors{&covariance, result.residual_sigma * result.residual_sigma};
   {
-    const SharedErrors errors{&covariance, result.residual_sigma * result.residual_sigma};
     ProjectedSums again;
     ProjectAll(input, index, theta.data(), projection, num_threads, &again, &outcomes, &errors);
   }
   result.material = ThetaToMaterial(theta.data(), input.data.model);
   result.material.kd = MeanKd(index, outcomes, uniform.kd);
+  if (vary.shrink > 0.0) {
+    // The maps again at the same θ with the prior, towards the shared material (the λ = 0 maps'
+    // precision-weighted kd, θ's ks). Their standard errors are those of the joint problem with the
+    // pseudo-samples among the data, σ̂²·(JᵀJ + P)⁻¹: a pass with the prior gives the Schur
+    // complement with H_ll + P, whose inverse is that problem's shared block, and a second pass
+    // each pixel's errors from it. σ̂ stays the λ = 0 fit's (the shrunk maps' residuals hold the
+    // prior's bias, which is no noise), and so do the shared parameters' reported errors: θ was
+    // fitted without the prior.
+    projection.shrink.weight = vary.shrink;
+    projection.shrink.kd = PrecisionWeightedKd(outcomes, result.material.kd);
+    projection.shrink.ks = result.material.ks;
+    TypicalInformation(outcomes, &projection.shrink);
+    ProjectedSums shrunk;
+    ProjectAll(input, index, theta.data(), projection, num_threads, &shrunk, nullptr);
+    // The prior adds curvature to the pixels' values only: a shared direction it leaves
+    // undetermined is one the λ = 0 analysis above has named already.
+    std::string undetermined;
+    const Eigen::MatrixXd shrunk_covariance =
+        CovarianceOf(shrunk, free, errors.sigma2, &undetermined);
+    const SharedErrors shrunk_errors{&shrunk_covariance, errors.sigma2};
+    ProjectAll(input, index, theta.data(), projection, num_threads, &shrunk, &outcomes,
+               &shrunk_errors);
+    result.shrink_kd = projection.shrink.kd;
+    result.shrink_ks = projection.shrink.ks;
+    result.unshrunk_cost = result.cost;
+    result.cost = shrunk.cost;
+    result.prior_cost = shrunk.prior_cost;
+    result.rmse = total_weight > 0.0 ? std::sqrt(2.0 * shrunk.cost / (3.0 * total_weight)) : 0.0;
+  }
   FillMaps(input, index, outcomes, result.material, vary.ks, &result);
 
   // Shared parameters the solve left on a bound (Ceres' box constraints stop exactly there).
@@ -1089,6 +1246,16 @@ nlohmann::json VaryingFitToJson(const VaryingFitResult& result,
   if (result.vary.ks) {
     fit["ks_over_pixels"] = MapSummary(result.maps, result.maps.ks, result.maps.ks_standard_error,
                                        MaterialMaps::kFittedKs);
+  }
+  if (result.vary.shrink > 0.0) {
+    // "cost" and "rmse" are the data's, of the shrunk maps; the prior's cost beside them, and the
+    // data cost the maps had without it (at the same shared parameters).
+    nlohmann::json towards = {{"kd", result.shrink_kd}};
+    if (result.vary.ks) towards["ks"] = result.shrink_ks;
+    fit["shrinkage"] = {{"weight", result.vary.shrink},
+                        {"towards", towards},
+                        {"prior_cost", result.prior_cost},
+                        {"cost_without", result.unshrunk_cost}};
   }
   fit["warnings"] = result.warnings;
   if (!result.usable) fit["unusable_reason"] = result.unusable_reason;

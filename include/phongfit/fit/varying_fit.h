@@ -13,6 +13,22 @@
 // is the samples' plus a few numbers per pixel). The start is the uniform fit of the same samples
 // (fit.h: its global search), then a multi-start over the shininess; which shared parameters are
 // fitted follows the plan's rules for the scene and options (parameter_plan.h).
+//
+// Shrinkage (VaryingParameters::shrink = λ > 0, `fit --shrink λ`): where a pixel has few samples
+// its kd is mostly noise, so λ pseudo-samples that say "kd = kd0" are added to its least squares,
+// each as informative as a typical row of the data. Per pixel and channel, with u = ∂I/∂kd:
+//   (Σw·u² + p)·kd = Σw·u·(y − g) + p·kd0,   p = λ·ā,   ā = Σ(w·u²)² / Σw·u² over every row,
+// ā the information-weighted mean of a row's w·u². A pixel of n rows of that information is
+// pulled towards kd0 by λ/(n + λ), one of weaker rows (grazing light, far from it) by more; the
+// answer has no units (scaling the lights or the weights scales p as the data), and kd ≥ 0 holds
+// as without it. With an own ks (--vary kd,ks) the same with v = ∂I/∂ks (ā over the rows of the
+// pixels with their own ks), towards ks0, in the two-unknown problem (p added to each diagonal,
+// p·x0 to each right-hand side). kd0 is the λ = 0 maps' kd averaged with each pixel's precision
+// (Σ_p a_p·kd_p / Σ_p a_p, a_p = Σw·u²: the one kd that best fits every sample at the solution's
+// θ, where no kd is on its bound), ks0 the shared ks (θ's): one material at the solution's shared
+// parameters. θ is fitted without the prior (it trades a thin pixel's variance for bias and says
+// nothing of θ); the maps are then solved at the final θ with it. λ = 0 is exactly the fit
+// without it.
 #ifndef PHONGFIT_FIT_VARYING_FIT_H_
 #define PHONGFIT_FIT_VARYING_FIT_H_
 
@@ -67,8 +83,18 @@ struct VaryingFitResult {
   Material material;
   MaterialMaps maps;
   double initial_cost = 0.0;  // at the projected solve's start (the multi-start's choice)
-  double cost = 0.0;          // ½Σ w·r² at the solution
-  double rmse = 0.0;          // √(Σ w·r² / (3·Σ w))
+  // ½Σ w·r² at the solution: the data's cost, of the maps as written (with shrinkage, of the
+  // shrunk maps; the prior's own cost is prior_cost, beside it).
+  double cost = 0.0;
+  double rmse = 0.0;  // √(Σ w·r² / (3·Σ w)), of the same residuals
+  // Shrinkage (vary.shrink > 0; all 0 otherwise): the values the pixels are pulled towards (kd0,
+  // the λ = 0 maps' precision-weighted kd, and ks0, θ's ks), the prior's cost ½Σ p·(x − x0)² over
+  // every pixel's pulled values, and the data cost of the λ = 0 maps at the same θ. `material`
+  // (its kd the samples-weighted mean of the λ = 0 maps) is the fit's without shrinkage.
+  Rgb shrink_kd{};
+  Rgb shrink_ks{};
+  double prior_cost = 0.0;
+  double unshrunk_cost = 0.0;
   int iterations = 0;
   bool converged = false;
   std::string termination;
@@ -92,8 +118,10 @@ struct VaryingFitResult {
 };
 
 // Fits kd per pixel (`vary` must name kd), ks per pixel where `vary` names it and a pixel's
-// samples determine it, and the other parameters shared. Plain least squares only: a robust loss
-// is refused (InputError), as is FitOptions::fixed holding kd (or ks where it varies).
+// samples determine it, and the other parameters shared; with vary.shrink > 0 the maps shrunk
+// towards the shared material (above). Plain least squares only: a robust loss is refused
+// (InputError), as is FitOptions::fixed holding kd (or ks where it varies), and a shrink that is
+// negative or not finite.
 VaryingFitResult FitVaryingMaterial(const PixelFitData& data, const FitOptions& options,
                                     const VaryingParameters& vary);
 
