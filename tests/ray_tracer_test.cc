@@ -125,8 +125,9 @@ TEST(RayTracerTest, RandomRaysMeetTheTessellatedSphereNearTheSphere) {
   EXPECT_GT(hits, 500);
 }
 
-TEST(RayTracerTest, PacketsGiveTheSingleRaysHits) {
-  const uint64_t seed = TrialSeed();
+// Packets against single rays for one seed's 1000 rays (the checks of
+// PacketsGiveTheSingleRaysHits).
+void ExpectPacketsGiveTheSingleRaysHits(uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uniform(-1.0, 1.0);
   const RayTracer tracer(TessellatedSphere({0, 0, 0}, 1.0, 4, true));
@@ -146,12 +147,29 @@ TEST(RayTracerTest, PacketsGiveTheSingleRaysHits) {
     ASSERT_EQ(met[i] != 0, tracer.Intersect(origin[i], direction[i], &single)) << "seed " << seed;
     if (!met[i]) continue;
     ++count;
-    EXPECT_EQ(hits[i].triangle, single.triangle);
-    EXPECT_NEAR(glm::length(hits[i].point - single.point), 0.0, 1e-12);
-    EXPECT_EQ(hits[i].normal, single.normal);
+    if (hits[i].triangle != single.triangle) {
+      // A ray through an edge or a vertex: Embree's packet and single-ray kernels (float) may
+      // each give either triangle (seed 538951265: triangles 4063 and 4061, 3.9e-9 apart). Both
+      // are then hits on their common edge or vertex: the same point to float precision.
+      const auto& a = tracer.mesh().triangle[hits[i].triangle];
+      const auto& b = tracer.mesh().triangle[single.triangle];
+      int shared = 0;
+      for (uint32_t u : a) shared += u == b[0] || u == b[1] || u == b[2];
+      EXPECT_GE(shared, 1) << "seed " << seed << ", ray " << i;
+      EXPECT_NEAR(glm::length(hits[i].point - single.point), 0.0, 1e-6) << "seed " << seed;
+      continue;
+    }
+    EXPECT_NEAR(glm::length(hits[i].point - single.point), 0.0, 1e-12) << "seed " << seed;
+    EXPECT_EQ(hits[i].normal, single.normal) << "seed " << seed;
   }
   EXPECT_GT(count, 300u);
   EXPECT_LT(count, 1000u);
+}
+
+TEST(RayTracerTest, PacketsGiveTheSingleRaysHits) {
+  // A seed that sent a ray through an edge (kept as a regression case), then the clock's.
+  ExpectPacketsGiveTheSingleRaysHits(538951265);
+  ExpectPacketsGiveTheSingleRaysHits(TrialSeed());
 }
 
 TEST(RayTracerTest, ShadowRaysLeaveTheirSurfaceAndMeetOccluders) {

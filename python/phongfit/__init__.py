@@ -141,8 +141,8 @@ def fit(scene, samples=None, *, base_dir=None, model="blinn-phong", fix=None, lo
                          float(loss_scale), int(threads))
 
 
-def fit_varying(scene, *, vary="kd", map_size=0, model="blinn-phong", fix=None, threads=0,
-                base_dir=None):
+def fit_varying(scene, *, vary="kd", map_size=0, shrink=0.0, model="blinn-phong", fix=None,
+                threads=0, base_dir=None):
     """Fits a material that varies over the surface to an image scene's views, as
     `phongfit fit SCENE --vary VARY [--map-size N] -o material.json` does (docs/varying.md), and
     returns the dict it writes to material.json (the shared parameters, and "fit": cost, rmse,
@@ -158,6 +158,8 @@ def fit_varying(scene, *, vary="kd", map_size=0, model="blinn-phong", fix=None, 
     map_size: 0, maps in the views' pixels (H x W the views' size; every view has the set's
         camera; "space": "pixels"); N > 0, maps in the surface's texture space, N x N texels
         (the geometry needs UVs; the views may have cameras of their own; "space": "uv").
+    shrink: the --shrink weight, pseudo-samples pulling each pixel's kd (and ks) towards the
+        shared material (docs/varying.md); 0, off.
     model, fix, threads: as for fit(). The fit is plain least squares (no loss argument).
 
     The GIL is released while the library loads the views and fits. Raises InputError (a
@@ -171,9 +173,12 @@ def fit_varying(scene, *, vary="kd", map_size=0, model="blinn-phong", fix=None, 
             map_size >= 2**31):
         raise InputError(f"map_size: expected 0 (maps in the views' pixels) or a number of "
                          f"texels, got {map_size!r}")
+    if isinstance(shrink, (bool, np.bool_)) or not isinstance(shrink, (int, float, np.integer,
+                                                                     np.floating)):
+        raise InputError(f"shrink: expected a number of pseudo-samples >= 0, got {shrink!r}")
     scene_json, scene_path, base = _scene_args(scene, base_dir)
-    return _phongfit.fit_varying(scene_json, scene_path, base, vary, int(map_size), model,
-                                 _fix_values(fix), int(threads))
+    return _phongfit.fit_varying(scene_json, scene_path, base, vary, int(map_size), float(shrink),
+                                 model, _fix_values(fix), int(threads))
 
 
 def synth(scene, material, n, *, noise=0.0, noise_mode="relative", seed=1, base_dir=None):

@@ -12,6 +12,7 @@
 
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -428,13 +429,19 @@ py::dict MapsToArrays(MaterialMaps* maps) {
 // (SceneVaryingFitToJson) with the maps themselves in "maps" (MapsToArrays).
 py::dict FitVarying(const py::object& scene_argument, const std::optional<std::string>& scene_path,
                     const std::optional<std::string>& base_dir, const std::string& vary_list,
-                    int map_size, const std::string& model_name,
+                    int map_size, double shrink, const std::string& model_name,
                     const std::map<std::string, std::vector<double>>& fix, int threads) {
   const ShadingModel model = ParseModelArgument(model_name);
   // A varying fit is plain least squares (FitVaryingMaterial refuses a robust loss).
   const FitOptions options = MakeFitOptions(fix, "none", 0.0, threads);
   // FitSceneVarying checks map_size's range.
-  const VaryingParameters vary = ParseVaryingParameters(vary_list, "vary");
+  VaryingParameters vary = ParseVaryingParameters(vary_list, "vary");
+  // As the command line checks --shrink (NaN and infinities are numbers to Python too).
+  if (!(shrink >= 0.0) || !std::isfinite(shrink)) {
+    throw InputError("shrink: expected a number of pseudo-samples >= 0, got " +
+                     Printable(py::repr(py::float_(shrink)).cast<std::string>()));
+  }
+  vary.shrink = shrink;
   const Scene scene = ReadSceneArgument(scene_argument, base_dir, scene_path);
   SceneVaryingFit fit;
   nlohmann::json json;
@@ -533,7 +540,8 @@ PYBIND11_MODULE(_phongfit, m) {
   m.def("load_samples", &LoadSamples, py::arg("scene"), py::arg("scene_path"), py::arg("base_dir"),
         py::arg("threads"));
   m.def("fit_varying", &FitVarying, py::arg("scene"), py::arg("scene_path"), py::arg("base_dir"),
-        py::arg("vary"), py::arg("map_size"), py::arg("model"), py::arg("fix"), py::arg("threads"));
+        py::arg("vary"), py::arg("map_size"), py::arg("shrink"), py::arg("model"), py::arg("fix"),
+        py::arg("threads"));
   m.def("read_image", &ReadImageArray, py::arg("path"));
   m.def("view_addresses", &ViewAddresses, py::arg("samples"));
   m.def("time_build_fit_data", &TimeBuildFitData, py::arg("scene"), py::arg("samples"),

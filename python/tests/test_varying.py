@@ -61,6 +61,22 @@ def test_pixel_maps_match_the_command_line_bit_for_bit(binary, tmp_path, repo, v
     compare_with_the_command_line(from_dict, cli, images)
 
 
+def test_shrinkage_matches_the_command_line(binary, tmp_path, repo):
+    scene_file = repo / "data/images/scene.json"
+    cli, images = cli_fit_varying(binary, tmp_path, scene_file, "--vary", "kd", "--shrink", "2")
+    module = phongfit.fit_varying(scene_file, vary="kd", shrink=2)
+    compare_with_the_command_line(module, cli, images)
+    assert module["fit"]["shrinkage"]["weight"] == 2
+    # Shrinkage changes the maps, not the shared material.
+    plain = phongfit.fit_varying(scene_file, vary="kd")
+    assert not np.array_equal(plain["maps"]["kd"], module["maps"]["kd"])
+    assert plain["shininess"] == module["shininess"]
+    for bad in (-1.0, math.nan, math.inf):
+        expect_error(lambda: phongfit.fit_varying(scene_file, shrink=bad), "shrink: expected a "
+                     "number of pseudo-samples >= 0")
+    expect_error(lambda: phongfit.fit_varying(scene_file, shrink="1"), "shrink")
+
+
 def test_the_pixel_maps_are_the_load_samples_pixels(repo):
     # Row·width + column, as load_samples numbers the pixels: a sample's pixel is fitted, and
     # every fitted pixel has samples.
