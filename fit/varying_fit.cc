@@ -253,9 +253,8 @@ struct RowTerms {
 // (phong_kernel.h), assembled from the row's terms (tests/varying_fit_test.cc holds the result
 // against a dense solve). With `shrink` the pixel's values have its prior (varying_fit.h): p =
 // λ·(a typical sample's w·u²) on each diagonal of their block, p·x0 on the right-hand side, in
-// the solve,
-// the elimination and the standard errors (and p·(x − x0) in the gradient: sums of the joint
-// cost with p held, which no solve uses).
+// the solve, the elimination and the standard errors (and p·(x − x0) in the gradient: sums of
+// the joint cost with p held, which no solve uses).
 void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const double* theta,
                   double shininess, const Rgb& fallback, bool own_ks, const Shrinkage* shrink,
                   const SharedErrors* errors, ProjectedSums* sums, PixelOutcome* outcome) {
