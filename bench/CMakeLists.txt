@@ -19,3 +19,6 @@ add_executable(raycast_bench raycast_bench.cc)
 target_link_libraries(raycast_bench PRIVATE phongfit_internal CLI11::CLI11)
 add_executable(camera_bench camera_bench.cc)
 target_link_libraries(camera_bench PRIVATE phongfit_internal benchmark::benchmark benchmark::benchmark_main)
+
+add_executable(convergence_bench convergence_bench.cc)
+target_link_libraries(convergence_bench PRIVATE phongfit_internal CLI11::CLI11)
