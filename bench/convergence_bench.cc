@@ -17,6 +17,8 @@
 //    same start; where H is not positive definite the step falls back to A): its iterations,
 //    seconds and where it ends against Gauss-Newton's end. An experiment, not the fit's code:
 //    it would change every fit's last bits (tests/golden_fits_test.cc).
+// 5. A control: Gauss-Newton-LM on the fit's own predictions at x* in place of the photographs
+//    (r = 0 at x*, so S = 0): without the misfit the same solve converges quadratically.
 // Only for plans with the attenuation held (directional lights, as DiLiGenT's): S is then in
 // ks_c and log s alone (∂²I_c/∂ks_c∂log s = f·Is_c·∂P, ∂²I_c/∂(log s)² = f·ks_c·Is_c·∂²P).
 #include <ceres/ceres.h>
@@ -421,6 +423,23 @@ int Run(int argc, char** argv) {
       "Newton-LM against Gauss-Newton-LM at their ends: cost %.12e vs %.12e, largest parameter "
       "difference %.2e standard errors (σ̂² = 2·cost / 3N, (JᵀJ)⁻¹σ̂²)\n",
       newton.summary.final_cost, gn.summary.final_cost, worst);
+
+  // 5. The control: the same samples with each observation replaced by the fit's own prediction
+  // at x*, so that r = 0 and S = 0 there (a model that explains the data). Same plan, same start.
+  FitData explained = data;
+  double rgb[3];
+  const double shininess = std::exp(gn.theta[kLogShininess]);
+  for (size_t i = 0; i < explained.size(); ++i) {
+    ShadeRgbWithPartials(gn.theta.data(), shininess, data.n_dot_l[i], data.spec_base[i],
+                         data.log_spec[i], data.distance[i], data.Directional(i),
+                         data.lighting[data.light[i]], rgb, nullptr);
+    for (int c = 0; c < 3; ++c) explained.observed[i][c] = rgb[c];
+  }
+  const SolveRun control = SolveFrom(explained, plan, scaled, start, /*newton=*/false, num_threads);
+  std::printf(
+      "\ncontrol: Gauss-Newton-LM on the fit's own predictions at x* (zero residual there), from "
+      "the same start:\n");
+  PrintIterations(control);
   return 0;
 }
 
