@@ -134,6 +134,12 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
   // one load of every view would (a batch alone would take its own first view's).
   int width = 0, height = 0;
   ResolveImageSize(*scene.images, &width, &height);
+  // With one camera, its pixel geometry once for all batches, not once a batch (at 1024² pixels ×
+  // 50 views, 25 batches on 2 threads: each one ray per pixel and 52 MB of fresh memory).
+  if (!scene.images->HasViewCameras()) {
+    load.geometry = std::make_shared<const PixelGeometry>(ComputePixelGeometry(
+        *scene.images, scene.images->camera, width, height, LoadGeometryMesh(*scene.images)));
+  }
   for (size_t begin = 0; begin < views.size(); begin += batch) {
     Scene part = scene;
     part.images->width = width;
@@ -166,6 +172,7 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
                                            images.stats.width, images.stats.height, model,
                                            options.num_threads));
   }
+  load.geometry.reset();  // the pixel geometry (and a mesh's ray tracer) are not the fit's
   out.result = FitVaryingMaterial(data, options, vary);
   if (texels) out.result.maps.space = MapSpace::kTexels;
   return out;

@@ -644,8 +644,11 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
 
   int width = 0, height = 0;
   ResolveImageSize(spec, &width, &height);
-  // The mesh, read once for every camera; null for other geometry.
-  const std::shared_ptr<const RayTracer> mesh = LoadGeometryMesh(spec);
+  // The mesh, read once for every camera (the given geometry's, where there is one); null for
+  // other geometry.
+  const bool one_camera = !spec.HasViewCameras();
+  const std::shared_ptr<const RayTracer> mesh =
+      one_camera && options.geometry ? options.geometry->mesh : LoadGeometryMesh(spec);
   const size_t num_scene_lights = scene.lights.size();
   if (mesh && spec.shadows) {
     for (size_t i = 0; i < num_scene_lights; ++i) {
@@ -677,9 +680,14 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
       options.progress(options.view_offset + ++decoded, view_total);
     }
   };
-  if (!spec.HasViewCameras()) {
-    // One camera: its geometry once, the views decoded in parallel against it.
-    const PixelGeometry geometry = ComputePixelGeometry(spec, spec.camera, width, height, mesh);
+  if (one_camera) {
+    // One camera: its geometry once (or the caller's), the views decoded in parallel against it.
+    std::shared_ptr<const PixelGeometry> shared = options.geometry;
+    if (!shared) {
+      shared = std::make_shared<const PixelGeometry>(
+          ComputePixelGeometry(spec, spec.camera, width, height, mesh));
+    }
+    const PixelGeometry& geometry = *shared;
     ParallelFor(rows.size(), options.num_threads, [&](size_t v) { read_view(v, geometry); });
     GatherSamples(spec, &geometry, rows, num_scene_lights, per_row_viewer, options, &out);
     out.stats = CountStats(width, height, geometry.masked, 1, rows);

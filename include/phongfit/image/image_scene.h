@@ -147,6 +147,10 @@ struct ImageLoadOptions {
   ProgressCallback progress;
   size_t view_offset = 0;
   size_t view_total = 0;
+  // Where no view has a camera of its own: the set camera's pixel geometry (ComputePixelGeometry
+  // of the scene's images, its mesh shared), computed once by a caller that loads a scene's views
+  // in parts; null: computed here.
+  std::shared_ptr<const PixelGeometry> geometry;
 };
 
 struct ImageSamples {
