@@ -4,6 +4,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -65,15 +66,6 @@ PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
   out.height = height;
   // The lights' terms, as BuildFitData computes them (an empty sample set gives only those).
   out.data = BuildFitData(scene, SampleSet(), model);
-  // The rows in light order (a stable counting sort, as FitData::SortByLight), so that the data
-  // need no sort after and each row keeps its pixel.
-  std::vector<size_t> start(scene.lights.size() + 1, 0);
-  for (size_t i = 0; i < n; ++i) ++start[samples.light[i] + 1];
-  for (size_t l = 0; l < scene.lights.size(); ++l) start[l + 1] += start[l];
-  std::vector<size_t> order(n);
-  for (size_t i = 0; i < n; ++i) order[start[samples.light[i]]++] = i;
-  FitData& data = out.data;
-  out.Reserve(n);
   for (size_t i = 0; i < n; ++i) {
     if (pixel[i] < 0 || static_cast<size_t>(pixel[i]) >= num_pixels) {
       throw InputError("per-pixel fit: sample " + std::to_string(i) + " has pixel " +
@@ -81,26 +73,69 @@ PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
                        std::to_string(height) + " views");
     }
   }
-  // Each row's terms in parallel (the costly part: directions, normalisations, powers), then
-  // the rows appended in light order.
-  std::vector<SampleGeometry> geometry(n);
-  std::vector<uint8_t> usable(n, 0);
-  ForEachChunk(n, kSampleChunkSize, ResolveThreadCount(num_threads),
-               [&](size_t, size_t begin, size_t end) {
-                 for (size_t i = begin; i < end; ++i) {
-                   // As BuildFitData: a zero weight, or a point at its light or the viewer, tells
-                   // nothing.
-                   usable[i] = samples.Weight(i) != 0.0 &&
-                               ComputeSampleGeometry(scene, samples, i, model, &geometry[i]);
-                 }
-               });
-  for (size_t i : order) {
-    if (!usable[i]) {
-      ++data.dropped;
-      continue;
+  // Each row's place in light order (a stable counting sort, as FitData::SortByLight), so that
+  // the data need no sort after and each row keeps its pixel.
+  std::vector<size_t> start(scene.lights.size() + 1, 0);
+  for (size_t i = 0; i < n; ++i) ++start[samples.light[i] + 1];
+  for (size_t l = 0; l < scene.lights.size(); ++l) start[l + 1] += start[l];
+  std::vector<size_t> place(n);
+  for (size_t i = 0; i < n; ++i) place[i] = start[samples.light[i]]++;
+  FitData& data = out.data;
+  const bool has_weight = !samples.weight.empty();
+  auto resize = [&](size_t rows) {
+    data.n_dot_l.resize(rows);
+    data.spec_base.resize(rows);
+    data.log_spec.resize(rows);
+    data.distance.resize(rows);
+    data.light.resize(rows);
+    data.observed.resize(rows);
+    if (has_weight) data.weight.resize(rows);
+    out.pixel.resize(rows);
+  };
+  resize(n);
+  // Each row's terms (the costly part: directions, normalisations, powers) written straight to
+  // its place, in parallel, as Add would write them; the unusable rows are then squeezed out in
+  // order (as BuildFitData does), which leaves the rows Add would have appended in light order.
+  constexpr int32_t kUnusable = -1;  // in `light`: the row is dropped below
+  std::atomic<size_t> dropped{0};
+  ForEachChunk(
+      n, kSampleChunkSize, ResolveThreadCount(num_threads), [&](size_t, size_t begin, size_t end) {
+        size_t chunk_dropped = 0;
+        for (size_t i = begin; i < end; ++i) {
+          const size_t k = place[i];
+          SampleGeometry g;
+          // As BuildFitData: a zero weight, or a point at its light or the viewer, tells nothing.
+          if (samples.Weight(i) == 0.0 || !ComputeSampleGeometry(scene, samples, i, model, &g)) {
+            data.light[k] = kUnusable;
+            ++chunk_dropped;
+            continue;
+          }
+          data.Set(k, g, samples.light[i], samples.value[i]);
+          if (has_weight) data.weight[k] = samples.weight[i];
+          out.pixel[k] = pixel[i];
+        }
+        dropped += chunk_dropped;
+      });
+  data.dropped = dropped;
+  if (data.dropped > 0) {
+    size_t kept = 0;
+    for (size_t k = 0; k < n; ++k) {
+      if (data.light[k] == kUnusable) continue;
+      data.n_dot_l[kept] = data.n_dot_l[k];
+      data.spec_base[kept] = data.spec_base[k];
+      data.log_spec[kept] = data.log_spec[k];
+      data.distance[kept] = data.distance[k];
+      data.light[kept] = data.light[k];
+      data.observed[kept] = data.observed[k];
+      if (has_weight) data.weight[kept] = data.weight[k];
+      out.pixel[kept] = out.pixel[k];
+      ++kept;
     }
-    data.Add(geometry[i], samples.light[i], samples.value[i], samples.Weight(i));
-    out.pixel.push_back(pixel[i]);
+    resize(kept);
+  }
+  // As Add keeps them: no weights where every kept row's is 1.
+  if (std::all_of(data.weight.begin(), data.weight.end(), [](double w) { return w == 1.0; })) {
+    data.weight = std::vector<double>();
   }
   return out;
 }
