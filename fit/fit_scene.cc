@@ -3,6 +3,7 @@
 #include <utility>
 
 #include "phongfit/core/error.h"
+#include "util/huge_pages.h"
 #include "util/parallel.h"
 
 namespace phongfit {
@@ -155,6 +156,15 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
       stats.views = 0;
       stats.seconds = 0.0;
       data.Reserve(views.size() * images.stats.geometry_pixels);
+      // Advised before any row is written: the 64 bytes a row that every batch appends then
+      // fault in 2 MiB at a time, not 4 KiB (util/huge_pages.h).
+      AdviseHugePages(data.data.n_dot_l);
+      AdviseHugePages(data.data.spec_base);
+      AdviseHugePages(data.data.log_spec);
+      AdviseHugePages(data.data.distance);
+      AdviseHugePages(data.data.light);
+      AdviseHugePages(data.data.observed);
+      AdviseHugePages(data.pixel);
     }
     stats.views += images.stats.views;
     stats.seconds += images.stats.seconds;

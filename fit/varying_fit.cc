@@ -20,6 +20,7 @@
 #include "solve.h"
 #include "two_unknown_nnls.h"
 #include "util/format.h"
+#include "util/huge_pages.h"
 #include "util/parallel.h"
 
 namespace phongfit {
@@ -92,6 +93,19 @@ PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
     if (has_weight) data.weight.resize(rows);
     out.pixel.resize(rows);
   };
+  // Advised before the first write: the arrays are fresh memory for every batch of views
+  // FitSceneVarying appends, 64 bytes a row, which would otherwise fault in 4 KiB at a time.
+  data.Reserve(n);
+  if (has_weight) data.weight.reserve(n);
+  out.pixel.reserve(n);
+  AdviseHugePages(data.n_dot_l);
+  AdviseHugePages(data.spec_base);
+  AdviseHugePages(data.log_spec);
+  AdviseHugePages(data.distance);
+  AdviseHugePages(data.light);
+  AdviseHugePages(data.observed);
+  AdviseHugePages(data.weight);
+  AdviseHugePages(out.pixel);
   resize(n);
   // Each row's terms (the costly part: directions, normalisations, powers) written straight to
   // its place, in parallel, as Add would write them; the unusable rows are then squeezed out in

@@ -11,6 +11,7 @@
 #include "phongfit/core/error.h"
 #include "phongfit/core/material_maps.h"
 #include "phongfit/image/mesh.h"
+#include "util/huge_pages.h"
 #include "util/parallel.h"
 
 namespace phongfit {
@@ -539,16 +540,24 @@ void GatherSamples(const ImageSetSpec& spec, const PixelGeometry* geometry_of_se
   std::vector<size_t> offset(num_views + 1, 0);
   for (size_t v = 0; v < num_views; ++v) offset[v + 1] = offset[v] + rows[v].value.size();
   const size_t n = offset[num_views];
+  // Each array advised for huge pages before its first write: a caller that loads a scene's
+  // views in parts (FitSceneVarying) gets fresh memory for every part, 84 bytes a row, which
+  // would otherwise fault in 4 KiB at a time.
+  auto size_advised = [n](auto& v) {
+    v.reserve(n);
+    AdviseHugePages(v);
+    v.resize(n);
+  };
   SampleSet& samples = out->samples;
-  samples.light.resize(n);
-  samples.position.resize(n);
-  samples.normal.resize(n);
-  samples.value.resize(n);
-  if (per_row_viewer) samples.viewer.resize(n);
-  out->view.resize(n);
-  out->pixel.resize(n);
+  size_advised(samples.light);
+  size_advised(samples.position);
+  size_advised(samples.normal);
+  size_advised(samples.value);
+  if (per_row_viewer) size_advised(samples.viewer);
+  size_advised(out->view);
+  size_advised(out->pixel);
   const bool texels = options.texel_width > 0;
-  if (texels) out->texel.resize(n);
+  if (texels) size_advised(out->texel);
   ParallelFor(num_views, options.num_threads, [&](size_t v) {
     const ViewRows& r = rows[v];
     const PixelGeometry& geometry = geometry_of_set ? *geometry_of_set : r.own;
