@@ -1,8 +1,10 @@
 #include "phongfit/fit/fit_scene.h"
 
+#include <algorithm>
 #include <utility>
 
 #include "phongfit/core/error.h"
+#include "util/huge_pages.h"
 #include "util/parallel.h"
 
 namespace phongfit {
@@ -134,6 +136,12 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
   // one load of every view would (a batch alone would take its own first view's).
   int width = 0, height = 0;
   ResolveImageSize(*scene.images, &width, &height);
+  // With one camera, its pixel geometry once for all batches, not once a batch (at 1024² pixels ×
+  // 50 views, 25 batches on 2 threads: each one ray per pixel and 52 MB of fresh memory).
+  if (!scene.images->HasViewCameras()) {
+    load.geometry = std::make_shared<const PixelGeometry>(ComputePixelGeometry(
+        *scene.images, scene.images->camera, width, height, LoadGeometryMesh(*scene.images)));
+  }
   for (size_t begin = 0; begin < views.size(); begin += batch) {
     Scene part = scene;
     part.images->width = width;
@@ -148,7 +156,22 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
       stats.total = ImageViewStats();
       stats.views = 0;
       stats.seconds = 0.0;
-      data.Reserve(views.size() * images.stats.geometry_pixels);
+      // The rows of every view: where the views have cameras of their own, geometry_pixels is
+      // summed over this batch's views (CountStats), so it is taken per view.
+      const size_t pixels_per_view =
+          images.stats.cameras == 1
+              ? images.stats.geometry_pixels
+              : images.stats.geometry_pixels / std::max<size_t>(1, images.stats.views);
+      data.Reserve(views.size() * pixels_per_view);
+      // Advised before any row is written: the 64 bytes a row that every batch appends then
+      // fault in 2 MiB at a time, not 4 KiB (util/huge_pages.h).
+      AdviseHugePages(data.data.n_dot_l);
+      AdviseHugePages(data.data.spec_base);
+      AdviseHugePages(data.data.log_spec);
+      AdviseHugePages(data.data.distance);
+      AdviseHugePages(data.data.light);
+      AdviseHugePages(data.data.observed);
+      AdviseHugePages(data.pixel);
     }
     stats.views += images.stats.views;
     stats.seconds += images.stats.seconds;
@@ -166,6 +189,7 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
                                            images.stats.width, images.stats.height, model,
                                            options.num_threads));
   }
+  load.geometry.reset();  // the pixel geometry (and a mesh's ray tracer) are not the fit's
   out.result = FitVaryingMaterial(data, options, vary);
   if (texels) out.result.maps.space = MapSpace::kTexels;
   return out;

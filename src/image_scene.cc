@@ -11,6 +11,7 @@
 #include "phongfit/core/error.h"
 #include "phongfit/core/material_maps.h"
 #include "phongfit/image/mesh.h"
+#include "util/huge_pages.h"
 #include "util/parallel.h"
 
 namespace phongfit {
@@ -539,16 +540,24 @@ void GatherSamples(const ImageSetSpec& spec, const PixelGeometry* geometry_of_se
   std::vector<size_t> offset(num_views + 1, 0);
   for (size_t v = 0; v < num_views; ++v) offset[v + 1] = offset[v] + rows[v].value.size();
   const size_t n = offset[num_views];
+  // Each array advised for huge pages before its first write: a caller that loads a scene's
+  // views in parts (FitSceneVarying) gets fresh memory for every part, 84 bytes a row, which
+  // would otherwise fault in 4 KiB at a time.
+  auto size_advised = [n](auto& v) {
+    v.reserve(n);
+    AdviseHugePages(v);
+    v.resize(n);
+  };
   SampleSet& samples = out->samples;
-  samples.light.resize(n);
-  samples.position.resize(n);
-  samples.normal.resize(n);
-  samples.value.resize(n);
-  if (per_row_viewer) samples.viewer.resize(n);
-  out->view.resize(n);
-  out->pixel.resize(n);
+  size_advised(samples.light);
+  size_advised(samples.position);
+  size_advised(samples.normal);
+  size_advised(samples.value);
+  if (per_row_viewer) size_advised(samples.viewer);
+  size_advised(out->view);
+  size_advised(out->pixel);
   const bool texels = options.texel_width > 0;
-  if (texels) out->texel.resize(n);
+  if (texels) size_advised(out->texel);
   ParallelFor(num_views, options.num_threads, [&](size_t v) {
     const ViewRows& r = rows[v];
     const PixelGeometry& geometry = geometry_of_set ? *geometry_of_set : r.own;
@@ -644,8 +653,11 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
 
   int width = 0, height = 0;
   ResolveImageSize(spec, &width, &height);
-  // The mesh, read once for every camera; null for other geometry.
-  const std::shared_ptr<const RayTracer> mesh = LoadGeometryMesh(spec);
+  // The mesh, read once for every camera (the given geometry's, where there is one); null for
+  // other geometry.
+  const bool one_camera = !spec.HasViewCameras();
+  const std::shared_ptr<const RayTracer> mesh =
+      one_camera && options.geometry ? options.geometry->mesh : LoadGeometryMesh(spec);
   const size_t num_scene_lights = scene.lights.size();
   if (mesh && spec.shadows) {
     for (size_t i = 0; i < num_scene_lights; ++i) {
@@ -677,9 +689,14 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
       options.progress(options.view_offset + ++decoded, view_total);
     }
   };
-  if (!spec.HasViewCameras()) {
-    // One camera: its geometry once, the views decoded in parallel against it.
-    const PixelGeometry geometry = ComputePixelGeometry(spec, spec.camera, width, height, mesh);
+  if (one_camera) {
+    // One camera: its geometry once (or the caller's), the views decoded in parallel against it.
+    std::shared_ptr<const PixelGeometry> shared = options.geometry;
+    if (!shared) {
+      shared = std::make_shared<const PixelGeometry>(
+          ComputePixelGeometry(spec, spec.camera, width, height, mesh));
+    }
+    const PixelGeometry& geometry = *shared;
     ParallelFor(rows.size(), options.num_threads, [&](size_t v) { read_view(v, geometry); });
     GatherSamples(spec, &geometry, rows, num_scene_lights, per_row_viewer, options, &out);
     out.stats = CountStats(width, height, geometry.masked, 1, rows);
