@@ -271,6 +271,13 @@ TEST_F(VaryingCliTest, BadInputExitsTwoAndWritesNothing) {
   // Standard output cannot hold the maps.
   ExpectRefused("fit scene.json --vary kd", "-o FILE");
   ExpectRefused("fit scene.json --vary kd --loss huber -o m.json", "plain least squares only");
+  // An empty list is not a uniform fit, and texture space is a varying fit's.
+  ExpectRefused("fit scene.json --vary '' -o m.json", "expected a parameter name");
+  ExpectRefused("fit scene.json --map-size 8 -o m.json", "give --vary too");
+  ExpectRefused("fit scene.json --vary kd --map-size 16385 -o m.json", "16384");
+  // The bundled scene's sphere has no texture coordinates.
+  ExpectRefused("fit scene.json --vary kd --map-size 8 -o m.json",
+                "texture-space maps (--map-size) need each pixel's texture coordinate");
   EXPECT_EQ(Run("fit " + std::string(PHONGFIT_SOURCE_DIR) +
                 "/data/example/scene.json --vary kd -o m.json"),
             2);
