@@ -185,7 +185,7 @@ FitData BuildFitDataFrom(const Scene& scene, size_t n, bool has_weight, ShadingM
   // Zero-filled on this thread: with the huge-page advice, a few dozen page faults and a memset;
   // the terms are the work worth spreading.
   resize(n);
-  constexpr int32_t kUnusable = -1;  // in `light`: the row is dropped below
+  constexpr int32_t kUnusable = FitData::kUnusableRow;  // in `light`: the row is dropped below
   std::atomic<size_t> dropped{0};
   ForEachChunk(n, kSampleChunkSize, ResolveThreadCount(num_threads),
                [&](size_t, size_t begin, size_t end) {
@@ -209,21 +209,7 @@ FitData BuildFitDataFrom(const Scene& scene, size_t n, bool has_weight, ShadingM
                  dropped += chunk_dropped;
                });
   data.dropped = dropped;
-  if (data.dropped > 0) {
-    size_t kept = 0;
-    for (size_t i = 0; i < n; ++i) {
-      if (data.light[i] == kUnusable) continue;
-      data.n_dot_l[kept] = data.n_dot_l[i];
-      data.spec_base[kept] = data.spec_base[i];
-      data.log_spec[kept] = data.log_spec[i];
-      data.distance[kept] = data.distance[i];
-      data.light[kept] = data.light[i];
-      data.observed[kept] = data.observed[i];
-      if (has_weight) data.weight[kept] = data.weight[i];
-      ++kept;
-    }
-    resize(kept);
-  }
+  if (data.dropped > 0) resize(data.RemoveUnusableRows([](size_t, size_t) {}));
   // As Add keeps them: no weights where every kept row's is 1.
   if (std::all_of(data.weight.begin(), data.weight.end(), [](double w) { return w == 1.0; })) {
     data.weight = std::vector<double>();

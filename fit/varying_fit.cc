@@ -110,7 +110,7 @@ PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
   // Each row's terms (the costly part: directions, normalisations, powers) written straight to
   // its place, in parallel, as Add would write them; the unusable rows are then squeezed out in
   // order (as BuildFitData does), which leaves the rows Add would have appended in light order.
-  constexpr int32_t kUnusable = -1;  // in `light`: the row is dropped below
+  constexpr int32_t kUnusable = FitData::kUnusableRow;  // in `light`: the row is dropped below
   std::atomic<size_t> dropped{0};
   ForEachChunk(
       n, kSampleChunkSize, ResolveThreadCount(num_threads), [&](size_t, size_t begin, size_t end) {
@@ -132,20 +132,8 @@ PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
       });
   data.dropped = dropped;
   if (data.dropped > 0) {
-    size_t kept = 0;
-    for (size_t k = 0; k < n; ++k) {
-      if (data.light[k] == kUnusable) continue;
-      data.n_dot_l[kept] = data.n_dot_l[k];
-      data.spec_base[kept] = data.spec_base[k];
-      data.log_spec[kept] = data.log_spec[k];
-      data.distance[kept] = data.distance[k];
-      data.light[kept] = data.light[k];
-      data.observed[kept] = data.observed[k];
-      if (has_weight) data.weight[kept] = data.weight[k];
-      out.pixel[kept] = out.pixel[k];
-      ++kept;
-    }
-    resize(kept);
+    resize(
+        data.RemoveUnusableRows([&](size_t to, size_t from) { out.pixel[to] = out.pixel[from]; }));
   }
   // As Add keeps them: no weights where every kept row's is 1.
   if (std::all_of(data.weight.begin(), data.weight.end(), [](double w) { return w == 1.0; })) {

@@ -49,6 +49,29 @@ struct FitData {
   void Add(const SampleGeometry& g, int32_t light_index, const Rgb& value, double w);
   // Row i's terms, as Add stores them, into a row that exists (not its weight).
   void Set(size_t i, const SampleGeometry& g, int32_t light_index, const Rgb& value);
+  // What a build that writes rows in parallel (Set) puts in `light` for a row it cannot use.
+  static constexpr int32_t kUnusableRow = -1;
+  // Moves the rows not marked kUnusableRow down over the marked ones, in order, with their
+  // weights where there are any; `also(to, from)` moves a caller's own per-row arrays alongside.
+  // Returns the rows kept: the caller resizes every array to it.
+  template <typename Also>
+  size_t RemoveUnusableRows(const Also& also) {
+    size_t kept = 0;
+    const bool has_weight = !weight.empty();
+    for (size_t i = 0; i < light.size(); ++i) {
+      if (light[i] == kUnusableRow) continue;
+      n_dot_l[kept] = n_dot_l[i];
+      spec_base[kept] = spec_base[i];
+      log_spec[kept] = log_spec[i];
+      distance[kept] = distance[i];
+      light[kept] = light[i];
+      observed[kept] = observed[i];
+      if (has_weight) weight[kept] = weight[i];
+      also(kept, i);
+      ++kept;
+    }
+    return kept;
+  }
   // Appends another set's samples; both must be of one scene (same lights) and model.
   void Append(const FitData& other);
   // The same without the sort: the rows keep their order (for data whose rows carry something
