@@ -45,6 +45,16 @@ void FitData::Reserve(size_t n) {
   observed.reserve(n);
 }
 
+void FitData::Resize(size_t rows, bool with_weight) {
+  n_dot_l.resize(rows);
+  spec_base.resize(rows);
+  log_spec.resize(rows);
+  distance.resize(rows);
+  light.resize(rows);
+  observed.resize(rows);
+  if (with_weight) weight.resize(rows);
+}
+
 void FitData::AppendUnsorted(const FitData& other) {
   assert(other.model == model && other.lighting.size() == lighting.size());
   auto append = [](auto& to, const auto& from) { to.insert(to.end(), from.begin(), from.end()); };
@@ -172,19 +182,9 @@ FitData BuildFitDataFrom(const Scene& scene, size_t n, bool has_weight, ShadingM
                          int num_threads, const FillRow& fill_row) {
   FitData data = EmptyFitData(scene, model);
   ReserveAdvised(n, has_weight, &data);
-  // Every per-sample array at `rows` rows (the weights only where the input has them).
-  auto resize = [&](size_t rows) {
-    data.n_dot_l.resize(rows);
-    data.spec_base.resize(rows);
-    data.log_spec.resize(rows);
-    data.distance.resize(rows);
-    data.light.resize(rows);
-    data.observed.resize(rows);
-    if (has_weight) data.weight.resize(rows);
-  };
   // Zero-filled on this thread: with the huge-page advice, a few dozen page faults and a memset;
   // the terms are the work worth spreading.
-  resize(n);
+  data.Resize(n, has_weight);
   constexpr int32_t kUnusable = FitData::kUnusableRow;  // in `light`: the row is dropped below
   std::atomic<size_t> dropped{0};
   ForEachChunk(n, kSampleChunkSize, ResolveThreadCount(num_threads),
@@ -209,7 +209,7 @@ FitData BuildFitDataFrom(const Scene& scene, size_t n, bool has_weight, ShadingM
                  dropped += chunk_dropped;
                });
   data.dropped = dropped;
-  if (data.dropped > 0) resize(data.RemoveUnusableRows([](size_t, size_t) {}));
+  if (data.dropped > 0) data.Resize(data.RemoveUnusableRows([](size_t, size_t) {}), has_weight);
   // As Add keeps them: no weights where every kept row's is 1.
   if (std::all_of(data.weight.begin(), data.weight.end(), [](double w) { return w == 1.0; })) {
     data.weight = std::vector<double>();

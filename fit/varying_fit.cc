@@ -84,13 +84,7 @@ PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
   FitData& data = out.data;
   const bool has_weight = !samples.weight.empty();
   auto resize = [&](size_t rows) {
-    data.n_dot_l.resize(rows);
-    data.spec_base.resize(rows);
-    data.log_spec.resize(rows);
-    data.distance.resize(rows);
-    data.light.resize(rows);
-    data.observed.resize(rows);
-    if (has_weight) data.weight.resize(rows);
+    data.Resize(rows, has_weight);
     out.pixel.resize(rows);
   };
   // Advised before the first write: the arrays are fresh memory for every batch of views

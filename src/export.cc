@@ -194,6 +194,13 @@ void AddTexturedMesh(const ExportMesh& mesh, const std::string& name, nlohmann::
   (*gltf)["scene"] = 0;
 }
 
+// The mesh the textures go on: the caller's, or the preview quad, made in `quad`.
+const ExportMesh& MeshOf(const ExportTextures& textures, ExportMesh* quad) {
+  if (textures.mesh != nullptr) return *textures.mesh;
+  *quad = MakePreviewQuad(textures.width, textures.height);
+  return *quad;
+}
+
 bool IsIdentifier(std::string_view name) {
   if (name.empty() || std::isdigit(static_cast<unsigned char>(name[0]))) return false;
   return std::all_of(name.begin(), name.end(), [](char ch) {
@@ -274,9 +281,8 @@ ExportMesh MakePreviewQuad(int width, int height) {
 
 std::string ExportPreviewObj(const ExportTextures& textures, const std::string& mtl_file,
                              const ExportOptions& options) {
-  const ExportMesh quad =
-      textures.mesh == nullptr ? MakePreviewQuad(textures.width, textures.height) : ExportMesh();
-  const ExportMesh& mesh = textures.mesh == nullptr ? quad : *textures.mesh;
+  ExportMesh quad;
+  const ExportMesh& mesh = MeshOf(textures, &quad);
   std::ostringstream out;
   out << "# " << options.name << ": the mesh of a material with maps (" << options.generator
       << "):\n# " << mesh.description << ", textured by " << mtl_file << "\n"
@@ -486,10 +492,8 @@ ExportResult ExportGltf(const Material& material, const ExportOptions& options,
       texture_list.push_back({{"source", texture_list.size()}, {"sampler", 0}});
     }
     constexpr int kLinear = 9729, kClampToEdge = 33071, kRepeat = 10497;
-    const ExportMesh quad = textures->mesh == nullptr
-                                ? MakePreviewQuad(textures->width, textures->height)
-                                : ExportMesh();
-    const ExportMesh& mesh = textures->mesh == nullptr ? quad : *textures->mesh;
+    ExportMesh quad;
+    const ExportMesh& mesh = MeshOf(*textures, &quad);
     const int wrap = mesh.repeat ? kRepeat : kClampToEdge;
     gltf["images"] = images;
     gltf["textures"] = texture_list;

@@ -264,14 +264,8 @@ TEST(ColmapTest, ImportRenderFitRoundTrip) {
                    "-o", (scratch / "scene.json").string()});
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const Material truth = testing::MakeMaterial(30.0, {1.0, 0.1, 0.05});
-  std::ofstream(scratch / "truth.json") << MaterialToJson(truth).dump(2);
-  run = RunPhongfit({"render", (scratch / "scene.json").string(), "-m",
-                     (scratch / "truth.json").string(), "--into-scene"});
-  ASSERT_EQ(run.exit_code, 0) << run.err;
+  ASSERT_EQ(testing::RenderIntoSceneAndFit(scratch.path(), MaterialToJson(truth).dump(2)), "");
   ASSERT_TRUE(fs::exists(scratch / "images" / "d.exr"));
-  run = RunPhongfit(
-      {"fit", (scratch / "scene.json").string(), "-q", "-o", (scratch / "fit.json").string()});
-  ASSERT_EQ(run.exit_code, 0) << run.err;
   // As image_scene_test's RecoversTheMaterialFromOpenExr: float pixels' rounding (6e-8 relative)
   // averaged by the fit.
   testing::ExpectMaterialNear(truth, ReadMaterial(scratch / "fit.json"), 1e-6);

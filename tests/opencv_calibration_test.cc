@@ -411,14 +411,8 @@ TEST(OpenCvCalibrationTest, ImportRenderFitRoundTrip) {
        kLights.string(), "--sphere", "0", "0", "0", "1", "-o", (scratch / "scene.json").string()});
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const Material truth = testing::MakeMaterial(30.0, {1.0, 0.1, 0.05});
-  std::ofstream(scratch / "truth.json") << MaterialToJson(truth).dump(2);
-  run = RunPhongfit({"render", (scratch / "scene.json").string(), "-m",
-                     (scratch / "truth.json").string(), "--into-scene"});
-  ASSERT_EQ(run.exit_code, 0) << run.err;
+  ASSERT_EQ(testing::RenderIntoSceneAndFit(scratch.path(), MaterialToJson(truth).dump(2)), "");
   ASSERT_TRUE(fs::exists(scratch / "images" / "d.exr"));
-  run = RunPhongfit(
-      {"fit", (scratch / "scene.json").string(), "-q", "-o", (scratch / "fit.json").string()});
-  ASSERT_EQ(run.exit_code, 0) << run.err;
   testing::ExpectMaterialNear(truth, ReadMaterial(scratch / "fit.json"), 1e-6);
   const json out = json::parse(std::ifstream(scratch / "fit.json"));
   EXPECT_EQ(out["fit"]["images"]["cameras"], 4);

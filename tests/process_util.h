@@ -15,6 +15,7 @@
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <map>
 #include <optional>
@@ -138,6 +139,20 @@ inline RunResult RunPhongfitShell(const std::filesystem::path& cwd, const std::s
   RunOptions options;
   options.cwd = cwd;
   return RunProcess({"/bin/sh", "-c", "exec '" PHONGFIT_BINARY "' " + args}, options);
+}
+
+// An importer's round trip: the scene at dir/scene.json rendered into its own views with the
+// material `truth_json` (written to dir/truth.json) by `render --into-scene`, then fitted to
+// dir/fit.json. Returns the first step that failed, with its standard error; "" where both ran.
+inline std::string RenderIntoSceneAndFit(const std::filesystem::path& dir,
+                                         const std::string& truth_json) {
+  const std::string scene = (dir / "scene.json").string(), truth = (dir / "truth.json").string();
+  if (!(std::ofstream(truth) << truth_json)) return "cannot write " + truth;
+  RunResult run = RunPhongfit({"render", scene, "-m", truth, "--into-scene"});
+  if (run.exit_code != 0) return "render: " + run.err;
+  run = RunPhongfit({"fit", scene, "-q", "-o", (dir / "fit.json").string()});
+  if (run.exit_code != 0) return "fit: " + run.err;
+  return "";
 }
 
 }  // namespace phongfit::testing

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -62,6 +63,11 @@ class VaryingCliTest : public ::testing::Test {
   void ExpectRefused(const std::string& args, const std::string& message) {
     EXPECT_EQ(Run(args), 2) << args;
     EXPECT_NE(err_.find(message), std::string::npos) << args << ": " << err_;
+  }
+
+  std::string Bytes(const std::string& file) const {
+    std::ifstream in(dir_ / file, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
 
   fs::path dir_;
@@ -323,6 +329,61 @@ TEST_F(VaryingCliTest, BadInputExitsTwoAndWritesNothing) {
   std::ofstream(dir_ / "unknown.json") << material.dump(2);
   ExpectRefused("render --scene scene.json -m unknown.json -o r.exr", "roughness");
   for (const char* file : {"r_000.exr", "c.json"}) EXPECT_FALSE(fs::exists(dir_ / file)) << file;
+}
+
+// --shrink through the binary: 0 writes the very bytes of no --shrink, λ > 0 records its weight
+// in material.json, and a value that is no number of samples (negative, nan, inf) or --shrink
+// without --vary exits 2 naming the flag, with nothing written. (The prior's maths:
+// tests/varying_fit_test.cc.)
+TEST_F(VaryingCliTest, ShrinkZeroIsNoShrink) {
+  ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
+  ASSERT_EQ(Run("fit scene.json --vary kd -q -o a.json --threads 1"), 0) << err_;
+  ASSERT_EQ(Run("fit scene.json --vary kd --shrink 0 -q -o b.json --threads 1"), 0) << err_;
+  for (const char* map : {".kd.exr", ".kd_se.exr", ".fitted.exr", ".kd.preview.png"}) {
+    ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
+    const std::string a = Bytes(std::string("a") + map), b = Bytes(std::string("b") + map);
+    EXPECT_FALSE(a.empty()) << map;
+    EXPECT_TRUE(a == b) << map;
+  }
+  // material.json likewise, but for the times and the files' names.
+  nlohmann::json a = ParseJsonFile(dir_ / "a.json"), b = ParseJsonFile(dir_ / "b.json");
+  for (nlohmann::json* json : {&a, &b}) {
+    ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
+    json->erase("maps");
+    (*json)["fit"].erase("seconds");
+    (*json)["fit"]["images"].erase("seconds");
+  }
+  EXPECT_EQ(a, b);
+  EXPECT_FALSE(a["fit"].contains("shrinkage"));
+}
+
+TEST_F(VaryingCliTest, ShrinkRecordsItsWeight) {
+  ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
+  ASSERT_EQ(Run("fit scene.json --vary kd,ks --shrink 2.5 -o m.json"), 0) << err_;
+  EXPECT_NE(err_.find("shrunk towards the shared material by 2.5 pseudo-samples"),
+            std::string::npos)
+      << err_;
+  const nlohmann::json fit = ParseJsonFile(dir_ / "m.json")["fit"];
+  ASSERT_TRUE(fit.contains("shrinkage")) << fit.dump(2);
+  EXPECT_EQ(fit["shrinkage"]["weight"].get<double>(), 2.5);
+  EXPECT_EQ(fit["shrinkage"]["towards"]["kd"].size(), 3u);
+  EXPECT_EQ(fit["shrinkage"]["towards"]["ks"].size(), 3u);
+  EXPECT_GE(fit["shrinkage"]["prior_cost"].get<double>(), 0.0);
+  EXPECT_GE(fit["cost"].get<double>(), fit["shrinkage"]["cost_without"].get<double>());
+}
+
+TEST_F(VaryingCliTest, ShrinkRefusesWhatIsNoNumberOfSamples) {
+  ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
+  for (const char* bad : {"-1", "nan", "inf", "-inf"}) {
+    ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
+    EXPECT_EQ(Run(std::string("fit scene.json --vary kd -q -o m.json --shrink ") + bad), 2) << bad;
+    EXPECT_NE(err_.find("--shrink"), std::string::npos) << bad << ": " << err_;
+    EXPECT_FALSE(fs::exists(dir_ / "m.json")) << bad;
+  }
+  EXPECT_EQ(Run("fit scene.json -q -o m.json --shrink 1"), 2);
+  EXPECT_NE(err_.find("--shrink"), std::string::npos) << err_;
+  EXPECT_NE(err_.find("--vary"), std::string::npos) << err_;
+  EXPECT_FALSE(fs::exists(dir_ / "m.json"));
 }
 
 }  // namespace

@@ -46,6 +46,8 @@ struct FitData {
   }
   // Room for n rows in every per-sample array (the weights grow only where a weight is not 1).
   void Reserve(size_t n);
+  // Every per-sample array to `rows` rows (the weights only `with_weight`).
+  void Resize(size_t rows, bool with_weight);
   void Add(const SampleGeometry& g, int32_t light_index, const Rgb& value, double w);
   // Row i's terms, as Add stores them, into a row that exists (not its weight).
   void Set(size_t i, const SampleGeometry& g, int32_t light_index, const Rgb& value);
