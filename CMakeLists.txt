@@ -135,7 +135,8 @@ add_library(phongfit_fit
   fit/post_fit_checks.cc
   fit/sample_cost.cc
   fit/solve.cc
-  fit/varying_fit.cc)
+  fit/varying_fit.cc
+  fit/varying_lobe.cc)
 target_include_directories(phongfit_fit PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
 target_link_libraries(phongfit_fit PUBLIC phongfit_core PRIVATE phongfit_util Ceres::ceres)
 target_compile_options(phongfit_fit PRIVATE -Wall -Wextra -fopenmp-simd)

@@ -313,7 +313,8 @@ Command AddFitCommand(CLI::App& parent) {
       ->capture_default_str();
   CLI::Option* vary =
       cmd->add_option("--vary", config.vary,
-                      "image scene: parameters fitted per pixel, the rest shared (kd or kd,ks); "
+                      "image scene: parameters fitted per pixel, the rest shared (kd, kd,ks or "
+                      "kd,ks,shininess); "
                       "writes the maps as OpenEXR beside material.json");
   CLI::Option* map_size =
       cmd->add_option("--map-size", config.map_size,

@@ -25,14 +25,18 @@ void PrintReport(const VaryingFitConfig& config, const SceneVaryingFit& fit) {
                config.scene.c_str(), s.views, s.total.samples, s.seconds);
   const bool texels = r.maps.space == MapSpace::kTexels;
   const char* unit = texels ? "texel" : "pixel";
-  const std::string ks_pixels =
+  std::string ks_pixels =
       r.vary.ks ? ", ks of " + std::to_string(r.pixels_fitted_ks) + " of them" : "";
+  if (r.vary.shininess) ks_pixels += ", s of " + std::to_string(r.pixels_fitted_shininess);
   std::fprintf(stderr,
                "%s: %s per %s: %zu of %zu %ss fitted%s, %d iterations, %.3f s, rmse %.6g "
                "(one material: %.6g), %s\n",
-               config.scene.c_str(), r.vary.ks ? "kd, ks" : "kd", unit, r.pixels_fitted, r.pixels,
-               unit, ks_pixels.c_str(), r.iterations, r.seconds, r.rmse, r.uniform_rmse,
-               r.converged ? "converged" : "NOT converged");
+               config.scene.c_str(),
+               r.vary.shininess ? "kd, ks, s"
+               : r.vary.ks      ? "kd, ks"
+                                : "kd",
+               unit, r.pixels_fitted, r.pixels, unit, ks_pixels.c_str(), r.iterations, r.seconds,
+               r.rmse, r.uniform_rmse, r.converged ? "converged" : "NOT converged");
   if (r.vary.shrink > 0.0) {
     std::fprintf(stderr,
                  "%s: shrunk towards the shared material by %g pseudo-samples a %s: cost %.6g "

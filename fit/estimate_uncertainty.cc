@@ -105,6 +105,8 @@ RobustSums AccumulateRobust(const FitData& data, const double* theta,
       });
 }
 
+}  // namespace
+
 // Σ w·|y|² over the samples, in chunks reduced in order (reproducible bits).
 double WeightedSquareSum(const FitData& data, int num_threads) {
   const size_t num_chunks = (data.size() + kSampleChunkSize - 1) / kSampleChunkSize;
@@ -149,6 +151,8 @@ size_t SamplesShowingHighlight(const FitData& data, const double* theta, size_t 
   }
   return count;
 }
+
+namespace {
 
 // The first multiple of `stride` at or after `begin`: strided passes visit the same samples
 // whatever the chunks.
@@ -256,7 +260,7 @@ class UncertaintyAnalysis {
   UncertaintyAnalysis(const FitData& data, const double* theta, const std::vector<int>& free,
                       const ceres::LossFunction* loss, std::string_view loss_name,
                       int residuals_per_sample, int num_threads, double null_direction_ratio,
-                      bool test_noise_model)
+                      bool test_noise_model, const NormalEquations* sums_at_theta)
       : data_(data),
         theta_(theta),
         free_(free),
@@ -265,7 +269,8 @@ class UncertaintyAnalysis {
         residuals_per_sample_(residuals_per_sample),
         num_threads_(num_threads),
         null_direction_ratio_(null_direction_ratio),
-        test_noise_model_(test_noise_model) {}
+        test_noise_model_(test_noise_model),
+        sums_at_theta_(sums_at_theta) {}
 
   FitUncertainty Run() {
     out_.parameters = free_.size();
@@ -291,8 +296,13 @@ class UncertaintyAnalysis {
   bool SumCurvature() {
     if (loss_ == nullptr) {
       out_.method = "least squares";
+      // The solve's last pass, where it was at θ, is this pass (sample_cost.h SumsAtTheta).
       NormalEquations sums;
-      Accumulate(data_, theta_, nullptr, /*with_jacobian=*/true, num_threads_, &sums);
+      if (sums_at_theta_ != nullptr) {
+        sums = *sums_at_theta_;
+      } else {
+        Accumulate(data_, theta_, nullptr, /*with_jacobian=*/true, num_threads_, &sums);
+      }
       for (int a = 0; a < kNumParameters; ++a) {
         for (int b = 0; b < kNumParameters; ++b) curvature_(a, b) = sums.jtj[a][b];
         gradient_(a) = sums.jtr[a];
@@ -734,6 +744,7 @@ class UncertaintyAnalysis {
   int num_threads_;
   double null_direction_ratio_;
   bool test_noise_model_;
+  const NormalEquations* sums_at_theta_;  // Accumulate's sums at θ (least squares), or null
 
   FitUncertainty out_;
   // SumCurvature: A, B (for a robust loss), ∂cost/∂θ and the cost; a robust loss's least squares
@@ -772,9 +783,9 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
                                    const std::vector<int>& free, const ceres::LossFunction* loss,
                                    std::string_view loss_name, int residuals_per_sample,
                                    int num_threads, double null_direction_ratio,
-                                   bool test_noise_model) {
+                                   bool test_noise_model, const NormalEquations* sums_at_theta) {
   return UncertaintyAnalysis(data, theta, free, loss, loss_name, residuals_per_sample, num_threads,
-                             null_direction_ratio, test_noise_model)
+                             null_direction_ratio, test_noise_model, sums_at_theta)
       .Run();
 }
 

@@ -16,6 +16,8 @@
 
 namespace phongfit {
 
+struct NormalEquations;  // sample_cost.h (which includes this file through parameter_plan.h)
+
 // A direction of S with λ below this fraction of λ_max is one the data do not constrain: the
 // normal equations in double precision (ε = 2.2e-16) resolve it to fewer than 4 significant
 // digits even for exact data (ε/λ > 2e-4), and moving the parameters one unit of their own
@@ -32,6 +34,13 @@ constexpr double kVisibleHighlight = 1e-6;
 // The fewest samples that must show the highlight for its width to count as measured: one fixes
 // only ks·spec^s, two at nearly equal specular bases little more.
 constexpr size_t kMinHighlightSamples = 3;
+
+// Σ w·|y|² over the samples, in chunks reduced in order (reproducible bits).
+double WeightedSquareSum(const FitData& data, int num_threads);
+
+// The samples whose fitted highlight, ks·Is·f_att·spec^s in some channel, exceeds
+// kVisibleHighlight of the value predicted there (by θ), counted up to `enough`.
+size_t SamplesShowingHighlight(const FitData& data, const double* theta, size_t enough);
 // Relative noise (variance τ²·μ², μ the prediction) is taken over equal variance where it makes
 // the residuals more likely by 2·Δlog L above this: 2·ln 1000, a likelihood ratio of 1000. Both
 // models have one parameter, so no penalty for size is due; where the predictions vary (a lit
@@ -62,13 +71,15 @@ constexpr double kOutlierShift = 3.0;
 // null (plain least squares). `null_direction_ratio` is the λ/λ_max below which a direction is
 // reported as not constrained. Without `test_noise_model` equal variance is assumed (for the
 // start's analysis, which asks only which directions are constrained: a pass over the samples
-// less).
+// less). `sums_at_theta`, for plain least squares: Accumulate(data, theta, nullptr, true, …)'s
+// sums, where the caller has them (the solve's last pass: SumsAtTheta), in place of that pass.
 FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
                                    const std::vector<int>& free, const ceres::LossFunction* loss,
                                    std::string_view loss_name, int residuals_per_sample,
                                    int num_threads,
                                    double null_direction_ratio = kNullDirectionRatio,
-                                   bool test_noise_model = true);
+                                   bool test_noise_model = true,
+                                   const NormalEquations* sums_at_theta = nullptr);
 
 }  // namespace phongfit
 

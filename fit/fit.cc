@@ -114,7 +114,7 @@ void SolveAndAnalyse(const FitContext& fit, const std::array<double, kNumParamet
   constexpr int kMaxScaleRounds = 4;
   for (int round = 0; round < kMaxScaleRounds; ++round) {
     Solve(fit.data, state->plan, state->loss.get(), fit.options, fit.num_threads, &state->theta,
-          &state->result);
+          &state->result, /*search_on_bounds=*/true, &state->sums);
     fit.trace->Mark("levenberg-marquardt");
     if (!fit.automatic_loss_scale) break;
     const double scale = LossScaleFactor(fit.options.loss) *
@@ -216,19 +216,19 @@ void ReleaseStartHolds(const FitContext& fit, const std::vector<int>& holds, Fit
 
 }  // namespace pipeline
 
-FitResult FitMaterial(const FitData& input, const FitOptions& options) {
-  // The model is the data's (BuildFitData's); one without an analytic kernel is fitted from its
-  // descriptor alone.
-  if (!HasFastKernel(input.model)) return FitGeneric(input, options);
-  pipeline::CheckOptions(options);
-  CheckHasSamples(input);
+namespace {
+
+// FitMaterial after its checks: `prepare()` gives the PreparedData (of a copy of the input, or of
+// the input itself where the fit owns it).
+template <typename Prepare>
+FitResult FitPrepared(const FitOptions& options, const Prepare& prepare) {
   const auto began = std::chrono::steady_clock::now();
   pipeline::StageTrace trace(options.trace);
 
   // What the samples can tell: uninformative samples and tied channels (identifiability.h). The
   // preparation reads the user's options (it decides the units); every stage after it the
   // options in the data's units, and only the report the user's again.
-  const PreparedData prepared = PrepareFitData(input, options);
+  const PreparedData prepared = prepare();
   trace.Mark("prepare data");
   const FitOptions scaled = prepared.ScaledOptions(options);
   const pipeline::FitContext fit{prepared.data(),
@@ -246,6 +246,24 @@ FitResult FitMaterial(const FitData& input, const FitOptions& options) {
   pipeline::ReleaseStartHolds(fit, start.holds, &state);
   pipeline::CheckSolution(fit, &state);
   return pipeline::Report(fit, prepared, options, start.theta, began, &state);
+}
+
+}  // namespace
+
+FitResult FitMaterial(const FitData& input, const FitOptions& options) {
+  // The model is the data's (BuildFitData's); one without an analytic kernel is fitted from its
+  // descriptor alone.
+  if (!HasFastKernel(input.model)) return FitGeneric(input, options);
+  pipeline::CheckOptions(options);
+  CheckHasSamples(input);
+  return FitPrepared(options, [&] { return PrepareFitData(input, options); });
+}
+
+FitResult FitMaterial(FitData&& input, const FitOptions& options) {
+  if (!HasFastKernel(input.model)) return FitGeneric(input, options);
+  pipeline::CheckOptions(options);
+  CheckHasSamples(input);
+  return FitPrepared(options, [&] { return PrepareFitData(std::move(input), options); });
 }
 
 }  // namespace phongfit

@@ -121,9 +121,6 @@ void FitData::SortByLight() {
   scatter(light, sorted_light);  // last: the others' places come from it
 }
 
-namespace {
-
-// Fit data with no rows yet: the model and the scene's lights.
 FitData EmptyFitData(const Scene& scene, ShadingModel model) {
   FitData data;
   data.model = model;
@@ -134,26 +131,23 @@ FitData EmptyFitData(const Scene& scene, ShadingModel model) {
   return data;
 }
 
-// Room for n rows, each array advised for huge pages before any page of it is touched.
-void ReserveAdvised(size_t n, bool has_weight, FitData* data) {
-  data->Reserve(n);
-  if (has_weight) data->weight.reserve(n);
-  AdviseHugePages(data->n_dot_l);
-  AdviseHugePages(data->spec_base);
-  AdviseHugePages(data->log_spec);
-  AdviseHugePages(data->distance);
-  AdviseHugePages(data->light);
-  AdviseHugePages(data->observed);
-  AdviseHugePages(data->weight);
+void FitData::ReserveAdvised(size_t n, bool with_weight) {
+  Reserve(n);
+  if (with_weight) weight.reserve(n);
+  AdviseHugePages(n_dot_l);
+  AdviseHugePages(spec_base);
+  AdviseHugePages(log_spec);
+  AdviseHugePages(distance);
+  AdviseHugePages(light);
+  AdviseHugePages(observed);
+  AdviseHugePages(weight);
 }
-
-}  // namespace
 
 FitDataBuilder::FitDataBuilder(const Scene& scene, ShadingModel model)
     : scene_(scene), data_(EmptyFitData(scene, model)) {}
 
 void FitDataBuilder::Begin(size_t expected_rows, bool /*has_viewer*/, bool has_weight) {
-  ReserveAdvised(expected_rows, has_weight, &data_);
+  data_.ReserveAdvised(expected_rows, has_weight);
 }
 
 void FitDataBuilder::Add(const SampleRow& row) {
@@ -173,18 +167,20 @@ FitData FitDataBuilder::Finish() {
 
 namespace {
 
-// The fit data of rows 0 … n−1, as a FitDataBuilder handed them one by one would make them (the
+// Rows 0 … n−1 appended to `data`, as a FitDataBuilder handed them one by one would add them (the
 // same bits), on `num_threads` threads: fill_row(i, &row, &viewer) fills row i (its viewer, if
 // any, in `viewer`). Every row's terms go to its own slot; the rows that cannot be used are then
-// squeezed out in order, so the rows keep the order a builder would give them.
+// squeezed out in order, so the rows keep the order a builder would give them. Not sorted.
 template <typename FillRow>
-FitData BuildFitDataFrom(const Scene& scene, size_t n, bool has_weight, ShadingModel model,
-                         int num_threads, const FillRow& fill_row) {
-  FitData data = EmptyFitData(scene, model);
-  ReserveAdvised(n, has_weight, &data);
+void AppendRowsFrom(const Scene& scene, size_t n, bool has_weight, int num_threads,
+                    const FillRow& fill_row, FitData* data) {
+  const ShadingModel model = data->model;
+  const size_t base = data->size();
+  const bool with_weight = has_weight || !data->weight.empty();
+  if (with_weight && data->weight.empty()) data->weight.assign(base, 1.0);
   // Zero-filled on this thread: with the huge-page advice, a few dozen page faults and a memset;
   // the terms are the work worth spreading.
-  data.Resize(n, has_weight);
+  data->Resize(base + n, with_weight);
   constexpr int32_t kUnusable = FitData::kUnusableRow;  // in `light`: the row is dropped below
   std::atomic<size_t> dropped{0};
   ForEachChunk(n, kSampleChunkSize, ResolveThreadCount(num_threads),
@@ -199,17 +195,28 @@ FitData BuildFitDataFrom(const Scene& scene, size_t n, bool has_weight, ShadingM
                    // As FitDataBuilder::Add: a zero weight, or a point at its light or the
                    // viewer, contributes nothing to the fit.
                    if (row.weight == 0.0 || !ComputeSampleGeometry(scene, row, model, &g)) {
-                     data.light[i] = kUnusable;
+                     data->light[base + i] = kUnusable;
                      ++chunk_dropped;
                      continue;
                    }
-                   data.Set(i, g, row.light, row.value);
-                   if (has_weight) data.weight[i] = row.weight;
+                   data->Set(base + i, g, row.light, row.value);
+                   if (with_weight) data->weight[base + i] = row.weight;
                  }
                  dropped += chunk_dropped;
                });
-  data.dropped = dropped;
-  if (data.dropped > 0) data.Resize(data.RemoveUnusableRows([](size_t, size_t) {}), has_weight);
+  data->dropped += dropped;
+  if (dropped > 0) {
+    data->Resize(data->RemoveUnusableRows(base, [](size_t, size_t) {}), with_weight);
+  }
+}
+
+// The fit data of rows 0 … n−1 (AppendRowsFrom), sorted by light.
+template <typename FillRow>
+FitData BuildFitDataFrom(const Scene& scene, size_t n, bool has_weight, ShadingModel model,
+                         int num_threads, const FillRow& fill_row) {
+  FitData data = EmptyFitData(scene, model);
+  data.ReserveAdvised(n, has_weight);
+  AppendRowsFrom(scene, n, has_weight, num_threads, fill_row, &data);
   // As Add keeps them: no weights where every kept row's is 1.
   if (std::all_of(data.weight.begin(), data.weight.end(), [](double w) { return w == 1.0; })) {
     data.weight = std::vector<double>();
@@ -218,19 +225,29 @@ FitData BuildFitDataFrom(const Scene& scene, size_t n, bool has_weight, ShadingM
   return data;
 }
 
+// Row i of a SampleSet, for AppendRowsFrom.
+auto SampleSetRows(const SampleSet& samples) {
+  return [&samples](size_t i, SampleRow* row, glm::dvec3*) {
+    row->light = samples.light[i];
+    row->position = samples.position[i];
+    row->normal = samples.normal[i];
+    row->value = samples.value[i];
+    row->weight = samples.Weight(i);
+    row->viewer = samples.viewer.empty() ? nullptr : &samples.viewer[i];
+  };
+}
+
 }  // namespace
 
 FitData BuildFitData(const Scene& scene, const SampleSet& samples, ShadingModel model,
                      int num_threads) {
   return BuildFitDataFrom(scene, samples.size(), !samples.weight.empty(), model, num_threads,
-                          [&](size_t i, SampleRow* row, glm::dvec3*) {
-                            row->light = samples.light[i];
-                            row->position = samples.position[i];
-                            row->normal = samples.normal[i];
-                            row->value = samples.value[i];
-                            row->weight = samples.Weight(i);
-                            row->viewer = samples.viewer.empty() ? nullptr : &samples.viewer[i];
-                          });
+                          SampleSetRows(samples));
+}
+
+void AppendFitData(const Scene& scene, const SampleSet& samples, int num_threads, FitData* data) {
+  AppendRowsFrom(scene, samples.size(), !samples.weight.empty(), num_threads,
+                 SampleSetRows(samples), data);
 }
 
 FitData BuildFitData(const Scene& scene, const SampleView& samples, ShadingModel model,

@@ -46,17 +46,19 @@ void ReportCosts(const FitContext& fit, const PreparedData& prepared,
   };
   const double channels = fit.channels_fitted == 1 ? 3.0 : 1.0;
   result.initial_cost = to_input_units(channels * result.initial_cost);
-  NormalEquations final_sums;
-  Accumulate(data, state->theta.data(), state->loss.get(), false, fit.num_threads, &final_sums);
-  result.cost = to_input_units(channels * final_sums.cost);
+  // From the solve's last pass where it was at this θ (CostAt).
+  const double final_cost = CostAt(fit, *state, state->theta);
+  result.cost = to_input_units(channels * final_cost);
   // rmse from plain residuals, whatever the loss (for plain least squares, the cost's).
-  NormalEquations plain = final_sums;
+  double plain_cost = final_cost;
   if (state->loss != nullptr) {
+    NormalEquations plain;
     Accumulate(data, state->theta.data(), nullptr, false, fit.num_threads, &plain);
+    plain_cost = plain.cost;
   }
   double weight_sum = 0.0;
   for (size_t i = 0; i < data.size(); ++i) weight_sum += data.Weight(i);
-  result.rmse = value_scale * std::sqrt(2.0 * channels * plain.cost / (3.0 * weight_sum));
+  result.rmse = value_scale * std::sqrt(2.0 * channels * plain_cost / (3.0 * weight_sum));
   fit.trace->Mark("final cost, rmse");
 
   // The robust scale the fit ended with, as a σ (RobustSigma).

@@ -9,6 +9,103 @@
 
 namespace phongfit {
 
+namespace {
+
+// The scene's views decoded `batch` at a time, add(images, first, rows) called with each batch's
+// samples in view order, so that memory holds the caller's data and
+// one batch of decoded rows, not every view's rows beside them. The load's statistics are
+// returned, merged over the batches as one load of every view would give them. `first`: the first
+// batch, where `rows` is how many rows every view may give (for the caller to reserve; 0 after it).
+// With one camera,
+// its pixel geometry is computed once for all batches (at 1024² pixels × 50 views, 25 batches on
+// 2 threads: each one ray per pixel and 52 MB of fresh memory); views with cameras of their own
+// compute theirs where they are read.
+template <typename AddBatch>
+ImageLoadStats LoadViewsInBatches(const Scene& scene, ImageLoadOptions load, size_t batch,
+                                  const AddBatch& add) {
+  const std::vector<ImageView>& views = scene.images->views;
+  load.view_total = views.size();
+  // The views' size, once for all batches: each batch's loader then holds its views to it, as
+  // one load of every view would (a batch alone would take its own first view's).
+  int width = 0, height = 0;
+  ResolveImageSize(*scene.images, &width, &height);
+  if (!scene.images->HasViewCameras()) {
+    load.geometry = std::make_shared<const PixelGeometry>(ComputePixelGeometry(
+        *scene.images, scene.images->camera, width, height, LoadGeometryMesh(*scene.images)));
+  }
+  ImageLoadStats stats;
+  ImageSamples images;  // one for every batch: its arrays' pages are reused
+  for (size_t begin = 0; begin < views.size(); begin += batch) {
+    Scene part = scene;
+    part.images->width = width;
+    part.images->height = height;
+    part.images->views.assign(views.begin() + begin,
+                              views.begin() + std::min(views.size(), begin + batch));
+    load.view_offset = begin;
+    LoadImageSamples(part, load, &images);
+    if (begin == 0) {
+      stats = images.stats;
+      stats.per_view.clear();
+      stats.total = ImageViewStats();
+      stats.views = 0;
+      stats.seconds = 0.0;
+    }
+    stats.views += images.stats.views;
+    stats.seconds += images.stats.seconds;
+    for (const ImageViewStats& view : images.stats.per_view) {
+      stats.per_view.push_back(view);
+      stats.total.samples += view.samples;
+      stats.total.nan += view.nan;
+      stats.total.saturated += view.saturated;
+      stats.total.dark += view.dark;
+      stats.total.shadowed += view.shadowed;
+    }
+    size_t rows = 0;
+    if (begin == 0) {
+      // Where the views have cameras of their own, geometry_pixels is summed over this batch's
+      // views (CountStats), so it is taken per view.
+      const size_t batch_views = std::max<size_t>(1, images.stats.views);
+      rows = images.stats.cameras == 1
+                 ? views.size() * images.stats.geometry_pixels
+                 : (images.stats.geometry_pixels * views.size() + batch_views - 1) / batch_views;
+    }
+    add(images, begin == 0, rows);
+  }
+  return stats;
+}
+
+// The fit data of the scene's images: with one camera the views are decoded a few at a time (as
+// many as there are threads) and each batch's rows appended to arrays reserved once for every
+// view, so that memory never holds the decoded samples (84 bytes a row) beside the fit data (60):
+// at the DiLiGenT ball's 1.5e6 rows that was 127 MB more at the peak, and its page faults a
+// quarter of the load's time. The rows are those of one BuildFitData of every view's samples, bit
+// for bit: each row's terms are its own, and the one stable sort by light at the end gives the
+// order a sort of all rows at once would. Views with cameras of their own are loaded in one batch,
+// so that a camera that several views share is computed once.
+FitData BuildImageFitData(const Scene& scene, ShadingModel model, int num_threads,
+                          const ProgressCallback& view_progress, ImageLoadStats* stats) {
+  ImageLoadOptions load;
+  load.num_threads = num_threads;
+  load.progress = view_progress;
+  const size_t views = scene.images->views.size();
+  const size_t batch =
+      scene.images->HasViewCameras() ? views : static_cast<size_t>(ResolveThreadCount(num_threads));
+  FitData data;
+  *stats = LoadViewsInBatches(scene, load, batch,
+                              [&](const ImageSamples& images, bool first, size_t rows) {
+                                if (first) {
+                                  data = EmptyFitData(images.scene, model);
+                                  data.ReserveAdvised(rows, /*with_weight=*/false);
+                                }
+                                // The image rows see the camera as their viewer (images.scene).
+                                AppendFitData(images.scene, images.samples, num_threads, &data);
+                              });
+  data.SortByLight();
+  return data;
+}
+
+}  // namespace
+
 SceneFitData BuildSceneFitData(const Scene& scene, std::optional<FitData> samples_data,
                                ShadingModel model, int num_threads,
                                const ProgressCallback& view_progress) {
@@ -19,16 +116,9 @@ SceneFitData BuildSceneFitData(const Scene& scene, std::optional<FitData> sample
   out.data.model = model;
   if (samples_data) out.data = std::move(*samples_data);
   if (scene.images) {
-    ImageLoadOptions options;
-    options.num_threads = num_threads;
-    options.progress = view_progress;
-    FitData image_data;
-    {
-      const ImageSamples images = LoadImageSamples(scene, options);
-      // The image rows see the camera as their viewer (images.scene), the CSV rows the scene's.
-      image_data = BuildFitData(images.scene, images.samples, model, num_threads);
-      out.image_stats = images.stats;
-    }  // the decoded samples are freed before the data are joined
+    // The image rows see the camera as their viewer, the CSV rows the scene's.
+    FitData image_data =
+        BuildImageFitData(scene, model, num_threads, view_progress, &out.image_stats.emplace());
     if (samples_data) {
       // The image rows may see more lights than the CSV rows: a mesh's shadows add blocked copies
       // of the scene's lights after them (image_scene.h), which no CSV row refers to.
@@ -46,10 +136,11 @@ SceneFitData BuildSceneFitData(const Scene& scene, std::optional<FitData> sample
 
 SceneFit FitScene(const Scene& scene, std::optional<FitData> samples_data, ShadingModel model,
                   const FitOptions& options, const ProgressCallback& view_progress) {
-  const SceneFitData input =
+  SceneFitData input =
       BuildSceneFitData(scene, std::move(samples_data), model, options.num_threads, view_progress);
   SceneFit out;
-  out.result = FitMaterial(input.data, options);
+  // The fit keeps the data: they are reduced in place, not copied (FitMaterial).
+  out.result = FitMaterial(std::move(input.data), options);
   out.image_stats = input.image_stats;
   return out;
 }
@@ -122,74 +213,26 @@ SceneVaryingFit FitSceneVarying(const Scene& scene, ShadingModel model, const Fi
   load.texel_width = map_size;
   load.texel_height = map_size;
   load.progress = view_progress;
-  load.view_total = scene.images->views.size();
   SceneVaryingFit out;
   PixelFitData data;
   // The views are decoded a few at a time (as many as there are threads) and each batch's rows
   // appended to the fit's arrays, reserved once for every view: memory holds the fit data and one
   // batch of decoded rows, not all of them twice over (measured at 1024² pixels × 50 views: 8.05
   // GB peak when all views were loaded first, for 3.1 GB of fit data).
-  const std::vector<ImageView>& views = scene.images->views;
   const size_t batch = static_cast<size_t>(ResolveThreadCount(options.num_threads));
-  ImageLoadStats& stats = out.image_stats;
-  // The views' size, once for all batches: each batch's loader then holds its views to it, as
-  // one load of every view would (a batch alone would take its own first view's).
-  int width = 0, height = 0;
-  ResolveImageSize(*scene.images, &width, &height);
-  // With one camera, its pixel geometry once for all batches, not once a batch (at 1024² pixels ×
-  // 50 views, 25 batches on 2 threads: each one ray per pixel and 52 MB of fresh memory).
-  if (!scene.images->HasViewCameras()) {
-    load.geometry = std::make_shared<const PixelGeometry>(ComputePixelGeometry(
-        *scene.images, scene.images->camera, width, height, LoadGeometryMesh(*scene.images)));
-  }
-  for (size_t begin = 0; begin < views.size(); begin += batch) {
-    Scene part = scene;
-    part.images->width = width;
-    part.images->height = height;
-    part.images->views.assign(views.begin() + begin,
-                              views.begin() + std::min(views.size(), begin + batch));
-    load.view_offset = begin;
-    const ImageSamples images = LoadImageSamples(part, load);
-    if (begin == 0) {
-      stats = images.stats;
-      stats.per_view.clear();
-      stats.total = ImageViewStats();
-      stats.views = 0;
-      stats.seconds = 0.0;
-      // The rows of every view: where the views have cameras of their own, geometry_pixels is
-      // summed over this batch's views (CountStats), so it is taken per view.
-      const size_t pixels_per_view =
-          images.stats.cameras == 1
-              ? images.stats.geometry_pixels
-              : images.stats.geometry_pixels / std::max<size_t>(1, images.stats.views);
-      data.Reserve(views.size() * pixels_per_view);
-      // Advised before any row is written: the 64 bytes a row that every batch appends then
-      // fault in 2 MiB at a time, not 4 KiB (util/huge_pages.h).
-      AdviseHugePages(data.data.n_dot_l);
-      AdviseHugePages(data.data.spec_base);
-      AdviseHugePages(data.data.log_spec);
-      AdviseHugePages(data.data.distance);
-      AdviseHugePages(data.data.light);
-      AdviseHugePages(data.data.observed);
-      AdviseHugePages(data.pixel);
-    }
-    stats.views += images.stats.views;
-    stats.seconds += images.stats.seconds;
-    for (const ImageViewStats& view : images.stats.per_view) {
-      stats.per_view.push_back(view);
-      stats.total.samples += view.samples;
-      stats.total.nan += view.nan;
-      stats.total.saturated += view.saturated;
-      stats.total.dark += view.dark;
-      stats.total.shadowed += view.shadowed;
-    }
-    data.Append(texels ? BuildPixelFitData(images.scene, images.samples, images.texel, map_size,
-                                           map_size, model, options.num_threads)
-                       : BuildPixelFitData(images.scene, images.samples, images.pixel,
-                                           images.stats.width, images.stats.height, model,
-                                           options.num_threads));
-  }
-  load.geometry.reset();  // the pixel geometry (and a mesh's ray tracer) are not the fit's
+  out.image_stats = LoadViewsInBatches(
+      scene, load, batch, [&](const ImageSamples& images, bool first, size_t rows) {
+        if (first) {
+          data.data.ReserveAdvised(rows, /*with_weight=*/false);
+          data.pixel.reserve(rows);
+          AdviseHugePages(data.pixel);
+        }
+        data.Append(texels ? BuildPixelFitData(images.scene, images.samples, images.texel, map_size,
+                                               map_size, model, options.num_threads)
+                           : BuildPixelFitData(images.scene, images.samples, images.pixel,
+                                               images.stats.width, images.stats.height, model,
+                                               options.num_threads));
+      });
   out.result = FitVaryingMaterial(data, options, vary);
   if (texels) out.result.maps.space = MapSpace::kTexels;
   return out;

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "estimate_uncertainty.h"
@@ -82,19 +83,32 @@ struct FitState {
   std::array<double, kNumParameters> theta{};
   FitResult result;
   std::unique_ptr<ceres::LossFunction> loss;  // at result.loss_scale; null for least squares
+  // The last solve's pass at the θ it returned, where it has one (Solve's final_sums): the
+  // uncertainty and the costs at that θ are taken from it, not summed again.
+  std::optional<SumsAtTheta> sums;
 };
+
+// The solve's sums where they are those at θ under the current loss (plain least squares), else
+// null.
+inline const NormalEquations* SumsAt(const FitState& state,
+                                     const std::array<double, kNumParameters>& theta) {
+  return state.loss == nullptr && state.sums && state.sums->At(theta) ? &state.sums->sums : nullptr;
+}
 
 // What the data determine at the solution (uncertainty.h), for `state` as it stands.
 inline FitUncertainty Uncertainty(const FitContext& fit, const FitState& state,
                                   const ParameterPlan& plan,
                                   const std::array<double, kNumParameters>& theta) {
   return EstimateUncertainty(fit.data, theta.data(), plan.FreeIndices(), state.loss.get(),
-                             ToString(fit.options.loss), fit.channels_fitted, fit.num_threads);
+                             ToString(fit.options.loss), fit.channels_fitted, fit.num_threads,
+                             kNullDirectionRatio, /*test_noise_model=*/true, SumsAt(state, theta));
 }
 
-// The cost at θ under the current loss.
+// The cost at θ under the current loss. (A pass with the Jacobian sums the cost as one without:
+// the same bits.)
 inline double CostAt(const FitContext& fit, const FitState& state,
                      const std::array<double, kNumParameters>& theta) {
+  if (const NormalEquations* sums = SumsAt(state, theta)) return sums->cost;
   NormalEquations sums;
   Accumulate(fit.data, theta.data(), state.loss.get(), false, fit.num_threads, &sums);
   return sums.cost;

@@ -177,49 +177,119 @@ bool ScaleLights(const FitData& data, std::array<double, kLogShininess>* light_s
   return lights_rescaled;
 }
 
-// The used samples of `data` into `out`, in the data's units (values / value_scale, distances /
-// distance_scale, weights / weight_scale, light colours / light_scale), channels g and b set to 0
-// where `tied`.
-void CopyInDataUnits(const FitData& data, const std::vector<uint8_t>& used, bool tied,
-                     double value_scale, double distance_scale, double weight_scale,
-                     const std::array<double, kLogShininess>& light_scale, FitData* out) {
-  out->model = data.model;
-  out->lighting = data.lighting;
-  for (SampleLighting& lighting : out->lighting) {
+// The light colours in the data's units (colour / light_scale), channels g and b set to 0 where
+// `tied` (they then see no light and observe 0: their residuals vanish, and the fit's work is
+// that of one channel).
+std::vector<SampleLighting> LightingInDataUnits(
+    std::vector<SampleLighting> lighting, bool tied,
+    const std::array<double, kLogShininess>& light_scale) {
+  for (SampleLighting& l : lighting) {
     for (int c = 0; c < 3; ++c) {
-      lighting.ambient[c] /= light_scale[c];
-      lighting.diffuse[c] /= light_scale[3 + c];
-      lighting.specular[c] /= light_scale[6 + c];
+      l.ambient[c] /= light_scale[c];
+      l.diffuse[c] /= light_scale[3 + c];
+      l.specular[c] /= light_scale[6 + c];
+    }
+    if (tied) {
+      for (Rgb* rgb : {&l.ambient, &l.diffuse, &l.specular}) (*rgb)[1] = (*rgb)[2] = 0.0;
     }
   }
-  out->light_directional = data.light_directional;
-  out->dropped = data.dropped;
-  for (size_t i = 0; i < data.size(); ++i) {
+  return lighting;
+}
+
+// The scales a sample's terms are divided by (powers of 2: the change is exact).
+struct RowUnits {
+  bool tied = false;
+  double value_scale = 1.0, distance_scale = 1.0, weight_scale = 1.0;
+};
+
+// Row `from` of `data` in the data's units, as FitData::Add would store it, into row `to` of
+// `out` (which may be `data` itself, with to ≤ from) and its weight, in the data's units, into *w.
+void RowInDataUnits(const FitData& data, size_t from, const RowUnits& units, size_t to,
+                    FitData* out, double* w) {
+  SampleGeometry g;
+  g.n_dot_l = data.n_dot_l[from];
+  g.spec_base = data.spec_base[from];
+  g.distance = data.distance[from] / units.distance_scale;
+  g.directional = data.Directional(from);
+  Rgb value = data.observed[from];
+  for (double& v : value) v /= units.value_scale;
+  if (units.tied) value[1] = value[2] = 0.0;
+  *w = data.Weight(from) / units.weight_scale;
+  out->Set(to, g, data.light[from], value);
+}
+
+// The used samples of `data`, in place, in the data's units (values / value_scale, distances /
+// distance_scale, weights / weight_scale, light colours / light_scale), channels g and b set to 0
+// where `tied`: the used rows move down over the others, in order, so that a fit that owns its
+// data holds them once (at 1.5e6 samples a copy grown row by row was 85 MB more at the peak and
+// 0.1 s). The weights stay only where one is not 1, as FitData::Add keeps them. (Without weights
+// the weight scale is 1: MeanWeight.)
+void ToDataUnitsInPlace(const std::vector<uint8_t>& used, const RowUnits& units,
+                        const std::array<double, kLogShininess>& light_scale, FitData* data) {
+  const bool had_weight = !data->weight.empty();
+  bool any_weight = false;
+  size_t kept = 0;
+  for (size_t i = 0; i < data->size(); ++i) {
     if (!used[i]) continue;
-    SampleGeometry g;
-    g.n_dot_l = data.n_dot_l[i];
-    g.spec_base = data.spec_base[i];
-    g.distance = data.distance[i] / distance_scale;
-    g.directional = data.Directional(i);
-    Rgb value = data.observed[i];
-    for (double& v : value) v /= value_scale;
-    if (tied) value[1] = value[2] = 0.0;
-    out->Add(g, data.light[i], value, data.Weight(i) / weight_scale);
+    double w = 1.0;
+    RowInDataUnits(*data, i, units, kept, data, &w);
+    if (had_weight) data->weight[kept] = w;
+    any_weight = any_weight || w != 1.0;
+    ++kept;
   }
-  if (tied) {
-    // Channels 1 and 2 see no light and observe 0: their residuals vanish, and the fit's work is
-    // that of one channel.
-    for (SampleLighting& lighting : out->lighting) {
-      for (Rgb* rgb : {&lighting.ambient, &lighting.diffuse, &lighting.specular}) {
-        (*rgb)[1] = (*rgb)[2] = 0.0;
-      }
-    }
-  }
+  data->Resize(kept, had_weight);
+  if (!any_weight) data->weight = std::vector<double>();
+  data->lighting = LightingInDataUnits(std::move(data->lighting), units.tied, light_scale);
+}
+
+// The units of the samples `use` marks as used (as Prepare chooses them).
+DataUnits UnitsOf(const FitData& data, const SampleUse& use) {
+  DataUnits units;
+  units.value = PowerOfTwoScale(RootMeanSquare(data, use.used));
+  units.distance = use.d_max > 0.0 ? PowerOfTwoScale(std::sqrt(use.d_min * use.d_max)) : 1.0;
+  units.weight = PowerOfTwoScale(MeanWeight(data, use.used), /*even=*/true);
+  ScaleLights(data, &units.light);
+  return units;
 }
 
 }  // namespace
 
-PreparedData PrepareFitData(const FitData& data, const FitOptions& options) {
+bool DataUnits::Rescaled() const {
+  bool rescaled = value != 1.0 || distance != 1.0 || weight != 1.0;
+  for (double l : light) rescaled = rescaled || l != 1.0;
+  return rescaled;
+}
+
+double DataUnits::Unscale(int index, double x) const {
+  if (index < kLogShininess) return x * (value / light[index]);
+  if (index == kAttLinear) return x / distance;
+  if (index == kAttQuadratic) return x / (distance * distance);
+  return x;
+}
+
+FitOptions DataUnits::ScaledOptions(const FitOptions& options) const {
+  FitOptions scaled = options;
+  for (auto& [index, x] : scaled.fixed) {
+    if (index < kLogShininess) x /= value / light[index];
+    if (index == kAttLinear) x *= distance;
+    if (index == kAttQuadratic) x *= distance * distance;
+  }
+  return scaled;
+}
+
+DataUnits ChooseDataUnits(const FitData& data) {
+  return UnitsOf(data, FindInformativeSamples(data));
+}
+
+FitData InDataUnits(const FitData& data, const DataUnits& units) {
+  FitData out = data;
+  ToDataUnitsInPlace(std::vector<uint8_t>(data.size(), 1),
+                     RowUnits{/*tied=*/false, units.value, units.distance, units.weight},
+                     units.light, &out);
+  return out;
+}
+
+PreparedData PreparedData::Prepare(const FitData& data, const FitOptions& options, FitData* owned) {
   PreparedData prepared;
   const SampleUse use = FindInformativeSamples(data);
   const double rms = RootMeanSquare(data, use.used);
@@ -230,12 +300,20 @@ PreparedData PrepareFitData(const FitData& data, const FitOptions& options) {
   prepared.weight_scale_ = PowerOfTwoScale(MeanWeight(data, use.used), /*even=*/true);
   const bool lights_rescaled = ScaleLights(data, &prepared.light_scale_);
   const bool tied = data.size() > 0 && ChannelsAreTied(data, options);
-  prepared.input_ = &data;
   const bool rescaled = prepared.value_scale_ != 1.0 || prepared.distance_scale_ != 1.0 ||
                         prepared.weight_scale_ != 1.0 || lights_rescaled;
-  if (use.uninformative == 0 && !tied && !rescaled) return prepared;
-  CopyInDataUnits(data, use.used, tied, prepared.value_scale_, prepared.distance_scale_,
-                  prepared.weight_scale_, prepared.light_scale_, &prepared.reduced_.emplace());
+  const bool changes = use.uninformative > 0 || tied || rescaled;
+  if (owned != nullptr) {
+    prepared.reduced_.emplace(std::move(*owned));  // `data` is *owned: read no more of it
+  } else if (changes) {
+    prepared.reduced_.emplace(data);
+  } else {
+    prepared.input_ = &data;
+  }
+  if (!changes) return prepared;
+  const RowUnits units{tied, prepared.value_scale_, prepared.distance_scale_,
+                       prepared.weight_scale_};
+  ToDataUnitsInPlace(use.used, units, prepared.light_scale_, &*prepared.reduced_);
   if (use.uninformative > 0) {
     prepared.skipped_.emplace_back(
         "samples", std::to_string(use.uninformative) +
@@ -252,28 +330,37 @@ PreparedData PrepareFitData(const FitData& data, const FitOptions& options) {
   return prepared;
 }
 
+PreparedData PrepareFitData(const FitData& data, const FitOptions& options) {
+  return PreparedData::Prepare(data, options, nullptr);
+}
+
+PreparedData PrepareFitData(FitData&& data, const FitOptions& options) {
+  return PreparedData::Prepare(data, options, &data);
+}
+
 double PreparedData::ResidualScale() const {
   // Weighted residuals √w·r: w is weight_scale times smaller (a power of 4, so its root is exact).
   return value_scale_ * std::sqrt(weight_scale_);
 }
 
+DataUnits PreparedData::Units() const {
+  DataUnits units;
+  units.value = value_scale_;
+  units.distance = distance_scale_;
+  units.weight = weight_scale_;
+  units.light = light_scale_;
+  return units;
+}
+
 FitOptions PreparedData::ScaledOptions(const FitOptions& options) const {
-  FitOptions scaled = options;
-  for (auto& [index, value] : scaled.fixed) {
-    if (index < kLogShininess) value /= value_scale_ / light_scale_[index];
-    if (index == kAttLinear) value *= distance_scale_;
-    if (index == kAttQuadratic) value *= distance_scale_ * distance_scale_;
-  }
+  FitOptions scaled = Units().ScaledOptions(options);
   // The loss compares w·r² with its scale²: in units of √w·r.
   scaled.loss_scale /= ResidualScale();
   return scaled;
 }
 
 double PreparedData::UnscaleStandardError(int index, double se) const {
-  if (index < kLogShininess) return se * (value_scale_ / light_scale_[index]);
-  if (index == kAttLinear) return se / distance_scale_;
-  if (index == kAttQuadratic) return se / (distance_scale_ * distance_scale_);
-  return se;
+  return Units().Unscale(index, se);
 }
 
 void PreparedData::Unscale(std::array<double, kNumParameters>* theta) const {

@@ -27,7 +27,24 @@ namespace phongfit {
 // of 1e12 from scale alone hides real directions. Within a factor 16 it adds at most 16⁴ ≈ 7e4.
 constexpr double kRescaleBeyond = 16.0;
 
-// The data a fit runs on: the input itself, or a reduced copy where something was left out.
+// The units a fit's data are rescaled to (PrepareFitData's, powers of 2 so that the change is
+// exact): value_data = value / value, distance_data = distance / distance, weight_data = weight /
+// weight (a power of 4), light colours / light[θ index of the reflectance they multiply].
+struct DataUnits {
+  double value = 1.0;
+  double distance = 1.0;
+  double weight = 1.0;
+  std::array<double, kLogShininess> light{1, 1, 1, 1, 1, 1, 1, 1, 1};
+  bool Rescaled() const;
+  // A θ entry (or its standard error) from the data's units back to the input's: reflectances ×
+  // value / light, b ÷ distance, c ÷ distance²; a and log s have no units.
+  double Unscale(int index, double x) const;
+  // The user's fixed values (FitOptions::fixed) in the data's units.
+  FitOptions ScaledOptions(const FitOptions& options) const;
+};
+
+// The data a fit runs on: the input itself, or a reduced copy where something was left out (or
+// the input, reduced in place, where the fit was given it to keep).
 class PreparedData {
  public:
   const FitData& data() const { return reduced_ ? *reduced_ : *input_; }
@@ -57,7 +74,12 @@ class PreparedData {
   double UnscaleStandardError(int index, double se) const;
 
  private:
+  DataUnits Units() const;  // the scales below as one value
+  // PrepareFitData's work. `owned`, where given, is `data` itself, which the result then keeps
+  // (changed in place); else the result refers to `data`, or holds a changed copy of it.
+  static PreparedData Prepare(const FitData& data, const FitOptions& options, FitData* owned);
   friend PreparedData PrepareFitData(const FitData& data, const FitOptions& options);
+  friend PreparedData PrepareFitData(FitData&& data, const FitOptions& options);
   const FitData* input_ = nullptr;
   std::optional<FitData> reduced_;
   bool tied_ = false;
@@ -69,10 +91,20 @@ class PreparedData {
   std::vector<std::string> warnings_;
 };
 
+// The units of `data`'s informative samples (kRescaleBeyond), as PrepareFitData chooses them.
+DataUnits ChooseDataUnits(const FitData& data);
+
+// Every row of `data` in `units`, in its order (none dropped: the per-pixel fit keeps each row's
+// pixel beside it).
+FitData InDataUnits(const FitData& data, const DataUnits& units);
+
 // Uninformative samples dropped, grey input reduced to one channel, values and distances far from
 // unit scale rescaled (see kRescaleBeyond); `data` must outlive the
 // result. Throws InputError if no sample carries information.
 PreparedData PrepareFitData(const FitData& data, const FitOptions& options);
+// The same for data the fit may keep: they are changed in place (held once, not copied), with
+// the same bits as the copy above.
+PreparedData PrepareFitData(FitData&& data, const FitOptions& options);
 
 // True where the three channels are one problem: every observed value and light colour is grey
 // and the user's fixed values are the same in every channel.

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "util/parallel.h"
 
@@ -416,6 +417,26 @@ bool AttenuationPositiveOver(const double* theta, double min_offset, double max_
   return lowest > 0.0;
 }
 
+bool SumsAtTheta::At(const std::array<double, kNumParameters>& at) const {
+  return std::memcmp(theta.data(), at.data(), sizeof(theta)) == 0;
+}
+
+bool SampleCostFunction::SumsAt(const double* x, SumsAtTheta* out) const {
+  if (loss_ != nullptr || distance_origin_ != 0.0) return false;
+  const int p = static_cast<int>(free_.size());
+  for (const CachedPass& pass : cache_) {
+    // The bits, not ==: the sums are handed on as those at exactly this θ.
+    if (pass.x.size() != static_cast<size_t>(p) ||
+        std::memcmp(x, pass.x.data(), p * sizeof(double)) != 0) {
+      continue;
+    }
+    out->theta = FullTheta(x);
+    out->sums = pass.sums;
+    return true;
+  }
+  return false;
+}
+
 bool SampleCostFunction::AttenuationPositive(const double* theta) const {
   return AttenuationPositiveOver(theta, min_offset_, max_offset_);
 }
@@ -438,12 +459,21 @@ bool SampleCostFunction::Evaluate(double const* const* parameters, double* resid
   if (!AttenuationPositive(theta.data())) return false;
   const int p = static_cast<int>(free_.size());
   const double* x = parameters[0];
-  if (!std::equal(x, x + p, cached_x_.begin(), cached_x_.end())) {
-    Accumulate(data_, theta.data(), distance_origin_, loss_, /*with_jacobian=*/true, num_threads_,
-               &cached_sums_);
-    cached_x_.assign(x, x + p);
+  const auto at_x = [&](const CachedPass& pass) {
+    return std::equal(x, x + p, pass.x.begin(), pass.x.end());
+  };
+  if (!at_x(cache_[newest_])) {
+    if (at_x(cache_[1 - newest_])) {
+      newest_ = 1 - newest_;
+    } else {
+      CachedPass& oldest = cache_[1 - newest_];
+      Accumulate(data_, theta.data(), distance_origin_, loss_, /*with_jacobian=*/true, num_threads_,
+                 &oldest.sums);
+      oldest.x.assign(x, x + p);
+      newest_ = 1 - newest_;
+    }
   }
-  const NormalEquations& sums = cached_sums_;
+  const NormalEquations& sums = cache_[newest_].sums;
   if (!std::isfinite(sums.cost)) return false;  // Ceres then shrinks the step
 
   const double total = 2.0 * sums.cost;  // |r|² of the full residual

@@ -34,6 +34,17 @@ struct NormalEquations {
   std::array<double, kNumParameters> jtr{};
 };
 
+// A pass's sums kept with the θ they were summed at (plain least squares, the attenuation in d:
+// Accumulate(data, theta, nullptr, true, …)), so that a stage after the solve that needs the sums
+// at the solution (the uncertainty's JᵀJ, the final cost) takes them instead of a pass of its
+// own: the same function of the same θ, so the same bits.
+struct SumsAtTheta {
+  std::array<double, kNumParameters> theta{};
+  NormalEquations sums;
+  // Whether these are the sums at `at`: the same bits of every entry (−0 is not 0 here).
+  bool At(const std::array<double, kNumParameters>& at) const;
+};
+
 // One pass over all samples at θ. `loss` may be null (plain least squares). With
 // `with_jacobian` false only the cost is summed. Deterministic for any thread count.
 void Accumulate(const FitData& data, const double* theta, const ceres::LossFunction* loss,
@@ -72,6 +83,10 @@ class SampleCostFunction : public ceres::CostFunction {
   // θ with the free entries taken from `x`.
   std::array<double, kNumParameters> FullTheta(const double* x) const;
 
+  // The sums of the pass at x (p free entries), if one of the last two evaluations was at x and
+  // they are reusable: plain least squares, the attenuation in d (distance_origin 0); else false.
+  bool SumsAt(const double* x, SumsAtTheta* out) const;
+
  private:
   bool AttenuationPositive(const double* theta) const;
 
@@ -87,9 +102,15 @@ class SampleCostFunction : public ceres::CostFunction {
   // Jacobian at the same point. Steps are almost always taken near a solution, so every pass sums
   // the Jacobian too (1.7× the time of a cost-only pass, against 2.7× for the two passes) and
   // keeps the sums for the second call. Ceres evaluates from one thread (num_threads = 1, set and
-  // asserted in solve.cc SolveWithCeres), so the cache needs no lock.
-  mutable std::vector<double> cached_x_;
-  mutable NormalEquations cached_sums_;
+  // asserted in solve.cc SolveWithCeres), so the cache needs no lock. Two points are kept, the
+  // last and the one before: a solve that stops on the function tolerance returns the point
+  // before its last trial (Ceres does not take that step), and SumsAt hands its sums on.
+  struct CachedPass {
+    std::vector<double> x;
+    NormalEquations sums;
+  };
+  mutable CachedPass cache_[2];
+  mutable int newest_ = 0;  // the index in cache_ of the last pass
 };
 
 }  // namespace phongfit

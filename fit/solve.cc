@@ -66,7 +66,7 @@ namespace {
 void SolveWithCeres(const FitData& data, const ParameterPlan& plan, const ceres::LossFunction* loss,
                     const FitOptions& options, int num_threads, bool bound_attenuation,
                     double distance_origin, std::array<double, kNumParameters>* theta,
-                    FitResult* result) {
+                    FitResult* result, std::optional<SumsAtTheta>* final_sums = nullptr) {
   const std::vector<int> free = plan.FreeIndices();
   if (free.empty()) {
     result->termination = "every parameter is fixed: nothing to fit";
@@ -111,6 +111,10 @@ void SolveWithCeres(const FitData& data, const ParameterPlan& plan, const ceres:
   assert(solver_options.num_threads == 1 && "SampleCostFunction's cache has no lock");
   ceres::Solve(solver_options, &problem, &summary);
   *theta = cost->FullTheta(x.data());
+  if (final_sums != nullptr) {
+    SumsAtTheta at;
+    if (cost->SumsAt(x.data(), &at)) final_sums->emplace(std::move(at));
+  }
   // The first solve's start is the fit's: its cost there is the fit's initial cost.
   if (std::isnan(result->initial_cost)) result->initial_cost = summary.initial_cost;
   result->iterations += static_cast<int>(summary.iterations.size()) - 1;
@@ -273,7 +277,8 @@ BoundCandidate SolveOnBounds(const FitData& data, const ParameterPlan& plan,
 // See solve.h.
 void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunction* loss,
            const FitOptions& options, int num_threads, std::array<double, kNumParameters>* theta,
-           FitResult* result, bool search_on_bounds) {
+           FitResult* result, bool search_on_bounds, std::optional<SumsAtTheta>* final_sums) {
+  if (final_sums != nullptr) final_sums->reset();
   const std::array<double, kNumParameters> entry = *theta;  // the start, for the bounds
   if (options.centred_attenuation && CentredGauge::Applies(data, plan)) {
     const CentredGauge gauge(data, plan);
@@ -325,7 +330,7 @@ void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunc
     }
   }
   SolveWithCeres(data, plan, loss, options, num_threads, /*bound_attenuation=*/true, 0.0, theta,
-                 result);
+                 result, final_sums);
 }
 
 }  // namespace phongfit

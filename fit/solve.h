@@ -9,12 +9,14 @@
 
 #include <array>
 #include <memory>
+#include <optional>
 
 #include "parameter_plan.h"
 #include "phongfit/core/model.h"
 #include "phongfit/fit/fit.h"
 #include "phongfit/fit/fit_data.h"
 #include "phongfit/fit/fit_options.h"
+#include "sample_cost.h"
 
 namespace phongfit {
 
@@ -45,10 +47,13 @@ double RobustSigma(const FitData& data, const double* theta, int channels);
 // gave 27× the cost). Each active set starts from the entry's θ with the held coefficients at 0
 // and, with `search_on_bounds`, also from a search of its own (not for the multi-start's short
 // solves, where a search for each would cost more than the solves). `options` are in the data's
-// units (PreparedData::ScaledOptions); `loss` may be null.
+// units (PreparedData::ScaledOptions); `loss` may be null. `final_sums`, where given, is set to
+// the sums of the solve's last pass at the θ it returns where it has them (plain least squares,
+// not centred: SampleCostFunction::SumsAt), and reset otherwise.
 void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunction* loss,
            const FitOptions& options, int num_threads, std::array<double, kNumParameters>* theta,
-           FitResult* result, bool search_on_bounds = true);
+           FitResult* result, bool search_on_bounds = true,
+           std::optional<SumsAtTheta>* final_sums = nullptr);
 
 }  // namespace phongfit
 

@@ -9,8 +9,10 @@
 #include <cmath>
 #include <limits>
 
+#include "estimate_uncertainty.h"
 #include "fit_stages.h"
 #include "generic_fit.h"
+#include "identifiability.h"
 #include "parameter_plan.h"
 #include "phong_kernel.h"
 #include "phongfit/core/error.h"
@@ -22,6 +24,7 @@
 #include "util/format.h"
 #include "util/huge_pages.h"
 #include "util/parallel.h"
+#include "varying_lobe.h"
 
 namespace phongfit {
 
@@ -200,6 +203,15 @@ constexpr double kMinKsSeparation = 1e-3;
 // Solves of the shared parameters at most, each after choosing the pixels that fit their own ks
 // at the last solve's θ (the choice depends on the lobe's width): it settles in one or two.
 constexpr int kMaxKsRounds = 3;
+// A pixel fits its own shininess (--vary kd,ks,shininess) only where it fits its own ks and at
+// least this many of its samples show the lobe at its own s: kd, ks and the lobe's width per
+// channel, and one sample more so that a residual judges them.
+constexpr int kMinLobeSamples = 4;
+// ... and only where its t = log s is told from its kd and ks: t's variance at most this many
+// times what it would be with kd and ks known (1/(1 − R²) ≤ 1000, R² of t's column on the
+// others', the bound kMinKsSeparation puts on ks). Above it the lobe's width trades with the
+// highlight's height and s would be the noise's.
+constexpr double kMaxLobeInflation = 1e3;
 
 // The prior of a shrinkage pass (varying_fit.h): λ pseudo-samples per pixel that say kd = kd0
 // (and, for an own ks, ks = ks0), each with a typical sample's information.
@@ -217,11 +229,15 @@ struct Shrinkage {
 // value there), which pixels (of the index) fit their own ks (empty: none, --vary kd; every
 // pixel then uses θ's shared ks), and the shrinkage of the final maps (weight 0 in every pass of
 // the solve: θ is fitted without it).
+// With --vary kd,ks,shininess, own_s marks the pixels (of the index) that fit their own lobe
+// (kd, ks and s: SolveLobe); empty: none.
 struct Projection {
   Rgb fallback{};
   std::vector<uint8_t> own_ks;
   Shrinkage shrink;
+  std::vector<uint8_t> own_s;
   bool OwnKs(size_t k) const { return !own_ks.empty() && own_ks[k] != 0; }
+  bool OwnS(size_t k) const { return !own_s.empty() && own_s[k] != 0; }
 };
 
 // The sums of a pass over the pixels at θ: the cost and the normal equations of the shared
@@ -233,6 +249,10 @@ struct ProjectedSums {
   Eigen::Matrix<double, kNumParameters, kNumParameters> jtj =
       Eigen::Matrix<double, kNumParameters, kNumParameters>::Zero();
   Eigen::Matrix<double, kNumParameters, 1> jtr = Eigen::Matrix<double, kNumParameters, 1>::Zero();
+  // jtj's diagonal before the pixels' values are eliminated: how much each shared parameter
+  // changes the values at all, beside what is left of it once the pixels' own values follow.
+  Eigen::Matrix<double, kNumParameters, 1> raw_diagonal =
+      Eigen::Matrix<double, kNumParameters, 1>::Zero();
   size_t fitted_values = 0;  // per-pixel values the samples determine (and are > 0)
 };
 
@@ -264,6 +284,18 @@ struct PixelOutcome {
   // least over the channels of 1 − ρ², how well kd and ks separate (0 where either is unseen).
   int highlight_samples = 0;
   double separation = 0.0;
+  // The pixel's kd rests on one lit sample (N·L > 0) that could also show a highlight (spec > 0
+  // under a light with a specular part): the sample alone cannot tell the two apart.
+  bool lone_lit_sample = false;
+  // A pixel with its own lobe (Projection::own_s): its log s, the standard error of s
+  // (s·σ(log s), first order; 0 where t is not eliminated), whether t ended strictly inside the
+  // allowed range, and t's variance inflation (LobeSolution). highlight_samples is then at its
+  // own s.
+  bool own_s = false;
+  double log_shininess = 0.0;
+  double shininess_standard_error = 0.0;
+  bool lobe_interior = false;
+  double inflation = 0.0;
 };
 
 // A row's colour-free terms at θ, computed once per pass (ProjectPixel uses them twice).
@@ -298,6 +330,7 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
   // Where `outcome` is asked for: Σ(w·u²)² and Σ(w·v²)², for a shrinkage's typical sample.
   double a_uu2[3] = {0.0, 0.0, 0.0}, a_vv2[3] = {0.0, 0.0, 0.0};
   int highlight_samples = 0;
+  int lit_samples = 0, lit_specular = 0;
   for (size_t k = 0; k < count; ++k) {
     const uint32_t i = rows[k];
     RowTerms& t = terms[k];
@@ -316,6 +349,12 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
     const Rgb& specular = t.lighting->specular;
     if (t.spec_pow >= kHighlightLobe && specular[0] + specular[1] + specular[2] > 0.0) {
       ++highlight_samples;
+    }
+    if (t.lambert > 0.0) {
+      ++lit_samples;
+      if (data.spec_base[i] > 0.0 && specular[0] + specular[1] + specular[2] > 0.0) {
+        ++lit_specular;
+      }
     }
     const double w = data.Weight(i);
     for (int c = 0; c < 3; ++c) {
@@ -417,6 +456,9 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
       for (int q = 0; q <= p; ++q) full(p, q) = full(q, p) = h[c][p][q];
     }
     Eigen::Map<Eigen::Matrix<double, kChannelParameters, 1>> gc(g[c]);
+    for (int p = 0; p < kChannelParameters; ++p) {
+      if (!is_local(p)) sums->raw_diagonal(ChannelIndex(c, p)) += full(p, p);
+    }
     if (shrink != nullptr) {
       // The prior's curvature and gradient on the pixel's own values (0 on a shared ks).
       full(kChannelKd, kChannelKd) += prior_kd[c];
@@ -498,11 +540,67 @@ void ProjectPixel(const FitData& data, const uint32_t* rows, size_t count, const
   }
   outcome->own_ks = own_ks;
   outcome->highlight_samples = highlight_samples;
+  outcome->lone_lit_sample = lit_samples == 1 && lit_specular == 1;
   outcome->separation = 1.0;
   for (int c = 0; c < 3; ++c) {
     const double rho2 = a[c] > 0.0 && a_vv[c] > 0.0 ? a_uv[c] * a_uv[c] / (a[c] * a_vv[c]) : 1.0;
     outcome->separation = std::min(outcome->separation, 1.0 - rho2);
   }
+}
+
+// One pixel with its own lobe at θ (--vary kd,ks,shininess): its kd, ks and s at their optimum
+// and its 13 × 13 block eliminated (SolveLobe, varying_lobe.h), added to `sums` at θ's indices
+// of ka and the attenuation; the shared s and ks do not reach it. Standard errors as
+// ProjectPixel's: σ̂²·[H_ll⁻¹]_jj + c_jᵀ·Σ·c_j over the pixel's 7-value block. No shrinkage
+// (refused with a varying s: CheckVaryingOptions).
+void ProjectLobePixel(const FitData& data, const uint32_t* rows, size_t count, const double* theta,
+                      const Rgb& fallback, const SharedErrors* errors, ProjectedSums* sums,
+                      PixelOutcome* outcome) {
+  const Rgb shared_ks{theta[kKs], theta[kKs + 1], theta[kKs + 2]};
+  const LobeSolution lobe =
+      SolveLobe(data, rows, count, theta, fallback, shared_ks, kHighlightLobe);
+  sums->cost += lobe.cost;
+  sums->fitted_values += static_cast<size_t>(lobe.eliminated_count);
+  for (int a = 0; a < kLobeShared; ++a) {
+    sums->jtr(LobeSharedIndex(a)) += lobe.jtr(a);
+    for (int b = 0; b < kLobeShared; ++b) {
+      sums->jtj(LobeSharedIndex(a), LobeSharedIndex(b)) += lobe.jtj(a, b);
+    }
+  }
+  if (outcome == nullptr) return;
+  outcome->kd = lobe.kd;
+  outcome->ks = lobe.ks;
+  outcome->curvature = lobe.curvature;
+  outcome->ks_curvature = lobe.ks_curvature;
+  outcome->own_ks = true;
+  outcome->own_s = true;
+  outcome->log_shininess = lobe.log_shininess;
+  outcome->lobe_interior = lobe.interior;
+  outcome->inflation = lobe.inflation;
+  outcome->highlight_samples = lobe.highlight_samples;
+  if (errors == nullptr) return;
+  // Each own value's variance; one on its bound gets the one-unknown error without the bound, as
+  // in ProjectPixel (0 where nothing is seen).
+  double standard_error[kLobeLocals];
+  for (int j = 0; j < kLobeLocals; ++j) {
+    standard_error[j] = 0.0;
+    if (!(lobe.h_diagonal[j] > 0.0)) continue;
+    if (!lobe.eliminated[j]) {
+      standard_error[j] = std::sqrt(errors->sigma2 / lobe.h_diagonal[j]);
+      continue;
+    }
+    Eigen::Matrix<double, kNumParameters, 1> v = Eigen::Matrix<double, kNumParameters, 1>::Zero();
+    for (int a = 0; a < kLobeShared; ++a) v(LobeSharedIndex(a)) = lobe.coupling(a, j);
+    const double variance = errors->sigma2 * lobe.local_inverse[j] + v.dot(*errors->covariance * v);
+    standard_error[j] = std::sqrt(std::max(variance, 0.0));
+  }
+  for (int c = 0; c < 3; ++c) {
+    outcome->kd_standard_error[c] = lobe.curvature[c] > 0.0 ? standard_error[c] : 0.0;
+    outcome->ks_standard_error[c] = lobe.ks_curvature[c] > 0.0 ? standard_error[3 + c] : 0.0;
+  }
+  // s = e^t: σ(s) = s·σ(t) to first order. A t held (on a bound) has no error of its own to give.
+  outcome->shininess_standard_error =
+      lobe.eliminated[kLobeT] ? std::exp(lobe.log_shininess) * standard_error[kLobeT] : 0.0;
 }
 
 // One pass over every pixel at θ, in fixed chunks reduced in order (the same sums whatever the
@@ -517,6 +615,12 @@ void ProjectAll(const PixelFitData& input, const PixelIndex& index, const double
   std::vector<ProjectedSums> chunks(num_chunks);
   ForEachChunk(index.size(), kPixelChunk, num_threads, [&](size_t k, size_t begin, size_t end) {
     for (size_t p = begin; p < end; ++p) {
+      if (projection.OwnS(p)) {
+        ProjectLobePixel(input.data, index.rows.data() + index.offset[p],
+                         index.offset[p + 1] - index.offset[p], theta, projection.fallback, errors,
+                         &chunks[k], outcomes != nullptr ? &(*outcomes)[p] : nullptr);
+        continue;
+      }
       ProjectPixel(input.data, index.rows.data() + index.offset[p],
                    index.offset[p + 1] - index.offset[p], theta, shininess, projection.fallback,
                    projection.OwnKs(p), shrink, errors, &chunks[k],
@@ -529,21 +633,30 @@ void ProjectAll(const PixelFitData& input, const PixelIndex& index, const double
     out->prior_cost += chunk.prior_cost;
     out->jtj += chunk.jtj;
     out->jtr += chunk.jtr;
+    out->raw_diagonal += chunk.raw_diagonal;
     out->fitted_values += chunk.fitted_values;
   }
 }
 
 // Which pixels fit their own ks at θ (--vary kd,ks): those with kMinPixelHighlightSamples samples
 // that show their highlight and a 2×2 system that separates kd from ks (kMinKsSeparation); the
-// others keep the shared ks, which their highlight samples (if at least kMinPixelHighlightSamples
-// in all) determine.
+// others keep the shared ks, which all their samples fit (the lobe's tails as well as its peak;
+// where they do not determine it, the fit says so: CovarianceOf).
 struct KsChoice {
-  std::vector<uint8_t> own;      // per pixel of the index
-  size_t few_highlights = 0;     // lit pixels that keep the shared ks: too few highlight samples
-  size_t inseparable = 0;        // ... and those whose kd and ks do not separate
-  size_t shared_highlights = 0;  // highlight samples of the pixels that keep the shared ks
-  bool SharedKsDetermined() const {
-    return shared_highlights >= static_cast<size_t>(kMinPixelHighlightSamples);
+  std::vector<uint8_t> own;     // per pixel of the index
+  size_t few_highlights = 0;    // lit pixels that keep the shared ks: too few highlight samples
+  size_t inseparable = 0;       // ... and those whose kd and ks do not separate
+  std::vector<int> highlights;  // per pixel: its highlight samples at θ's s
+  // With a varying shininess (ChooseOwnLobes): the pixels that fit their own lobe, and of the
+  // pixels with their own ks those that keep the shared s (too few samples show their lobe, or
+  // its s ends on a bound; or t is not told from kd and ks), and the highlight samples at θ's s
+  // of every pixel that keeps the shared s.
+  std::vector<uint8_t> own_s;
+  size_t few_lobe = 0;
+  size_t lobe_inflated = 0;
+  size_t shared_s_highlights = 0;
+  bool SharedSDetermined() const {
+    return own_s.empty() || shared_s_highlights >= static_cast<size_t>(kMinPixelHighlightSamples);
   }
 };
 
@@ -551,17 +664,18 @@ KsChoice ChooseOwnKs(const PixelFitData& input, const PixelIndex& index, const d
                      const Rgb& fallback, int num_threads) {
   std::vector<PixelOutcome> outcomes(index.size());
   ProjectedSums sums;
-  ProjectAll(input, index, theta, Projection{fallback, {}, {}}, num_threads, &sums, &outcomes);
+  ProjectAll(input, index, theta, Projection{fallback, {}, {}, {}}, num_threads, &sums, &outcomes);
   KsChoice choice;
   choice.own.assign(index.size(), 0);
+  choice.highlights.assign(index.size(), 0);
   for (size_t k = 0; k < index.size(); ++k) {
     const PixelOutcome& o = outcomes[k];
+    choice.highlights[k] = o.highlight_samples;
     const bool lit = o.curvature[0] > 0.0 || o.curvature[1] > 0.0 || o.curvature[2] > 0.0;
     if (o.highlight_samples >= kMinPixelHighlightSamples && o.separation >= kMinKsSeparation) {
       choice.own[k] = 1;
       continue;
     }
-    choice.shared_highlights += static_cast<size_t>(o.highlight_samples);
     if (!lit) continue;
     if (o.highlight_samples < kMinPixelHighlightSamples) {
       ++choice.few_highlights;
@@ -572,12 +686,49 @@ KsChoice ChooseOwnKs(const PixelFitData& input, const PixelIndex& index, const d
   return choice;
 }
 
-// `free` without the shared ks where `choice` leaves it undetermined.
+// Which of the pixels with their own ks (`choice`, at θ) also fit their own lobe: those whose
+// lobe, solved alone (SolveLobe), ends strictly inside the allowed range, is shown by
+// kMinLobeSamples samples at its own s, and whose t is told from kd and ks (kMaxLobeInflation).
+void ChooseOwnLobes(const PixelFitData& input, const PixelIndex& index, const double* theta,
+                    const Rgb& fallback, int num_threads, KsChoice* choice) {
+  Projection trial{fallback, choice->own, {}, choice->own};
+  std::vector<PixelOutcome> outcomes(index.size());
+  ProjectedSums sums;
+  ProjectAll(input, index, theta, trial, num_threads, &sums, &outcomes);
+  choice->own_s.assign(index.size(), 0);
+  choice->few_lobe = choice->lobe_inflated = choice->shared_s_highlights = 0;
+  for (size_t k = 0; k < index.size(); ++k) {
+    const PixelOutcome& o = outcomes[k];
+    if (choice->own[k] && o.lobe_interior && o.highlight_samples >= kMinLobeSamples &&
+        o.inflation <= kMaxLobeInflation) {
+      choice->own_s[k] = 1;
+      continue;
+    }
+    choice->shared_s_highlights += static_cast<size_t>(choice->highlights[k]);
+    if (!choice->own[k]) continue;
+    if (!o.lobe_interior || o.highlight_samples < kMinLobeSamples) {
+      ++choice->few_lobe;
+    } else {
+      ++choice->lobe_inflated;
+    }
+  }
+}
+
+// ChooseOwnKs, and with a varying shininess ChooseOwnLobes.
+KsChoice ChoosePixels(const PixelFitData& input, const PixelIndex& index, const double* theta,
+                      const Rgb& fallback, bool vary_shininess, int num_threads) {
+  KsChoice choice = ChooseOwnKs(input, index, theta, fallback, num_threads);
+  if (vary_shininess) ChooseOwnLobes(input, index, theta, fallback, num_threads, &choice);
+  return choice;
+}
+
+// `free` without the shared s where `choice` leaves it undetermined (the shared ks is always
+// fitted: where its pixels do not determine it, the covariance says so).
 std::vector<int> FreeForChoice(const std::vector<int>& free, const KsChoice& choice) {
-  if (choice.SharedKsDetermined()) return free;
+  if (choice.SharedSDetermined()) return free;
   std::vector<int> out;
   for (int k : free) {
-    if (k < kKs || k >= kKs + 3) out.push_back(k);
+    if (k != kLogShininess) out.push_back(k);
   }
   return out;
 }
@@ -586,15 +737,18 @@ std::vector<int> FreeForChoice(const std::vector<int>& free, const KsChoice& cho
 // over the free shared parameters.
 class ProjectedCostFunction : public ceres::CostFunction {
  public:
+  // With `offset` the parameters are the free entries' changes from `theta` (see SolveProjected),
+  // else the entries themselves.
   ProjectedCostFunction(const PixelFitData& input, const PixelIndex& index,
                         const std::array<double, kNumParameters>& theta, std::vector<int> free,
-                        const Projection& projection, int num_threads)
+                        const Projection& projection, int num_threads, bool offset)
       : input_(input),
         index_(index),
         theta_(theta),
         free_(std::move(free)),
         projection_(projection),
-        num_threads_(num_threads) {
+        num_threads_(num_threads),
+        offset_(offset) {
     set_num_residuals(static_cast<int>(free_.size()) + 1);
     mutable_parameter_block_sizes()->push_back(static_cast<int>(free_.size()));
     double lo = INFINITY, hi = -INFINITY;
@@ -609,8 +763,17 @@ class ProjectedCostFunction : public ceres::CostFunction {
 
   std::array<double, kNumParameters> FullTheta(const double* x) const {
     std::array<double, kNumParameters> theta = theta_;
-    for (size_t k = 0; k < free_.size(); ++k) theta[free_[k]] = x[k];
+    for (size_t k = 0; k < free_.size(); ++k) {
+      const int i = free_[k];
+      // An offset's sum can round past the bound its change was held at: the bound is the value.
+      theta[i] = offset_ ? std::max(theta_[i] + x[k], LowerBound(i)) : x[k];
+    }
     return theta;
+  }
+
+  static double LowerBound(int i) {
+    // Reflectances and attenuation coefficients are non-negative.
+    return i == kLogShininess ? std::log(kMinShininess) : 0.0;
   }
 
   bool Evaluate(double const* const* parameters, double* residuals,
@@ -650,36 +813,32 @@ class ProjectedCostFunction : public ceres::CostFunction {
   const std::vector<int> free_;
   const Projection& projection_;
   const int num_threads_;
+  const bool offset_;
   double min_distance_ = 0.0, max_distance_ = -1.0;
   mutable std::vector<double> cached_x_;
   mutable ProjectedSums cached_sums_;
 };
 
-// Levenberg-Marquardt on the projected cost from `theta` (updated in place).
-void SolveProjected(const PixelFitData& input, const PixelIndex& index,
-                    const std::vector<int>& free, const Projection& projection,
-                    const FitOptions& options, int num_threads,
-                    std::array<double, kNumParameters>* theta, VaryingFitResult* result) {
-  if (free.empty()) {
-    result->converged = true;
-    result->termination = "nothing shared to fit: every shared parameter is held";
-    return;
-  }
+// One Levenberg-Marquardt solve of the projected cost from `theta` (updated in place), over the
+// free entries or (`offset`) their changes from `theta`. Returns Ceres' summary.
+ceres::Solver::Summary SolveOnce(const PixelFitData& input, const PixelIndex& index,
+                                 const std::vector<int>& free, const Projection& projection,
+                                 const FitOptions& options, int num_threads, bool offset,
+                                 std::array<double, kNumParameters>* theta) {
   std::vector<double> x;
-  for (int k : free) x.push_back((*theta)[k]);
+  for (int k : free) x.push_back(offset ? 0.0 : (*theta)[k]);
   ceres::Problem::Options problem_options;
   problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
-  ProjectedCostFunction cost(input, index, *theta, free, projection, num_threads);
+  ProjectedCostFunction cost(input, index, *theta, free, projection, num_threads, offset);
   problem.AddResidualBlock(&cost, nullptr, x.data());
   for (size_t k = 0; k < free.size(); ++k) {
     const int i = free[k];
+    const double from = offset ? (*theta)[i] : 0.0;
+    problem.SetParameterLowerBound(x.data(), static_cast<int>(k),
+                                   ProjectedCostFunction::LowerBound(i) - from);
     if (i == kLogShininess) {
-      problem.SetParameterLowerBound(x.data(), static_cast<int>(k), std::log(kMinShininess));
-      problem.SetParameterUpperBound(x.data(), static_cast<int>(k), std::log(kMaxShininess));
-    } else {
-      // Reflectances and attenuation coefficients are non-negative.
-      problem.SetParameterLowerBound(x.data(), static_cast<int>(k), 0.0);
+      problem.SetParameterUpperBound(x.data(), static_cast<int>(k), std::log(kMaxShininess) - from);
     }
   }
   ceres::Solver::Options solver_options;
@@ -689,9 +848,49 @@ void SolveProjected(const PixelFitData& input, const PixelIndex& index,
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options, &problem, &summary);
   *theta = cost.FullTheta(x.data());
+  return summary;
+}
+
+// Levenberg-Marquardt on the projected cost from `theta` (updated in place).
+//
+// Ceres stops on its gradient test where x − Π(x − g) is 0 in floating point: where the gradient
+// is below the rounding of the parameters themselves, |g| < ε·|x|. On exact data the residuals,
+// and so g, vanish near the solution, and along a weakly determined direction (a narrow highlight
+// that few samples see) g is that small while the step H⁻¹g is not (measured on random noise-free
+// scenes: s 3e-5 off, "Gradient max norm 0" after 2 iterations). Its step test is relative to
+// |x| likewise: along such a direction LM's steps fall below 1e-12·|x| before the minimum
+// (measured: 70 iterations, rmse 7e-8 of the values on exact data). Such a stop is then checked
+// by a solve over the changes from where it stopped, whose tests see g and the step themselves: it
+// goes on until a test that is not fooled (the cost's, or a step or gradient that is truly 0)
+// ends it.
+void SolveProjected(const PixelFitData& input, const PixelIndex& index,
+                    const std::vector<int>& free, const Projection& projection,
+                    const FitOptions& options, int num_threads,
+                    std::array<double, kNumParameters>* theta, VaryingFitResult* result) {
+  if (free.empty()) {
+    result->converged = true;
+    result->termination = "nothing shared to fit: every shared parameter is held";
+    return;
+  }
+  constexpr int kMaxRestarts = 3;  // each restart is a whole solve; one has sufficed where measured
+  ceres::Solver::Summary summary =
+      SolveOnce(input, index, free, projection, options, num_threads, /*offset=*/false, theta);
   result->initial_cost = summary.initial_cost;
   // Ceres lists the evaluation at the start as iteration 0 (none where the first one failed).
-  result->iterations = std::max(static_cast<int>(summary.iterations.size()) - 1, 0);
+  int iterations = std::max(static_cast<int>(summary.iterations.size()) - 1, 0);
+  for (int restart = 0; restart < kMaxRestarts && summary.termination_type == ceres::CONVERGENCE &&
+                        (summary.message.rfind("Gradient tolerance", 0) == 0 ||
+                         summary.message.rfind("Parameter tolerance", 0) == 0);
+       ++restart) {
+    const double before = summary.final_cost;
+    summary =
+        SolveOnce(input, index, free, projection, options, num_threads, /*offset=*/true, theta);
+    const int more = std::max(static_cast<int>(summary.iterations.size()) - 1, 0);
+    iterations += more;
+    // Done where the restart took no step, or none that changed the cost beyond the tolerance.
+    if (more == 0 || !(before - summary.final_cost > options.function_tolerance * before)) break;
+  }
+  result->iterations = iterations;
   result->converged = summary.termination_type == ceres::CONVERGENCE;
   result->termination = summary.message;
 }
@@ -702,12 +901,26 @@ void SolveProjected(const PixelFitData& input, const PixelIndex& index,
 // determine are named in `*undetermined_out` ("" where there is none).
 Eigen::MatrixXd CovarianceOf(const ProjectedSums& sums, const std::vector<int>& free, double sigma2,
                              std::string* undetermined_out) {
-  const int p = static_cast<int>(free.size());
   Eigen::MatrixXd covariance = Eigen::MatrixXd::Zero(kNumParameters, kNumParameters);
+  // A parameter of which the pixels' own values leave less than kNullDirectionRatio of its
+  // curvature is one they take up: what it does, they do (a pixel's kd takes up its one lit
+  // sample's highlight). Column scaling (below) would hide that, rounding's remainder scaled to
+  // 1; it is named, and the rest judged without it.
+  std::string undetermined;
+  std::vector<int> kept;
+  for (int k : free) {
+    if (sums.jtj(k, k) > kNullDirectionRatio * sums.raw_diagonal(k)) {
+      kept.push_back(k);
+    } else {
+      undetermined += (undetermined.empty() ? "" : ", ") + ParameterName(k);
+    }
+  }
+  *undetermined_out = undetermined;
+  const int p = static_cast<int>(kept.size());
   if (p == 0) return covariance;
   Eigen::MatrixXd h(p, p);
   for (int a = 0; a < p; ++a) {
-    for (int b = 0; b < p; ++b) h(a, b) = sums.jtj(free[a], free[b]);
+    for (int b = 0; b < p; ++b) h(a, b) = sums.jtj(kept[a], kept[b]);
   }
   // Column-scaled, as the compressed residual judges directions (sample_cost.cc), so that the
   // verdict does not depend on the parameters' units.
@@ -722,7 +935,6 @@ Eigen::MatrixXd CovarianceOf(const ProjectedSums& sums, const std::vector<int>& 
   // null direction (the threshold of the uniform fit's analysis, estimate_uncertainty.h).
   const double floor = kNullDirectionRatio * std::max(lambda.maxCoeff(), 0.0);
   Eigen::MatrixXd inverse = Eigen::MatrixXd::Zero(p, p);
-  std::string undetermined;
   for (int k = 0; k < p; ++k) {
     if (lambda(k) > floor && lambda(k) > 0.0) {
       inverse += q.col(k) * q.col(k).transpose() / lambda(k);
@@ -732,26 +944,33 @@ Eigen::MatrixXd CovarianceOf(const ProjectedSums& sums, const std::vector<int>& 
     // eigenvector: the ones that trade with each other there).
     for (int a = 0; a < p; ++a) {
       if (std::abs(q(a, k)) > 0.1) {
-        undetermined += (undetermined.empty() ? "" : ", ") + ParameterName(free[a]);
+        undetermined += (undetermined.empty() ? "" : ", ") + ParameterName(kept[a]);
       }
     }
   }
   *undetermined_out = undetermined;
   inverse = scale.cwiseInverse().asDiagonal() * inverse * scale.cwiseInverse().asDiagonal();
   for (int a = 0; a < p; ++a) {
-    for (int b = 0; b < p; ++b) covariance(free[a], free[b]) = sigma2 * inverse(a, b);
+    for (int b = 0; b < p; ++b) covariance(kept[a], kept[b]) = sigma2 * inverse(a, b);
   }
   return covariance;
 }
 
 // σ̂ and CovarianceOf the solve's final pass; a free shared direction the data do not determine
 // makes the fit not usable and is named.
+// `value_norm` is √(Σ w·|y|²).
 Eigen::MatrixXd SharedCovariance(const ProjectedSums& sums, const std::vector<int>& free,
-                                 size_t residuals, VaryingFitResult* result) {
+                                 size_t residuals, double value_norm, VaryingFitResult* result) {
   const int p = static_cast<int>(free.size());
   const double dof = static_cast<double>(residuals) - p - static_cast<double>(sums.fitted_values);
-  // No degree of freedom left (as many unknowns as values): σ̂ is unknown, reported as 0.
-  const double sigma2 = dof > 0.0 ? 2.0 * sums.cost / dof : 0.0;
+  // No residual is known below the rounding of its own computation (as in the uniform fit,
+  // estimate_uncertainty.cc: 16ε of the values' rms): on exact data σ̂ would otherwise be the
+  // rounding of one pass's sums, and the errors would claim digits double precision does not
+  // resolve. No degree of freedom left (as many unknowns as values): σ̂ is unknown, reported as 0.
+  const double rounding_sigma = 16.0 * std::numeric_limits<double>::epsilon() * value_norm /
+                                std::sqrt(static_cast<double>(std::max<size_t>(residuals, 1)));
+  const double sigma2 =
+      dof > 0.0 ? std::max(2.0 * sums.cost / dof, rounding_sigma * rounding_sigma) : 0.0;
   result->residual_sigma = std::sqrt(sigma2);
   std::string undetermined;
   Eigen::MatrixXd covariance = CovarianceOf(sums, free, sigma2, &undetermined);
@@ -759,12 +978,229 @@ Eigen::MatrixXd SharedCovariance(const ProjectedSums& sums, const std::vector<in
   return covariance;
 }
 
+// Pixel k of `index` at θ, as ProjectAll solves it.
+PixelOutcome OutcomeOf(const PixelFitData& input, const PixelIndex& index, const double* theta,
+                       const Projection& projection, size_t k) {
+  PixelOutcome outcome;
+  ProjectedSums scratch;
+  const uint32_t* rows = index.rows.data() + index.offset[k];
+  const size_t count = index.offset[k + 1] - index.offset[k];
+  if (projection.OwnS(k)) {
+    ProjectLobePixel(input.data, rows, count, theta, projection.fallback, nullptr, &scratch,
+                     &outcome);
+  } else {
+    const Shrinkage* shrink = projection.shrink.weight > 0.0 ? &projection.shrink : nullptr;
+    ProjectPixel(input.data, rows, count, theta, std::exp(theta[kLogShininess]),
+                 projection.fallback, projection.OwnKs(k), shrink, nullptr, &scratch, &outcome);
+  }
+  return outcome;
+}
+
+// The rows whose fitted highlight, ks·Is·f_att·spec^s in some channel with the pixel's own ks
+// (and s) where it has one, exceeds kVisibleHighlight of the value predicted there, counted up to
+// `enough` (as SamplesShowingHighlight counts the uniform fit's). Pixel by pixel, solved as
+// ProjectAll would: where the highlight shows, the first few pixels that have one suffice.
+size_t RowsShowingHighlight(const PixelFitData& input, const PixelIndex& index,
+                            const std::array<double, kNumParameters>& theta,
+                            const Projection& projection, size_t enough) {
+  const FitData& data = input.data;
+  size_t count = 0;
+  const double shared_s = std::exp(theta[kLogShininess]);
+  for (size_t k = 0; k < index.size() && count < enough; ++k) {
+    // Solving the pixel is the cost; a pixel with its own ks or s is solved, one with θ's lobe
+    // only where a row's highlight at θ's ks exceeds half kVisibleHighlight of its observed value
+    // in some channel (the predicted one, which the test below uses, is the observed on exact
+    // data; half leaves room for a misfit). A pixel the filter skips wrongly only lowers the
+    // count, which can call a lobe unmeasured, never one measured that is not.
+    if (!projection.OwnKs(k) && !projection.OwnS(k)) {
+      bool candidate = false;
+      for (size_t r = index.offset[k]; r < index.offset[k + 1] && !candidate; ++r) {
+        const uint32_t i = index.rows[r];
+        if (!(data.spec_base[i] > 0.0)) continue;
+        const double lobe = std::exp(shared_s * data.log_spec[i]);
+        const double d = data.distance[i];
+        const double f_att = data.Directional(i)
+                                 ? 1.0
+                                 : 1.0 / (theta[kAttConstant] + theta[kAttLinear] * d +
+                                          theta[kAttQuadratic] * d * d);
+        const Rgb& specular = data.lighting[data.light[i]].specular;
+        for (int c = 0; c < 3 && !candidate; ++c) {
+          candidate = theta[kKs + c] * specular[c] * f_att * lobe >
+                      0.5 * kVisibleHighlight * std::abs(data.observed[i][c]);
+        }
+      }
+      if (!candidate) continue;
+    }
+    const PixelOutcome o = OutcomeOf(input, index, theta.data(), projection, k);
+    // A pixel with its own lobe shows it at its own s.
+    const double shininess = std::exp(o.own_s ? o.log_shininess : theta[kLogShininess]);
+    std::array<double, kNumParameters> pixel_theta = theta;
+    for (int c = 0; c < 3; ++c) {
+      pixel_theta[kKd + c] = o.kd[c];
+      pixel_theta[kKs + c] = o.ks[c];
+    }
+    for (size_t r = index.offset[k]; r < index.offset[k + 1] && count < enough; ++r) {
+      const uint32_t i = index.rows[r];
+      if (!(data.spec_base[i] > 0.0)) continue;
+      double rgb[3];
+      ChannelPartials partials[3];
+      ShadeRgbWithPartials(pixel_theta.data(), shininess, data.n_dot_l[i], data.spec_base[i],
+                           data.log_spec[i], data.distance[i], data.Directional(i),
+                           data.lighting[data.light[i]], rgb, partials);
+      for (int c = 0; c < 3; ++c) {
+        // ∂I_c/∂ks_c = f_att·Is_c·spec^s: the highlight is ks_c times it.
+        if (pixel_theta[kKs + c] * partials[c].d[2] > kVisibleHighlight * std::abs(rgb[c])) {
+          ++count;
+          break;
+        }
+      }
+    }
+  }
+  return count;
+}
+
+// Above this many samples the start's uniform fit runs on a subset of the pixels (every k-th,
+// with all its samples): at 300000 samples it takes a fraction of a second, and the DiLiGenT ball
+// (1.5M samples) keeps 3200 of its 15800 pixels, each under all 96 lights.
+constexpr size_t kStartSamples = 300000;
+// The multi-start's short solves run on at most this many samples (whole pixels likewise): each
+// of its passes then costs a few milliseconds.
+constexpr size_t kMultiStartSamples = 50000;
+
+// The pixels a part of the data stands for: every k-th pixel (in raster order, with all its rows,
+// light-sorted as `input`) such that at most `limit` rows remain, in `*storage`, with its index;
+// `input` itself, and `index`, where it has no more rows (nothing is copied).
+struct Subset {
+  const PixelFitData* data;
+  const PixelIndex* index;
+};
+Subset PixelSubset(const PixelFitData& input, const PixelIndex& index, size_t limit,
+                   PixelFitData* storage, PixelIndex* storage_index) {
+  const FitData& data = input.data;
+  if (data.size() <= limit) return {&input, &index};
+  const size_t stride = (data.size() + limit - 1) / limit;
+  std::vector<uint8_t> keep(static_cast<size_t>(input.width) * input.height, 0);
+  for (size_t k = 0; k < index.size(); k += stride) keep[index.pixel_id[k]] = 1;
+  PixelFitData& out = *storage;
+  out = PixelFitData();
+  out.width = input.width;
+  out.height = input.height;
+  out.data.model = data.model;
+  out.data.lighting = data.lighting;
+  out.data.light_directional = data.light_directional;
+  for (size_t i = 0; i < data.size(); ++i) {
+    if (!keep[input.pixel[i]]) continue;
+    out.data.Add(data.Geometry(i), data.light[i], data.observed[i], data.Weight(i));
+    out.pixel.push_back(input.pixel[i]);
+  }
+  *storage_index = IndexPixels(out);
+  return {&out, storage_index};
+}
+
+// Whether the lobe is measured, as the uniform fit judges it (estimate_uncertainty.cc:
+// FindActive, CheckHighlightSamples): kMinHighlightSamples rows must show the fitted highlight
+// above kVisibleHighlight of their value. Where none does (or the shininess's column is below
+// 1e-9 of the values' norm, ks ≈ 0), the shininess changes no value: it is named in
+// `unconstrained` and left out of `*free`'s covariance. So is the shared ks, where the pixels'
+// samples tell it from kd (a narrower lobe would hide any ks); where they do not (a pixel's kd
+// can take up its highlight: one lit sample each), ks stays in `*free`, and the covariance names
+// it among what the data do not determine. (Measured on random noise-free scenes: ks 1e-20 and s
+// at a start of the multi-start, any value, called usable.) Where one or two rows show it, the
+// width is not measured and what they show is split between the lobe and the other terms: the
+// fit is not usable.
+void NameUnmeasuredHighlight(const PixelFitData& input, const PixelIndex& index,
+                             const std::array<double, kNumParameters>& theta,
+                             const Projection& projection, int num_threads,
+                             const ProjectedSums& sums, double value_norm, std::vector<int>* free,
+                             VaryingFitResult* result) {
+  if (std::find(free->begin(), free->end(), kLogShininess) == free->end()) return;
+  // The highlight as a whole: what the fit without one (ks = 0, every pixel's kd solved again)
+  // loses. Below kVisibleHighlight² of Σ w·y², it is below kVisibleHighlight of the values
+  // wherever it is, and no sample's highlight is measured, however many the fitted lobe reaches
+  // (measured on random noise-free scenes: a highlight of 4e-9 of the values, s 1.7× off with an
+  // error of 0.5%).
+  // On a large set the share is taken over the multi-start's subset of whole pixels (a pass over
+  // all of them cost 0.07 s on the DiLiGenT ball, where the highlight's share is 10 orders of
+  // magnitude above the bound); on one of at most kMultiStartSamples, the subset is the set.
+  PixelFitData storage;
+  PixelIndex storage_index;
+  const Subset part = PixelSubset(input, index, kMultiStartSamples, &storage, &storage_index);
+  Projection with{projection.fallback, {}, {}, {}};
+  if (!projection.own_ks.empty() || !projection.own_s.empty()) {
+    // The subset's pixels keep their choice (looked up by pixel id).
+    std::vector<uint8_t> own_ks(static_cast<size_t>(input.width) * input.height, 0);
+    std::vector<uint8_t> own_s(own_ks.size(), 0);
+    for (size_t k = 0; k < index.size(); ++k) {
+      own_ks[index.pixel_id[k]] = projection.OwnKs(k);
+      own_s[index.pixel_id[k]] = projection.OwnS(k);
+    }
+    for (size_t k = 0; k < part.index->size(); ++k) {
+      with.own_ks.push_back(own_ks[part.index->pixel_id[k]]);
+      with.own_s.push_back(own_s[part.index->pixel_id[k]]);
+    }
+  }
+  std::array<double, kNumParameters> without = theta;
+  for (int c = 0; c < 3; ++c) without[kKs + c] = 0.0;
+  ProjectedSums with_highlight, no_highlight;
+  ProjectAll(*part.data, *part.index, theta.data(), with, num_threads, &with_highlight, nullptr);
+  ProjectAll(*part.data, *part.index, without.data(), Projection{projection.fallback, {}, {}},
+             num_threads, &no_highlight, nullptr);
+  const double part_norm2 = WeightedSquareSum(part.data->data, num_threads);
+  const bool invisible = !(no_highlight.cost - with_highlight.cost >
+                           0.5 * kVisibleHighlight * kVisibleHighlight * part_norm2);
+  const bool no_effect =
+      invisible || !(std::sqrt(sums.jtj(kLogShininess, kLogShininess)) > 1e-9 * value_norm);
+  const size_t showing =
+      no_effect ? 0 : RowsShowingHighlight(input, index, theta, projection, kMinHighlightSamples);
+  if (showing >= kMinHighlightSamples) return;
+  if (showing > 0) {
+    result->unusable_reason += std::string(result->unusable_reason.empty() ? "" : "; ") + "only " +
+                               std::to_string(showing) +
+                               " sample(s) show the fitted highlight above " +
+                               FormatShort(kVisibleHighlight) +
+                               " of their value: its width is not measured, and what they show is "
+                               "split between the lobe and the other parameters";
+    return;
+  }
+  std::vector<int> without_s;
+  for (int k : *free) {
+    if (k != kLogShininess) without_s.push_back(k);
+  }
+  result->unconstrained.emplace_back(kLogShininess,
+                                     "no sample shows the fitted highlight above " +
+                                         FormatShort(kVisibleHighlight) +
+                                         " of its value, so the shininess changes no value");
+  std::string undetermined;
+  CovarianceOf(sums, without_s, 1.0, &undetermined);
+  *free = without_s;
+  if (!undetermined.empty()) return;
+  std::vector<int> kept;
+  for (int k : without_s) {
+    if (k >= kKs && k < kKs + 3) {
+      result->unconstrained.emplace_back(
+          k,
+          "no sample shows a highlight at the solution: a narrower lobe would hide any ks, so "
+          "the data do not determine it");
+    } else {
+      kept.push_back(k);
+    }
+  }
+  *free = kept;
+}
+
 // The maps from the final pass: each pixel's kd (and ks, where it varies), what its samples
 // determined (MaterialMaps::fitted's bits) and the standard errors (PixelOutcome). A channel no
 // sample lights, and the ks of a pixel that keeps the shared one, hold the shared value.
+//
+// Where the fit measured no highlight (`highlight_unmeasured`: the shininess and ks are
+// unconstrained), a pixel whose kd rests on one lit sample that could show a highlight has no kd
+// the data determine: a highlight there, which no other sample would show, is indistinguishable
+// from kd (measured on random noise-free scenes: kd 1.3× off on such pixels, the fit exact). It
+// keeps the shared kd and is 0 in `fitted`, and a warning counts such pixels.
 void FillMaps(const PixelFitData& input, const PixelIndex& index,
-              const std::vector<PixelOutcome>& outcomes, const Material& shared, bool vary_ks,
-              VaryingFitResult* result) {
+              const std::vector<PixelOutcome>& outcomes, const Material& shared,
+              const VaryingParameters& vary, bool highlight_unmeasured, VaryingFitResult* result) {
+  const bool vary_ks = vary.ks;
   MaterialMaps& maps = result->maps;
   maps.width = input.width;
   maps.height = input.height;
@@ -776,9 +1212,18 @@ void FillMaps(const PixelFitData& input, const PixelIndex& index,
     maps.ks.assign(n, shared.ks);
     maps.ks_standard_error.assign(n, Rgb{0.0, 0.0, 0.0});
   }
+  if (vary.shininess) {
+    maps.shininess.assign(n, shared.shininess);
+    maps.shininess_standard_error.assign(n, 0.0);
+  }
+  size_t lone = 0;
   for (size_t k = 0; k < index.size(); ++k) {
     const PixelOutcome& o = outcomes[k];
     const size_t pixel = static_cast<size_t>(index.pixel_id[k]);
+    if (highlight_unmeasured && o.lone_lit_sample && !o.own_ks) {
+      ++lone;
+      continue;
+    }
     bool fitted = false;
     for (int c = 0; c < 3; ++c) {
       if (!(o.curvature[c] > 0.0)) continue;
@@ -790,7 +1235,9 @@ void FillMaps(const PixelFitData& input, const PixelIndex& index,
       maps.fitted[pixel] |= MaterialMaps::kFittedKd;
       ++result->pixels_fitted;
     }
-    if (!vary_ks || !o.own_ks) continue;
+    // No highlight measured: no pixel's ks is either (it keeps the shared ks, itself
+    // unconstrained).
+    if (!vary_ks || !o.own_ks || highlight_unmeasured) continue;
     maps.fitted[pixel] |= MaterialMaps::kFittedKs;
     ++result->pixels_fitted_ks;
     for (int c = 0; c < 3; ++c) {
@@ -798,6 +1245,18 @@ void FillMaps(const PixelFitData& input, const PixelIndex& index,
       maps.ks[pixel][c] = o.ks[c];
       maps.ks_standard_error[pixel][c] = o.ks_standard_error[c];
     }
+    if (!vary.shininess || !o.own_s) continue;
+    maps.fitted[pixel] |= MaterialMaps::kFittedShininess;
+    ++result->pixels_fitted_shininess;
+    maps.shininess[pixel] = std::exp(o.log_shininess);
+    maps.shininess_standard_error[pixel] = o.shininess_standard_error;
+  }
+  if (lone > 0) {
+    result->warnings.push_back(
+        std::to_string(lone) +
+        " pixels' kd rest on one lit sample that could show a highlight, and the fit measured "
+        "none: a highlight there would be taken for kd, so they keep the shared kd (the fitted "
+        "map marks them 0)");
   }
 }
 
@@ -862,46 +1321,62 @@ void TypicalInformation(const std::vector<PixelOutcome>& outcomes, Shrinkage* sh
   }
 }
 
-// Above this many samples the start's uniform fit runs on a subset of the pixels (every k-th,
-// with all its samples): at 300000 samples it takes a fraction of a second, and the DiLiGenT ball
-// (1.5M samples) keeps 3200 of its 15800 pixels, each under all 96 lights.
-constexpr size_t kStartSamples = 300000;
-// The multi-start's short solves run on at most this many samples (whole pixels likewise): each
-// of its passes then costs a few milliseconds.
-constexpr size_t kMultiStartSamples = 50000;
-
-// The pixels a part of the data stands for: every k-th pixel (in raster order, with all its rows,
-// light-sorted as `input`) such that at most `limit` rows remain, in `*storage`, with its index;
-// `input` itself, and `index`, where it has no more rows (nothing is copied).
-struct Subset {
-  const PixelFitData* data;
-  const PixelIndex* index;
-};
-Subset PixelSubset(const PixelFitData& input, const PixelIndex& index, size_t limit,
-                   PixelFitData* storage, PixelIndex* storage_index) {
-  const FitData& data = input.data;
-  if (data.size() <= limit) return {&input, &index};
-  const size_t stride = (data.size() + limit - 1) / limit;
-  std::vector<uint8_t> keep(static_cast<size_t>(input.width) * input.height, 0);
-  for (size_t k = 0; k < index.size(); k += stride) keep[index.pixel_id[k]] = 1;
-  PixelFitData& out = *storage;
-  out = PixelFitData();
-  out.width = input.width;
-  out.height = input.height;
-  out.data.model = data.model;
-  out.data.lighting = data.lighting;
-  out.data.light_directional = data.light_directional;
-  for (size_t i = 0; i < data.size(); ++i) {
-    if (!keep[input.pixel[i]]) continue;
-    out.data.Add(data.Geometry(i), data.light[i], data.observed[i], data.Weight(i));
-    out.pixel.push_back(input.pixel[i]);
+// The projected cost over a grid of shininesses, four a decade over 1 … 1e6 (the uniform fit's
+// search's, initialize.h), each with the linear shared parameters (ka, ks) at their least squares
+// for it (one Gauss-Newton step from `theta`'s, which is exact for them, then held ≥ 0), the
+// attenuation at `theta`'s. Returns the grid's local minima, at most kMaxProfileStarts of them,
+// the lowest first.
+std::vector<double> ProfileMinima(const PixelFitData& input, const PixelIndex& index,
+                                  const std::vector<int>& free, const Rgb& fallback,
+                                  int num_threads,
+                                  const std::array<double, kNumParameters>& theta) {
+  constexpr int kMaxProfileStarts = 3;
+  constexpr int kProfilePerDecade = 4;
+  std::vector<int> linear;
+  for (int k : free) {
+    if (k < kLogShininess) linear.push_back(k);
   }
-  *storage_index = IndexPixels(out);
-  return {&out, storage_index};
+  const Projection projection{fallback, {}, {}};
+  std::vector<double> grid, cost;
+  for (int k = 0; k <= 6 * kProfilePerDecade; ++k) {
+    std::array<double, kNumParameters> at = theta;
+    at[kLogShininess] = std::log(10.0) * k / kProfilePerDecade;
+    ProjectedSums sums;
+    ProjectAll(input, index, at.data(), projection, num_threads, &sums, nullptr);
+    if (!linear.empty()) {
+      const int n = static_cast<int>(linear.size());
+      Eigen::MatrixXd h(n, n);
+      Eigen::VectorXd g(n);
+      for (int a = 0; a < n; ++a) {
+        g(a) = sums.jtr(linear[a]);
+        for (int b = 0; b < n; ++b) h(a, b) = sums.jtj(linear[a], linear[b]);
+      }
+      // A singular block (a ks no sample's highlight moves at this s) leaves those entries.
+      const Eigen::VectorXd step = h.completeOrthogonalDecomposition().solve(-g);
+      for (int a = 0; a < n && step.allFinite(); ++a) {
+        at[linear[a]] = std::max(at[linear[a]] + step(a), 0.0);
+      }
+      ProjectAll(input, index, at.data(), projection, num_threads, &sums, nullptr);
+    }
+    grid.push_back(at[kLogShininess]);
+    cost.push_back(std::isfinite(sums.cost) ? sums.cost : INFINITY);
+  }
+  std::vector<std::pair<double, double>> minima;  // (cost, log s)
+  for (size_t k = 0; k < grid.size(); ++k) {
+    const bool below_left = k == 0 || cost[k] < cost[k - 1];
+    const bool below_right = k + 1 == grid.size() || cost[k] <= cost[k + 1];
+    if (below_left && below_right && std::isfinite(cost[k])) minima.emplace_back(cost[k], grid[k]);
+  }
+  std::sort(minima.begin(), minima.end());
+  std::vector<double> out;
+  for (size_t k = 0; k < minima.size() && k < kMaxProfileStarts; ++k)
+    out.push_back(minima[k].second);
+  return out;
 }
 
-// The start of the projected solve: from the uniform fit's θ and from one shininess a decade
-// from 1 to 1e5 (as the uniform fit's multi-start, multi_start.h), a short solve with s held
+// The start of the projected solve: from the uniform fit's θ, from one shininess a decade
+// from 1 to 1e5 (as the uniform fit's multi-start, multi_start.h) and from the local minima of
+// the projected cost's profile over s (ProfileMinima), a short solve with s held
 // and then free, on a subset; the lowest cost wins. The uniform fit's basin need not be the
 // varying fit's: one material's highlight must also explain the kd it cannot vary. (On the
 // painted buddha every start ends on the bound s = 0.01 or above its cost: the bound is the
@@ -923,17 +1398,32 @@ std::array<double, kNumParameters> ChooseProjectedStart(
   short_solve.max_iterations = 10;  // a basin's depth shows within a few steps
   short_solve.trace = false;
   std::vector<double> starts = {uniform_theta[kLogShininess]};
-  for (double s = 1.0; s <= 1e5; s *= 10.0) starts.push_back(std::log(s));
+  // Two a decade, and the profile's local minima: a narrow highlight that few samples see has a
+  // basin in s narrower than a decade (measured on random noise-free scenes, one start a decade:
+  // s = 3e4, 1.7e4 and 5.5e3 left at the start nearest them, rmse 1e-13 to 2e-8 of the values,
+  // called usable; two a decade found the first two, the profile the third). Those starts cost
+  // as much on a large set as on a small one (the subset is the same size): on the DiLiGenT ball
+  // (1.5e6 samples) 0.38 s, a third of the per-pixel fit, for the same answer to the bit. Above
+  // kStartSamples samples the fit keeps one start a decade: a gap where a large set's highlight is
+  // seen by one or two samples only, which no test here covers.
+  const bool dense = input.data.size() <= kStartSamples;
+  const int per_decade = dense ? 2 : 1;
+  for (int k = 0; k <= 5 * per_decade; ++k) starts.push_back(std::log(10.0) * k / per_decade);
+  if (dense) {
+    for (double log_s :
+         ProfileMinima(subset, subset_index, free, fallback, num_threads, uniform_theta)) {
+      starts.push_back(log_s);
+    }
+  }
   std::array<double, kNumParameters> best = uniform_theta;
   double best_cost = INFINITY;
   for (double log_s : starts) {
     std::array<double, kNumParameters> theta = uniform_theta;
     theta[kLogShininess] = log_s;
-    Projection projection{fallback, {}, {}};
+    Projection projection{fallback, {}, {}, {}};
     std::vector<int> start_free = free;
     if (vary_ks) {
       KsChoice choice = ChooseOwnKs(subset, subset_index, theta.data(), fallback, num_threads);
-      start_free = FreeForChoice(free, choice);
       projection.own_ks = std::move(choice.own);
     }
     std::vector<int> held_s;
@@ -971,6 +1461,14 @@ void CheckVaryingOptions(const FitData& data, const FitOptions& options,
     throw InputError("FitOptions::loss: a per-pixel fit is plain least squares only, got " +
                      std::string(ToString(options.loss)));
   }
+  if (vary.shininess && !vary.ks) {
+    throw InputError("VaryingParameters::shininess: the shininess varies only with kd and ks");
+  }
+  if (vary.shininess && vary.shrink > 0.0) {
+    throw InputError("VaryingParameters::shrink: " + FormatShort(vary.shrink) +
+                     " with a varying shininess; shrinkage pulls kd and ks only (not built for "
+                     "log s): vary kd,ks to shrink, or shrink 0");
+  }
   if (!(vary.shrink >= 0.0) || !std::isfinite(vary.shrink)) {
     throw InputError("VaryingParameters::shrink: expected a number of pseudo-samples >= 0, got " +
                      FormatShort(vary.shrink));
@@ -980,41 +1478,27 @@ void CheckVaryingOptions(const FitData& data, const FitOptions& options,
       throw InputError("FitOptions::fixed[" + ParameterName(index) + "]: " +
                        (index < kKs ? "kd" : "ks") + " varies per pixel and cannot be held");
     }
+    if (vary.shininess && index == kLogShininess) {
+      throw InputError("FitOptions::fixed[" + ParameterName(index) +
+                       "]: the shininess varies per pixel and cannot be held");
+    }
   }
 }
 
-}  // namespace
+// The one material's cost ½Σw·r² over every sample of `data`.
+double UniformCost(const FitData& data, const Material& material, int num_threads) {
+  const std::array<double, kNumParameters> theta = MaterialToTheta(material);
+  NormalEquations sums;
+  Accumulate(data, theta.data(), nullptr, false, ResolveThreadCount(num_threads), &sums);
+  return sums.cost;
+}
 
-VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions& options,
-                                    const VaryingParameters& vary) {
-  CheckVaryingOptions(input.data, options, vary);
-  CheckHasSamples(input.data);
-  const auto began = std::chrono::steady_clock::now();
-  VaryingFitResult result;
-  result.vary = vary;
-  pipeline::StageTrace trace(options.trace);
-  const PixelIndex index = IndexPixels(input);
-  trace.Mark("pixel index");
-  // The start: the uniform fit (its global search, fit.h) of every pixel's samples, or of a
-  // subset of whole pixels where there are many (the start needs the shared parameters' basin,
-  // not their last digit, which the projected solve on all samples then finds).
-  {
-    PixelFitData storage;
-    PixelIndex storage_index;
-    const Subset start = PixelSubset(input, index, kStartSamples, &storage, &storage_index);
-    result.uniform_pixels = start.index->size();
-    result.uniform = FitMaterial(start.data->data, options);
-  }
-  trace.Mark("uniform fit");
-  const Material& uniform = result.uniform.material;
-  {
-    // The one material's cost and rmse on all the samples, beside the varying fit's.
-    const std::array<double, kNumParameters> uniform_theta = MaterialToTheta(uniform);
-    NormalEquations sums;
-    Accumulate(input.data, uniform_theta.data(), nullptr, false,
-               ResolveThreadCount(options.num_threads), &sums);
-    result.uniform_cost = sums.cost;
-  }
+// The varying fit of `input` (in the data's units: ChooseDataUnits) from the uniform fit's
+// material `uniform` (in the same units), into `*result`.
+void FitInDataUnits(const PixelFitData& input, const PixelIndex& index, const FitOptions& options,
+                    const VaryingParameters& vary, const Material& uniform,
+                    pipeline::StageTrace& trace, VaryingFitResult* out) {
+  VaryingFitResult& result = *out;
   // What the scene and the options let the shared parameters show: the plan's rules before any
   // fit (the user's holds, the gauge, no ambient light, no point light, no highlight; see
   // parameter_plan.h). The uniform fit's later holds are not carried over: they judged a model
@@ -1038,19 +1522,30 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
   result.pixels = index.size();
   result.samples = input.data.size();
   const int num_threads = ResolveThreadCount(options.num_threads);
-  theta = ChooseProjectedStart(input, index, free, uniform.kd, vary.ks, options, num_threads, theta,
-                               &trace);
+  // With ks per pixel the start is the fit of kd alone (one ks for every pixel), solved to its end
+  // from its own multi-start, and the pixels that fit their own ks are chosen there (measured on
+  // 1200 random noise-free scenes, half of them with ks per pixel: 4 usable and wrong when each
+  // start chose the pixels at its own shininess, 2 so, neither with ks per pixel).
+  theta = ChooseProjectedStart(input, index, free, uniform.kd, /*vary_ks=*/false, options,
+                               num_threads, theta, &trace);
   trace.Mark("multi-start");
+  Projection projection{uniform.kd, {}, {}};
+  if (vary.ks) {
+    VaryingFitResult kd_alone;
+    SolveProjected(input, index, free, projection, options, num_threads, &theta, &kd_alone);
+    result.iterations += kd_alone.iterations;
+    trace.Mark("kd alone");
+  }
   // With ks per pixel, which pixels fit their own ks depends on the lobe (ChooseOwnKs): chosen at
   // the start, then again at each solve's end, and solved again until the choice holds (at most
   // kMaxKsRounds solves). The shared ks is then a parameter of θ that only the other pixels use.
-  Projection projection{uniform.kd, {}, {}};
   KsChoice choice;
   const std::vector<int> plan_free = free;
   if (vary.ks) {
-    choice = ChooseOwnKs(input, index, theta.data(), uniform.kd, num_threads);
+    choice = ChoosePixels(input, index, theta.data(), uniform.kd, vary.shininess, num_threads);
     free = FreeForChoice(plan_free, choice);
     projection.own_ks = choice.own;
+    projection.own_s = choice.own_s;
   }
   for (int round = 0;; ++round) {
     VaryingFitResult solve;
@@ -1060,31 +1555,44 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
     result.converged = solve.converged;
     result.termination = solve.termination;
     if (!vary.ks) break;
-    KsChoice next = ChooseOwnKs(input, index, theta.data(), uniform.kd, num_threads);
-    if (next.own == projection.own_ks) break;
+    KsChoice next =
+        ChoosePixels(input, index, theta.data(), uniform.kd, vary.shininess, num_threads);
+    if (next.own == projection.own_ks && next.own_s == projection.own_s) break;
     if (round + 1 == kMaxKsRounds) {
       size_t changed = 0;
-      for (size_t k = 0; k < index.size(); ++k) changed += next.own[k] != projection.own_ks[k];
-      result.warnings.push_back("which pixels fit their own ks still changed after " +
-                                std::to_string(kMaxKsRounds) + " solves (" +
-                                std::to_string(changed) +
-                                " pixels): the maps are those of the last solve's choice");
+      for (size_t k = 0; k < index.size(); ++k) {
+        changed += next.own[k] != projection.own_ks[k] ||
+                   (vary.shininess && next.own_s[k] != projection.own_s[k]);
+      }
+      result.warnings.push_back(
+          std::string("which pixels fit their own ks") + (vary.shininess ? " and s" : "") +
+          " still changed after " + std::to_string(kMaxKsRounds) + " solves (" +
+          std::to_string(changed) + " pixels): the maps are those of the last solve's choice");
       break;
     }
     choice = std::move(next);
     free = FreeForChoice(plan_free, choice);
     projection.own_ks = choice.own;
+    projection.own_s = choice.own_s;
   }
   trace.Mark("projected solve");
   if (vary.ks) {
-    for (int c = 0; c < 3; ++c) {
-      if (choice.SharedKsDetermined() || !plan.free[kKs + c]) continue;
+    if (vary.shininess && !choice.SharedSDetermined() && plan.free[kLogShininess]) {
       result.fixed.emplace_back(
-          kKs + c, "every pixel that shows its highlight in " +
-                       std::to_string(kMinPixelHighlightSamples) +
-                       " samples fits its own ks: the shared ks, of the pixels that do not, is "
-                       "held at the start's (fewer than " +
-                       std::to_string(kMinPixelHighlightSamples) + " highlight samples show it)");
+          kLogShininess,
+          "every pixel that shows its highlight fits its own shininess: the shared s, of the "
+          "pixels that do not, is held at the start's (fewer than " +
+              std::to_string(kMinPixelHighlightSamples) + " highlight samples show it)");
+    }
+    const size_t keep_s = choice.few_lobe + choice.lobe_inflated;
+    if (vary.shininess && keep_s > 0) {
+      result.warnings.push_back(
+          std::to_string(keep_s) +
+          " pixels with their own ks keep the shared shininess (the fitted map's bit 4 is 0): " +
+          std::to_string(choice.few_lobe) + " show their lobe in fewer than " +
+          std::to_string(kMinLobeSamples) + " samples at their own s or end on its bound, " +
+          std::to_string(choice.lobe_inflated) + " cannot tell s from kd and ks (t's variance " +
+          "inflation above " + FormatShort(kMaxLobeInflation) + ")");
     }
     const size_t keep = choice.few_highlights + choice.inseparable;
     if (keep > 0) {
@@ -1106,9 +1614,12 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
   double total_weight = 0.0;
   for (size_t i = 0; i < input.data.size(); ++i) total_weight += input.data.Weight(i);
   result.rmse = total_weight > 0.0 ? std::sqrt(2.0 * sums.cost / (3.0 * total_weight)) : 0.0;
-  result.uniform_rmse =
-      total_weight > 0.0 ? std::sqrt(2.0 * result.uniform_cost / (3.0 * total_weight)) : 0.0;
-  const Eigen::MatrixXd covariance = SharedCovariance(sums, free, 3 * input.data.size(), &result);
+  const double value_norm = std::sqrt(WeightedSquareSum(input.data, num_threads));
+  std::vector<int> determined = free;
+  NameUnmeasuredHighlight(input, index, theta, projection, num_threads, sums, value_norm,
+                          &determined, &result);
+  const Eigen::MatrixXd covariance =
+      SharedCovariance(sums, determined, 3 * input.data.size(), value_norm, &result);
   for (int i = 0; i < kNumParameters; ++i) {
     double se = std::sqrt(std::max(covariance(i, i), 0.0));
     // The shininess is fitted as log s: its standard error in s is s·σ(log s) (first order).
@@ -1152,7 +1663,10 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
     result.prior_cost = shrunk.prior_cost;
     result.rmse = total_weight > 0.0 ? std::sqrt(2.0 * shrunk.cost / (3.0 * total_weight)) : 0.0;
   }
-  FillMaps(input, index, outcomes, result.material, vary.ks, &result);
+  const bool highlight_unmeasured =
+      std::any_of(result.unconstrained.begin(), result.unconstrained.end(),
+                  [](const auto& u) { return u.first == kLogShininess; });
+  FillMaps(input, index, outcomes, result.material, vary, highlight_unmeasured, &result);
 
   // Shared parameters the solve left on a bound (Ceres' box constraints stop exactly there).
   for (int i : free) {
@@ -1191,6 +1705,90 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
                               "the shared kd there, and the fitted map marks them 0)");
   }
   trace.Mark("final pass and maps");
+}
+
+// `result`, fitted in `units`, in the input's units: every reflectance (the material's, the maps'
+// and their standard errors, the shrinkage's targets) × value / light, b ÷ distance, c ÷
+// distance², costs × value²·weight, rmse × value, σ̂ × value·√weight. Powers of 2: exact.
+void Unscale(const DataUnits& units, VaryingFitResult* result) {
+  std::array<double, kNumParameters> theta = MaterialToTheta(result->material);
+  for (int k = 0; k < kNumParameters; ++k) {
+    theta[k] = units.Unscale(k, theta[k]);
+    if (k != kLogShininess) {
+      result->standard_error[k] = units.Unscale(k, result->standard_error[k]);
+    }
+  }
+  result->material = ThetaToMaterial(theta.data(), result->material.model);
+  auto unscale_rgb = [&units](int first, Rgb* rgb) {
+    for (int c = 0; c < 3; ++c) (*rgb)[c] = units.Unscale(first + c, (*rgb)[c]);
+  };
+  MaterialMaps& maps = result->maps;
+  for (Rgb& kd : maps.kd) unscale_rgb(kKd, &kd);
+  for (Rgb& se : maps.kd_standard_error) unscale_rgb(kKd, &se);
+  for (Rgb& ks : maps.ks) unscale_rgb(kKs, &ks);
+  for (Rgb& se : maps.ks_standard_error) unscale_rgb(kKs, &se);
+  unscale_rgb(kKd, &result->shrink_kd);
+  unscale_rgb(kKs, &result->shrink_ks);
+  const double cost = units.value * units.value * units.weight;
+  for (double* c :
+       {&result->initial_cost, &result->cost, &result->prior_cost, &result->unshrunk_cost}) {
+    *c *= cost;
+  }
+  result->rmse *= units.value;
+  result->residual_sigma *= units.value * std::sqrt(units.weight);
+}
+
+}  // namespace
+
+VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions& options,
+                                    const VaryingParameters& vary) {
+  CheckVaryingOptions(input.data, options, vary);
+  CheckHasSamples(input.data);
+  const auto began = std::chrono::steady_clock::now();
+  VaryingFitResult result;
+  result.vary = vary;
+  pipeline::StageTrace trace(options.trace);
+  const PixelIndex index = IndexPixels(input);
+  trace.Mark("pixel index");
+  // The start: the uniform fit (its global search, fit.h) of every pixel's samples, or of a
+  // subset of whole pixels where there are many (the start needs the shared parameters' basin,
+  // not their last digit, which the projected solve on all samples then finds).
+  {
+    PixelFitData storage;
+    PixelIndex storage_index;
+    const Subset start = PixelSubset(input, index, kStartSamples, &storage, &storage_index);
+    result.uniform_pixels = start.index->size();
+    result.uniform = FitMaterial(start.data->data, options);
+  }
+  trace.Mark("uniform fit");
+  // The projected solve runs in the data's own units, as the uniform fit does (identifiability.h):
+  // values, distances, weights and light colours far from unit scale are rescaled by powers of 2
+  // (exact), so that a fit does not depend on them (measured on random noise-free scenes before:
+  // weights of 1e-21 left every gradient below Ceres' resolution, and the solve stopped at its
+  // start). Data already near unit scale, as photographs are, are fitted as they are, uncopied.
+  const DataUnits units = ChooseDataUnits(input.data);
+  if (!units.Rescaled()) {
+    FitInDataUnits(input, index, options, vary, result.uniform.material, trace, &result);
+  } else {
+    PixelFitData scaled;
+    scaled.data = InDataUnits(input.data, units);
+    scaled.pixel = input.pixel;
+    scaled.width = input.width;
+    scaled.height = input.height;
+    std::array<double, kNumParameters> uniform = MaterialToTheta(result.uniform.material);
+    for (int k = 0; k < kNumParameters; ++k) {
+      if (k != kLogShininess) uniform[k] /= units.Unscale(k, 1.0);
+    }
+    FitInDataUnits(scaled, index, units.ScaledOptions(options), vary,
+                   ThetaToMaterial(uniform.data(), input.data.model), trace, &result);
+    Unscale(units, &result);
+  }
+  // The one material's cost and rmse, in the input's units (it was fitted in them).
+  result.uniform_cost = UniformCost(input.data, result.uniform.material, options.num_threads);
+  double total_weight = 0.0;
+  for (size_t i = 0; i < input.data.size(); ++i) total_weight += input.data.Weight(i);
+  result.uniform_rmse =
+      total_weight > 0.0 ? std::sqrt(2.0 * result.uniform_cost / (3.0 * total_weight)) : 0.0;
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
   return result;
 }
@@ -1242,7 +1840,9 @@ nlohmann::json VaryingFitToJson(const VaryingFitResult& result,
   for (const auto& [name, file] : map_files) maps[name] = file;
   out["maps"] = maps;
   nlohmann::json fit;
-  fit["varying"] = result.vary.ks ? nlohmann::json{"kd", "ks"} : nlohmann::json{"kd"};
+  fit["varying"] = result.vary.shininess ? nlohmann::json{"kd", "ks", "shininess"}
+                   : result.vary.ks      ? nlohmann::json{"kd", "ks"}
+                                         : nlohmann::json{"kd"};
   fit["cost"] = result.cost;
   fit["initial_cost"] = result.initial_cost;
   fit["rmse"] = result.rmse;
@@ -1252,16 +1852,22 @@ nlohmann::json VaryingFitToJson(const VaryingFitResult& result,
   fit["pixels"] = result.pixels;
   fit["pixels_fitted"] = result.pixels_fitted;
   if (result.vary.ks) fit["pixels_fitted_ks"] = result.pixels_fitted_ks;
+  if (result.vary.shininess) fit["pixels_fitted_shininess"] = result.pixels_fitted_shininess;
   fit["converged"] = result.converged;
   fit["usable"] = result.usable;
   fit["termination"] = result.termination;
   nlohmann::json fixed = nlohmann::json::object();
   for (const auto& [index, why] : result.fixed) fixed[ParameterName(index)] = why;
   fit["fixed"] = fixed;
+  nlohmann::json unconstrained = nlohmann::json::object();
+  for (const auto& [index, why] : result.unconstrained) unconstrained[ParameterName(index)] = why;
+  fit["unconstrained"] = unconstrained;
   nlohmann::json errors = nlohmann::json::object();
+  // Held or not determined: no standard error.
   const std::vector<bool> is_fixed = [&] {
     std::vector<bool> v(kNumParameters, false);
     for (const auto& entry : result.fixed) v[entry.first] = true;
+    for (const auto& entry : result.unconstrained) v[entry.first] = true;
     return v;
   }();
   for (int i = 0; i < kNumParameters; ++i) {
@@ -1276,6 +1882,16 @@ nlohmann::json VaryingFitToJson(const VaryingFitResult& result,
   if (result.vary.ks) {
     fit["ks_over_pixels"] = MapSummary(result.maps, result.maps.ks, result.maps.ks_standard_error,
                                        MaterialMaps::kFittedKs);
+  }
+  if (result.vary.shininess) {
+    // One value per pixel: the summary of its r channel (the map holds s in each).
+    std::vector<Rgb> s(result.maps.shininess.size()), se(s.size());
+    for (size_t p = 0; p < s.size(); ++p) {
+      const double v = result.maps.shininess[p], e = result.maps.shininess_standard_error[p];
+      s[p] = {v, v, v}, se[p] = {e, e, e};
+    }
+    const nlohmann::json summary = MapSummary(result.maps, s, se, MaterialMaps::kFittedShininess);
+    fit["shininess_over_pixels"] = summary.contains("r") ? summary["r"] : nlohmann::json::object();
   }
   if (result.vary.shrink > 0.0) {
     // "cost" and "rmse" are the data's, of the shrunk maps; the prior's cost beside them, and the

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -99,12 +100,18 @@ int FuzzSamplesCsv(const uint8_t* data, size_t size) {
 int FuzzSamplesNpz(const uint8_t* data, size_t size) {
   constexpr size_t kNumLights = 3;
   // The reader reads a file by position: the input goes to one temporary file, rewritten per run.
-  static const std::string path = [] {
+  // Removed when the process exits normally (the regression test; libFuzzer's time limit), so
+  // runs leave no files behind.
+  struct TemporaryFile {
     std::string name = (std::filesystem::temp_directory_path() / "phongfit_fuzz_XXXXXX.npz");
-    const int fd = ::mkstemps(name.data(), 4);
-    if (fd >= 0) ::close(fd);
-    return name;
-  }();
+    TemporaryFile() {
+      const int fd = ::mkstemps(name.data(), 4);
+      if (fd >= 0) ::close(fd);
+    }
+    ~TemporaryFile() { std::remove(name.c_str()); }
+  };
+  static const TemporaryFile file;
+  const std::string& path = file.name;
   std::ofstream(path, std::ios::binary | std::ios::trunc)
       .write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
   try {

@@ -100,6 +100,12 @@ bool HasKdTexture(const ExportTextures* textures) {
 bool HasKsTexture(const ExportTextures* textures) {
   return textures != nullptr && !textures->ks.empty();
 }
+bool HasShininessTexture(const ExportTextures* textures) {
+  return textures != nullptr && !textures->shininess.empty();
+}
+bool HasRoughnessTexture(const ExportTextures* textures) {
+  return textures != nullptr && !textures->roughness.empty();
+}
 
 // RFC 4648 base64, for the glTF buffer's data URI.
 std::string Base64(const std::string& bytes) {
@@ -360,15 +366,22 @@ ExportResult ExportMtl(const Material& material, const ExportOptions& options,
     out << "# note: ks varies: map_Ks holds it, times Ks; the shared ks is " << FormatRgb(m.ks)
         << "\n";
   }
+  const bool ns_map = HasShininessTexture(textures);
+  if (ns_map) {
+    out << "# note: the shininess varies: map_Ns holds s/Ns (linear, 16-bit), times Ns; the "
+           "shared s is "
+        << FormatShortest(m.shininess) << "\n";
+  }
   for (const std::string& w : warnings) out << "# warning: " << w << "\n";
   out << "newmtl " << options.name << "\n"
       << "Ka " << FormatRgb(m.ka) << "\n"
       << "Kd " << FormatRgb(kd) << "\n"
       << "Ks " << FormatRgb(ks) << "\n"
-      << "Ns " << FormatShortest(m.shininess) << "\n"
+      << "Ns " << FormatShortest(ns_map ? textures->shininess_scale : m.shininess) << "\n"
       << "illum 2\n";
   if (kd_map) out << "map_Kd " << textures->kd << "\n";
   if (ks_map) out << "map_Ks " << textures->ks << "\n";
+  if (ns_map) out << "map_Ns " << textures->shininess << "\n";
   result.text = out.str();
   return result;
 }
@@ -482,11 +495,12 @@ ExportResult ExportGltf(const Material& material, const ExportOptions& options,
   gltf_material["pbrMetallicRoughness"] = {{"baseColorFactor", {base[0], base[1], base[2], 1.0}},
                                            {"metallicFactor", 0.0},
                                            {"roughnessFactor", roughness}};
-  if (textures != nullptr && (kd_map || ks_map)) {
-    // The textures, in their order (kd, then ks), each an image sampled linearly, clamped at the
-    // edges of the preview quad or repeated over the scene's mesh (ExportMesh::repeat).
+  const bool roughness_map = HasRoughnessTexture(textures);
+  if (textures != nullptr && (kd_map || ks_map || roughness_map)) {
+    // The textures, in their order (kd, ks, roughness), each an image sampled linearly, clamped at
+    // the edges of the preview quad or repeated over the scene's mesh (ExportMesh::repeat).
     nlohmann::json images = nlohmann::json::array(), texture_list = nlohmann::json::array();
-    for (const std::string* file : {&textures->kd, &textures->ks}) {
+    for (const std::string* file : {&textures->kd, &textures->ks, &textures->roughness}) {
       if (file->empty()) continue;
       images.push_back({{"uri", *file}});
       texture_list.push_back({{"source", texture_list.size()}, {"sampler", 0}});
@@ -507,7 +521,15 @@ ExportResult ExportGltf(const Material& material, const ExportOptions& options,
           {"specularColorFactor", {ks_factor, ks_factor, ks_factor}}};
       gltf["extensionsUsed"] = {"KHR_materials_specular"};
     }
+    if (roughness_map) {
+      // The texture's green channel is each pixel's roughness (ShininessToRoughness of its s),
+      // times roughnessFactor.
+      const int index = (kd_map ? 1 : 0) + (ks_map ? 1 : 0);
+      gltf_material["pbrMetallicRoughness"]["metallicRoughnessTexture"] = {{"index", index}};
+      gltf_material["pbrMetallicRoughness"]["roughnessFactor"] = 1.0;
+    }
     extras["textures"] = {{"kd", textures->kd}, {"ks", textures->ks}};
+    if (roughness_map) extras["textures"]["roughness"] = textures->roughness;
     AddTexturedMesh(mesh, options.name, &gltf);
   }
   gltf_material["extras"] = {{"phongfit", extras}};

@@ -541,11 +541,16 @@ void GatherSamples(const ImageSetSpec& spec, const PixelGeometry* geometry_of_se
   for (size_t v = 0; v < num_views; ++v) offset[v + 1] = offset[v] + rows[v].value.size();
   const size_t n = offset[num_views];
   // Each array advised for huge pages before its first write: a caller that loads a scene's
-  // views in parts (FitSceneVarying) gets fresh memory for every part, 84 bytes a row, which
-  // would otherwise fault in 4 KiB at a time.
+  // views in parts into fresh memory for every part, 84 bytes a row, would otherwise fault it in
+  // 4 KiB at a time. Arrays that `out` already holds keep their memory (a caller that loads in
+  // parts passes the same ImageSamples for every part): every row below is written, so their old
+  // rows need no clearing, and the arrays not written are emptied.
   auto size_advised = [n](auto& v) {
-    v.reserve(n);
-    AdviseHugePages(v);
+    if (v.capacity() < n) {
+      v = {};
+      v.reserve(n);
+      AdviseHugePages(v);
+    }
     v.resize(n);
   };
   SampleSet& samples = out->samples;
@@ -553,10 +558,13 @@ void GatherSamples(const ImageSetSpec& spec, const PixelGeometry* geometry_of_se
   size_advised(samples.position);
   size_advised(samples.normal);
   size_advised(samples.value);
+  samples.weight.clear();  // every image row has weight 1
+  samples.viewer.clear();
   if (per_row_viewer) size_advised(samples.viewer);
   size_advised(out->view);
   size_advised(out->pixel);
   const bool texels = options.texel_width > 0;
+  out->texel.clear();
   if (texels) size_advised(out->texel);
   ParallelFor(num_views, options.num_threads, [&](size_t v) {
     const ViewRows& r = rows[v];
@@ -635,12 +643,18 @@ ImageLoadStats CountStats(int width, int height, size_t masked, size_t cameras,
 }  // namespace
 
 ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& options) {
+  ImageSamples out;
+  LoadImageSamples(scene, options, &out);
+  return out;
+}
+
+void LoadImageSamples(const Scene& scene, const ImageLoadOptions& options, ImageSamples* into) {
   if (!scene.images) {
     throw InputError(scene.file.string() + ": images: the scene lists no images");
   }
   const auto start = std::chrono::steady_clock::now();
   const ImageSetSpec& spec = *scene.images;
-  ImageSamples out;
+  ImageSamples& out = *into;
   out.scene = scene;
   out.scene.viewer = spec.camera.AsViewer();
   // One viewer for all rows where every view's camera gives the same (always, without cameras
@@ -681,8 +695,9 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
       rows[v] = ReadViewRows(spec, spec.views[v], decode, geometry, shadowed);
     } catch (const InputError& e) {
       // Which entry of which scene named the file, before what is wrong with it.
-      throw InputError(scene.file.string() + ": images.views[" + std::to_string(v) +
-                       "].file: " + e.what());
+      // A caller that loads the views in parts (view_offset) names the scene's index.
+      throw InputError(scene.file.string() + ": images.views[" +
+                       std::to_string(options.view_offset + v) + "].file: " + e.what());
     }
     if (options.progress) {
       const std::lock_guard<std::mutex> lock(progress_mutex);
@@ -720,7 +735,6 @@ ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& option
   }
   out.stats.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return out;
 }
 
 ImageRgb ReadViewObserved(const ImageSetSpec& spec, size_t view) {

@@ -32,17 +32,23 @@ VaryingParameters ParseVaryingParameters(const std::string& list, const std::str
     } else if (name == "ks") {
       out.ks = true;
     } else if (name == "shininess") {
-      throw InputError(field +
-                       ": not yet: per-pixel shininess is nonlinear (no closed form for fixed "
-                       "shared parameters, as kd and ks have); vary kd or kd,ks");
+      out.shininess = true;
     } else if (name == "ka") {
-      throw InputError(field + ": 'ka' cannot vary over the surface yet: vary kd or kd,ks");
+      throw InputError(
+          field + ": 'ka' cannot vary over the surface yet: vary kd, kd,ks or kd,ks,shininess");
     } else {
-      throw InputError(field + ": unknown parameter '" + name + "' (expected kd or kd,ks)");
+      throw InputError(field + ": unknown parameter '" + name +
+                       "' (expected kd, kd,ks or kd,ks,shininess)");
     }
   }
   if (!any) {
-    throw InputError(field + ": expected a parameter name (kd or kd,ks), got \"" + list + "\"");
+    throw InputError(field + ": expected a parameter name (kd, kd,ks or kd,ks,shininess), got \"" +
+                     list + "\"");
+  }
+  if (out.shininess && !(out.kd && out.ks)) {
+    throw InputError(field +
+                     ": shininess varies only with kd and ks (--vary kd,ks,shininess): a pixel "
+                     "fits its own lobe only where it fits its own ks");
   }
   if (out.ks && !out.kd) {
     throw InputError(field +

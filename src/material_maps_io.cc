@@ -55,6 +55,8 @@ constexpr MapName kMapNames[] = {{"kd", ".kd.exr"},
                                  {"kd_standard_error", ".kd_se.exr"},
                                  {"ks", ".ks.exr"},
                                  {"ks_standard_error", ".ks_se.exr"},
+                                 {"shininess", ".shininess.exr"},
+                                 {"shininess_standard_error", ".shininess_se.exr"},
                                  {"fitted", ".fitted.exr"},
                                  {"kd_preview", ".kd.preview.png"},
                                  {"ks_preview", ".ks.preview.png"}};
@@ -91,8 +93,15 @@ std::vector<MapFile> EncodeMaterialMaps(const MaterialMaps& maps, const fs::path
   add_map("kd_standard_error", maps.kd_standard_error);
   add_map("ks", maps.ks);
   add_map("ks_standard_error", maps.ks_standard_error);
+  // One value per pixel, in all three channels (any reader's channel gives it).
+  auto add_scalar_map = [&](const std::string& name, const std::vector<double>& map) {
+    if (!map.empty())
+      add(name, ToImage(maps, [&](size_t p) { return Rgb{map[p], map[p], map[p]}; }), false);
+  };
+  add_scalar_map("shininess", maps.shininess);
+  add_scalar_map("shininess_standard_error", maps.shininess_standard_error);
   if (!maps.fitted.empty()) {
-    // The bits as a number (0 to 3), exact in a float.
+    // The bits as a number (0 to 7), exact in a float.
     add("fitted",
         ToImage(maps,
                 [&](size_t p) {
@@ -129,9 +138,11 @@ MaterialMaps ReadMaterialMaps(const nlohmann::json& material, const fs::path& js
   const JsonNode root(material, json_path.string(), "");
   if (!root.Has("maps")) return maps;
   const JsonNode node = root["maps"];
-  node.CheckObject({"space", "kd", "kd_standard_error", "ks", "ks_standard_error", "fitted",
-                    "kd_preview", "ks_preview"});
-  if (!node.Has("kd") && !node.Has("ks")) node.Fail("expected a \"kd\" or \"ks\" map");
+  node.CheckObject({"space", "kd", "kd_standard_error", "ks", "ks_standard_error", "shininess",
+                    "shininess_standard_error", "fitted", "kd_preview", "ks_preview"});
+  if (!node.Has("kd") && !node.Has("ks") && !node.Has("shininess")) {
+    node.Fail("expected a \"kd\", \"ks\" or \"shininess\" map");
+  }
   if (node.Has("space")) {
     const std::string space = node["space"].String();
     if (space == "uv") {
@@ -186,6 +197,34 @@ MaterialMaps ReadMaterialMaps(const nlohmann::json& material, const fs::path& js
   };
   if (node.Has("kd")) maps.kd = reflectance("kd");
   if (node.Has("ks")) maps.ks = reflectance("ks");
+  // A one-value map (the shininess): every channel of a pixel holds the value.
+  auto scalar = [&](const char* key, bool shininess) {
+    const ImageRgb image = read(key);
+    std::vector<double> out(image.NumPixels());
+    for (size_t p = 0; p < out.size(); ++p) {
+      const float* v = image.Pixel(p);
+      const std::string where =
+          "pixel (" + std::to_string(p % maps.width) + ", " + std::to_string(p / maps.width) + ")";
+      if (v[1] != v[0] || v[2] != v[0]) {
+        node[key].Fail(where + " has channels " + std::to_string(v[0]) + ", " +
+                       std::to_string(v[1]) + ", " + std::to_string(v[2]) + ": a " + key +
+                       " map holds one value per pixel (all channels alike)");
+      }
+      out[p] = v[0];
+      // A shininess is finite and > 0 (as material.json's); an error finite and >= 0.
+      const bool valid = std::isfinite(out[p]) && (shininess ? out[p] > 0.0 : out[p] >= 0.0);
+      if (!valid) {
+        node[key].Fail(where + " is " + std::to_string(out[p]) +
+                       (shininess ? ": a shininess must be finite and > 0"
+                                  : ": a standard error must be finite and >= 0"));
+      }
+    }
+    return out;
+  };
+  if (node.Has("shininess")) maps.shininess = scalar("shininess", true);
+  if (node.Has("shininess_standard_error")) {
+    maps.shininess_standard_error = scalar("shininess_standard_error", false);
+  }
   if (node.Has("kd_standard_error")) maps.kd_standard_error = channels(read("kd_standard_error"));
   if (node.Has("ks_standard_error")) maps.ks_standard_error = channels(read("ks_standard_error"));
   if (node.Has("fitted")) {
@@ -194,10 +233,10 @@ MaterialMaps ReadMaterialMaps(const nlohmann::json& material, const fs::path& js
     for (size_t p = 0; p < maps.fitted.size(); ++p) {
       // The bits as a number; a map of an older fit holds 0 or 1 (kd alone).
       const float value = fitted.Pixel(p)[0];
-      if (!(value >= 0.0f && value <= 3.0f && value == std::round(value))) {
+      if (!(value >= 0.0f && value <= MaterialMaps::kFittedAll && value == std::round(value))) {
         node["fitted"].Fail("pixel (" + std::to_string(p % maps.width) + ", " +
                             std::to_string(p / maps.width) + ") is " + std::to_string(value) +
-                            ": expected 0 to 3 (bit 1 kd fitted, bit 2 ks fitted)");
+                            ": expected 0 to 7 (bit 1 kd fitted, bit 2 ks, bit 4 shininess)");
       }
       maps.fitted[p] = static_cast<uint8_t>(value);
     }
@@ -209,7 +248,7 @@ std::vector<fs::path> ExportTexturePaths(const fs::path& output) {
   fs::path stem = output;
   stem.replace_extension();
   std::vector<fs::path> paths;
-  for (const char* suffix : {".kd.png", ".ks.png", ".obj"}) {
+  for (const char* suffix : {".kd.png", ".ks.png", ".obj", ".ns.png", ".roughness.png"}) {
     paths.push_back(fs::path(stem.string() + suffix));
   }
   return paths;
@@ -287,6 +326,36 @@ TexturedExport ExportWithMaps(const Material& material, const MaterialMaps& maps
   };
   add_texture("kd", maps.kd, paths[0], &textures.kd);
   add_texture("ks", maps.ks, paths[1], &textures.ks);
+  if (!maps.shininess.empty()) {
+    // Linear values (a shininess and a roughness are no colours: no sRGB curve).
+    MapFile file;
+    if (format == ExportFormat::kMtl) {
+      // map_Ns multiplies Ns: the texture is s over the largest s, 16 bits so that s keeps
+      // 1/65535 of that largest value (8 bits would round s = 20 of a map reaching 2000 by 20%).
+      textures.shininess_scale = *std::max_element(maps.shininess.begin(), maps.shininess.end());
+      file.name = "ns";
+      file.path = paths[3];
+      file.bytes = EncodeIntegerImage(ToImage(maps,
+                                              [&](size_t p) {
+                                                const double v =
+                                                    maps.shininess[p] / textures.shininess_scale;
+                                                return Rgb{v, v, v};
+                                              }),
+                                      16, file.path);
+      textures.shininess = file.path.filename().string();
+    } else {
+      file.name = "roughness";
+      file.path = paths[4];
+      file.bytes = EncodeIntegerImage(
+          ToImage(maps,
+                  [&](size_t p) {
+                    return Rgb{0.0, ShininessToRoughness(maps.shininess[p]), 0.0};
+                  }),
+          8, file.path);
+      textures.roughness = file.path.filename().string();
+    }
+    out.files.push_back(std::move(file));
+  }
   out.result = ExportMaterial(material, format, options, &textures);
   out.result.warnings.insert(out.result.warnings.end(), clipped.begin(), clipped.end());
   if (format == ExportFormat::kMtl) {

@@ -9,7 +9,12 @@ function(phongfit_test name)
   target_compile_definitions(${name} PRIVATE
     PHONGFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     PHONGFIT_BINARY="$<TARGET_FILE:phongfit_cli>")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  # Each program's temporary files in its own folder of this build tree: the tests name their
+  # folders (phongfit_<test>_<case>), so two checkouts, or two build types of one, testing at
+  # once would otherwise share (and remove) each other's under /tmp.
+  set(tmp "${CMAKE_CURRENT_BINARY_DIR}/tmp/${name}")
+  file(MAKE_DIRECTORY "${tmp}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "TMPDIR=${tmp}")
 endfunction()
 
 phongfit_test(model_test)
@@ -125,6 +130,7 @@ phongfit_test(varying_fit_test)
 phongfit_test(varying_cli_test)
 add_dependencies(varying_cli_test phongfit_cli)
 phongfit_test(varying_real_data_test)
+phongfit_test(varying_random_scenes_test)
 phongfit_test(mesh_test)
 phongfit_test(ray_tracer_test)
 phongfit_test(mesh_scene_test)

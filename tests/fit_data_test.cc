@@ -21,22 +21,10 @@
 namespace phongfit {
 namespace {
 
+using testing::ExpectSameData;
 using testing::PointLight;
 using testing::SameBits;
 using testing::SphereScene;
-
-void ExpectSameData(const FitData& a, const FitData& b) {
-  EXPECT_TRUE(SameBits(a.n_dot_l, b.n_dot_l));
-  EXPECT_TRUE(SameBits(a.spec_base, b.spec_base));
-  EXPECT_TRUE(SameBits(a.log_spec, b.log_spec));
-  EXPECT_TRUE(SameBits(a.distance, b.distance));
-  EXPECT_TRUE(SameBits(a.light, b.light));
-  EXPECT_TRUE(SameBits(a.observed, b.observed));
-  EXPECT_TRUE(SameBits(a.weight, b.weight));
-  EXPECT_EQ(a.dropped, b.dropped);
-  EXPECT_EQ(a.model, b.model);
-  EXPECT_TRUE(SameBits(a.light_directional, b.light_directional));
-}
 
 // Samples of three lights in random order, each row's values telling its original index.
 FitData ShuffledData(size_t n, bool weighted) {

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -18,6 +19,7 @@ namespace phongfit {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::ExpectSameData;
 using testing::MakeMaterial;
 using testing::PointLight;
 using testing::SphereScene;
@@ -78,6 +80,44 @@ TEST(FitScene, ImagesGiveTheirStatistics) {
   const FitResult direct =
       FitMaterial(BuildFitData(images.scene, images.samples, ShadingModel::kBlinnPhong), options);
   EXPECT_EQ(WithoutTiming(FitResultToJson(fit.result)), WithoutTiming(FitResultToJson(direct)));
+}
+
+// The views are loaded a thread's worth at a time and appended to the fit data: the rows, their
+// order (by light, stably) and the statistics are those of one load of every view, to the bit,
+// for any number of threads (batches of 1 to 4 views of 6, the last one short) and with the
+// views' lights out of order (the rows must be sorted across batches).
+TEST(FitScene, ViewsLoadedInBatchesGiveTheRowsOfOneLoad) {
+  for (bool reversed : {false, true}) {
+    Scene scene = ReadScene(fs::path(PHONGFIT_SOURCE_DIR) / "data" / "images" / "scene.json");
+    std::vector<ImageView>& views = scene.images->views;
+    if (reversed) std::reverse(views.begin(), views.end());
+    const ImageSamples images = LoadImageSamples(scene);
+    const FitData one_load = BuildFitData(images.scene, images.samples, ShadingModel::kPhong);
+    nlohmann::json stats = ImageLoadStatsToJson(images.stats, *scene.images);
+    stats.erase("seconds");
+    for (int threads = 1; threads <= 4; ++threads) {
+      SCOPED_TRACE(std::to_string(threads) + " threads" + (reversed ? ", views reversed" : ""));
+      const SceneFitData batched =
+          BuildSceneFitData(scene, std::nullopt, ShadingModel::kPhong, threads);
+      ExpectSameData(batched.data, one_load);
+      ASSERT_TRUE(batched.image_stats.has_value());
+      nlohmann::json batched_stats = ImageLoadStatsToJson(*batched.image_stats, *scene.images);
+      batched_stats.erase("seconds");
+      EXPECT_EQ(batched_stats, stats);
+    }
+  }
+}
+
+// A view that cannot be read is named by its index in the scene, in whichever batch it is read.
+TEST(FitScene, AnUnreadableViewIsNamedByItsIndexInTheScene) {
+  Scene scene = ReadScene(fs::path(PHONGFIT_SOURCE_DIR) / "data" / "images" / "scene.json");
+  scene.images->views[4].file = scene.images->views[4].file.parent_path() / "absent.png";
+  try {
+    BuildSceneFitData(scene, std::nullopt, ShadingModel::kBlinnPhong, 2);
+    FAIL() << "an absent view was read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("images.views[4].file"), std::string::npos) << e.what();
+  }
 }
 
 TEST(FitScene, SamplesAndImagesAreAppended) {

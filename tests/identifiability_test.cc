@@ -12,12 +12,14 @@
 #include "phongfit/core/synth.h"
 #include "phongfit/fit/fit.h"
 #include "phongfit/fit/fit_data.h"
+#include "random_trial.h"
 #include "test_util.h"
 
 namespace phongfit {
 namespace {
 
 using testing::DirectionalLight;
+using testing::ExpectSameData;
 using testing::MakeMaterial;
 using testing::PointLight;
 using testing::SphereScene;
@@ -263,6 +265,57 @@ TEST(IdentifiabilityTest, WideDistanceRangeKeepsEveryCoefficient) {
   const FitResult result = FitMaterial(data, FitOptions());
   EXPECT_EQ(ReasonFixed(result, kAttLinear), nullptr);
   EXPECT_EQ(ReasonFixed(result, kAttQuadratic), nullptr);
+}
+
+// The fit data of a random trial (random_trial.h: lights and weights of any scale, ambient light
+// or none, so samples dropped or not), made grey (one channel fitted) where `grey`.
+FitData TrialData(const testing::Trial& trial, bool grey) {
+  FitData data = BuildFitData(trial.scene, trial.samples, trial.truth.model);
+  if (grey) {
+    for (SampleLighting& l : data.lighting) {
+      for (Rgb* rgb : {&l.ambient, &l.diffuse, &l.specular}) (*rgb)[1] = (*rgb)[2] = (*rgb)[0];
+    }
+    for (Rgb& v : data.observed) v[1] = v[2] = v[0];
+  }
+  return data;
+}
+
+// A fit given its data to keep prepares them in place: the same rows, units and verdicts as the
+// copy, to the bit, and the same fit.
+TEST(IdentifiabilityTest, PreparedInPlaceIsTheCopyToTheBit) {
+  const uint64_t base = testing::BaseSeed("prepared in place");
+  int compared = 0, reduced = 0;
+  for (uint64_t seed = base; compared < 40 && seed < base + 400; ++seed) {
+    testing::Trial trial;
+    if (!testing::MakeTrial(seed, 2000, &trial)) continue;
+    const bool grey = compared % 4 == 3;
+    SCOPED_TRACE("seed " + std::to_string(seed) + (grey ? " (grey)" : "") + ": " +
+                 trial.description);
+    const FitData data = TrialData(trial, grey);
+    const PreparedData copy = PrepareFitData(data, FitOptions());
+    FitData owned = data;
+    const PreparedData in_place = PrepareFitData(std::move(owned), FitOptions());
+    ExpectSameData(in_place.data(), copy.data());
+    EXPECT_EQ(in_place.tied(), copy.tied());
+    EXPECT_EQ(in_place.skipped(), copy.skipped());
+    EXPECT_EQ(in_place.warnings(), copy.warnings());
+    EXPECT_EQ(in_place.value_scale(), copy.value_scale());
+    EXPECT_EQ(in_place.distance_scale(), copy.distance_scale());
+    EXPECT_EQ(in_place.weight_scale(), copy.weight_scale());
+    reduced += &copy.data() != &data;  // rows dropped, units changed or channels tied
+    if (compared % 8 == 0) {
+      // The whole fit, for a few (a fit costs more than the preparation).
+      const FitResult kept = FitMaterial(FitData(data), FitOptions());
+      nlohmann::json a = FitResultToJson(kept),
+                     b = FitResultToJson(FitMaterial(data, FitOptions()));
+      a["fit"].erase("seconds");
+      b["fit"].erase("seconds");
+      EXPECT_EQ(a, b);
+    }
+    ++compared;
+  }
+  EXPECT_EQ(compared, 40);
+  EXPECT_GT(reduced, 10);  // the in-place path changed the rows in many
 }
 
 }  // namespace

@@ -155,22 +155,7 @@ TEST(RandomScenesTest, NoConfidentWrongFits) {
       std::chrono::system_clock::now().time_since_epoch().count() / 1000 % 1000000000);
   const uint64_t base = EnvOr("PHONGFIT_RANDOM_SEED", clock * 1000);
   const uint64_t count = EnvOr("PHONGFIT_RANDOM_SCENES", 300);
-  std::printf("random scenes: seeds from %llu (replay with PHONGFIT_RANDOM_SEED=%llu)\n",
-              static_cast<unsigned long long>(base), static_cast<unsigned long long>(base));
-  uint64_t fitted = 0, failed = 0;
-  for (uint64_t seed = base; fitted < count && seed < base + 10 * count; ++seed) {
-    bool valid = false;
-    const std::string failure = RunTrial(seed, &valid);
-    if (!valid) continue;
-    ++fitted;
-    if (!failure.empty()) {
-      ++failed;
-      ADD_FAILURE() << failure;
-    }
-  }
-  EXPECT_EQ(fitted, count) << "too few valid scenes drawn";
-  std::printf("random scenes: %llu fitted, %llu wrong\n", static_cast<unsigned long long>(fitted),
-              static_cast<unsigned long long>(failed));
+  testing::RunTrials("random scenes", base, count, RunTrial);
 }
 
 }  // namespace

@@ -6,13 +6,18 @@
 #ifndef PHONGFIT_TESTS_RANDOM_TRIAL_H_
 #define PHONGFIT_TESTS_RANDOM_TRIAL_H_
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <glm/geometric.hpp>
 #include <sstream>
 #include <string>
+#include <utility>
 
 #include "phongfit/core/error.h"
 #include "phongfit/core/scene.h"
@@ -49,6 +54,17 @@ inline Rgb RandomColour(Random* random, double lo, double hi) {
 inline uint64_t EnvOr(const char* name, uint64_t fallback) {
   const char* text = std::getenv(name);
   return text != nullptr ? std::strtoull(text, nullptr, 10) : fallback;
+}
+
+// The first seed of a run of trials: from the clock, or PHONGFIT_RANDOM_SEED where set; printed
+// with `what`, so that a failure can be replayed.
+inline uint64_t BaseSeed(const char* what) {
+  const uint64_t clock = static_cast<uint64_t>(
+      std::chrono::system_clock::now().time_since_epoch().count() / 1000 % 1000000000);
+  const uint64_t base = EnvOr("PHONGFIT_RANDOM_SEED", clock * 1000);
+  std::printf("%s: seeds from %llu (replay with PHONGFIT_RANDOM_SEED=%llu)\n", what,
+              static_cast<unsigned long long>(base), static_cast<unsigned long long>(base));
+  return base;
 }
 
 // One random valid scene, material and `num_samples` noise-free samples. Returns false where the
@@ -147,6 +163,31 @@ inline bool MakeTrial(uint64_t seed, size_t num_samples, Trial* trial) {
     << trial->weight_scale;
   trial->description = d.str();
   return true;
+}
+
+// Runs `run(seed, &valid)` (which returns "" on success, else what is wrong) on the seeds base,
+// base + 1, … until `count` of them draw a valid trial (at most 10·count seeds), each failure a
+// test failure; prints and returns how many were fitted and how many wrong.
+template <typename Run>
+std::pair<uint64_t, uint64_t> RunTrials(const char* what, uint64_t base, uint64_t count,
+                                        const Run& run) {
+  std::printf("%s: seeds from %llu (replay with PHONGFIT_RANDOM_SEED=%llu)\n", what,
+              static_cast<unsigned long long>(base), static_cast<unsigned long long>(base));
+  uint64_t fitted = 0, failed = 0;
+  for (uint64_t seed = base; fitted < count && seed < base + 10 * count; ++seed) {
+    bool valid = false;
+    const std::string failure = run(seed, &valid);
+    if (!valid) continue;
+    ++fitted;
+    if (!failure.empty()) {
+      ++failed;
+      ADD_FAILURE() << failure;
+    }
+  }
+  EXPECT_EQ(fitted, count) << "too few valid scenes drawn";
+  std::printf("%s: %llu fitted, %llu wrong\n", what, static_cast<unsigned long long>(fitted),
+              static_cast<unsigned long long>(failed));
+  return {fitted, failed};
 }
 
 }  // namespace phongfit::testing

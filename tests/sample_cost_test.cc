@@ -7,11 +7,18 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstring>
+#include <optional>
 
 #include "autodiff_fit.h"
+#include "estimate_uncertainty.h"
+#include "identifiability.h"
+#include "initialize.h"
 #include "parameter_plan.h"
 #include "phongfit/core/synth.h"
 #include "phongfit/fit/fit_data.h"
+#include "random_trial.h"
+#include "solve.h"
 #include "test_util.h"
 
 namespace phongfit {
@@ -279,6 +286,59 @@ TEST(SampleCostTest, CachedSumsFollowTheParameters) {
     for (int index : free) gradient.push_back(reference.jtr[index]);
     ExpectCostAndGradient(residuals, jacobian, reference.cost, gradient);
   }
+}
+
+// Equal to the last bit (memcmp: −0 and 0 differ).
+template <typename T>
+bool SameBitsOf(const T& a, const T& b) {
+  return std::memcmp(&a, &b, sizeof(T)) == 0;
+}
+
+// The solve hands on the sums of its last pass where that pass was at the θ it returns (plain
+// least squares, not centred): they are a pass's own at that θ to the bit, the cost is a
+// cost-only pass's, and the uncertainty from them is the one from its own pass. Random trials
+// (random_trial.h), the seeds printed.
+TEST(SampleCostTest, SolveHandsOnTheSumsAtItsSolution) {
+  const uint64_t base = testing::BaseSeed("sums at the solution");
+  int tried = 0, with_sums = 0;
+  for (uint64_t seed = base; tried < 30 && seed < base + 300; ++seed) {
+    testing::Trial trial;
+    if (!testing::MakeTrial(seed, 2000, &trial)) continue;
+    ++tried;
+    SCOPED_TRACE("seed " + std::to_string(seed) + ": " + trial.description);
+    const FitData input = BuildFitData(trial.scene, trial.samples, trial.truth.model);
+    const PreparedData prepared = PrepareFitData(input, FitOptions());
+    const FitData& data = prepared.data();
+    const FitOptions options = prepared.ScaledOptions(FitOptions());
+    const ParameterPlan plan = PlanParameters(data, options);
+    std::array<double, kNumParameters> theta = FindInitialGuess(data, plan).theta;
+    FitResult result;
+    result.initial_cost = NAN;
+    std::optional<SumsAtTheta> sums;
+    Solve(data, plan, nullptr, options, 2, &theta, &result, /*search_on_bounds=*/true, &sums);
+    if (!sums) continue;  // centred, or the last pass was elsewhere: the stages sum their own
+    ++with_sums;
+    ASSERT_TRUE(sums->At(theta));
+    NormalEquations again, cost_only;
+    Accumulate(data, theta.data(), nullptr, /*with_jacobian=*/true, 1, &again);
+    Accumulate(data, theta.data(), nullptr, /*with_jacobian=*/false, 3, &cost_only);
+    EXPECT_TRUE(SameBitsOf(sums->sums.cost, again.cost));
+    EXPECT_TRUE(SameBitsOf(sums->sums.jtj, again.jtj));
+    EXPECT_TRUE(SameBitsOf(sums->sums.jtr, again.jtr));
+    EXPECT_TRUE(SameBitsOf(sums->sums.cost, cost_only.cost));
+    const std::vector<int> free = plan.FreeIndices();
+    FitResult own, reused;
+    own.uncertainty = EstimateUncertainty(data, theta.data(), free, nullptr, "none", 3, 2);
+    reused.uncertainty = EstimateUncertainty(data, theta.data(), free, nullptr, "none", 3, 2,
+                                             kNullDirectionRatio, true, &sums->sums);
+    EXPECT_EQ(FitResultToJson(reused)["fit"]["uncertainty"],
+              FitResultToJson(own)["fit"]["uncertainty"]);
+    EXPECT_EQ(reused.uncertainty.standard_error, own.uncertainty.standard_error);
+    EXPECT_TRUE(SameBitsOf(reused.uncertainty.residual_sigma, own.uncertainty.residual_sigma));
+    EXPECT_TRUE(SameBitsOf(reused.uncertainty.condition_number, own.uncertainty.condition_number));
+  }
+  EXPECT_EQ(tried, 30);
+  EXPECT_GT(with_sums, 5);  // most trials have a directional light: not centred, sums handed on
 }
 
 }  // namespace

@@ -29,6 +29,21 @@ bool SameBits(const std::vector<T>& a, const std::vector<T>& b) {
          (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
 }
 
+// Two fit data sets equal to the last bit, row by row and light by light.
+inline void ExpectSameData(const FitData& a, const FitData& b) {
+  EXPECT_TRUE(SameBits(a.n_dot_l, b.n_dot_l));
+  EXPECT_TRUE(SameBits(a.spec_base, b.spec_base));
+  EXPECT_TRUE(SameBits(a.log_spec, b.log_spec));
+  EXPECT_TRUE(SameBits(a.distance, b.distance));
+  EXPECT_TRUE(SameBits(a.light, b.light));
+  EXPECT_TRUE(SameBits(a.observed, b.observed));
+  EXPECT_TRUE(SameBits(a.weight, b.weight));
+  EXPECT_EQ(a.dropped, b.dropped);
+  EXPECT_EQ(a.model, b.model);
+  EXPECT_TRUE(SameBits(a.light_directional, b.light_directional));
+  EXPECT_TRUE(SameBits(a.lighting, b.lighting));
+}
+
 inline Light PointLight(double x, double y, double z, Rgb colour = {1.0, 1.0, 1.0}) {
   Light light;
   light.position = {x, y, z, 1.0};

@@ -5,6 +5,7 @@
 // compare, render); the same views of one material fit it back (a mesh seen by moving cameras);
 // what cannot be fitted in texture space is refused, naming why.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -43,7 +44,10 @@ constexpr int kMapSize = 16;
 constexpr int kImageSize = 64;
 
 fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("phongfit_texel_maps_test_" + name);
+  // The process id in the name: other checkouts run these tests at the same time, and a fixed
+  // name let one run remove another's folder (seen: "cannot open for writing" in the round trip).
+  const fs::path dir = fs::temp_directory_path() /
+                       ("phongfit_texel_maps_test_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
@@ -165,6 +169,42 @@ TEST(TexelMapsTest, ExactSamplesGiveBackEveryDeterminedTexel) {
   Material shared = fit.material;
   shared.kd = truth.kd;  // fit.material.kd is the mean over the texels, not a parameter
   testing::ExpectMaterialNear(truth, shared, 1e-6);
+}
+
+// --vary kd,ks,shininess in texture space: views rendered from the truth's kd checker and a
+// shininess map of 25 on every texel where the material says 40 (so that only a render through
+// the texels' map gives views of 25, and whichever texels fit their own s the model holds: a
+// checker of two s breaks it where a texel of the other s keeps the shared one). On exact data
+// every texel that fits its own s gives it back to 1e-6, and so does the shared s.
+TEST(TexelMapsTest, ExactSamplesGiveBackEachTexelsShininess) {
+  const fs::path dir = TempDir("shininess");
+  const Scene scene = ReadScene(WriteScene(dir, UvSphere({0, 0, 0}, 1.0, 24, 48)));
+  const Material truth = testing::MakeMaterial(40.0);
+  MaterialMaps maps = TruthMaps();
+  maps.shininess.assign(maps.kd.size(), 25.0);
+  ImageLoadOptions load;
+  load.texel_width = kMapSize;
+  load.texel_height = kMapSize;
+  RenderViews(scene, truth, maps);
+  ImageSamples images = LoadImageSamples(scene, load);
+  images.samples.value = PredictSamples(images.scene, images.samples, truth, maps, images.texel);
+  const PixelFitData data = BuildPixelFitData(images.scene, images.samples, images.texel, kMapSize,
+                                              kMapSize, truth.model);
+  VaryingParameters vary;
+  vary.kd = vary.ks = vary.shininess = true;
+  const VaryingFitResult fit = FitVaryingMaterial(data, FitOptions(), vary);
+  ASSERT_TRUE(fit.usable) << fit.unusable_reason;
+  EXPECT_LT(fit.rmse, 1e-9);
+  size_t own = 0;
+  for (size_t t = 0; t < maps.kd.size(); ++t) {
+    if (!(fit.maps.fitted[t] & MaterialMaps::kFittedShininess)) continue;
+    ++own;
+    EXPECT_NEAR(fit.maps.shininess[t], 25.0, 25.0 * 1e-6) << t;
+  }
+  std::printf("%zu of %zu lit texels fit their own s\n", own, fit.pixels_fitted);
+  EXPECT_GT(own, 10u);
+  EXPECT_EQ(own, fit.pixels_fitted_shininess);
+  EXPECT_NEAR(fit.material.shininess, 25.0, 25.0 * 1e-6);
 }
 
 TEST(TexelMapsTest, OneMaterialSeenByMovingCamerasFitsBack) {

@@ -3,7 +3,9 @@
 // back to it, and every bad input exits 2 with nothing written.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -11,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "phongfit/core/export.h"
 #include "phongfit/core/json_util.h"
 #include "phongfit/image/image_io.h"
 #include "phongfit/image/material_maps_io.h"
@@ -22,7 +25,7 @@ namespace {
 namespace fs = std::filesystem;
 
 class VaryingCliTest : public ::testing::Test {
- protected:
+ public:  // for the helpers below the fixture
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
            (std::string("phongfit_varying_cli_test_") +
@@ -63,6 +66,38 @@ class VaryingCliTest : public ::testing::Test {
   void ExpectRefused(const std::string& args, const std::string& message) {
     EXPECT_EQ(Run(args), 2) << args;
     EXPECT_NE(err_.find(message), std::string::npos) << args << ": " << err_;
+  }
+
+  // A 64 × 64 map of one value, as the views.
+  void WriteUniformMap(const std::string& file, const Rgb& value) const {
+    ImageRgb map;
+    map.Resize(64, 64);
+    for (size_t p = 0; p < map.NumPixels(); ++p) {
+      for (int c = 0; c < 3; ++c) map.Pixel(p)[c] = static_cast<float>(value[c]);
+    }
+    WriteExr(dir_ / file, map);
+  }
+
+  // The end of a round trip through the binary (material.json): `own` pixels fitted their own
+  // value, as fit[`count_key`] says, `kept` kept the shared one, `worst` (relative) is float
+  // storage's, and compare predicts the views with the fitted maps to float rounding.
+  void ExpectRoundTrip(const nlohmann::json& json, const char* count_key, size_t own, size_t kept,
+                       double worst) {
+    std::printf("%s: %zu pixels fit their own, %zu keep the shared value; worst %.3g\n", count_key,
+                own, kept, worst);
+    EXPECT_EQ(json["fit"][count_key].get<size_t>(), own);
+    EXPECT_GT(own, 0u);
+    EXPECT_GT(kept, 0u);
+    EXPECT_LT(worst, 1e-5);  // float storage, as FitsTheMapItWasRenderedFrom
+    ASSERT_EQ(Run("compare --scene scene.json -m material.json --metrics metrics.json"), 0) << err_;
+    EXPECT_LT(ParseJsonFile(dir_ / "metrics.json")["all"]["relative_rms"].get<double>(), 1e-5);
+  }
+
+  // compare's relative rms of the views with truth.json, its map `file` rewritten to `value`.
+  double RelativeRmsWithTruthMap(const std::string& file, const Rgb& value) {
+    WriteUniformMap(file, value);
+    EXPECT_EQ(Run("compare --scene scene.json -m truth.json --metrics metrics.json"), 0) << err_;
+    return ParseJsonFile(dir_ / "metrics.json")["all"]["relative_rms"].get<double>();
   }
 
   std::string Bytes(const std::string& file) const {
@@ -118,12 +153,8 @@ TEST_F(VaryingCliTest, FitsTheMapItWasRenderedFrom) {
 // pixels show their highlight often enough to fit their own ks, the model holds) come back; the
 // pixels without come back marked; render and compare read the ks map.
 TEST_F(VaryingCliTest, FitsKdAndKsMaps) {
-  ImageRgb ks;
-  ks.Resize(64, 64);
-  for (size_t p = 0; p < ks.NumPixels(); ++p) {
-    for (int c = 0; c < 3; ++c) ks.Pixel(p)[c] = c == 2 ? 0.45f : 0.5f;
-  }
-  WriteExr(dir_ / "truth.ks.exr", ks);
+  const Rgb ks{0.5, 0.5, 0.45};
+  WriteUniformMap("truth.ks.exr", ks);
   nlohmann::json truth = ParseJsonFile(dir_ / "truth.json");
   truth["maps"]["ks"] = "truth.ks.exr";
   std::ofstream(dir_ / "truth.json") << truth.dump(2);
@@ -146,24 +177,53 @@ TEST_F(VaryingCliTest, FitsKdAndKsMaps) {
     }
     ++own;
     for (int c = 0; c < 3; ++c) {
-      worst = std::max(worst, std::abs(maps.ks[p][c] - ks.Pixel(p)[c]) / ks.Pixel(p)[c]);
+      worst = std::max(worst, std::abs(maps.ks[p][c] - ks[c]) / ks[c]);
       worst = std::max(worst, std::abs(maps.kd[p][c] - kd_.Pixel(p)[c]) / kd_.Pixel(p)[c]);
     }
   }
-  std::printf("%zu pixels fit their own ks, %zu keep the shared one\n", own, kept);
-  EXPECT_EQ(json["fit"]["pixels_fitted_ks"].get<size_t>(), own);
-  EXPECT_GT(own, 0u);
-  EXPECT_GT(kept, 0u);
-  EXPECT_LT(worst, 1e-5);  // float storage, as above
-  ASSERT_EQ(Run("compare --scene scene.json -m material.json --metrics metrics.json"), 0) << err_;
-  EXPECT_LT(ParseJsonFile(dir_ / "metrics.json")["all"]["relative_rms"].get<double>(), 1e-5);
+  ExpectRoundTrip(json, "pixels_fitted_ks", own, kept, worst);
   // compare reads the ks map: twice the truth's predicts the views far worse.
-  for (size_t p = 0; p < ks.NumPixels(); ++p) {
-    for (int c = 0; c < 3; ++c) ks.Pixel(p)[c] *= 2.0f;
+  EXPECT_GT(RelativeRmsWithTruthMap("truth.ks.exr", {2 * ks[0], 2 * ks[1], 2 * ks[2]}), 1e-2);
+}
+
+// --vary kd,ks,shininess: views rendered from a kd checker, one ks and a shininess map of one
+// value, 25 (not material.json's 40: only a render that reads the map gives views of it; one
+// value, so that whichever pixels fit their own lobe the model holds) come back to float
+// storage; the pixels without keep the shared s and are marked; compare reads the map.
+TEST_F(VaryingCliTest, FitsKdKsAndShininessMaps) {
+  WriteUniformMap("truth.shininess.exr", {25.0, 25.0, 25.0});
+  nlohmann::json truth = ParseJsonFile(dir_ / "truth.json");
+  truth["maps"]["shininess"] = "truth.shininess.exr";
+  std::ofstream(dir_ / "truth.json") << truth.dump(2);
+  ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
+  ASSERT_EQ(Run("fit scene.json --vary kd,ks,shininess -q -o material.json"), 0) << err_;
+  const nlohmann::json json = ParseJsonFile(dir_ / "material.json");
+  EXPECT_EQ(json["fit"]["varying"], nlohmann::json({"kd", "ks", "shininess"}));
+  EXPECT_EQ(json["maps"]["shininess"], "material.shininess.exr");
+  EXPECT_EQ(json["maps"]["shininess_standard_error"], "material.shininess_se.exr");
+  EXPECT_LT(std::abs(json["shininess"].get<double>() - 25.0), 25.0 * 1e-5);
+  const MaterialMaps maps = ReadMaterialMaps(dir_ / "material.json");
+  ASSERT_EQ(maps.shininess.size(), maps.NumPixels());
+  ASSERT_EQ(maps.shininess_standard_error.size(), maps.NumPixels());
+  size_t own = 0, kept = 0;
+  double worst = 0.0;
+  for (size_t p = 0; p < maps.NumPixels(); ++p) {
+    if (!(maps.fitted[p] & MaterialMaps::kFittedKd)) continue;
+    if (!(maps.fitted[p] & MaterialMaps::kFittedShininess)) {
+      ++kept;
+      EXPECT_EQ(maps.shininess[p], static_cast<float>(json["shininess"].get<double>())) << p;
+      continue;
+    }
+    ++own;
+    EXPECT_TRUE(maps.fitted[p] & MaterialMaps::kFittedKs) << p;
+    worst = std::max(worst, std::abs(maps.shininess[p] - 25.0) / 25.0);
+    for (int c = 0; c < 3; ++c) {
+      worst = std::max(worst, std::abs(maps.kd[p][c] - kd_.Pixel(p)[c]) / kd_.Pixel(p)[c]);
+    }
   }
-  WriteExr(dir_ / "truth.ks.exr", ks);
-  ASSERT_EQ(Run("compare --scene scene.json -m truth.json --metrics metrics.json"), 0) << err_;
-  EXPECT_GT(ParseJsonFile(dir_ / "metrics.json")["all"]["relative_rms"].get<double>(), 1e-2);
+  ExpectRoundTrip(json, "pixels_fitted_shininess", own, kept, worst);
+  // compare reads the shininess map: one of twice the truth's predicts the views far worse.
+  EXPECT_GT(RelativeRmsWithTruthMap("truth.shininess.exr", {50.0, 50.0, 50.0}), 1e-3);
 }
 
 // The lines of `file` that start with `key` and a space, the rest of each.
@@ -248,19 +308,28 @@ TEST_F(VaryingCliTest, ExportsTheMapsAsTextures) {
 }
 
 // Several scenes: each one's material.json and maps in --output-dir, a summary row each.
-TEST_F(VaryingCliTest, BatchWritesEachScenesMaps) {
-  ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
-  fs::copy_file(dir_ / "scene.json", dir_ / "again.json");
-  ASSERT_EQ(Run("fit scene.json again.json --vary kd -q --output-dir out --summary summary.csv"), 0)
-      << err_;
+// Several scenes (--output-dir) with `--vary vary`: each scene's material.json and its maps
+// (files with `suffixes` after the stem) in out/, the maps of the views' size, and an ok row per
+// scene in the summary.
+void ExpectBatchWritesEachScenesMaps(VaryingCliTest* test, const std::string& vary,
+                                     const std::vector<std::string>& suffixes) {
+  ASSERT_EQ(test->Run("render --scene scene.json -m truth.json --into-scene"), 0) << test->err_;
+  fs::copy_file(test->dir_ / "scene.json", test->dir_ / "again.json");
+  ASSERT_EQ(test->Run("fit scene.json again.json --vary " + vary +
+                      " -q --output-dir out --summary summary.csv"),
+            0)
+      << test->err_;
   for (const char* stem : {"scene", "again"}) {
-    const fs::path json = dir_ / "out" / (std::string(stem) + ".material.json");
+    const fs::path json = test->dir_ / "out" / (std::string(stem) + ".material.json");
     ASSERT_TRUE(fs::exists(json)) << json;
-    EXPECT_TRUE(fs::exists(dir_ / "out" / (std::string(stem) + ".material.kd.exr")));
+    for (const std::string& suffix : suffixes) {
+      EXPECT_TRUE(fs::exists(test->dir_ / "out" / (std::string(stem) + ".material" + suffix)))
+          << suffix;
+    }
     const MaterialMaps maps = ReadMaterialMaps(json);
     EXPECT_EQ(maps.width, 64);
   }
-  std::ifstream summary(dir_ / "summary.csv");
+  std::ifstream summary(test->dir_ / "summary.csv");
   std::string header, first, second;
   std::getline(summary, header);
   std::getline(summary, first);
@@ -269,11 +338,23 @@ TEST_F(VaryingCliTest, BatchWritesEachScenesMaps) {
   EXPECT_NE(second.find(",ok,"), std::string::npos) << second;
 }
 
+TEST_F(VaryingCliTest, BatchWritesEachScenesMaps) {
+  ExpectBatchWritesEachScenesMaps(this, "kd", {".kd.exr"});
+}
+
+TEST_F(VaryingCliTest, BatchWritesEachScenesShininessMaps) {
+  ExpectBatchWritesEachScenesMaps(this, "kd,ks,shininess",
+                                  {".kd.exr", ".ks.exr", ".shininess.exr", ".shininess_se.exr"});
+}
+
 TEST_F(VaryingCliTest, BadInputExitsTwoAndWritesNothing) {
   ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
   ExpectRefused("fit scene.json --vary foo -o m.json", "unknown parameter 'foo'");
   ExpectRefused("fit scene.json --vary ks -o m.json", "ks varies only with kd");
-  ExpectRefused("fit scene.json --vary kd,ks,shininess -o m.json", "not yet: per-pixel shininess");
+  ExpectRefused("fit scene.json --vary kd,shininess -o m.json",
+                "shininess varies only with kd and ks");
+  ExpectRefused("fit scene.json --vary kd,ks,shininess --shrink 1 -o m.json",
+                "with a varying shininess");
   // Standard output cannot hold the maps.
   ExpectRefused("fit scene.json --vary kd", "-o FILE");
   ExpectRefused("fit scene.json --vary kd --loss huber -o m.json", "plain least squares only");
@@ -319,6 +400,24 @@ TEST_F(VaryingCliTest, BadInputExitsTwoAndWritesNothing) {
   material["maps"] = {{"kd", "truth.kd.exr"}, {"ks", "small.kd.exr"}};
   std::ofstream(dir_ / "small_ks.json") << material.dump(2);
   ExpectRefused("render --scene scene.json -m small_ks.json -o r.exr", "maps.ks");
+  // A shininess map of the wrong size, one that is not there, one that is not one value per
+  // pixel, and one that is not a shininess.
+  material["maps"] = {{"kd", "truth.kd.exr"}, {"shininess", "small.kd.exr"}};
+  std::ofstream(dir_ / "small_s.json") << material.dump(2);
+  ExpectRefused("render --scene scene.json -m small_s.json -o r.exr", "maps.shininess");
+  ExpectRefused("compare --scene scene.json -m small_s.json --metrics c.json", "32×32");
+  material["maps"]["shininess"] = "missing.shininess.exr";
+  std::ofstream(dir_ / "missing_s.json") << material.dump(2);
+  ExpectRefused("render --scene scene.json -m missing_s.json -o r.exr", "missing.shininess.exr");
+  material["maps"]["shininess"] = "truth.kd.exr";  // three different channels
+  std::ofstream(dir_ / "rgb_s.json") << material.dump(2);
+  ExpectRefused("render --scene scene.json -m rgb_s.json -o r.exr", "one value per pixel");
+  ImageRgb zero;
+  zero.Resize(64, 64);
+  WriteExr(dir_ / "zero.shininess.exr", zero);
+  material["maps"]["shininess"] = "zero.shininess.exr";
+  std::ofstream(dir_ / "zero_s.json") << material.dump(2);
+  ExpectRefused("render --scene scene.json -m zero_s.json -o r.exr", "finite and > 0");
   // A map file that is not there.
   material["maps"]["kd"] = "missing.exr";
   std::ofstream(dir_ / "missing.json") << material.dump(2);
@@ -329,6 +428,50 @@ TEST_F(VaryingCliTest, BadInputExitsTwoAndWritesNothing) {
   std::ofstream(dir_ / "unknown.json") << material.dump(2);
   ExpectRefused("render --scene scene.json -m unknown.json -o r.exr", "roughness");
   for (const char* file : {"r_000.exr", "c.json"}) EXPECT_FALSE(fs::exists(dir_ / file)) << file;
+}
+
+// --vary kd,ks,shininess --export mtl --export gltf, and phongfit export: MTL's map_Ns is s over
+// Ns (16-bit linear), glTF's metallicRoughnessTexture each pixel's roughness from its s (the
+// uniform export's conversion) in green, with roughnessFactor 1.
+TEST_F(VaryingCliTest, ExportsTheShininessMap) {
+  ASSERT_EQ(Run("render --scene scene.json -m truth.json --into-scene"), 0) << err_;
+  ASSERT_EQ(Run("fit scene.json --vary kd,ks,shininess -q --export gltf --export mtl -o "
+                "material.json"),
+            0)
+      << err_;
+  const MaterialMaps maps = ReadMaterialMaps(dir_ / "material.json");
+  ASSERT_EQ(maps.shininess.size(), maps.NumPixels());
+  const double largest = *std::max_element(maps.shininess.begin(), maps.shininess.end());
+  EXPECT_EQ(Lines(dir_ / "material.mtl", "map_Ns"), std::vector<std::string>{"material.ns.png"});
+  const std::vector<std::string> ns = Lines(dir_ / "material.mtl", "Ns");
+  ASSERT_EQ(ns.size(), 1u);
+  // Ns is the fit's largest s (a double); the map read back holds it as a float.
+  EXPECT_LT(std::abs(std::stod(ns[0]) - largest), 1.2e-7 * largest) << ns[0];
+  const ImageRgb ns_texture = ReadImage(dir_ / "material.ns.png");
+  ASSERT_EQ(ns_texture.NumPixels(), maps.NumPixels());
+  double worst = 0.0;
+  for (size_t p = 0; p < maps.NumPixels(); ++p) {
+    worst = std::max(worst, std::abs(ns_texture.Pixel(p)[0] * largest - maps.shininess[p]));
+  }
+  EXPECT_LE(worst, 0.5 * largest / 65535.0 * 1.001);  // half a 16-bit step
+  const nlohmann::json gltf = ParseJsonFile(dir_ / "material.gltf");
+  const nlohmann::json& pbr = gltf["materials"][0]["pbrMetallicRoughness"];
+  EXPECT_EQ(pbr["roughnessFactor"], 1.0);
+  const size_t texture = pbr["metallicRoughnessTexture"]["index"];
+  const std::string uri = gltf["images"][gltf["textures"][texture]["source"].get<size_t>()]["uri"];
+  EXPECT_EQ(uri, "material.roughness.png");
+  const ImageRgb roughness = ReadImage(dir_ / uri);
+  ASSERT_EQ(roughness.NumPixels(), maps.NumPixels());
+  size_t differ = 0;
+  for (size_t p = 0; p < maps.NumPixels(); ++p) {
+    differ += std::lround(roughness.Pixel(p)[1] * 255.0) !=
+              std::lround(ShininessToRoughness(maps.shininess[p]) * 255.0);
+  }
+  EXPECT_EQ(differ, 0u);
+  // phongfit export reads the shininess map too.
+  ASSERT_EQ(Run("export material.json -f mtl -o exported.mtl -q"), 0) << err_;
+  EXPECT_EQ(Lines(dir_ / "exported.mtl", "map_Ns"), std::vector<std::string>{"exported.ns.png"});
+  EXPECT_EQ(Bytes("exported.ns.png"), Bytes("material.ns.png"));
 }
 
 // --shrink through the binary: 0 writes the very bytes of no --shrink, λ > 0 records its weight

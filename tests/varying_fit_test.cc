@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <glm/geometric.hpp>
 #include <limits>
+#include <map>
 #include <random>
 
 #include "phong_kernel.h"
@@ -28,25 +29,30 @@ using testing::SphereScene;
 struct PixelSet {
   SampleSet samples;
   std::vector<int32_t> pixel;
-  std::vector<Rgb> kd;  // per pixel (width·height), the truth
-  std::vector<Rgb> ks;  // likewise, where ks varies
+  std::vector<Rgb> kd;            // per pixel (width·height), the truth
+  std::vector<Rgb> ks;            // likewise, where ks varies
+  std::vector<double> shininess;  // likewise, where the shininess varies
   int width = 0, height = 0;
 };
 
 using PixelPattern = std::function<Rgb(int, int)>;
+using ShininessPattern = std::function<double(int, int)>;
 
 // A width × height grid over the sphere's upper cap (pixels beyond radius 0.95 have no sample),
 // every pixel once under each light, with kd from `pattern`, ks from `ks_pattern` (if given) and
-// the rest of `truth`. Values are ShadeRgb's, assembled from the model's linearity in kd and ks:
-// I = I(kd = ks = 0) + Σ_c kd_c·∂I/∂kd_c + ks_c·∂I/∂ks_c, each part rendered by the library
-// (RenderSamples).
+// the rest of `truth`, and the shininess from `s_pattern` (if given, with ks_pattern). Values are
+// ShadeRgb's, assembled from the model's linearity in kd and ks: I = I(kd = ks = 0) +
+// Σ_c kd_c·∂I/∂kd_c + ks_c·∂I/∂ks_c, each part rendered by the library (RenderSamples; ∂I/∂ks once
+// per shininess the pattern takes).
 PixelSet MakePixelSet(const Scene& scene, const Material& truth, int width, int height,
-                      const PixelPattern& pattern, const PixelPattern& ks_pattern = nullptr) {
+                      const PixelPattern& pattern, const PixelPattern& ks_pattern = nullptr,
+                      const ShininessPattern& s_pattern = nullptr) {
   PixelSet out;
   out.width = width;
   out.height = height;
   out.kd.assign(static_cast<size_t>(width) * height, Rgb{0.0, 0.0, 0.0});
   if (ks_pattern) out.ks.assign(out.kd.size(), Rgb{0.0, 0.0, 0.0});
+  if (s_pattern) out.shininess.assign(out.kd.size(), truth.shininess);
   SampleSet& s = out.samples;
   for (size_t l = 0; l < scene.lights.size(); ++l) {
     for (int y = 0; y < height; ++y) {
@@ -57,6 +63,7 @@ PixelSet MakePixelSet(const Scene& scene, const Material& truth, int width, int 
         const int32_t id = y * width + x;
         out.kd[id] = pattern(x, y);
         if (ks_pattern) out.ks[id] = ks_pattern(x, y);
+        if (s_pattern) out.shininess[id] = s_pattern(x, y);
         s.light.push_back(static_cast<int32_t>(l));
         s.position.push_back(p);
         s.normal.push_back(p);
@@ -78,11 +85,18 @@ PixelSet MakePixelSet(const Scene& scene, const Material& truth, int width, int 
   Material highlight = diffuse;
   highlight.kd = {0.0, 0.0, 0.0};
   highlight.ks = {1.0, 1.0, 1.0};
-  if (ks_pattern) RenderSamples(scene, highlight, &specular);
+  if (ks_pattern && !s_pattern) RenderSamples(scene, highlight, &specular);
+  std::map<double, SampleSet> lobes;  // ∂I/∂ks at each shininess of the pattern
+  for (double shininess : out.shininess) {
+    if (lobes.count(shininess)) continue;
+    highlight.shininess = shininess;
+    RenderSamples(scene, highlight, &(lobes[shininess] = s));
+  }
   for (size_t i = 0; i < s.size(); ++i) {
+    const SampleSet& lobe = s_pattern ? lobes[out.shininess[out.pixel[i]]] : specular;
     for (int c = 0; c < 3; ++c) {
       s.value[i][c] += out.kd[out.pixel[i]][c] * lambert.value[i][c];
-      if (ks_pattern) s.value[i][c] += out.ks[out.pixel[i]][c] * specular.value[i][c];
+      if (ks_pattern) s.value[i][c] += out.ks[out.pixel[i]][c] * lobe.value[i][c];
     }
   }
   return out;
@@ -114,6 +128,16 @@ VaryingFitResult Fit(const Scene& scene, const PixelSet& set, FitOptions options
 
 VaryingFitResult FitKdKs(const Scene& scene, const PixelSet& set, FitOptions options = {}) {
   return Fit(scene, set, options, true);
+}
+
+// --vary kd,ks,shininess.
+VaryingFitResult FitLobes(const Scene& scene, const PixelSet& set, FitOptions options = {}) {
+  options.num_threads = 2;
+  const PixelFitData data = BuildPixelFitData(scene, set.samples, set.pixel, set.width, set.height,
+                                              ShadingModel::kBlinnPhong);
+  VaryingParameters vary;
+  vary.kd = vary.ks = vary.shininess = true;
+  return FitVaryingMaterial(data, options, vary);
 }
 
 double RelativeError(double fitted, double truth) {
@@ -174,10 +198,14 @@ void ExpectJointStandardErrors(const Scene& scene, const PixelSet& set,
   const PixelFitData data = BuildPixelFitData(scene, set.samples, set.pixel, set.width, set.height,
                                               ShadingModel::kBlinnPhong);
   auto own_ks = [&](size_t p) { return (fit.maps.fitted[p] & MaterialMaps::kFittedKs) != 0; };
+  // A pixel's own s has the column after its ks (its log s: the fit's unknown).
+  auto own_s = [&](size_t p) { return (fit.maps.fitted[p] & MaterialMaps::kFittedShininess) != 0; };
   std::vector<int> column_of_pixel(set.kd.size(), -1);
   int columns = 0;
   for (size_t p = 0; p < set.kd.size(); ++p) {
-    if (fit.maps.fitted[p]) column_of_pixel[p] = columns, columns += own_ks(p) ? 6 : 3;
+    if (fit.maps.fitted[p]) {
+      column_of_pixel[p] = columns, columns += (own_ks(p) ? 6 : 3) + (own_s(p) ? 1 : 0);
+    }
   }
   const int first_shared = columns;
   columns += static_cast<int>(shared.size());
@@ -195,14 +223,14 @@ void ExpectJointStandardErrors(const Scene& scene, const PixelSet& set,
       theta[kKd + c] = m.kd[c];
       theta[kKs + c] = m.ks[c];
     }
-    theta[kLogShininess] = std::log(fit.material.shininess);
+    theta[kLogShininess] = std::log(m.shininess);
     theta[kAttConstant] = fit.material.attenuation.constant;
     theta[kAttLinear] = fit.material.attenuation.linear;
     theta[kAttQuadratic] = fit.material.attenuation.quadratic;
     double rgb[3];
     ChannelPartials partials[3];
     const FitData& d = data.data;
-    ShadeRgbWithPartials(theta, fit.material.shininess, d.n_dot_l[i], d.spec_base[i], d.log_spec[i],
+    ShadeRgbWithPartials(theta, m.shininess, d.n_dot_l[i], d.spec_base[i], d.log_spec[i],
                          d.distance[i], d.Directional(i), d.lighting[d.light[i]], rgb, partials);
     for (int c = 0; c < 3; ++c) {
       Eigen::VectorXd row = Eigen::VectorXd::Zero(columns);
@@ -211,11 +239,13 @@ void ExpectJointStandardErrors(const Scene& scene, const PixelSet& set,
       const bool fitted = column_of_pixel[p] >= 0;
       if (fitted) row(column_of_pixel[p] + c) = partials[c].d[1];
       if (fitted && own_ks(p)) row(column_of_pixel[p] + 3 + c) = partials[c].d[2];
+      if (fitted && own_s(p)) row(column_of_pixel[p] + 6) = partials[c].d[3];
       const int channel_index[7] = {kKa + c,      kKd + c,    kKs + c,      kLogShininess,
                                     kAttConstant, kAttLinear, kAttQuadratic};
       for (size_t k = 0; k < shared.size(); ++k) {
         for (int j = 0; j < 7; ++j) {
           if (j == 2 && own_ks(p)) continue;  // the pixel's own ks, not the shared one
+          if (j == 3 && own_s(p)) continue;   // and its own s
           if (channel_index[j] == shared[k]) row(first_shared + k) = partials[c].d[j];
         }
       }
@@ -240,7 +270,7 @@ void ExpectJointStandardErrors(const Scene& scene, const PixelSet& set,
     }
   }
   const Eigen::MatrixXd covariance = fit.residual_sigma * fit.residual_sigma * jtj.inverse();
-  size_t own = 0;
+  size_t own = 0, own_lobes = 0;
   for (size_t p = 0; p < set.kd.size(); ++p) {
     if (!fit.maps.fitted[p]) continue;
     for (int c = 0; c < 3; ++c) {
@@ -252,7 +282,16 @@ void ExpectJointStandardErrors(const Scene& scene, const PixelSet& set,
           << p << " " << c;
     }
     own += own_ks(p);
+    if (!own_s(p)) continue;
+    // σ(s) = s·σ(log s).
+    const int k = column_of_pixel[p] + 6;
+    EXPECT_LT(RelativeError(fit.maps.shininess_standard_error[p],
+                            fit.maps.shininess[p] * std::sqrt(covariance(k, k))),
+              1e-6)
+        << p;
+    ++own_lobes;
   }
+  if (fit.vary.shininess) EXPECT_GT(own_lobes, 5u);
   if (vary_ks) EXPECT_GT(own, 10u);
   if (fit.vary.shrink > 0.0) return;
   for (size_t k = 0; k < shared.size(); ++k) {
@@ -403,8 +442,7 @@ Scene RingLights() {
 // Per pixel: whether at least 3 of its samples show its highlight, the lobe (N·H)^s at least 0.1
 // of its peak (the rule varying_fit.h documents for a pixel to fit its own ks), from the samples'
 // geometry.
-std::vector<uint8_t> PixelsShowingHighlight(const Scene& scene, const PixelSet& set,
-                                            double shininess) {
+std::vector<int> HighlightSamples(const Scene& scene, const PixelSet& set, double shininess) {
   std::vector<int> count(set.kd.size(), 0);
   const SampleSet& s = set.samples;
   const glm::dvec3 viewer(scene.viewer.position);
@@ -416,6 +454,12 @@ std::vector<uint8_t> PixelsShowingHighlight(const Scene& scene, const PixelSet& 
     const double n_dot_h = std::max(glm::dot(n, glm::normalize(l + v)), 0.0);
     if (std::pow(n_dot_h, shininess) >= 0.1) ++count[set.pixel[i]];
   }
+  return count;
+}
+
+std::vector<uint8_t> PixelsShowingHighlight(const Scene& scene, const PixelSet& set,
+                                            double shininess) {
+  const std::vector<int> count = HighlightSamples(scene, set, shininess);
   std::vector<uint8_t> shows(count.size());
   for (size_t p = 0; p < count.size(); ++p) shows[p] = count[p] >= 3;
   return shows;
@@ -511,37 +555,232 @@ TEST(VaryingFit, KsStandardErrorsAreThoseOfTheJointProblem) {
   ExpectJointStandardErrors(scene, set, FitKdKs(scene, set));
 }
 
+// 40 noise draws (from `seed`, σ 0.005) of the 12 × 12 checker-kd set under the ring lights with
+// MakeMaterial(10)'s one ks and s, each fitted by `fit` from near the truth (the multi-starts,
+// uniform and per-pixel, are other tests' business and would take most of the time here) and
+// handed to `count` with the truth.
+void ForEachNoiseDraw(
+    uint64_t seed,
+    const std::function<VaryingFitResult(const Scene&, const PixelSet&, const FitOptions&)>& fit,
+    const std::function<void(const VaryingFitResult&, const Material&)>& count) {
+  const Scene scene = RingLights();
+  const Material truth = MakeMaterial(10.0);
+  const PixelSet exact = MakePixelSet(scene, truth, 12, 12, Pattern);
+  Noise noise(seed, 0.005);
+  FitOptions options;
+  options.multi_start = false;
+  for (int draw = 0; draw < 40; ++draw) {
+    const VaryingFitResult result = fit(scene, noise.Draw(exact), options);
+    ASSERT_TRUE(result.usable) << draw << ": " << result.unusable_reason;
+    count(result, truth);
+  }
+}
+
+// The fraction of a fit's values within 1.96 standard errors of the truth.
+struct Coverage {
+  size_t inside = 0, total = 0;
+  void Add(double value, double truth, double standard_error) {
+    ++total;
+    inside += std::abs(value - truth) < 1.96 * standard_error;
+  }
+  double Fraction() const { return static_cast<double>(inside) / total; }
+};
+
 // Over noise draws each own ks lies within 1.96 standard errors of the truth 95% of the time.
 // The true ks is one colour here, so that whichever pixels a draw's fit lets fit their own, the
 // model holds; kd is the checker.
 TEST(VaryingFit, PixelKsErrorsMatchTheirStandardErrors) {
-  const Scene scene = RingLights();
-  const Material truth = MakeMaterial(10.0);
-  const PixelSet exact = MakePixelSet(scene, truth, 12, 12, Pattern);
-  Noise noise(1216, 0.005);
-  // The draws start near the truth: the multi-starts (uniform and per-pixel) are other tests'
-  // business and would take most of the time here.
-  FitOptions options;
-  options.multi_start = false;
-  size_t inside = 0, total = 0;
-  for (int draw = 0; draw < 40; ++draw) {
-    const PixelSet set = noise.Draw(exact);
-    const VaryingFitResult fit = FitKdKs(scene, set, options);
-    ASSERT_TRUE(fit.usable) << draw << ": " << fit.unusable_reason;
-    for (size_t p = 0; p < set.kd.size(); ++p) {
-      if (!(fit.maps.fitted[p] & MaterialMaps::kFittedKs)) continue;
-      for (int c = 0; c < 3; ++c) {
-        ++total;
-        inside +=
-            std::abs(fit.maps.ks[p][c] - truth.ks[c]) < 1.96 * fit.maps.ks_standard_error[p][c];
-      }
+  Coverage ks;
+  ForEachNoiseDraw(
+      1216,
+      [](const Scene& scene, const PixelSet& set, const FitOptions& options) {
+        return FitKdKs(scene, set, options);
+      },
+      [&](const VaryingFitResult& fit, const Material& truth) {
+        for (size_t p = 0; p < fit.maps.NumPixels(); ++p) {
+          if (!(fit.maps.fitted[p] & MaterialMaps::kFittedKs)) continue;
+          for (int c = 0; c < 3; ++c) {
+            ks.Add(fit.maps.ks[p][c], truth.ks[c], fit.maps.ks_standard_error[p][c]);
+          }
+        }
+      });
+  std::printf("ks coverage %.4f of %zu\n", ks.Fraction(), ks.total);
+  EXPECT_GT(ks.total, 2000u);
+  EXPECT_GT(ks.Fraction(), 0.92);
+  EXPECT_LT(ks.Fraction(), 0.98);
+}
+
+// The shininess per pixel (--vary kd,ks,shininess).
+
+// A set whose pixels fit their own lobe where the rules let them (varying_fit.cc): a pixel that
+// shows its highlight in 3 samples at the shared s fits its own ks (a checker), and one of those
+// that shows its lobe in 4 samples at its own s its own s: a checker of 20 and 200 where the
+// pixel shows that lobe in 4 samples, the shared s elsewhere (which it then fits as its own
+// where it shows that lobe in 4 samples). The others keep the shared ks and s of `truth`.
+// `own_s` (per pixel) says which pixels fit their own s, `patterned` which have the checker's.
+struct LobeSet {
+  PixelSet set;
+  std::vector<uint8_t> own_ks, own_s, patterned;
+};
+
+double LobeShininess(int x, int y) { return ((x / 3) + (y / 3)) % 2 == 1 ? 20.0 : 200.0; }
+Rgb LobeKs(int x, int y) {
+  return ((x / 2) + (y / 3)) % 2 == 1 ? Rgb{0.8, 0.6, 0.3} : Rgb{0.2, 0.35, 0.5};
+}
+
+LobeSet MakeLobeSet(const Scene& scene, const Material& truth, int size) {
+  LobeSet out;
+  const PixelSet plain = MakePixelSet(scene, truth, size, size, Pattern);
+  out.own_ks = PixelsShowingHighlight(scene, plain, truth.shininess);
+  const std::vector<int> at20 = HighlightSamples(scene, plain, 20.0);
+  const std::vector<int> at200 = HighlightSamples(scene, plain, 200.0);
+  const std::vector<int> at_shared = HighlightSamples(scene, plain, truth.shininess);
+  out.own_s.assign(out.own_ks.size(), 0);
+  out.patterned.assign(out.own_ks.size(), 0);
+  for (int y = 0; y < size; ++y) {
+    for (int x = 0; x < size; ++x) {
+      const int p = y * size + x;
+      out.patterned[p] = out.own_ks[p] && (LobeShininess(x, y) == 20.0 ? at20[p] : at200[p]) >= 4;
+      out.own_s[p] = out.patterned[p] || (out.own_ks[p] && at_shared[p] >= 4);
     }
   }
-  const double coverage = static_cast<double>(inside) / total;
-  std::printf("ks coverage %.4f of %zu\n", coverage, total);
-  EXPECT_GT(total, 2000u);
-  EXPECT_GT(coverage, 0.92);
-  EXPECT_LT(coverage, 0.98);
+  out.set = MakePixelSet(
+      scene, truth, size, size, Pattern,
+      [&](int x, int y) { return out.own_ks[y * size + x] ? LobeKs(x, y) : truth.ks; },
+      [&](int x, int y) {
+        return out.patterned[y * size + x] ? LobeShininess(x, y) : truth.shininess;
+      });
+  return out;
+}
+
+// Exact data: every determined pixel's kd, ks and s, and the shared parameters, to 1e-6; the
+// fitted map's bits are the rules' choice, and the pixels that keep the shared s hold it.
+TEST(VaryingShininess, RecoversKdKsAndShininessOnExactData) {
+  const Scene scene = RingLights();
+  const Material truth = MakeMaterial(10.0);
+  const LobeSet lobes = MakeLobeSet(scene, truth, 24);
+  const PixelSet& set = lobes.set;
+  const VaryingFitResult fit = FitLobes(scene, set);
+  ASSERT_TRUE(fit.usable) << fit.unusable_reason;
+  EXPECT_LT(fit.cost, 1e-12 * fit.uniform_cost);
+  size_t own_s = 0, kept = 0;
+  double worst = 0.0;
+  for (size_t p = 0; p < set.kd.size(); ++p) {
+    if (!(fit.maps.fitted[p] & MaterialMaps::kFittedKd)) continue;
+    const bool fitted_ks = (fit.maps.fitted[p] & MaterialMaps::kFittedKs) != 0;
+    const bool fitted_s = (fit.maps.fitted[p] & MaterialMaps::kFittedShininess) != 0;
+    EXPECT_EQ(fitted_ks, lobes.own_ks[p] != 0) << p;
+    EXPECT_EQ(fitted_s, lobes.own_s[p] != 0) << p;
+    for (int c = 0; c < 3; ++c) {
+      worst = std::max(worst, RoundTripError(fit.maps.kd[p][c], set.kd[p][c]));
+      if (fitted_ks) worst = std::max(worst, RoundTripError(fit.maps.ks[p][c], set.ks[p][c]));
+    }
+    if (fitted_s) {
+      ++own_s;
+      worst = std::max(worst, RelativeError(fit.maps.shininess[p], set.shininess[p]));
+      EXPECT_GT(fit.maps.shininess_standard_error[p], 0.0) << p;
+    } else {
+      ++kept;
+      EXPECT_EQ(fit.maps.shininess[p], fit.material.shininess) << p;
+      EXPECT_EQ(fit.maps.shininess_standard_error[p], 0.0) << p;
+    }
+  }
+  size_t patterned = 0;
+  for (uint8_t p : lobes.patterned) patterned += p;
+  std::printf(
+      "%zu pixels fit their own s (%zu of them 20 or 200), %zu keep the shared one; "
+      "worst %.3g\n",
+      own_s, patterned, kept, worst);
+  EXPECT_GT(patterned, 30u);
+  EXPECT_EQ(own_s, fit.pixels_fitted_shininess);
+  EXPECT_LT(worst, 1e-6);
+  ExpectSharedRecovered(fit, truth);
+  const nlohmann::json json = VaryingFitToJson(fit, {});
+  EXPECT_EQ(json["fit"]["varying"], nlohmann::json({"kd", "ks", "shininess"}));
+  EXPECT_EQ(json["fit"]["pixels_fitted_shininess"], own_s);
+  EXPECT_TRUE(json["fit"]["shininess_over_pixels"].contains("median"));
+}
+
+// The standard errors of every own kd, ks and s and of the shared parameters are the dense
+// joint problem's (its JᵀJ over every pixel's own values and the shared ones, inverted).
+TEST(VaryingShininess, StandardErrorsAreThoseOfTheJointProblem) {
+  const Scene scene = RingLights();
+  LobeSet lobes = MakeLobeSet(scene, MakeMaterial(10.0), 10);
+  const PixelSet set = Noise(20261219, 0.005).Draw(lobes.set);
+  ExpectJointStandardErrors(scene, set, FitLobes(scene, set));
+}
+
+// Over noise draws each own s lies within 1.96 standard errors of the truth 95% of the time, and
+// so does the ks of those pixels. The true s is the shared one on every pixel here (as the ks
+// test's true ks), so that whichever pixels a draw's fit lets fit their own lobe, the model
+// holds; kd is the checker.
+TEST(VaryingShininess, PixelShininessErrorsMatchTheirStandardErrors) {
+  Coverage s, ks;
+  ForEachNoiseDraw(
+      1219,
+      [](const Scene& scene, const PixelSet& set, const FitOptions& options) {
+        return FitLobes(scene, set, options);
+      },
+      [&](const VaryingFitResult& fit, const Material& truth) {
+        for (size_t p = 0; p < fit.maps.NumPixels(); ++p) {
+          if (!(fit.maps.fitted[p] & MaterialMaps::kFittedShininess)) continue;
+          s.Add(fit.maps.shininess[p], truth.shininess, fit.maps.shininess_standard_error[p]);
+          for (int c = 0; c < 3; ++c) {
+            ks.Add(fit.maps.ks[p][c], truth.ks[c], fit.maps.ks_standard_error[p][c]);
+          }
+        }
+      });
+  std::printf("s coverage %.4f of %zu, ks of those pixels %.4f of %zu\n", s.Fraction(), s.total,
+              ks.Fraction(), ks.total);
+  EXPECT_GT(s.total, 1000u);
+  EXPECT_GT(s.Fraction(), 0.93);
+  EXPECT_LT(s.Fraction(), 0.97);
+  EXPECT_GT(ks.Fraction(), 0.93);
+  EXPECT_LT(ks.Fraction(), 0.97);
+}
+
+// Lights k times brighter give kd and ks maps k times smaller and the same s, the same pixels
+// fitting their own lobe: nothing in the rules has units. On noisy data, so that the optimum is
+// not the exact truth whatever the units.
+TEST(VaryingShininess, ScalingTheLightsScalesTheMapsAndKeepsS) {
+  Scene scene = RingLights();
+  const PixelSet set = Noise(20261220, 0.002).Draw(MakeLobeSet(scene, MakeMaterial(10.0), 16).set);
+  const VaryingFitResult base = FitLobes(scene, set);
+  ASSERT_TRUE(base.usable) << base.unusable_reason;
+  EXPECT_GT(base.pixels_fitted_shininess, 20u);
+  for (double k : {1e-6, 1e6}) {
+    Scene scaled = scene;
+    for (Light& light : scaled.lights) {
+      for (int c = 0; c < 3; ++c) light.diffuse[c] *= k, light.specular[c] *= k;
+    }
+    scaled.ambient = {scene.ambient[0] * k, scene.ambient[1] * k, scene.ambient[2] * k};
+    const VaryingFitResult fit = FitLobes(scaled, set);
+    ASSERT_TRUE(fit.usable) << k << ": " << fit.unusable_reason;
+    // The two fits stop where the solver's tolerance says (their paths differ in rounding): each
+    // value's difference in units of its standard error, and relative.
+    double worst = 0.0, worst_relative = 0.0;
+    auto compare = [&](double scaled_value, double value, double standard_error) {
+      worst = std::max(worst, std::abs(scaled_value - value) / standard_error);
+      worst_relative = std::max(worst_relative, RelativeError(scaled_value, value));
+    };
+    for (size_t p = 0; p < set.kd.size(); ++p) {
+      EXPECT_EQ(fit.maps.fitted[p], base.maps.fitted[p]) << k << " " << p;
+      if (!(base.maps.fitted[p] & MaterialMaps::kFittedKs)) continue;
+      for (int c = 0; c < 3; ++c) {
+        compare(fit.maps.kd[p][c] * k, base.maps.kd[p][c], base.maps.kd_standard_error[p][c]);
+        compare(fit.maps.ks[p][c] * k, base.maps.ks[p][c], base.maps.ks_standard_error[p][c]);
+      }
+      if (!(base.maps.fitted[p] & MaterialMaps::kFittedShininess)) continue;
+      compare(fit.maps.shininess[p], base.maps.shininess[p], base.maps.shininess_standard_error[p]);
+      EXPECT_LT(RelativeError(fit.maps.shininess_standard_error[p],
+                              base.maps.shininess_standard_error[p]),
+                1e-6);
+    }
+    std::printf("k = %g: worst difference %.3g standard errors, %.3g relative\n", k, worst,
+                worst_relative);
+    EXPECT_LT(worst, 1e-5) << k;
+    EXPECT_LT(RelativeError(fit.material.shininess, base.material.shininess), 1e-7) << k;
+  }
 }
 
 // Shrinkage (VaryingParameters::shrink, varying_fit.h).
@@ -959,13 +1198,17 @@ TEST(VaryingParameters, NamesWhatItCannotVary) {
   EXPECT_FALSE(ParseVaryingParameters("kd", "--vary").ks);
   EXPECT_TRUE(ParseVaryingParameters("kd,ks", "--vary").ks);
   EXPECT_TRUE(ParseVaryingParameters("ks,kd", "--vary").kd);
-  try {
-    ParseVaryingParameters("kd,ks,shininess", "--vary");
-    FAIL() << "shininess";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("not yet: per-pixel shininess is nonlinear"),
-              std::string::npos)
-        << e.what();
+  EXPECT_TRUE(ParseVaryingParameters("kd,ks,shininess", "--vary").shininess);
+  EXPECT_FALSE(ParseVaryingParameters("kd,ks", "--vary").shininess);
+  for (const char* alone : {"shininess", "kd,shininess", "ks,shininess"}) {
+    try {
+      ParseVaryingParameters(alone, "--vary");
+      FAIL() << alone;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("shininess varies only with kd and ks"),
+                std::string::npos)
+          << e.what();
+    }
   }
   for (const char* bad : {"foo", "kd,foo", "ks", "", "ka"}) {
     try {

@@ -403,7 +403,9 @@ py::dict LoadSamples(const py::object& scene_argument, const std::optional<std::
 
 // A varying fit's maps as NumPy arrays, under the keys material.json's "maps" gives their files:
 // kd, kd_standard_error, ks, ks_standard_error (those the fit made) as (height, width, 3) float64,
-// fitted as (height, width) uint8 (the bits MaterialMaps::kFittedKd | kFittedKs), and "space".
+// shininess and shininess_standard_error (--vary kd,ks,shininess) as (height, width) float64,
+// fitted as (height, width) uint8 (the bits MaterialMaps::kFittedKd | kFittedKs |
+// kFittedShininess), and "space".
 // The Rgb maps are moved out of `maps`, not copied.
 py::dict MapsToArrays(MaterialMaps* maps) {
   const std::vector<py::ssize_t> shape = {maps->height, maps->width};
@@ -417,6 +419,14 @@ py::dict MapsToArrays(MaterialMaps* maps) {
   add("kd_standard_error", &maps->kd_standard_error);
   add("ks", &maps->ks);
   add("ks_standard_error", &maps->ks_standard_error);
+  auto add_scalar = [&](const char* name, const std::vector<double>& map) {
+    if (map.empty()) return;
+    py::array_t<double> array(shape);
+    std::copy(map.begin(), map.end(), array.mutable_data());
+    out[name] = array;
+  };
+  add_scalar("shininess", maps->shininess);
+  add_scalar("shininess_standard_error", maps->shininess_standard_error);
   if (!maps->fitted.empty()) {
     py::array_t<uint8_t> fitted(shape);
     std::copy(maps->fitted.begin(), maps->fitted.end(), fitted.mutable_data());

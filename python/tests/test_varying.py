@@ -13,6 +13,8 @@ from phongfit import _phongfit
 from conftest import compare, expect_error, run
 
 MAPS = ("kd", "kd_standard_error", "ks", "ks_standard_error")
+# One value per pixel, (height, width); the OpenEXR file holds it in every channel.
+SCALAR_MAPS = ("shininess", "shininess_standard_error")
 
 
 def cli_fit_varying(binary, tmp_path, scene_file, *flags):
@@ -40,13 +42,18 @@ def compare_with_the_command_line(module, cli, images):
         if name in maps:
             assert maps[name].dtype == np.float64 and maps[name].ndim == 3
             assert maps[name].astype(np.float32).tobytes() == images[name].tobytes(), name
+    for name in SCALAR_MAPS:
+        if name in maps:
+            assert maps[name].dtype == np.float64 and maps[name].ndim == 2
+            for c in range(3):
+                assert np.array_equal(maps[name].astype(np.float32), images[name][..., c]), name
     fitted = images["fitted"]  # the bits as a number, in all three channels
     assert maps["fitted"].dtype == np.uint8 and maps["fitted"].shape == fitted.shape[:2]
     for c in range(3):
         assert np.array_equal(maps["fitted"].astype(np.float32), fitted[..., c])
 
 
-@pytest.mark.parametrize("vary", ["kd", "kd,ks"])
+@pytest.mark.parametrize("vary", ["kd", "kd,ks", "kd,ks,shininess"])
 def test_pixel_maps_match_the_command_line_bit_for_bit(binary, tmp_path, repo, vary):
     scene_file = repo / "data/images/scene.json"
     cli, images = cli_fit_varying(binary, tmp_path, scene_file, "--vary", vary)
@@ -115,6 +122,23 @@ def test_kd_and_ks_give_ks_maps(repo):
     assert "ks" not in phongfit.fit_varying(scene_file)["maps"]
 
 
+def test_kd_ks_and_shininess_give_shininess_maps(repo):
+    scene_file = repo / "data/images/scene.json"
+    result = phongfit.fit_varying(scene_file, vary="kd,ks,shininess")
+    maps = result["maps"]
+    assert maps["shininess"].shape == maps["shininess_standard_error"].shape == (64, 64)
+    own_s = (maps["fitted"] & 4) != 0
+    # The bundled scene's 6 views show no pixel's lobe in 4 samples: every pixel keeps the shared
+    # s, and the fit says so (the round trips with pixels of their own s are the C++ tests').
+    assert own_s.sum() == result["fit"]["pixels_fitted_shininess"] == 0
+    assert any("keep the shared shininess" in w for w in result["fit"]["warnings"])
+    assert set(np.unique(maps["fitted"])) <= {0, 1, 3, 7}
+    # Pixels without s of their own hold the shared s, with no standard error.
+    assert np.all(maps["shininess"][~own_s] == result["shininess"])
+    assert np.all(maps["shininess_standard_error"][~own_s] == 0)
+    assert "shininess" not in phongfit.fit_varying(scene_file, vary="kd,ks")["maps"]
+
+
 def cli_error(binary, *args):
     """The command line's message for an input error (exit 2)."""
     done = subprocess.run([str(binary), *map(str, args)], capture_output=True, text=True)
@@ -171,7 +195,7 @@ def test_bad_options(repo):
     expect_error(lambda: phongfit.fit_varying(scene_file, vary=3), "vary", "3")
     # The command line's --vary "" is a uniform fit; fit_varying must vary something.
     expect_error(lambda: phongfit.fit_varying(scene_file, vary=""),
-                 'vary: expected a parameter name (kd or kd,ks), got ""')
+                 'vary: expected a parameter name (kd, kd,ks or kd,ks,shininess), got ""')
     expect_error(lambda: phongfit.fit_varying(scene_file, base_dir=repo),
                  "base_dir: only for a scene given as a dict")
 

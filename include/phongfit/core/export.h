@@ -103,6 +103,13 @@ struct ExportTextures {
   // What they are shown on: for texture-space maps the scene's mesh (its UVs are the maps');
   // null: the preview quad (MakePreviewQuad).
   const ExportMesh* mesh = nullptr;
+  // A varying shininess: for MTL a linear grey texture of s / shininess_scale (map_Ns, which
+  // readers multiply by Ns = shininess_scale), for glTF a metallicRoughnessTexture whose green
+  // channel is each pixel's roughness from its s (the uniform export's conversion,
+  // ShininessToRoughness). Empty: s is shared.
+  std::string shininess;
+  double shininess_scale = 1.0;
+  std::string roughness;
 };
 
 // `textures` (may be null: no maps) adds the maps to MTL and glTF; the OpenGL snippet has none.

@@ -1,9 +1,9 @@
 // A material that varies over the surface: the shared parameters of a Material plus maps of the
-// ones that vary (the diffuse colour kd, and the specular colour ks), either in the pixel
-// coordinates of an image scene's views (all views share one camera) or in the surface's texture
-// space (its UVs: a texture of any size, filled by every view that sees the surface, whatever its
-// camera). Which pixel or texel the data determined is recorded: one no sample lit keeps the
-// shared value, and its `fitted` flag says so.
+// ones that vary (the diffuse colour kd, the specular colour ks, the shininess s), either in the
+// pixel coordinates of an image scene's views (all views share one camera) or in the surface's
+// texture space (its UVs: a texture of any size, filled by every view that sees the surface,
+// whatever its camera). Which pixel or texel the data determined is recorded: one no sample lit
+// keeps the shared value, and its `fitted` flag says so.
 //
 // On disk (image/material_maps_io.h) each map is a float OpenEXR file beside material.json, named
 // in its "maps" object.
@@ -22,16 +22,17 @@ namespace phongfit {
 // The parameters that can vary per pixel (`phongfit fit --vary`).
 struct VaryingParameters {
   bool kd = false;
-  bool ks = false;  // only with kd
+  bool ks = false;         // only with kd
+  bool shininess = false;  // only with kd and ks
   // The shrinkage of each pixel's kd (and own ks) towards the shared material's, as a number of
   // pseudo-samples (fit/varying_fit.h, `phongfit fit --shrink`): ≥ 0 and finite; 0 is off.
   double shrink = 0.0;
-  bool Any() const { return kd || ks; }
+  bool Any() const { return kd || ks || shininess; }
 };
 
-// Parses a comma-separated list of parameter names ("kd", "kd,ks"). Throws InputError naming
-// `field` and the unknown or unsupported name (ks without kd; shininess and ka, which cannot
-// vary yet).
+// Parses a comma-separated list of parameter names ("kd", "kd,ks", "kd,ks,shininess"). Throws
+// InputError naming `field` and the unknown or unsupported name (ks without kd, shininess
+// without kd and ks; ka, which cannot vary yet).
 VaryingParameters ParseVaryingParameters(const std::string& list, const std::string& field);
 
 // Where a map's pixels are.
@@ -55,6 +56,9 @@ struct MaterialMaps {
   // The bits of `fitted`: what the data determined at a pixel.
   static constexpr uint8_t kFittedKd = 1;  // some sample lit it
   static constexpr uint8_t kFittedKs = 2;  // enough samples showed its highlight to fit its ks
+  // ... and showed its lobe enough to fit its own shininess
+  static constexpr uint8_t kFittedShininess = 4;
+  static constexpr uint8_t kFittedAll = kFittedKd | kFittedKs | kFittedShininess;
 
   // Per pixel (or texel), row-major from the top row (index row·width + column); empty where kd
   // is shared.
@@ -62,21 +66,27 @@ struct MaterialMaps {
   // Per pixel likewise; empty where ks is shared. A pixel whose ks was not fitted holds the
   // shared ks.
   std::vector<Rgb> ks;
-  // Per pixel: kFittedKd | kFittedKs where the data determined the pixel's kd and ks, 0 where it
+  // Per pixel: kFittedKd | kFittedKs (| kFittedShininess) where the data determined the pixel's
+  // kd and ks (and s), 0 where it
   // keeps the shared values.
   std::vector<uint8_t> fitted;
   // Per pixel: the standard error of each channel of kd and ks (0 where not fitted); empty where
   // unknown (a map read from a file without one).
   std::vector<Rgb> kd_standard_error;
   std::vector<Rgb> ks_standard_error;
+  // Per pixel likewise: the shininess s (the shared s where not fitted; empty where s is shared)
+  // and its standard error (0 where not fitted).
+  std::vector<double> shininess;
+  std::vector<double> shininess_standard_error;
 
-  bool empty() const { return kd.empty() && ks.empty(); }
+  bool empty() const { return kd.empty() && ks.empty() && shininess.empty(); }
   size_t NumPixels() const { return static_cast<size_t>(width) * static_cast<size_t>(height); }
   // `shared` with the maps' values at `pixel` (row·width + column) where it has them.
   Material At(const Material& shared, size_t pixel) const {
     Material m = shared;
     if (!kd.empty()) m.kd = kd[pixel];
     if (!ks.empty()) m.ks = ks[pixel];
+    if (!shininess.empty()) m.shininess = shininess[pixel];
     return m;
   }
 };

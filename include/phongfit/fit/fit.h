@@ -66,6 +66,9 @@ struct FitResult {
 };
 
 FitResult FitMaterial(const FitData& data, const FitOptions& options);
+// The same result, bit for bit, for data the fit may keep: the samples it leaves out and the
+// change of units are made in place, so that memory holds the samples once, not twice.
+FitResult FitMaterial(FitData&& data, const FitOptions& options);
 
 // {"model", "ka", …, "fit": {cost, rmse, iterations, seconds, samples, converged, usable,
 // termination, fixed, skipped, unconstrained, uncertainty, warnings, options, …}}. Non-finite

@@ -46,6 +46,9 @@ struct FitData {
   }
   // Room for n rows in every per-sample array (the weights grow only where a weight is not 1).
   void Reserve(size_t n);
+  // The same (the weights too, `with_weight`), each array advised for huge pages before any page
+  // of it is touched (util/huge_pages.h).
+  void ReserveAdvised(size_t n, bool with_weight);
   // Every per-sample array to `rows` rows (the weights only `with_weight`).
   void Resize(size_t rows, bool with_weight);
   void Add(const SampleGeometry& g, int32_t light_index, const Rgb& value, double w);
@@ -58,9 +61,14 @@ struct FitData {
   // Returns the rows kept: the caller resizes every array to it.
   template <typename Also>
   size_t RemoveUnusableRows(const Also& also) {
-    size_t kept = 0;
+    return RemoveUnusableRows(0, also);
+  }
+  // The same from row `begin` on (the rows before it stay as they are).
+  template <typename Also>
+  size_t RemoveUnusableRows(size_t begin, const Also& also) {
+    size_t kept = begin;
     const bool has_weight = !weight.empty();
-    for (size_t i = 0; i < light.size(); ++i) {
+    for (size_t i = begin; i < light.size(); ++i) {
       if (light[i] == kUnusableRow) continue;
       n_dot_l[kept] = n_dot_l[i];
       spec_base[kept] = spec_base[i];
@@ -90,6 +98,15 @@ struct FitData {
 // has); the same bits for any number.
 FitData BuildFitData(const Scene& scene, const SampleSet& samples, ShadingModel model,
                      int num_threads = 0);
+
+// Fit data with no rows yet: `model` and the scene's lights.
+FitData EmptyFitData(const Scene& scene, ShadingModel model);
+
+// BuildFitData's rows of `samples` (for data->model, seen from `scene`, whose lights must be
+// data's) appended to `data`, not sorted: a caller that builds one set from parts reserves once,
+// appends each part and sorts once (SortByLight), and gets BuildFitData of all the parts' rows at
+// once, bit for bit (each row's terms are its own; the sort is stable).
+void AppendFitData(const Scene& scene, const SampleSet& samples, int num_threads, FitData* data);
 
 // The same from columns held elsewhere, read in place (no SampleSet is made): CheckSampleView
 // first, then each row's normal normalised as the CSV reader does. Rows equal to a SampleSet's

@@ -1,7 +1,8 @@
 // Fitting a material that varies over the surface: a diffuse colour kd per pixel of an image
 // scene's views (and, with VaryingParameters::ks, a specular colour ks per pixel where its samples
-// show its highlight), every other parameter (ka, s, a, b, c; ks elsewhere) shared by the whole
-// object.
+// show its highlight; with VaryingParameters::shininess, a shininess s per pixel too where they
+// show its lobe: fit/varying_lobe.h), every other parameter (ka, s, a, b, c; ks and s elsewhere)
+// shared by the whole object.
 //
 // The problem has the structure of bundle adjustment: one kd per pixel and channel touches only
 // that pixel's samples (one per view), the shared parameters touch all. For fixed shared θ every
@@ -105,9 +106,17 @@ struct VaryingFitResult {
   // Pixels that fit their own ks (--vary kd,ks): kMinPixelHighlightSamples samples show their
   // highlight and their kd and ks separate (fit/varying_fit.cc); the others keep the shared ks.
   size_t pixels_fitted_ks = 0;
+  // Pixels that fit their own shininess (--vary kd,ks,shininess): of those with their own ks, the
+  // ones whose lobe enough samples show at their own s and whose s is told from kd and ks
+  // (fit/varying_fit.cc, kMinLobeSamples, kMaxLobeInflation); the others keep the shared s.
+  size_t pixels_fitted_shininess = 0;
   VaryingParameters vary;  // what varied
   // Shared parameters held, and why (the plan's rules: parameter_plan.h).
   std::vector<std::pair<int, std::string>> fixed;
+  // Shared parameters the data do not determine at the solution, and why: where no sample shows
+  // the fitted highlight, the shininess changes no value and ks is not measured (a narrower lobe
+  // would hide any ks). Their values predict the data as well as any other; no standard error.
+  std::vector<std::pair<int, std::string>> unconstrained;
   // Standard errors of the shared parameters (θ order; shininess as s; 0 where held).
   std::array<double, kNumParameters> standard_error{};
   double residual_sigma = 0.0;  // σ̂ = √(Σ w·r² / degrees of freedom)
@@ -118,10 +127,12 @@ struct VaryingFitResult {
 };
 
 // Fits kd per pixel (`vary` must name kd), ks per pixel where `vary` names it and a pixel's
-// samples determine it, and the other parameters shared; with vary.shrink > 0 the maps shrunk
+// samples determine it, the shininess per pixel (with ks: a 7-unknown block per pixel, its lobe
+// solved in log s, fit/varying_lobe.h) where `vary` names it and the pixel's samples determine
+// it, and the other parameters shared; with vary.shrink > 0 the maps shrunk
 // towards the shared material (above). Plain least squares only: a robust loss is refused
-// (InputError), as is FitOptions::fixed holding kd (or ks where it varies), and a shrink that is
-// negative or not finite.
+// (InputError), as is FitOptions::fixed holding kd (or ks, or the shininess, where it varies), a
+// shrink that is negative or not finite, and a shrink with a varying shininess.
 VaryingFitResult FitVaryingMaterial(const PixelFitData& data, const FitOptions& options,
                                     const VaryingParameters& vary);
 

@@ -171,6 +171,10 @@ struct ImageSamples {
 // of their own, each distinct camera's geometry is computed where its views are read and then
 // dropped: memory holds one per thread, not one per view.
 ImageSamples LoadImageSamples(const Scene& scene, const ImageLoadOptions& options = {});
+// The same into `into`, whose arrays keep their memory where it is large enough: a caller that
+// loads a scene's views in parts passes one ImageSamples for every part, so the parts reuse one
+// part's pages (fresh pages for each part of the DiLiGenT ball's 96 views cost 0.1 s in faults).
+void LoadImageSamples(const Scene& scene, const ImageLoadOptions& options, ImageSamples* into);
 
 // A stored value (code / (2^bits − 1) for integer files) as linear, and back. bits 0 (OpenEXR,
 // float TIFF) is linear whatever the encoding.

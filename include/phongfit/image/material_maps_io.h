@@ -3,8 +3,11 @@
 //   "kd"                the diffuse colour per pixel (RGB, linear)
 //   "kd_standard_error" its standard error per pixel and channel (0 where not fitted)
 //   "ks", "ks_standard_error"  likewise for the specular colour (--vary kd,ks)
+//   "shininess", "shininess_standard_error"  the shininess s per pixel and its standard error
+//                       (--vary kd,ks,shininess): one value per pixel, in every channel alike
 //   "fitted"            per pixel the bits of what the data determined (MaterialMaps::fitted): 1
-//                       kd, 2 ks, so 0 to 3 (all three channels alike); 0 keeps the shared values
+//                       kd, 2 ks, 4 s, so 0 to 7 (all three channels alike); 0 keeps the shared
+//                       values
 //   "kd_preview", "ks_preview"  8-bit sRGB PNGs of kd and ks, for looking at only: never read
 //                       back
 //   "space"             "pixels" (the default): the images are in the views' pixel coordinates,
@@ -32,7 +35,8 @@ struct MapFile {
 };
 
 // The files of `maps` for a material.json at `json_path` (<stem>.kd.exr, <stem>.kd_se.exr,
-// <stem>.ks.exr, <stem>.ks_se.exr, <stem>.fitted.exr, <stem>.kd.preview.png,
+// <stem>.ks.exr, <stem>.ks_se.exr, <stem>.shininess.exr, <stem>.shininess_se.exr,
+// <stem>.fitted.exr, <stem>.kd.preview.png,
 // <stem>.ks.preview.png, those the maps hold; <stem> is json_path's name without ".json").
 std::vector<MapFile> EncodeMaterialMaps(const MaterialMaps& maps,
                                         const std::filesystem::path& json_path);
@@ -50,8 +54,11 @@ MaterialMaps ReadMaterialMaps(const std::filesystem::path& json_path);
 // An export (core/export.h) of `material` with `maps` to `output` (mtl or gltf; the OpenGL
 // snippet has no textures: InputError): the material's text, and the files beside it that it
 // names (ExportTexturePaths): <stem>.kd.png and <stem>.ks.png, the maps as 8-bit sRGB
-// textures (SrgbEncoded), and for MTL the textures' mesh <stem>.obj (<stem> is output's name
-// without its extension). A texture that clips values above 1 is named in the warnings.
+// textures (SrgbEncoded); with a shininess map, for MTL <stem>.ns.png (map_Ns: s over its
+// largest value, linear 16-bit grey) and for glTF <stem>.roughness.png (metallicRoughnessTexture:
+// each pixel's roughness in green, linear 8-bit); and for MTL the textures' mesh <stem>.obj (<stem>
+// is output's name without its extension). A texture that clips values above 1 is named in the
+// warnings.
 struct TexturedExport {
   ExportResult result;
   std::vector<MapFile> files;  // name: "kd", "ks" or "obj"
