@@ -22,3 +22,6 @@ target_link_libraries(camera_bench PRIVATE phongfit_internal benchmark::benchmar
 
 add_executable(convergence_bench convergence_bench.cc)
 target_link_libraries(convergence_bench PRIVATE phongfit_internal CLI11::CLI11)
+
+add_executable(read_bench read_bench.cc)
+target_link_libraries(read_bench PRIVATE phongfit_internal CLI11::CLI11)

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <vector>
 
 namespace phongfit::bench {
@@ -20,6 +21,14 @@ double Seconds(const Fn& fn) {
   const auto began = std::chrono::steady_clock::now();
   fn();
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
+}
+
+// The process's CPU seconds (every thread's): on a machine shared with other work the wall time
+// depends on the others' load, the CPU time much less.
+inline double CpuSeconds() {
+  timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
 }  // namespace phongfit::bench

@@ -7,7 +7,6 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cstdio>
-#include <ctime>
 #include <memory>
 #include <string>
 #include <thread>
@@ -21,15 +20,8 @@
 namespace phongfit {
 namespace {
 
+using bench::CpuSeconds;
 using bench::Median;
-
-// The process's CPU seconds (every thread's): on a machine shared with other work the wall time
-// depends on the others' load, the CPU time much less.
-double CpuSeconds() {
-  timespec t;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return t.tv_sec + 1e-9 * t.tv_nsec;
-}
 
 struct Time {
   double wall = 0.0, cpu = 0.0;

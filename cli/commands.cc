@@ -69,7 +69,7 @@ std::string JoinErrors(const std::vector<std::string>& errors) {
 
 // Reads a scene's samples: `override_path` if given, else the file the scene names.
 size_t ReadSceneSamples(Scene* scene, const std::string& override_path, bool quiet,
-                        SampleSink* sink) {
+                        SampleSink* sink, int num_threads) {
   if (!override_path.empty()) scene->samples = override_path;
   if (!scene->samples) {
     throw InputError(scene->file.string() +
@@ -83,7 +83,7 @@ size_t ReadSceneSamples(Scene* scene, const std::string& override_path, bool qui
   }
   NoteInput(*scene->samples);
   ProgressBar progress("reading " + scene->samples->string(), !quiet);
-  return ReadSamples(*scene->samples, scene->lights.size(), sink, progress.Callback());
+  return ReadSamples(*scene->samples, scene->lights.size(), sink, progress.Callback(), num_threads);
 }
 
 void NoteSceneInputs(const Scene& scene, bool views) {
@@ -115,13 +115,13 @@ namespace {
 // Reads the scene's samples file, if it has one, into `sink` and checks that `output` is none of
 // the inputs; returns whether there was a file.
 bool ReadInputs(Scene* scene, const std::string& samples_override, const std::string& output,
-                bool quiet, SampleSink* sink, size_t* rows) {
+                bool quiet, int num_threads, SampleSink* sink, size_t* rows) {
   const bool csv = !samples_override.empty() || scene->samples.has_value();
   if (!csv && !scene->images) {
     throw InputError(scene->file.string() +
                      ": the scene names neither samples nor images (give --samples)");
   }
-  if (csv) *rows = ReadSceneSamples(scene, samples_override, quiet, sink);
+  if (csv) *rows = ReadSceneSamples(scene, samples_override, quiet, sink, num_threads);
   NoteSceneInputs(*scene);
   CheckNotAnInput(output);  // before the fit, not after it
   return csv;
@@ -130,10 +130,11 @@ bool ReadInputs(Scene* scene, const std::string& samples_override, const std::st
 }  // namespace
 
 SceneFitInputs ReadSceneFitInputs(Scene* scene, const std::string& samples_override,
-                                  const std::string& output, bool quiet, ShadingModel model) {
+                                  const std::string& output, bool quiet, ShadingModel model,
+                                  int num_threads) {
   SceneFitInputs out;
-  FitDataBuilder builder(*scene, model);
-  if (ReadInputs(scene, samples_override, output, quiet, &builder, &out.rows)) {
+  FitDataBuilder builder(*scene, model, num_threads);
+  if (ReadInputs(scene, samples_override, output, quiet, num_threads, &builder, &out.rows)) {
     out.data = builder.Finish();
   }
   return out;

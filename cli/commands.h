@@ -67,7 +67,7 @@ SampleSet ReadSceneSamples(Scene* scene, const std::string& override_path, bool 
 // The same, handing the rows to `sink` (a FitDataBuilder: the file straight into the fit's
 // arrays); returns the number of rows.
 size_t ReadSceneSamples(Scene* scene, const std::string& override_path, bool quiet,
-                        SampleSink* sink);
+                        SampleSink* sink, int num_threads = 0);
 // Exports `material` to `output`, written when `outputs` commits; returns the format's warnings
 // as lines for standard error, each naming `label` (the file exported) and the format, in
 // `flags`' words. With `maps` (not empty) the textures and their mesh go beside `output`
@@ -90,13 +90,15 @@ void NoteSceneInputs(const Scene& scene, bool views = true);
 // checked against them, before any fit. Throws InputError where the scene names neither samples
 // nor images, or where `output` names an input.
 // The samples are read straight into the fit's arrays for `model` (FitDataBuilder), so that they
-// are never held twice: what fit and check pass to BuildSceneFitData / FitScene.
+// are never held twice: what fit and check pass to BuildSceneFitData / FitScene. The file is read
+// and its rows' terms computed on up to `num_threads` threads (0: every core).
 struct SceneFitInputs {
   std::optional<FitData> data;  // the samples file's rows; empty where the scene names none
   size_t rows = 0;              // rows read, before dropping any
 };
 SceneFitInputs ReadSceneFitInputs(Scene* scene, const std::string& samples_override,
-                                  const std::string& output, bool quiet, ShadingModel model);
+                                  const std::string& output, bool quiet, ShadingModel model,
+                                  int num_threads = 0);
 // render for an image scene: writes every view as OUT_NNN.ext (cli/render_images.cc).
 struct RenderImagesConfig {
   std::string output;       // OUT.exr or OUT.png: the views go to OUT_000.exr, OUT_001.exr, …

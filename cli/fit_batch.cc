@@ -66,8 +66,8 @@ SceneOutcome FitOneScene(const fs::path& scene_path, const fs::path& output,
     }
     Scene scene = ReadScene(scene_path);
     // One bar for the whole batch (Progress below), none per CSV read.
-    SceneFitInputs inputs =
-        ReadSceneFitInputs(&scene, "", output.string(), /*quiet=*/true, config.model);
+    SceneFitInputs inputs = ReadSceneFitInputs(&scene, "", output.string(), /*quiet=*/true,
+                                               config.model, options.num_threads);
     CheckExportPaths(output, config.output);
     const SceneFit fit = FitScene(scene, std::move(inputs.data), config.model, options);
     const WrittenFit written =

@@ -169,8 +169,8 @@ int RunFitOne(const FitConfig& config, const FitPlan& plan) {
   Scene scene = ReadScene(scene_path);
   std::optional<Material> truth;
   if (!config.truth.empty()) truth = ReadMaterial(config.truth);
-  SceneFitInputs inputs =
-      ReadSceneFitInputs(&scene, config.samples, config.output, config.quiet, plan.model);
+  SceneFitInputs inputs = ReadSceneFitInputs(&scene, config.samples, config.output, config.quiet,
+                                             plan.model, config.options.num_threads);
   CheckExportPaths(config.output, plan.output);
   SceneFit fit;
   {

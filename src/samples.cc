@@ -19,6 +19,7 @@
 #include "phongfit/core/error.h"
 #include "sample_columns.h"
 #include "util/format.h"
+#include "util/parallel.h"
 
 namespace phongfit {
 
@@ -158,7 +159,9 @@ void SplitCells(std::string_view line, size_t line_number, const CsvContext& con
 // block of memory (and one line, if a line is longer than a block).
 class LineReader {
  public:
-  static constexpr size_t kBlockSize = size_t{1} << 20;
+  // A block is parsed in pieces on several threads (ParseCsv): 4 MiB, about 40,000 rows, makes
+  // the threads' start-up (tens of µs a block) noise beside the block's parse (milliseconds).
+  static constexpr size_t kBlockSize = size_t{4} << 20;
   // The first block: small inputs (most scenes' samples, every fuzz input) need no more.
   static constexpr size_t kFirstBlockSize = size_t{64} << 10;
   // A bound on one line: a file without line breaks (a binary file, an image given as samples)
@@ -193,6 +196,25 @@ class LineReader {
         begin_ = end_;
         return Finish(line);
       }
+      Refill();
+    }
+  }
+
+  // Every whole line the buffer holds, at once (reading a block first if it holds none), without
+  // the last '\n'; at the end of the input, what is left. False when nothing is left.
+  // *terminated tells whether a '\n' ended the last line; line_number() counts them all.
+  bool NextLines(std::string_view* lines, bool* terminated) {
+    while (true) {
+      const std::string_view rest(buffer_.get() + begin_, end_ - begin_);
+      const size_t last = rest.rfind('\n');
+      if (last != std::string_view::npos || (eof_ && !rest.empty())) {
+        *terminated = last != std::string_view::npos;
+        *lines = *terminated ? rest.substr(0, last) : rest;
+        begin_ += *terminated ? last + 1 : rest.size();
+        line_number_ += 1 + static_cast<size_t>(std::count(lines->begin(), lines->end(), '\n'));
+        return true;
+      }
+      if (eof_) return false;
       Refill();
     }
   }
@@ -377,16 +399,14 @@ void ParseRowCells(std::string_view line, size_t line_number, bool terminated,
 }
 
 // Checks what a row's numbers mean (a light of the scene, a normal that has a direction, a
-// weight not below 0) and hands it on.
-void AddRow(const std::array<double, kNumColumns>& row, size_t line_number, size_t row_index,
-            const CsvHeader& header, size_t num_lights, const CsvContext& context,
-            const std::vector<std::string_view>& cells, SampleSink* sink) {
+// weight not below 0) and makes it a SampleRow (its viewer in `viewer`).
+void CheckRow(const std::array<double, kNumColumns>& row, size_t line_number,
+              const CsvHeader& header, size_t num_lights, const CsvContext& context,
+              const std::vector<std::string_view>& cells, SampleRow* out, glm::dvec3* viewer) {
   const std::array<int, kNumColumns>& position_of = header.position_of;
-  SampleRow out;
-  glm::dvec3 viewer;
-  switch (MakeSampleRow(row, header.has_viewer, header.has_weight, num_lights, &out, &viewer)) {
+  switch (MakeSampleRow(row, header.has_viewer, header.has_weight, num_lights, out, viewer)) {
     case RowProblem::kNone:
-      break;
+      return;
     case RowProblem::kLight:
       context.FailCell(line_number, position_of[kLight], "light", LightIndexExpectation(num_lights),
                        cells[position_of[kLight]]);
@@ -399,33 +419,142 @@ void AddRow(const std::array<double, kNumColumns>& row, size_t line_number, size
       context.FailCell(line_number, position_of[kWeight], "weight", std::string(kWeightProblem),
                        cells[position_of[kWeight]]);
   }
-  out.row = row_index;
-  sink->Add(out);
 }
 
+bool IsBlankOrComment(std::string_view line) {
+  const std::string_view trimmed = Trim(line);
+  return trimmed.empty() || trimmed.front() == '#';
+}
+
+// A block of whole lines parsed in pieces on several threads, its rows in file order: piece k
+// parses the lines from its first (numbered first_line[k]) into rows[slot[k] …], one slot a line,
+// and stops at its first malformed row (ParallelFor rethrows the lowest piece's error, so the
+// error is the first in the file, as a reader of one line at a time reports it).
+class BlockParser {
+ public:
+  // Pieces of at least this many bytes (about 300 rows): smaller ones cost more to start than
+  // to parse.
+  static constexpr size_t kMinPieceBytes = size_t{32} << 10;
+
+  BlockParser(const CsvHeader& header, size_t num_lights, const CsvContext& context,
+              int num_threads)
+      : header_(header),
+        num_lights_(num_lights),
+        context_(context),
+        num_threads_(ResolveThreadCount(num_threads)) {}
+
+  // Parses `lines` (whose first line is numbered `first_line`; `terminated`: a '\n' ended the
+  // last) and returns how many rows it holds, rows()[0 …], valid until the next call; row k's
+  // `row` is first_row + k.
+  size_t Parse(std::string_view lines, size_t first_line, bool terminated, size_t first_row) {
+    // Piece boundaries at line starts, about evenly spaced; the lines before each are counted
+    // for its line numbers and slots.
+    const size_t max_pieces = std::max<size_t>(1, lines.size() / kMinPieceBytes);
+    const size_t num_pieces = std::min<size_t>(4 * static_cast<size_t>(num_threads_), max_pieces);
+    pieces_.clear();
+    size_t begin = 0, line = first_line;
+    for (size_t k = 1; k <= num_pieces && begin <= lines.size(); ++k) {
+      size_t end = k == num_pieces ? lines.size() : lines.find('\n', k * lines.size() / num_pieces);
+      if (end == std::string_view::npos) end = lines.size();
+      if (end < begin) continue;  // a line longer than a piece: the next piece starts after it
+      const std::string_view text = lines.substr(begin, end - begin);
+      const size_t count = 1 + static_cast<size_t>(std::count(text.begin(), text.end(), '\n'));
+      pieces_.push_back({text, line, line - first_line, 0});
+      line += count;
+      begin = end + 1;
+    }
+    const size_t num_lines = line - first_line;
+    if (rows_.size() < num_lines) rows_.resize(num_lines);
+    if (header_.has_viewer && viewers_.size() < num_lines) viewers_.resize(num_lines);
+    ParallelFor(pieces_.size(), num_threads_,
+                [&](size_t k) { ParsePiece(&pieces_[k], terminated || k + 1 < pieces_.size()); });
+    // Blank and comment lines leave their slots empty: the rows are moved up over them.
+    size_t n = 0;
+    for (const Piece& piece : pieces_) {
+      if (n != piece.slot) {
+        std::copy(rows_.begin() + piece.slot, rows_.begin() + piece.slot + piece.rows,
+                  rows_.begin() + n);
+      }
+      n += piece.rows;
+    }
+    for (size_t k = 0; k < n; ++k) rows_[k].row = first_row + k;
+    return n;
+  }
+  const SampleRow* rows() const { return rows_.data(); }
+
+ private:
+  struct Piece {
+    std::string_view text;
+    size_t first_line;  // the number of its first line
+    size_t slot;        // rows_[slot …] are its lines' rows
+    size_t rows;        // how many it parsed (blank and comment lines have none)
+  };
+
+  void ParsePiece(Piece* piece, bool terminated) const {
+    std::vector<std::string_view> cells;
+    std::array<double, kNumColumns> row{};
+    std::string_view text = piece->text;
+    size_t line_number = piece->first_line;
+    SampleRow* out = rows_.data() + piece->slot;
+    glm::dvec3* viewer = header_.has_viewer ? viewers_.data() + piece->slot : nullptr;
+    while (true) {
+      const size_t newline = text.find('\n');
+      const std::string_view line = text.substr(0, newline);
+      if (!IsBlankOrComment(line)) {
+        ParseRowCells(line, line_number, terminated || newline != std::string_view::npos, header_,
+                      context_, &cells, &row);
+        CheckRow(row, line_number, header_, num_lights_, context_, cells, out, viewer);
+        ++out, ++piece->rows;
+        if (viewer != nullptr) ++viewer;
+      }
+      if (newline == std::string_view::npos) break;
+      text.remove_prefix(newline + 1);
+      ++line_number;
+    }
+  }
+
+  const CsvHeader& header_;
+  const size_t num_lights_;
+  const CsvContext& context_;
+  const int num_threads_;
+  std::vector<Piece> pieces_;
+  // Written by the pieces in parallel, each its own slots; mutable for ParsePiece's const.
+  mutable std::vector<SampleRow> rows_;
+  mutable std::vector<glm::dvec3> viewers_;
+};
+
 size_t ParseCsv(std::istream& in, const std::string& name, size_t num_lights, uint64_t total_bytes,
-                const ProgressCallback& progress, SampleSink* sink) {
+                const ProgressCallback& progress, int num_threads, SampleSink* sink) {
   const CsvContext context(name);
   LineReader reader(in, context, total_bytes, progress);
   std::vector<std::string_view> cells;
   const CsvHeader header = ReadHeader(&reader, context, name, &cells);
-  size_t rows = 0;
-  std::array<double, kNumColumns> row{};
+  // The first row alone: its length sizes the arrays (ExpectedRows).
   std::string_view line;
   bool terminated = true;
-  while (reader.Next(&line, &terminated)) {
-    const size_t line_number = reader.line_number();
-    const std::string_view trimmed = Trim(line);
-    if (trimmed.empty() || trimmed.front() == '#') continue;
-    if (rows == 0) {
-      sink->Begin(ExpectedRows(header, line, total_bytes), header.has_viewer, header.has_weight);
-    }
-    ParseRowCells(line, line_number, terminated, header, context, &cells, &row);
-    AddRow(row, line_number, rows, header, num_lights, context, cells, sink);
+  size_t rows = 0;
+  while (rows == 0 && reader.Next(&line, &terminated)) {
+    if (IsBlankOrComment(line)) continue;
+    sink->Begin(ExpectedRows(header, line, total_bytes), header.has_viewer, header.has_weight);
+    std::array<double, kNumColumns> row{};
+    ParseRowCells(line, reader.line_number(), terminated, header, context, &cells, &row);
+    SampleRow first;
+    glm::dvec3 viewer;
+    CheckRow(row, reader.line_number(), header, num_lights, context, cells, &first, &viewer);
+    sink->Add(first);
     ++rows;
   }
   if (rows == 0) {
     context.Fail(reader.line_number(), "no samples: the file has a header but no rows");
+  }
+  BlockParser parser(header, num_lights, context, num_threads);
+  std::string_view lines;
+  while (true) {
+    const size_t first_line = reader.line_number() + 1;
+    if (!reader.NextLines(&lines, &terminated)) break;
+    const size_t n = parser.Parse(lines, first_line, terminated, rows);
+    sink->AddBatch(parser.rows(), n);
+    rows += n;
   }
   return rows;
 }
@@ -483,8 +612,8 @@ void CheckSampleView(const SampleView& view, size_t num_lights) {
 }
 
 size_t ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_lights,
-                       SampleSink* sink, const ProgressCallback& progress) {
-  return ParseCsv(in, name, num_lights, 0, progress, sink);
+                       SampleSink* sink, const ProgressCallback& progress, int num_threads) {
+  return ParseCsv(in, name, num_lights, 0, progress, num_threads, sink);
 }
 
 SampleSet ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_lights,
@@ -496,7 +625,7 @@ SampleSet ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_
 }
 
 size_t ReadSamplesCsv(const fs::path& path, size_t num_lights, SampleSink* sink,
-                      const ProgressCallback& progress) {
+                      const ProgressCallback& progress, int num_threads) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) throw InputError(path.string() + ": is a directory, not a file");
   std::ifstream stream(path, std::ios::binary);
@@ -505,7 +634,7 @@ size_t ReadSamplesCsv(const fs::path& path, size_t num_lights, SampleSink* sink,
   }
   // The size sizes the arrays and the progress bar; 0 (unknown: a pipe) is fine.
   const uintmax_t size = fs::is_regular_file(path, ec) ? fs::file_size(path, ec) : 0;
-  return ParseCsv(stream, path.string(), num_lights, ec ? 0 : size, progress, sink);
+  return ParseCsv(stream, path.string(), num_lights, ec ? 0 : size, progress, num_threads, sink);
 }
 
 SampleSet ReadSamplesCsv(const fs::path& path, size_t num_lights,

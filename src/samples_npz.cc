@@ -447,9 +447,13 @@ size_t ReadSamplesNpz(const fs::path& path, size_t num_lights, SampleSink* sink,
   if (rows == 0) file.Fail("no samples: the arrays have no rows");
 
   sink->Begin(static_cast<size_t>(rows), has_viewer, has_weight);
-  constexpr size_t kBlockRows = 4096;
+  // A block of rows is handed on at once (AddBatch), for a sink that takes them in parallel:
+  // 32768 rows (4.5 MB of columns and rows) spread over two threads in chunks of a few thousand.
+  constexpr size_t kBlockRows = 32768;
   std::array<std::vector<double>, kNumColumns> values;
   std::array<double, kNumColumns> row{};
+  std::vector<SampleRow> block(kBlockRows);
+  std::vector<glm::dvec3> viewers(has_viewer ? kBlockRows : 0);
   for (uint64_t begin = 0; begin < rows; begin += kBlockRows) {
     const size_t count = static_cast<size_t>(std::min<uint64_t>(kBlockRows, rows - begin));
     uint64_t consumed = 0;
@@ -478,26 +482,26 @@ size_t ReadSamplesNpz(const fs::path& path, size_t num_lights, SampleSink* sink,
       for (int c = 0; c < kNumColumns; ++c) {
         if (columns[c]) row[c] = values[c][k];
       }
-      SampleRow out;
-      glm::dvec3 viewer;
-      const std::string at = ", row " + std::to_string(begin + k);
-      switch (MakeSampleRow(row, has_viewer, has_weight, num_lights, &out, &viewer)) {
+      SampleRow& out = block[k];
+      glm::dvec3* viewer = has_viewer ? &viewers[k] : nullptr;
+      const auto at = [&] { return ", row " + std::to_string(begin + k); };
+      switch (MakeSampleRow(row, has_viewer, has_weight, num_lights, &out, viewer)) {
         case RowProblem::kNone:
           break;
         case RowProblem::kLight:
-          file.Fail("array 'light'" + at + ": " + LightIndexExpectation(num_lights) + " (got " +
+          file.Fail("array 'light'" + at() + ": " + LightIndexExpectation(num_lights) + " (got " +
                     FormatShort(row[kLight]) + ")");
         case RowProblem::kNormal:
-          file.Fail("arrays nx, ny, nz" + at + ": normal (" + FormatShort(row[kNx]) + ", " +
+          file.Fail("arrays nx, ny, nz" + at() + ": normal (" + FormatShort(row[kNx]) + ", " +
                     FormatShort(row[kNy]) + ", " + FormatShort(row[kNz]) +
                     ") cannot be normalised");
         case RowProblem::kNegativeWeight:
-          file.Fail("array 'weight'" + at + ": expected a non-negative weight (got " +
+          file.Fail("array 'weight'" + at() + ": expected a non-negative weight (got " +
                     FormatShort(row[kWeight]) + ")");
       }
       out.row = static_cast<size_t>(begin + k);
-      sink->Add(out);
     }
+    sink->AddBatch(block.data(), count);
     if (progress) progress(consumed, file.size());
   }
   return static_cast<size_t>(rows);
@@ -683,8 +687,10 @@ bool IsNpzName(const fs::path& path) {
 }  // namespace
 
 size_t ReadSamples(const fs::path& path, size_t num_lights, SampleSink* sink,
-                   const ProgressCallback& progress) {
-  if (path == "-") return ParseSamplesCsv(std::cin, "standard input", num_lights, sink, progress);
+                   const ProgressCallback& progress, int num_threads) {
+  if (path == "-") {
+    return ParseSamplesCsv(std::cin, "standard input", num_lights, sink, progress, num_threads);
+  }
   // A zip archive starts with a member's header ("PK\3\4") or, empty, with the end record.
   char magic[4] = {};
   {
@@ -694,7 +700,7 @@ size_t ReadSamples(const fs::path& path, size_t num_lights, SampleSink* sink,
   const bool zip =
       std::memcmp(magic, "PK\x03\x04", 4) == 0 || std::memcmp(magic, "PK\x05\x06", 4) == 0;
   if (zip || IsNpzName(path)) return ReadSamplesNpz(path, num_lights, sink, progress);
-  return ReadSamplesCsv(path, num_lights, sink, progress);
+  return ReadSamplesCsv(path, num_lights, sink, progress, num_threads);
 }
 
 SampleSet ReadSamples(const fs::path& path, size_t num_lights, const ProgressCallback& progress) {

@@ -97,6 +97,34 @@ TEST(FitDataTest, BuilderFromCsvIsBuildFitDataBitForBit) {
     EXPECT_EQ(rows, input.size());
     if (with_extras) EXPECT_GT(direct.dropped, 0u);
     ExpectSameData(built, direct);
+    // The same file many times over (several 4 MiB blocks of the reader, each parsed and built
+    // in pieces on several threads), and the same rows from an .npz, the same bits.
+    SampleSet big = input;
+    for (int copy = 0; copy < 30; ++copy) {
+      for (size_t i = 0; i < input.size(); ++i) {
+        big.light.push_back(input.light[i]);
+        big.position.push_back(input.position[i] * (1.0 + 1e-3 * copy));
+        big.normal.push_back(input.normal[i]);
+        big.value.push_back(input.value[i]);
+        if (with_extras)
+          big.weight.push_back(input.weight[i]), big.viewer.push_back(input.viewer[i]);
+      }
+    }
+    const std::filesystem::path npz = file.string() + ".npz";
+    WriteSamplesCsv(file, big);
+    WriteSamplesNpz(npz, big);
+    const FitData big_built =
+        BuildFitData(scene, ReadSamples(npz, scene.lights.size()), ShadingModel::kPhong, 1);
+    for (int threads : {1, 2, 3}) {
+      for (const std::filesystem::path& path : {file, npz}) {
+        SCOPED_TRACE(path.string() + ", threads " + std::to_string(threads));
+        FitDataBuilder big_builder(scene, ShadingModel::kPhong, threads);
+        EXPECT_EQ(ReadSamples(path, scene.lights.size(), &big_builder, nullptr, threads),
+                  big.size());
+        ExpectSameData(big_built, big_builder.Finish());
+      }
+    }
+    std::filesystem::remove(npz);
     FitOptions options;
     options.num_threads = 1;
     const auto fit = [&](const FitData& data) {
@@ -118,7 +146,8 @@ TEST(FitDataTest, AnyThreadCountGivesTheBuildersBits) {
   synth.num_samples = 100000;  // about 6 chunks of kSampleChunkSize
   synth.noise = 0.01;
   const SampleSet samples = Synthesize(scene, testing::MakeMaterial(40.0), synth);
-  for (int weights = 0; weights < 3; ++weights) {  // none; all 1; some 0 and others
+  // Weights: none; all 1; some 0 and others; others only where a row is dropped (none kept).
+  for (int weights = 0; weights < 4; ++weights) {
     SampleSet input = samples;
     if (weights > 0) {
       input.weight.assign(input.size(), 1.0);
@@ -130,6 +159,7 @@ TEST(FitDataTest, AnyThreadCountGivesTheBuildersBits) {
     for (size_t i = 5; i < input.size(); i += 20011) {  // at light 0: its geometry is undefined
       input.position[i] = glm::dvec3(2, 3, 4);
       input.light[i] = 0;
+      if (weights == 3) input.weight[i] = 0.5;
     }
     FitDataBuilder builder(scene, ShadingModel::kBlinnPhong);
     builder.Begin(input.size(), false, !input.weight.empty());
@@ -145,10 +175,29 @@ TEST(FitDataTest, AnyThreadCountGivesTheBuildersBits) {
     }
     const FitData one_by_one = builder.Finish();
     EXPECT_GT(one_by_one.dropped, 0u);
-    EXPECT_EQ(one_by_one.weight.empty(), weights < 2);
+    EXPECT_EQ(one_by_one.weight.empty(), weights != 2);
     for (int threads : {1, 2, 3, 7}) {
       SCOPED_TRACE("weights " + std::to_string(weights) + ", threads " + std::to_string(threads));
       ExpectSameData(BuildFitData(scene, input, ShadingModel::kBlinnPhong, threads), one_by_one);
+      // The same rows handed to a builder in batches (as the readers do) of uneven sizes.
+      FitDataBuilder batches(scene, ShadingModel::kBlinnPhong, threads);
+      batches.Begin(input.size(), false, !input.weight.empty());
+      std::vector<SampleRow> rows;
+      for (size_t begin = 0, k = 0; begin < input.size(); ++k) {
+        const size_t n = std::min(input.size() - begin, size_t{1} << (k % 16));
+        rows.resize(n);
+        for (size_t i = 0; i < n; ++i) {
+          rows[i].light = input.light[begin + i];
+          rows[i].position = input.position[begin + i];
+          rows[i].normal = input.normal[begin + i];
+          rows[i].value = input.value[begin + i];
+          rows[i].weight = input.Weight(begin + i);
+          rows[i].row = begin + i;
+        }
+        batches.AddBatch(rows.data(), n);
+        begin += n;
+      }
+      ExpectSameData(batches.Finish(), one_by_one);
     }
   }
 }

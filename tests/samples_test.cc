@@ -88,6 +88,79 @@ TEST(ParseSamplesCsvTest, LinesAcrossBlockBoundariesAreWhole) {
   }
 }
 
+// The text is parsed a block (4 MiB) at a time in pieces on several threads: rows, their order
+// and their row numbers, and the first error in the file, whatever the thread count — with
+// comment and blank lines anywhere (runs of them too), rows of any length, a viewer
+// and a weight, and a last line without its '\n'.
+TEST(ParseSamplesCsvTest, ParallelPiecesGiveTheFilesRowsAndFirstError) {
+  std::string text = "light,px,py,pz,nx,ny,nz,r,g,b,vx,vy,vz,weight\n";
+  std::vector<size_t> line_of_row;  // each row's line number, for the errors below
+  size_t line = 1;
+  for (size_t i = 0; text.size() < (11u << 20); ++i) {
+    if (i % 1000 == 7) {  // a comment line, a blank one, now and then a run of them
+      const size_t run = i % 50000 == 7 ? 3000 : 1;
+      for (size_t k = 0; k < run; ++k) text += k % 2 ? "\n" : "# a comment, 1,2,3\n", ++line;
+    }
+    text += std::to_string(i % 2) + ",0,0," + std::to_string(i) + ",0,0,1," +
+            std::string(i % 23, '0') + "0.5,0.25," + std::to_string(i) + ",0,0,9," +
+            std::to_string(i % 5) + "\n";
+    line_of_row.push_back(++line);
+  }
+  text.pop_back();  // the last line unterminated
+  const size_t rows = line_of_row.size();
+  for (int threads : {1, 2, 3, 8}) {
+    SCOPED_TRACE("threads " + std::to_string(threads));
+    struct Rows : SampleSink {
+      void Begin(size_t, bool, bool) override {}
+      void Add(const SampleRow& row) override {
+        ASSERT_EQ(row.row, index.size());
+        index.push_back(row.row);
+        z.push_back(row.position.z);
+        b.push_back(row.value[2]);
+        ASSERT_NE(row.viewer, nullptr);
+        viewer_z.push_back(row.viewer->z);
+        weight.push_back(row.weight);
+      }
+      std::vector<size_t> index;
+      std::vector<double> z, b, viewer_z, weight;
+    } sink;
+    std::istringstream in(text);
+    ASSERT_EQ(ParseSamplesCsv(in, "s.csv", 2, &sink, nullptr, threads), rows);
+    ASSERT_EQ(sink.z.size(), rows);
+    for (size_t i = 0; i < rows; ++i) {
+      ASSERT_EQ(sink.z[i], static_cast<double>(i)) << i;
+      ASSERT_EQ(sink.b[i], static_cast<double>(i)) << i;
+      ASSERT_EQ(sink.viewer_z[i], 9.0) << i;
+      ASSERT_EQ(sink.weight[i], static_cast<double>(i % 5)) << i;
+    }
+    // Two bad rows far apart (different blocks and pieces): the first is the one named.
+    for (const auto& [first, second] :
+         {std::pair<size_t, size_t>{70001, 95000}, {60000, 60001}, {rows - 1, rows - 1}}) {
+      std::string bad = text;
+      for (size_t row : {second, first}) {  // from the end, so the first's place is unchanged
+        // Row r's line starts after the (line_of_row[r] − 1)th '\n'.
+        size_t at = 0;
+        for (size_t l = 1; l < line_of_row[row]; ++l) at = bad.find('\n', at) + 1;
+        bad.insert(at, "x");
+      }
+      std::istringstream bad_in(bad);
+      SampleSet ignored;
+      SampleSetSink ignored_sink(&ignored);
+      try {
+        ParseSamplesCsv(bad_in, "s.csv", 2, &ignored_sink, nullptr, threads);
+        ADD_FAILURE() << "no error for rows " << first << ", " << second;
+      } catch (const InputError& e) {
+        const std::string expected = "s.csv:" + std::to_string(line_of_row[first]) +
+                                     ":1 (column 'light'): expected a number";
+        EXPECT_EQ(std::string(e.what()).substr(0, expected.size()), expected);
+      }
+    }
+  }
+  // A last line cut short is named as such in a later block too.
+  EXPECT_NE(ErrorOf(text.substr(0, text.rfind(','))).find("the last line is incomplete"),
+            std::string::npos);
+}
+
 TEST(SamplesCsvFileTest, RoundTripIsExactAndReportsProgress) {
   SampleSet samples;
   for (int i = 0; i < 50000; ++i) {

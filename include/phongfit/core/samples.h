@@ -104,6 +104,12 @@ class SampleSink {
   // 0 if unknown) and which optional columns the input has.
   virtual void Begin(size_t expected_rows, bool has_viewer, bool has_weight) = 0;
   virtual void Add(const SampleRow& row) = 0;
+  // Rows rows[0 … n−1], in order, as n calls of Add would hand them on (the rows' viewers stay
+  // valid for the call only). Readers hand on blocks of rows this way so that a sink may take
+  // them in parallel (FitDataBuilder).
+  virtual void AddBatch(const SampleRow* rows, size_t n) {
+    for (size_t i = 0; i < n; ++i) Add(rows[i]);
+  }
 };
 
 // A SampleSink that appends to a SampleSet.
@@ -139,10 +145,14 @@ SampleSet ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_
                           const ProgressCallback& progress = nullptr);
 
 // The same, handing each row to `sink` instead of keeping a SampleSet. Returns the number of rows.
+// The text is parsed a block at a time on up to `num_threads` threads (0: every core), each
+// block's rows handed on in file order with AddBatch; the first malformed row in file order is the
+// one reported, as a reader of one row at a time would report it.
 size_t ReadSamplesCsv(const std::filesystem::path& path, size_t num_lights, SampleSink* sink,
-                      const ProgressCallback& progress = nullptr);
+                      const ProgressCallback& progress = nullptr, int num_threads = 0);
 size_t ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_lights,
-                       SampleSink* sink, const ProgressCallback& progress = nullptr);
+                       SampleSink* sink, const ProgressCallback& progress = nullptr,
+                       int num_threads = 0);
 
 // Reads samples from a NumPy archive (.npz): one 1-D array a column, named like samples.csv's
 // columns (light.npy, px.npy, …; the same required and optional ones, nothing unknown), of any
@@ -156,7 +166,7 @@ size_t ReadSamplesNpz(const std::filesystem::path& path, size_t num_lights, Samp
 // Any samples file: "-" is a CSV on standard input; a file that starts as a zip archive, or whose
 // name ends in .npz, is read by ReadSamplesNpz; anything else by ReadSamplesCsv.
 size_t ReadSamples(const std::filesystem::path& path, size_t num_lights, SampleSink* sink,
-                   const ProgressCallback& progress = nullptr);
+                   const ProgressCallback& progress = nullptr, int num_threads = 0);
 SampleSet ReadSamples(const std::filesystem::path& path, size_t num_lights,
                       const ProgressCallback& progress = nullptr);
 
