@@ -29,6 +29,7 @@
 #include "phongfit/core/samples.h"
 #include "sample_columns.h"
 #include "util/format.h"
+#include "util/parallel.h"
 
 namespace phongfit {
 
@@ -401,7 +402,7 @@ void OpenColumn(const ArchiveFile& file, const ZipEntry& entry, NpyColumn* c) {
 }  // namespace
 
 size_t ReadSamplesNpz(const fs::path& path, size_t num_lights, SampleSink* sink,
-                      const ProgressCallback& progress) {
+                      const ProgressCallback& progress, int num_threads) {
   const ArchiveFile file(path);
   const std::vector<ZipEntry> entries = ReadCentralDirectory(file);
   std::array<std::optional<NpyColumn>, kNumColumns> columns;
@@ -450,15 +451,23 @@ size_t ReadSamplesNpz(const fs::path& path, size_t num_lights, SampleSink* sink,
   // A block of rows is handed on at once (AddBatch), for a sink that takes them in parallel:
   // 32768 rows (4.5 MB of columns and rows) spread over two threads in chunks of a few thousand.
   constexpr size_t kBlockRows = 32768;
+  // Rows a job of the block's checks: 8 jobs a block, so two threads share it evenly.
+  constexpr size_t kRowsPerJob = kBlockRows / 8;
+  const int threads = ResolveThreadCount(num_threads);
+  std::vector<NpyColumn*> present;
+  for (auto& c : columns) {
+    if (c) present.push_back(&*c);
+  }
   std::array<std::vector<double>, kNumColumns> values;
-  std::array<double, kNumColumns> row{};
   std::vector<SampleRow> block(kBlockRows);
   std::vector<glm::dvec3> viewers(has_viewer ? kBlockRows : 0);
   for (uint64_t begin = 0; begin < rows; begin += kBlockRows) {
     const size_t count = static_cast<size_t>(std::min<uint64_t>(kBlockRows, rows - begin));
-    uint64_t consumed = 0;
-    for (auto& c : columns) {
-      if (!c) continue;
+    // The columns at once (each its own member and reader, read with pread): a column's error
+    // is the one the first failing column in archive order would give, as ParallelFor rethrows
+    // the lowest.
+    ParallelFor(present.size(), threads, [&](size_t j) {
+      NpyColumn* c = present[j];
       std::vector<double>& v = values[c->column];
       v.resize(count);
       if (c->type.kind == 'f' && c->type.size == 8 && !c->type.swap) {
@@ -470,37 +479,41 @@ size_t ReadSamplesNpz(const fs::path& path, size_t num_lights, SampleSink* sink,
           v[k] = ElementAsDouble(c->type, &c->block[k * c->type.size]);
         }
       }
-      consumed += c->reader->consumed();
       for (size_t k = 0; k < count; ++k) {
         if (!std::isfinite(v[k])) {
           file.Fail("array '" + c->array + "', row " + std::to_string(begin + k) +
                     ": expected a finite number (got " + FormatShort(v[k]) + ")");
         }
       }
-    }
-    for (size_t k = 0; k < count; ++k) {
-      for (int c = 0; c < kNumColumns; ++c) {
-        if (columns[c]) row[c] = values[c][k];
+    });
+    uint64_t consumed = 0;
+    for (const NpyColumn* c : present) consumed += c->reader->consumed();
+    // The rows' checks in jobs of kRowsPerJob; the lowest job's error is the block's first.
+    ParallelFor((count + kRowsPerJob - 1) / kRowsPerJob, threads, [&](size_t job) {
+      std::array<double, kNumColumns> row{};
+      const size_t end = std::min(count, (job + 1) * kRowsPerJob);
+      for (size_t k = job * kRowsPerJob; k < end; ++k) {
+        for (const NpyColumn* c : present) row[c->column] = values[c->column][k];
+        SampleRow& out = block[k];
+        glm::dvec3* viewer = has_viewer ? &viewers[k] : nullptr;
+        const auto at = [&] { return ", row " + std::to_string(begin + k); };
+        switch (MakeSampleRow(row, has_viewer, has_weight, num_lights, &out, viewer)) {
+          case RowProblem::kNone:
+            break;
+          case RowProblem::kLight:
+            file.Fail("array 'light'" + at() + ": " + LightIndexExpectation(num_lights) + " (got " +
+                      FormatShort(row[kLight]) + ")");
+          case RowProblem::kNormal:
+            file.Fail("arrays nx, ny, nz" + at() + ": normal (" + FormatShort(row[kNx]) + ", " +
+                      FormatShort(row[kNy]) + ", " + FormatShort(row[kNz]) +
+                      ") cannot be normalised");
+          case RowProblem::kNegativeWeight:
+            file.Fail("array 'weight'" + at() + ": expected a non-negative weight (got " +
+                      FormatShort(row[kWeight]) + ")");
+        }
+        out.row = static_cast<size_t>(begin + k);
       }
-      SampleRow& out = block[k];
-      glm::dvec3* viewer = has_viewer ? &viewers[k] : nullptr;
-      const auto at = [&] { return ", row " + std::to_string(begin + k); };
-      switch (MakeSampleRow(row, has_viewer, has_weight, num_lights, &out, viewer)) {
-        case RowProblem::kNone:
-          break;
-        case RowProblem::kLight:
-          file.Fail("array 'light'" + at() + ": " + LightIndexExpectation(num_lights) + " (got " +
-                    FormatShort(row[kLight]) + ")");
-        case RowProblem::kNormal:
-          file.Fail("arrays nx, ny, nz" + at() + ": normal (" + FormatShort(row[kNx]) + ", " +
-                    FormatShort(row[kNy]) + ", " + FormatShort(row[kNz]) +
-                    ") cannot be normalised");
-        case RowProblem::kNegativeWeight:
-          file.Fail("array 'weight'" + at() + ": expected a non-negative weight (got " +
-                    FormatShort(row[kWeight]) + ")");
-      }
-      out.row = static_cast<size_t>(begin + k);
-    }
+    });
     sink->AddBatch(block.data(), count);
     if (progress) progress(consumed, file.size());
   }
@@ -699,7 +712,7 @@ size_t ReadSamples(const fs::path& path, size_t num_lights, SampleSink* sink,
   }
   const bool zip =
       std::memcmp(magic, "PK\x03\x04", 4) == 0 || std::memcmp(magic, "PK\x05\x06", 4) == 0;
-  if (zip || IsNpzName(path)) return ReadSamplesNpz(path, num_lights, sink, progress);
+  if (zip || IsNpzName(path)) return ReadSamplesNpz(path, num_lights, sink, progress, num_threads);
   return ReadSamplesCsv(path, num_lights, sink, progress, num_threads);
 }
 

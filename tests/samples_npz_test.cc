@@ -76,6 +76,67 @@ TEST(SamplesNpzTest, RoundTripIsExactAndMatchesTheCsvPath) {
   }
 }
 
+// The rows of an archive of several blocks (32768 rows each) are the same on any number of
+// threads, and of several problems the one a reader of one column and one row at a time meets
+// first is reported: a block's columns are read before its rows are checked.
+TEST(SamplesNpzTest, ThreadsGiveTheSameRowsAndTheFirstError) {
+  ScratchDir dir;
+  const Scene scene = SphereScene({PointLight(2, 3, 4), PointLight(-4, 1, 6, {0.9, 0.7, 0.5})});
+  SynthOptions synth;
+  synth.num_samples = 100000;  // 4 blocks, the last part full
+  SampleSet samples = Synthesize(scene, testing::MakeMaterial(40.0), synth);
+  for (size_t i = 0; i < samples.size(); ++i) samples.viewer.push_back({1e-3 * i, -0.25, 5.0});
+  WriteSamples(dir / "good.npz", samples);
+  const SampleSet one = [&] {
+    SampleSet out;
+    SampleSetSink sink(&out);
+    ReadSamplesNpz(dir / "good.npz", 2, &sink, nullptr, 1);
+    return out;
+  }();
+  ExpectSameSamples(one, ReadSamples(dir / "good.npz", 2));
+  EXPECT_TRUE(SameBits(one.position, samples.position));
+  for (int threads : {2, 3, 8}) {
+    SampleSet out;
+    SampleSetSink sink(&out);
+    EXPECT_EQ(ReadSamplesNpz(dir / "good.npz", 2, &sink, nullptr, threads), samples.size());
+    ExpectSameSamples(out, one);
+  }
+  struct Case {
+    std::string name;
+    std::vector<std::pair<size_t, int>> problems;  // row, what: 0 zero normal, 1 light, 2 NaN px
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      // Two row problems in one block, jobs apart, and a column's in the next block.
+      {"rows", {{99999, 2}, {80001, 1}, {70001, 0}}, "arrays nx, ny, nz, row 70001:"},
+      // A column's problem in the block beats an earlier row's in it.
+      {"column_first", {{70001, 0}, {98000, 2}}, "array 'px', row 98000:"},
+      // The earlier block's row problem beats a later block's column.
+      {"block_first", {{65535, 1}, {65536, 2}}, "array 'light', row 65535:"},
+  };
+  for (const Case& c : cases) {
+    SampleSet bad = samples;
+    for (const auto& [row, what] : c.problems) {
+      if (what == 0) bad.normal[row] = glm::dvec3(0.0);
+      if (what == 1) bad.light[row] = 7;
+      if (what == 2) bad.position[row].x = NAN;
+    }
+    const fs::path file = dir / (c.name + ".npz");
+    WriteSamples(file, bad);
+    for (int threads : {1, 2, 3}) {
+      SCOPED_TRACE(c.name + ", threads " + std::to_string(threads));
+      SampleSet out;
+      SampleSetSink sink(&out);
+      try {
+        ReadSamplesNpz(file, 2, &sink, nullptr, threads);
+        ADD_FAILURE() << "no error";
+      } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find(c.message), std::string::npos) << e.what();
+      }
+    }
+  }
+}
+
 // The fixture np.savez_compressed wrote (deflated; light uint8, px float32, py big-endian float64,
 // pz float16, normals int16/int32/int64, weight uint16): each value as NumPy holds it.
 TEST(SamplesNpzTest, ReadsWhatNumPyWrites) {

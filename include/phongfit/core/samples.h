@@ -159,9 +159,11 @@ size_t ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_lig
 // float or integer dtype, all of one length; stored (np.savez) or deflated (np.savez_compressed).
 // The same checks as the CSV's and the same rows, bit for bit, for the same numbers. Streamed: the
 // arrays are read a block of rows at a time. Throws InputError naming the file and the array (and
-// the row) for a missing, unknown, ragged, non-numeric, truncated or damaged array.
+// the row) for a missing, unknown, ragged, non-numeric, truncated or damaged array. A block's
+// columns are read, and its rows checked, on up to `num_threads` threads (0: every core); the
+// error reported is the one a reader of one column and one row at a time would meet first.
 size_t ReadSamplesNpz(const std::filesystem::path& path, size_t num_lights, SampleSink* sink,
-                      const ProgressCallback& progress = nullptr);
+                      const ProgressCallback& progress = nullptr, int num_threads = 0);
 
 // Any samples file: "-" is a CSV on standard input; a file that starts as a zip archive, or whose
 // name ends in .npz, is read by ReadSamplesNpz; anything else by ReadSamplesCsv.
