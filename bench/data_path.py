@@ -62,27 +62,31 @@ def main():
                                stderr=subprocess.DEVNULL)
             files[fmt] = path
         rows = sum(1 for _ in open(files["csv"])) - 1
-        for name, binary in binaries:
-            for fmt, path in files.items():
-                if fmt == "npz" and name == "before":
-                    continue  # the binary before could not read .npz
-                runs = {"wall": [], "fit": [], "rss": [], "start": [], "check": [], "base": []}
-                for _ in range(args.repeats):
-                    with tempfile.NamedTemporaryFile(suffix=".json") as out:
-                        wall, rss = timed([binary, "fit", SCENE, "--samples", path, "-q", "-o",
-                                           out.name])
-                        seconds = json.load(open(out.name))["fit"]["seconds"]
-                    start, base = timed([binary, "--version"])
-                    check, _ = timed([binary, "check", SCENE, "--samples", path, "-q"])
-                    for key, value in (("wall", wall), ("fit", seconds), ("rss", rss),
-                                       ("start", start), ("check", check), ("base", base)):
-                        runs[key].append(value)
-                m = {key: statistics.median(values) for key, values in runs.items()}
-                print(f"| {name} | {rows} | {fmt} | {m['wall']:.2f} | {m['fit']:.3f} | "
-                      f"{m['wall'] / m['fit']:.1f} | {m['rss'] / 1024:.0f} | "
-                      f"{(m['rss'] - m['base']) * 1024 / rows:.0f} | {m['start']:.2f} | "
-                      f"{m['check'] - m['start']:.2f} | {m['fit']:.3f} | "
-                      f"{m['wall'] - m['check'] - m['fit']:.2f} |", flush=True)
+        configs = [(name, binary, fmt, path) for name, binary in binaries
+                   for fmt, path in files.items()]
+        runs = {c[:3]: {key: [] for key in ("wall", "fit", "rss", "start", "check", "base")}
+                for c in configs}
+        # Every configuration once a round, so that a change in the machine's load over the run
+        # slows them alike.
+        for _ in range(args.repeats):
+            for name, binary, fmt, path in configs:
+                with tempfile.NamedTemporaryFile(suffix=".json") as out:
+                    wall, rss = timed([binary, "fit", SCENE, "--samples", path, "-q", "-o",
+                                       out.name])
+                    seconds = json.load(open(out.name))["fit"]["seconds"]
+                start, base = timed([binary, "--version"])
+                check, _ = timed([binary, "check", SCENE, "--samples", path, "-q"])
+                for key, value in (("wall", wall), ("fit", seconds), ("rss", rss),
+                                   ("start", start), ("check", check), ("base", base)):
+                    runs[(name, binary, fmt)][key].append(value)
+        for name, binary, fmt, _ in configs:
+            m = {key: statistics.median(values)
+                 for key, values in runs[(name, binary, fmt)].items()}
+            print(f"| {name} | {rows} | {fmt} | {m['wall']:.2f} | {m['fit']:.3f} | "
+                  f"{m['wall'] / m['fit']:.1f} | {m['rss'] / 1024:.0f} | "
+                  f"{(m['rss'] - m['base']) * 1024 / rows:.0f} | {m['start']:.2f} | "
+                  f"{m['check'] - m['start']:.2f} | {m['fit']:.3f} | "
+                  f"{m['wall'] - m['check'] - m['fit']:.2f} |", flush=True)
 
 
 if __name__ == "__main__":

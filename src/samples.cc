@@ -155,6 +155,21 @@ void SplitCells(std::string_view line, size_t line_number, const CsvContext& con
   }
 }
 
+// The '\n's in `text`, a memchr a line: std::count's vectorised loop widens each byte to 64 bits
+// and took 17% of reading a CSV (a line is ~180 bytes, which memchr scans at tens of GB/s).
+size_t CountNewlines(std::string_view text) {
+  size_t n = 0;
+  const char* p = text.data();
+  const char* const end = p + text.size();
+  while (p < end) {
+    const void* found = std::memchr(p, '\n', static_cast<size_t>(end - p));
+    if (found == nullptr) break;
+    p = static_cast<const char*>(found) + 1;
+    ++n;
+  }
+  return n;
+}
+
 // Reads a stream in large blocks and hands out its lines, so that a file of any size costs one
 // block of memory (and one line, if a line is longer than a block).
 class LineReader {
@@ -202,7 +217,8 @@ class LineReader {
 
   // Every whole line the buffer holds, at once (reading a block first if it holds none), without
   // the last '\n'; at the end of the input, what is left. False when nothing is left.
-  // *terminated tells whether a '\n' ended the last line; line_number() counts them all.
+  // *terminated tells whether a '\n' ended the last line. The caller counts the lines (its parse
+  // meets every '\n') and tells line_number() with AdvanceLines.
   bool NextLines(std::string_view* lines, bool* terminated) {
     while (true) {
       const std::string_view rest(buffer_.get() + begin_, end_ - begin_);
@@ -211,7 +227,6 @@ class LineReader {
         *terminated = last != std::string_view::npos;
         *lines = *terminated ? rest.substr(0, last) : rest;
         begin_ += *terminated ? last + 1 : rest.size();
-        line_number_ += 1 + static_cast<size_t>(std::count(lines->begin(), lines->end(), '\n'));
         return true;
       }
       if (eof_) return false;
@@ -220,6 +235,7 @@ class LineReader {
   }
 
   size_t line_number() const { return line_number_; }
+  void AdvanceLines(size_t n) { line_number_ += n; }
 
  private:
   bool Finish(std::string_view* line) {
@@ -426,13 +442,14 @@ bool IsBlankOrComment(std::string_view line) {
   return trimmed.empty() || trimmed.front() == '#';
 }
 
-// A block of whole lines parsed in pieces on several threads, its rows in file order: piece k
-// parses the lines from its first (numbered first_line[k]) into rows[slot[k] …], one slot a line,
-// and stops at its first malformed row (ParallelFor rethrows the lowest piece's error, so the
-// error is the first in the file, as a reader of one line at a time reports it).
+// A block of whole lines parsed in pieces on several threads, its rows in file order. Each piece
+// parses its lines into rows of its own, counting them as it goes (nothing is counted before the
+// parse: a pass over the block to number its lines cost as much as splitting its cells), and
+// stops at its first malformed row. The lowest piece's is the file's first: its line is numbered
+// then, and parsed again to throw the error a reader of one line at a time gives.
 class BlockParser {
  public:
-  // Pieces of at least this many bytes (about 300 rows): smaller ones cost more to start than
+  // Pieces of at least this many bytes (about 180 rows): smaller ones cost more to start than
   // to parse.
   static constexpr size_t kMinPieceBytes = size_t{32} << 10;
 
@@ -445,39 +462,49 @@ class BlockParser {
 
   // Parses `lines` (whose first line is numbered `first_line`; `terminated`: a '\n' ended the
   // last) and returns how many rows it holds, rows()[0 …], valid until the next call; row k's
-  // `row` is first_row + k.
-  size_t Parse(std::string_view lines, size_t first_line, bool terminated, size_t first_row) {
-    // Piece boundaries at line starts, about evenly spaced; the lines before each are counted
-    // for its line numbers and slots.
+  // `row` is first_row + k. *num_lines gets the lines it holds, blank and comment lines too.
+  size_t Parse(std::string_view lines, size_t first_line, bool terminated, size_t first_row,
+               size_t* num_lines) {
+    // Piece boundaries at line starts, about evenly spaced.
     const size_t max_pieces = std::max<size_t>(1, lines.size() / kMinPieceBytes);
     const size_t num_pieces = std::min<size_t>(4 * static_cast<size_t>(num_threads_), max_pieces);
-    pieces_.clear();
-    size_t begin = 0, line = first_line;
+    pieces_.resize(num_pieces);
+    size_t begin = 0, used = 0;
     for (size_t k = 1; k <= num_pieces && begin <= lines.size(); ++k) {
       size_t end = k == num_pieces ? lines.size() : lines.find('\n', k * lines.size() / num_pieces);
       if (end == std::string_view::npos) end = lines.size();
       if (end < begin) continue;  // a line longer than a piece: the next piece starts after it
-      const std::string_view text = lines.substr(begin, end - begin);
-      const size_t count = 1 + static_cast<size_t>(std::count(text.begin(), text.end(), '\n'));
-      pieces_.push_back({text, line, line - first_line, 0});
-      line += count;
+      pieces_[used].begin = begin;
+      pieces_[used].text = lines.substr(begin, end - begin);
+      ++used;
       begin = end + 1;
     }
-    const size_t num_lines = line - first_line;
-    if (rows_.size() < num_lines) rows_.resize(num_lines);
-    if (header_.has_viewer && viewers_.size() < num_lines) viewers_.resize(num_lines);
+    pieces_.resize(used);
     ParallelFor(pieces_.size(), num_threads_,
                 [&](size_t k) { ParsePiece(&pieces_[k], terminated || k + 1 < pieces_.size()); });
-    // Blank and comment lines leave their slots empty: the rows are moved up over them.
     size_t n = 0;
+    *num_lines = 0;
     for (const Piece& piece : pieces_) {
-      if (n != piece.slot) {
-        std::copy(rows_.begin() + piece.slot, rows_.begin() + piece.slot + piece.rows,
-                  rows_.begin() + n);
+      if (piece.error_at != std::string_view::npos) {
+        Rethrow(lines, first_line, piece, terminated);
       }
-      n += piece.rows;
+      n += piece.rows.size();
+      *num_lines += piece.lines;
     }
-    for (size_t k = 0; k < n; ++k) rows_[k].row = first_row + k;
+    // The pieces' rows one after another (a copy of about a tenth of the parse's time).
+    if (rows_.size() < n) rows_.resize(n);
+    if (header_.has_viewer && viewers_.size() < n) viewers_.resize(n);
+    size_t k = 0;
+    for (const Piece& piece : pieces_) {
+      for (size_t i = 0; i < piece.rows.size(); ++i, ++k) {
+        rows_[k] = piece.rows[i];
+        rows_[k].row = first_row + k;
+        if (header_.has_viewer) {
+          viewers_[k] = piece.viewers[i];
+          rows_[k].viewer = &viewers_[k];
+        }
+      }
+    }
     return n;
   }
   const SampleRow* rows() const { return rows_.data(); }
@@ -485,32 +512,64 @@ class BlockParser {
  private:
   struct Piece {
     std::string_view text;
-    size_t first_line;  // the number of its first line
-    size_t slot;        // rows_[slot …] are its lines' rows
-    size_t rows;        // how many it parsed (blank and comment lines have none)
+    size_t begin = 0;  // where text starts in the block
+    std::vector<SampleRow> rows;
+    std::vector<glm::dvec3> viewers;
+    size_t lines = 0;                          // lines parsed
+    size_t error_at = std::string_view::npos;  // where in text the malformed row starts
   };
 
-  void ParsePiece(Piece* piece, bool terminated) const {
-    std::vector<std::string_view> cells;
+  // One line as a row; throws InputError (naming `line_number`) where it is malformed.
+  void ParseLine(std::string_view line, size_t line_number, bool terminated,
+                 std::vector<std::string_view>* cells, SampleRow* out, glm::dvec3* viewer) const {
     std::array<double, kNumColumns> row{};
-    std::string_view text = piece->text;
-    size_t line_number = piece->first_line;
-    SampleRow* out = rows_.data() + piece->slot;
-    glm::dvec3* viewer = header_.has_viewer ? viewers_.data() + piece->slot : nullptr;
+    ParseRowCells(line, line_number, terminated, header_, context_, cells, &row);
+    CheckRow(row, line_number, header_, num_lights_, context_, *cells, out, viewer);
+  }
+
+  // The lines of a piece, without their numbers (0 in what a malformed row throws: the error is
+  // made again, numbered, by Rethrow).
+  void ParsePiece(Piece* piece, bool terminated) const {
+    piece->rows.clear();
+    piece->viewers.clear();
+    piece->lines = 0;
+    piece->error_at = std::string_view::npos;
+    std::vector<std::string_view> cells;
+    const std::string_view text = piece->text;
+    size_t offset = 0;
     while (true) {
-      const size_t newline = text.find('\n');
-      const std::string_view line = text.substr(0, newline);
+      const size_t newline = text.find('\n', offset);
+      const std::string_view line = text.substr(offset, newline - offset);
+      ++piece->lines;
       if (!IsBlankOrComment(line)) {
-        ParseRowCells(line, line_number, terminated || newline != std::string_view::npos, header_,
-                      context_, &cells, &row);
-        CheckRow(row, line_number, header_, num_lights_, context_, cells, out, viewer);
-        ++out, ++piece->rows;
-        if (viewer != nullptr) ++viewer;
+        SampleRow out;
+        glm::dvec3 viewer;
+        try {
+          ParseLine(line, 0, terminated || newline != std::string_view::npos, &cells, &out,
+                    &viewer);
+        } catch (const InputError&) {
+          piece->error_at = offset;
+          return;
+        }
+        piece->rows.push_back(out);
+        if (header_.has_viewer) piece->viewers.push_back(viewer);
       }
-      if (newline == std::string_view::npos) break;
-      text.remove_prefix(newline + 1);
-      ++line_number;
+      if (newline == std::string_view::npos) return;
+      offset = newline + 1;
     }
+  }
+
+  // The error of `piece`'s malformed row, with its line's number.
+  [[noreturn]] void Rethrow(std::string_view lines, size_t first_line, const Piece& piece,
+                            bool terminated) const {
+    const size_t at = piece.begin + piece.error_at;
+    const size_t newline = lines.find('\n', at);
+    std::vector<std::string_view> cells;
+    SampleRow out;
+    glm::dvec3 viewer;
+    ParseLine(lines.substr(at, newline - at), first_line + CountNewlines(lines.substr(0, at)),
+              terminated || newline != std::string_view::npos, &cells, &out, &viewer);
+    throw std::logic_error("a malformed CSV row parsed the second time");  // parsing is pure
   }
 
   const CsvHeader& header_;
@@ -518,9 +577,8 @@ class BlockParser {
   const CsvContext& context_;
   const int num_threads_;
   std::vector<Piece> pieces_;
-  // Written by the pieces in parallel, each its own slots; mutable for ParsePiece's const.
-  mutable std::vector<SampleRow> rows_;
-  mutable std::vector<glm::dvec3> viewers_;
+  std::vector<SampleRow> rows_;
+  std::vector<glm::dvec3> viewers_;
 };
 
 size_t ParseCsv(std::istream& in, const std::string& name, size_t num_lights, uint64_t total_bytes,
@@ -552,7 +610,9 @@ size_t ParseCsv(std::istream& in, const std::string& name, size_t num_lights, ui
   while (true) {
     const size_t first_line = reader.line_number() + 1;
     if (!reader.NextLines(&lines, &terminated)) break;
-    const size_t n = parser.Parse(lines, first_line, terminated, rows);
+    size_t num_lines = 0;
+    const size_t n = parser.Parse(lines, first_line, terminated, rows, &num_lines);
+    reader.AdvanceLines(num_lines);
     sink->AddBatch(parser.rows(), n);
     rows += n;
   }

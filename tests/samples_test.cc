@@ -133,9 +133,12 @@ TEST(ParseSamplesCsvTest, ParallelPiecesGiveTheFilesRowsAndFirstError) {
       ASSERT_EQ(sink.viewer_z[i], 9.0) << i;
       ASSERT_EQ(sink.weight[i], static_cast<double>(i % 5)) << i;
     }
-    // Two bad rows far apart (different blocks and pieces): the first is the one named.
-    for (const auto& [first, second] :
-         {std::pair<size_t, size_t>{70001, 95000}, {60000, 60001}, {rows - 1, rows - 1}}) {
+    // Two bad rows far apart (in different blocks; in one block, different pieces; in one
+    // piece): the first is the one named.
+    for (const auto& [first, second] : {std::pair<size_t, size_t>{70001, 95000},
+                                        {100000, 140000},
+                                        {60000, 60001},
+                                        {rows - 1, rows - 1}}) {
       std::string bad = text;
       for (size_t row : {second, first}) {  // from the end, so the first's place is unchanged
         // Row r's line starts after the (line_of_row[r] − 1)th '\n'.
