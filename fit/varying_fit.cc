@@ -212,6 +212,15 @@ constexpr int kMinLobeSamples = 4;
 // others', the bound kMinKsSeparation puts on ks). Above it the lobe's width trades with the
 // highlight's height and s would be the noise's.
 constexpr double kMaxLobeInflation = 1e3;
+// The farthest a converged solve may end from its linear model's minimum, in its standard errors
+// (StopDistance): one, so that the errors it reports cover how far it may be from the minimum.
+constexpr double kMaxStopDistance = 1.0;
+// ... its standard errors counted in σ̂ or, where larger, this many times σ̂'s floor
+// (RoundingSigma). On exact data the residuals are rounding, which is not independent of the
+// model (and the projected cost is only piecewise smooth where pixels' values rest on 0):
+// measured, a fit exact to 1e-6 with kd and ks on their bounds (varying_fit_test's
+// RecoversKdAndKsOnTheirBounds) stopped 4.4 of the floor's standard errors from that minimum.
+constexpr double kStopRoundingSlack = 10.0;
 
 // The prior of a shrinkage pass (varying_fit.h): λ pseudo-samples per pixel that say kd = kd0
 // (and, for an own ks, ks = ks0), each with a typical sample's information.
@@ -851,7 +860,9 @@ ceres::Solver::Summary SolveOnce(const PixelFitData& input, const PixelIndex& in
   return summary;
 }
 
-// Levenberg-Marquardt on the projected cost from `theta` (updated in place).
+// Levenberg-Marquardt on the projected cost from `theta` (updated in place) over the `free`
+// entries, with Ceres' stops checked (below). Returns Ceres' last summary (with the first
+// solve's initial cost); `*iterations` gets the iterations of every solve.
 //
 // Ceres stops on its gradient test where x − Π(x − g) is 0 in floating point: where the gradient
 // is below the rounding of the parameters themselves, |g| < ε·|x|. On exact data the residuals,
@@ -863,21 +874,16 @@ ceres::Solver::Summary SolveOnce(const PixelFitData& input, const PixelIndex& in
 // by a solve over the changes from where it stopped, whose tests see g and the step themselves: it
 // goes on until a test that is not fooled (the cost's, or a step or gradient that is truly 0)
 // ends it.
-void SolveProjected(const PixelFitData& input, const PixelIndex& index,
-                    const std::vector<int>& free, const Projection& projection,
-                    const FitOptions& options, int num_threads,
-                    std::array<double, kNumParameters>* theta, VaryingFitResult* result) {
-  if (free.empty()) {
-    result->converged = true;
-    result->termination = "nothing shared to fit: every shared parameter is held";
-    return;
-  }
+ceres::Solver::Summary SolveChecked(const PixelFitData& input, const PixelIndex& index,
+                                    const std::vector<int>& free, const Projection& projection,
+                                    const FitOptions& options, int num_threads,
+                                    std::array<double, kNumParameters>* theta, int* iterations) {
   constexpr int kMaxRestarts = 3;  // each restart is a whole solve; one has sufficed where measured
   ceres::Solver::Summary summary =
       SolveOnce(input, index, free, projection, options, num_threads, /*offset=*/false, theta);
-  result->initial_cost = summary.initial_cost;
+  const double initial_cost = summary.initial_cost;
   // Ceres lists the evaluation at the start as iteration 0 (none where the first one failed).
-  int iterations = std::max(static_cast<int>(summary.iterations.size()) - 1, 0);
+  *iterations = std::max(static_cast<int>(summary.iterations.size()) - 1, 0);
   for (int restart = 0; restart < kMaxRestarts && summary.termination_type == ceres::CONVERGENCE &&
                         (summary.message.rfind("Gradient tolerance", 0) == 0 ||
                          summary.message.rfind("Parameter tolerance", 0) == 0);
@@ -886,9 +892,84 @@ void SolveProjected(const PixelFitData& input, const PixelIndex& index,
     summary =
         SolveOnce(input, index, free, projection, options, num_threads, /*offset=*/true, theta);
     const int more = std::max(static_cast<int>(summary.iterations.size()) - 1, 0);
-    iterations += more;
+    *iterations += more;
     // Done where the restart took no step, or none that changed the cost beyond the tolerance.
     if (more == 0 || !(before - summary.final_cost > options.function_tolerance * before)) break;
+  }
+  summary.initial_cost = initial_cost;
+  return summary;
+}
+
+// True where entry i of θ rests on a bound of ProjectedCostFunction's box.
+bool OnBound(int i, const std::array<double, kNumParameters>& theta) {
+  if (theta[i] <= ProjectedCostFunction::LowerBound(i)) return true;
+  return i == kLogShininess && theta[i] >= std::log(kMaxShininess);
+}
+
+// SolveChecked, and where it ends with free entries on their bound, again with those held there
+// (an active set). Ceres computes each step without the bounds and then projects it onto the box
+// (ceres-solver issue #187): where the unconstrained step leaves the box along a coordinate that
+// couples to the others, the projection drops the part of the step that the other coordinates'
+// parts were computed with. Its ratio of actual to predicted decrease then stays low (measured:
+// 0.1 … 0.2 for steps of 1e-10, with c = 0 truly and its gradient pushing it below 0) and the
+// solve creeps until its function tolerance stops it short of the minimum (seed 8000129 of
+// varying_random_scenes_test: rmse 2e-10 of the values on exact data, s 1.6e-4 off, its
+// standard error claiming 4e-6). Held entries whose gradient then points into the box (the bound
+// is no longer the data's answer) are freed again and the whole solve repeated, at most
+// kMaxActiveSetRounds times.
+// With `hold_bounds` false (the multi-start's short solves, where a basin's depth is what counts)
+// SolveChecked alone.
+void SolveProjected(const PixelFitData& input, const PixelIndex& index,
+                    const std::vector<int>& free, const Projection& projection,
+                    const FitOptions& options, int num_threads, bool hold_bounds,
+                    std::array<double, kNumParameters>* theta, VaryingFitResult* result) {
+  if (free.empty()) {
+    result->converged = true;
+    result->termination = "nothing shared to fit: every shared parameter is held";
+    return;
+  }
+  // Each round is a whole solve; where measured one held set settled it.
+  constexpr int kMaxActiveSetRounds = 2;
+  int iterations = 0;
+  ceres::Solver::Summary summary =
+      SolveChecked(input, index, free, projection, options, num_threads, theta, &iterations);
+  result->initial_cost = summary.initial_cost;
+  for (int round = 0; hold_bounds && round < kMaxActiveSetRounds; ++round) {
+    std::vector<int> interior;
+    for (int k : free) {
+      if (!OnBound(k, *theta)) interior.push_back(k);
+    }
+    if (interior.size() == free.size() || interior.empty()) break;
+    int more = 0;
+    const std::array<double, kNumParameters> before = *theta;
+    const ceres::Solver::Summary held =
+        SolveChecked(input, index, interior, projection, options, num_threads, theta, &more);
+    iterations += more;
+    if (held.termination_type == ceres::FAILURE || !(held.final_cost <= summary.final_cost)) {
+      *theta = before;  // no lower with the bounds held: the first solve's end stands
+      break;
+    }
+    summary = held;
+    // Free again the held entries whose gradient now points into the box: the cost falls there.
+    ProjectedSums sums;
+    ProjectAll(input, index, theta->data(), projection, num_threads, &sums, nullptr);
+    // Only where that decrease, g²/(2·H_kk) along the entry alone, is one the function tolerance
+    // would not stop at: at the data's rounding the gradient's sign is noise.
+    bool release = false;
+    for (int k : free) {
+      if (std::find(interior.begin(), interior.end(), k) != interior.end()) continue;
+      const bool at_upper = k == kLogShininess && (*theta)[k] >= std::log(kMaxShininess);
+      const double g = sums.jtr(k), h = sums.jtj(k, k);
+      release = release || ((at_upper ? g > 0.0 : g < 0.0) && h > 0.0 &&
+                            g * g / (2.0 * h) > options.function_tolerance * sums.cost);
+    }
+    if (!release) break;
+    const double held_cost = summary.final_cost;
+    summary = SolveChecked(input, index, free, projection, options, num_threads, theta, &more);
+    iterations += more;
+    // Freed, the solve took no step that lowered the cost beyond its tolerance: done.
+    const bool moved = held_cost - summary.final_cost > options.function_tolerance * held_cost;
+    if (!moved) break;
   }
   result->iterations = iterations;
   result->converged = summary.termination_type == ceres::CONVERGENCE;
@@ -956,6 +1037,14 @@ Eigen::MatrixXd CovarianceOf(const ProjectedSums& sums, const std::vector<int>& 
   return covariance;
 }
 
+// The floor of σ̂ over `residuals` values of norm `value_norm`: no residual is known below the
+// rounding of its own computation (as in the uniform fit, estimate_uncertainty.cc: 16ε of the
+// values' rms).
+double RoundingSigma(double value_norm, size_t residuals) {
+  return 16.0 * std::numeric_limits<double>::epsilon() * value_norm /
+         std::sqrt(static_cast<double>(std::max<size_t>(residuals, 1)));
+}
+
 // σ̂ and CovarianceOf the solve's final pass; a free shared direction the data do not determine
 // makes the fit not usable and is named.
 // `value_norm` is √(Σ w·|y|²).
@@ -963,12 +1052,10 @@ Eigen::MatrixXd SharedCovariance(const ProjectedSums& sums, const std::vector<in
                                  size_t residuals, double value_norm, VaryingFitResult* result) {
   const int p = static_cast<int>(free.size());
   const double dof = static_cast<double>(residuals) - p - static_cast<double>(sums.fitted_values);
-  // No residual is known below the rounding of its own computation (as in the uniform fit,
-  // estimate_uncertainty.cc: 16ε of the values' rms): on exact data σ̂ would otherwise be the
-  // rounding of one pass's sums, and the errors would claim digits double precision does not
-  // resolve. No degree of freedom left (as many unknowns as values): σ̂ is unknown, reported as 0.
-  const double rounding_sigma = 16.0 * std::numeric_limits<double>::epsilon() * value_norm /
-                                std::sqrt(static_cast<double>(std::max<size_t>(residuals, 1)));
+  // σ̂ at least RoundingSigma: on exact data it would otherwise be the rounding of one pass's
+  // sums, and the errors would claim digits double precision does not resolve. No degree of
+  // freedom left (as many unknowns as values): σ̂ is unknown, reported as 0.
+  const double rounding_sigma = RoundingSigma(value_norm, residuals);
   const double sigma2 =
       dof > 0.0 ? std::max(2.0 * sums.cost / dof, rounding_sigma * rounding_sigma) : 0.0;
   result->residual_sigma = std::sqrt(sigma2);
@@ -976,6 +1063,31 @@ Eigen::MatrixXd SharedCovariance(const ProjectedSums& sums, const std::vector<in
   Eigen::MatrixXd covariance = CovarianceOf(sums, free, sigma2, &undetermined);
   if (!undetermined.empty()) result->unusable_reason = "the data do not determine " + undetermined;
   return covariance;
+}
+
+// How far the solve's end `theta` is from the minimum of its own linear model, in standard
+// errors of σ = √sigma2: the Gauss-Newton step δ = −H⁻¹g over the `determined` entries off
+// their bounds (those on one are the box's answer, their gradient pointing out of it), as
+// √(δᵀHδ/σ²) = √(gᵀ·σ²H⁻¹·g)/σ². At a minimum g is 0 up to the data's noise or rounding, and so
+// is the distance; a solve stopped by its function tolerance on a curved valley
+// (Levenberg-Marquardt taking ever shorter steps along it) has a linear model that still points
+// far along the valley. 0 where σ is 0 (no degree of freedom left). Measured in σ̂ on random
+// noise-free scenes: 0.1 and 0.3 at two fits exact to 1e-6 (seeds 7000199, 8000129); 43 at
+// both without RefineProfileMinimum and the active set; 4 and 30 at two that stopped on their
+// function tolerance with rmse 1e-5 of the values (7000043) and ks 2e-5 off (7000021).
+double StopDistance(const ProjectedSums& sums, const std::vector<int>& determined,
+                    const std::array<double, kNumParameters>& theta, double sigma2) {
+  if (!(sigma2 > 0.0)) return 0.0;
+  std::vector<int> interior;
+  for (int k : determined) {
+    if (!OnBound(k, theta)) interior.push_back(k);
+  }
+  std::string undetermined;  // named already by SharedCovariance where it matters
+  const Eigen::MatrixXd covariance = CovarianceOf(sums, interior, sigma2, &undetermined);
+  const Eigen::VectorXd g = sums.jtr;
+  const double d2 = g.dot(covariance * g) / (sigma2 * sigma2);
+  // The covariance is positive semi-definite: d2 < 0 is rounding.
+  return std::sqrt(std::max(d2, 0.0));
 }
 
 // Pixel k of `index` at θ, as ProjectAll solves it.
@@ -1321,45 +1433,61 @@ void TypicalInformation(const std::vector<PixelOutcome>& outcomes, Shrinkage* sh
   }
 }
 
+// The free linear shared parameters (ka, ks): at a given s and attenuation the projected cost
+// is a quadratic in them (with the pixels' values eliminated), so one Gauss-Newton step puts them
+// at their least squares.
+std::vector<int> LinearShared(const std::vector<int>& free) {
+  std::vector<int> linear;
+  for (int k : free) {
+    if (k < kLogShininess) linear.push_back(k);
+  }
+  return linear;
+}
+
+// The projected cost's profile at `*at`'s s and attenuation: the `linear` entries of `*at` (from
+// LinearShared) set to their least squares for them (one Gauss-Newton step from `*at`'s, which
+// is exact for them, then held ≥ 0), and the cost there (INFINITY where not finite).
+double ProfileCost(const PixelFitData& input, const PixelIndex& index,
+                   const std::vector<int>& linear, const Projection& projection, int num_threads,
+                   std::array<double, kNumParameters>* at) {
+  ProjectedSums sums;
+  ProjectAll(input, index, at->data(), projection, num_threads, &sums, nullptr);
+  if (!linear.empty()) {
+    const int n = static_cast<int>(linear.size());
+    Eigen::MatrixXd h(n, n);
+    Eigen::VectorXd g(n);
+    for (int a = 0; a < n; ++a) {
+      g(a) = sums.jtr(linear[a]);
+      for (int b = 0; b < n; ++b) h(a, b) = sums.jtj(linear[a], linear[b]);
+    }
+    // A singular block (a ks no sample's highlight moves at this s) leaves those entries.
+    const Eigen::VectorXd step = h.completeOrthogonalDecomposition().solve(-g);
+    for (int a = 0; a < n && step.allFinite(); ++a) {
+      (*at)[linear[a]] = std::max((*at)[linear[a]] + step(a), 0.0);
+    }
+    ProjectAll(input, index, at->data(), projection, num_threads, &sums, nullptr);
+  }
+  return std::isfinite(sums.cost) ? sums.cost : INFINITY;
+}
+
 // The projected cost over a grid of shininesses, four a decade over 1 … 1e6 (the uniform fit's
 // search's, initialize.h), each with the linear shared parameters (ka, ks) at their least squares
-// for it (one Gauss-Newton step from `theta`'s, which is exact for them, then held ≥ 0), the
-// attenuation at `theta`'s. Returns the grid's local minima, at most kMaxProfileStarts of them,
-// the lowest first.
+// for it (ProfileCost), the attenuation at `theta`'s. Returns the grid's local minima, at most
+// kMaxProfileStarts of them, the lowest first.
 std::vector<double> ProfileMinima(const PixelFitData& input, const PixelIndex& index,
                                   const std::vector<int>& free, const Rgb& fallback,
                                   int num_threads,
                                   const std::array<double, kNumParameters>& theta) {
   constexpr int kMaxProfileStarts = 3;
   constexpr int kProfilePerDecade = 4;
-  std::vector<int> linear;
-  for (int k : free) {
-    if (k < kLogShininess) linear.push_back(k);
-  }
+  const std::vector<int> linear = LinearShared(free);
   const Projection projection{fallback, {}, {}};
   std::vector<double> grid, cost;
   for (int k = 0; k <= 6 * kProfilePerDecade; ++k) {
     std::array<double, kNumParameters> at = theta;
     at[kLogShininess] = std::log(10.0) * k / kProfilePerDecade;
-    ProjectedSums sums;
-    ProjectAll(input, index, at.data(), projection, num_threads, &sums, nullptr);
-    if (!linear.empty()) {
-      const int n = static_cast<int>(linear.size());
-      Eigen::MatrixXd h(n, n);
-      Eigen::VectorXd g(n);
-      for (int a = 0; a < n; ++a) {
-        g(a) = sums.jtr(linear[a]);
-        for (int b = 0; b < n; ++b) h(a, b) = sums.jtj(linear[a], linear[b]);
-      }
-      // A singular block (a ks no sample's highlight moves at this s) leaves those entries.
-      const Eigen::VectorXd step = h.completeOrthogonalDecomposition().solve(-g);
-      for (int a = 0; a < n && step.allFinite(); ++a) {
-        at[linear[a]] = std::max(at[linear[a]] + step(a), 0.0);
-      }
-      ProjectAll(input, index, at.data(), projection, num_threads, &sums, nullptr);
-    }
+    cost.push_back(ProfileCost(input, index, linear, projection, num_threads, &at));
     grid.push_back(at[kLogShininess]);
-    cost.push_back(std::isfinite(sums.cost) ? sums.cost : INFINITY);
   }
   std::vector<std::pair<double, double>> minima;  // (cost, log s)
   for (size_t k = 0; k < grid.size(); ++k) {
@@ -1372,6 +1500,77 @@ std::vector<double> ProfileMinima(const PixelFitData& input, const PixelIndex& i
   for (size_t k = 0; k < minima.size() && k < kMaxProfileStarts; ++k)
     out.push_back(minima[k].second);
   return out;
+}
+
+// The minimum in t = log s of the profile (ProfileCost) at `*theta`'s attenuation, within
+// `half_width` of `*theta`'s t: a scan of kRefineCells cells, then golden sections of the best
+// point's two cells down to kRefineTolerance. `*theta` is moved there (t and the linear shared
+// parameters) where that is below `cost`; returns the cost `*theta` then has.
+//
+// Why: where few samples show a narrow highlight, and those in its tail (lobe 1e-4 … 1e-6 of its
+// peak), the shared ks that fits them grows as (N·H)^−s, by e^8 … e^14 per unit of log s, and
+// the projected cost's valley in (ks, t) is that curved. Levenberg-Marquardt over ks and t
+// together crawls along it: its linear model of ks·(N·H)^s holds only for steps in t far below
+// 1/8, and where an attenuation coefficient rests on its bound 0 the box's projection of each step
+// also drops the part the model counted on (its ratio of actual to predicted decrease stays at
+// 0.1 … 0.2 for steps of 1e-10). Measured on two random noise-free scenes (seeds 7000199 and
+// 8000129: 2 highlight samples, b or c truly 0): the multi-start's best start ended at s = 3162
+// (truth 3902) and 20308 (truth 17395), and the solve from there stopped on its function tolerance
+// at 1e-16 … 1e-14 of the values' cost, s 20% off, its standard error claiming 0.3% and 1%. With
+// ks eliminated the profile in t alone is straight: its minimum is within 1e-4 of the truth's,
+// and the solve from there ends at the truth to 1e-6 (the second only with SolveProjected's
+// active set: without it, c = 0 on its bound, it stopped with s 1.6e-4 off, 43 standard errors).
+double RefineProfileMinimum(const PixelFitData& input, const PixelIndex& index,
+                            const std::vector<int>& free, const Projection& projection,
+                            int num_threads, double half_width, double cost,
+                            std::array<double, kNumParameters>* theta) {
+  // 8 cells over the window (scan points an eighth of a decade apart at 2 starts a decade): a
+  // narrow basin of the profile inside the window is not stepped over.
+  constexpr int kRefineCells = 8;
+  // In log s: a relative change of 1e-4 in s, far below the step Levenberg-Marquardt then takes
+  // reliably (its linear model holds for |Δt·s·log(N·H)| ≪ 1, s·log(N·H) ≥ −14 where a lobe
+  // above 1e-6 of its peak is seen).
+  constexpr double kRefineTolerance = 1e-4;
+  const std::vector<int> linear = LinearShared(free);
+  const double lo = std::log(kMinShininess), hi = std::log(kMaxShininess);
+  const double t0 = (*theta)[kLogShininess];
+  auto profile = [&](double t, std::array<double, kNumParameters>* at) {
+    *at = *theta;
+    (*at)[kLogShininess] = std::clamp(t, lo, hi);  // within the box the solve keeps s in
+    return ProfileCost(input, index, linear, projection, num_threads, at);
+  };
+  std::array<double, kNumParameters> at;
+  double best_cost = INFINITY, best_t = t0;
+  const double cell = 2.0 * half_width / kRefineCells;
+  for (int k = 0; k <= kRefineCells; ++k) {
+    const double t = std::clamp(t0 - half_width + cell * k, lo, hi);
+    const double c = profile(t, &at);
+    if (c < best_cost) best_cost = c, best_t = t;
+  }
+  if (!std::isfinite(best_cost)) return cost;
+  // Golden sections of [best − cell, best + cell]: the profile is unimodal there wherever the
+  // scan resolved its basin.
+  const double golden = (std::sqrt(5.0) - 1.0) / 2.0;
+  double a = std::max(best_t - cell, lo), b = std::min(best_t + cell, hi);
+  double x1 = b - golden * (b - a), x2 = a + golden * (b - a);
+  double f1 = profile(x1, &at), f2 = profile(x2, &at);
+  while (b - a > kRefineTolerance) {
+    if (f1 <= f2) {
+      b = x2, x2 = x1, f2 = f1;
+      x1 = b - golden * (b - a);
+      f1 = profile(x1, &at);
+    } else {
+      a = x1, x1 = x2, f1 = f2;
+      x2 = a + golden * (b - a);
+      f2 = profile(x2, &at);
+    }
+  }
+  if (f1 < best_cost) best_cost = f1, best_t = x1;
+  if (f2 < best_cost) best_cost = f2, best_t = x2;
+  if (!(best_cost < cost)) return cost;
+  profile(best_t, &at);
+  *theta = at;
+  return best_cost;
 }
 
 // The start of the projected solve: from the uniform fit's θ, from one shininess a decade
@@ -1417,6 +1616,7 @@ std::array<double, kNumParameters> ChooseProjectedStart(
   }
   std::array<double, kNumParameters> best = uniform_theta;
   double best_cost = INFINITY;
+  Projection best_projection{fallback, {}, {}, {}};  // the best start's (its pixels' own ks)
   for (double log_s : starts) {
     std::array<double, kNumParameters> theta = uniform_theta;
     theta[kLogShininess] = log_s;
@@ -1431,10 +1631,10 @@ std::array<double, kNumParameters> ChooseProjectedStart(
       if (k != kLogShininess) held_s.push_back(k);
     }
     VaryingFitResult scratch;
-    SolveProjected(subset, subset_index, held_s, projection, short_solve, num_threads, &theta,
-                   &scratch);
-    SolveProjected(subset, subset_index, start_free, projection, short_solve, num_threads, &theta,
-                   &scratch);
+    SolveProjected(subset, subset_index, held_s, projection, short_solve, num_threads, false,
+                   &theta, &scratch);
+    SolveProjected(subset, subset_index, start_free, projection, short_solve, num_threads, false,
+                   &theta, &scratch);
     ProjectedSums sums;
     ProjectAll(subset, subset_index, theta.data(), projection, num_threads, &sums, nullptr);
     if (trace != nullptr) {
@@ -1443,7 +1643,21 @@ std::array<double, kNumParameters> ChooseProjectedStart(
                     std::exp(theta[kLogShininess]), sums.cost);
       trace->Note(line);
     }
-    if (std::isfinite(sums.cost) && sums.cost < best_cost) best_cost = sums.cost, best = theta;
+    if (std::isfinite(sums.cost) && sums.cost < best_cost) {
+      best_cost = sums.cost, best = theta;
+      best_projection = std::move(projection);
+    }
+  }
+  // The best start's minimum in t with ks eliminated (RefineProfileMinimum), within half the
+  // starts' spacing.
+  const double refined =
+      RefineProfileMinimum(subset, subset_index, free, best_projection, num_threads,
+                           0.5 * std::log(10.0) / per_decade, best_cost, &best);
+  if (trace != nullptr) {
+    char line[160];
+    std::snprintf(line, sizeof(line), "profile's minimum: s = %.6g: cost %.6g",
+                  std::exp(best[kLogShininess]), refined);
+    trace->Note(line);
   }
   return best;
 }
@@ -1532,7 +1746,7 @@ void FitInDataUnits(const PixelFitData& input, const PixelIndex& index, const Fi
   Projection projection{uniform.kd, {}, {}};
   if (vary.ks) {
     VaryingFitResult kd_alone;
-    SolveProjected(input, index, free, projection, options, num_threads, &theta, &kd_alone);
+    SolveProjected(input, index, free, projection, options, num_threads, true, &theta, &kd_alone);
     result.iterations += kd_alone.iterations;
     trace.Mark("kd alone");
   }
@@ -1549,7 +1763,7 @@ void FitInDataUnits(const PixelFitData& input, const PixelIndex& index, const Fi
   }
   for (int round = 0;; ++round) {
     VaryingFitResult solve;
-    SolveProjected(input, index, free, projection, options, num_threads, &theta, &solve);
+    SolveProjected(input, index, free, projection, options, num_threads, true, &theta, &solve);
     if (round == 0) result.initial_cost = solve.initial_cost;
     result.iterations += solve.iterations;
     result.converged = solve.converged;
@@ -1620,6 +1834,21 @@ void FitInDataUnits(const PixelFitData& input, const PixelIndex& index, const Fi
                           &determined, &result);
   const Eigen::MatrixXd covariance =
       SharedCovariance(sums, determined, 3 * input.data.size(), value_norm, &result);
+  // A stop farther from the minimum than the standard errors say it may be: not converged
+  // (below), however Ceres' tests ended the solve.
+  if (result.converged && result.unusable_reason.empty()) {
+    // In σ̂, but not below kStopRoundingSlack of its floor: on exact data what is left is rounding.
+    const double sigma =
+        std::max(result.residual_sigma,
+                 kStopRoundingSlack * RoundingSigma(value_norm, 3 * input.data.size()));
+    const double distance = StopDistance(sums, determined, theta, sigma * sigma);
+    if (distance > kMaxStopDistance) {
+      result.converged = false;
+      result.termination = "it stopped " + FormatShort(distance) +
+                           " standard errors from the minimum of its linear model (" +
+                           result.termination + ")";
+    }
+  }
   for (int i = 0; i < kNumParameters; ++i) {
     double se = std::sqrt(std::max(covariance(i, i), 0.0));
     // The shininess is fitted as log s: its standard error in s is s·σ(log s) (first order).

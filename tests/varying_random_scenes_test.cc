@@ -39,13 +39,15 @@ using testing::Trial;
 // Seeds of trials that once failed (rerun every time): units (weights of 1e-21, lights of 1e-6),
 // highlights no sample measures (ks = 0, or below 1e-6 of every value), pixels whose kd takes up
 // a highlight (one lit sample each), stops where the gradient is below the parameters' rounding,
-// and narrow highlights between the multi-start's decades.
-constexpr uint64_t kRegressionSeeds[] = {41742587004, 5000032, 5000014, 5000073, 5000084,
-                                         5000163,     5000218, 5000120, 5000148, 5000167};
-// Still wrong (2 of 1200 trials from the bases 5e6 … 8e6): a narrow highlight (s ≈ 4e3, 2e4)
-// that a few samples see, fitted to a local minimum 1e-16 … 1e-14 of the values' cost with s
-// 20% off and standard errors of 0.3% and 1%: 7000199, 8000129. Not in the list above until
-// the fit finds their minimum or says it may not have.
+// narrow highlights between the multi-start's decades, narrow highlights that few samples see in
+// their tail, with b or c truly 0 (s 5 … 20% off, standard errors of 0.06 … 1%: 7000199, 8000129,
+// 9000047, 9000196; now exact), and solves from the profile's minimum stopped by their function
+// tolerance short of the minimum (7000021, 7000043: usable and wrong with that start alone, where
+// before it they had hit the iteration limit; now not usable, the stop 24 and 4 standard errors
+// from the minimum).
+constexpr uint64_t kRegressionSeeds[] = {41742587004, 5000032, 5000014, 5000073, 5000084, 5000163,
+                                         5000218,     5000120, 5000148, 5000167, 7000199, 8000129,
+                                         9000047,     9000196, 7000021, 7000043};
 
 constexpr size_t kPixels = 300;  // the trial's first points, each a pixel under every light
 
@@ -273,9 +275,10 @@ TEST(VaryingRandomScenesTest, RegressionSeedsAreExactOrSayWhyNot) {
 TEST(VaryingRandomScenesTest, NoConfidentWrongFits) {
   const uint64_t clock = static_cast<uint64_t>(
       std::chrono::system_clock::now().time_since_epoch().count() / 1000 % 1000000000);
-  // A fixed base by default, unlike random_scenes_test's clock: the fit still fails 1 trial in
-  // 600 (kRegressionSeeds' note), and CI must not fail on a draw. PHONGFIT_RANDOM_SEED=clock
-  // draws from the clock.
+  // A fixed base by default, unlike random_scenes_test's clock: CI must not fail on a draw, and
+  // the fit may still fail one (none of 1800 trials from the bases 5e6 … 9e6 and 1.1e7 did when
+  // measured; 4 did before 7000199, 8000129, 9000047 and 9000196 were fixed).
+  // PHONGFIT_RANDOM_SEED=clock draws from the clock.
   const char* seed_text = std::getenv("PHONGFIT_RANDOM_SEED");
   const bool from_clock = seed_text != nullptr && std::string(seed_text) == "clock";
   const uint64_t base = from_clock ? clock * 1000 : EnvOr("PHONGFIT_RANDOM_SEED", 5000000);
