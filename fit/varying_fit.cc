@@ -1255,7 +1255,7 @@ void NameUnmeasuredHighlight(const PixelFitData& input, const PixelIndex& index,
   for (int c = 0; c < 3; ++c) without[kKs + c] = 0.0;
   ProjectedSums with_highlight, no_highlight;
   ProjectAll(*part.data, *part.index, theta.data(), with, num_threads, &with_highlight, nullptr);
-  ProjectAll(*part.data, *part.index, without.data(), Projection{projection.fallback, {}, {}},
+  ProjectAll(*part.data, *part.index, without.data(), Projection{projection.fallback, {}, {}, {}},
              num_threads, &no_highlight, nullptr);
   const double part_norm2 = WeightedSquareSum(part.data->data, num_threads);
   const bool invisible = !(no_highlight.cost - with_highlight.cost >
@@ -1481,7 +1481,7 @@ std::vector<double> ProfileMinima(const PixelFitData& input, const PixelIndex& i
   constexpr int kMaxProfileStarts = 3;
   constexpr int kProfilePerDecade = 4;
   const std::vector<int> linear = LinearShared(free);
-  const Projection projection{fallback, {}, {}};
+  const Projection projection{fallback, {}, {}, {}};
   std::vector<double> grid, cost;
   for (int k = 0; k <= 6 * kProfilePerDecade; ++k) {
     std::array<double, kNumParameters> at = theta;
@@ -1743,7 +1743,7 @@ void FitInDataUnits(const PixelFitData& input, const PixelIndex& index, const Fi
   theta = ChooseProjectedStart(input, index, free, uniform.kd, /*vary_ks=*/false, options,
                                num_threads, theta, &trace);
   trace.Mark("multi-start");
-  Projection projection{uniform.kd, {}, {}};
+  Projection projection{uniform.kd, {}, {}, {}};
   if (vary.ks) {
     VaryingFitResult kd_alone;
     SolveProjected(input, index, free, projection, options, num_threads, true, &theta, &kd_alone);
