@@ -68,7 +68,7 @@ int Run(const std::string& scene_path, const std::vector<std::string>& files,
         cpu = CpuSeconds();
         size_t built = 0;
         wall = bench::Seconds([&] {
-          FitDataBuilder builder(scene, ShadingModel::kBlinnPhong, threads[t]);
+          FitDataBuilder builder(scene, ShadingModel::kBlinnPhong);
           ReadSamples(files[f], num_lights, &builder, nullptr, threads[t]);
           built = builder.Finish().size();
         });

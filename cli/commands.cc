@@ -133,7 +133,7 @@ SceneFitInputs ReadSceneFitInputs(Scene* scene, const std::string& samples_overr
                                   const std::string& output, bool quiet, ShadingModel model,
                                   int num_threads) {
   SceneFitInputs out;
-  FitDataBuilder builder(*scene, model, num_threads);
+  FitDataBuilder builder(*scene, model);
   if (ReadInputs(scene, samples_override, output, quiet, num_threads, &builder, &out.rows)) {
     out.data = builder.Finish();
   }

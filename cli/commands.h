@@ -91,7 +91,8 @@ void NoteSceneInputs(const Scene& scene, bool views = true);
 // nor images, or where `output` names an input.
 // The samples are read straight into the fit's arrays for `model` (FitDataBuilder), so that they
 // are never held twice: what fit and check pass to BuildSceneFitData / FitScene. The file is read
-// and its rows' terms computed on up to `num_threads` threads (0: every core).
+// on up to `num_threads` threads (0: every core); the rows' terms are computed on this one as the
+// blocks arrive.
 struct SceneFitInputs {
   std::optional<FitData> data;  // the samples file's rows; empty where the scene names none
   size_t rows = 0;              // rows read, before dropping any

@@ -143,6 +143,28 @@ void FitData::ReserveAdvised(size_t n, bool with_weight) {
   AdviseHugePages(weight);
 }
 
+FitDataBuilder::FitDataBuilder(const Scene& scene, ShadingModel model)
+    : scene_(scene), data_(EmptyFitData(scene, model)) {}
+
+void FitDataBuilder::Begin(size_t expected_rows, bool /*has_viewer*/, bool has_weight) {
+  data_.ReserveAdvised(expected_rows, has_weight);
+}
+
+void FitDataBuilder::Add(const SampleRow& row) {
+  SampleGeometry g;
+  // A zero weight, or a point at its light or the viewer, contributes nothing to the fit.
+  if (row.weight == 0.0 || !ComputeSampleGeometry(scene_, row, data_.model, &g)) {
+    ++data_.dropped;
+    return;
+  }
+  data_.Add(g, row.light, row.value, row.weight);
+}
+
+FitData FitDataBuilder::Finish() {
+  data_.SortByLight();
+  return std::move(data_);
+}
+
 namespace {
 
 // Rows 0 … n−1 appended to `data`, as a FitDataBuilder handed them one by one would add them (the
@@ -151,7 +173,7 @@ namespace {
 // squeezed out in order, so the rows keep the order a builder would give them. Not sorted.
 template <typename FillRow>
 void AppendRowsFrom(const Scene& scene, size_t n, bool has_weight, int num_threads,
-                    const FillRow& fill_row, FitData* data, size_t chunk_size = kSampleChunkSize) {
+                    const FillRow& fill_row, FitData* data) {
   const ShadingModel model = data->model;
   const size_t base = data->size();
   const bool with_weight = has_weight || !data->weight.empty();
@@ -161,7 +183,7 @@ void AppendRowsFrom(const Scene& scene, size_t n, bool has_weight, int num_threa
   data->Resize(base + n, with_weight);
   constexpr int32_t kUnusable = FitData::kUnusableRow;  // in `light`: the row is dropped below
   std::atomic<size_t> dropped{0};
-  ForEachChunk(n, chunk_size, ResolveThreadCount(num_threads),
+  ForEachChunk(n, kSampleChunkSize, ResolveThreadCount(num_threads),
                [&](size_t, size_t begin, size_t end) {
                  SampleRow row;
                  glm::dvec3 viewer;
@@ -216,49 +238,6 @@ auto SampleSetRows(const SampleSet& samples) {
 }
 
 }  // namespace
-
-FitDataBuilder::FitDataBuilder(const Scene& scene, ShadingModel model, int num_threads)
-    : scene_(scene), data_(EmptyFitData(scene, model)), num_threads_(num_threads) {}
-
-void FitDataBuilder::Begin(size_t expected_rows, bool /*has_viewer*/, bool has_weight) {
-  data_.ReserveAdvised(expected_rows, has_weight);
-}
-
-void FitDataBuilder::Add(const SampleRow& row) {
-  SampleGeometry g;
-  // A zero weight, or a point at its light or the viewer, contributes nothing to the fit.
-  if (row.weight == 0.0 || !ComputeSampleGeometry(scene_, row, data_.model, &g)) {
-    ++data_.dropped;
-    return;
-  }
-  data_.Add(g, row.light, row.value, row.weight);
-}
-
-void FitDataBuilder::AddBatch(const SampleRow* rows, size_t n) {
-  // As Add keeps them: the weights are held once a kept row's is not 1, and not before.
-  const bool had_weights = !data_.weight.empty();
-  const bool weighted = std::any_of(rows, rows + n, [](const SampleRow& row) {
-    return row.weight != 1.0 && row.weight != 0.0;  // a zero weight's row is dropped
-  });
-  const size_t base = data_.size();
-  const int threads = ResolveThreadCount(num_threads_);
-  // Eight chunks a thread: a reader's batch (tens of thousands of rows) then spreads evenly.
-  const size_t chunk = std::max<size_t>(1024, n / (8 * static_cast<size_t>(threads)) + 1);
-  AppendRowsFrom(
-      scene_, n, weighted, threads,
-      [rows](size_t i, SampleRow* row, glm::dvec3*) { *row = rows[i]; }, &data_, chunk);
-  // Every kept row of the batch weighs 1 where only a dropped row's weight was another.
-  if (weighted && !had_weights &&
-      std::all_of(data_.weight.begin() + std::min(base, data_.weight.size()), data_.weight.end(),
-                  [](double w) { return w == 1.0; })) {
-    data_.weight.clear();  // the capacity Begin reserved stays
-  }
-}
-
-FitData FitDataBuilder::Finish() {
-  data_.SortByLight();
-  return std::move(data_);
-}
 
 FitData BuildFitData(const Scene& scene, const SampleSet& samples, ShadingModel model,
                      int num_threads) {

@@ -98,7 +98,8 @@ TEST(FitDataTest, BuilderFromCsvIsBuildFitDataBitForBit) {
     if (with_extras) EXPECT_GT(direct.dropped, 0u);
     ExpectSameData(built, direct);
     // The same file many times over (several 4 MiB blocks of the reader, each parsed and built
-    // in pieces on several threads), and the same rows from an .npz, the same bits.
+    // in pieces on several threads), and the same rows from an .npz (read on several threads), the
+    // same bits.
     SampleSet big = input;
     for (int copy = 0; copy < 30; ++copy) {
       for (size_t i = 0; i < input.size(); ++i) {
@@ -118,7 +119,7 @@ TEST(FitDataTest, BuilderFromCsvIsBuildFitDataBitForBit) {
     for (int threads : {1, 2, 3}) {
       for (const std::filesystem::path& path : {file, npz}) {
         SCOPED_TRACE(path.string() + ", threads " + std::to_string(threads));
-        FitDataBuilder big_builder(scene, ShadingModel::kPhong, threads);
+        FitDataBuilder big_builder(scene, ShadingModel::kPhong);
         EXPECT_EQ(ReadSamples(path, scene.lights.size(), &big_builder, nullptr, threads),
                   big.size());
         ExpectSameData(big_built, big_builder.Finish());
@@ -179,25 +180,6 @@ TEST(FitDataTest, AnyThreadCountGivesTheBuildersBits) {
     for (int threads : {1, 2, 3, 7}) {
       SCOPED_TRACE("weights " + std::to_string(weights) + ", threads " + std::to_string(threads));
       ExpectSameData(BuildFitData(scene, input, ShadingModel::kBlinnPhong, threads), one_by_one);
-      // The same rows handed to a builder in batches (as the readers do) of uneven sizes.
-      FitDataBuilder batches(scene, ShadingModel::kBlinnPhong, threads);
-      batches.Begin(input.size(), false, !input.weight.empty());
-      std::vector<SampleRow> rows;
-      for (size_t begin = 0, k = 0; begin < input.size(); ++k) {
-        const size_t n = std::min(input.size() - begin, size_t{1} << (k % 16));
-        rows.resize(n);
-        for (size_t i = 0; i < n; ++i) {
-          rows[i].light = input.light[begin + i];
-          rows[i].position = input.position[begin + i];
-          rows[i].normal = input.normal[begin + i];
-          rows[i].value = input.value[begin + i];
-          rows[i].weight = input.Weight(begin + i);
-          rows[i].row = begin + i;
-        }
-        batches.AddBatch(rows.data(), n);
-        begin += n;
-      }
-      ExpectSameData(batches.Finish(), one_by_one);
     }
   }
 }

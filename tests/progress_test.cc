@@ -80,7 +80,8 @@ TEST(LogJsonTest, LongWorkReportsJsonLines) {
     std::string line, last;
     *lines = 0;
     while (std::getline(in, line)) {
-      nlohmann::json::parse(line);  // every line is JSON (throws, failing the test, if not)
+      // Every line is JSON (parse throws, failing the test, if not).
+      EXPECT_FALSE(nlohmann::json::parse(line).is_null()) << line;
       last = line;
       ++*lines;
     }

@@ -105,8 +105,9 @@ class SampleSink {
   virtual void Begin(size_t expected_rows, bool has_viewer, bool has_weight) = 0;
   virtual void Add(const SampleRow& row) = 0;
   // Rows rows[0 … n−1], in order, as n calls of Add would hand them on (the rows' viewers stay
-  // valid for the call only). Readers hand on blocks of rows this way so that a sink may take
-  // them in parallel (FitDataBuilder).
+  // valid for the call only). The readers hand on the blocks they parse in parallel this way.
+  // (FitDataBuilder keeps the default: building a block's terms on two threads as well took
+  // twice the CPU time and longer in wall time on this project's 2 shared cores, bench/read_bench.)
   virtual void AddBatch(const SampleRow* rows, size_t n) {
     for (size_t i = 0; i < n; ++i) Add(rows[i]);
   }

@@ -115,22 +115,20 @@ FitData BuildFitData(const Scene& scene, const SampleView& samples, ShadingModel
                      int num_threads = 0);
 
 // Builds FitData row by row as a reader hands the rows on (a SampleSink for ReadSamplesCsv), so
-// that the samples are never held twice: each row's terms are computed as it arrives (a batch's
-// on up to `num_threads` threads, 0: every core); rows of weight 0 or undefined geometry are
-// counted in `dropped`. The result is BuildFitData's, bit for bit, for the same rows.
+// that the samples are never held twice: each row's terms are computed as it arrives; rows of
+// weight 0 or undefined geometry are counted in `dropped`. The result is BuildFitData's, bit for
+// bit, for the same rows.
 class FitDataBuilder : public SampleSink {
  public:
-  FitDataBuilder(const Scene& scene, ShadingModel model, int num_threads = 0);
+  FitDataBuilder(const Scene& scene, ShadingModel model);
   void Begin(size_t expected_rows, bool has_viewer, bool has_weight) override;
   void Add(const SampleRow& row) override;
-  void AddBatch(const SampleRow* rows, size_t n) override;
   // The data, sorted by light; the builder is then empty.
   FitData Finish();
 
  private:
   const Scene& scene_;
   FitData data_;
-  int num_threads_;
 };
 
 }  // namespace phongfit
