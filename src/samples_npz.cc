@@ -14,14 +14,17 @@
 #include <array>
 #include <cerrno>
 #include <cmath>
+#include <condition_variable>
 #include <cstring>
 #include <fstream>
 #include <iostream>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <thread>
 #include <vector>
 
 #include "file_util.h"
@@ -399,6 +402,61 @@ void OpenColumn(const ArchiveFile& file, const ZipEntry& entry, NpyColumn* c) {
   }
 }
 
+// A block of checked rows (and their viewers), and the archive bytes read up to it.
+struct NpzBlock {
+  std::vector<SampleRow> rows;
+  std::vector<glm::dvec3> viewers;
+  uint64_t consumed = 0;
+};
+
+// The hand-over of blocks between a thread that fills them and one that uses them, through
+// `slots` buffers: block b lives in slot b mod slots.
+class BlockPipeline {
+ public:
+  explicit BlockPipeline(size_t slots) : blocks_(slots), ready_(slots, false) {}
+
+  // The filler: block b's slot once it is free (the user is done with block b − slots), or null
+  // where the user stopped.
+  NpzBlock* Free(size_t b) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [&] { return stopped_ || !ready_[b % blocks_.size()]; });
+    return stopped_ ? nullptr : &blocks_[b % blocks_.size()];
+  }
+  void Ready(size_t b) { Set(b, true); }
+  void Fail(std::exception_ptr error) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    error_ = std::move(error);
+    changed_.notify_all();
+  }
+  // The user: block b once it is filled; rethrows the filler's error where it failed first.
+  const NpzBlock& Next(size_t b) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [&] { return error_ != nullptr || ready_[b % blocks_.size()]; });
+    if (!ready_[b % blocks_.size()]) std::rethrow_exception(error_);
+    return blocks_[b % blocks_.size()];
+  }
+  void Done(size_t b) { Set(b, false); }
+  void Stop() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stopped_ = true;
+    changed_.notify_all();
+  }
+
+ private:
+  void Set(size_t b, bool ready) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ready_[b % blocks_.size()] = ready;
+    changed_.notify_all();
+  }
+
+  std::vector<NpzBlock> blocks_;
+  std::vector<bool> ready_;
+  std::exception_ptr error_;
+  bool stopped_ = false;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+};
+
 }  // namespace
 
 size_t ReadSamplesNpz(const fs::path& path, size_t num_lights, SampleSink* sink,
@@ -448,8 +506,7 @@ size_t ReadSamplesNpz(const fs::path& path, size_t num_lights, SampleSink* sink,
   if (rows == 0) file.Fail("no samples: the arrays have no rows");
 
   sink->Begin(static_cast<size_t>(rows), has_viewer, has_weight);
-  // A block of rows is handed on at once (AddBatch), for a sink that takes them in parallel:
-  // 32768 rows (4.5 MB of columns and rows) spread over two threads in chunks of a few thousand.
+  // A block of rows is handed on at once (AddBatch): 32768 rows (4.5 MB of columns and rows).
   constexpr size_t kBlockRows = 32768;
   // Rows a job of the block's checks: 8 jobs a block, so two threads share it evenly.
   constexpr size_t kRowsPerJob = kBlockRows / 8;
@@ -459,14 +516,15 @@ size_t ReadSamplesNpz(const fs::path& path, size_t num_lights, SampleSink* sink,
     if (c) present.push_back(&*c);
   }
   std::array<std::vector<double>, kNumColumns> values;
-  std::vector<SampleRow> block(kBlockRows);
-  std::vector<glm::dvec3> viewers(has_viewer ? kBlockRows : 0);
-  for (uint64_t begin = 0; begin < rows; begin += kBlockRows) {
+  // Reads the block of rows from `begin` into `block` (its columns at once, each its own member
+  // and reader, read with pread; then its rows checked in jobs), on `fill_threads` threads.
+  // ParallelFor rethrows the lowest column's or job's error: the one a reader of one column and
+  // one row at a time would meet first.
+  auto fill = [&](uint64_t begin, int fill_threads, NpzBlock* block) {
     const size_t count = static_cast<size_t>(std::min<uint64_t>(kBlockRows, rows - begin));
-    // The columns at once (each its own member and reader, read with pread): a column's error
-    // is the one the first failing column in archive order would give, as ParallelFor rethrows
-    // the lowest.
-    ParallelFor(present.size(), threads, [&](size_t j) {
+    block->rows.resize(count);
+    if (has_viewer) block->viewers.resize(count);
+    ParallelFor(present.size(), fill_threads, [&](size_t j) {
       NpyColumn* c = present[j];
       std::vector<double>& v = values[c->column];
       v.resize(count);
@@ -486,16 +544,15 @@ size_t ReadSamplesNpz(const fs::path& path, size_t num_lights, SampleSink* sink,
         }
       }
     });
-    uint64_t consumed = 0;
-    for (const NpyColumn* c : present) consumed += c->reader->consumed();
-    // The rows' checks in jobs of kRowsPerJob; the lowest job's error is the block's first.
-    ParallelFor((count + kRowsPerJob - 1) / kRowsPerJob, threads, [&](size_t job) {
+    block->consumed = 0;
+    for (const NpyColumn* c : present) block->consumed += c->reader->consumed();
+    ParallelFor((count + kRowsPerJob - 1) / kRowsPerJob, fill_threads, [&](size_t job) {
       std::array<double, kNumColumns> row{};
       const size_t end = std::min(count, (job + 1) * kRowsPerJob);
       for (size_t k = job * kRowsPerJob; k < end; ++k) {
         for (const NpyColumn* c : present) row[c->column] = values[c->column][k];
-        SampleRow& out = block[k];
-        glm::dvec3* viewer = has_viewer ? &viewers[k] : nullptr;
+        SampleRow& out = block->rows[k];
+        glm::dvec3* viewer = has_viewer ? &block->viewers[k] : nullptr;
         const auto at = [&] { return ", row " + std::to_string(begin + k); };
         switch (MakeSampleRow(row, has_viewer, has_weight, num_lights, &out, viewer)) {
           case RowProblem::kNone:
@@ -514,9 +571,50 @@ size_t ReadSamplesNpz(const fs::path& path, size_t num_lights, SampleSink* sink,
         out.row = static_cast<size_t>(begin + k);
       }
     });
-    sink->AddBatch(block.data(), count);
-    if (progress) progress(consumed, file.size());
+  };
+  auto hand_on = [&](const NpzBlock& block) {
+    sink->AddBatch(block.rows.data(), block.rows.size());
+    if (progress) progress(block.consumed, file.size());
+  };
+  if (threads == 1 || rows <= kBlockRows) {
+    NpzBlock block;
+    for (uint64_t begin = 0; begin < rows; begin += kBlockRows) {
+      fill(begin, threads, &block);
+      hand_on(block);
+    }
+    return static_cast<size_t>(rows);
   }
+  // A pipeline of two: the next block is read on a thread of its own (and its checks on the
+  // threads left) while this one hands the last to the sink, whose work (FitDataBuilder: each
+  // row's terms) costs more than the reading and, built on two threads, took longer than on one
+  // (bench/read_bench). The sink sees the same blocks in the same order, and an error of the
+  // reading is rethrown where a serial reader would throw it: after the blocks before it.
+  BlockPipeline pipeline(2);
+  std::thread reader([&] {
+    for (uint64_t begin = 0, b = 0; begin < rows; begin += kBlockRows, ++b) {
+      NpzBlock* block = pipeline.Free(b);
+      if (block == nullptr) return;  // the sink failed: stop
+      try {
+        fill(begin, std::max(1, threads - 1), block);
+      } catch (...) {
+        pipeline.Fail(std::current_exception());
+        return;
+      }
+      pipeline.Ready(b);
+    }
+  });
+  try {
+    for (uint64_t begin = 0, b = 0; begin < rows; begin += kBlockRows, ++b) {
+      const NpzBlock& block = pipeline.Next(b);  // rethrows the reader's error
+      hand_on(block);
+      pipeline.Done(b);
+    }
+  } catch (...) {
+    pipeline.Stop();
+    reader.join();
+    throw;
+  }
+  reader.join();
   return static_cast<size_t>(rows);
 }
 

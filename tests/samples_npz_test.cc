@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -101,18 +102,31 @@ TEST(SamplesNpzTest, ThreadsGiveTheSameRowsAndTheFirstError) {
     EXPECT_EQ(ReadSamplesNpz(dir / "good.npz", 2, &sink, nullptr, threads), samples.size());
     ExpectSameSamples(out, one);
   }
+  // A sink that fails stops the reading (the thread that reads ahead too) with its error.
+  struct FailingSink : SampleSink {
+    void Begin(size_t, bool, bool) override {}
+    void Add(const SampleRow& row) override {
+      if (row.row == 40000) throw std::runtime_error("sink full");
+    }
+  };
+  for (int threads : {1, 2}) {
+    FailingSink failing;
+    EXPECT_THROW(ReadSamplesNpz(dir / "good.npz", 2, &failing, nullptr, threads),
+                 std::runtime_error);
+  }
   struct Case {
     std::string name;
     std::vector<std::pair<size_t, int>> problems;  // row, what: 0 zero normal, 1 light, 2 NaN px
     std::string message;
+    size_t first_row;  // the row of the error reported
   };
   const std::vector<Case> cases = {
       // Two row problems in one block, jobs apart, and a column's in the next block.
-      {"rows", {{99999, 2}, {80001, 1}, {70001, 0}}, "arrays nx, ny, nz, row 70001:"},
+      {"rows", {{99999, 2}, {80001, 1}, {70001, 0}}, "arrays nx, ny, nz, row 70001:", 70001},
       // A column's problem in the block beats an earlier row's in it.
-      {"column_first", {{70001, 0}, {98000, 2}}, "array 'px', row 98000:"},
+      {"column_first", {{70001, 0}, {98000, 2}}, "array 'px', row 98000:", 98000},
       // The earlier block's row problem beats a later block's column.
-      {"block_first", {{65535, 1}, {65536, 2}}, "array 'light', row 65535:"},
+      {"block_first", {{65535, 1}, {65536, 2}}, "array 'light', row 65535:", 65535},
   };
   for (const Case& c : cases) {
     SampleSet bad = samples;
@@ -133,6 +147,9 @@ TEST(SamplesNpzTest, ThreadsGiveTheSameRowsAndTheFirstError) {
       } catch (const InputError& e) {
         EXPECT_NE(std::string(e.what()).find(c.message), std::string::npos) << e.what();
       }
+      // The blocks before the failing one, and no more, were handed on (as a serial reader
+      // hands them on before it meets the error).
+      EXPECT_EQ(out.size(), c.first_row / 32768 * 32768);
     }
   }
 }
