@@ -465,10 +465,27 @@ std::vector<double> CoordinateSearch(const ParameterPlan& plan, const SearchGrid
 // (measured on random scenes: 1 in 30 noise-free fits ended at a wrong s).
 std::vector<double> RefinementStarts(const std::vector<double>& log_s_grid,
                                      const std::vector<double>& profile, double best_log_s) {
-  std::vector<size_t> minima;
+  // A plateau, a run of grid points whose costs agree to rounding, is one point, its first (the
+  // lowest s): where spec^s underflows for every sample the highlight is gone and the cost no
+  // longer depends on s, and rounding noise along the run made several of its points local
+  // minima that filled every slot below and crowded out a true basin (random_scenes_test's
+  // seed 84904952006 with its lights ×7: starts s = 1e5 and 3.2e5, both on the plateau, and not
+  // the basin near 1e4, so the fit was not usable; ×6.5 found it). 1e-9: far above a sum's
+  // rounding (1e-13 relative), far below a quarter decade's change of any lobe a sample sees.
+  constexpr double kPlateau = 1e-9;
+  auto same = [&](size_t i, size_t j) {
+    return std::abs(profile[i] - profile[j]) <=
+           kPlateau * std::max(std::abs(profile[i]), std::abs(profile[j]));
+  };
+  std::vector<size_t> first;  // each run's first point
   for (size_t k = 0; k < profile.size(); ++k) {
-    const bool left = k == 0 || profile[k] <= profile[k - 1];
-    const bool right = k + 1 == profile.size() || profile[k] <= profile[k + 1];
+    if (k == 0 || !same(k, k - 1)) first.push_back(k);
+  }
+  std::vector<size_t> minima;
+  for (size_t r = 0; r < first.size(); ++r) {
+    const size_t k = first[r];
+    const bool left = r == 0 || profile[k] <= profile[first[r - 1]];
+    const bool right = r + 1 == first.size() || profile[k] <= profile[first[r + 1]];
     if (left && right && std::isfinite(profile[k])) minima.push_back(k);
   }
   std::sort(minima.begin(), minima.end(),

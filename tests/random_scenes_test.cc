@@ -202,13 +202,8 @@ FitResult FitTrial(const Trial& trial) {
   return FitMaterial(BuildFitData(trial.scene, trial.samples, trial.truth.model), options);
 }
 
-// A fixed base by default, unlike NoConfidentWrongFits' clock: the fit is not yet equivariant on
-// every trial, and CI must not fail on a draw. Known (CI on 2026-12-23 drew it;
-// PHONGFIT_RANDOM_SEED=84904452000 replays it): seed 84904952006 (6 lights, Phong, s = 28273
-// seen by few samples, weights ×1.2e24) fits usable and exact, but with the lights scaled by
-// K = 1.83e-5 the search misses the highlight and the fit says so, not usable (a local minimum
-// it names: no confident wrong answer, but not the same answer in other units). Not in a
-// regression list until the search finds that highlight in every unit.
+// A fixed base by default, unlike NoConfidentWrongFits' clock: CI must not fail on a draw.
+// PHONGFIT_RANDOM_SEED=S draws from S + 500000.
 TEST(RandomScenesTest, ScalingLightsOrDistancesScalesTheFit) {
   const uint64_t base = EnvOr("PHONGFIT_RANDOM_SEED", 0) + 500000;
   std::printf("scale equivariance: seeds from %llu\n", static_cast<unsigned long long>(base));
@@ -261,6 +256,24 @@ TEST(RandomScenesTest, ScalingLightsOrDistancesScalesTheFit) {
     }
   }
   EXPECT_GE(compared, 6);
+}
+
+// Drawn by CI on 2026-12-23 (seed 84904952006: 6 lights, Phong, s = 28273 seen by few samples,
+// weights ×1.2e24): usable and exact as it is, but with the lights ×7 or ×1.83e-5 the search's
+// starts were all on the plateau where spec^s underflows (RefinementStarts, initialize.cc), the
+// basin near s = 1e4 was never started from, and the fit was not usable.
+TEST(RandomScenesTest, ScaledNarrowHighlightIsFoundInEveryUnit) {
+  Trial trial;
+  ASSERT_TRUE(MakeTrial(84904952006, 3000, &trial));
+  const FitResult reference = FitTrial(trial);
+  ASSERT_TRUE(reference.usable);
+  for (double k : {7.0, 1.8324487596621942e-05, 6.5}) {
+    const FitResult scaled = FitTrial(Rescaled(trial, k, 1.0));
+    ASSERT_TRUE(scaled.usable) << "K " << k;
+    EXPECT_LE(std::abs(scaled.material.shininess - reference.material.shininess),
+              1e-9 * reference.material.shininess)
+        << "K " << k;
+  }
 }
 
 }  // namespace
