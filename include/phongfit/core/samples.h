@@ -161,8 +161,9 @@ size_t ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_lig
 // The same checks as the CSV's and the same rows, bit for bit, for the same numbers. Streamed: the
 // arrays are read a block of rows at a time. Throws InputError naming the file and the array (and
 // the row) for a missing, unknown, ragged, non-numeric, truncated or damaged array. A block's
-// columns are read, and its rows checked, on up to `num_threads` threads (0: every core); the
-// error reported is the one a reader of one column and one row at a time would meet first.
+// columns are read, and its rows checked, on up to `num_threads` threads (0: every core), the next
+// block on a thread of its own while `sink` takes the last; the error reported is the one a
+// reader of one column and one row at a time would meet first, after the blocks before it.
 size_t ReadSamplesNpz(const std::filesystem::path& path, size_t num_lights, SampleSink* sink,
                       const ProgressCallback& progress = nullptr, int num_threads = 0);
 
