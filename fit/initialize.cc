@@ -471,7 +471,8 @@ std::vector<double> RefinementStarts(const std::vector<double>& log_s_grid,
   // minima that filled every slot below and crowded out a true basin (random_scenes_test's
   // seed 84904952006 with its lights ×7: starts s = 1e5 and 3.2e5, both on the plateau, and not
   // the basin near 1e4, so the fit was not usable; ×6.5 found it). 1e-9: far above a sum's
-  // rounding (1e-13 relative), far below a quarter decade's change of any lobe a sample sees.
+  // rounding (1e-13 relative); a basin whose grid costs differ from their neighbours' by less
+  // is merged with them (the grid's best point is a start whatever its run).
   constexpr double kPlateau = 1e-9;
   auto same = [&](size_t i, size_t j) {
     return std::abs(profile[i] - profile[j]) <=

@@ -155,27 +155,13 @@ void SplitCells(std::string_view line, size_t line_number, const CsvContext& con
   }
 }
 
-// The '\n's in `text`, a memchr a line: std::count's vectorised loop widens each byte to 64 bits
-// and took 17% of reading a CSV (a line is ~180 bytes, which memchr scans at tens of GB/s).
-size_t CountNewlines(std::string_view text) {
-  size_t n = 0;
-  const char* p = text.data();
-  const char* const end = p + text.size();
-  while (p < end) {
-    const void* found = std::memchr(p, '\n', static_cast<size_t>(end - p));
-    if (found == nullptr) break;
-    p = static_cast<const char*>(found) + 1;
-    ++n;
-  }
-  return n;
-}
-
 // Reads a stream in large blocks and hands out its lines, so that a file of any size costs one
 // block of memory (and one line, if a line is longer than a block).
 class LineReader {
  public:
-  // A block is parsed in pieces on several threads (ParseCsv): 4 MiB, about 40,000 rows, makes
-  // the threads' start-up (tens of µs a block) noise beside the block's parse (milliseconds).
+  // A block is parsed in pieces on several threads (ParseCsv): 4 MiB, about 23,000 rows of
+  // ~180 bytes, makes the threads' start-up (25 µs a thread, measured) noise beside the block's
+  // parse (tens of milliseconds).
   static constexpr size_t kBlockSize = size_t{4} << 20;
   // The first block: small inputs (most scenes' samples, every fuzz input) need no more.
   static constexpr size_t kFirstBlockSize = size_t{64} << 10;
@@ -313,14 +299,18 @@ struct CsvHeader {
 
 // Skips leading blank and comment lines to the header and maps its columns: every required
 // column once, the viewer's three together or none, nothing unknown.
+bool IsBlankOrComment(std::string_view line) {
+  const std::string_view trimmed = Trim(line);
+  return trimmed.empty() || trimmed.front() == '#';
+}
+
 CsvHeader ReadHeader(LineReader* reader, const CsvContext& context, const std::string& name,
                      std::vector<std::string_view>* cells) {
   std::string_view line;
   bool terminated = true;
   bool has_header = false;
   while (reader->Next(&line, &terminated)) {
-    const std::string_view trimmed = Trim(line);
-    if (!trimmed.empty() && trimmed.front() != '#') {
+    if (!IsBlankOrComment(line)) {
       has_header = true;
       break;
     }
@@ -437,9 +427,14 @@ void CheckRow(const std::array<double, kNumColumns>& row, size_t line_number,
   }
 }
 
-bool IsBlankOrComment(std::string_view line) {
-  const std::string_view trimmed = Trim(line);
-  return trimmed.empty() || trimmed.front() == '#';
+// One line as a checked row (its viewer in `viewer`); throws InputError naming `line_number`
+// where it is malformed.
+void ParseRow(std::string_view line, size_t line_number, bool terminated, const CsvHeader& header,
+              size_t num_lights, const CsvContext& context, std::vector<std::string_view>* cells,
+              SampleRow* out, glm::dvec3* viewer) {
+  std::array<double, kNumColumns> row{};
+  ParseRowCells(line, line_number, terminated, header, context, cells, &row);
+  CheckRow(row, line_number, header, num_lights, context, *cells, out, viewer);
 }
 
 // A block of whole lines parsed in pieces on several threads, its rows in file order. Each piece
@@ -519,12 +514,9 @@ class BlockParser {
     size_t error_at = std::string_view::npos;  // where in text the malformed row starts
   };
 
-  // One line as a row; throws InputError (naming `line_number`) where it is malformed.
   void ParseLine(std::string_view line, size_t line_number, bool terminated,
                  std::vector<std::string_view>* cells, SampleRow* out, glm::dvec3* viewer) const {
-    std::array<double, kNumColumns> row{};
-    ParseRowCells(line, line_number, terminated, header_, context_, cells, &row);
-    CheckRow(row, line_number, header_, num_lights_, context_, *cells, out, viewer);
+    ParseRow(line, line_number, terminated, header_, num_lights_, context_, cells, out, viewer);
   }
 
   // The lines of a piece, without their numbers (0 in what a malformed row throws: the error is
@@ -567,7 +559,8 @@ class BlockParser {
     std::vector<std::string_view> cells;
     SampleRow out;
     glm::dvec3 viewer;
-    ParseLine(lines.substr(at, newline - at), first_line + CountNewlines(lines.substr(0, at)),
+    ParseLine(lines.substr(at, newline - at),
+              first_line + static_cast<size_t>(std::count(lines.begin(), lines.begin() + at, '\n')),
               terminated || newline != std::string_view::npos, &cells, &out, &viewer);
     throw std::logic_error("a malformed CSV row parsed the second time");  // parsing is pure
   }
@@ -594,11 +587,10 @@ size_t ParseCsv(std::istream& in, const std::string& name, size_t num_lights, ui
   while (rows == 0 && reader.Next(&line, &terminated)) {
     if (IsBlankOrComment(line)) continue;
     sink->Begin(ExpectedRows(header, line, total_bytes), header.has_viewer, header.has_weight);
-    std::array<double, kNumColumns> row{};
-    ParseRowCells(line, reader.line_number(), terminated, header, context, &cells, &row);
     SampleRow first;
     glm::dvec3 viewer;
-    CheckRow(row, reader.line_number(), header, num_lights, context, cells, &first, &viewer);
+    ParseRow(line, reader.line_number(), terminated, header, num_lights, context, &cells, &first,
+             &viewer);
     sink->Add(first);
     ++rows;
   }

@@ -507,7 +507,8 @@ size_t ReadSamplesNpz(const fs::path& path, size_t num_lights, SampleSink* sink,
   if (rows == 0) file.Fail("no samples: the arrays have no rows");
 
   sink->Begin(static_cast<size_t>(rows), has_viewer, has_weight);
-  // A block of rows is handed on at once (AddBatch): 32768 rows (4.5 MB of columns and rows).
+  // A block of rows is handed on at once (AddBatch): 32768 rows, 6 MB of columns and checked rows
+  // (two blocks in flight where the next is read ahead).
   constexpr size_t kBlockRows = 32768;
   // Rows a job of the block's checks: 8 jobs a block, so two threads share it evenly.
   constexpr size_t kRowsPerJob = kBlockRows / 8;
