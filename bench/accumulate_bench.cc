@@ -1,5 +1,6 @@
-// One pass of the fit over the samples (fit/sample_cost.h Accumulate): the cost alone, and the
-// cost with JᵀJ and Jᵀr, per thread count. This is what each Levenberg-Marquardt iteration costs.
+// One pass of the fit over the samples (fit/sample_cost.h Accumulate): the cost alone, the cost
+// with JᵀJ and Jᵀr, and (jacobian:2) with the exact Hessian's second-order term as well, per
+// thread count. This is what each Levenberg-Marquardt iteration costs.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -18,12 +19,12 @@ const FitData& Data() {
 
 void BM_Accumulate(benchmark::State& state) {
   const FitData& data = Data();
-  const bool with_jacobian = state.range(0) != 0;
+  const bool with_jacobian = state.range(0) != 0, second_order = state.range(0) == 2;
   const int threads = static_cast<int>(state.range(1));
   const auto theta = MaterialToTheta(BenchMaterial());
   NormalEquations sums;
   for (auto _ : state) {
-    Accumulate(data, theta.data(), nullptr, with_jacobian, threads, &sums);
+    Accumulate(data, theta.data(), 0.0, nullptr, with_jacobian, threads, &sums, second_order);
     benchmark::DoNotOptimize(sums.cost);
   }
   state.SetItemsProcessed(state.iterations() * data.size());
@@ -31,7 +32,7 @@ void BM_Accumulate(benchmark::State& state) {
 
 BENCHMARK(BM_Accumulate)
     ->ArgNames({"jacobian", "threads"})
-    ->ArgsProduct({{0, 1}, {1, 2}})
+    ->ArgsProduct({{0, 1, 2}, {1, 2}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

@@ -1,26 +1,28 @@
 // Why Levenberg-Marquardt converges linearly on a scene's last iterations (issue 15), measured:
 //   convergence_bench --scene ball.json [--model blinn-phong] [--threads N] [--repeats R]
 //
-// 1. The fit as `phongfit fit` runs it (FitMaterial on BuildSceneFitData): iterations, seconds.
+// 1. The fit as `phongfit fit` runs it (FitMaterial on BuildSceneFitData), with Gauss-Newton's
+//    model throughout (FitOptions::exact_hessian false) and as the fit runs it (true):
+//    iterations, seconds.
 // 2. Its final solve again, in the fit's own terms (PrepareFitData's units, the plan, the
-//    multi-start's start, SampleCostFunction and the solver options of fit/solve.cc), with Ceres'
-//    per-iteration summary recorded: cost, |gradient|, |step|, the ratio of successive steps and
-//    of successive gradients, Ceres' relative decrease (tr_ratio) and trust-region radius.
-// 3. At its solution x*: the Gauss-Newton matrix A = JᵀJ (Accumulate), the second-order term
-//    S = Σ w·r·∇²I (analytically, and as H − A with H by central differences of the analytic
+//    multi-start's start, SampleCostFunction and the solver options of fit/solve.cc), with
+//    Gauss-Newton's model and Ceres' per-iteration summary recorded: cost, |gradient|, |step|,
+//    the ratio of successive steps and of successive gradients, Ceres' relative decrease
+//    (tr_ratio) and trust-region radius.
+// 3. At its solution x*: the Gauss-Newton matrix A = JᵀJ and the second-order term
+//    S = Σ w·r·∇²I (Accumulate's, and as H − A with H by central differences of the analytic
 //    gradient), and the generalised eigenvalues λ of S·v = λ·A·v. Gauss-Newton's error obeys
 //    e ← −A⁻¹S·e near x*, so its steps shrink by |λ| per iteration along the dominant λ, and the
 //    decrease it achieves is (1 − λ) times the one its model predicts (Ceres' tr_ratio).
 //    The eigenvalues are those of A⁻¹H − I, which are invariant under a reparameterisation at a
 //    stationary point: no choice of parameters (log s or s, Jacobi scaling) changes the rate.
-// 4. The same solve with the exact Hessian H = A + S in the model Ceres sees (Newton-LM, from the
-//    same start; where H is not positive definite the step falls back to A): its iterations,
-//    seconds and where it ends against Gauss-Newton's end. An experiment, not the fit's code:
-//    it would change every fit's last bits (tests/golden_fits_test.cc).
+// 4. The same solve as the fit runs it: the exact Hessian H = A + S in the model Ceres sees once
+//    the residuals are large (SampleCostFunction with exact_hessian, kNewtonSwitch): its
+//    iterations, seconds and where it ends against Gauss-Newton's end.
 // 5. A control: Gauss-Newton-LM on the fit's own predictions at x* in place of the photographs
 //    (r = 0 at x*, so S = 0): without the misfit the same solve converges quadratically.
-// Only for plans with the attenuation held (directional lights, as DiLiGenT's): S is then in
-// ks_c and log s alone (∂²I_c/∂ks_c∂log s = f·Is_c·∂P, ∂²I_c/∂(log s)² = f·ks_c·Is_c·∂²P).
+// Only for plans with the attenuation held (directional lights, as DiLiGenT's), as the exact
+// Hessian is.
 #include <ceres/ceres.h>
 
 #include <CLI/CLI.hpp>
@@ -51,136 +53,36 @@ using bench::Seconds;
 using Matrix = Eigen::MatrixXd;
 using Vector = Eigen::VectorXd;
 
-// S = Σ_i Σ_c w_i·r_ic·∇²I_ic over the free parameters (in `free` order), for a plan whose
-// attenuation is held (f_att is then a constant of each sample). Summed per chunk, in chunk order.
-Matrix SecondOrderTerm(const FitData& data, const std::array<double, kNumParameters>& theta,
-                       const std::vector<int>& free, int num_threads) {
-  const double shininess = std::exp(theta[kLogShininess]);
-  const size_t num_chunks = (data.size() + kSampleChunkSize - 1) / kSampleChunkSize;
-  // Per chunk: Σ r_c·Is_c·f·∂P (the (ks_c, log s) entries) and Σ r_c·ks_c·Is_c·f·∂²P.
-  std::vector<std::array<double, 4>> chunks(num_chunks);
-  ForEachChunk(data.size(), kSampleChunkSize, num_threads, [&](size_t k, size_t begin, size_t end) {
-    std::array<double, 4> sums{};
-    double rgb[3];
-    for (size_t i = begin; i < end; ++i) {
-      // No highlight, or one that underflows (most samples at s ≈ 1900): I is linear in θ here.
-      if (!(data.spec_base[i] > 0.0)) continue;
-      // P = spec^s; ∂P/∂log s = P·u and ∂²P/∂(log s)² = P·u·(1 + u), u = s·log spec.
-      const double u = shininess * data.log_spec[i];
-      const double p = ExpOrUnderflow(u);
-      if (p == 0.0) continue;
-      const bool directional = data.Directional(i);
-      const SampleLighting& lighting = data.lighting[data.light[i]];
-      ShadeRgbWithPartials(theta.data(), shininess, data.n_dot_l[i], data.spec_base[i],
-                           data.log_spec[i], data.distance[i], directional, lighting, rgb, nullptr);
-      const double f_att = directional
-                               ? 1.0
-                               : 1.0 / (theta[kAttConstant] + theta[kAttLinear] * data.distance[i] +
-                                        theta[kAttQuadratic] * data.distance[i] * data.distance[i]);
-      const double d1 = f_att * p * u, d2 = f_att * p * u * (1.0 + u);
-      const double w = data.Weight(i);
-      for (int c = 0; c < 3; ++c) {
-        const double wr = w * (rgb[c] - data.observed[i][c]);
-        sums[c] += wr * lighting.specular[c] * d1;
-        sums[3] += wr * theta[kKs + c] * lighting.specular[c] * d2;
-      }
-    }
-    chunks[k] = sums;
-  });
-  std::array<double, 4> total{};
-  for (const auto& chunk : chunks) {
-    for (int j = 0; j < 4; ++j) total[j] += chunk[j];
-  }
-  const int p = static_cast<int>(free.size());
-  Matrix s = Matrix::Zero(p, p);
-  const auto position = [&](int index) {
-    const auto it = std::find(free.begin(), free.end(), index);
-    return it == free.end() ? -1 : static_cast<int>(it - free.begin());
-  };
-  const int log_s = position(kLogShininess);
-  if (log_s < 0) return s;
-  s(log_s, log_s) = total[3];
-  for (int c = 0; c < 3; ++c) {
-    const int ks = position(kKs + c);
-    if (ks >= 0) s(ks, log_s) = s(log_s, ks) = total[c];
-  }
-  return s;
-}
-
 struct FreeSums {
   double cost = 0.0;
   Matrix jtj;
   Vector jtr;
+  Matrix s;  // the second-order term (NormalEquations)
 };
 
 FreeSums SumsAt(const FitData& data, const std::array<double, kNumParameters>& theta,
                 const std::vector<int>& free, int num_threads) {
   NormalEquations sums;
-  Accumulate(data, theta.data(), nullptr, /*with_jacobian=*/true, num_threads, &sums);
+  Accumulate(data, theta.data(), 0.0, nullptr, /*with_jacobian=*/true, num_threads, &sums,
+             /*second_order=*/true);
   const int p = static_cast<int>(free.size());
-  FreeSums out{sums.cost, Matrix(p, p), Vector(p)};
+  FreeSums out{sums.cost, Matrix(p, p), Vector(p), Matrix::Zero(p, p)};
   for (int a = 0; a < p; ++a) {
     out.jtr(a) = sums.jtr[free[a]];
     for (int b = 0; b < p; ++b) out.jtj(a, b) = sums.jtj[free[a]][free[b]];
   }
+  const auto log_s = std::find(free.begin(), free.end(), kLogShininess);
+  if (log_s == free.end()) return out;
+  const int l = static_cast<int>(log_s - free.begin());
+  out.s(l, l) = sums.s_log_s;
+  for (int c = 0; c < 3; ++c) {
+    const auto ks = std::find(free.begin(), free.end(), kKs + c);
+    if (ks == free.end()) continue;
+    const int k = static_cast<int>(ks - free.begin());
+    out.s(k, l) = out.s(l, k) = sums.s_ks_log_s[c];
+  }
   return out;
 }
-
-// The fit's SampleCostFunction with the exact Hessian in place of JᵀJ (plain least squares only).
-class NewtonCostFunction : public ceres::CostFunction {
- public:
-  NewtonCostFunction(const FitData& data, const ParameterPlan& plan, int num_threads)
-      : data_(data), plan_(plan), free_(plan.FreeIndices()), num_threads_(num_threads) {
-    set_num_residuals(static_cast<int>(free_.size()) + 1);
-    mutable_parameter_block_sizes()->push_back(static_cast<int>(free_.size()));
-  }
-
-  std::array<double, kNumParameters> FullTheta(const double* x) const {
-    std::array<double, kNumParameters> theta = plan_.theta;
-    for (size_t k = 0; k < free_.size(); ++k) theta[free_[k]] = x[k];
-    return theta;
-  }
-
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override {
-    const std::array<double, kNumParameters> theta = FullTheta(parameters[0]);
-    const int p = static_cast<int>(free_.size());
-    const double* x = parameters[0];
-    // Cached as SampleCostFunction does: the Jacobian is asked for at the trial point just taken.
-    if (!std::equal(x, x + p, cached_x_.begin(), cached_x_.end())) {
-      cached_sums_ = SumsAt(data_, theta, free_, num_threads_);
-      cached_s_ = SecondOrderTerm(data_, theta, free_, num_threads_);
-      cached_x_.assign(x, x + p);
-    }
-    const FreeSums& sums = cached_sums_;
-    if (!std::isfinite(sums.cost)) return false;
-    const double total = 2.0 * sums.cost;
-    if (jacobians == nullptr || jacobians[0] == nullptr) {
-      residuals[0] = std::sqrt(total);
-      for (int k = 1; k <= p; ++k) residuals[k] = 0.0;
-      return true;
-    }
-    Matrix hessian = sums.jtj + cached_s_;
-    // Far from the minimum H may be indefinite: Gauss-Newton's A there.
-    if (Eigen::LLT<Matrix>(hessian).info() != Eigen::Success) {
-      hessian = sums.jtj;
-      ++fallbacks_;
-    }
-    return CompressNormalEquations(hessian, sums.jtr, total, residuals, jacobians[0]);
-  }
-
-  int fallbacks() const { return fallbacks_; }
-
- private:
-  const FitData& data_;
-  const ParameterPlan plan_;
-  const std::vector<int> free_;
-  const int num_threads_;
-  mutable int fallbacks_ = 0;
-  mutable std::vector<double> cached_x_;
-  mutable FreeSums cached_sums_;
-  mutable Matrix cached_s_;
-};
 
 class Recorder : public ceres::IterationCallback {
  public:
@@ -196,11 +98,11 @@ struct SolveRun {
   ceres::Solver::Summary summary;
   std::vector<ceres::IterationSummary> rows;
   double seconds = 0.0;
-  int fallbacks = 0;
 };
 
 // Levenberg-Marquardt with fit/solve.cc's options (SolveWithCeres, the bounds included), on
-// the fit's cost function or, with `newton`, on NewtonCostFunction.
+// the fit's cost function, with the exact Hessian where the residuals are large (`newton`,
+// FitOptions::exact_hessian) or Gauss-Newton's model throughout.
 SolveRun SolveFrom(const FitData& data, const ParameterPlan& plan, const FitOptions& options,
                    std::array<double, kNumParameters> start, bool newton, int num_threads) {
   const std::vector<int> free = plan.FreeIndices();
@@ -209,10 +111,8 @@ SolveRun SolveFrom(const FitData& data, const ParameterPlan& plan, const FitOpti
   ceres::Problem::Options problem_options;
   problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
-  SampleCostFunction gauss_newton(data, plan, nullptr, num_threads);
-  NewtonCostFunction exact(data, plan, num_threads);
-  problem.AddResidualBlock(newton ? static_cast<ceres::CostFunction*>(&exact) : &gauss_newton,
-                           nullptr, x.data());
+  SampleCostFunction cost(data, plan, nullptr, num_threads, 0.0, /*exact_hessian=*/newton);
+  problem.AddResidualBlock(&cost, nullptr, x.data());
   for (size_t k = 0; k < free.size(); ++k) {
     if (free[k] == kLogShininess) {
       x[k] = std::clamp(x[k], std::log(kMinShininess), std::log(kMaxShininess));
@@ -238,8 +138,7 @@ SolveRun SolveFrom(const FitData& data, const ParameterPlan& plan, const FitOpti
   SolveRun run;
   run.seconds = Seconds([&] { ceres::Solve(solver_options, &problem, &run.summary); });
   run.rows = recorder.rows;
-  run.theta = newton ? exact.FullTheta(x.data()) : gauss_newton.FullTheta(x.data());
-  run.fallbacks = exact.fallbacks();
+  run.theta = cost.FullTheta(x.data());
   return run;
 }
 
@@ -277,7 +176,7 @@ void AnalyseSolution(const FitData& data, const std::vector<int>& free,
                      const std::array<double, kNumParameters>& solution, int num_threads) {
   const int p = static_cast<int>(free.size());
   const FreeSums at = SumsAt(data, solution, free, num_threads);
-  const Matrix s = SecondOrderTerm(data, solution, free, num_threads);
+  const Matrix& s = at.s;
   std::printf("\nat the solution: cost %.9e, |gradient| %.3e, %d free parameters\n", at.cost,
               at.jtr.norm(), p);
   // H by central differences of the analytic gradient, two step sizes to show they agree.
@@ -351,19 +250,36 @@ int Run(int argc, char** argv) {
   options.num_threads = threads;
   const int num_threads = ResolveThreadCount(threads);
 
-  // 1. The fit as the tool runs it.
-  std::vector<double> fit_seconds;
-  FitResult fit;
+  // 1. The fit as the tool runs it, and with Gauss-Newton's model throughout: interleaved.
+  std::vector<double> fit_seconds[2];
+  FitResult fit, gauss_newton_fit;
   for (int r = 0; r < repeats; ++r) {
-    fit_seconds.push_back(Seconds([&] { fit = FitMaterial(loaded.data, options); }));
+    for (const bool exact : {false, true}) {
+      FitOptions o = options;
+      o.exact_hessian = exact;
+      fit_seconds[exact].push_back(
+          Seconds([&] { (exact ? fit : gauss_newton_fit) = FitMaterial(loaded.data, o); }));
+    }
   }
-  std::printf("FitMaterial: %zu samples, %d iterations, median %.3f s of %d runs (%s)\n",
-              fit.samples, fit.iterations, Median(fit_seconds), repeats, fit.termination.c_str());
+  for (const bool exact : {false, true}) {
+    const FitResult& f = exact ? fit : gauss_newton_fit;
+    std::printf(
+        "FitMaterial (%s): %zu samples, %d iterations, median %.3f s of %d runs, fit.seconds %.3f "
+        "(%s)\n",
+        exact ? "as the fit runs, the exact Hessian where the residuals are large"
+              : "Gauss-Newton's model throughout",
+        f.samples, f.iterations, Median(fit_seconds[exact]), repeats, f.seconds,
+        f.termination.c_str());
+  }
 
   // 2. Its final solve in its own terms.
   const PreparedData prepared = PrepareFitData(loaded.data, options);
   const FitData& data = prepared.data();
   const FitOptions scaled = prepared.ScaledOptions(options);
+  // The start of the fit with Gauss-Newton's model (so that step 2 reproduces it to the bit);
+  // step 4 starts there too.
+  FitOptions gauss_newton_scaled = scaled;
+  gauss_newton_scaled.exact_hessian = false;
   ParameterPlan plan = PlanParameters(data, scaled);
   PlanObservability(data, &plan);
   if (prepared.tied()) TieChannels(&plan);
@@ -376,40 +292,43 @@ int Run(int argc, char** argv) {
   const std::vector<int> free = plan.FreeIndices();
   const InitialGuess guess = FindInitialGuess(data, plan);
   const std::array<double, kNumParameters> start =
-      ChooseStart(data, plan, guess, scaled, num_threads);
+      ChooseStart(data, plan, guess, gauss_newton_scaled, num_threads);
   std::vector<double> gn_seconds, newton_seconds;
   SolveRun gn, newton;
   for (int r = 0; r < repeats; ++r) {
     gn = SolveFrom(data, plan, scaled, start, /*newton=*/false, num_threads);
     gn_seconds.push_back(gn.seconds);
   }
-  std::array<double, kNumParameters> user = gn.theta;
-  prepared.Unscale(&user);
-  double largest = 0.0;  // against the fit's result: the reproduction is the fit's solve
-  for (int c = 0; c < 3; ++c) {
-    largest = std::max({largest, std::abs(user[kKd + c] / fit.material.kd[c] - 1.0),
-                        std::abs(user[kKs + c] / fit.material.ks[c] - 1.0)});
-  }
-  largest =
-      std::max(largest, std::abs(std::exp(user[kLogShininess]) / fit.material.shininess - 1.0));
+  // The largest relative difference of a solve's kd, ks and s from a fit's.
+  const auto largest_difference = [&](std::array<double, kNumParameters> user,
+                                      const Material& material) {
+    prepared.Unscale(&user);
+    double largest = std::abs(std::exp(user[kLogShininess]) / material.shininess - 1.0);
+    for (int c = 0; c < 3; ++c) {
+      largest = std::max({largest, std::abs(user[kKd + c] / material.kd[c] - 1.0),
+                          std::abs(user[kKs + c] / material.ks[c] - 1.0)});
+    }
+    return largest;
+  };
   std::printf(
-      "\nthe final solve, Gauss-Newton-LM as fit/solve.cc runs it (largest relative difference "
-      "from FitMaterial's material: %.1e; s = %.2f):\n",
-      largest, std::exp(user[kLogShininess]));
+      "\nthe final solve, Gauss-Newton-LM (largest relative difference from FitMaterial's "
+      "material with Gauss-Newton's model: %.1e; s = %.2f):\n",
+      largest_difference(gn.theta, gauss_newton_fit.material), std::exp(gn.theta[kLogShininess]));
   PrintIterations(gn);
   std::printf("median %.3f s of %d runs\n", Median(gn_seconds), repeats);
 
   // 3. Why.
   AnalyseSolution(data, free, gn.theta, num_threads);
 
-  // 4. The exact Hessian instead.
+  // 4. The exact Hessian where the residuals are large, as the fit runs it.
   for (int r = 0; r < repeats; ++r) {
     newton = SolveFrom(data, plan, scaled, start, /*newton=*/true, num_threads);
     newton_seconds.push_back(newton.seconds);
   }
   std::printf(
-      "\nthe same solve with the exact Hessian (Newton-LM; %d evaluations fell back to A):\n",
-      newton.fallbacks);
+      "\nthe same solve as the fit runs it, from the same start (the exact Hessian once the "
+      "residuals are large; largest relative difference from FitMaterial's material: %.1e):\n",
+      largest_difference(newton.theta, fit.material));
   PrintIterations(newton);
   std::printf("median %.3f s of %d runs\n", Median(newton_seconds), repeats);
   const FreeSums gn_end = SumsAt(data, gn.theta, free, num_threads);

@@ -27,8 +27,12 @@ struct ChunkSums {
   double cost = 0.0;
   Eigen::Matrix<double, kChannelParameters, kChannelParameters> jtj[3];
   Eigen::Matrix<double, kChannelParameters, 1> jtr[3];
+  // NormalEquations' second-order entries (plain least squares only).
+  double s_ks_log_s[3] = {}, s_log_s = 0.0;
   void Clear() {
     cost = 0.0;
+    s_log_s = 0.0;
+    for (double& x : s_ks_log_s) x = 0.0;
     for (int c = 0; c < 3; ++c) {
       jtj[c].setZero();
       jtr[c].setZero();
@@ -161,17 +165,20 @@ PHONGFIT_KERNEL void AccumulateChunk(const FitData& data, const double* theta, d
 // run's state in registers; split, the two copies would have to be kept in step by hand.
 struct BasisBuffers {
   alignas(64) double phi[kNumBasis][kBlock];  // √w·φ_j
-  alignas(64) double residual[3][kBlock];     // √w·r_c
+  alignas(64) double phi3_u[kBlock];       // √w·φ3·u, u = s·log spec (the second-order term)
+  alignas(64) double residual[3][kBlock];  // √w·r_c
 };
 
 PHONGFIT_KERNEL void AccumulateChunkPlain(const FitData& data, const double* theta,
                                           double shininess, double origin, bool with_jacobian,
-                                          size_t begin, size_t end, ChunkSums* sums) {
+                                          bool second_order, size_t begin, size_t end,
+                                          ChunkSums* sums) {
   sums->Clear();
   const double att_a = theta[kAttConstant], att_b = theta[kAttLinear], att_c = theta[kAttQuadratic];
   double cost = 0.0;
   double moments[kNumBasis][kNumBasis] = {};  // lower triangle of Σ w·φφᵀ over the current run
   double moments_r[3][kNumBasis] = {};        // Σ w·φ·r_c over the current run
+  double moments_u[3] = {};                   // Σ w·φ3·u·r_c over the current run
   BasisCoefficients coefficients;
   int32_t run_light = -1;
   bool run_directional = true;
@@ -182,6 +189,12 @@ PHONGFIT_KERNEL void AccumulateChunkPlain(const FitData& data, const double* the
       for (int i = j + 1; i < kNumBasis; ++i) moments[j][i] = moments[i][j];
     }
     for (int c = 0; c < 3; ++c) {
+      // S's entries (NormalEquations): ∂²I_c/∂ks_c∂log s = Is_c·φ3 and ∂²I_c/∂(log s)² =
+      // ks_c·Is_c·(φ3 + φ3·u), since ∂(P·u)/∂log s = P·u·(1 + u).
+      if (second_order) {
+        sums->s_ks_log_s[c] += coefficients.partial[c][2][2] * moments_r[c][3];
+        sums->s_log_s += coefficients.value[c][2] * (moments_r[c][3] + moments_u[c]);
+      }
       const double(&t)[kChannelParameters][kNumBasis] = coefficients.partial[c];
       double tm[kChannelParameters][kNumBasis];  // T·M
       for (int k = 0; k < kChannelParameters; ++k) {
@@ -202,6 +215,7 @@ PHONGFIT_KERNEL void AccumulateChunkPlain(const FitData& data, const double* the
     }
     std::fill(&moments[0][0], &moments[0][0] + kNumBasis * kNumBasis, 0.0);
     std::fill(&moments_r[0][0], &moments_r[0][0] + 3 * kNumBasis, 0.0);
+    std::fill(moments_u, moments_u + 3, 0.0);
   };
   thread_local BasisBuffers buffers;
   double phi[kNumBasis];
@@ -230,6 +244,9 @@ PHONGFIT_KERNEL void AccumulateChunkPlain(const FitData& data, const double* the
       }
       if (!with_jacobian) continue;
       for (int j = 0; j < kNumBasis; ++j) buffers.phi[j][count] = root_w * phi[j];
+      // log_spec is 0 where there is no highlight (φ3 = 0 there too), so the product is finite.
+      if (second_order)
+        buffers.phi3_u[count] = buffers.phi[3][count] * shininess * data.log_spec[s];
     }
     i += count;
     if (!with_jacobian) continue;
@@ -240,12 +257,18 @@ PHONGFIT_KERNEL void AccumulateChunkPlain(const FitData& data, const double* the
         for (int c = 0; c < 3; ++c) moments_r[c][j] += Dot<kBlock>(pj, buffers.residual[c]);
         for (int k = 0; k <= j; ++k) moments[j][k] += Dot<kBlock>(pj, buffers.phi[k]);
       }
+      for (int c = 0; second_order && c < 3; ++c) {
+        moments_u[c] += Dot<kBlock>(buffers.phi3_u, buffers.residual[c]);
+      }
       continue;
     }
     for (int j = 0; j < kNumBasis; ++j) {
       const double* pj = buffers.phi[j];
       for (int c = 0; c < 3; ++c) moments_r[c][j] += Dot(pj, buffers.residual[c], count);
       for (int k = 0; k <= j; ++k) moments[j][k] += Dot(pj, buffers.phi[k], count);
+    }
+    for (int c = 0; second_order && c < 3; ++c) {
+      moments_u[c] += Dot(buffers.phi3_u, buffers.residual[c], count);
     }
   }
   flush();
@@ -255,23 +278,23 @@ PHONGFIT_KERNEL void AccumulateChunkPlain(const FitData& data, const double* the
 // One chunk, with the kernel for this loss, on the widest instruction set the processor has.
 void AccumulateChunkBaseline(const FitData& data, const double* theta, double shininess,
                              double origin, const ceres::LossFunction* loss, bool with_jacobian,
-                             size_t begin, size_t end, ChunkSums* sums) {
+                             bool second_order, size_t begin, size_t end, ChunkSums* sums) {
   if (loss == nullptr) {
-    AccumulateChunkPlain(data, theta, shininess, origin, with_jacobian, begin, end, sums);
+    AccumulateChunkPlain(data, theta, shininess, origin, with_jacobian, second_order, begin, end,
+                         sums);
   } else {
     AccumulateChunk(data, theta, shininess, origin, loss, with_jacobian, begin, end, sums);
   }
 }
 
 #if PHONGFIT_HAVE_AVX2_KERNELS
-__attribute__((target("avx2,fma"))) void AccumulateChunkAvx2(const FitData& data,
-                                                             const double* theta, double shininess,
-                                                             double origin,
-                                                             const ceres::LossFunction* loss,
-                                                             bool with_jacobian, size_t begin,
-                                                             size_t end, ChunkSums* sums) {
+__attribute__((target("avx2,fma"))) void AccumulateChunkAvx2(
+    const FitData& data, const double* theta, double shininess, double origin,
+    const ceres::LossFunction* loss, bool with_jacobian, bool second_order, size_t begin,
+    size_t end, ChunkSums* sums) {
   if (loss == nullptr) {
-    AccumulateChunkPlain(data, theta, shininess, origin, with_jacobian, begin, end, sums);
+    AccumulateChunkPlain(data, theta, shininess, origin, with_jacobian, second_order, begin, end,
+                         sums);
   } else {
     AccumulateChunk(data, theta, shininess, origin, loss, with_jacobian, begin, end, sums);
   }
@@ -279,16 +302,17 @@ __attribute__((target("avx2,fma"))) void AccumulateChunkAvx2(const FitData& data
 #endif
 
 void AccumulateOneChunk(const FitData& data, const double* theta, double shininess, double origin,
-                        const ceres::LossFunction* loss, bool with_jacobian, size_t begin,
-                        size_t end, ChunkSums* sums) {
+                        const ceres::LossFunction* loss, bool with_jacobian, bool second_order,
+                        size_t begin, size_t end, ChunkSums* sums) {
 #if PHONGFIT_HAVE_AVX2_KERNELS
   static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
   if (avx2) {
-    return AccumulateChunkAvx2(data, theta, shininess, origin, loss, with_jacobian, begin, end,
-                               sums);
+    return AccumulateChunkAvx2(data, theta, shininess, origin, loss, with_jacobian, second_order,
+                               begin, end, sums);
   }
 #endif
-  AccumulateChunkBaseline(data, theta, shininess, origin, loss, with_jacobian, begin, end, sums);
+  AccumulateChunkBaseline(data, theta, shininess, origin, loss, with_jacobian, second_order, begin,
+                          end, sums);
 }
 
 }  // namespace
@@ -300,19 +324,21 @@ void Accumulate(const FitData& data, const double* theta, const ceres::LossFunct
 
 void Accumulate(const FitData& data, const double* theta, double distance_origin,
                 const ceres::LossFunction* loss, bool with_jacobian, int num_threads,
-                NormalEquations* out) {
+                NormalEquations* out, bool second_order) {
   const double shininess = std::exp(theta[kLogShininess]);
   const size_t num_chunks = (data.size() + kSampleChunkSize - 1) / kSampleChunkSize;
   std::vector<ChunkSums> chunks(num_chunks);
   ForEachChunk(data.size(), kSampleChunkSize, num_threads, [&](size_t k, size_t begin, size_t end) {
-    AccumulateOneChunk(data, theta, shininess, distance_origin, loss, with_jacobian, begin, end,
-                       &chunks[k]);
+    AccumulateOneChunk(data, theta, shininess, distance_origin, loss, with_jacobian,
+                       second_order && with_jacobian && loss == nullptr, begin, end, &chunks[k]);
   });
   *out = NormalEquations();
   // Reduce in chunk order: the same sums, bit for bit, whatever the thread count.
   for (const ChunkSums& chunk : chunks) {
     out->cost += chunk.cost;
     if (!with_jacobian) continue;
+    out->s_log_s += chunk.s_log_s;
+    for (int c = 0; c < 3; ++c) out->s_ks_log_s[c] += chunk.s_ks_log_s[c];
     for (int c = 0; c < 3; ++c) {
       for (int a = 0; a < kChannelParameters; ++a) {
         const int ia = ChannelParameter(c, a);
@@ -386,13 +412,16 @@ bool CompressNormalEquations(const Eigen::MatrixXd& jtj, const Eigen::VectorXd& 
 
 SampleCostFunction::SampleCostFunction(const FitData& data, const ParameterPlan& plan,
                                        const ceres::LossFunction* loss, int num_threads,
-                                       double distance_origin)
+                                       double distance_origin, bool exact_hessian)
     : data_(data),
       plan_(plan),
       free_(plan.FreeIndices()),
       loss_(loss),
       num_threads_(num_threads),
-      distance_origin_(distance_origin) {
+      distance_origin_(distance_origin),
+      exact_hessian_(exact_hessian && loss == nullptr &&
+                     std::none_of(free_.begin(), free_.end(),
+                                  [](int k) { return k >= kAttConstant && k <= kAttQuadratic; })) {
   set_num_residuals(static_cast<int>(free_.size()) + 1);
   mutable_parameter_block_sizes()->push_back(static_cast<int>(free_.size()));
   double lo = INFINITY, hi = -INFINITY;
@@ -468,7 +497,7 @@ bool SampleCostFunction::Evaluate(double const* const* parameters, double* resid
     } else {
       CachedPass& oldest = cache_[1 - newest_];
       Accumulate(data_, theta.data(), distance_origin_, loss_, /*with_jacobian=*/true, num_threads_,
-                 &oldest.sums);
+                 &oldest.sums, /*second_order=*/exact_hessian_);
       oldest.x.assign(x, x + p);
       newest_ = 1 - newest_;
     }
@@ -490,7 +519,36 @@ bool SampleCostFunction::Evaluate(double const* const* parameters, double* resid
     jtr(a) = sums.jtr[free_[a]];
     for (int b = 0; b < p; ++b) jtj(a, b) = sums.jtj[free_[a]][free_[b]];
   }
-  return CompressNormalEquations(jtj, jtr, total, residuals, jacobians[0]);
+  if (!CompressNormalEquations(jtj, jtr, total, residuals, jacobians[0])) return false;
+  if (!exact_hessian_ || !(total > 0.0)) return true;
+  // The share of the residuals Gauss-Newton's model explains, |r'|² / |r|² (kNewtonSwitch).
+  double explained = 0.0;
+  for (int k = 0; k < p; ++k) explained += residuals[k] * residuals[k];
+  if (explained >= kNewtonSwitch * total) return true;
+  // The exact Hessian H = JᵀJ + S (S: NormalEquations, only (ks_c, log s) and (log s, log s) with
+  // the attenuation held). Used where it is positive definite, which it is near a minimum; tested
+  // on H with JᵀJ's column scaling, so that the test does not depend on the parameters' units.
+  Eigen::MatrixXd hessian = jtj;
+  const auto position = [&](int index) {
+    const auto it = std::find(free_.begin(), free_.end(), index);
+    return it == free_.end() ? -1 : static_cast<int>(it - free_.begin());
+  };
+  const int log_s = position(kLogShininess);
+  if (log_s < 0) return true;  // S is 0: I is linear in the free parameters
+  hessian(log_s, log_s) += sums.s_log_s;
+  for (int c = 0; c < 3; ++c) {
+    const int ks = position(kKs + c);
+    if (ks < 0) continue;
+    hessian(ks, log_s) += sums.s_ks_log_s[c];
+    hessian(log_s, ks) += sums.s_ks_log_s[c];
+  }
+  Eigen::VectorXd inverse_scale(p);
+  for (int a = 0; a < p; ++a) inverse_scale(a) = jtj(a, a) > 0.0 ? 1.0 / std::sqrt(jtj(a, a)) : 1.0;
+  const Eigen::MatrixXd scaled = inverse_scale.asDiagonal() * hessian * inverse_scale.asDiagonal();
+  if (!scaled.allFinite() || Eigen::LLT<Eigen::MatrixXd>(scaled).info() != Eigen::Success) {
+    return true;  // not positive definite: Gauss-Newton's model, already written
+  }
+  return CompressNormalEquations(hessian, jtr, total, residuals, jacobians[0]);
 }
 
 }  // namespace phongfit

@@ -32,6 +32,12 @@ struct NormalEquations {
   double cost = 0.0;  // ½Σρ(w·r²)
   std::array<std::array<double, kNumParameters>, kNumParameters> jtj{};
   std::array<double, kNumParameters> jtr{};
+  // The entries of the Hessian's second-order term S = Σ w·r·∇²I (H = JᵀJ + S) that do not
+  // involve the attenuation: S(ks_c, log s) and S(log s, log s), the only ones where the
+  // attenuation is held (I is linear in ka, kd and ks). Summed where Accumulate is asked to
+  // (0 otherwise).
+  std::array<double, 3> s_ks_log_s{};
+  double s_log_s = 0.0;
 };
 
 // A pass's sums kept with the θ they were summed at (plain least squares, the attenuation in d:
@@ -50,10 +56,12 @@ struct SumsAtTheta {
 void Accumulate(const FitData& data, const double* theta, const ceres::LossFunction* loss,
                 bool with_jacobian, int num_threads, NormalEquations* out);
 // The same with the attenuation polynomial in d − distance_origin instead of d for point lights:
-// a + b·(d − d₀) + c·(d − d₀)². The fit runs in this centred gauge (see solve.cc).
+// a + b·(d − d₀) + c·(d − d₀)². The fit runs in this centred gauge (see solve.cc). With
+// `second_order` (and the Jacobian, and no loss) the pass sums NormalEquations' S entries too
+// (about 4% more time); they are 0 otherwise.
 void Accumulate(const FitData& data, const double* theta, double distance_origin,
                 const ceres::LossFunction* loss, bool with_jacobian, int num_threads,
-                NormalEquations* out);
+                NormalEquations* out, bool second_order = false);
 
 // Whether 1/f_att = a + b·t + c·t² is positive for every t in [min_offset, max_offset] (true for an
 // empty range: min > max, no point light).
@@ -67,15 +75,28 @@ bool AttenuationPositiveOver(const double* theta, double min_offset, double max_
 bool CompressNormalEquations(const Eigen::MatrixXd& jtj, const Eigen::VectorXd& jtr, double total,
                              double* residuals, double* jacobian_rows);
 
+// Where the compressed residual's share of the cost, gᵀ(JᵀJ)⁻¹g / Σ w·r² (the fraction of the
+// residuals Gauss-Newton's linearisation explains, 1 on exact data near the solution), is below
+// this, SampleCostFunction hands Ceres the exact Hessian instead of JᵀJ (FitOptions::
+// exact_hessian). A small share means the residuals that remain are misfit the model cannot
+// remove: the point is near a minimum whose residuals are not 0, where Gauss-Newton converges
+// linearly, at the rate of the second-order term (0.46 an iteration on the DiLiGenT ball), and
+// Newton quadratically. 1e-3 lets every fit on exact or nearly exact data keep Gauss-Newton's
+// steps (their share stays near 1), and switches a misfit only within a thousandth of its cost of
+// the minimum, where its basin is decided.
+constexpr double kNewtonSwitch = 1e-3;
+
 class SampleCostFunction : public ceres::CostFunction {
  public:
   // The parameter block holds the free entries of θ, in plan.FreeIndices() order. The
   // attenuation is in d − distance_origin (see Accumulate); a θ whose attenuation polynomial is
   // not positive over the samples' distances is rejected (Evaluate returns false, and Ceres
   // shortens the step).
+  // `exact_hessian`: FitOptions::exact_hessian (used where the loss is null and the plan holds
+  // the attenuation).
   SampleCostFunction(const FitData& data, const ParameterPlan& plan,
-                     const ceres::LossFunction* loss, int num_threads,
-                     double distance_origin = 0.0);
+                     const ceres::LossFunction* loss, int num_threads, double distance_origin = 0.0,
+                     bool exact_hessian = false);
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
@@ -96,6 +117,7 @@ class SampleCostFunction : public ceres::CostFunction {
   const ceres::LossFunction* loss_;
   const int num_threads_;
   const double distance_origin_;
+  const bool exact_hessian_;  // the exact Hessian where the residuals are large (kNewtonSwitch)
   // The range of d − distance_origin over the point-light samples (empty: min > max).
   double min_offset_ = 0.0, max_offset_ = -1.0;
   // Ceres asks for the cost alone at a trial point and then, where it takes the step, for the

@@ -78,7 +78,8 @@ void SolveWithCeres(const FitData& data, const ParameterPlan& plan, const ceres:
   ceres::Problem::Options problem_options;
   problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
-  auto* cost = new SampleCostFunction(data, plan, loss, num_threads, distance_origin);
+  auto* cost =
+      new SampleCostFunction(data, plan, loss, num_threads, distance_origin, options.exact_hessian);
   problem.AddResidualBlock(cost, nullptr, x.data());
   for (size_t k = 0; k < free.size(); ++k) {
     if (free[k] == kLogShininess) {

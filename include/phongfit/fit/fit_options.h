@@ -56,6 +56,14 @@ struct FitOptions {
   // ToJson(): it changes how the minimum is reached, not which.
   bool centred_attenuation = true;
 
+  // Levenberg-Marquardt's model of the cost: where the fit's residuals are large (its
+  // linearisation explains less than kNewtonSwitch of them, sample_cost.h), the exact Hessian
+  // JᵀJ + S, S = Σ w·r·∇²I, instead of Gauss-Newton's JᵀJ, which there converges only linearly
+  // (docs/diligent.md, "Convergence"). Plain least squares with the attenuation held only. false
+  // is Gauss-Newton's model throughout: for tests and benchmarks that compare the two. Not
+  // recorded in ToJson(), like centred_attenuation.
+  bool exact_hessian = true;
+
   // Start the fit from the best of several local solves on the data (or a subset of it), one
   // from each basin of the shininess the search found (multi_start.h, ChooseStart). false starts
   // from the search's best point: for tests and benchmarks that measure the solver from one start.
