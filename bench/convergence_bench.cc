@@ -71,15 +71,8 @@ FreeSums SumsAt(const FitData& data, const std::array<double, kNumParameters>& t
     out.jtr(a) = sums.jtr[free[a]];
     for (int b = 0; b < p; ++b) out.jtj(a, b) = sums.jtj[free[a]][free[b]];
   }
-  const auto log_s = std::find(free.begin(), free.end(), kLogShininess);
-  if (log_s == free.end()) return out;
-  const int l = static_cast<int>(log_s - free.begin());
-  out.s(l, l) = sums.s_log_s;
-  for (int c = 0; c < 3; ++c) {
-    const auto ks = std::find(free.begin(), free.end(), kKs + c);
-    if (ks == free.end()) continue;
-    const int k = static_cast<int>(ks - free.begin());
-    out.s(k, l) = out.s(l, k) = sums.s_ks_log_s[c];
+  for (int a = 0; a < p; ++a) {
+    for (int b = 0; b < p; ++b) out.s(a, b) = sums.second_order[free[a]][free[b]];
   }
   return out;
 }

@@ -27,12 +27,11 @@ struct ChunkSums {
   double cost = 0.0;
   Eigen::Matrix<double, kChannelParameters, kChannelParameters> jtj[3];
   Eigen::Matrix<double, kChannelParameters, 1> jtr[3];
-  // NormalEquations' second-order entries (plain least squares only).
-  double s_ks_log_s[3] = {}, s_log_s = 0.0;
+  // NormalEquations::second_order (plain least squares only), at full θ.
+  double second_order[kNumParameters][kNumParameters] = {};
   void Clear() {
     cost = 0.0;
-    s_log_s = 0.0;
-    for (double& x : s_ks_log_s) x = 0.0;
+    std::fill(&second_order[0][0], &second_order[0][0] + kNumParameters * kNumParameters, 0.0);
     for (int c = 0; c < 3; ++c) {
       jtj[c].setZero();
       jtr[c].setZero();
@@ -163,22 +162,83 @@ PHONGFIT_KERNEL void AccumulateChunk(const FitData& data, const double* theta, d
 // it is the hot loop, compiled twice (baseline and AVX2) from this one always-inlined body, and its
 // phases (the basis of a block, the sums of a run, a run's T·M·Tᵀ) share the block buffers and the
 // run's state in registers; split, the two copies would have to be kept in step by hand.
+// The second-order term S = Σ w·r·∇²I in the same basis. Within one light, with t = d − d₀,
+// u = s·log spec, f = 1/(a_0 + a_1·t + a_2·t²) ((a_0, a_1, a_2) = (a, b, c)) and P = spec^s:
+//   ∂²I_c/∂ks_c∂log s = Is_c·φ3,  ∂²I_c/∂(log s)² = ks_c·Is_c·φ3·(1 + u),
+//   ∂²I_c/∂kd_c∂a_j = −Id_c·φ(4+2j),  ∂²I_c/∂ks_c∂a_j = −Is_c·φ(5+2j),
+//   ∂²I_c/∂log s∂a_j = −ks_c·Is_c·f·φ3·tʲ,
+//   ∂²I_c/∂a_j∂a_k = 2·f²·(kd_c·Id_c·φ1 + ks_c·Is_c·φ2)·t^(j+k),
+// and 0 for every other pair (I is linear in ka, kd and ks). Summed against w·r_c over the
+// channels, the entries with kd_c or ks_c alone need only the moments Σ w·φ·r_c the pass sums
+// anyway; the others combine the channels' residuals before the sum, as
+// ρ_s = Σ_c ks_c·Is_c·r_c and ρ_d = Σ_c kd_c·Id_c·r_c (constants of the light times r), so
+//   S(log s, log s) gets Σ w·φ3·u·ρ_s,  S(log s, a_j) −Σ w·f·φ3·tʲ·ρ_s,
+//   S(a_j, a_k) 2·Σ w·t^(j+k)·z,  z = f²·(φ1·ρ_d + φ2·ρ_s):
+// 9 more dot products a block for a point light (1 for a directional light, whose I does not
+// depend on the attenuation), against the pass's 85.
+constexpr int kNumSecondMoments = 9;
+
+// A sample's factors of the 9 moments (above): left[j]·ρ_s for j < 4 and left[j]·z for j ≥ 4,
+// left = [φ3·u, f·φ3·t⁰…², t⁰…⁴]; only left[0] for a directional light.
+PHONGFIT_KERNEL void SecondOrderFactors(const double* phi, double shininess, double log_spec,
+                                        double t, double f_att, bool directional, double* left) {
+  // log_spec is 0 where there is no highlight (φ3 = 0 there too), so the product is finite.
+  left[0] = phi[3] * shininess * log_spec;
+  if (directional) return;
+  left[1] = phi[3] * f_att;
+  left[2] = left[1] * t;
+  left[3] = left[2] * t;
+  left[4] = 1.0;
+  for (int m = 5; m < kNumSecondMoments; ++m) left[m] = left[m - 1] * t;
+}
+
+// One light's run added to S (at full θ), from its moments Σ w·φ·r_c and the 9 above.
+PHONGFIT_KERNEL void AddSecondOrder(const BasisCoefficients& coefficients,
+                                    const double (&moments_r)[3][kNumBasis],
+                                    const double (&moments)[kNumSecondMoments], bool directional,
+                                    double (&s)[kNumParameters][kNumParameters]) {
+  constexpr int kAtt[3] = {kAttConstant, kAttLinear, kAttQuadratic};
+  s[kLogShininess][kLogShininess] += moments[0];
+  for (int c = 0; c < 3; ++c) {
+    const double is = coefficients.partial[c][2][2], ks_is = coefficients.value[c][2];
+    s[kKs + c][kLogShininess] += is * moments_r[c][3];
+    s[kLogShininess][kLogShininess] += ks_is * moments_r[c][3];
+    if (directional) continue;
+    const double id = coefficients.partial[c][1][1];
+    for (int j = 0; j < 3; ++j) {
+      s[kKd + c][kAtt[j]] -= id * moments_r[c][4 + 2 * j];
+      s[kKs + c][kAtt[j]] -= is * moments_r[c][5 + 2 * j];
+    }
+  }
+  if (directional) return;
+  for (int j = 0; j < 3; ++j) {
+    s[kLogShininess][kAtt[j]] -= moments[1 + j];
+    for (int k = 0; k <= j; ++k) s[kAtt[j]][kAtt[k]] += 2.0 * moments[4 + j + k];
+  }
+}
+
 struct BasisBuffers {
-  alignas(64) double phi[kNumBasis][kBlock];  // √w·φ_j
-  alignas(64) double phi3_u[kBlock];       // √w·φ3·u, u = s·log spec (the second-order term)
-  alignas(64) double residual[3][kBlock];  // √w·r_c
+  alignas(64) double phi[kNumBasis][kBlock];           // √w·φ_j
+  alignas(64) double left[kNumSecondMoments][kBlock];  // √w·left_j (SecondOrderFactors)
+  alignas(64) double rho_s[kBlock];                    // √w·ρ_s
+  alignas(64) double z[kBlock];                        // √w·z
+  alignas(64) double residual[3][kBlock];              // √w·r_c
 };
 
+// kSecondOrder: S summed too. A template parameter, not a flag, so that the pass without S is
+// compiled as it was before S existed (the same code, so the same bits of every fit that does
+// not use S).
+template <bool kSecondOrder>
 PHONGFIT_KERNEL void AccumulateChunkPlain(const FitData& data, const double* theta,
                                           double shininess, double origin, bool with_jacobian,
-                                          bool second_order, size_t begin, size_t end,
-                                          ChunkSums* sums) {
+                                          size_t begin, size_t end, ChunkSums* sums) {
+  constexpr bool second_order = kSecondOrder;
   sums->Clear();
   const double att_a = theta[kAttConstant], att_b = theta[kAttLinear], att_c = theta[kAttQuadratic];
   double cost = 0.0;
   double moments[kNumBasis][kNumBasis] = {};  // lower triangle of Σ w·φφᵀ over the current run
   double moments_r[3][kNumBasis] = {};        // Σ w·φ·r_c over the current run
-  double moments_u[3] = {};                   // Σ w·φ3·u·r_c over the current run
+  double moments_s[kNumSecondMoments] = {};   // S's moments over the current run (above)
   BasisCoefficients coefficients;
   int32_t run_light = -1;
   bool run_directional = true;
@@ -188,13 +248,10 @@ PHONGFIT_KERNEL void AccumulateChunkPlain(const FitData& data, const double* the
     for (int j = 0; j < kNumBasis; ++j) {
       for (int i = j + 1; i < kNumBasis; ++i) moments[j][i] = moments[i][j];
     }
+    if constexpr (second_order) {
+      AddSecondOrder(coefficients, moments_r, moments_s, run_directional, sums->second_order);
+    }
     for (int c = 0; c < 3; ++c) {
-      // S's entries (NormalEquations): ∂²I_c/∂ks_c∂log s = Is_c·φ3 and ∂²I_c/∂(log s)² =
-      // ks_c·Is_c·(φ3 + φ3·u), since ∂(P·u)/∂log s = P·u·(1 + u).
-      if (second_order) {
-        sums->s_ks_log_s[c] += coefficients.partial[c][2][2] * moments_r[c][3];
-        sums->s_log_s += coefficients.value[c][2] * (moments_r[c][3] + moments_u[c]);
-      }
       const double(&t)[kChannelParameters][kNumBasis] = coefficients.partial[c];
       double tm[kChannelParameters][kNumBasis];  // T·M
       for (int k = 0; k < kChannelParameters; ++k) {
@@ -215,10 +272,10 @@ PHONGFIT_KERNEL void AccumulateChunkPlain(const FitData& data, const double* the
     }
     std::fill(&moments[0][0], &moments[0][0] + kNumBasis * kNumBasis, 0.0);
     std::fill(&moments_r[0][0], &moments_r[0][0] + 3 * kNumBasis, 0.0);
-    std::fill(moments_u, moments_u + 3, 0.0);
+    std::fill(moments_s, moments_s + kNumSecondMoments, 0.0);
   };
   thread_local BasisBuffers buffers;
-  double phi[kNumBasis];
+  double phi[kNumBasis], left[kNumSecondMoments];
   size_t i = begin;
   while (i < end) {
     if (data.light[i] != run_light) {
@@ -244,10 +301,20 @@ PHONGFIT_KERNEL void AccumulateChunkPlain(const FitData& data, const double* the
       }
       if (!with_jacobian) continue;
       for (int j = 0; j < kNumBasis; ++j) buffers.phi[j][count] = root_w * phi[j];
-      // log_spec is 0 where there is no highlight (φ3 = 0 there too), so the product is finite.
-      if (second_order)
-        buffers.phi3_u[count] = buffers.phi[3][count] * shininess * data.log_spec[s];
+      if constexpr (!second_order) continue;
+      SecondOrderFactors(phi, shininess, data.log_spec[s], d, f_att, run_directional, left);
+      // √w·ρ: the residuals in `residual` carry √w.
+      double rho_s = 0.0;
+      for (int c = 0; c < 3; ++c) rho_s += coefficients.value[c][2] * buffers.residual[c][count];
+      buffers.rho_s[count] = rho_s;
+      buffers.left[0][count] = root_w * left[0];
+      if (run_directional) continue;
+      double rho_d = 0.0;
+      for (int c = 0; c < 3; ++c) rho_d += coefficients.value[c][1] * buffers.residual[c][count];
+      buffers.z[count] = f_att * f_att * (phi[1] * rho_d + phi[2] * rho_s);
+      for (int j = 1; j < kNumSecondMoments; ++j) buffers.left[j][count] = root_w * left[j];
     }
+    const int num_s = !second_order ? 0 : run_directional ? 1 : kNumSecondMoments;
     i += count;
     if (!with_jacobian) continue;
     if (count == kBlock) {
@@ -257,9 +324,12 @@ PHONGFIT_KERNEL void AccumulateChunkPlain(const FitData& data, const double* the
         for (int c = 0; c < 3; ++c) moments_r[c][j] += Dot<kBlock>(pj, buffers.residual[c]);
         for (int k = 0; k <= j; ++k) moments[j][k] += Dot<kBlock>(pj, buffers.phi[k]);
       }
-      for (int c = 0; second_order && c < 3; ++c) {
-        moments_u[c] += Dot<kBlock>(buffers.phi3_u, buffers.residual[c]);
+      // (Two loops, each with one second operand: with the operand chosen per j, GCC left the
+      // dot products scalar, which doubled the pass's time.)
+      for (int j = 0; j < std::min(num_s, 4); ++j) {
+        moments_s[j] += Dot<kBlock>(buffers.left[j], buffers.rho_s);
       }
+      for (int j = 4; j < num_s; ++j) moments_s[j] += Dot<kBlock>(buffers.left[j], buffers.z);
       continue;
     }
     for (int j = 0; j < kNumBasis; ++j) {
@@ -267,52 +337,70 @@ PHONGFIT_KERNEL void AccumulateChunkPlain(const FitData& data, const double* the
       for (int c = 0; c < 3; ++c) moments_r[c][j] += Dot(pj, buffers.residual[c], count);
       for (int k = 0; k <= j; ++k) moments[j][k] += Dot(pj, buffers.phi[k], count);
     }
-    for (int c = 0; second_order && c < 3; ++c) {
-      moments_u[c] += Dot(buffers.phi3_u, buffers.residual[c], count);
+    for (int j = 0; j < std::min(num_s, 4); ++j) {
+      moments_s[j] += Dot(buffers.left[j], buffers.rho_s, count);
     }
+    for (int j = 4; j < num_s; ++j) moments_s[j] += Dot(buffers.left[j], buffers.z, count);
   }
   flush();
   sums->cost = 0.5 * cost;
 }
 
-// One chunk, with the kernel for this loss, on the widest instruction set the processor has.
+// One chunk, with the kernel for this loss, on the widest instruction set the processor has. The
+// pass with S has functions of its own: compiled into the same function as the others, it
+// changed how GCC compiled them, and so the last bits of fits that do not use S.
 void AccumulateChunkBaseline(const FitData& data, const double* theta, double shininess,
                              double origin, const ceres::LossFunction* loss, bool with_jacobian,
-                             bool second_order, size_t begin, size_t end, ChunkSums* sums) {
+                             size_t begin, size_t end, ChunkSums* sums) {
   if (loss == nullptr) {
-    AccumulateChunkPlain(data, theta, shininess, origin, with_jacobian, second_order, begin, end,
-                         sums);
+    AccumulateChunkPlain<false>(data, theta, shininess, origin, with_jacobian, begin, end, sums);
   } else {
     AccumulateChunk(data, theta, shininess, origin, loss, with_jacobian, begin, end, sums);
   }
+}
+void AccumulateSecondOrderBaseline(const FitData& data, const double* theta, double shininess,
+                                   double origin, size_t begin, size_t end, ChunkSums* sums) {
+  AccumulateChunkPlain<true>(data, theta, shininess, origin, true, begin, end, sums);
 }
 
 #if PHONGFIT_HAVE_AVX2_KERNELS
-__attribute__((target("avx2,fma"))) void AccumulateChunkAvx2(
-    const FitData& data, const double* theta, double shininess, double origin,
-    const ceres::LossFunction* loss, bool with_jacobian, bool second_order, size_t begin,
-    size_t end, ChunkSums* sums) {
+__attribute__((target("avx2,fma"))) void AccumulateChunkAvx2(const FitData& data,
+                                                             const double* theta, double shininess,
+                                                             double origin,
+                                                             const ceres::LossFunction* loss,
+                                                             bool with_jacobian, size_t begin,
+                                                             size_t end, ChunkSums* sums) {
   if (loss == nullptr) {
-    AccumulateChunkPlain(data, theta, shininess, origin, with_jacobian, second_order, begin, end,
-                         sums);
+    AccumulateChunkPlain<false>(data, theta, shininess, origin, with_jacobian, begin, end, sums);
   } else {
     AccumulateChunk(data, theta, shininess, origin, loss, with_jacobian, begin, end, sums);
   }
 }
+__attribute__((target("avx2,fma"))) void AccumulateSecondOrderAvx2(const FitData& data,
+                                                                   const double* theta,
+                                                                   double shininess, double origin,
+                                                                   size_t begin, size_t end,
+                                                                   ChunkSums* sums) {
+  AccumulateChunkPlain<true>(data, theta, shininess, origin, true, begin, end, sums);
+}
 #endif
 
+// `second_order`: plain least squares with the Jacobian and S.
 void AccumulateOneChunk(const FitData& data, const double* theta, double shininess, double origin,
                         const ceres::LossFunction* loss, bool with_jacobian, bool second_order,
                         size_t begin, size_t end, ChunkSums* sums) {
 #if PHONGFIT_HAVE_AVX2_KERNELS
   static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
   if (avx2) {
-    return AccumulateChunkAvx2(data, theta, shininess, origin, loss, with_jacobian, second_order,
-                               begin, end, sums);
+    if (second_order)
+      return AccumulateSecondOrderAvx2(data, theta, shininess, origin, begin, end, sums);
+    return AccumulateChunkAvx2(data, theta, shininess, origin, loss, with_jacobian, begin, end,
+                               sums);
   }
 #endif
-  AccumulateChunkBaseline(data, theta, shininess, origin, loss, with_jacobian, second_order, begin,
-                          end, sums);
+  if (second_order)
+    return AccumulateSecondOrderBaseline(data, theta, shininess, origin, begin, end, sums);
+  AccumulateChunkBaseline(data, theta, shininess, origin, loss, with_jacobian, begin, end, sums);
 }
 
 }  // namespace
@@ -337,8 +425,9 @@ void Accumulate(const FitData& data, const double* theta, double distance_origin
   for (const ChunkSums& chunk : chunks) {
     out->cost += chunk.cost;
     if (!with_jacobian) continue;
-    out->s_log_s += chunk.s_log_s;
-    for (int c = 0; c < 3; ++c) out->s_ks_log_s[c] += chunk.s_ks_log_s[c];
+    for (int a = 0; a < kNumParameters; ++a) {
+      for (int b = 0; b < kNumParameters; ++b) out->second_order[a][b] += chunk.second_order[a][b];
+    }
     for (int c = 0; c < 3; ++c) {
       for (int a = 0; a < kChannelParameters; ++a) {
         const int ia = ChannelParameter(c, a);
@@ -346,6 +435,13 @@ void Accumulate(const FitData& data, const double* theta, double distance_origin
         for (int b = 0; b < kChannelParameters; ++b)
           out->jtj[ia][ChannelParameter(c, b)] += chunk.jtj[c](a, b);
       }
+    }
+  }
+  // AddSecondOrder fills one of each pair's two entries: S is their sum, on both sides.
+  for (int a = 0; a < kNumParameters; ++a) {
+    for (int b = 0; b < a; ++b) {
+      const double x = out->second_order[a][b] + out->second_order[b][a];
+      out->second_order[a][b] = out->second_order[b][a] = x;
     }
   }
 }
@@ -419,9 +515,14 @@ SampleCostFunction::SampleCostFunction(const FitData& data, const ParameterPlan&
       loss_(loss),
       num_threads_(num_threads),
       distance_origin_(distance_origin),
-      exact_hessian_(exact_hessian && loss == nullptr &&
-                     std::none_of(free_.begin(), free_.end(),
-                                  [](int k) { return k >= kAttConstant && k <= kAttQuadratic; })) {
+      exact_hessian_(exact_hessian && loss == nullptr),
+      // With the attenuation held S costs one dot product a block (9% of a pass, DiLiGenT) and is
+      // summed from the first pass; with it free, 9 (33% for point lights), so only once
+      // Gauss-Newton's model has mispredicted a step (ChooseExactHessian), which for most fits it
+      // never does.
+      sum_second_order_(exact_hessian_ && std::none_of(free_.begin(), free_.end(), [](int k) {
+                          return k >= kAttConstant && k <= kAttQuadratic;
+                        })) {
   set_num_residuals(static_cast<int>(free_.size()) + 1);
   mutable_parameter_block_sizes()->push_back(static_cast<int>(free_.size()));
   double lo = INFINITY, hi = -INFINITY;
@@ -454,8 +555,10 @@ bool SampleCostFunction::SumsAt(const double* x, SumsAtTheta* out) const {
   if (loss_ != nullptr || distance_origin_ != 0.0) return false;
   const int p = static_cast<int>(free_.size());
   for (const CachedPass& pass : cache_) {
-    // The bits, not ==: the sums are handed on as those at exactly this θ.
-    if (pass.x.size() != static_cast<size_t>(p) ||
+    // The bits, not ==: the sums are handed on as those at exactly this θ. Not a pass that summed
+    // S: that is another function (AccumulateChunkPlain<true>), compiled apart, whose JᵀJ may
+    // differ from a plain pass's in the last bits.
+    if (pass.second_order || pass.x.size() != static_cast<size_t>(p) ||
         std::memcmp(x, pass.x.data(), p * sizeof(double)) != 0) {
       continue;
     }
@@ -497,8 +600,9 @@ bool SampleCostFunction::Evaluate(double const* const* parameters, double* resid
     } else {
       CachedPass& oldest = cache_[1 - newest_];
       Accumulate(data_, theta.data(), distance_origin_, loss_, /*with_jacobian=*/true, num_threads_,
-                 &oldest.sums, /*second_order=*/exact_hessian_);
+                 &oldest.sums, sum_second_order_);
       oldest.x.assign(x, x + p);
+      oldest.second_order = sum_second_order_;
       newest_ = 1 - newest_;
     }
   }
@@ -520,35 +624,79 @@ bool SampleCostFunction::Evaluate(double const* const* parameters, double* resid
     for (int b = 0; b < p; ++b) jtj(a, b) = sums.jtj[free_[a]][free_[b]];
   }
   if (!CompressNormalEquations(jtj, jtr, total, residuals, jacobians[0])) return false;
-  if (!exact_hessian_ || !(total > 0.0)) return true;
+  if (!exact_hessian_) return true;
   // The share of the residuals Gauss-Newton's model explains, |r'|² / |r|² (kNewtonSwitch).
   double explained = 0.0;
   for (int k = 0; k < p; ++k) explained += residuals[k] * residuals[k];
-  if (explained >= kNewtonSwitch * total) return true;
-  // The exact Hessian H = JᵀJ + S (S: NormalEquations, only (ks_c, log s) and (log s, log s) with
-  // the attenuation held). Used where it is positive definite, which it is near a minimum; tested
-  // on H with JᵀJ's column scaling, so that the test does not depend on the parameters' units.
-  Eigen::MatrixXd hessian = jtj;
-  const auto position = [&](int index) {
-    const auto it = std::find(free_.begin(), free_.end(), index);
-    return it == free_.end() ? -1 : static_cast<int>(it - free_.begin());
-  };
-  const int log_s = position(kLogShininess);
-  if (log_s < 0) return true;  // S is 0: I is linear in the free parameters
-  hessian(log_s, log_s) += sums.s_log_s;
-  for (int c = 0; c < 3; ++c) {
-    const int ks = position(kKs + c);
-    if (ks < 0) continue;
-    hessian(ks, log_s) += sums.s_ks_log_s[c];
-    hessian(log_s, ks) += sums.s_ks_log_s[c];
-  }
-  Eigen::VectorXd inverse_scale(p);
-  for (int a = 0; a < p; ++a) inverse_scale(a) = jtj(a, a) > 0.0 ? 1.0 / std::sqrt(jtj(a, a)) : 1.0;
-  const Eigen::MatrixXd scaled = inverse_scale.asDiagonal() * hessian * inverse_scale.asDiagonal();
-  if (!scaled.allFinite() || Eigen::LLT<Eigen::MatrixXd>(scaled).info() != Eigen::Success) {
-    return true;  // not positive definite: Gauss-Newton's model, already written
+  Eigen::MatrixXd hessian;
+  if (!ChooseExactHessian(x, sums, cache_[newest_].second_order, jtj, jtr,
+                          total > 0.0 ? explained / total : 1.0, &hessian)) {
+    return true;  // Gauss-Newton's model, already written
   }
   return CompressNormalEquations(hessian, jtr, total, residuals, jacobians[0]);
+}
+
+bool SampleCostFunction::ChooseExactHessian(const double* x, const NormalEquations& sums,
+                                            bool has_s, const Eigen::MatrixXd& jtj,
+                                            const Eigen::VectorXd& jtr, double explained,
+                                            Eigen::MatrixXd* hessian) const {
+  const int p = static_cast<int>(free_.size());
+  Eigen::MatrixXd s = Eigen::MatrixXd::Zero(p, p);
+  for (int a = 0; has_s && a < p; ++a) {
+    for (int b = 0; b < p; ++b) s(a, b) = sums.second_order[free_[a]][free_[b]];
+  }
+  // How the models at the last step's start predicted the change of the cost over it:
+  // Gauss-Newton's gᵀδ + ½δᵀJᵀJδ, Newton's gᵀδ + ½δᵀ(JᵀJ + S)δ. Ceres asks for the Jacobian at
+  // the start and at every point it accepts, so the last such point is the last step's start.
+  // - Where Gauss-Newton's prediction is off by more than a tenth (Ceres' tr_ratio outside
+  //   0.9…1.1: S is at least a tenth of JᵀJ along the step, and Gauss-Newton's rate near the
+  //   minimum is at least that), S is summed from the next pass on, where it is not yet (the
+  //   attenuation free: 33% more a pass). Steps that change the cost by less than 1e-9 of it do
+  //   not count: they come within a few iterations of the function tolerance's stop (1e-12), too
+  //   late for another model to save any, and their change is partly the sum's rounding.
+  // - The next step takes the model that predicted this one better (NL2SOL's rule: Dennis, Gay
+  //   and Welsch 1981). Where the residuals are large but S changes fast (a lobe far narrower
+  //   or wider than the data's, in a basin that is not the minimum's), that is Gauss-Newton's.
+  constexpr double kMispredicted = 0.1, kSignificantChange = 1e-9;
+  const Eigen::Map<const Eigen::VectorXd> at(x, p);
+  const bool moved = last_.x.size() == p && at != last_.x;
+  if (moved) {
+    const Eigen::VectorXd step = at - last_.x;
+    const double gauss_newton = last_.g.dot(step) + 0.5 * step.dot(last_.a * step);
+    const double actual = sums.cost - last_.cost;
+    if (std::abs(gauss_newton) > kSignificantChange * last_.cost &&
+        std::abs(actual - gauss_newton) > kMispredicted * std::abs(gauss_newton)) {
+      sum_second_order_ = true;
+    }
+    if (last_.has_s) {
+      const double newton = gauss_newton + 0.5 * step.dot(last_.s * step);
+      newton_predicts_better_ = std::abs(newton - actual) < std::abs(gauss_newton - actual);
+    }
+  }
+  if (moved || last_.x.size() != p) {
+    last_ = {at, sums.cost, jtr, jtj, s, has_s};
+  }
+  if (explained >= kNewtonSwitch || !has_s || !newton_predicts_better_) return false;
+  // H = JᵀJ + S, used where its curvature is at least kMinCurvatureShare of JᵀJ's in every
+  // direction (the generalised eigenvalues μ of H·v = μ·JᵀJ·v, with JᵀJ's column scaling, so
+  // that the test does not depend on the parameters' units). That makes H positive definite, and
+  // keeps Newton's steps at most 1/kMinCurvatureShare times as long as Gauss-Newton's: where the
+  // true curvature is all but 0 along some direction (a valley the data barely determine),
+  // Newton's model would send the step far along it, where its second-order model no longer
+  // holds (measured: a random scene's solve in a wrong basin crawled 100 iterations down such a
+  // valley where Gauss-Newton stopped in 7). On the DiLiGenT ball μ ≥ 0.54.
+  constexpr double kMinCurvatureShare = 0.1;
+  *hessian = jtj + s;
+  Eigen::VectorXd inverse_scale(p);
+  for (int a = 0; a < p; ++a) inverse_scale(a) = jtj(a, a) > 0.0 ? 1.0 / std::sqrt(jtj(a, a)) : 1.0;
+  const Eigen::MatrixXd scaled_h =
+      inverse_scale.asDiagonal() * *hessian * inverse_scale.asDiagonal();
+  const Eigen::MatrixXd scaled_a = inverse_scale.asDiagonal() * jtj * inverse_scale.asDiagonal();
+  if (!scaled_h.allFinite() || !scaled_a.allFinite()) return false;
+  const Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> eigen(
+      scaled_h, scaled_a, Eigen::EigenvaluesOnly | Eigen::Ax_lBx);
+  // (JᵀJ not positive definite: its Cholesky factor fails, and Gauss-Newton's model stays.)
+  return eigen.info() == Eigen::Success && eigen.eigenvalues().minCoeff() >= kMinCurvatureShare;
 }
 
 }  // namespace phongfit

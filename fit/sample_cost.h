@@ -32,12 +32,9 @@ struct NormalEquations {
   double cost = 0.0;  // ½Σρ(w·r²)
   std::array<std::array<double, kNumParameters>, kNumParameters> jtj{};
   std::array<double, kNumParameters> jtr{};
-  // The entries of the Hessian's second-order term S = Σ w·r·∇²I (H = JᵀJ + S) that do not
-  // involve the attenuation: S(ks_c, log s) and S(log s, log s), the only ones where the
-  // attenuation is held (I is linear in ka, kd and ks). Summed where Accumulate is asked to
-  // (0 otherwise).
-  std::array<double, 3> s_ks_log_s{};
-  double s_log_s = 0.0;
+  // The Hessian's second-order term S = Σ w·r·∇²I, so that H = JᵀJ + S (sample_cost.cc,
+  // SecondOrderBasis). Summed where Accumulate is asked to (0 otherwise).
+  std::array<std::array<double, kNumParameters>, kNumParameters> second_order{};
 };
 
 // A pass's sums kept with the θ they were summed at (plain least squares, the attenuation in d:
@@ -58,7 +55,7 @@ void Accumulate(const FitData& data, const double* theta, const ceres::LossFunct
 // The same with the attenuation polynomial in d − distance_origin instead of d for point lights:
 // a + b·(d − d₀) + c·(d − d₀)². The fit runs in this centred gauge (see solve.cc). With
 // `second_order` (and the Jacobian, and no loss) the pass sums NormalEquations' S entries too
-// (about 4% more time); they are 0 otherwise.
+// (9% more time for directional lights, 33% for point lights); they are 0 otherwise.
 void Accumulate(const FitData& data, const double* theta, double distance_origin,
                 const ceres::LossFunction* loss, bool with_jacobian, int num_threads,
                 NormalEquations* out, bool second_order = false);
@@ -92,8 +89,7 @@ class SampleCostFunction : public ceres::CostFunction {
   // attenuation is in d − distance_origin (see Accumulate); a θ whose attenuation polynomial is
   // not positive over the samples' distances is rejected (Evaluate returns false, and Ceres
   // shortens the step).
-  // `exact_hessian`: FitOptions::exact_hessian (used where the loss is null and the plan holds
-  // the attenuation).
+  // `exact_hessian`: FitOptions::exact_hessian (used where the loss is null).
   SampleCostFunction(const FitData& data, const ParameterPlan& plan,
                      const ceres::LossFunction* loss, int num_threads, double distance_origin = 0.0,
                      bool exact_hessian = false);
@@ -105,11 +101,18 @@ class SampleCostFunction : public ceres::CostFunction {
   std::array<double, kNumParameters> FullTheta(const double* x) const;
 
   // The sums of the pass at x (p free entries), if one of the last two evaluations was at x and
-  // they are reusable: plain least squares, the attenuation in d (distance_origin 0); else false.
+  // they are reusable: plain least squares, the attenuation in d (distance_origin 0), a pass
+  // without S; else false.
   bool SumsAt(const double* x, SumsAtTheta* out) const;
 
  private:
   bool AttenuationPositive(const double* theta) const;
+  // Whether the step from x (its pass's `sums`, with S where `has_s`; the free block's JᵀJ and
+  // Jᵀr; the share of the residuals Gauss-Newton's model explains) takes the exact Hessian, and
+  // that Hessian where it does (sample_cost.cc). Keeps x's models for the next choice.
+  bool ChooseExactHessian(const double* x, const NormalEquations& sums, bool has_s,
+                          const Eigen::MatrixXd& jtj, const Eigen::VectorXd& jtr, double explained,
+                          Eigen::MatrixXd* hessian) const;
 
   const FitData& data_;
   const ParameterPlan plan_;
@@ -118,6 +121,18 @@ class SampleCostFunction : public ceres::CostFunction {
   const int num_threads_;
   const double distance_origin_;
   const bool exact_hessian_;  // the exact Hessian where the residuals are large (kNewtonSwitch)
+  mutable bool sum_second_order_;  // whether passes sum S (NormalEquations::second_order)
+  // The models at the last point the Jacobian was asked for (ChooseExactHessian): over the free
+  // parameters, the cost, gradient, JᵀJ and S.
+  struct ModelAt {
+    Eigen::VectorXd x;
+    double cost = 0.0;
+    Eigen::VectorXd g;
+    Eigen::MatrixXd a, s;
+    bool has_s = false;
+  };
+  mutable ModelAt last_;
+  mutable bool newton_predicts_better_ = false;
   // The range of d − distance_origin over the point-light samples (empty: min > max).
   double min_offset_ = 0.0, max_offset_ = -1.0;
   // Ceres asks for the cost alone at a trial point and then, where it takes the step, for the
@@ -130,6 +145,7 @@ class SampleCostFunction : public ceres::CostFunction {
   struct CachedPass {
     std::vector<double> x;
     NormalEquations sums;
+    bool second_order = false;  // whether `sums` hold S
   };
   mutable CachedPass cache_[2];
   mutable int newest_ = 0;  // the index in cache_ of the last pass

@@ -1987,7 +1987,14 @@ VaryingFitResult FitVaryingMaterial(const PixelFitData& input, const FitOptions&
     PixelIndex storage_index;
     const Subset start = PixelSubset(input, index, kStartSamples, &storage, &storage_index);
     result.uniform_pixels = start.index->size();
-    result.uniform = FitMaterial(start.data->data, options);
+    // With Gauss-Newton's model (FitOptions::exact_hessian off): the per-pixel fit was made
+    // exact or saying why not (varying_random_scenes_test) from these starts. From the exact
+    // Hessian's, regression seed 5000148's projected solve stalled in the lobe's curved valley
+    // 575 standard errors from the truth and StopDistance, whose linear model counts the stall's
+    // residuals as noise, did not say so.
+    FitOptions uniform_options = options;
+    uniform_options.exact_hessian = false;
+    result.uniform = FitMaterial(start.data->data, uniform_options);
   }
   trace.Mark("uniform fit");
   // The projected solve runs in the data's own units, as the uniform fit does (identifiability.h):

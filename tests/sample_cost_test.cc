@@ -160,35 +160,38 @@ TEST(SampleCostTest, SameMinimumAsPlainAutodiffFit) {
 }
 
 // NormalEquations' second-order term against the Hessian by central differences of the analytic
-// gradient: H − JᵀJ = S, which is S(ks_c, log s) and S(log s, log s) in ka, kd, ks and log s and 0
-// elsewhere among them (I is linear in ka, kd and ks). Point lights with the attenuation held at
-// its value, weights, and θ off the data's minimum, so that the residuals are large.
+// gradient: H − JᵀJ = S over all 13 parameters (0 between ka, kd and ks, in which I is linear).
+// Point lights, weights, θ off the data's minimum (so that the residuals are large), with the
+// attenuation in d and in the centred d − d₀.
 TEST(SampleCostTest, SecondOrderTermIsTheHessianLessJtJ) {
   const FitData data = NoisyData(20000, 10);
-  const auto theta = MaterialToTheta(MakeMaterial(28.0, {1.0, 0.1, 0.05}));
-  NormalEquations at, without;
-  Accumulate(data, theta.data(), 0.0, nullptr, true, 2, &at, /*second_order=*/true);
-  Accumulate(data, theta.data(), nullptr, true, 2, &without);
-  EXPECT_EQ(without.s_log_s, 0.0);      // only where asked for
-  constexpr int kLast = kLogShininess;  // ka, kd, ks and log s: the entries without attenuation
-  Eigen::MatrixXd s = Eigen::MatrixXd::Zero(kLast + 1, kLast + 1);
-  s(kLogShininess, kLogShininess) = at.s_log_s;
-  for (int c = 0; c < 3; ++c)
-    s(kKs + c, kLogShininess) = s(kLogShininess, kKs + c) = at.s_ks_log_s[c];
-  ASSERT_GT(std::abs(at.s_log_s), 1e-3 * at.jtj[kLogShininess][kLogShininess]);  // not vacuous
-  for (int b = 0; b <= kLast; ++b) {
-    const double h = 1e-5 * (1.0 + std::abs(theta[b]));
-    auto plus = theta, minus = theta;
-    plus[b] += h;
-    minus[b] -= h;
-    NormalEquations up, down;
-    Accumulate(data, plus.data(), nullptr, true, 2, &up);
-    Accumulate(data, minus.data(), nullptr, true, 2, &down);
-    for (int a = 0; a <= kLast; ++a) {
-      const double hessian = (up.jtr[a] - down.jtr[a]) / (2.0 * h);
-      const double scale = std::sqrt(at.jtj[a][a] * at.jtj[b][b]);
-      EXPECT_NEAR(hessian - at.jtj[a][b], s(a, b), 1e-7 * scale)
-          << ParameterName(a) << ", " << ParameterName(b);
+  const auto theta = MaterialToTheta(MakeMaterial(28.0, {1.3, 0.15, 0.04}));
+  for (const double origin : {0.0, 5.25}) {
+    SCOPED_TRACE("distance origin " + std::to_string(origin));
+    NormalEquations at, without;
+    Accumulate(data, theta.data(), origin, nullptr, true, 2, &at, /*second_order=*/true);
+    Accumulate(data, theta.data(), origin, nullptr, true, 2, &without);
+    const auto& s = at.second_order;
+    EXPECT_EQ(without.second_order[kLogShininess][kLogShininess], 0.0);  // only where asked for
+    // Not vacuous: the entries that involve the attenuation and log s are well above the
+    // differences' error.
+    ASSERT_GT(std::abs(s[kLogShininess][kLogShininess]),
+              1e-3 * at.jtj[kLogShininess][kLogShininess]);
+    ASSERT_GT(std::abs(s[kAttLinear][kAttLinear]), 1e-3 * at.jtj[kAttLinear][kAttLinear]);
+    for (int b = 0; b < kNumParameters; ++b) {
+      const double h = 1e-5 * (1.0 + std::abs(theta[b]));
+      auto plus = theta, minus = theta;
+      plus[b] += h;
+      minus[b] -= h;
+      NormalEquations up, down;
+      Accumulate(data, plus.data(), origin, nullptr, true, 2, &up);
+      Accumulate(data, minus.data(), origin, nullptr, true, 2, &down);
+      for (int a = 0; a < kNumParameters; ++a) {
+        const double hessian = (up.jtr[a] - down.jtr[a]) / (2.0 * h);
+        const double scale = std::sqrt(at.jtj[a][a] * at.jtj[b][b]);
+        EXPECT_NEAR(hessian - at.jtj[a][b], s[a][b], 1e-7 * scale)
+            << ParameterName(a) << ", " << ParameterName(b);
+      }
     }
   }
 }
@@ -196,43 +199,50 @@ TEST(SampleCostTest, SecondOrderTermIsTheHessianLessJtJ) {
 // A misfit: a sharp and a broad highlight summed, fitted with one lobe (as the DiLiGenT ball's
 // highlight, which one lobe cannot follow). Gauss-Newton converges only linearly there; with
 // the exact Hessian (FitOptions::exact_hessian) the fit reaches the same minimum in fewer
-// iterations. Directional lights: the attenuation is held.
+// iterations. Under directional lights (the attenuation held: S from the first pass) and point
+// lights (the attenuation fitted: S once the residuals have turned out large).
 TEST(SampleCostTest, ExactHessianReachesTheMisfitsMinimumSooner) {
-  const Scene scene = SphereScene({DirectionalLight(1, 2, 4), DirectionalLight(-3, 1, 3)});
-  Material sharp = MakeMaterial(300.0, {1.0, 0.0, 0.0});
-  Material broad = sharp;
-  broad.ka = broad.kd = {0.0, 0.0, 0.0};
-  broad.ks = {0.2, 0.25, 0.15};
-  broad.shininess = 30.0;
-  SynthOptions synth;
-  synth.num_samples = 20000;
-  synth.noise = 0.01;
-  synth.seed = 11;
-  SampleSet samples = Synthesize(scene, sharp, synth);
-  synth.noise = 0.0;
-  const SampleSet second = Synthesize(scene, broad, synth);
-  ASSERT_EQ(samples.size(), second.size());
-  for (size_t i = 0; i < samples.size(); ++i) {
-    ASSERT_EQ(samples.position[i], second.position[i]);
-    for (int c = 0; c < 3; ++c) samples.value[i][c] += second.value[i][c];
+  for (const bool point : {false, true}) {
+    SCOPED_TRACE(point ? "point lights" : "directional lights");
+    const Scene scene =
+        point ? SphereScene({PointLight(1, 2, 4), PointLight(-3, 1, 3, {0.9, 0.7, 0.5})})
+              : SphereScene({DirectionalLight(1, 2, 4), DirectionalLight(-3, 1, 3)});
+    Material sharp = MakeMaterial(300.0, point ? Attenuation{1.0, 0.1, 0.05} : Attenuation{});
+    Material broad = sharp;
+    broad.ka = broad.kd = {0.0, 0.0, 0.0};
+    broad.ks = {0.2, 0.25, 0.15};
+    broad.shininess = 30.0;
+    SynthOptions synth;
+    synth.num_samples = 20000;
+    synth.noise = 0.01;
+    synth.seed = 11;
+    SampleSet samples = Synthesize(scene, sharp, synth);
+    synth.noise = 0.0;
+    const SampleSet second = Synthesize(scene, broad, synth);
+    ASSERT_EQ(samples.size(), second.size());
+    for (size_t i = 0; i < samples.size(); ++i) {
+      ASSERT_EQ(samples.position[i], second.position[i]);
+      for (int c = 0; c < 3; ++c) samples.value[i][c] += second.value[i][c];
+    }
+    const FitData data = BuildFitData(scene, samples, ShadingModel::kBlinnPhong);
+    FitOptions options;
+    options.num_threads = 1;
+    options.exact_hessian = false;
+    const FitResult gauss_newton = FitMaterial(data, options);
+    options.exact_hessian = true;
+    const FitResult newton = FitMaterial(data, options);
+    ASSERT_TRUE(gauss_newton.converged && newton.converged);
+    EXPECT_LT(newton.iterations, gauss_newton.iterations);
+    // Both stop on the function tolerance (1e-12 of the cost), so their costs agree to it.
+    EXPECT_NEAR(newton.cost, gauss_newton.cost, 1e-11 * gauss_newton.cost);
+    const auto a = MaterialToTheta(gauss_newton.material), b = MaterialToTheta(newton.material);
+    for (int k = 0; k < kNumParameters; ++k) {
+      EXPECT_NEAR(a[k], b[k], 1e-5 * (1.0 + std::abs(a[k]))) << ParameterName(k);
+    }
+    std::printf("misfit, %s: %d iterations (Gauss-Newton), %d (exact Hessian)\n",
+                point ? "point lights" : "directional lights", gauss_newton.iterations,
+                newton.iterations);
   }
-  const FitData data = BuildFitData(scene, samples, ShadingModel::kBlinnPhong);
-  FitOptions options;
-  options.num_threads = 1;
-  options.exact_hessian = false;
-  const FitResult gauss_newton = FitMaterial(data, options);
-  options.exact_hessian = true;
-  const FitResult newton = FitMaterial(data, options);
-  ASSERT_TRUE(gauss_newton.converged && newton.converged);
-  EXPECT_LT(newton.iterations, gauss_newton.iterations);
-  // Both stop on the function tolerance (1e-12 of the cost), so their costs agree to it.
-  EXPECT_NEAR(newton.cost, gauss_newton.cost, 1e-11 * gauss_newton.cost);
-  const auto a = MaterialToTheta(gauss_newton.material), b = MaterialToTheta(newton.material);
-  for (int k = 0; k < kNumParameters; ++k) {
-    EXPECT_NEAR(a[k], b[k], 1e-5 * (1.0 + std::abs(a[k]))) << ParameterName(k);
-  }
-  std::printf("misfit: %d iterations (Gauss-Newton), %d (exact Hessian)\n", gauss_newton.iterations,
-              newton.iterations);
 }
 
 TEST(SampleCostTest, NonFiniteCostIsRejected) {

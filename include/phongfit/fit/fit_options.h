@@ -59,7 +59,7 @@ struct FitOptions {
   // Levenberg-Marquardt's model of the cost: where the fit's residuals are large (its
   // linearisation explains less than kNewtonSwitch of them, sample_cost.h), the exact Hessian
   // JᵀJ + S, S = Σ w·r·∇²I, instead of Gauss-Newton's JᵀJ, which there converges only linearly
-  // (docs/diligent.md, "Convergence"). Plain least squares with the attenuation held only. false
+  // (docs/diligent.md, "Convergence"). Plain least squares only (robust losses keep JᵀJ). false
   // is Gauss-Newton's model throughout: for tests and benchmarks that compare the two. Not
   // recorded in ToJson(), like centred_attenuation.
   bool exact_hessian = true;
