@@ -21,8 +21,8 @@
 //    iterations, seconds and where it ends against Gauss-Newton's end.
 // 5. A control: Gauss-Newton-LM on the fit's own predictions at x* in place of the photographs
 //    (r = 0 at x*, so S = 0): without the misfit the same solve converges quadratically.
-// Only for plans with the attenuation held (directional lights, as DiLiGenT's), as the exact
-// Hessian is.
+// Only for plans with the attenuation held (directional lights, as DiLiGenT's): with it fitted
+// the fit solves in the centred gauge (solve.cc), which SolveFrom does not reproduce.
 #include <ceres/ceres.h>
 
 #include <CLI/CLI.hpp>

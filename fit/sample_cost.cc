@@ -416,16 +416,17 @@ void Accumulate(const FitData& data, const double* theta, double distance_origin
   const double shininess = std::exp(theta[kLogShininess]);
   const size_t num_chunks = (data.size() + kSampleChunkSize - 1) / kSampleChunkSize;
   std::vector<ChunkSums> chunks(num_chunks);
+  const bool with_s = second_order && with_jacobian && loss == nullptr;
   ForEachChunk(data.size(), kSampleChunkSize, num_threads, [&](size_t k, size_t begin, size_t end) {
-    AccumulateOneChunk(data, theta, shininess, distance_origin, loss, with_jacobian,
-                       second_order && with_jacobian && loss == nullptr, begin, end, &chunks[k]);
+    AccumulateOneChunk(data, theta, shininess, distance_origin, loss, with_jacobian, with_s, begin,
+                       end, &chunks[k]);
   });
   *out = NormalEquations();
   // Reduce in chunk order: the same sums, bit for bit, whatever the thread count.
   for (const ChunkSums& chunk : chunks) {
     out->cost += chunk.cost;
     if (!with_jacobian) continue;
-    for (int a = 0; a < kNumParameters; ++a) {
+    for (int a = 0; with_s && a < kNumParameters; ++a) {
       for (int b = 0; b < kNumParameters; ++b) out->second_order[a][b] += chunk.second_order[a][b];
     }
     for (int c = 0; c < 3; ++c) {
@@ -438,7 +439,7 @@ void Accumulate(const FitData& data, const double* theta, double distance_origin
     }
   }
   // AddSecondOrder fills one of each pair's two entries: S is their sum, on both sides.
-  for (int a = 0; a < kNumParameters; ++a) {
+  for (int a = 0; with_s && a < kNumParameters; ++a) {
     for (int b = 0; b < a; ++b) {
       const double x = out->second_order[a][b] + out->second_order[b][a];
       out->second_order[a][b] = out->second_order[b][a] = x;
@@ -684,7 +685,8 @@ bool SampleCostFunction::ChooseExactHessian(const double* x, const NormalEquatio
   // true curvature is all but 0 along some direction (a valley the data barely determine),
   // Newton's model would send the step far along it, where its second-order model no longer
   // holds (measured: a random scene's solve in a wrong basin crawled 100 iterations down such a
-  // valley where Gauss-Newton stopped in 7). On the DiLiGenT ball μ ≥ 0.54.
+  // valley where Gauss-Newton stopped in 7). At the DiLiGenT ball's solution the smallest μ is
+  // 0.54.
   constexpr double kMinCurvatureShare = 0.1;
   *hessian = jtj + s;
   Eigen::VectorXd inverse_scale(p);

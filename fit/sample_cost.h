@@ -33,7 +33,7 @@ struct NormalEquations {
   std::array<std::array<double, kNumParameters>, kNumParameters> jtj{};
   std::array<double, kNumParameters> jtr{};
   // The Hessian's second-order term S = Σ w·r·∇²I, so that H = JᵀJ + S (sample_cost.cc,
-  // SecondOrderBasis). Summed where Accumulate is asked to (0 otherwise).
+  // AddSecondOrder). Summed where Accumulate is asked to (0 otherwise).
   std::array<std::array<double, kNumParameters>, kNumParameters> second_order{};
 };
 
@@ -72,15 +72,15 @@ bool AttenuationPositiveOver(const double* theta, double min_offset, double max_
 bool CompressNormalEquations(const Eigen::MatrixXd& jtj, const Eigen::VectorXd& jtr, double total,
                              double* residuals, double* jacobian_rows);
 
-// Where the compressed residual's share of the cost, gᵀ(JᵀJ)⁻¹g / Σ w·r² (the fraction of the
-// residuals Gauss-Newton's linearisation explains, 1 on exact data near the solution), is below
-// this, SampleCostFunction hands Ceres the exact Hessian instead of JᵀJ (FitOptions::
-// exact_hessian). A small share means the residuals that remain are misfit the model cannot
-// remove: the point is near a minimum whose residuals are not 0, where Gauss-Newton converges
-// linearly, at the rate of the second-order term (0.46 an iteration on the DiLiGenT ball), and
-// Newton quadratically. 1e-3 lets every fit on exact or nearly exact data keep Gauss-Newton's
-// steps (their share stays near 1), and switches a misfit only within a thousandth of its cost of
-// the minimum, where its basin is decided.
+// The first condition for the exact Hessian (FitOptions::exact_hessian; the others, and when S is
+// summed at all: SampleCostFunction::ChooseExactHessian): the compressed residual's share of the
+// cost, gᵀ(JᵀJ)⁻¹g / Σ w·r² (the fraction of the residuals Gauss-Newton's linearisation explains,
+// 1 on exact data near the solution), is below this. A small share means the residuals that
+// remain are misfit the model cannot remove: the point is near a minimum whose residuals are not
+// 0, where Gauss-Newton converges linearly, at the rate of the second-order term (0.46 an
+// iteration on the DiLiGenT ball), and Newton quadratically. 1e-3 lets every fit on exact or
+// nearly exact data keep Gauss-Newton's steps (their share stays near 1), and switches a misfit
+// only within a thousandth of its cost of the minimum, where its basin is decided.
 constexpr double kNewtonSwitch = 1e-3;
 
 class SampleCostFunction : public ceres::CostFunction {

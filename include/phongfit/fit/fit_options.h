@@ -57,10 +57,11 @@ struct FitOptions {
   bool centred_attenuation = true;
 
   // Levenberg-Marquardt's model of the cost: where the fit's residuals are large (its
-  // linearisation explains less than kNewtonSwitch of them, sample_cost.h), the exact Hessian
-  // JᵀJ + S, S = Σ w·r·∇²I, instead of Gauss-Newton's JᵀJ, which there converges only linearly
-  // (docs/diligent.md, "Convergence"). Plain least squares only (robust losses keep JᵀJ). false
-  // is Gauss-Newton's model throughout: for tests and benchmarks that compare the two. Not
+  // linearisation explains less than kNewtonSwitch of them, sample_cost.h) and the exact Hessian
+  // JᵀJ + S, S = Σ w·r·∇²I, predicted the last step better, that instead of Gauss-Newton's JᵀJ,
+  // which there converges only linearly (docs/diligent.md, "Convergence"; the conditions in
+  // SampleCostFunction::ChooseExactHessian). Plain least squares only (robust losses keep JᵀJ).
+  // false is Gauss-Newton's model throughout: for tests and benchmarks that compare the two. Not
   // recorded in ToJson(), like centred_attenuation.
   bool exact_hessian = true;
 
