@@ -486,7 +486,8 @@ class BlockParser {
       n += piece.rows.size();
       *num_lines += piece.lines;
     }
-    // The pieces' rows one after another (a copy of about a tenth of the parse's time).
+    // The pieces' rows one after another: a copy (not measured apart; handing each piece to the
+    // sink as it is would avoid it).
     if (rows_.size() < n) rows_.resize(n);
     if (header_.has_viewer && viewers_.size() < n) viewers_.resize(n);
     size_t k = 0;
