@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "estimate_uncertainty.h"
 #include "fit_stages.h"
 #include "solve.h"
 #include "util/format.h"
@@ -20,7 +21,8 @@ namespace {
 // pulled below 0, 51 iterations that stopped on the parameter tolerance 2Δcost = 150 σ̂² above the
 // optimum on the bound (b 5 standard errors off). As for the attenuation's bounds (Solve), the
 // fit is rerun with them held at 0 and kept where it lowers the cost and the data still pull
-// each below 0 (Karush-Kuhn-Tucker: ∂cost/∂θ_k ≥ 0); they stay fitted parameters on their bound;
+// each below 0 or agree with it (Karush-Kuhn-Tucker: ∂cost/∂θ_k ≥ 0 within rounding,
+// PullsAboveBound); they stay fitted parameters on their bound;
 // the uncertainty is then estimated anew.
 void RefitOnReflectanceBounds(const FitContext& fit, FitState* state) {
   const ParameterPlan& plan = state->plan;
@@ -44,8 +46,9 @@ void RefitOnReflectanceBounds(const FitContext& fit, FitState* state) {
              fit.num_threads, &before);
   Accumulate(fit.data, candidate.data(), state->loss.get(), /*with_jacobian=*/true, fit.num_threads,
              &after);
-  const bool kkt =
-      std::all_of(indices.begin(), indices.end(), [&](int k) { return after.jtr[k] >= 0.0; });
+  const double value_norm = std::sqrt(WeightedSquareSum(fit.data, fit.num_threads));
+  const bool kkt = std::none_of(indices.begin(), indices.end(),
+                                [&](int k) { return PullsAboveBound(after, k, value_norm); });
   if (!AllFinite(candidate) || !kkt || !outcome.converged || !(after.cost < before.cost)) return;
   state->theta = candidate;
   result->termination = outcome.termination;

@@ -17,6 +17,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cmath>
 #include <memory>
 #include <vector>
 
@@ -36,6 +37,17 @@ struct NormalEquations {
   // AddSecondOrder). Summed where Accumulate is asked to (0 otherwise).
   std::array<std::array<double, kNumParameters>, kNumParameters> second_order{};
 };
+
+// Whether the cost falls, beyond rounding, as θ_k rises from its bound 0 at the point `sums` were
+// summed at: the Karush-Kuhn-Tucker condition there fails. −∂cost/∂θ_k / √(JᵀJ)_kk is how much
+// the residuals' norm can fall by moving θ_k alone; at or below 1e-9 of the values' norm
+// `value_norm` = √Σw·|y|² (the rule of FitUncertainty::at_bound, and the precision asked of an
+// exact fit) it is rounding, of either sign. Exact data, whose truth is on the bound, give such a
+// gradient: judged by its sign alone, the exact fit was rejected for a worse one (random scenes
+// 755836804012 and 11000211).
+inline bool PullsAboveBound(const NormalEquations& sums, int k, double value_norm) {
+  return -sums.jtr[k] > 1e-9 * value_norm * std::sqrt(sums.jtj[k][k]);
+}
 
 // A pass's sums kept with the θ they were summed at (plain least squares, the attenuation in d:
 // Accumulate(data, theta, nullptr, true, …)), so that a stage after the solve that needs the sums

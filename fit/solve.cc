@@ -7,9 +7,9 @@
 #include <cmath>
 #include <optional>
 #include <string>
-#include <tuple>
 #include <vector>
 
+#include "estimate_uncertainty.h"
 #include "initialize.h"
 #include "sample_cost.h"
 
@@ -224,13 +224,14 @@ struct BoundCandidate {
 };
 
 // From `entry` (its held coefficients set to 0) and, with `search`, from a search of the reduced
-// plan's own; the better of the two (feasible, then Karush-Kuhn-Tucker, then cost). The search
-// alone can land in another basin than the one the entry was chosen in (measured on random
-// scenes: the multi-start's start at cost 1e-22 of exact data, the bound's search at 1e-7).
+// plan's own; the better of the two (feasible, then the lower cost). The search alone can land in
+// another basin than the one the entry was chosen in (measured on random scenes: the
+// multi-start's start at cost 1e-22 of exact data, the bound's search at 1e-7).
 BoundCandidate SolveOnBounds(const FitData& data, const ParameterPlan& plan,
                              const std::vector<int>& held, const ceres::LossFunction* loss,
                              const FitOptions& options, int num_threads, double initial_cost,
-                             const std::array<double, kNumParameters>& entry, bool search) {
+                             const std::array<double, kNumParameters>& entry, bool search,
+                             double value_norm) {
   ParameterPlan active = plan;
   for (int k : held) active.Fix(k, 0.0, "");
   const auto solve_from = [&](const std::array<double, kNumParameters>& start) {
@@ -256,17 +257,22 @@ BoundCandidate SolveOnBounds(const FitData& data, const ParameterPlan& plan,
     NormalEquations sums;
     Accumulate(data, candidate.theta.data(), loss, /*with_jacobian=*/true, num_threads, &sums);
     candidate.cost = sums.cost;
-    // Karush-Kuhn-Tucker: at a minimum on the bound 0, ∂cost/∂coefficient = (Jᵀr)_k ≥ 0.
-    candidate.kkt =
-        std::all_of(held.begin(), held.end(), [&](int k) { return sums.jtr[k] >= 0.0; });
+    // Karush-Kuhn-Tucker: at a minimum on the bound 0, ∂cost/∂coefficient = (Jᵀr)_k ≥ 0
+    // (within rounding: PullsAboveBound).
+    candidate.kkt = std::none_of(held.begin(), held.end(),
+                                 [&](int k) { return PullsAboveBound(sums, k, value_norm); });
     return candidate;
   };
   BoundCandidate best = solve_from(entry);
   if (!search) return best;
   BoundCandidate searched = solve_from(FindInitialGuess(data, active).theta);
   searched.outcome.iterations += best.outcome.iterations;
-  const auto rank = [](const BoundCandidate& c) { return std::make_tuple(!c.feasible, !c.kkt); };
-  if (rank(searched) < rank(best) || (rank(searched) == rank(best) && searched.cost < best.cost)) {
+  // Not Karush-Kuhn-Tucker before the cost: at an exact fit ∂cost/∂coefficient is rounding, of
+  // either sign, and a wrong basin's minimum that fulfils the condition beat the exact one
+  // (random scene 755836804012: cost 2.9e-30 from the entry, 8.8e-7 from the search, s 0.034
+  // where its truth was 17008). A candidate that fails it is finished by the bounded fit (Solve).
+  if ((searched.feasible && !best.feasible) ||
+      (searched.feasible == best.feasible && searched.cost < best.cost)) {
     return searched;
   }
   best.outcome.iterations = searched.outcome.iterations;
@@ -309,16 +315,16 @@ void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunc
       active_sets.push_back({kAttLinear});
       if (plan.free[kAttQuadratic]) active_sets.push_back({kAttLinear, kAttQuadratic});
       std::optional<BoundCandidate> best;
+      const double value_norm = std::sqrt(WeightedSquareSum(data, num_threads));
       for (const std::vector<int>& held : active_sets) {
-        BoundCandidate candidate = SolveOnBounds(data, plan, held, loss, options, num_threads,
-                                                 result->initial_cost, entry, search_on_bounds);
+        BoundCandidate candidate =
+            SolveOnBounds(data, plan, held, loss, options, num_threads, result->initial_cost, entry,
+                          search_on_bounds, value_norm);
         result->iterations += candidate.outcome.iterations;
         if (!candidate.feasible) continue;
-        // Fulfilling the condition first, then the lower cost.
-        if (!best || (candidate.kkt && !best->kkt) ||
-            (candidate.kkt == best->kkt && candidate.cost < best->cost)) {
-          best = std::move(candidate);
-        }
+        // The lowest cost, whether or not it fulfils the condition (see SolveOnBounds): where it
+        // does not, the bounded fit below starts from it and can only lower the cost further.
+        if (!best || candidate.cost < best->cost) best = std::move(candidate);
       }
       if (best) {
         *theta = best->theta;

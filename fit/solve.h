@@ -38,9 +38,10 @@ double RobustSigma(const FitData& data, const double* theta, int channels);
 // `result` (iterations, termination, convergence, a warning where the samples need a < 0; the
 // initial cost where it is still NaN): in the centred gauge where the plan allows. Where the
 // centred optimum lies outside b, c ≥ 0, the constrained optimum is on a bound: each way of
-// holding the free ones of b and c at 0 ({c}, {b}, {b, c}) is fitted and the best feasible one
-// that satisfies the Karush-Kuhn-Tucker condition is taken; the held coefficients stay fitted
-// parameters that ended on their bound. Holding a bound instead of leaving it to Ceres' box
+// holding the free ones of b and c at 0 ({c}, {b}, {b, c}) is fitted and the feasible one of
+// lowest cost is taken; where it does not satisfy the Karush-Kuhn-Tucker condition (a held
+// coefficient wants to be positive) the bounded fit continues from it. The held coefficients stay
+// fitted parameters that ended on their bound. Holding a bound instead of leaving it to Ceres' box
 // constraints matters: Levenberg-Marquardt crawls where a bound cuts every step short (measured:
 // 100 iterations, not converged, against 8), and which coefficient belongs on its bound is not
 // always the one the unconstrained optimum has negative (measured: holding c where b belonged

@@ -10,7 +10,8 @@
 // The seeds change from run to run (a base seed from the clock; the scale test's is fixed, see
 // there); every failure prints its seed.
 // PHONGFIT_RANDOM_SEED=S replays trials S, S+1, …; PHONGFIT_RANDOM_SCENES=N sets how many (300 by
-// default), PHONGFIT_RANDOM_SAMPLES=M the samples a scene (3000). Every failure found is kept in
+// default), PHONGFIT_RANDOM_SAMPLES=M the samples a scene (3000), PHONGFIT_TRACE=1 prints each
+// fit's stages and Ceres' iterations (FitOptions::trace). Every failure found is kept in
 // kRegressionSeeds and runs every time.
 #include <gtest/gtest.h>
 
@@ -42,7 +43,15 @@ constexpr uint64_t kRegressionSeeds[] = {1003, 1009, 1024, 1037, 1056, 1061, 107
                                          1214, 1221, 1298, 5231, 5293, 9009, 9184, 20557, 22468,
                                          40209,
                                          // .ci/sanitize, 2026-12-15: kd 4.6× low, not named
-                                         437000191203};
+                                         437000191203,
+                                         // CI, 2026-12-23: s 0.034 (truth 17008), usable; the
+                                         // bound's search beat the exact fit on the sign of a
+                                         // rounding-level gradient (solve.cc SolveOnBounds)
+                                         755836804012,
+                                         // 2026-12-23: not usable, kd.r 1.8e-6 off, not named;
+                                         // the refit with ks.r held at 0 reached 1e-30 but was
+                                         // refused on the sign of a rounding-level gradient
+                                         11000211};
 
 // Where the fit names parameter `index`: in fit.fixed (the plan left it out, with a reason), in
 // fit.unconstrained (the data do not determine it), in a warning, or nowhere.
@@ -124,6 +133,7 @@ std::string RunTrial(uint64_t seed, bool* valid) {
   if (!*valid) return "";
   FitOptions options;
   options.num_threads = 1;
+  options.trace = std::getenv("PHONGFIT_TRACE") != nullptr;
   FitResult result;
   try {
     result = FitMaterial(BuildFitData(trial.scene, trial.samples, trial.truth.model), options);
