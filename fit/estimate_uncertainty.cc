@@ -107,6 +107,11 @@ RobustSums AccumulateRobust(const FitData& data, const double* theta,
 
 }  // namespace
 
+double RoundingSigma(double value_norm, size_t residuals) {
+  return 16.0 * std::numeric_limits<double>::epsilon() * value_norm /
+         std::sqrt(static_cast<double>(std::max<size_t>(residuals, 1)));
+}
+
 // Σ w·|y|² over the samples, in chunks reduced in order (reproducible bits).
 double WeightedSquareSum(const FitData& data, int num_threads) {
   const size_t num_chunks = (data.size() + kSampleChunkSize - 1) / kSampleChunkSize;
@@ -286,6 +291,7 @@ class UncertaintyAnalysis {
     if (!EstimateSigma()) return out_;
     ChooseNoiseModel();
     ComputeCovariance();
+    MeasureStopDistance();
     ReportStandardErrors();
     CheckOutlierShift();
     return out_;
@@ -547,8 +553,7 @@ class UncertaintyAnalysis {
     // σ̂ would otherwise be the rounding of one fit's sums, and the intervals would claim more
     // digits than double precision resolves along the worst-determined directions (measured: ks
     // 1e-5 off where a single sample sees a highlight of s ≈ 1e5, with intervals of 1e-9).
-    const double rounding_sigma = 16.0 * std::numeric_limits<double>::epsilon() * value_norm_ /
-                                  std::sqrt(static_cast<double>(out_.residuals));
+    const double rounding_sigma = RoundingSigma(value_norm_, out_.residuals);
     out_.residual_sigma = std::max(std::sqrt(2.0 * cost_ / dof_), rounding_sigma);
     return true;
   }
@@ -605,6 +610,7 @@ class UncertaintyAnalysis {
     // the rows and columns of the rest, with the null directions of that block left out as in
     // AnalyseSpectrum.
     conditional_ = covariance_;
+    rest_inverse_ = pseudo_inverse_;
     for (int a = 0; a < q_; ++a) {
       if (!at_bound_[a]) rest_.push_back(a);
     }
@@ -629,8 +635,46 @@ class UncertaintyAnalysis {
     }
     const Eigen::MatrixXd c_rest = CovarianceOf(p_rest, b_rest);
     conditional_ = Eigen::MatrixXd::Zero(q_, q_);
+    rest_inverse_ = Eigen::MatrixXd::Zero(q_, q_);
     for (int a = 0; a < r; ++a) {
-      for (int b = 0; b < r; ++b) conditional_(rest_[a], rest_[b]) = c_rest(a, b);
+      for (int b = 0; b < r; ++b) {
+        conditional_(rest_[a], rest_[b]) = c_rest(a, b);
+        rest_inverse_(rest_[a], rest_[b]) = p_rest(a, b);
+      }
+    }
+  }
+
+  // Least squares: how far θ is from the minimum of the fit's own linear model (FitUncertainty::
+  // stop_distance), over the parameters determined and off their bounds (those on one are the
+  // bound's answer, their gradient pointing out of it): √(gᵀP·g)/σ with P the pseudo-inverse of
+  // the curvature there, σ = σ̂ but at least kStopRoundingSlack times its floor. At a minimum g is
+  // the data's noise or rounding, and so is the distance; a solve stopped by a tolerance while
+  // crawling along a curved valley has a linear model that still points far along it.
+  void MeasureStopDistance() {
+    if (loss_ != nullptr) return;
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(q_);
+    for (int a : rest_) {
+      if (!in_null_[a]) g(a) = gradient_(active_[a]) / scale_(a);
+    }
+    const double sigma = std::max(out_.residual_sigma,
+                                  kStopRoundingSlack * RoundingSigma(value_norm_, out_.residuals));
+    const Eigen::VectorXd step = -(rest_inverse_ * g);  // in scaled units
+    // P is positive semi-definite: a negative quadratic form is rounding.
+    const double d2 = std::max(-g.dot(step), 0.0);
+    out_.stop_distance = sigma > 0.0 ? std::sqrt(d2) / sigma : 0.0;
+    // The step's largest change, judged as ProbeNonConvergence judges a probe's
+    // (post_fit_checks.cc): reflectances against the largest of them, log s absolutely, b and c
+    // against themselves.
+    double reflectance = 0.0;
+    for (int k = kKa; k < kLogShininess; ++k) reflectance = std::max(reflectance, theta_[k]);
+    for (int a : rest_) {
+      const int j = active_[a];
+      const double change = std::abs(step(a) / scale_(a));
+      const double reference = j == kLogShininess  ? 1.0
+                               : j < kLogShininess ? reflectance
+                                                   : std::abs(theta_[j]);
+      const double relative = change / reference;
+      if (std::isfinite(relative)) out_.stop_step = std::max(out_.stop_step, relative);
     }
   }
 
@@ -775,6 +819,7 @@ class UncertaintyAnalysis {
   // bound; the positions in `active_` not at a bound.
   Eigen::MatrixXd covariance_, conditional_;
   std::vector<int> rest_;
+  Eigen::MatrixXd rest_inverse_;  // the pseudo-inverse of S over `rest_` (0 elsewhere)
 };
 
 }  // namespace

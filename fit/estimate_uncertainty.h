@@ -38,6 +38,23 @@ constexpr size_t kMinHighlightSamples = 3;
 // Σ w·|y|² over the samples, in chunks reduced in order (reproducible bits).
 double WeightedSquareSum(const FitData& data, int num_threads);
 
+// The floor of σ̂ over `residuals` values of norm `value_norm`: no residual is known below the
+// rounding of its own computation, a dozen or so operations each off by up to ε of the value
+// (16ε of the values' rms).
+double RoundingSigma(double value_norm, size_t residuals);
+
+// The farthest a converged solve may end from its linear model's minimum, in its standard errors
+// (FitUncertainty::stop_distance): one, so that the errors it reports cover how far it may be
+// from the minimum. Farther, the fit did not converge, whatever stopped it.
+constexpr double kMaxStopDistance = 1.0;
+// ... its standard errors counted in σ̂ or, where larger, this many times σ̂'s floor
+// (RoundingSigma). On exact data the residuals are rounding, which is not independent of the
+// model (and the per-pixel fit's projected cost is only piecewise smooth where pixels' values
+// rest on 0): measured, a per-pixel fit exact to 1e-6 with kd and ks on their bounds
+// (varying_fit_test's RecoversKdAndKsOnTheirBounds) stopped 4.4 of the floor's standard errors
+// from that minimum.
+constexpr double kStopRoundingSlack = 10.0;
+
 // The samples whose fitted highlight, ks·Is·f_att·spec^s in some channel, exceeds
 // kVisibleHighlight of the value predicted there (by θ), counted up to `enough`.
 size_t SamplesShowingHighlight(const FitData& data, const double* theta, size_t enough);

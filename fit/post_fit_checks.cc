@@ -58,6 +58,27 @@ void RefitOnReflectanceBounds(const FitContext& fit, FitState* state) {
   fit.trace->Mark("refit on reflectance bounds");
 }
 
+// A solve that ended farther from its linear model's minimum than the standard errors say it may
+// be did not converge, whatever stopped it (FitUncertainty::stop_distance): measured on random
+// noise-free scenes, scene 12001186 (a highlight of s ≈ 8400 seen by few samples) stopped on
+// Ceres' parameter tolerance after 67 steps of ever less along the ks-s valley, rmse 2.5e-8 of
+// the values and ks 3× its truth, called converged and usable.
+void CheckStopDistance(FitState* state) {
+  FitResult& result = state->result;
+  const double distance = result.uncertainty.stop_distance;
+  // 1e-6: the precision asked of an exact fit (as in ProbeNonConvergence). On exact data a solve
+  // that stopped a hair from the minimum (rmse 1e-12 of the values, say) has residuals its model
+  // explains all of, so a distance of √(m − p) in its own σ̂, and a step far below it.
+  if (!result.converged || !(distance > kMaxStopDistance) ||
+      !(result.uncertainty.stop_step > 1e-6)) {
+    return;
+  }
+  result.converged = false;
+  result.termination = "it stopped " + FormatShort(distance) +
+                       " standard errors from the minimum of its linear model (" +
+                       result.termination + ")";
+}
+
 // A fit that did not converge is not at a minimum, and a user must know which values to
 // distrust: a few more iterations from where it stopped show the parameters still moving
 // (measured on random noise-free scenes: where one or two samples see a narrow highlight, ks
@@ -161,6 +182,7 @@ void CheckMissedHighlight(const FitContext& fit, FitState* state) {
 
 void CheckSolution(const FitContext& fit, FitState* state) {
   RefitOnReflectanceBounds(fit, state);
+  CheckStopDistance(state);
   ProbeNonConvergence(fit, state);
   CheckMissedHighlight(fit, state);
 }

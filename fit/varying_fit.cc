@@ -212,15 +212,6 @@ constexpr int kMinLobeSamples = 4;
 // others', the bound kMinKsSeparation puts on ks). Above it the lobe's width trades with the
 // highlight's height and s would be the noise's.
 constexpr double kMaxLobeInflation = 1e3;
-// The farthest a converged solve may end from its linear model's minimum, in its standard errors
-// (StopDistance): one, so that the errors it reports cover how far it may be from the minimum.
-constexpr double kMaxStopDistance = 1.0;
-// ... its standard errors counted in σ̂ or, where larger, this many times σ̂'s floor
-// (RoundingSigma). On exact data the residuals are rounding, which is not independent of the
-// model (and the projected cost is only piecewise smooth where pixels' values rest on 0):
-// measured, a fit exact to 1e-6 with kd and ks on their bounds (varying_fit_test's
-// RecoversKdAndKsOnTheirBounds) stopped 4.4 of the floor's standard errors from that minimum.
-constexpr double kStopRoundingSlack = 10.0;
 
 // The prior of a shrinkage pass (varying_fit.h): λ pseudo-samples per pixel that say kd = kd0
 // (and, for an own ks, ks = ks0), each with a typical sample's information.
@@ -1035,14 +1026,6 @@ Eigen::MatrixXd CovarianceOf(const ProjectedSums& sums, const std::vector<int>& 
     for (int b = 0; b < p; ++b) covariance(kept[a], kept[b]) = sigma2 * inverse(a, b);
   }
   return covariance;
-}
-
-// The floor of σ̂ over `residuals` values of norm `value_norm`: no residual is known below the
-// rounding of its own computation (as in the uniform fit, estimate_uncertainty.cc: 16ε of the
-// values' rms).
-double RoundingSigma(double value_norm, size_t residuals) {
-  return 16.0 * std::numeric_limits<double>::epsilon() * value_norm /
-         std::sqrt(static_cast<double>(std::max<size_t>(residuals, 1)));
 }
 
 // σ̂ and CovarianceOf the solve's final pass; a free shared direction the data do not determine

@@ -51,7 +51,11 @@ constexpr uint64_t kRegressionSeeds[] = {1003, 1009, 1024, 1037, 1056, 1061, 107
                                          // 2026-12-23: not usable, kd.r 1.8e-6 off, not named;
                                          // the refit with ks.r held at 0 reached 1e-30 but was
                                          // refused on the sign of a rounding-level gradient
-                                         11000211};
+                                         11000211,
+                                         // 2026-12-23: usable, rmse 2.5e-8 of the values, ks 3×
+                                         // its truth: stopped on the parameter tolerance while
+                                         // crawling (post_fit_checks.cc CheckStopDistance)
+                                         12001186};
 
 // Where the fit names parameter `index`: in fit.fixed (the plan left it out, with a reason), in
 // fit.unconstrained (the data do not determine it), in a warning, or nowhere.

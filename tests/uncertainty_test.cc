@@ -1,11 +1,13 @@
 // Standard errors, condition numbers and null directions at the solution.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "estimate_uncertainty.h"
 #include "parameter_plan.h"
@@ -222,6 +224,46 @@ TEST(UncertaintyTest, ParameterAtItsLowerBoundIsReportedAndTheRestIsConditional)
   for (const auto& [index, value] : conditional.uncertainty.standard_error) {
     ASSERT_EQ(se.count(index), 1u) << ParameterName(index);
     EXPECT_NEAR(se[index] / value, 1.0, 1e-3) << ParameterName(index);
+  }
+}
+
+TEST(UncertaintyTest, StopDistanceCountsTheStandardErrorsToTheMinimum) {
+  // At the fit's minimum the Gauss-Newton step is the noise's: far below one standard error.
+  // From θ moved off it, the cost is quadratic to first order, so the distance in standard errors
+  // is √(2·Δcost)/σ̂ with Δcost the rise above the minimum, σ̂ the moved point's own; with the
+  // costs from σ̂ = √(2·cost/(m − p)) that is √((m − p)·(σ̂² − σ̂₀²))/σ̂.
+  const Scene scene = SphereScene({DirectionalLight(2, 3, 4)}, {0.3, 0.3, 0.3});
+  const Material truth = MakeMaterial(20.0, {1.0, 0.0, 0.0});
+  const FitData data = SynthAbsolute(scene, truth, 5000, 1e-4, 7);
+  const FitResult result = FitMaterial(data, FitOptions());
+  ASSERT_TRUE(result.usable) << result.UnusableReason();
+  EXPECT_LT(result.uncertainty.stop_distance, 0.1);
+  std::vector<int> free;
+  double se_kd = 0.0;
+  for (const auto& [index, se] : result.uncertainty.standard_error) {
+    free.push_back(index);
+    if (index == kKd) se_kd = se;
+  }
+  ASSERT_GT(se_kd, 0.0);
+  const auto theta = MaterialToTheta(result.material);
+  const FitUncertainty at_minimum =
+      EstimateUncertainty(data, theta.data(), free, nullptr, "", 3, /*num_threads=*/1);
+  EXPECT_LT(at_minimum.stop_distance, 0.1);
+  for (double k : {3.0, 30.0}) {
+    auto moved = theta;
+    moved[kKd] += k * se_kd;
+    const FitUncertainty u =
+        EstimateUncertainty(data, moved.data(), free, nullptr, "", 3, /*num_threads=*/1);
+    const double dof = static_cast<double>(u.residuals - u.parameters);
+    const double sigma = u.residual_sigma, sigma0 = at_minimum.residual_sigma;
+    const double expected = std::sqrt(dof * (sigma * sigma - sigma0 * sigma0)) / sigma;
+    EXPECT_GT(expected, k);  // kd.r's standard error is its marginal one: at least k
+    EXPECT_NEAR(u.stop_distance / expected, 1.0, 0.02) << k;
+    // Its step takes kd.r back by k standard errors (relative to the largest reflectance, kd.r),
+    // to first order, and moves the rest by less.
+    double largest = 0.0;
+    for (int j = kKa; j < kLogShininess; ++j) largest = std::max(largest, moved[j]);
+    EXPECT_NEAR(u.stop_step / (k * se_kd / largest), 1.0, 0.05) << k;
   }
 }
 

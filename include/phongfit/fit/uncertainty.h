@@ -64,6 +64,15 @@ struct FitUncertainty {
   // (an upper limit), θ̂ − 1.645·SE at an upper one, SE the unconditional standard error; in
   // θ's units (log s at kLogShininess).
   std::vector<std::pair<int, double>> bound_limit;
+  // Least squares: how far θ is from the minimum of the fit's linear model, in standard errors,
+  // √(gᵀ(JᵀJ)⁻¹g)/σ̂ over the parameters determined and off their bounds (σ̂ at least ten times
+  // its rounding floor). Near 0 at a minimum; above kMaxStopDistance (1) the fit is reported as
+  // not converged, whatever stopped the solver. 0 for a robust loss.
+  double stop_distance = 0.0;
+  // ... and the largest change that model's step, −(JᵀJ)⁻¹g, makes to one of those parameters:
+  // reflectances relative to the largest reflectance, log s absolutely, b and c relative to
+  // themselves.
+  double stop_step = 0.0;
   // A robust loss: the fraction of the m residuals with ρ' ≤ ½ (down-weighted to at most half).
   double downweighted_fraction = 0.0;
   double robust_sigma = 0.0;  // set by FitMaterial: 1.4826·median|√w·r| at the solution
