@@ -189,6 +189,11 @@ nlohmann::json UncertaintyToJson(const FitResult& result) {
   out["parameters"] = u.parameters;
   out["residual_sigma"] = u.residual_sigma;
   out["condition_number"] = u.condition_number;
+  // In standard errors: the same in any units. Least squares only (0 and left out for a robust
+  // loss); finite wherever the solution is, but never written otherwise.
+  if (result.options.loss == LossType::kNone && std::isfinite(u.stop_distance)) {
+    out["stop_distance"] = u.stop_distance;
+  }
   nlohmann::json se = nlohmann::json::object();
   for (const auto& [index, value] : u.standard_error) {
     if (index == kLogShininess) {
