@@ -19,18 +19,22 @@ namespace {
 // Reflectances (ka, kd, ks) that ended on their bound 0 were stopped there by Ceres' box
 // constraint, which cuts Levenberg-Marquardt's steps short along the bound: measured, with ks.r
 // pulled below 0, 51 iterations that stopped on the parameter tolerance 2Δcost = 150 σ̂² above the
-// optimum on the bound (b 5 standard errors off). As for the attenuation's bounds (Solve), the
-// fit is rerun with them held at 0 and kept where it lowers the cost and the data still pull
-// each below 0 or agree with it (Karush-Kuhn-Tucker: ∂cost/∂θ_k ≥ 0 within rounding,
-// PullsAboveBound); they stay fitted parameters on their bound;
-// the uncertainty is then estimated anew.
-void RefitOnReflectanceBounds(const FitContext& fit, FitState* state) {
+// optimum on the bound (b 5 standard errors off). So were a, b and c where the fit ran in the
+// user's gauge (a directional light among the samples: the centred fit holds them itself, Solve):
+// measured on random noise-free scenes, c on its bound and every step's gain a quarter of what
+// Levenberg-Marquardt's model predicted, a parameter-tolerance stop at rmse 1e-7 of the values
+// (scene 73000885, 40 samples). The fit is rerun with them held at 0 and kept where it lowers the
+// cost and the data still pull each below 0 or agree with it (Karush-Kuhn-Tucker: ∂cost/∂θ_k ≥ 0
+// within rounding, PullsAboveBound); they stay fitted parameters on their bound; the uncertainty
+// is then estimated anew.
+void RefitOnBounds(const FitContext& fit, FitState* state) {
   const ParameterPlan& plan = state->plan;
   FitResult* result = &state->result;
   ParameterPlan held = plan;
   std::vector<int> indices;
   for (const auto& [index, why] : result->uncertainty.at_bound) {
-    if (index >= kLogShininess || !plan.free[index]) continue;
+    // Not the shininess: its bounds are no answer (FitUncertainty::untrustworthy).
+    if (index == kLogShininess || !plan.free[index]) continue;
     held.Fix(index, 0.0, "");
     indices.push_back(index);
   }
@@ -55,7 +59,7 @@ void RefitOnReflectanceBounds(const FitContext& fit, FitState* state) {
   result->brief_report = outcome.brief_report;
   result->converged = outcome.converged;
   result->uncertainty = Uncertainty(fit, *state, state->plan, state->theta);
-  fit.trace->Mark("refit on reflectance bounds");
+  fit.trace->Mark("refit on bounds");
 }
 
 // A solve that ended farther from its linear model's minimum than the standard errors say it may
@@ -181,7 +185,7 @@ void CheckMissedHighlight(const FitContext& fit, FitState* state) {
 }  // namespace
 
 void CheckSolution(const FitContext& fit, FitState* state) {
-  RefitOnReflectanceBounds(fit, state);
+  RefitOnBounds(fit, state);
   CheckStopDistance(state);
   ProbeNonConvergence(fit, state);
   CheckMissedHighlight(fit, state);

@@ -22,6 +22,7 @@
 #include <glm/geometric.hpp>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "phongfit/core/error.h"
@@ -56,6 +57,12 @@ constexpr uint64_t kRegressionSeeds[] = {1003, 1009, 1024, 1037, 1056, 1061, 107
                                          // its truth: stopped on the parameter tolerance while
                                          // crawling (post_fit_checks.cc CheckStopDistance)
                                          12001186};
+
+// ... and of trials with fewer samples than the default (seed, samples).
+constexpr std::pair<uint64_t, size_t> kRegressionSeedsWithSamples[] = {
+    // 2026-12-23: usable, rmse 1e-7 of the values: c on its bound in the user's gauge, Levenberg-
+    // Marquardt's steps cut short by the box (post_fit_checks.cc RefitOnBounds)
+    {73000885, 40}};
 
 // Where the fit names parameter `index`: in fit.fixed (the plan left it out, with a reason), in
 // fit.unconstrained (the data do not determine it), in a warning, or nowhere.
@@ -130,10 +137,12 @@ std::string Judge(const Trial& trial, const FitResult& result) {
   return wrong.str();
 }
 
-// Runs one seed's trial; returns "" on success, else a message with the seed.
-std::string RunTrial(uint64_t seed, bool* valid) {
+// Runs one seed's trial with `num_samples` samples (0: PHONGFIT_RANDOM_SAMPLES, or 3000); returns
+// "" on success, else a message with the seed.
+std::string RunTrial(uint64_t seed, bool* valid, size_t num_samples = 0) {
   Trial trial;
-  *valid = MakeTrial(seed, EnvOr("PHONGFIT_RANDOM_SAMPLES", 3000), &trial);
+  if (num_samples == 0) num_samples = EnvOr("PHONGFIT_RANDOM_SAMPLES", 3000);
+  *valid = MakeTrial(seed, num_samples, &trial);
   if (!*valid) return "";
   FitOptions options;
   options.num_threads = 1;
@@ -163,6 +172,12 @@ TEST(RandomScenesTest, RegressionSeedsAreExactOrSayWhyNot) {
     const std::string failure = RunTrial(seed, &valid);
     EXPECT_TRUE(failure.empty()) << failure;
   }
+  for (const auto& [seed, samples] : kRegressionSeedsWithSamples) {
+    bool valid = false;
+    const std::string failure = RunTrial(seed, &valid, samples);
+    EXPECT_TRUE(valid) << seed;
+    EXPECT_TRUE(failure.empty()) << failure;
+  }
 }
 
 TEST(RandomScenesTest, NoConfidentWrongFits) {
@@ -170,7 +185,8 @@ TEST(RandomScenesTest, NoConfidentWrongFits) {
       std::chrono::system_clock::now().time_since_epoch().count() / 1000 % 1000000000);
   const uint64_t base = EnvOr("PHONGFIT_RANDOM_SEED", clock * 1000);
   const uint64_t count = EnvOr("PHONGFIT_RANDOM_SCENES", 300);
-  testing::RunTrials("random scenes", base, count, RunTrial);
+  testing::RunTrials("random scenes", base, count,
+                     [](uint64_t seed, bool* valid) { return RunTrial(seed, valid); });
 }
 
 }  // namespace

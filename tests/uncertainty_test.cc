@@ -218,7 +218,7 @@ TEST(UncertaintyTest, ParameterAtItsLowerBoundIsReportedAndTheRestIsConditional)
   held.fixed[kKs] = 0.0;
   const FitResult conditional = FitMaterial(data, held);
   // The same optimum: a bound reached through Ceres' box constraint once stopped 2Δcost = 150 σ̂²
-  // above it (RefitOnReflectanceBounds, fit.cc).
+  // above it (RefitOnBounds, post_fit_checks.cc).
   EXPECT_LE(result.cost, conditional.cost * (1.0 + 1e-9));
   ASSERT_EQ(conditional.uncertainty.standard_error.size(), se.size());
   for (const auto& [index, value] : conditional.uncertainty.standard_error) {
