@@ -11,7 +11,8 @@
 // there); every failure prints its seed.
 // PHONGFIT_RANDOM_SEED=S replays trials S, S+1, …; PHONGFIT_RANDOM_SCENES=N sets how many (300 by
 // default), PHONGFIT_RANDOM_SAMPLES=M the samples a scene (3000), PHONGFIT_TRACE=1 prints each
-// fit's stages and Ceres' iterations (FitOptions::trace). Every failure found is kept in
+// fit's stages and Ceres' iterations (FitOptions::trace), PHONGFIT_RANDOM_LOSS=huber|cauchy fits
+// with that loss. Every failure found is kept in
 // kRegressionSeeds and runs every time.
 #include <gtest/gtest.h>
 
@@ -147,6 +148,7 @@ std::string RunTrial(uint64_t seed, bool* valid, size_t num_samples = 0) {
   FitOptions options;
   options.num_threads = 1;
   options.trace = std::getenv("PHONGFIT_TRACE") != nullptr;
+  if (const char* loss = std::getenv("PHONGFIT_RANDOM_LOSS")) options.loss = *ParseLossType(loss);
   FitResult result;
   try {
     result = FitMaterial(BuildFitData(trial.scene, trial.samples, trial.truth.model), options);
