@@ -114,7 +114,7 @@ void SolveAndAnalyse(const FitContext& fit, const std::array<double, kNumParamet
   constexpr int kMaxScaleRounds = 4;
   for (int round = 0; round < kMaxScaleRounds; ++round) {
     Solve(fit.data, state->plan, state->loss.get(), fit.options, fit.num_threads, &state->theta,
-          &state->result, /*search_on_bounds=*/true, &state->sums);
+          &state->result, /*search_on_bounds=*/true, &state->sums, &state->attenuation_boxed);
     fit.trace->Mark("levenberg-marquardt");
     if (!fit.automatic_loss_scale) break;
     const double scale = LossScaleFactor(fit.options.loss) *
@@ -150,6 +150,7 @@ void SolveWithHolds(const FitContext& fit, const std::array<double, kNumParamete
     FitResult result;
     std::array<double, kNumParameters> theta;
     ParameterPlan plan;
+    bool attenuation_boxed;
   };
   std::optional<BeforeHold> before;
   for (int pass = 0;; ++pass) {
@@ -165,6 +166,7 @@ void SolveWithHolds(const FitContext& fit, const std::array<double, kNumParamete
         state->result.iterations = iterations;
         state->theta = before->theta;
         state->plan = before->plan;
+        state->attenuation_boxed = before->attenuation_boxed;
         state->loss = MakeLoss(fit.options.loss, state->result.loss_scale);
         break;
       }
@@ -173,7 +175,7 @@ void SolveWithHolds(const FitContext& fit, const std::array<double, kNumParamete
     const int drop =
         InseparableAttenuation(state->result.uncertainty, state->theta, state->plan, &why);
     if (drop < 0 || pass >= 2) break;
-    before = BeforeHold{state->result, state->theta, state->plan};
+    before = BeforeHold{state->result, state->theta, state->plan, state->attenuation_boxed};
     state->plan.Fix(drop, 0.0, why);
     state->theta[drop] = 0.0;
     state->result.fixed = state->plan.fixed;
@@ -192,8 +194,9 @@ void ReleaseStartHolds(const FitContext& fit, const std::vector<int>& holds, Fit
     released.Release(k);
     std::array<double, kNumParameters> free_theta = state->theta;
     FitResult free_result = state->result;
+    bool free_boxed = false;
     Solve(fit.data, released, state->loss.get(), fit.options, fit.num_threads, &free_theta,
-          &free_result);
+          &free_result, /*search_on_bounds=*/true, /*final_sums=*/nullptr, &free_boxed);
     if (!AllFinite(free_theta)) continue;
     const double held_cost = CostAt(fit, *state, state->theta);
     const double free_cost = CostAt(fit, *state, free_theta);
@@ -208,6 +211,7 @@ void ReleaseStartHolds(const FitContext& fit, const std::vector<int>& holds, Fit
     state->result.uncertainty = free_uncertainty;
     state->theta = free_theta;
     state->plan = released;
+    state->attenuation_boxed = free_boxed;
     state->result.fixed = state->plan.fixed;
   }
 }

@@ -86,6 +86,9 @@ struct FitState {
   // The last solve's pass at the θ it returned, where it has one (Solve's final_sums): the
   // uncertainty and the costs at that θ are taken from it, not summed again.
   std::optional<SumsAtTheta> sums;
+  // Whether the solve that gave θ kept a, b, c ≥ 0 by Ceres' box (Solve's attenuation_boxed):
+  // only then is a coefficient on its bound refitted held (post_fit_checks.cc RefitOnBounds).
+  bool attenuation_boxed = false;
 };
 
 // The solve's sums where they are those at θ under the current loss (plain least squares), else

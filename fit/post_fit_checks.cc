@@ -33,8 +33,12 @@ void RefitOnBounds(const FitContext& fit, FitState* state) {
   ParameterPlan held = plan;
   std::vector<int> indices;
   for (const auto& [index, why] : result->uncertainty.at_bound) {
-    // Not the shininess: its bounds are no answer (FitUncertainty::untrustworthy).
+    // Not the shininess: its bounds are no answer (FitUncertainty::untrustworthy). Nor a, b, c
+    // where no box held them (FitState::attenuation_boxed: the centred fit, its active sets): no
+    // box stopped them short, and the refit would cost a solve and three passes for nothing
+    // (measured: 0.06 s of a 0.16 s fit of 1e6 exact samples whose c is 0, one thread).
     if (index == kLogShininess || !plan.free[index]) continue;
+    if (index >= kAttConstant && !state->attenuation_boxed) continue;
     held.Fix(index, 0.0, "");
     indices.push_back(index);
   }

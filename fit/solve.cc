@@ -284,8 +284,10 @@ BoundCandidate SolveOnBounds(const FitData& data, const ParameterPlan& plan,
 // See solve.h.
 void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunction* loss,
            const FitOptions& options, int num_threads, std::array<double, kNumParameters>* theta,
-           FitResult* result, bool search_on_bounds, std::optional<SumsAtTheta>* final_sums) {
+           FitResult* result, bool search_on_bounds, std::optional<SumsAtTheta>* final_sums,
+           bool* attenuation_boxed) {
   if (final_sums != nullptr) final_sums->reset();
+  if (attenuation_boxed != nullptr) *attenuation_boxed = false;
   const std::array<double, kNumParameters> entry = *theta;  // the start, for the bounds
   if (options.centred_attenuation && CentredGauge::Applies(data, plan)) {
     const CentredGauge gauge(data, plan);
@@ -336,6 +338,7 @@ void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunc
       }
     }
   }
+  if (attenuation_boxed != nullptr) *attenuation_boxed = true;
   SolveWithCeres(data, plan, loss, options, num_threads, /*bound_attenuation=*/true, 0.0, theta,
                  result, final_sums);
 }

@@ -50,11 +50,14 @@ double RobustSigma(const FitData& data, const double* theta, int channels);
 // solves, where a search for each would cost more than the solves). `options` are in the data's
 // units (PreparedData::ScaledOptions); `loss` may be null. `final_sums`, where given, is set to
 // the sums of the solve's last pass at the θ it returns where it has them (plain least squares,
-// not centred: SampleCostFunction::SumsAt), and reset otherwise.
+// not centred: SampleCostFunction::SumsAt), and reset otherwise. `attenuation_boxed`, where
+// given, is set to whether the returned θ comes from a solve that kept a, b, c ≥ 0 by Ceres' box
+// constraints (the user's gauge, or the centred fit's bounded finish), where a coefficient on its
+// bound may have been stopped short there; the centred fit and its active sets hold no box.
 void Solve(const FitData& data, const ParameterPlan& plan, const ceres::LossFunction* loss,
            const FitOptions& options, int num_threads, std::array<double, kNumParameters>* theta,
            FitResult* result, bool search_on_bounds = true,
-           std::optional<SumsAtTheta>* final_sums = nullptr);
+           std::optional<SumsAtTheta>* final_sums = nullptr, bool* attenuation_boxed = nullptr);
 
 }  // namespace phongfit
 
