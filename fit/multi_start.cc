@@ -47,7 +47,11 @@ std::array<double, kNumParameters> ChooseStart(const FitData& data, const Parame
   };
   // Every start with s held; the two best then with s free (a start whose s-held cost is far
   // behind is in no better basin once s moves: measured over the random scenes, the winner was
-  // always among the two best).
+  // always among the two best), and the search's best point too, wherever it ranks: ten
+  // iterations with s held do not always reach a basin's floor, and where a few samples see a
+  // narrow highlight every held cost is the misfit of the rest, within 25% of each other
+  // (measured: random scene 121004191, the search's s = 12922 third of seven, the two freed went
+  // to s = 0.36 and 4e5, the truth 35373).
   std::vector<std::pair<double, std::array<double, kNumParameters>>> held_fits;
   for (const std::array<double, kNumParameters>& start : candidates) {
     std::array<double, kNumParameters> theta = start;
@@ -58,19 +62,26 @@ std::array<double, kNumParameters> ChooseStart(const FitData& data, const Parame
     Solve(on, held, nullptr, quick, threads, &theta, &scratch, /*search_on_bounds=*/false);
     held_fits.emplace_back(cost_at(theta), theta);
   }
+  // held_fits[0] is the search's best (candidates[0]); it is freed whatever its rank.
+  const std::array<double, kNumParameters> search_fit = held_fits[0].second;
   std::sort(held_fits.begin(), held_fits.end(),
             [](const auto& x, const auto& y) { return x.first < y.first; });
   constexpr size_t kFreed = 2;
-  for (size_t k = 0; k < std::min(kFreed, held_fits.size()); ++k) {
-    std::array<double, kNumParameters> theta = held_fits[k].second;
+  std::vector<std::array<double, kNumParameters>> freed;
+  for (size_t k = 0; k < std::min(kFreed, held_fits.size()); ++k)
+    freed.push_back(held_fits[k].second);
+  if (std::none_of(freed.begin(), freed.end(), [&](const auto& f) { return f == search_fit; })) {
+    freed.push_back(search_fit);
+  }
+  for (const std::array<double, kNumParameters>& from : freed) {
+    std::array<double, kNumParameters> theta = from;
     FitResult scratch;
     scratch.initial_cost = NAN;
     Solve(on, plan, nullptr, quick, threads, &theta, &scratch, /*search_on_bounds=*/false);
     const double cost = cost_at(theta);
     if (options.trace) {
       std::fprintf(stderr, "phongfit trace: start s = %.6g → s = %.6g: cost %.6g\n",
-                   std::exp(held_fits[k].second[kLogShininess]), std::exp(theta[kLogShininess]),
-                   cost);
+                   std::exp(from[kLogShininess]), std::exp(theta[kLogShininess]), cost);
     }
     if (cost < best_cost) best_cost = cost, best = theta;
   }

@@ -57,7 +57,10 @@ constexpr uint64_t kRegressionSeeds[] = {1003, 1009, 1024, 1037, 1056, 1061, 107
                                          // 2026-12-23: usable, rmse 2.5e-8 of the values, ks 3×
                                          // its truth: stopped on the parameter tolerance while
                                          // crawling (post_fit_checks.cc CheckStopDistance)
-                                         12001186};
+                                         12001186,
+                                         // 2026-12-23: usable, s 0.28 (truth 35373): the
+                                         // search's best start was never freed (multi_start.cc)
+                                         121004191};
 
 // ... and of trials with fewer samples than the default (seed, samples).
 constexpr std::pair<uint64_t, size_t> kRegressionSeedsWithSamples[] = {
