@@ -512,8 +512,8 @@ class UncertaintyAnalysis {
       if (in_null_[a]) continue;
       const int j = active_[a];
       // The pull, in units of the residuals' norm: |∂cost/∂θ_j| / √A_jj above rounding.
-      const double pull = gradient_(j) / scale_(a);
-      const bool pulled_down = pull > 1e-9 * value_norm_, pulled_up = pull < -1e-9 * value_norm_;
+      const bool pulled_down = PullsAboveBound(-gradient_(j), scale_(a), value_norm_);
+      const bool pulled_up = PullsAboveBound(gradient_(j), scale_(a), value_norm_);
       std::string why;
       if (j == kLogShininess) {
         if (theta_[j] <= std::log(kMinShininess) + 1e-9) {
@@ -663,17 +663,11 @@ class UncertaintyAnalysis {
     const double d2 = std::max(-g.dot(step), 0.0);
     out_.stop_distance = sigma > 0.0 ? std::sqrt(d2) / sigma : 0.0;
     // The step's largest change, judged as ProbeNonConvergence judges a probe's
-    // (post_fit_checks.cc): reflectances against the largest of them, log s absolutely, b and c
-    // against themselves.
-    double reflectance = 0.0;
-    for (int k = kKa; k < kLogShininess; ++k) reflectance = std::max(reflectance, theta_[k]);
+    // (ChangeReference).
     for (int a : rest_) {
       const int j = active_[a];
-      const double change = std::abs(step(a) / scale_(a));
-      const double reference = j == kLogShininess  ? 1.0
-                               : j < kLogShininess ? reflectance
-                                                   : std::abs(theta_[j]);
-      const double relative = change / reference;
+      const double change = step(a) / scale_(a);
+      const double relative = std::abs(change) / ChangeReference(theta_, j, theta_[j] + change);
       if (std::isfinite(relative)) out_.stop_step = std::max(out_.stop_step, relative);
     }
   }

@@ -6,6 +6,8 @@
 
 #include <ceres/ceres.h>
 
+#include <algorithm>
+#include <cmath>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -42,6 +44,20 @@ double WeightedSquareSum(const FitData& data, int num_threads);
 // rounding of its own computation, a dozen or so operations each off by up to ε of the value
 // (16ε of the values' rms).
 double RoundingSigma(double value_norm, size_t residuals);
+
+// The precision asked of an exact fit: a change of a parameter, relative to ChangeReference, at
+// or below this is as good as converged (ProbeNonConvergence, FitUncertainty::stop_step).
+constexpr double kConvergedChange = 1e-6;
+
+// What a change of θ_k to `other` is judged against: ka, kd, ks against the largest reflectance
+// in θ, log s absolutely (a relative change of s), a, b, c against the larger of the two values.
+inline double ChangeReference(const double* theta, int k, double other) {
+  if (k == kLogShininess) return 1.0;
+  if (k > kLogShininess) return std::max(std::abs(theta[k]), std::abs(other));
+  double reflectance = 0.0;
+  for (int j = kKa; j < kLogShininess; ++j) reflectance = std::max(reflectance, theta[j]);
+  return reflectance;
+}
 
 // The farthest a converged solve may end from its linear model's minimum, in its standard errors
 // (FitUncertainty::stop_distance): one, so that the errors it reports cover how far it may be

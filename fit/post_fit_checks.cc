@@ -36,7 +36,8 @@ void RefitOnBounds(const FitContext& fit, FitState* state) {
     // Not the shininess: its bounds are no answer (FitUncertainty::untrustworthy). Nor a, b, c
     // where no box held them (FitState::attenuation_boxed: the centred fit, its active sets): no
     // box stopped them short, and the refit would cost a solve and three passes for nothing
-    // (measured: 0.06 s of a 0.16 s fit of 1e6 exact samples whose c is 0, one thread).
+    // (measured on 1e6 exact samples whose c is 0, one thread: 0.214 s against 0.155 s, medians
+    // of 7, interleaved).
     if (index == kLogShininess || !plan.free[index]) continue;
     if (index >= kAttConstant && !state->attenuation_boxed) continue;
     held.Fix(index, 0.0, "");
@@ -74,11 +75,11 @@ void RefitOnBounds(const FitContext& fit, FitState* state) {
 void CheckStopDistance(FitState* state) {
   FitResult& result = state->result;
   const double distance = result.uncertainty.stop_distance;
-  // 1e-6: the precision asked of an exact fit (as in ProbeNonConvergence). On exact data a solve
-  // that stopped a hair from the minimum (rmse 1e-12 of the values, say) has residuals its model
-  // explains all of, so a distance of √(m − p) in its own σ̂, and a step far below it.
+  // And a step beyond kConvergedChange: on exact data a solve that stopped a hair from the
+  // minimum (rmse 1e-12 of the values, say) has residuals its model explains all of, so a
+  // distance of √(m − p) in its own σ̂, and a step far below it.
   if (!result.converged || !(distance > kMaxStopDistance) ||
-      !(result.uncertainty.stop_step > 1e-6)) {
+      !(result.uncertainty.stop_step > kConvergedChange)) {
     return;
   }
   result.converged = false;
@@ -102,18 +103,13 @@ void ProbeNonConvergence(const FitContext& fit, FitState* state) {
   FitResult scratch;
   scratch.initial_cost = 0.0;
   Solve(fit.data, plan, state->loss.get(), more, fit.num_threads, &probe, &scratch);
-  double reflectance = 0.0;  // changes of ka, kd, ks are judged against the largest of them
-  for (int k = kKa; k < kLogShininess; ++k) reflectance = std::max(reflectance, theta[k]);
   std::string moving;
   for (int k : plan.FreeIndices()) {
-    const double reference = k == kLogShininess  ? 1.0
-                             : k < kLogShininess ? reflectance
-                                                 : std::max(std::abs(theta[k]), std::abs(probe[k]));
     // A coefficient at 0 that stays there did not move (0/0 would say it did).
     if (probe[k] == theta[k]) continue;
-    const double change = std::abs(probe[k] - theta[k]) / reference;
-    // 1e-6: the precision asked of an exact fit; below it a value is as good as converged.
-    if (!(change <= 1e-6)) {
+    const double change =
+        std::abs(probe[k] - theta[k]) / ChangeReference(theta.data(), k, probe[k]);
+    if (!(change <= kConvergedChange)) {
       moving += (moving.empty() ? "" : ", ") + ParameterName(k) + " (by " + FormatShort(change) +
                 (k == kLogShininess ? " in log s)" : " relative)");
     }

@@ -38,15 +38,19 @@ struct NormalEquations {
   std::array<std::array<double, kNumParameters>, kNumParameters> second_order{};
 };
 
-// Whether the cost falls, beyond rounding, as θ_k rises from its bound 0 at the point `sums` were
-// summed at: the Karush-Kuhn-Tucker condition there fails. −∂cost/∂θ_k / √(JᵀJ)_kk is how much
-// the residuals' norm can fall by moving θ_k alone; at or below 1e-9 of the values' norm
-// `value_norm` = √Σw·|y|² (the rule of FitUncertainty::at_bound, and the precision asked of an
-// exact fit) it is rounding, of either sign. Exact data, whose truth is on the bound, give such a
-// gradient: judged by its sign alone, the exact fit was rejected for a worse one (random scenes
-// 755836804012 and 11000211).
+// Whether the cost falls, beyond rounding, as a parameter rises: from its bound 0, the
+// Karush-Kuhn-Tucker condition there fails. `gradient` is ∂cost/∂θ_k, `root_curvature`
+// √(JᵀJ)_kk; −gradient/root_curvature is how much the residuals' norm can fall by moving θ_k
+// alone, and at or below 1e-9 of the values' norm `value_norm` = √Σw·|y|² (the precision asked
+// of an exact fit) it is rounding, of either sign. Exact data, whose truth is on the bound, give
+// such a gradient: judged by its sign alone, the exact fit was rejected for a worse one (random
+// scenes 755836804012 and 11000211). FitUncertainty::at_bound's "pulled" takes the same rule.
+inline bool PullsAboveBound(double gradient, double root_curvature, double value_norm) {
+  return -gradient > 1e-9 * value_norm * root_curvature;
+}
+// ... at the point `sums` were summed at.
 inline bool PullsAboveBound(const NormalEquations& sums, int k, double value_norm) {
-  return -sums.jtr[k] > 1e-9 * value_norm * std::sqrt(sums.jtj[k][k]);
+  return PullsAboveBound(sums.jtr[k], std::sqrt(sums.jtj[k][k]), value_norm);
 }
 
 // A pass's sums kept with the θ they were summed at (plain least squares, the attenuation in d:
