@@ -90,7 +90,7 @@ void FitData::SortByLight() {
   // The 8-byte arrays by scattering each into a spare one through one write cursor a light (the
   // writes are a few sequential streams, not random); the one spare array is reused, so its pages
   // are faulted in once.
-  std::vector<double> spare;
+  SampleArray<double> spare;
   auto scatter = [&](auto& v, auto& buffer) {
     if (v.empty()) return;
     std::vector<size_t> cursor(start.begin(), start.end() - 1);
@@ -116,8 +116,8 @@ void FitData::SortByLight() {
     for (size_t i = 0; i < size(); ++i) spare[cursor[light[i]]++] = observed[i][c];
     for (size_t k = 0; k < size(); ++k) observed[k][c] = spare[k];
   }
-  spare = std::vector<double>();
-  std::vector<int32_t> sorted_light;
+  spare = SampleArray<double>();
+  SampleArray<int32_t> sorted_light;
   scatter(light, sorted_light);  // last: the others' places come from it
 }
 
@@ -129,6 +129,16 @@ FitData EmptyFitData(const Scene& scene, ShadingModel model) {
     data.light_directional.push_back(scene.lights[l].IsDirectional() ? 1 : 0);
   }
   return data;
+}
+
+void FitData::PrefaultForWriting() const {
+  phongfit::PrefaultForWriting(n_dot_l);
+  phongfit::PrefaultForWriting(spec_base);
+  phongfit::PrefaultForWriting(log_spec);
+  phongfit::PrefaultForWriting(distance);
+  phongfit::PrefaultForWriting(light);
+  phongfit::PrefaultForWriting(observed);
+  phongfit::PrefaultForWriting(weight);
 }
 
 void FitData::ReserveAdvised(size_t n, bool with_weight) {
@@ -148,6 +158,56 @@ FitDataBuilder::FitDataBuilder(const Scene& scene, ShadingModel model)
 
 void FitDataBuilder::Begin(size_t expected_rows, bool /*has_viewer*/, bool has_weight) {
   data_.ReserveAdvised(expected_rows, has_weight);
+  expected_rows_ = expected_rows;
+  has_weight_ = has_weight;
+}
+
+template <typename Place>
+std::vector<Place> PlacesInLightOrder(const std::vector<int32_t>& light, size_t num_lights) {
+  std::vector<Place> cursor(num_lights + 1, 0);  // light l's rows start at cursor[l]
+  for (int32_t l : light) ++cursor[l + 1];
+  for (size_t l = 0; l < num_lights; ++l) cursor[l + 1] += cursor[l];
+  std::vector<Place> place;
+  place.reserve(light.size());
+  AdviseHugePages(place);
+  PrefaultForWriting(place);
+  place.resize(light.size());
+  for (size_t i = 0; i < light.size(); ++i) place[i] = cursor[light[i]]++;
+  return place;
+}
+template std::vector<uint32_t> PlacesInLightOrder(const std::vector<int32_t>&, size_t);
+template std::vector<size_t> PlacesInLightOrder(const std::vector<int32_t>&, size_t);
+
+void FitDataBuilder::BeginBlocks(const std::vector<int32_t>* lights_ahead) {
+  assert(data_.size() == 0);
+  blocks_ = true;
+  // Sized, not zeroed (SampleArray): every row is written by AddBlock, its pages faulted in at
+  // once here.
+  data_.PrefaultForWriting();
+  data_.Resize(expected_rows_, has_weight_);
+  // Slots are 4 bytes a row; beyond 2^32 rows (240 GB of fit data) the rows are sorted instead.
+  if (lights_ahead == nullptr || expected_rows_ > UINT32_MAX) return;
+  assert(lights_ahead->size() == expected_rows_);
+  slot_ = PlacesInLightOrder<uint32_t>(*lights_ahead, data_.lighting.size());
+}
+
+void FitDataBuilder::AddBlock(size_t first, const SampleRow* rows, size_t n) {
+  assert(blocks_ && first + n <= data_.size());
+  size_t dropped = 0;
+  for (size_t k = 0; k < n; ++k) {
+    const SampleRow& row = rows[k];
+    const size_t at = slot_.empty() ? first + k : slot_[first + k];
+    SampleGeometry g;
+    // As Add: a zero weight, or a point at its light or the viewer, contributes nothing.
+    if (row.weight == 0.0 || !ComputeSampleGeometry(scene_, row, data_.model, &g)) {
+      data_.light[at] = FitData::kUnusableRow;
+      ++dropped;
+      continue;
+    }
+    data_.Set(at, g, row.light, row.value);
+    if (has_weight_) data_.weight[at] = row.weight;
+  }
+  block_dropped_ += dropped;
 }
 
 void FitDataBuilder::Add(const SampleRow& row) {
@@ -161,7 +221,20 @@ void FitDataBuilder::Add(const SampleRow& row) {
 }
 
 FitData FitDataBuilder::Finish() {
-  data_.SortByLight();
+  if (blocks_) {
+    // The unusable rows out, in order (a sorted order stays sorted), and, as Add keeps them, no
+    // weights where every kept row's is 1.
+    data_.dropped += block_dropped_.exchange(0);
+    if (data_.dropped > 0) {
+      data_.Resize(data_.RemoveUnusableRows([](size_t, size_t) {}), has_weight_);
+    }
+    if (std::all_of(data_.weight.begin(), data_.weight.end(), [](double w) { return w == 1.0; })) {
+      data_.weight = SampleArray<double>();
+    }
+    slot_ = std::vector<uint32_t>();
+    blocks_ = false;
+  }
+  data_.SortByLight();  // nothing to do where the rows came in their places
   return std::move(data_);
 }
 
@@ -178,8 +251,7 @@ void AppendRowsFrom(const Scene& scene, size_t n, bool has_weight, int num_threa
   const size_t base = data->size();
   const bool with_weight = has_weight || !data->weight.empty();
   if (with_weight && data->weight.empty()) data->weight.assign(base, 1.0);
-  // Zero-filled on this thread: with the huge-page advice, a few dozen page faults and a memset;
-  // the terms are the work worth spreading.
+  // Sized, not zeroed (SampleArray): every row is written below (its terms, or kUnusable).
   data->Resize(base + n, with_weight);
   constexpr int32_t kUnusable = FitData::kUnusableRow;  // in `light`: the row is dropped below
   std::atomic<size_t> dropped{0};
@@ -219,7 +291,7 @@ FitData BuildFitDataFrom(const Scene& scene, size_t n, bool has_weight, ShadingM
   AppendRowsFrom(scene, n, has_weight, num_threads, fill_row, &data);
   // As Add keeps them: no weights where every kept row's is 1.
   if (std::all_of(data.weight.begin(), data.weight.end(), [](double w) { return w == 1.0; })) {
-    data.weight = std::vector<double>();
+    data.weight = SampleArray<double>();
   }
   data.SortByLight();
   return data;

@@ -238,7 +238,7 @@ void ToDataUnitsInPlace(const std::vector<uint8_t>& used, const RowUnits& units,
     ++kept;
   }
   data->Resize(kept, had_weight);
-  if (!any_weight) data->weight = std::vector<double>();
+  if (!any_weight) data->weight = SampleArray<double>();
   data->lighting = LightingInDataUnits(std::move(data->lighting), units.tied, light_scale);
 }
 

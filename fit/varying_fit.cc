@@ -79,11 +79,7 @@ PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
   }
   // Each row's place in light order (a stable counting sort, as FitData::SortByLight), so that
   // the data need no sort after and each row keeps its pixel.
-  std::vector<size_t> start(scene.lights.size() + 1, 0);
-  for (size_t i = 0; i < n; ++i) ++start[samples.light[i] + 1];
-  for (size_t l = 0; l < scene.lights.size(); ++l) start[l + 1] += start[l];
-  std::vector<size_t> place(n);
-  for (size_t i = 0; i < n; ++i) place[i] = start[samples.light[i]]++;
+  const std::vector<size_t> place = PlacesInLightOrder<size_t>(samples.light, scene.lights.size());
   FitData& data = out.data;
   const bool has_weight = !samples.weight.empty();
   auto resize = [&](size_t rows) {
@@ -134,7 +130,7 @@ PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
   }
   // As Add keeps them: no weights where every kept row's is 1.
   if (std::all_of(data.weight.begin(), data.weight.end(), [](double w) { return w == 1.0; })) {
-    data.weight = std::vector<double>();
+    data.weight = SampleArray<double>();
   }
   return out;
 }

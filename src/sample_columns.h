@@ -5,6 +5,7 @@
 #define PHONGFIT_SRC_SAMPLE_COLUMNS_H_
 
 #include <array>
+#include <cmath>
 #include <filesystem>
 #include <string>
 #include <string_view>
@@ -42,6 +43,11 @@ enum class RowProblem { kNone, kLight, kNormal, kNegativeWeight };
 // `viewer` receives the viewer position that out->viewer points to.
 RowProblem MakeSampleRow(const std::array<double, kNumColumns>& row, bool has_viewer,
                          bool has_weight, size_t num_lights, SampleRow* out, glm::dvec3* viewer);
+
+// Whether a light column's value indexes one of `num_lights` lights (a whole number in range).
+inline bool IsLightIndex(double light, size_t num_lights) {
+  return light >= 0 && light == std::floor(light) && light < static_cast<double>(num_lights);
+}
 
 // Why a light index is refused, for messages.
 std::string LightIndexExpectation(size_t num_lights);

@@ -49,9 +49,7 @@ std::string LightIndexExpectation(size_t num_lights) {
 RowProblem MakeSampleRow(const std::array<double, kNumColumns>& row, bool has_viewer,
                          bool has_weight, size_t num_lights, SampleRow* out, glm::dvec3* viewer) {
   const double light = row[kLight];
-  if (light < 0 || light != std::floor(light) || light >= static_cast<double>(num_lights)) {
-    return RowProblem::kLight;
-  }
+  if (!IsLightIndex(light, num_lights)) return RowProblem::kLight;
   if (!NormalizeNormal({row[kNx], row[kNy], row[kNz]}, &out->normal)) return RowProblem::kNormal;
   // Observed values may be slightly negative (dark-frame subtraction, noise): least squares
   // takes them as they are.

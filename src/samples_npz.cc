@@ -2,9 +2,11 @@
 // samples.csv's columns (light.npy, px.npy, …). np.savez stores the members; np.savez_compressed
 // deflates them (zlib). The reader streams: every column is read a block of rows at a time (a
 // read position in the file, or an inflate stream, a column), converted to double and handed on
-// row by row, so memory holds one block, not the arrays. Only what NumPy writes is read: 1-D
-// arrays of float (2, 4, 8 bytes) or integer (1, 2, 4, 8 bytes, signed or not) dtypes, either byte
-// order; zip64 sizes and offsets; no encryption and no other compression.
+// a block at a time, so memory holds a block a thread, not the arrays; where every member is
+// stored, a sink that takes blocks in any order (the fit's) is handed each block by the thread
+// that read it, the blocks read where they lie in the file on every thread. Only what NumPy writes
+// is read: 1-D arrays of float (2, 4, 8 bytes) or integer (1, 2, 4, 8 bytes, signed or not) dtypes,
+// either byte order; zip64 sizes and offsets; no encryption and no other compression.
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -12,6 +14,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <condition_variable>
@@ -33,6 +36,7 @@
 #include "phongfit/core/samples.h"
 #include "sample_columns.h"
 #include "util/format.h"
+#include "util/huge_pages.h"
 #include "util/parallel.h"
 
 namespace phongfit {
@@ -212,6 +216,23 @@ class MemberReader {
 
   uint64_t uncompressed() const { return entry_.uncompressed; }
   uint64_t consumed() const { return consumed_; }  // compressed bytes read so far
+  uint64_t produced() const { return produced_; }  // the member's bytes Read has read
+  bool stored() const { return !stream_; }
+
+  // A stored member's `n` bytes from `at` bytes into it, from any thread (Read's position stays
+  // where it is), and their CRC (crc32 from 0) for CheckRest; the range must lie in the member.
+  uint32_t ReadStoredAt(uint64_t at, void* out, size_t n) const {
+    file_.ReadAt(data_offset_ + at, out, n, what_);
+    return static_cast<uint32_t>(crc32_z(0, static_cast<const Bytef*>(out), n));
+  }
+  // Where ReadStoredAt read the `rest` bytes after Read's, the CRC of those bytes (`rest_crc`,
+  // their blocks' CRCs combined in order) completes the member's: a mismatch is a damaged member.
+  void CheckRest(uint32_t rest_crc, uint64_t rest) const {
+    const uLong crc = crc32_combine64(crc_, rest_crc, static_cast<z_off64_t>(rest));
+    if (produced_ + rest != entry_.uncompressed || crc != entry_.crc) {
+      file_.Fail(what_ + ": CRC mismatch (the archive is damaged)");
+    }
+  }
 
   void Read(void* out, size_t n) {
     if (n > entry_.uncompressed - produced_) {
@@ -340,7 +361,6 @@ struct NpyColumn {
   DType type;
   uint64_t rows = 0;
   std::unique_ptr<MemberReader> reader;
-  std::vector<unsigned char> block;
 };
 
 // Opens `entry` as a .npy array: reads its header (format 1.0 to 3.0) and checks the dtype and
@@ -409,6 +429,197 @@ struct NpzBlock {
   std::vector<glm::dvec3> viewers;
   uint64_t consumed = 0;
 };
+
+// What a block's reading needs besides its rows: each column's values as doubles, and its bytes
+// as stored where they are not float64 in this machine's byte order.
+struct ColumnScratch {
+  std::array<std::vector<double>, kNumColumns> values;
+  std::array<std::vector<unsigned char>, kNumColumns> bytes;
+};
+
+// The archive's columns, and what every block's rows are checked against.
+struct NpzColumns {
+  const ArchiveFile& file;
+  std::vector<NpyColumn*> present;
+  bool has_viewer = false, has_weight = false;
+  size_t num_lights = 0;
+};
+
+// Rows a block, for either way of reading (so that both report the same row's error): a block's
+// columns and rows (about 1.8 MB) stay in a core's cache between the reading and the sink (read +
+// build of 1e6 rows on 2 threads, bench/read_bench: 0.083 s with 8192, 0.099 s with 32768).
+constexpr size_t kBlockRows = 8192;
+// Rows a job of a block's checks where a block's reading is spread over threads: 4 jobs a block,
+// so two threads share it evenly.
+constexpr size_t kRowsPerJob = 2048;
+
+// Reads the `count` rows from `begin` into `block`: each column's bytes by read(column, out, n)
+// (its columns at once, each its own member, on `fill_threads` threads), then its rows checked in
+// jobs. ParallelFor rethrows the lowest column's or job's error: the one a reader of one column
+// and one row at a time would meet first. Where `lights_ahead` is given, each row's light must be
+// the one it holds (the archive was not changed while it was read).
+template <typename ReadColumn>
+void FillBlock(const NpzColumns& in, uint64_t begin, size_t count, int fill_threads,
+               const std::vector<int32_t>* lights_ahead, const ReadColumn& read,
+               ColumnScratch* scratch, NpzBlock* block) {
+  const ArchiveFile& file = in.file;
+  block->rows.resize(count);
+  if (in.has_viewer) block->viewers.resize(count);
+  ParallelFor(in.present.size(), fill_threads, [&](size_t j) {
+    NpyColumn* c = in.present[j];
+    std::vector<double>& v = scratch->values[c->column];
+    v.resize(count);
+    if (c->type.kind == 'f' && c->type.size == 8 && !c->type.swap) {
+      read(*c, v.data(), count * 8);  // np.savez's float64: as stored
+    } else {
+      std::vector<unsigned char>& bytes = scratch->bytes[c->column];
+      bytes.resize(count * c->type.size);
+      read(*c, bytes.data(), bytes.size());
+      for (size_t k = 0; k < count; ++k) {
+        v[k] = ElementAsDouble(c->type, &bytes[k * c->type.size]);
+      }
+    }
+    for (size_t k = 0; k < count; ++k) {
+      if (!std::isfinite(v[k])) {
+        file.Fail("array '" + c->array + "', row " + std::to_string(begin + k) +
+                  ": expected a finite number (got " + FormatShort(v[k]) + ")");
+      }
+    }
+  });
+  ParallelFor((count + kRowsPerJob - 1) / kRowsPerJob, fill_threads, [&](size_t job) {
+    std::array<double, kNumColumns> row{};
+    const size_t end = std::min(count, (job + 1) * kRowsPerJob);
+    for (size_t k = job * kRowsPerJob; k < end; ++k) {
+      for (const NpyColumn* c : in.present) row[c->column] = scratch->values[c->column][k];
+      SampleRow& out = block->rows[k];
+      glm::dvec3* viewer = in.has_viewer ? &block->viewers[k] : nullptr;
+      const auto at = [&] { return ", row " + std::to_string(begin + k); };
+      switch (MakeSampleRow(row, in.has_viewer, in.has_weight, in.num_lights, &out, viewer)) {
+        case RowProblem::kNone:
+          break;
+        case RowProblem::kLight:
+          file.Fail("array 'light'" + at() + ": " + LightIndexExpectation(in.num_lights) +
+                    " (got " + FormatShort(row[kLight]) + ")");
+        case RowProblem::kNormal:
+          file.Fail("arrays nx, ny, nz" + at() + ": normal (" + FormatShort(row[kNx]) + ", " +
+                    FormatShort(row[kNy]) + ", " + FormatShort(row[kNz]) +
+                    ") cannot be normalised");
+        case RowProblem::kNegativeWeight:
+          file.Fail("array 'weight'" + at() + ": expected a non-negative weight (got " +
+                    FormatShort(row[kWeight]) + ")");
+      }
+      if (lights_ahead != nullptr && (*lights_ahead)[begin + k] != out.light) {
+        file.Fail("array 'light'" + at() + ": changed while the archive was read");
+      }
+      out.row = static_cast<size_t>(begin + k);
+    }
+  });
+}
+
+// Every row's light (ReadSamplesNpz's first pass where the sink TakesBlocks), or nothing where a
+// light is out of range: the blocks' reading then meets it and says where, in its order.
+std::optional<std::vector<int32_t>> ReadLightsAhead(const NpyColumn& c, uint64_t rows,
+                                                    size_t num_lights) {
+  std::vector<int32_t> light;
+  light.reserve(static_cast<size_t>(rows));
+  AdviseHugePages(light);
+  PrefaultForWriting(light);  // written whole: its pages at once
+  light.resize(static_cast<size_t>(rows));
+  std::vector<unsigned char> bytes;
+  constexpr size_t kChunk = 65536;
+  // np.savez's int64 compared as it is (the same test as IsLightIndex of its double: the indices
+  // in range are exact either way); any other dtype through its double.
+  const bool int64 = c.type.kind == 'i' && c.type.size == 8 && !c.type.swap;
+  const auto count_lights = static_cast<int64_t>(std::min<size_t>(num_lights, INT32_MAX));
+  for (uint64_t begin = 0; begin < rows; begin += kChunk) {
+    const size_t count = static_cast<size_t>(std::min<uint64_t>(kChunk, rows - begin));
+    bytes.resize(count * c.type.size);
+    c.reader->ReadStoredAt(c.reader->produced() + begin * c.type.size, bytes.data(), bytes.size());
+    int32_t* out = &light[begin];
+    if (int64) {
+      for (size_t k = 0; k < count; ++k) {
+        int64_t l;
+        std::memcpy(&l, &bytes[k * 8], 8);
+        if (l < 0 || l >= count_lights) return std::nullopt;
+        out[k] = static_cast<int32_t>(l);
+      }
+      continue;
+    }
+    for (size_t k = 0; k < count; ++k) {
+      const double l = ElementAsDouble(c.type, &bytes[k * c.type.size]);
+      if (!IsLightIndex(l, num_lights)) return std::nullopt;
+      out[k] = static_cast<int32_t>(l);
+    }
+  }
+  return light;
+}
+
+// ReadSamplesNpz for a sink that TakesBlocks, where every member is stored: the lights ahead, then
+// blocks of rows read where they lie in the file, each by one thread from start to AddBlock, the
+// blocks spread over `threads` threads; each column's CRC from its blocks' CRCs once all are read.
+void ReadBlocksAnyOrder(const NpzColumns& in, uint64_t rows, SampleSink* sink,
+                        const ProgressCallback& progress, int threads) {
+  const std::optional<std::vector<int32_t>> lights_ahead =
+      ReadLightsAhead(*in.present[0], rows, in.num_lights);  // present[0] is the light
+  sink->BeginBlocks(lights_ahead ? &*lights_ahead : nullptr);
+  const size_t num_blocks = static_cast<size_t>((rows + kBlockRows - 1) / kBlockRows);
+  std::vector<std::array<uint32_t, kNumColumns>> crc(num_blocks);
+  // One scratch a thread at most: a job takes a free one (or makes one) and gives it back.
+  std::mutex mutex;
+  std::vector<std::unique_ptr<std::pair<ColumnScratch, NpzBlock>>> free_scratch;
+  uint64_t consumed = 0;
+  // Blocks after the lowest that failed are skipped: its error is the one reported.
+  std::atomic<size_t> first_failed{num_blocks};
+  ParallelFor(num_blocks, threads, [&](size_t b) {
+    if (b > first_failed.load()) return;
+    try {
+      std::unique_ptr<std::pair<ColumnScratch, NpzBlock>> scratch;
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (!free_scratch.empty()) {
+          scratch = std::move(free_scratch.back());
+          free_scratch.pop_back();
+        }
+      }
+      if (!scratch) scratch = std::make_unique<std::pair<ColumnScratch, NpzBlock>>();
+      const uint64_t begin = uint64_t{b} * kBlockRows;
+      const size_t count = static_cast<size_t>(std::min<uint64_t>(kBlockRows, rows - begin));
+      uint64_t bytes = 0;
+      FillBlock(
+          in, begin, count, 1, lights_ahead ? &*lights_ahead : nullptr,
+          [&](const NpyColumn& c, void* out, size_t n) {
+            crc[b][c.column] =
+                c.reader->ReadStoredAt(c.reader->produced() + begin * c.type.size, out, n);
+            bytes += n;
+          },
+          &scratch->first, &scratch->second);
+      sink->AddBlock(static_cast<size_t>(begin), scratch->second.rows.data(), count);
+      std::lock_guard<std::mutex> lock(mutex);
+      consumed += bytes;
+      if (progress) progress(consumed, in.file.size());
+      free_scratch.push_back(std::move(scratch));
+    } catch (...) {
+      for (size_t seen = first_failed.load();
+           b < seen && !first_failed.compare_exchange_weak(seen, b);) {
+      }
+      throw;
+    }
+  });
+  // Every block read: each column's CRC, its blocks' combined in order (all but the last are
+  // equally long, so one operator joins them).
+  for (const NpyColumn* c : in.present) {
+    const uint64_t block_bytes = kBlockRows * c->type.size;
+    const uLong join = crc32_combine_gen64(static_cast<z_off64_t>(block_bytes));
+    uLong whole = crc[0][c->column];
+    for (size_t b = 1; b < num_blocks; ++b) {
+      const uint64_t n = std::min<uint64_t>(kBlockRows, rows - uint64_t{b} * kBlockRows);
+      whole = n == kBlockRows ? crc32_combine_op(whole, crc[b][c->column], join)
+                              : crc32_combine64(whole, crc[b][c->column],
+                                                static_cast<z_off64_t>(n * c->type.size));
+    }
+    c->reader->CheckRest(static_cast<uint32_t>(whole), rows * c->type.size);
+  }
+}
 
 // The hand-over of blocks between a thread that fills them and one that uses them, through
 // `slots` buffers: block b lives in slot b mod slots.
@@ -507,72 +718,26 @@ size_t ReadSamplesNpz(const fs::path& path, size_t num_lights, SampleSink* sink,
   if (rows == 0) file.Fail("no samples: the arrays have no rows");
 
   sink->Begin(static_cast<size_t>(rows), has_viewer, has_weight);
-  // A block of rows is handed on at once (AddBatch): 32768 rows, 6 MB of columns and checked rows
-  // (two blocks in flight where the next is read ahead).
-  constexpr size_t kBlockRows = 32768;
-  // Rows a job of the block's checks: 8 jobs a block, so two threads share it evenly.
-  constexpr size_t kRowsPerJob = kBlockRows / 8;
   const int threads = ResolveThreadCount(num_threads);
-  std::vector<NpyColumn*> present;
+  NpzColumns in{file, {}, has_viewer, has_weight, num_lights};
   for (auto& c : columns) {
-    if (c) present.push_back(&*c);
+    if (c) in.present.push_back(&*c);
   }
-  std::array<std::vector<double>, kNumColumns> values;
-  // Reads the block of rows from `begin` into `block` (its columns at once, each its own member
-  // and reader, read with pread; then its rows checked in jobs), on `fill_threads` threads.
-  // ParallelFor rethrows the lowest column's or job's error: the one a reader of one column and
-  // one row at a time would meet first.
-  auto fill = [&](uint64_t begin, int fill_threads, NpzBlock* block) {
+  if (sink->TakesBlocks() && std::all_of(in.present.begin(), in.present.end(),
+                                         [](const NpyColumn* c) { return c->reader->stored(); })) {
+    ReadBlocksAnyOrder(in, rows, sink, progress, threads);
+    return static_cast<size_t>(rows);
+  }
+  // Otherwise blocks in order, a block of rows handed on at once (AddBatch), two blocks in flight
+  // where the next is read ahead.
+  ColumnScratch scratch;
+  const auto fill = [&](uint64_t begin, int fill_threads, NpzBlock* block) {
     const size_t count = static_cast<size_t>(std::min<uint64_t>(kBlockRows, rows - begin));
-    block->rows.resize(count);
-    if (has_viewer) block->viewers.resize(count);
-    ParallelFor(present.size(), fill_threads, [&](size_t j) {
-      NpyColumn* c = present[j];
-      std::vector<double>& v = values[c->column];
-      v.resize(count);
-      if (c->type.kind == 'f' && c->type.size == 8 && !c->type.swap) {
-        c->reader->Read(v.data(), count * 8);  // np.savez's float64: as stored
-      } else {
-        c->block.resize(count * c->type.size);
-        c->reader->Read(c->block.data(), c->block.size());
-        for (size_t k = 0; k < count; ++k) {
-          v[k] = ElementAsDouble(c->type, &c->block[k * c->type.size]);
-        }
-      }
-      for (size_t k = 0; k < count; ++k) {
-        if (!std::isfinite(v[k])) {
-          file.Fail("array '" + c->array + "', row " + std::to_string(begin + k) +
-                    ": expected a finite number (got " + FormatShort(v[k]) + ")");
-        }
-      }
-    });
+    FillBlock(
+        in, begin, count, fill_threads, nullptr,
+        [](const NpyColumn& c, void* out, size_t n) { c.reader->Read(out, n); }, &scratch, block);
     block->consumed = 0;
-    for (const NpyColumn* c : present) block->consumed += c->reader->consumed();
-    ParallelFor((count + kRowsPerJob - 1) / kRowsPerJob, fill_threads, [&](size_t job) {
-      std::array<double, kNumColumns> row{};
-      const size_t end = std::min(count, (job + 1) * kRowsPerJob);
-      for (size_t k = job * kRowsPerJob; k < end; ++k) {
-        for (const NpyColumn* c : present) row[c->column] = values[c->column][k];
-        SampleRow& out = block->rows[k];
-        glm::dvec3* viewer = has_viewer ? &block->viewers[k] : nullptr;
-        const auto at = [&] { return ", row " + std::to_string(begin + k); };
-        switch (MakeSampleRow(row, has_viewer, has_weight, num_lights, &out, viewer)) {
-          case RowProblem::kNone:
-            break;
-          case RowProblem::kLight:
-            file.Fail("array 'light'" + at() + ": " + LightIndexExpectation(num_lights) + " (got " +
-                      FormatShort(row[kLight]) + ")");
-          case RowProblem::kNormal:
-            file.Fail("arrays nx, ny, nz" + at() + ": normal (" + FormatShort(row[kNx]) + ", " +
-                      FormatShort(row[kNy]) + ", " + FormatShort(row[kNz]) +
-                      ") cannot be normalised");
-          case RowProblem::kNegativeWeight:
-            file.Fail("array 'weight'" + at() + ": expected a non-negative weight (got " +
-                      FormatShort(row[kWeight]) + ")");
-        }
-        out.row = static_cast<size_t>(begin + k);
-      }
-    });
+    for (const NpyColumn* c : in.present) block->consumed += c->reader->consumed();
   };
   auto hand_on = [&](const NpzBlock& block) {
     sink->AddBatch(block.rows.data(), block.rows.size());
@@ -587,10 +752,9 @@ size_t ReadSamplesNpz(const fs::path& path, size_t num_lights, SampleSink* sink,
     return static_cast<size_t>(rows);
   }
   // A pipeline of two: the next block is read on a thread of its own (and its checks on the
-  // threads left) while this one hands the last to the sink, whose work (FitDataBuilder: each
-  // row's terms) costs more than the reading and, built on two threads, took longer than on one
-  // (bench/read_bench). The sink sees the same blocks in the same order, and an error of the
-  // reading is rethrown where a serial reader would throw it: after the blocks before it.
+  // threads left) while this one hands the last to the sink. The sink sees the same blocks in the
+  // same order, and an error of the reading is rethrown where a serial reader would throw it:
+  // after the blocks before it.
   BlockPipeline pipeline(2);
   std::thread reader([&] {
     for (uint64_t begin = 0, b = 0; begin < rows; begin += kBlockRows, ++b) {

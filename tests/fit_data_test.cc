@@ -162,24 +162,58 @@ TEST(FitDataTest, AnyThreadCountGivesTheBuildersBits) {
       input.light[i] = 0;
       if (weights == 3) input.weight[i] = 0.5;
     }
+    std::vector<SampleRow> rows(input.size());
+    for (size_t i = 0; i < input.size(); ++i) {
+      rows[i].light = input.light[i];
+      rows[i].position = input.position[i];
+      rows[i].normal = input.normal[i];
+      rows[i].value = input.value[i];
+      rows[i].weight = input.Weight(i);
+      rows[i].row = i;
+    }
     FitDataBuilder builder(scene, ShadingModel::kBlinnPhong);
     builder.Begin(input.size(), false, !input.weight.empty());
-    for (size_t i = 0; i < input.size(); ++i) {
-      SampleRow row;
-      row.light = input.light[i];
-      row.position = input.position[i];
-      row.normal = input.normal[i];
-      row.value = input.value[i];
-      row.weight = input.Weight(i);
-      row.row = i;
-      builder.Add(row);
-    }
+    for (const SampleRow& row : rows) builder.Add(row);
     const FitData one_by_one = builder.Finish();
     EXPECT_GT(one_by_one.dropped, 0u);
     EXPECT_EQ(one_by_one.weight.empty(), weights != 2);
     for (int threads : {1, 2, 3, 7}) {
       SCOPED_TRACE("weights " + std::to_string(weights) + ", threads " + std::to_string(threads));
       ExpectSameData(BuildFitData(scene, input, ShadingModel::kBlinnPhong, threads), one_by_one);
+    }
+    // The same rows as an .npz read by blocks on several threads (FitDataBuilder::AddBlock, each
+    // row to its place in light order), against the rows read in order (the readers renormalise
+    // the normals) built one thread.
+    const std::filesystem::path npz =
+        std::filesystem::path(::testing::TempDir()) / "fit_data_test_threads.npz";
+    WriteSamplesNpz(npz, input);
+    const FitData read_in_order =
+        BuildFitData(scene, ReadSamples(npz, scene.lights.size()), ShadingModel::kBlinnPhong, 1);
+    EXPECT_EQ(read_in_order.dropped, one_by_one.dropped);
+    for (int threads : {1, 2, 3}) {
+      SCOPED_TRACE("weights " + std::to_string(weights) + ", .npz, threads " +
+                   std::to_string(threads));
+      FitDataBuilder from_file(scene, ShadingModel::kBlinnPhong);
+      EXPECT_EQ(ReadSamples(npz, scene.lights.size(), &from_file, nullptr, threads), input.size());
+      ExpectSameData(from_file.Finish(), read_in_order);
+    }
+    std::filesystem::remove(npz);
+    // Blocks handed on out of order, with the lights ahead (each row to its place) or without
+    // (each row to its place in file order, sorted at Finish): the same bits.
+    for (bool ahead : {true, false}) {
+      SCOPED_TRACE("weights " + std::to_string(weights) + (ahead ? ", ahead" : ", not ahead"));
+      FitDataBuilder blocks(scene, ShadingModel::kBlinnPhong);
+      blocks.Begin(input.size(), false, !input.weight.empty());
+      blocks.BeginBlocks(ahead ? &input.light : nullptr);
+      constexpr size_t kBlock = 7001;
+      std::vector<size_t> order((input.size() + kBlock - 1) / kBlock);
+      std::iota(order.begin(), order.end(), 0);
+      std::shuffle(order.begin(), order.end(), std::mt19937(11));
+      for (size_t b : order) {
+        const size_t first = b * kBlock;
+        blocks.AddBlock(first, &rows[first], std::min(kBlock, input.size() - first));
+      }
+      ExpectSameData(blocks.Finish(), one_by_one);
     }
   }
 }

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -77,14 +78,18 @@ TEST(SamplesNpzTest, RoundTripIsExactAndMatchesTheCsvPath) {
   }
 }
 
-// The rows of an archive of several blocks (32768 rows each) are the same on any number of
-// threads, and of several problems the one a reader of one column and one row at a time meets
-// first is reported: a block's columns are read before its rows are checked.
+// Rows a block of the reader (src/samples_npz.cc kBlockRows), in both ways of reading.
+constexpr size_t kBlockRows = 8192;
+
+// The rows of an archive of several blocks are the same on any number of threads, and of several
+// problems the one a reader of one column and one row at a time meets first is reported: a
+// block's columns are read before its rows are checked. The same error for a sink that takes
+// blocks in any order (the fit's, FitDataBuilder) as for one that takes rows in order.
 TEST(SamplesNpzTest, ThreadsGiveTheSameRowsAndTheFirstError) {
   ScratchDir dir;
   const Scene scene = SphereScene({PointLight(2, 3, 4), PointLight(-4, 1, 6, {0.9, 0.7, 0.5})});
   SynthOptions synth;
-  synth.num_samples = 100000;  // 4 blocks, the last part full
+  synth.num_samples = 100000;  // 13 blocks, the last part full
   SampleSet samples = Synthesize(scene, testing::MakeMaterial(40.0), synth);
   for (size_t i = 0; i < samples.size(); ++i) samples.viewer.push_back({1e-3 * i, -0.25, 5.0});
   WriteSamples(dir / "good.npz", samples);
@@ -120,11 +125,15 @@ TEST(SamplesNpzTest, ThreadsGiveTheSameRowsAndTheFirstError) {
     std::string message;
     size_t first_row;  // the row of the error reported
   };
+  static_assert(65536 % kBlockRows == 0 && kBlockRows > 8000);
   const std::vector<Case> cases = {
       // Two row problems in one block, jobs apart, and a column's in the next block.
-      {"rows", {{99999, 2}, {80001, 1}, {70001, 0}}, "arrays nx, ny, nz, row 70001:", 70001},
+      {"rows",
+       {{65536 + 8200, 2}, {65536 + 6465, 1}, {65536 + 4465, 0}},
+       "arrays nx, ny, nz, row 70001:",
+       65536 + 4465},
       // A column's problem in the block beats an earlier row's in it.
-      {"column_first", {{70001, 0}, {98000, 2}}, "array 'px', row 98000:", 98000},
+      {"column_first", {{70001, 0}, {65536 + 7000, 2}}, "array 'px', row 72536:", 72536},
       // The earlier block's row problem beats a later block's column.
       {"block_first", {{65535, 1}, {65536, 2}}, "array 'light', row 65535:", 65535},
   };
@@ -149,8 +158,84 @@ TEST(SamplesNpzTest, ThreadsGiveTheSameRowsAndTheFirstError) {
       }
       // The blocks before the failing one, and no more, were handed on (as a serial reader
       // hands them on before it meets the error).
-      EXPECT_EQ(out.size(), c.first_row / 32768 * 32768);
+      EXPECT_EQ(out.size(), c.first_row / kBlockRows * kBlockRows);
+      FitDataBuilder builder(scene, ShadingModel::kBlinnPhong);
+      ASSERT_TRUE(builder.TakesBlocks());
+      try {
+        ReadSamplesNpz(file, 2, &builder, nullptr, threads);
+        ADD_FAILURE() << "no error";
+      } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find(c.message), std::string::npos) << e.what();
+      }
     }
+  }
+}
+
+// Where the blocks are read in any order, each member's CRC is made of its blocks' CRCs: a
+// damaged byte in any block, the last too, is found; the lights read ahead must be the lights the
+// blocks read (here the sink rewrites one in the file between the two).
+TEST(SamplesNpzTest, BlocksInAnyOrderFindDamageAndChange) {
+  ScratchDir dir;
+  const Scene scene = SphereScene({PointLight(2, 3, 4), PointLight(-4, 1, 6, {0.9, 0.7, 0.5})});
+  SynthOptions synth;
+  synth.num_samples = 3 * kBlockRows + 100;  // 4 blocks, the last short
+  const SampleSet samples = Synthesize(scene, testing::MakeMaterial(40.0), synth);
+  const fs::path good = dir / "good.npz";
+  WriteSamples(good, samples);
+  std::string bytes;
+  {
+    std::ifstream in(good, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  // Where the data of the member holding array `name` start (after its .npy header, format 1.0).
+  auto data_of = [&](const std::string& name) {
+    const size_t magic = bytes.find("\x93NUMPY", bytes.find(name + ".npy"));
+    return magic + 10 + static_cast<unsigned char>(bytes[magic + 8]) +
+           256 * static_cast<unsigned char>(bytes[magic + 9]);
+  };
+  for (size_t row : {size_t{5}, kBlockRows + 17, 3 * kBlockRows + 99}) {
+    SCOPED_TRACE("row " + std::to_string(row));
+    std::string damaged = bytes;
+    damaged[data_of("g") + row * 8] ^= 0x01;  // the lowest bit of g's row: still finite
+    const fs::path file = dir / "damaged.npz";
+    std::ofstream(file, std::ios::binary) << damaged;
+    for (int threads : {1, 2}) {
+      FitDataBuilder builder(scene, ShadingModel::kBlinnPhong);
+      try {
+        ReadSamplesNpz(file, 2, &builder, nullptr, threads);
+        ADD_FAILURE() << "no error";
+      } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("array 'g': CRC mismatch"), std::string::npos)
+            << e.what();
+      }
+    }
+  }
+  // A builder that, told the lights, changes row 2 * kBlockRows + 3's light in the file.
+  struct ChangingSink : FitDataBuilder {
+    ChangingSink(const Scene& scene, fs::path file, uint64_t at)
+        : FitDataBuilder(scene, ShadingModel::kBlinnPhong), file(std::move(file)), at(at) {}
+    void BeginBlocks(const std::vector<int32_t>* lights_ahead) override {
+      ASSERT_NE(lights_ahead, nullptr);
+      std::fstream f(file, std::ios::binary | std::ios::in | std::ios::out);
+      f.seekp(static_cast<std::streamoff>(at));
+      const char other = static_cast<char>(1 - (*lights_ahead)[2 * kBlockRows + 3]);
+      f.write(&other, 1);
+      FitDataBuilder::BeginBlocks(lights_ahead);
+    }
+    fs::path file;
+    uint64_t at;
+  };
+  const fs::path file = dir / "changing.npz";
+  fs::copy_file(good, file);
+  ChangingSink changing(scene, file, data_of("light") + (2 * kBlockRows + 3) * 8);
+  try {
+    ReadSamplesNpz(file, 2, &changing, nullptr, 2);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("array 'light', row 16387: changed while the archive "
+                                         "was read"),
+              std::string::npos)
+        << e.what();
   }
 }
 
@@ -294,9 +379,11 @@ std::vector<BadArchive> BadArchives() {
       {"damaged",
        [&] {
          std::string bytes = good;
-         // A byte of px's data (its member follows light's; the .npy header is 64 bytes).
+         // A byte of px's data (its member follows light's; the .npy header, format 1.0, says its
+         // length after the magic).
          const size_t px = bytes.find("\x93NUMPY", bytes.find("\x93NUMPY") + 1);
-         bytes[px + 64 + 3] ^= 0x55;
+         const size_t header = static_cast<unsigned char>(bytes[px + 8]);
+         bytes[px + 10 + header + 3] ^= 0x55;
          return bytes;
        }(),
        "CRC mismatch"},

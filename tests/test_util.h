@@ -23,8 +23,8 @@
 namespace phongfit::testing {
 
 // Equal to the last bit (memcmp: -0 and 0 differ), as a round trip or a second path must be.
-template <typename T>
-bool SameBits(const std::vector<T>& a, const std::vector<T>& b) {
+template <typename T, typename A, typename B>
+bool SameBits(const std::vector<T, A>& a, const std::vector<T, B>& b) {
   return a.size() == b.size() &&
          (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
 }

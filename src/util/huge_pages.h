@@ -18,8 +18,8 @@
 namespace phongfit {
 
 // Advises the whole 2 MiB pages inside the vector's capacity (nothing for smaller arrays).
-template <typename T>
-void AdviseHugePages(const std::vector<T>& v) {
+template <typename T, typename A>
+void AdviseHugePages(const std::vector<T, A>& v) {
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
   constexpr uintptr_t kHugePage = uintptr_t{2} << 20;
   const auto begin = reinterpret_cast<uintptr_t>(v.data());
@@ -27,6 +27,24 @@ void AdviseHugePages(const std::vector<T>& v) {
   const uintptr_t first = (begin + kHugePage - 1) & ~(kHugePage - 1), last = end & ~(kHugePage - 1);
   // Advice only: where the kernel refuses (no THP, an old kernel) the pages stay small.
   if (last > first) ::madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
+#else
+  (void)v;
+#endif
+}
+
+// Faults in every page of the vector's capacity at once (MADV_POPULATE_WRITE, Linux 5.14), for an
+// array about to be written whole: one system call instead of a fault a page, which on a virtual
+// machine costs several µs each (a 1e6-row .npz's fit data: 4900 of the 4 KiB faults at the
+// edges of the huge pages, a fifth of the reading's CPU time). The pages are committed now, so
+// only for capacities that will be used; where the kernel refuses, the writes fault as before.
+template <typename T, typename A>
+void PrefaultForWriting(const std::vector<T, A>& v) {
+#if defined(__linux__) && defined(MADV_POPULATE_WRITE)
+  constexpr uintptr_t kPage = 4096;
+  const auto begin = reinterpret_cast<uintptr_t>(v.data());
+  const uintptr_t end = begin + v.capacity() * sizeof(T);
+  const uintptr_t first = begin & ~(kPage - 1), last = (end + kPage - 1) & ~(kPage - 1);
+  if (last > first) ::madvise(reinterpret_cast<void*>(first), last - first, MADV_POPULATE_WRITE);
 #else
   (void)v;
 #endif

@@ -106,11 +106,25 @@ class SampleSink {
   virtual void Add(const SampleRow& row) = 0;
   // Rows rows[0 … n−1], in order, as n calls of Add would hand them on (the rows' viewers stay
   // valid for the call only). The readers hand on the blocks they parse in parallel this way.
-  // (FitDataBuilder keeps the default: building a block's terms on two threads as well took
-  // twice the CPU time and longer in wall time on this project's 2 shared cores, bench/read_bench.)
+  // (FitDataBuilder keeps the default here; it takes an .npz's blocks by AddBlock.)
   virtual void AddBatch(const SampleRow* rows, size_t n) {
     for (size_t i = 0; i < n; ++i) Add(rows[i]);
   }
+
+  // Blocks in any order. A sink that says TakesBlocks() may instead be given its rows with
+  // AddBlock, from several threads at once, the blocks in any order, by a reader that can read its
+  // input anywhere (an .npz of stored arrays; the CSV and deflated arrays keep to Add/AddBatch).
+  // Begin's expected_rows is then the exact number of rows, and BeginBlocks comes after it, before
+  // the first block.
+  virtual bool TakesBlocks() const { return false; }
+  // `lights_ahead`: every row's light in file order (so that a sink can place each row where its
+  // light's rows go, without sorting them afterwards), or null where the reader has not got them
+  // all (a light out of range, which the blocks' reading meets). A row handed on later has the
+  // light given here (the reader checks). Valid for the call only.
+  virtual void BeginBlocks(const std::vector<int32_t>* /*lights_ahead*/) {}
+  // Rows first … first + n − 1 of the input (numbered from 0 in file order). Concurrent calls
+  // hand on disjoint blocks; the rows' viewers stay valid for the call only.
+  virtual void AddBlock(size_t /*first*/, const SampleRow* /*rows*/, size_t /*n*/) {}
 };
 
 // A SampleSink that appends to a SampleSet.
@@ -160,10 +174,16 @@ size_t ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_lig
 // float or integer dtype, all of one length; stored (np.savez) or deflated (np.savez_compressed).
 // The same checks as the CSV's and the same rows, bit for bit, for the same numbers. Streamed: the
 // arrays are read a block of rows at a time. Throws InputError naming the file and the array (and
-// the row) for a missing, unknown, ragged, non-numeric, truncated or damaged array. A block's
-// columns are read, and its rows checked, on up to `num_threads` threads (0: every core), the next
-// block on a thread of its own while `sink` takes the last; the error reported is the one a
-// reader of one column and one row at a time would meet first, after the blocks before it.
+// the row) for a missing, unknown, ragged, non-numeric, truncated or damaged array, on up to
+// `num_threads` threads (0: every core):
+// - a sink that TakesBlocks(), where every array is stored: the light array is read first
+//   (BeginBlocks), then each block of rows (its columns read, converted and checked) is handed on
+//   by the thread that read it (AddBlock), the blocks spread over the threads; the error reported
+//   is the first block's that has one (in it, as below), and a damaged array's CRC after all
+//   blocks;
+// - any other: a block's columns are read, and its rows checked, on every thread, the next block
+//   on a thread of its own while `sink` takes the last; the error reported is the one a reader of
+//   one column and one row at a time would meet first, after the blocks before it.
 size_t ReadSamplesNpz(const std::filesystem::path& path, size_t num_lights, SampleSink* sink,
                       const ProgressCallback& progress = nullptr, int num_threads = 0);
 

@@ -6,7 +6,12 @@
 #ifndef PHONGFIT_FIT_FIT_DATA_H_
 #define PHONGFIT_FIT_FIT_DATA_H_
 
+#include <atomic>
 #include <cstdint>
+#include <memory>
+#include <new>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "phongfit/core/model.h"
@@ -15,17 +20,45 @@
 
 namespace phongfit {
 
+// std::allocator, but for a resize (or the size constructor), which leaves a trivially
+// constructible element as it is instead of zeroing it: the fit data's arrays are sized, then
+// every row written once by the builds (in parallel, each to its place); zeroing them first was
+// a serial pass over all of them (60 MB at 1e6 samples, 17 ms). Copies, fills and emplace_back()
+// with a value initialise as always.
+template <typename T>
+struct UninitializedAllocator : std::allocator<T> {
+  template <typename U>
+  struct rebind {
+    using other = UninitializedAllocator<U>;
+  };
+  UninitializedAllocator() = default;
+  template <typename U>
+  UninitializedAllocator(const UninitializedAllocator<U>& /*other*/) noexcept {}
+  template <typename U>
+  void construct(U* p) noexcept(std::is_nothrow_default_constructible_v<U>) {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <typename U, typename... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+};
+
+// A per-sample array of the fit data.
+template <typename T>
+using SampleArray = std::vector<T, UninitializedAllocator<T>>;
+
 struct FitData {
   // The model the terms were computed for, and the one the fit fits (FitMaterial reads it here).
   ShadingModel model = ShadingModel::kBlinnPhong;
   // Per sample.
-  std::vector<double> n_dot_l;
-  std::vector<double> spec_base;
-  std::vector<double> log_spec;  // log(spec_base) where spec_base > 0, else 0 (unused)
-  std::vector<double> distance;  // 0 for directional lights
-  std::vector<int32_t> light;
-  std::vector<Rgb> observed;
-  std::vector<double> weight;  // empty: all 1
+  SampleArray<double> n_dot_l;
+  SampleArray<double> spec_base;
+  SampleArray<double> log_spec;  // log(spec_base) where spec_base > 0, else 0 (unused)
+  SampleArray<double> distance;  // 0 for directional lights
+  SampleArray<int32_t> light;
+  SampleArray<Rgb> observed;
+  SampleArray<double> weight;  // empty: all 1
   // Per light.
   std::vector<SampleLighting> lighting;
   std::vector<uint8_t> light_directional;
@@ -49,6 +82,9 @@ struct FitData {
   // The same (the weights too, `with_weight`), each array advised for huge pages before any page
   // of it is touched (util/huge_pages.h).
   void ReserveAdvised(size_t n, bool with_weight);
+  // Faults in the pages of every array's capacity at once (util/huge_pages.h), where the capacity
+  // is what will be written.
+  void PrefaultForWriting() const;
   // Every per-sample array to `rows` rows (the weights only `with_weight`).
   void Resize(size_t rows, bool with_weight);
   void Add(const SampleGeometry& g, int32_t light_index, const Rgb& value, double w);
@@ -94,6 +130,12 @@ struct FitData {
   void SortByLight();
 };
 
+// Each row's place in the order SortByLight gives (a stable counting sort): row i, of light
+// light[i] < num_lights, goes after every row of a lower light and every earlier row of its own.
+// For uint32_t (n < 2^32) or size_t places.
+template <typename Place>
+std::vector<Place> PlacesInLightOrder(const std::vector<int32_t>& light, size_t num_lights);
+
 // Computes the per-sample terms for `model`, on `num_threads` threads (0: as many as the machine
 // has); the same bits for any number.
 FitData BuildFitData(const Scene& scene, const SampleSet& samples, ShadingModel model,
@@ -118,17 +160,31 @@ FitData BuildFitData(const Scene& scene, const SampleView& samples, ShadingModel
 // that the samples are never held twice: each row's terms are computed as it arrives; rows of
 // weight 0 or undefined geometry are counted in `dropped`. The result is BuildFitData's, bit for
 // bit, for the same rows.
+//
+// It takes blocks (TakesBlocks: an .npz of stored arrays), on the reader's threads: each row's
+// terms go to their own slot, in the light-sorted order where the reader gave the lights ahead
+// (no sort afterwards), else in file order and sorted at Finish; the rows that cannot be used are
+// squeezed out in order at Finish. The same bits as rows handed on one by one.
 class FitDataBuilder : public SampleSink {
  public:
   FitDataBuilder(const Scene& scene, ShadingModel model);
   void Begin(size_t expected_rows, bool has_viewer, bool has_weight) override;
   void Add(const SampleRow& row) override;
+  bool TakesBlocks() const override { return true; }
+  void BeginBlocks(const std::vector<int32_t>* lights_ahead) override;
+  void AddBlock(size_t first, const SampleRow* rows, size_t n) override;
   // The data, sorted by light; the builder is then empty.
   FitData Finish();
 
  private:
   const Scene& scene_;
   FitData data_;
+  size_t expected_rows_ = 0;
+  bool has_weight_ = false;
+  bool blocks_ = false;  // rows came by AddBlock
+  // Where blocks come with the lights ahead: row i's place in the light-sorted order.
+  std::vector<uint32_t> slot_;
+  std::atomic<size_t> block_dropped_{0};
 };
 
 }  // namespace phongfit
