@@ -181,14 +181,20 @@ template std::vector<size_t> PlacesInLightOrder(const std::vector<int32_t>&, siz
 void FitDataBuilder::BeginBlocks(const std::vector<int32_t>* lights_ahead) {
   assert(data_.size() == 0);
   blocks_ = true;
-  // Sized, not zeroed (SampleArray): every row is written by AddBlock, its pages faulted in at
-  // once here.
-  data_.PrefaultForWriting();
-  data_.Resize(expected_rows_, has_weight_);
+  if (lights_ahead == nullptr) return;
+  // The rows are known: sized once (not zeroed, SampleArray: every row is written by AddBlock),
+  // the pages faulted in at once where the capacity Begin reserved is what they need.
+  const size_t rows = lights_ahead->size();
+  if (rows == expected_rows_) data_.PrefaultForWriting();
+  data_.Resize(rows, has_weight_);
   // Slots are 4 bytes a row; beyond 2^32 rows (240 GB of fit data) the rows are sorted instead.
-  if (lights_ahead == nullptr || expected_rows_ > UINT32_MAX) return;
-  assert(lights_ahead->size() == expected_rows_);
-  slot_ = PlacesInLightOrder<uint32_t>(*lights_ahead, data_.lighting.size());
+  if (rows <= UINT32_MAX)
+    slot_ = PlacesInLightOrder<uint32_t>(*lights_ahead, data_.lighting.size());
+}
+
+void FitDataBuilder::SizeBlocks(size_t rows) {
+  assert(blocks_);
+  if (rows > data_.size()) data_.Resize(rows, has_weight_);
 }
 
 void FitDataBuilder::AddBlock(size_t first, const SampleRow* rows, size_t n) {

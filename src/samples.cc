@@ -454,10 +454,9 @@ class BlockParser {
         num_threads_(ResolveThreadCount(num_threads)) {}
 
   // Parses `lines` (whose first line is numbered `first_line`; `terminated`: a '\n' ended the
-  // last) and returns how many rows it holds, rows()[0 …], valid until the next call; row k's
-  // `row` is first_row + k. *num_lines gets the lines it holds, blank and comment lines too.
-  size_t Parse(std::string_view lines, size_t first_line, bool terminated, size_t first_row,
-               size_t* num_lines) {
+  // last) and returns how many rows it holds, for Gather or HandOn; the first malformed row in
+  // file order is thrown. *num_lines gets the lines it holds, blank and comment lines too.
+  size_t Parse(std::string_view lines, size_t first_line, bool terminated, size_t* num_lines) {
     // Piece boundaries at line starts, about evenly spaced.
     const size_t max_pieces = std::max<size_t>(1, lines.size() / kMinPieceBytes);
     const size_t num_pieces = std::min<size_t>(4 * static_cast<size_t>(num_threads_), max_pieces);
@@ -484,8 +483,14 @@ class BlockParser {
       n += piece.rows.size();
       *num_lines += piece.lines;
     }
-    // The pieces' rows one after another: a copy (not measured apart; handing each piece to the
-    // sink as it is would avoid it).
+    return n;
+  }
+
+  // The last Parse's rows one after another, numbered from first_row (a copy; HandOn hands each
+  // piece on as it is), valid until the next Parse.
+  const SampleRow* Gather(size_t first_row) {
+    size_t n = 0;
+    for (const Piece& piece : pieces_) n += piece.rows.size();
     if (rows_.size() < n) rows_.resize(n);
     if (header_.has_viewer && viewers_.size() < n) viewers_.resize(n);
     size_t k = 0;
@@ -499,9 +504,24 @@ class BlockParser {
         }
       }
     }
-    return n;
+    return rows_.data();
   }
-  const SampleRow* rows() const { return rows_.data(); }
+
+  // The last Parse's rows to a sink that TakesBlocks, numbered from first_row: each piece as one
+  // block (sink->AddBlock), the pieces on the parser's threads.
+  void HandOn(size_t first_row, SampleSink* sink) {
+    std::vector<size_t> first(pieces_.size() + 1, first_row);
+    for (size_t k = 0; k < pieces_.size(); ++k) first[k + 1] = first[k] + pieces_[k].rows.size();
+    sink->SizeBlocks(first.back());
+    ParallelFor(pieces_.size(), num_threads_, [&](size_t k) {
+      Piece& piece = pieces_[k];
+      for (size_t i = 0; i < piece.rows.size(); ++i) {
+        piece.rows[i].row = first[k] + i;
+        piece.rows[i].viewer = header_.has_viewer ? &piece.viewers[i] : nullptr;
+      }
+      sink->AddBlock(first[k], piece.rows.data(), piece.rows.size());
+    });
+  }
 
  private:
   struct Piece {
@@ -579,6 +599,8 @@ size_t ParseCsv(std::istream& in, const std::string& name, size_t num_lights, ui
   LineReader reader(in, context, total_bytes, progress);
   std::vector<std::string_view> cells;
   const CsvHeader header = ReadHeader(&reader, context, name, &cells);
+  // A sink that takes blocks is handed each piece by the thread that parsed it (HandOn).
+  const bool blocks = sink->TakesBlocks();
   // The first row alone: its length sizes the arrays (ExpectedRows).
   std::string_view line;
   bool terminated = true;
@@ -590,7 +612,13 @@ size_t ParseCsv(std::istream& in, const std::string& name, size_t num_lights, ui
     glm::dvec3 viewer;
     ParseRow(line, reader.line_number(), terminated, header, num_lights, context, &cells, &first,
              &viewer);
-    sink->Add(first);
+    if (blocks) {
+      sink->BeginBlocks(nullptr);
+      sink->SizeBlocks(1);
+      sink->AddBlock(0, &first, 1);
+    } else {
+      sink->Add(first);
+    }
     ++rows;
   }
   if (rows == 0) {
@@ -602,9 +630,13 @@ size_t ParseCsv(std::istream& in, const std::string& name, size_t num_lights, ui
     const size_t first_line = reader.line_number() + 1;
     if (!reader.NextLines(&lines, &terminated)) break;
     size_t num_lines = 0;
-    const size_t n = parser.Parse(lines, first_line, terminated, rows, &num_lines);
+    const size_t n = parser.Parse(lines, first_line, terminated, &num_lines);
     reader.AdvanceLines(num_lines);
-    sink->AddBatch(parser.rows(), n);
+    if (blocks) {
+      parser.HandOn(rows, sink);
+    } else {
+      sink->AddBatch(parser.Gather(rows), n);
+    }
     rows += n;
   }
   return rows;

@@ -562,6 +562,7 @@ void ReadBlocksAnyOrder(const NpzColumns& in, uint64_t rows, SampleSink* sink,
   const std::optional<std::vector<int32_t>> lights_ahead =
       ReadLightsAhead(*in.present[0], rows, in.num_lights);  // present[0] is the light
   sink->BeginBlocks(lights_ahead ? &*lights_ahead : nullptr);
+  sink->SizeBlocks(static_cast<size_t>(rows));
   const size_t num_blocks = static_cast<size_t>((rows + kBlockRows - 1) / kBlockRows);
   std::vector<std::array<uint32_t, kNumColumns>> crc(num_blocks);
   // One scratch a thread at most: a job takes a free one (or makes one) and gives it back.

@@ -205,6 +205,7 @@ TEST(FitDataTest, AnyThreadCountGivesTheBuildersBits) {
       FitDataBuilder blocks(scene, ShadingModel::kBlinnPhong);
       blocks.Begin(input.size(), false, !input.weight.empty());
       blocks.BeginBlocks(ahead ? &input.light : nullptr);
+      blocks.SizeBlocks(input.size());
       constexpr size_t kBlock = 7001;
       std::vector<size_t> order((input.size() + kBlock - 1) / kBlock);
       std::iota(order.begin(), order.end(), 0);

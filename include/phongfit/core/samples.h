@@ -111,17 +111,19 @@ class SampleSink {
     for (size_t i = 0; i < n; ++i) Add(rows[i]);
   }
 
-  // Blocks in any order. A sink that says TakesBlocks() may instead be given its rows with
-  // AddBlock, from several threads at once, the blocks in any order, by a reader that can read its
-  // input anywhere (an .npz of stored arrays; the CSV and deflated arrays keep to Add/AddBatch).
-  // Begin's expected_rows is then the exact number of rows, and BeginBlocks comes after it, before
-  // the first block.
+  // Blocks in any order. A sink that says TakesBlocks() is instead given its rows with AddBlock,
+  // from the reader's threads at once, the blocks in any order (an .npz of stored arrays), or a
+  // CSV's pieces of a block at once. After Begin comes BeginBlocks, then SizeBlocks and AddBlock:
+  // every row of [0, rows) of the last SizeBlocks(rows) is handed on once, by the time the reader
+  // returns.
   virtual bool TakesBlocks() const { return false; }
-  // `lights_ahead`: every row's light in file order (so that a sink can place each row where its
-  // light's rows go, without sorting them afterwards), or null where the reader has not got them
-  // all (a light out of range, which the blocks' reading meets). A row handed on later has the
-  // light given here (the reader checks). Valid for the call only.
+  // `lights_ahead`: every row's light in file order, all the input's rows (so that a sink can
+  // place each row where its light's rows go, without sorting them afterwards), or null (a CSV; an
+  // .npz with a light out of range, which the blocks' reading meets). A row handed on later has
+  // the light given here (the reader checks). Valid for the call only.
   virtual void BeginBlocks(const std::vector<int32_t>* /*lights_ahead*/) {}
+  // Rows below `rows` may be handed on next (rows only grows); never called during an AddBlock.
+  virtual void SizeBlocks(size_t /*rows*/) {}
   // Rows first … first + n − 1 of the input (numbered from 0 in file order). Concurrent calls
   // hand on disjoint blocks; the rows' viewers stay valid for the call only.
   virtual void AddBlock(size_t /*first*/, const SampleRow* /*rows*/, size_t /*n*/) {}
@@ -161,8 +163,9 @@ SampleSet ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_
 
 // The same, handing each row to `sink` instead of keeping a SampleSet. Returns the number of rows.
 // The text is parsed a block at a time on up to `num_threads` threads (0: every core), each
-// block's rows handed on in file order with AddBatch; the first malformed row in file order is the
-// one reported, as a reader of one row at a time would report it.
+// block's rows handed on in file order with AddBatch (to a sink that TakesBlocks, each piece of the
+// block by the thread that parsed it, AddBlock); the first malformed row in file order is the one
+// reported, as a reader of one row at a time would report it, after the blocks before its own.
 size_t ReadSamplesCsv(const std::filesystem::path& path, size_t num_lights, SampleSink* sink,
                       const ProgressCallback& progress = nullptr, int num_threads = 0);
 size_t ParseSamplesCsv(std::istream& in, const std::string& name, size_t num_lights,

@@ -161,10 +161,11 @@ FitData BuildFitData(const Scene& scene, const SampleView& samples, ShadingModel
 // weight 0 or undefined geometry are counted in `dropped`. The result is BuildFitData's, bit for
 // bit, for the same rows.
 //
-// It takes blocks (TakesBlocks: an .npz of stored arrays), on the reader's threads: each row's
-// terms go to their own slot, in the light-sorted order where the reader gave the lights ahead
-// (no sort afterwards), else in file order and sorted at Finish; the rows that cannot be used are
-// squeezed out in order at Finish. The same bits as rows handed on one by one.
+// It takes blocks (TakesBlocks: an .npz of stored arrays, a CSV's pieces), on the reader's
+// threads: each row's terms go to their own slot, in the light-sorted order where the reader gave
+// the lights ahead (an .npz; no sort afterwards), else in file order and sorted at Finish; the
+// rows that cannot be used are squeezed out in order at Finish. The same bits as rows handed on
+// one by one.
 class FitDataBuilder : public SampleSink {
  public:
   FitDataBuilder(const Scene& scene, ShadingModel model);
@@ -172,6 +173,7 @@ class FitDataBuilder : public SampleSink {
   void Add(const SampleRow& row) override;
   bool TakesBlocks() const override { return true; }
   void BeginBlocks(const std::vector<int32_t>* lights_ahead) override;
+  void SizeBlocks(size_t rows) override;
   void AddBlock(size_t first, const SampleRow* rows, size_t n) override;
   // The data, sorted by light; the builder is then empty.
   FitData Finish();
