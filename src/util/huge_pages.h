@@ -34,9 +34,10 @@ void AdviseHugePages(const std::vector<T, A>& v) {
 
 // Faults in every page of the vector's capacity at once (MADV_POPULATE_WRITE, Linux 5.14), for an
 // array about to be written whole: one system call instead of a fault a page, which on a virtual
-// machine costs several µs each (a 1e6-row .npz's fit data: 4900 of the 4 KiB faults at the
-// edges of the huge pages, a fifth of the reading's CPU time). The pages are committed now, so
-// only for capacities that will be used; where the kernel refuses, the writes fault as before.
+// machine costs several µs each (the fit data's 4 KiB pages at the edges of the huge ones; with
+// the arrays also no longer zeroed, `phongfit check` of a 1e6-row .npz took 7897 page faults
+// before and 2127 after, perf stat). The pages are committed now, so only for capacities that
+// will be used; where the kernel refuses, the writes fault as before.
 template <typename T, typename A>
 void PrefaultForWriting(const std::vector<T, A>& v) {
 #if defined(__linux__) && defined(MADV_POPULATE_WRITE)
