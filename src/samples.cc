@@ -402,6 +402,38 @@ void ParseRowCells(std::string_view line, size_t line_number, bool terminated,
   }
 }
 
+// The common row, parsed where it lies: `num_cells` plain numbers, each ended by a single comma
+// (the last by the line's end), with nothing to trim or unquote and no '+'. Each cell is parsed
+// by std::from_chars from its first character, which stops at the comma: the same value the
+// general path (SplitCells, then ParseNumber of the cell) gives, without splitting the line first
+// (SplitCells was 14% of a CSV's reading). False for anything else, and for a value that is not
+// finite: the general path then parses the line again and says what is wrong.
+bool ParsePlainRow(std::string_view line, const CsvHeader& header,
+                   std::array<double, kNumColumns>* row) {
+  std::array<int, kNumColumns> column_at;  // the column of cell i
+  if (header.num_cells > kNumColumns) return false;
+  column_at.fill(-1);
+  for (int c = 0; c < kNumColumns; ++c) {
+    if (header.position_of[c] >= 0) column_at[header.position_of[c]] = c;
+  }
+  const char* p = line.data();
+  const char* const end = p + line.size();
+  for (size_t i = 0; i < header.num_cells; ++i) {
+    // A cell the general path would trim, unquote or strip of its '+' (or an empty one).
+    if (p == end || *p == ' ' || *p == '\t' || *p == '"' || *p == '+' || column_at[i] < 0) {
+      return false;
+    }
+    double& x = (*row)[column_at[i]];
+    const auto result = std::from_chars(p, end, x);
+    if (result.ec != std::errc() || !std::isfinite(x)) return false;
+    p = result.ptr;
+    if (i + 1 == header.num_cells) return p == end;
+    if (p == end || *p != ',') return false;
+    ++p;
+  }
+  return false;
+}
+
 // Checks what a row's numbers mean (a light of the scene, a normal that has a direction, a
 // weight not below 0) and makes it a SampleRow (its viewer in `viewer`).
 void CheckRow(const std::array<double, kNumColumns>& row, size_t line_number,
@@ -431,6 +463,12 @@ void ParseRow(std::string_view line, size_t line_number, bool terminated, const 
               size_t num_lights, const CsvContext& context, std::vector<std::string_view>* cells,
               SampleRow* out, glm::dvec3* viewer) {
   std::array<double, kNumColumns> row{};
+  if (ParsePlainRow(line, header, &row) &&
+      MakeSampleRow(row, header.has_viewer, header.has_weight, num_lights, out, viewer) ==
+          RowProblem::kNone) {
+    return;
+  }
+  // The general path, which also makes the message of a malformed row.
   ParseRowCells(line, line_number, terminated, header, context, cells, &row);
   CheckRow(row, line_number, header, num_lights, context, *cells, out, viewer);
 }

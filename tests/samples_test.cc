@@ -4,10 +4,12 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <glm/geometric.hpp>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -44,6 +46,84 @@ TEST(ParseSamplesCsvTest, ReadsRowsAndNormalisesNormals) {
   EXPECT_EQ(s.value[0], (Rgb{0.5, -0.01, 0.25}));  // slightly negative values are kept
   EXPECT_TRUE(s.weight.empty());
   EXPECT_TRUE(s.viewer.empty());
+}
+
+// Random rows read two ways, bit for bit: as plain numbers and commas (the fast path, each cell
+// parsed where it lies) and written so that every row takes the general path (SplitCells, then
+// each cell): a space after a comma, a quoted cell, a '+', a CRLF, a tab. Numbers of every form:
+// shortest round-trip, fixed and exponent notation, integers, leading '.', signed zeros.
+TEST(ParseSamplesCsvTest, PlainRowsParseAsTheGeneralPathDoes) {
+  const unsigned seed = static_cast<unsigned>(::testing::UnitTest::GetInstance()->random_seed());
+  SCOPED_TRACE("seed " + std::to_string(seed) + " (gtest --gtest_random_seed)");
+  std::mt19937_64 random(seed);
+  const auto number = [&](std::string* out) {
+    const double x = std::ldexp(std::uniform_real_distribution<double>(-1, 1)(random),
+                                std::uniform_int_distribution<int>(-40, 40)(random));
+    char buffer[64];
+    switch (random() % 6) {
+      case 0:
+        std::snprintf(buffer, sizeof(buffer), "%.17g", x);
+        break;
+      case 1:
+        std::snprintf(buffer, sizeof(buffer), "%.6f", x);
+        break;
+      case 2:
+        std::snprintf(buffer, sizeof(buffer), "%.12e", x);
+        break;
+      case 3:
+        std::snprintf(buffer, sizeof(buffer), "%d", static_cast<int>(random() % 2000) - 1000);
+        break;
+      case 4:
+        std::snprintf(buffer, sizeof(buffer), "%s.%u", random() % 2 ? "-" : "",
+                      static_cast<unsigned>(random() % 100000));
+        break;
+      default:
+        std::snprintf(buffer, sizeof(buffer), "%s", random() % 2 ? "-0" : "0.0");
+    }
+    *out += buffer;
+  };
+  std::string plain = "light,px,py,pz,nx,ny,nz,r,g,b,weight\n", general = plain;
+  for (int i = 0; i < 2000; ++i) {
+    std::string cells[11];
+    cells[0] = std::to_string(random() % 2);
+    for (int c = 1; c < 11; ++c) number(&cells[c]);
+    cells[4] = "1" + std::to_string(random() % 9);   // a normal with a direction
+    if (cells[10][0] == '-') cells[10].erase(0, 1);  // a weight not below 0
+    const int changed = static_cast<int>(random() % 11);
+    for (int c = 0; c < 11; ++c) {
+      plain += (c > 0 ? "," : "") + cells[c];
+      std::string cell = cells[c];
+      if (c == changed) {
+        switch (i % 5) {
+          case 0:
+            cell = " " + cell;
+            break;
+          case 1:
+            cell = "\"" + cell + "\"";
+            break;
+          case 2:
+            cell = cell[0] == '-' ? cell + "\t" : "+" + cell;
+            break;
+          case 3:
+            cell = cell + " ";
+            break;
+          default:
+            cell = "\t" + cell;
+        }
+      }
+      general += (c > 0 ? "," : "") + cell;
+    }
+    plain += "\n";
+    general += i % 7 == 0 ? "\r\n" : "\n";
+  }
+  const SampleSet a = Parse(plain), b = Parse(general);
+  ASSERT_EQ(a.size(), 2000u);
+  ASSERT_EQ(b.size(), 2000u);
+  EXPECT_EQ(std::memcmp(a.position.data(), b.position.data(), a.size() * 24), 0);
+  EXPECT_EQ(std::memcmp(a.normal.data(), b.normal.data(), a.size() * 24), 0);
+  EXPECT_EQ(std::memcmp(a.value.data(), b.value.data(), a.size() * 24), 0);
+  EXPECT_EQ(std::memcmp(a.weight.data(), b.weight.data(), a.size() * 8), 0);
+  EXPECT_EQ(a.light, b.light);
 }
 
 TEST(ParseSamplesCsvTest, SpreadsheetExportsAreRead) {
