@@ -106,7 +106,7 @@ class SampleSink {
   virtual void Add(const SampleRow& row) = 0;
   // Rows rows[0 … n−1], in order, as n calls of Add would hand them on (the rows' viewers stay
   // valid for the call only). The readers hand on the blocks they parse in parallel this way.
-  // (FitDataBuilder keeps the default here; it takes an .npz's blocks by AddBlock.)
+  // (FitDataBuilder takes an .npz's blocks and a CSV's pieces by AddBlock instead.)
   virtual void AddBatch(const SampleRow* rows, size_t n) {
     for (size_t i = 0; i < n; ++i) Add(rows[i]);
   }
