@@ -153,6 +153,26 @@ void FitData::ReserveAdvised(size_t n, bool with_weight) {
   AdviseHugePages(weight);
 }
 
+namespace {
+
+// Row `row`'s terms written to row `at` of `data`, which exists (its weight too, `with_weight`);
+// or, where it tells the fit nothing (a zero weight, or a point at its light or the viewer, as
+// FitDataBuilder::Add drops it), kUnusableRow in its light and false. For the builds that write
+// every row to its own place, in parallel, and squeeze the unusable ones out afterwards.
+bool PlaceRow(const Scene& scene, const SampleRow& row, size_t at, bool with_weight,
+              FitData* data) {
+  SampleGeometry g;
+  if (row.weight == 0.0 || !ComputeSampleGeometry(scene, row, data->model, &g)) {
+    data->light[at] = FitData::kUnusableRow;
+    return false;
+  }
+  data->Set(at, g, row.light, row.value);
+  if (with_weight) data->weight[at] = row.weight;
+  return true;
+}
+
+}  // namespace
+
 FitDataBuilder::FitDataBuilder(const Scene& scene, ShadingModel model)
     : scene_(scene), data_(EmptyFitData(scene, model)) {}
 
@@ -201,17 +221,8 @@ void FitDataBuilder::AddBlock(size_t first, const SampleRow* rows, size_t n) {
   assert(blocks_ && first + n <= data_.size());
   size_t dropped = 0;
   for (size_t k = 0; k < n; ++k) {
-    const SampleRow& row = rows[k];
     const size_t at = slot_.empty() ? first + k : slot_[first + k];
-    SampleGeometry g;
-    // As Add: a zero weight, or a point at its light or the viewer, contributes nothing.
-    if (row.weight == 0.0 || !ComputeSampleGeometry(scene_, row, data_.model, &g)) {
-      data_.light[at] = FitData::kUnusableRow;
-      ++dropped;
-      continue;
-    }
-    data_.Set(at, g, row.light, row.value);
-    if (has_weight_) data_.weight[at] = row.weight;
+    if (!PlaceRow(scene_, rows[k], at, has_weight_, &data_)) ++dropped;
   }
   block_dropped_ += dropped;
 }
@@ -253,13 +264,11 @@ namespace {
 template <typename FillRow>
 void AppendRowsFrom(const Scene& scene, size_t n, bool has_weight, int num_threads,
                     const FillRow& fill_row, FitData* data) {
-  const ShadingModel model = data->model;
   const size_t base = data->size();
   const bool with_weight = has_weight || !data->weight.empty();
   if (with_weight && data->weight.empty()) data->weight.assign(base, 1.0);
-  // Sized, not zeroed (SampleArray): every row is written below (its terms, or kUnusable).
+  // Sized, not zeroed (SampleArray): every row is written below (PlaceRow).
   data->Resize(base + n, with_weight);
-  constexpr int32_t kUnusable = FitData::kUnusableRow;  // in `light`: the row is dropped below
   std::atomic<size_t> dropped{0};
   ForEachChunk(n, kSampleChunkSize, ResolveThreadCount(num_threads),
                [&](size_t, size_t begin, size_t end) {
@@ -269,16 +278,7 @@ void AppendRowsFrom(const Scene& scene, size_t n, bool has_weight, int num_threa
                  for (size_t i = begin; i < end; ++i) {
                    row.row = i;
                    fill_row(i, &row, &viewer);
-                   SampleGeometry g;
-                   // As FitDataBuilder::Add: a zero weight, or a point at its light or the
-                   // viewer, contributes nothing to the fit.
-                   if (row.weight == 0.0 || !ComputeSampleGeometry(scene, row, model, &g)) {
-                     data->light[base + i] = kUnusable;
-                     ++chunk_dropped;
-                     continue;
-                   }
-                   data->Set(base + i, g, row.light, row.value);
-                   if (with_weight) data->weight[base + i] = row.weight;
+                   if (!PlaceRow(scene, row, base + i, with_weight, data)) ++chunk_dropped;
                  }
                  dropped += chunk_dropped;
                });

@@ -288,6 +288,7 @@ NumberStatus ParseNumber(std::string_view cell, double* x) {
 // Where each known column is in the file, from its header line.
 struct CsvHeader {
   std::array<int, kNumColumns> position_of;  // the column's cell index; -1 where absent
+  std::array<int, kNumColumns> column_of;    // cell i's column (every cell is a known column)
   size_t num_cells = 0;                      // every row has as many
   size_t line_number = 0;
   size_t bytes = 0;  // the header line with its '\n', for sizing the arrays
@@ -340,6 +341,7 @@ CsvHeader ReadHeader(LineReader* reader, const CsvContext& context, const std::s
     if (header.position_of[found] >= 0)
       context.FailCell(header.line_number, i, cell, "duplicate column", cell);
     header.position_of[found] = static_cast<int>(i);
+    header.column_of[i] = found;  // i < kNumColumns: every cell is a distinct known column
   }
   for (int c = 0; c < kNumRequired; ++c) {
     if (header.position_of[c] < 0) {
@@ -410,20 +412,12 @@ void ParseRowCells(std::string_view line, size_t line_number, bool terminated,
 // finite: the general path then parses the line again and says what is wrong.
 bool ParsePlainRow(std::string_view line, const CsvHeader& header,
                    std::array<double, kNumColumns>* row) {
-  std::array<int, kNumColumns> column_at;  // the column of cell i
-  if (header.num_cells > kNumColumns) return false;
-  column_at.fill(-1);
-  for (int c = 0; c < kNumColumns; ++c) {
-    if (header.position_of[c] >= 0) column_at[header.position_of[c]] = c;
-  }
   const char* p = line.data();
   const char* const end = p + line.size();
   for (size_t i = 0; i < header.num_cells; ++i) {
     // A cell the general path would trim, unquote or strip of its '+' (or an empty one).
-    if (p == end || *p == ' ' || *p == '\t' || *p == '"' || *p == '+' || column_at[i] < 0) {
-      return false;
-    }
-    double& x = (*row)[column_at[i]];
+    if (p == end || *p == ' ' || *p == '\t' || *p == '"' || *p == '+') return false;
+    double& x = (*row)[header.column_of[i]];
     const auto result = std::from_chars(p, end, x);
     if (result.ec != std::errc() || !std::isfinite(x)) return false;
     p = result.ptr;
