@@ -9,6 +9,12 @@ arrays in one pass, less start-up), solve (fit.seconds) and the rest (the fit's 
 writing the material: wall − check − solve).
 
     bench/data_path.py --phongfit build/phongfit [--before OLD] [--sizes 1e6 1e7] [--repeats 3]
+                       [--formats csv npz] [--pause SECONDS]
+
+--pause sleeps before each fit and each check: on a virtual machine whose host takes back the
+memory a guest has freed (free page reporting, as on the machines here), every page a run then
+writes costs the host a fault as well, which is the case of a fit run after a pause. Without it
+the runs follow each other and mostly reuse memory the guest still holds.
 
 Sample files are made once with `phongfit synth` (seed 1) in --dir (default build/bench-data).
 """
@@ -20,6 +26,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCENE = os.path.join(ROOT, "data", "example", "scene.json")
@@ -45,6 +52,9 @@ def main():
     parser.add_argument("--sizes", nargs="+", default=["1e6", "1e7"])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--dir", default=os.path.join(ROOT, "build", "bench-data"))
+    parser.add_argument("--formats", nargs="+", default=["csv", "npz"], choices=["csv", "npz"])
+    parser.add_argument("--pause", type=float, default=0.0,
+                        help="seconds to sleep before each fit and each check")
     args = parser.parse_args()
     os.makedirs(args.dir, exist_ok=True)
     binaries = [("after", args.phongfit)] + ([("before", args.before)] if args.before else [])
@@ -63,18 +73,20 @@ def main():
             files[fmt] = path
         rows = sum(1 for _ in open(files["csv"])) - 1
         configs = [(name, binary, fmt, path) for name, binary in binaries
-                   for fmt, path in files.items()]
+                   for fmt, path in files.items() if fmt in args.formats]
         runs = {c[:3]: {key: [] for key in ("wall", "fit", "rss", "start", "check", "base")}
                 for c in configs}
         # Every configuration once a round, so that a change in the machine's load over the run
         # slows them alike.
         for _ in range(args.repeats):
             for name, binary, fmt, path in configs:
+                time.sleep(args.pause)
                 with tempfile.NamedTemporaryFile(suffix=".json") as out:
                     wall, rss = timed([binary, "fit", SCENE, "--samples", path, "-q", "-o",
                                        out.name])
                     seconds = json.load(open(out.name))["fit"]["seconds"]
                 start, base = timed([binary, "--version"])
+                time.sleep(args.pause)
                 check, _ = timed([binary, "check", SCENE, "--samples", path, "-q"])
                 for key, value in (("wall", wall), ("fit", seconds), ("rss", rss),
                                    ("start", start), ("check", check), ("base", base)):

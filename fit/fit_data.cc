@@ -131,14 +131,11 @@ FitData EmptyFitData(const Scene& scene, ShadingModel model) {
   return data;
 }
 
-void FitData::PrefaultForWriting() const {
-  phongfit::PrefaultForWriting(n_dot_l);
-  phongfit::PrefaultForWriting(spec_base);
-  phongfit::PrefaultForWriting(log_spec);
-  phongfit::PrefaultForWriting(distance);
-  phongfit::PrefaultForWriting(light);
-  phongfit::PrefaultForWriting(observed);
-  phongfit::PrefaultForWriting(weight);
+void FitData::PrefaultForWriting(int num_threads) const {
+  phongfit::PrefaultForWriting(
+      {PagesOf(n_dot_l), PagesOf(spec_base), PagesOf(log_spec), PagesOf(distance), PagesOf(light),
+       PagesOf(observed), PagesOf(weight)},
+      num_threads);
 }
 
 void FitData::ReserveAdvised(size_t n, bool with_weight) {
@@ -183,33 +180,34 @@ void FitDataBuilder::Begin(size_t expected_rows, bool /*has_viewer*/, bool has_w
 }
 
 template <typename Place>
-std::vector<Place> PlacesInLightOrder(const std::vector<int32_t>& light, size_t num_lights) {
+std::vector<Place> PlacesInLightOrder(const std::vector<int32_t>& light, size_t num_lights,
+                                      int num_threads) {
   std::vector<Place> cursor(num_lights + 1, 0);  // light l's rows start at cursor[l]
   for (int32_t l : light) ++cursor[l + 1];
   for (size_t l = 0; l < num_lights; ++l) cursor[l + 1] += cursor[l];
   std::vector<Place> place;
   place.reserve(light.size());
   AdviseHugePages(place);
-  PrefaultForWriting(place);
+  PrefaultForWriting(place, num_threads);
   place.resize(light.size());
   for (size_t i = 0; i < light.size(); ++i) place[i] = cursor[light[i]]++;
   return place;
 }
-template std::vector<uint32_t> PlacesInLightOrder(const std::vector<int32_t>&, size_t);
-template std::vector<size_t> PlacesInLightOrder(const std::vector<int32_t>&, size_t);
+template std::vector<uint32_t> PlacesInLightOrder(const std::vector<int32_t>&, size_t, int);
+template std::vector<size_t> PlacesInLightOrder(const std::vector<int32_t>&, size_t, int);
 
-void FitDataBuilder::BeginBlocks(const std::vector<int32_t>* lights_ahead) {
+void FitDataBuilder::BeginBlocks(const std::vector<int32_t>* lights_ahead, int num_threads) {
   assert(data_.size() == 0);
   blocks_ = true;
   if (lights_ahead == nullptr) return;
   // The rows are known: sized once (not zeroed, SampleArray: every row is written by AddBlock),
   // the pages faulted in at once where the capacity Begin reserved is what they need.
   const size_t rows = lights_ahead->size();
-  if (rows == expected_rows_) data_.PrefaultForWriting();
+  if (rows == expected_rows_) data_.PrefaultForWriting(num_threads);
   data_.Resize(rows, has_weight_);
   // Slots are 4 bytes a row; beyond 2^32 rows (240 GB of fit data) the rows are sorted instead.
   if (rows <= UINT32_MAX)
-    slot_ = PlacesInLightOrder<uint32_t>(*lights_ahead, data_.lighting.size());
+    slot_ = PlacesInLightOrder<uint32_t>(*lights_ahead, data_.lighting.size(), num_threads);
 }
 
 void FitDataBuilder::SizeBlocks(size_t rows) {

@@ -79,7 +79,8 @@ PixelFitData BuildPixelFitData(const Scene& scene, const SampleSet& samples,
   }
   // Each row's place in light order (a stable counting sort, as FitData::SortByLight), so that
   // the data need no sort after and each row keeps its pixel.
-  const std::vector<size_t> place = PlacesInLightOrder<size_t>(samples.light, scene.lights.size());
+  const std::vector<size_t> place =
+      PlacesInLightOrder<size_t>(samples.light, scene.lights.size(), num_threads);
   FitData& data = out.data;
   const bool has_weight = !samples.weight.empty();
   auto resize = [&](size_t rows) {

@@ -105,7 +105,7 @@ class BlockSink : public SampleSink {
     ++handed_;
   }
   bool TakesBlocks() const override { return true; }
-  void BeginBlocks(const std::vector<int32_t>* lights_ahead) override {
+  void BeginBlocks(const std::vector<int32_t>* lights_ahead, int /*num_threads*/) override {
     blocks_ = true;
     if (lights_ahead != nullptr) ahead_ = *lights_ahead;
   }

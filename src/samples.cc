@@ -645,7 +645,7 @@ size_t ParseCsv(std::istream& in, const std::string& name, size_t num_lights, ui
     ParseRow(line, reader.line_number(), terminated, header, num_lights, context, &cells, &first,
              &viewer);
     if (blocks) {
-      sink->BeginBlocks(nullptr);
+      sink->BeginBlocks(nullptr, ResolveThreadCount(num_threads));
       sink->SizeBlocks(1);
       sink->AddBlock(0, &first, 1);
     } else {

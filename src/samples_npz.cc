@@ -519,11 +519,11 @@ void FillBlock(const NpzColumns& in, uint64_t begin, size_t count, int fill_thre
 // Every row's light (ReadSamplesNpz's first pass where the sink TakesBlocks), or nothing where a
 // light is out of range: the blocks' reading then meets it and says where, in its order.
 std::optional<std::vector<int32_t>> ReadLightsAhead(const NpyColumn& c, uint64_t rows,
-                                                    size_t num_lights) {
+                                                    size_t num_lights, int threads) {
   std::vector<int32_t> light;
   light.reserve(static_cast<size_t>(rows));
   AdviseHugePages(light);
-  PrefaultForWriting(light);  // written whole: its pages at once
+  PrefaultForWriting(light, threads);  // written whole: its pages at once
   light.resize(static_cast<size_t>(rows));
   std::vector<unsigned char> bytes;
   constexpr size_t kChunk = 65536;
@@ -560,8 +560,8 @@ std::optional<std::vector<int32_t>> ReadLightsAhead(const NpyColumn& c, uint64_t
 void ReadBlocksAnyOrder(const NpzColumns& in, uint64_t rows, SampleSink* sink,
                         const ProgressCallback& progress, int threads) {
   const std::optional<std::vector<int32_t>> lights_ahead =
-      ReadLightsAhead(*in.present[0], rows, in.num_lights);  // present[0] is the light
-  sink->BeginBlocks(lights_ahead ? &*lights_ahead : nullptr);
+      ReadLightsAhead(*in.present[0], rows, in.num_lights, threads);  // present[0] is the light
+  sink->BeginBlocks(lights_ahead ? &*lights_ahead : nullptr, threads);
   sink->SizeBlocks(static_cast<size_t>(rows));
   const size_t num_blocks = static_cast<size_t>((rows + kBlockRows - 1) / kBlockRows);
   std::vector<std::array<uint32_t, kNumColumns>> crc(num_blocks);

@@ -204,7 +204,7 @@ TEST(FitDataTest, AnyThreadCountGivesTheBuildersBits) {
       SCOPED_TRACE("weights " + std::to_string(weights) + (ahead ? ", ahead" : ", not ahead"));
       FitDataBuilder blocks(scene, ShadingModel::kBlinnPhong);
       blocks.Begin(input.size(), false, !input.weight.empty());
-      blocks.BeginBlocks(ahead ? &input.light : nullptr);
+      blocks.BeginBlocks(ahead ? &input.light : nullptr, 2);
       blocks.SizeBlocks(input.size());
       constexpr size_t kBlock = 7001;
       std::vector<size_t> order((input.size() + kBlock - 1) / kBlock);

@@ -214,13 +214,13 @@ TEST(SamplesNpzTest, BlocksInAnyOrderFindDamageAndChange) {
   struct ChangingSink : FitDataBuilder {
     ChangingSink(const Scene& scene, fs::path file, uint64_t at)
         : FitDataBuilder(scene, ShadingModel::kBlinnPhong), file(std::move(file)), at(at) {}
-    void BeginBlocks(const std::vector<int32_t>* lights_ahead) override {
+    void BeginBlocks(const std::vector<int32_t>* lights_ahead, int num_threads) override {
       ASSERT_NE(lights_ahead, nullptr);
       std::fstream f(file, std::ios::binary | std::ios::in | std::ios::out);
       f.seekp(static_cast<std::streamoff>(at));
       const char other = static_cast<char>(1 - (*lights_ahead)[2 * kBlockRows + 3]);
       f.write(&other, 1);
-      FitDataBuilder::BeginBlocks(lights_ahead);
+      FitDataBuilder::BeginBlocks(lights_ahead, num_threads);
     }
     fs::path file;
     uint64_t at;

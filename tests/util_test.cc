@@ -1,15 +1,20 @@
-// src/util: the shortest-exact and the brief number formats, and the two parallel loops (fixed
-// chunks whatever the thread count; the lowest failing item's exception).
+// src/util: the shortest-exact and the brief number formats, the two parallel loops (fixed
+// chunks whatever the thread count; the lowest failing item's exception), and the pieces in which
+// memory is faulted in on several threads.
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cstdint>
 #include <cstdlib>
+#include <iostream>
 #include <limits>
+#include <random>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "util/format.h"
+#include "util/huge_pages.h"
 #include "util/parallel.h"
 
 namespace phongfit {
@@ -69,6 +74,46 @@ TEST(ParallelFor, RethrowsTheLowestFailingItem) {
   for (int d : done) EXPECT_EQ(d, 1);
   EXPECT_GE(ResolveThreadCount(0), 1);
   EXPECT_EQ(ResolveThreadCount(3), 3);
+}
+
+// PrefaultForWriting's pieces, for random spans (and the edge cases: none, less than a huge page,
+// huge-page aligned at both ends): each span covered exactly, in order, by pieces of at most the
+// size asked, cut only at huge-page boundaries, so that no huge page is faulted by two threads.
+TEST(PrefaultPieces, CoverEachSpanCutOnlyAtHugePages) {
+  constexpr uintptr_t kPage = 4096, kHuge = uintptr_t{2} << 20, kPiece = uintptr_t{16} << 20;
+  const unsigned seed = std::random_device{}();
+  std::cout << "seed " << seed << "\n";
+  std::mt19937_64 rng(seed);
+  std::vector<PageSpan> spans = {{},
+                                 {kHuge, kHuge},
+                                 {kHuge + kPage, kHuge + 5 * kPage},
+                                 {8 * kHuge, 16 * kHuge},
+                                 {kHuge - kPage, kHuge + kPage}};
+  for (int i = 0; i < 200; ++i) {
+    const uintptr_t first = (rng() % (uintptr_t{1} << 24)) * kPage;
+    spans.push_back({first, first + (rng() % 40000) * kPage});  // up to 156 MiB
+  }
+  const std::vector<PageSpan> pieces = PrefaultPieces(spans, kPiece);
+  size_t next = 0;
+  for (const PageSpan& span : spans) {
+    SCOPED_TRACE("seed " + std::to_string(seed) + ", span " + std::to_string(span.first) + " … " +
+                 std::to_string(span.last));
+    for (uintptr_t at = span.first; at < span.last; ++next) {
+      ASSERT_LT(next, pieces.size());
+      const PageSpan& piece = pieces[next];
+      ASSERT_EQ(piece.first, at);
+      ASSERT_GT(piece.last, piece.first);
+      ASSERT_LE(piece.last, span.last);
+      EXPECT_LE(piece.last - piece.first, kPiece);
+      if (piece.last != span.last) {
+        EXPECT_EQ(piece.last % kHuge, 0u);
+        // As long as it can be: the next boundary would take it over the size.
+        EXPECT_GT(piece.last + kHuge - piece.first, kPiece);
+      }
+      at = piece.last;
+    }
+  }
+  EXPECT_EQ(next, pieces.size());
 }
 
 }  // namespace

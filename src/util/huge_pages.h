@@ -7,9 +7,12 @@
 #ifndef PHONGFIT_SRC_UTIL_HUGE_PAGES_H_
 #define PHONGFIT_SRC_UTIL_HUGE_PAGES_H_
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
+
+#include "util/parallel.h"
 
 #if defined(__linux__)
 #include <sys/mman.h>
@@ -32,23 +35,64 @@ void AdviseHugePages(const std::vector<T, A>& v) {
 #endif
 }
 
-// Faults in every page of the vector's capacity at once (MADV_POPULATE_WRITE, Linux 5.14), for an
-// array about to be written whole: one system call instead of a fault a page, which on a virtual
-// machine costs several µs each (the fit data's 4 KiB pages at the edges of the huge ones; with
-// the arrays also no longer zeroed, `phongfit check` of a 1e6-row .npz took 7897 page faults
-// before and 2127 after, perf stat). The pages are committed now, so only for capacities that
-// will be used; where the kernel refuses, the writes fault as before.
+// The pages under a vector's capacity, for PrefaultForWriting.
+struct PageSpan {
+  uintptr_t first = 0, last = 0;  // page-aligned; first == last: none
+};
 template <typename T, typename A>
-void PrefaultForWriting(const std::vector<T, A>& v) {
-#if defined(__linux__) && defined(MADV_POPULATE_WRITE)
+PageSpan PagesOf(const std::vector<T, A>& v) {
   constexpr uintptr_t kPage = 4096;
   const auto begin = reinterpret_cast<uintptr_t>(v.data());
   const uintptr_t end = begin + v.capacity() * sizeof(T);
-  const uintptr_t first = begin & ~(kPage - 1), last = (end + kPage - 1) & ~(kPage - 1);
-  if (last > first) ::madvise(reinterpret_cast<void*>(first), last - first, MADV_POPULATE_WRITE);
+  if (end == begin) return {};
+  return {begin & ~(kPage - 1), (end + kPage - 1) & ~(kPage - 1)};
+}
+
+// Faults in every page of `spans` at once (MADV_POPULATE_WRITE, Linux 5.14), for arrays about to
+// be written whole: one system call a piece instead of a fault a page, which on a virtual machine
+// costs several µs each (the fit data's 4 KiB pages at the edges of the huge ones; with the arrays
+// also no longer zeroed, `phongfit check` of a 1e6-row .npz took 7897 page faults before and 2127
+// after, perf stat). The pieces, of 16 MiB cut at huge-page boundaries (no huge page is faulted
+// by two threads), are spread over `num_threads` threads: the kernel clears each page it hands
+// out, and where the host has taken back the memory a process freed (free page reporting: on this
+// virtual machine, memory freed a few seconds earlier), each page costs the host a fault too.
+// Reading a 1e7-row .npz into the fit's arrays on such memory (bench/data_path.py --pause 6) took
+// 1.27 s with its 670 MB faulted in on one thread and 0.99 s on two; 0.58 and 0.56 s where the
+// guest still held the memory.
+// The pages are committed now, so only for capacities that will be used; where the kernel
+// refuses, the writes fault as before.
+inline void PrefaultForWriting(const std::vector<PageSpan>& spans, int num_threads);
+
+// PrefaultForWriting's pieces of `spans`, in order: each span cut at the 2 MiB boundaries that
+// leave pieces of at most `piece` bytes (a multiple of 2 MiB).
+inline std::vector<PageSpan> PrefaultPieces(const std::vector<PageSpan>& spans, uintptr_t piece) {
+  constexpr uintptr_t kHugePage = uintptr_t{2} << 20;
+  std::vector<PageSpan> pieces;
+  for (const PageSpan& span : spans) {
+    for (uintptr_t at = span.first; at < span.last;) {
+      const uintptr_t end = std::min(span.last, (at + piece) & ~(kHugePage - 1));
+      pieces.push_back({at, end});
+      at = end;
+    }
+  }
+  return pieces;
+}
+
+inline void PrefaultForWriting(const std::vector<PageSpan>& spans, int num_threads) {
+#if defined(__linux__) && defined(MADV_POPULATE_WRITE)
+  const std::vector<PageSpan> pieces = PrefaultPieces(spans, uintptr_t{16} << 20);
+  ParallelFor(pieces.size(), num_threads, [&](size_t i) {
+    ::madvise(reinterpret_cast<void*>(pieces[i].first), pieces[i].last - pieces[i].first,
+              MADV_POPULATE_WRITE);
+  });
 #else
-  (void)v;
+  (void)spans;
+  (void)num_threads;
 #endif
+}
+template <typename T, typename A>
+void PrefaultForWriting(const std::vector<T, A>& v, int num_threads) {
+  PrefaultForWriting(std::vector<PageSpan>{PagesOf(v)}, num_threads);
 }
 
 }  // namespace phongfit

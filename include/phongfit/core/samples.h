@@ -120,8 +120,9 @@ class SampleSink {
   // `lights_ahead`: every row's light in file order, all the input's rows (so that a sink can
   // place each row where its light's rows go, without sorting them afterwards), or null (a CSV; an
   // .npz with a light out of range, which the blocks' reading meets). A row handed on later has
-  // the light given here (the reader checks). Valid for the call only.
-  virtual void BeginBlocks(const std::vector<int32_t>* /*lights_ahead*/) {}
+  // the light given here (the reader checks). Valid for the call only. `num_threads`: the threads
+  // the blocks will come from, which the sink may use here for its own set-up.
+  virtual void BeginBlocks(const std::vector<int32_t>* /*lights_ahead*/, int /*num_threads*/) {}
   // Rows below `rows` may be handed on next (rows only grows); never called during an AddBlock.
   virtual void SizeBlocks(size_t /*rows*/) {}
   // Rows first … first + n − 1 of the input (numbered from 0 in file order). Concurrent calls

@@ -82,9 +82,9 @@ struct FitData {
   // The same (the weights too, `with_weight`), each array advised for huge pages before any page
   // of it is touched (util/huge_pages.h).
   void ReserveAdvised(size_t n, bool with_weight);
-  // Faults in the pages of every array's capacity at once (util/huge_pages.h), where the capacity
-  // is what will be written.
-  void PrefaultForWriting() const;
+  // Faults in the pages of every array's capacity at once, on `num_threads` threads
+  // (util/huge_pages.h), where the capacity is what will be written.
+  void PrefaultForWriting(int num_threads) const;
   // Every per-sample array to `rows` rows (the weights only `with_weight`).
   void Resize(size_t rows, bool with_weight);
   void Add(const SampleGeometry& g, int32_t light_index, const Rgb& value, double w);
@@ -132,9 +132,11 @@ struct FitData {
 
 // Each row's place in the order SortByLight gives (a stable counting sort): row i, of light
 // light[i] < num_lights, goes after every row of a lower light and every earlier row of its own.
-// For uint32_t (n < 2^32) or size_t places.
+// For uint32_t (n < 2^32) or size_t places. The places' pages are faulted in on `num_threads`
+// threads; the count is serial.
 template <typename Place>
-std::vector<Place> PlacesInLightOrder(const std::vector<int32_t>& light, size_t num_lights);
+std::vector<Place> PlacesInLightOrder(const std::vector<int32_t>& light, size_t num_lights,
+                                      int num_threads);
 
 // Computes the per-sample terms for `model`, on `num_threads` threads (0: as many as the machine
 // has); the same bits for any number.
@@ -172,7 +174,7 @@ class FitDataBuilder : public SampleSink {
   void Begin(size_t expected_rows, bool has_viewer, bool has_weight) override;
   void Add(const SampleRow& row) override;
   bool TakesBlocks() const override { return true; }
-  void BeginBlocks(const std::vector<int32_t>* lights_ahead) override;
+  void BeginBlocks(const std::vector<int32_t>* lights_ahead, int num_threads) override;
   void SizeBlocks(size_t rows) override;
   void AddBlock(size_t first, const SampleRow* rows, size_t n) override;
   // The data, sorted by light; the builder is then empty.
