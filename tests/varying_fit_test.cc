@@ -6,11 +6,14 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <glm/geometric.hpp>
 #include <limits>
 #include <map>
+#include <numeric>
 #include <random>
 
 #include "phong_kernel.h"
@@ -153,6 +156,61 @@ void ExpectSharedRecovered(const VaryingFitResult& fit, const Material& truth) {
   EXPECT_LT(RelativeError(fit.material.shininess, truth.shininess), 1e-6);
   EXPECT_LT(RelativeError(fit.material.attenuation.linear, truth.attenuation.linear), 1e-6);
   EXPECT_LT(RelativeError(fit.material.attenuation.quadratic, truth.attenuation.quadratic), 1e-6);
+}
+
+// The per-pixel build writes each row straight to where a stable sort by light puts it
+// (PlacesInLightOrder): its data are BuildFitData's of the same rows, bit for bit, and each row
+// keeps its own pixel, on any number of threads. The rows are shuffled, so that the light order is
+// not the rows' order, and some have weight 0 (dropped, as BuildFitData drops them).
+TEST(PixelFitData, RowsInStableLightOrderKeepTheirPixels) {
+  const Scene scene = ThreeLights();
+  const PixelSet set = MakePixelSet(scene, MakeMaterial(40.0), 16, 16, Pattern);
+  const unsigned seed = std::random_device{}();
+  std::printf("seed %u\n", seed);
+  SCOPED_TRACE("seed " + std::to_string(seed));
+  std::mt19937 rng(seed);
+  std::vector<size_t> order(set.samples.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::shuffle(order.begin(), order.end(), rng);
+  SampleSet rows;
+  std::vector<int32_t> pixel;
+  for (size_t i : order) {
+    rows.light.push_back(set.samples.light[i]);
+    rows.position.push_back(set.samples.position[i]);
+    rows.normal.push_back(set.samples.normal[i]);
+    rows.value.push_back(set.samples.value[i]);
+    rows.weight.push_back(rng() % 7 == 0 ? 0.0 : 0.5 + (rng() % 100) / 100.0);
+    pixel.push_back(set.pixel[i]);
+  }
+  // The usable rows in a stable order by light: the pixels the data must carry.
+  std::vector<size_t> kept;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    if (rows.weight[i] != 0.0) kept.push_back(i);
+  }
+  std::stable_sort(kept.begin(), kept.end(),
+                   [&](size_t a, size_t b) { return rows.light[a] < rows.light[b]; });
+  const FitData expected = BuildFitData(scene, rows, ShadingModel::kBlinnPhong, 1);
+  ASSERT_EQ(expected.size(), kept.size());
+  for (int threads : {1, 2, 3}) {
+    SCOPED_TRACE(std::to_string(threads) + " threads");
+    const PixelFitData built =
+        BuildPixelFitData(scene, rows, pixel, 16, 16, ShadingModel::kBlinnPhong, threads);
+    const FitData& data = built.data;
+    ASSERT_EQ(data.size(), kept.size());
+    ASSERT_EQ(built.pixel.size(), kept.size());
+    EXPECT_EQ(data.dropped, expected.dropped);
+    for (size_t k = 0; k < kept.size(); ++k) {
+      ASSERT_EQ(built.pixel[k], pixel[kept[k]]) << "row " << k;
+      ASSERT_EQ(data.light[k], expected.light[k]) << "row " << k;
+      // Bits, not values: every term as BuildFitData computes it.
+      ASSERT_EQ(std::memcmp(&data.n_dot_l[k], &expected.n_dot_l[k], 8), 0) << "row " << k;
+      ASSERT_EQ(std::memcmp(&data.spec_base[k], &expected.spec_base[k], 8), 0) << "row " << k;
+      ASSERT_EQ(std::memcmp(&data.log_spec[k], &expected.log_spec[k], 8), 0) << "row " << k;
+      ASSERT_EQ(std::memcmp(&data.distance[k], &expected.distance[k], 8), 0) << "row " << k;
+      ASSERT_EQ(std::memcmp(&data.observed[k], &expected.observed[k], sizeof(Rgb)), 0) << k;
+      ASSERT_EQ(std::memcmp(&data.weight[k], &expected.weight[k], 8), 0) << "row " << k;
+    }
+  }
 }
 
 TEST(VaryingFit, RecoversEveryPixelOnExactData) {
