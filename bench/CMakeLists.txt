@@ -25,3 +25,6 @@ target_link_libraries(convergence_bench PRIVATE phongfit_internal CLI11::CLI11)
 
 add_executable(read_bench read_bench.cc)
 target_link_libraries(read_bench PRIVATE phongfit_internal CLI11::CLI11)
+
+add_executable(prefault_bench prefault_bench.cc)
+target_link_libraries(prefault_bench PRIVATE phongfit_internal CLI11::CLI11)

@@ -56,9 +56,9 @@ PageSpan PagesOf(const std::vector<T, A>& v) {
 // by two threads), are spread over `num_threads` threads: the kernel clears each page it hands
 // out, and where the host has taken back the memory a process freed (free page reporting: on this
 // virtual machine, memory freed a few seconds earlier), each page costs the host a fault too.
-// Reading a 1e7-row .npz into the fit's arrays on such memory (bench/data_path.py --pause 6) took
-// 1.27 s with its 670 MB faulted in on one thread and 0.99 s on two; 0.58 and 0.56 s where the
-// guest still held the memory.
+// Reading a 1e7-row .npz into the fit's arrays on such memory (bench/data_path.py --pause 6, two
+// runs) took 1.27–1.53 s with its 670 MB faulted in on one thread and 0.99–1.06 s on two; 0.58
+// and 0.56 s where the guest still held the memory (bench/prefault_bench times this alone).
 // The pages are committed now, so only for capacities that will be used; where the kernel
 // refuses, the writes fault as before.
 inline void PrefaultForWriting(const std::vector<PageSpan>& spans, int num_threads);

@@ -1,0 +1,44 @@
+#!/usr/bin/env python3
+"""What NumPy takes to load a samples .npz, beside read_bench's figures for phongfit's reader:
+np.load of every array (the zip member's CRC checked as it is read, as phongfit checks it), then
+what phongfit also does to each row: the normal normalised and every value checked finite.
+Medians over --repeats runs, wall seconds.
+
+    /usr/bin/python3 bench/numpy_load.py build/bench-data/samples-1e6.npz [--repeats 15]
+
+(Debian's python3-numpy is installed for /usr/bin/python3.)
+"""
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("npz")
+    parser.add_argument("--repeats", type=int, default=15)
+    args = parser.parse_args()
+    load, check = [], []
+    for _ in range(args.repeats):
+        began = time.perf_counter()
+        with np.load(args.npz) as archive:
+            arrays = {name: archive[name] for name in archive.files}
+        load.append(time.perf_counter() - began)
+        began = time.perf_counter()
+        length = np.sqrt(arrays["nx"] ** 2 + arrays["ny"] ** 2 + arrays["nz"] ** 2)
+        unit = [arrays[c] / length for c in ("nx", "ny", "nz")]
+        finite = all(np.isfinite(a).all() for a in arrays.values())
+        check.append(time.perf_counter() - began)
+    rows = len(arrays["light"])
+    print(f"| file | rows | np.load s | normalise + check s | both s |")
+    print(f"|---|---:|---:|---:|---:|")
+    print(f"| {args.npz} | {rows} | {statistics.median(load):.3f} | "
+          f"{statistics.median(check):.3f} | "
+          f"{statistics.median([a + b for a, b in zip(load, check)]):.3f} |")
+    assert finite and len(unit) == 3
+
+
+if __name__ == "__main__":
+    main()
