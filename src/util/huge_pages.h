@@ -52,12 +52,12 @@ PageSpan PagesOf(const std::vector<T, A>& v) {
 // be written whole: one system call a piece instead of a fault a page, which on a virtual machine
 // costs several µs each (the fit data's 4 KiB pages at the edges of the huge ones; with the arrays
 // also no longer zeroed, `phongfit check` of a 1e6-row .npz took 7897 page faults before and 2127
-// after, perf stat). The pieces, of 16 MiB cut at huge-page boundaries (no huge page is faulted
-// by two threads), are spread over `num_threads` threads: the kernel clears each page it hands
-// out, and where the host has taken back the memory a process freed (free page reporting: on this
-// virtual machine, memory freed a few seconds earlier), each page costs the host a fault too.
-// Reading a 1e7-row .npz into the fit's arrays on such memory (bench/data_path.py --pause 6, two
-// runs) took 1.27–1.53 s with its 670 MB faulted in on one thread and 0.99–1.06 s on two; 0.58
+// after, perf stat). The pieces, of 16 MiB cut at huge-page boundaries (no huge page of a span
+// is split between two threads), are spread over `num_threads` threads: the kernel clears each page
+// it hands out, and where the host has taken back the memory a process freed (free page reporting:
+// on this virtual machine, memory freed a few seconds earlier), each page costs the host a fault
+// too. Reading a 1e7-row .npz into the fit's arrays on such memory (bench/data_path.py --pause 6,
+// two runs) took 1.27–1.53 s with its 670 MB faulted in on one thread and 0.99–1.06 s on two; 0.58
 // and 0.56 s where the guest still held the memory (bench/prefault_bench times this alone).
 // The pages are committed now, so only for capacities that will be used; where the kernel
 // refuses, the writes fault as before.
