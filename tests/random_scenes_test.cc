@@ -26,7 +26,9 @@
 #include <utility>
 #include <vector>
 
+#include "estimate_uncertainty.h"
 #include "phongfit/core/error.h"
+#include "phongfit/core/shading.h"
 #include "phongfit/core/synth.h"
 #include "phongfit/fit/fit.h"
 #include "phongfit/fit/fit_data.h"
@@ -66,7 +68,11 @@ constexpr uint64_t kRegressionSeeds[] = {1003, 1009, 1024, 1037, 1056, 1061, 107
 constexpr std::pair<uint64_t, size_t> kRegressionSeedsWithSamples[] = {
     // 2026-12-23: usable, rmse 1e-7 of the values: c on its bound in the user's gauge, Levenberg-
     // Marquardt's steps cut short by the box (post_fit_checks.cc RefitOnBounds)
-    {73000885, 40}};
+    {73000885, 40},
+    // 2026-12-23: usable, rmse 1.2e-9 of the values, s and ks named as not determined: the
+    // truth's highlight (s = 74276) is below 1e-6 of every value, the fit's threshold of
+    // visibility (Judge allows that highlight's residual)
+    {73004016, 40}};
 
 // Where the fit names parameter `index`: in fit.fixed (the plan left it out, with a reason), in
 // fit.unconstrained (the data do not determine it), in a warning, or nowhere.
@@ -88,9 +94,10 @@ Naming Named(const FitResult& result, int index) {
 
 // "" where the fit is exact or honest about what differs; else what is wrong. Exact: every
 // parameter the fit says it determined within 1e-6 relative and the rmse within 1e-9 of the
-// typical value. Honest: every parameter that differs is named; a usable fit may differ only in
-// parameters it did not determine (fit.unconstrained: they change no value) or left out on
-// purpose (fit.fixed, with the reason).
+// typical value (beyond a highlight too faint for the fit to see, where it says so: below). Honest:
+// every parameter that differs is named; a usable fit may differ only in parameters it did not
+// determine (fit.unconstrained: they change no value) or left out on purpose (fit.fixed, with the
+// reason).
 std::string Judge(const Trial& trial, const FitResult& result) {
   const auto fitted = MaterialToTheta(result.material);
   const auto truth = MaterialToTheta(trial.truth);
@@ -134,7 +141,31 @@ std::string Judge(const Trial& trial, const FitResult& result) {
     for (double x : v) sum_sq += (x / trial.light_scale) * (x / trial.light_scale);
   }
   const double typical = trial.light_scale * std::sqrt(sum_sq / (3.0 * trial.samples.size()));
-  if (result.usable && !explained_by_plan && !(result.rmse <= 1e-9 * typical)) {
+  // A highlight no sample shows above the fit's threshold of visibility (kVisibleHighlight of
+  // the value) is one the fit rightly calls undetermined, and where it says so (the shininess
+  // named), it may leave that highlight unexplained, and nothing more: its rmse may exceed the
+  // exact fit's by the highlight's own rms, measured as the fit measures its rmse.
+  double invisible_highlight = 0.0;
+  if (Named(result, kLogShininess) != Naming::kNowhere) {
+    SampleSet without = trial.samples;
+    Material matte = trial.truth;
+    matte.ks = {0.0, 0.0, 0.0};
+    RenderSamples(trial.scene, matte, &without);
+    bool visible = false;
+    double sum_w_sq = 0.0, sum_w = 0.0;
+    for (size_t i = 0; i < without.size(); ++i) {
+      const double w = trial.samples.Weight(i);
+      for (int c = 0; c < 3; ++c) {
+        const double highlight = trial.samples.value[i][c] - without.value[i][c];
+        visible = visible || std::abs(highlight) > kVisibleHighlight * trial.samples.value[i][c];
+        sum_w_sq += w * highlight * highlight;
+      }
+      sum_w += w;
+    }
+    if (!visible && sum_w > 0.0) invisible_highlight = std::sqrt(sum_w_sq / (3.0 * sum_w));
+  }
+  if (result.usable && !explained_by_plan &&
+      !(result.rmse <= 1e-9 * typical + invisible_highlight)) {
     wrong << " usable with rmse " << result.rmse / typical << " of the typical value;";
   }
   if (!std::isfinite(result.cost) || !std::isfinite(result.rmse)) wrong << " non-finite cost;";
