@@ -182,15 +182,45 @@ void FitDataBuilder::Begin(size_t expected_rows, bool /*has_viewer*/, bool has_w
 template <typename Place>
 std::vector<Place> PlacesInLightOrder(const std::vector<int32_t>& light, size_t num_lights,
                                       int num_threads) {
-  std::vector<Place> cursor(num_lights + 1, 0);  // light l's rows start at cursor[l]
-  for (int32_t l : light) ++cursor[l + 1];
-  for (size_t l = 0; l < num_lights; ++l) cursor[l + 1] += cursor[l];
+  const size_t n = light.size();
+  const int threads = ResolveThreadCount(num_threads);
+  // The rows in chunks, each counted, then placed, by one thread: chunk k's rows of light l go
+  // after every row of a lower light and after the rows of light l in chunks 0 … k−1, which is
+  // the stable order whatever the chunks. A few chunks a thread, of at least 65536 rows and of
+  // no fewer rows than there are lights (each chunk has a count per light: no more counts than
+  // rows).
+  const size_t min_chunk = std::max<size_t>(65536, num_lights);
+  const size_t num_chunks =
+      std::max<size_t>(1, std::min<size_t>(4 * static_cast<size_t>(threads), n / min_chunk));
+  const size_t chunk = std::max<size_t>(1, (n + num_chunks - 1) / num_chunks);  // 1: no rows
+  std::vector<Place> start(num_chunks * num_lights, 0);  // chunk k's rows of light l: k·L + l
+  // Each chunk counts and places with counts of its own (copied in and out): the chunks' rows of
+  // `start` share cache lines, which two threads writing them at once would pass back and forth
+  // (measured: 3.5x the serial count's CPU time).
+  ForEachChunk(n, chunk, threads, [&](size_t k, size_t begin, size_t end) {
+    std::vector<Place> count(num_lights, 0);
+    for (size_t i = begin; i < end; ++i) ++count[light[i]];
+    std::copy(count.begin(), count.end(), start.begin() + k * num_lights);
+  });
+  Place first = 0;
+  for (size_t l = 0; l < num_lights; ++l) {
+    for (size_t k = 0; k < num_chunks; ++k) {
+      const Place count = start[k * num_lights + l];
+      start[k * num_lights + l] = first;
+      first += count;
+    }
+  }
   std::vector<Place> place;
-  place.reserve(light.size());
+  place.reserve(n);
   AdviseHugePages(place);
-  PrefaultForWriting(place, num_threads);
-  place.resize(light.size());
-  for (size_t i = 0; i < light.size(); ++i) place[i] = cursor[light[i]]++;
+  PrefaultForWriting(place, threads);
+  place.resize(n);
+  ForEachChunk(n, chunk, threads, [&](size_t k, size_t begin, size_t end) {
+    std::vector<Place> cursor(start.begin() + k * num_lights, start.begin() + (k + 1) * num_lights);
+    const int32_t* row_light = light.data();
+    Place* out = place.data();
+    for (size_t i = begin; i < end; ++i) out[i] = cursor[row_light[i]]++;
+  });
   return place;
 }
 template std::vector<uint32_t> PlacesInLightOrder(const std::vector<int32_t>&, size_t, int);

@@ -220,10 +220,11 @@ class MemberReader {
   bool stored() const { return !stream_; }
 
   // A stored member's `n` bytes from `at` bytes into it, from any thread (Read's position stays
-  // where it is), and their CRC (crc32 from 0) for CheckRest; the range must lie in the member.
-  uint32_t ReadStoredAt(uint64_t at, void* out, size_t n) const {
+  // where it is), and their CRC (crc32 from 0) for CheckRest, or 0 without `crc`; the range must
+  // lie in the member.
+  uint32_t ReadStoredAt(uint64_t at, void* out, size_t n, bool crc = true) const {
     file_.ReadAt(data_offset_ + at, out, n, what_);
-    return static_cast<uint32_t>(crc32_z(0, static_cast<const Bytef*>(out), n));
+    return crc ? static_cast<uint32_t>(crc32_z(0, static_cast<const Bytef*>(out), n)) : 0;
   }
   // Where ReadStoredAt read the `rest` bytes after Read's, the CRC of those bytes (`rest_crc`,
   // their blocks' CRCs combined in order) completes the member's: a mismatch is a damaged member.
@@ -517,7 +518,9 @@ void FillBlock(const NpzColumns& in, uint64_t begin, size_t count, int fill_thre
 }
 
 // Every row's light (ReadSamplesNpz's first pass where the sink TakesBlocks), or nothing where a
-// light is out of range: the blocks' reading then meets it and says where, in its order.
+// light is out of range: the blocks' reading then meets it and says where, in its order. Read in
+// chunks spread over `threads` threads, without the CRC: the blocks' reading checks it, and that
+// each row's light is the one read here.
 std::optional<std::vector<int32_t>> ReadLightsAhead(const NpyColumn& c, uint64_t rows,
                                                     size_t num_lights, int threads) {
   std::vector<int32_t> light;
@@ -525,32 +528,46 @@ std::optional<std::vector<int32_t>> ReadLightsAhead(const NpyColumn& c, uint64_t
   AdviseHugePages(light);
   PrefaultForWriting(light, threads);  // written whole: its pages at once
   light.resize(static_cast<size_t>(rows));
-  std::vector<unsigned char> bytes;
   constexpr size_t kChunk = 65536;
   // np.savez's int64 compared as it is (the same test as IsLightIndex of its double: the indices
   // in range are exact either way); any other dtype through its double.
   const bool int64 = c.type.kind == 'i' && c.type.size == 8 && !c.type.swap;
   const auto count_lights = static_cast<int64_t>(std::min<size_t>(num_lights, INT32_MAX));
-  for (uint64_t begin = 0; begin < rows; begin += kChunk) {
-    const size_t count = static_cast<size_t>(std::min<uint64_t>(kChunk, rows - begin));
-    bytes.resize(count * c.type.size);
-    c.reader->ReadStoredAt(c.reader->produced() + begin * c.type.size, bytes.data(), bytes.size());
-    int32_t* out = &light[begin];
-    if (int64) {
-      for (size_t k = 0; k < count; ++k) {
-        int64_t l;
-        std::memcpy(&l, &bytes[k * 8], 8);
-        if (l < 0 || l >= count_lights) return std::nullopt;
-        out[k] = static_cast<int32_t>(l);
+  std::atomic<bool> out_of_range{false};
+  const size_t num_chunks = static_cast<size_t>((rows + kChunk - 1) / kChunk);
+  ParallelFor(num_chunks, threads, [&](size_t chunk) {
+    // Read in pieces through a buffer on the stack (8 bytes an element at most: a dtype's size is
+    // checked when the archive is opened), not one on the heap a chunk, whose fresh pages would
+    // fault in each time.
+    constexpr size_t kPiece = 2048;
+    unsigned char bytes[kPiece * 8];
+    const uint64_t chunk_begin = chunk * uint64_t{kChunk};
+    const uint64_t chunk_end = std::min<uint64_t>(rows, chunk_begin + kChunk);
+    for (uint64_t begin = chunk_begin; begin < chunk_end; begin += kPiece) {
+      if (out_of_range.load(std::memory_order_relaxed)) return;
+      const size_t count = static_cast<size_t>(std::min<uint64_t>(kPiece, chunk_end - begin));
+      c.reader->ReadStoredAt(c.reader->produced() + begin * c.type.size, bytes, count * c.type.size,
+                             /*crc=*/false);
+      int32_t* out = &light[begin];
+      bool in_range = true;
+      if (int64) {
+        for (size_t k = 0; k < count; ++k) {
+          int64_t l;
+          std::memcpy(&l, &bytes[k * 8], 8);
+          in_range = in_range && l >= 0 && l < count_lights;
+          out[k] = static_cast<int32_t>(l);
+        }
+      } else {
+        for (size_t k = 0; k < count && in_range; ++k) {
+          const double l = ElementAsDouble(c.type, &bytes[k * c.type.size]);
+          in_range = IsLightIndex(l, num_lights);
+          if (in_range) out[k] = static_cast<int32_t>(l);
+        }
       }
-      continue;
+      if (!in_range) out_of_range = true;
     }
-    for (size_t k = 0; k < count; ++k) {
-      const double l = ElementAsDouble(c.type, &bytes[k * c.type.size]);
-      if (!IsLightIndex(l, num_lights)) return std::nullopt;
-      out[k] = static_cast<int32_t>(l);
-    }
-  }
+  });
+  if (out_of_range) return std::nullopt;
   return light;
 }
 

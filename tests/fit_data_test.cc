@@ -6,11 +6,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <numeric>
 #include <random>
 #include <sstream>
+#include <utility>
 #include <vector>
 
 #include "phongfit/core/samples.h"
@@ -63,6 +65,42 @@ TEST(FitDataTest, SortByLightIsTheStableOrder) {
       ASSERT_EQ(data.spec_base[k], before.spec_base[i]) << k;
       ASSERT_EQ(data.observed[k], before.observed[i]) << k;
       if (weighted) ASSERT_EQ(data.weight[k], before.weight[i]) << k;
+    }
+  }
+}
+
+// Each row's place in light order, counted and placed in chunks on several threads, is the stable
+// order's, for random sizes (one chunk, several, a last one short) and numbers of lights (one,
+// a few, more lights than a chunk has rows), in uint32_t and size_t places, on 1, 2, 3 threads
+// and every core.
+TEST(FitDataTest, PlacesInLightOrderAreTheStableOrder) {
+  const unsigned seed = std::random_device{}();
+  std::printf("seed %u\n", seed);
+  std::mt19937 random(seed);
+  const std::pair<size_t, size_t> cases[] = {
+      {0, 3}, {1, 1}, {1000, 7}, {65536 * 3 + 17, 1}, {65536 * 9 + 5, 96}, {300001, 200000}};
+  for (const auto& [n, num_lights] : cases) {
+    SCOPED_TRACE("seed " + std::to_string(seed) + ", " + std::to_string(n) + " rows, " +
+                 std::to_string(num_lights) + " lights");
+    std::vector<int32_t> light(n);
+    // Runs of one light as well as scattered rows: a chunk's boundary inside a run tests the order
+    // across chunks.
+    for (size_t i = 0; i < n; ++i) {
+      light[i] =
+          random() % 4 == 0 && i > 0 ? light[i - 1] : static_cast<int32_t>(random() % num_lights);
+    }
+    std::vector<size_t> order(n);
+    std::iota(order.begin(), order.end(), size_t{0});
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t a, size_t b) { return light[a] < light[b]; });
+    std::vector<size_t> expected(n);
+    for (size_t k = 0; k < n; ++k) expected[order[k]] = k;
+    for (int threads : {1, 2, 3, 0}) {
+      const std::vector<uint32_t> narrow = PlacesInLightOrder<uint32_t>(light, num_lights, threads);
+      const std::vector<size_t> wide = PlacesInLightOrder<size_t>(light, num_lights, threads);
+      ASSERT_EQ(wide, expected) << threads << " threads";
+      ASSERT_TRUE(std::equal(narrow.begin(), narrow.end(), expected.begin(), expected.end()))
+          << threads << " threads";
     }
   }
 }

@@ -132,8 +132,8 @@ struct FitData {
 
 // Each row's place in the order SortByLight gives (a stable counting sort): row i, of light
 // light[i] < num_lights, goes after every row of a lower light and every earlier row of its own.
-// For uint32_t (n < 2^32) or size_t places. The places' pages are faulted in on `num_threads`
-// threads; the count is serial.
+// For uint32_t (n < 2^32) or size_t places. Counted and placed in chunks of rows on
+// `num_threads` threads (0: every core); the places are the same for any number.
 template <typename Place>
 std::vector<Place> PlacesInLightOrder(const std::vector<int32_t>& light, size_t num_lights,
                                       int num_threads);
