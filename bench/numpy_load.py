@@ -6,7 +6,7 @@ Medians over --repeats runs, wall seconds.
 
     /usr/bin/python3 bench/numpy_load.py build/bench-data/samples-1e6.npz [--repeats 15]
 
-(Debian's python3-numpy is installed for /usr/bin/python3.)
+(Debian's python3-numpy, which .ci/setup installs, is for /usr/bin/python3.)
 """
 import argparse
 import statistics
