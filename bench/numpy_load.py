@@ -10,6 +10,7 @@ Medians over --repeats runs, wall seconds.
 """
 import argparse
 import statistics
+import sys
 import time
 
 import numpy as np
@@ -28,16 +29,17 @@ def main():
         load.append(time.perf_counter() - began)
         began = time.perf_counter()
         length = np.sqrt(arrays["nx"] ** 2 + arrays["ny"] ** 2 + arrays["nz"] ** 2)
-        unit = [arrays[c] / length for c in ("nx", "ny", "nz")]
+        _ = [arrays[c] / length for c in ("nx", "ny", "nz")]
         finite = all(np.isfinite(a).all() for a in arrays.values())
         check.append(time.perf_counter() - began)
+        if not finite:
+            sys.exit(f"{args.npz}: a value is not finite")
     rows = len(arrays["light"])
-    print(f"| file | rows | np.load s | normalise + check s | both s |")
-    print(f"|---|---:|---:|---:|---:|")
+    print("| file | rows | np.load s | normalise + check s | both s |")
+    print("|---|---:|---:|---:|---:|")
     print(f"| {args.npz} | {rows} | {statistics.median(load):.3f} | "
           f"{statistics.median(check):.3f} | "
           f"{statistics.median([a + b for a, b in zip(load, check)]):.3f} |")
-    assert finite and len(unit) == 3
 
 
 if __name__ == "__main__":

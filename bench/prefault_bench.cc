@@ -33,7 +33,11 @@ int Run(size_t megabytes, const std::vector<int>& threads, int repeats, double p
   std::printf("| MB | threads | pause s | runs s | median s |\n|---:|---:|---:|---|---:|\n");
   for (size_t t = 0; t < threads.size(); ++t) {
     std::string runs;
-    for (double s : seconds[t]) runs += (runs.empty() ? "" : ", ") + std::to_string(s).substr(0, 5);
+    for (double s : seconds[t]) {
+      char cell[32];
+      std::snprintf(cell, sizeof cell, "%s%.3f", runs.empty() ? "" : ", ", s);
+      runs += cell;
+    }
     std::printf("| %zu | %d | %g | %s | %.3f |\n", megabytes, threads[t], pause, runs.c_str(),
                 bench::Median(seconds[t]));
   }

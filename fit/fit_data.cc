@@ -197,9 +197,10 @@ std::vector<Place> PlacesInLightOrder(const std::vector<int32_t>& light, size_t 
   // Each chunk counts and places with counts of its own (copied in and out): the chunks' rows of
   // `start` share cache lines, which two threads writing them at once would pass back and forth
   // (measured: 3.5x the serial count's CPU time).
+  const int32_t* row_light = light.data();
   ForEachChunk(n, chunk, threads, [&](size_t k, size_t begin, size_t end) {
     std::vector<Place> count(num_lights, 0);
-    for (size_t i = begin; i < end; ++i) ++count[light[i]];
+    for (size_t i = begin; i < end; ++i) ++count[row_light[i]];
     std::copy(count.begin(), count.end(), start.begin() + k * num_lights);
   });
   Place first = 0;
@@ -217,7 +218,6 @@ std::vector<Place> PlacesInLightOrder(const std::vector<int32_t>& light, size_t 
   place.resize(n);
   ForEachChunk(n, chunk, threads, [&](size_t k, size_t begin, size_t end) {
     std::vector<Place> cursor(start.begin() + k * num_lights, start.begin() + (k + 1) * num_lights);
-    const int32_t* row_light = light.data();
     Place* out = place.data();
     for (size_t i = begin; i < end; ++i) out[i] = cursor[row_light[i]]++;
   });

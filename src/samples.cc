@@ -287,9 +287,9 @@ NumberStatus ParseNumber(std::string_view cell, double* x) {
 
 // Where each known column is in the file, from its header line.
 struct CsvHeader {
-  std::array<int, kNumColumns> position_of;  // the column's cell index; -1 where absent
-  std::array<int, kNumColumns> column_of;    // cell i's column (every cell is a known column)
-  size_t num_cells = 0;                      // every row has as many
+  std::array<int, kNumColumns> position_of{};  // the column's cell index; -1 where absent
+  std::array<int, kNumColumns> column_of{};    // cell i's column (every cell is a known column)
+  size_t num_cells = 0;                        // every row has as many
   size_t line_number = 0;
   size_t bytes = 0;  // the header line with its '\n', for sizing the arrays
   bool has_viewer = false;

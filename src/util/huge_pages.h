@@ -20,14 +20,17 @@
 
 namespace phongfit {
 
+constexpr uintptr_t kPageBytes = 4096;                    // the smallest page
+constexpr uintptr_t kHugePageBytes = uintptr_t{2} << 20;  // a transparent huge page
+
 // Advises the whole 2 MiB pages inside the vector's capacity (nothing for smaller arrays).
 template <typename T, typename A>
 void AdviseHugePages(const std::vector<T, A>& v) {
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
-  constexpr uintptr_t kHugePage = uintptr_t{2} << 20;
   const auto begin = reinterpret_cast<uintptr_t>(v.data());
   const uintptr_t end = begin + v.capacity() * sizeof(T);
-  const uintptr_t first = (begin + kHugePage - 1) & ~(kHugePage - 1), last = end & ~(kHugePage - 1);
+  const uintptr_t first = (begin + kHugePageBytes - 1) & ~(kHugePageBytes - 1);
+  const uintptr_t last = end & ~(kHugePageBytes - 1);
   // Advice only: where the kernel refuses (no THP, an old kernel) the pages stay small.
   if (last > first) ::madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
 #else
@@ -41,11 +44,24 @@ struct PageSpan {
 };
 template <typename T, typename A>
 PageSpan PagesOf(const std::vector<T, A>& v) {
-  constexpr uintptr_t kPage = 4096;
   const auto begin = reinterpret_cast<uintptr_t>(v.data());
   const uintptr_t end = begin + v.capacity() * sizeof(T);
   if (end == begin) return {};
-  return {begin & ~(kPage - 1), (end + kPage - 1) & ~(kPage - 1)};
+  return {begin & ~(kPageBytes - 1), (end + kPageBytes - 1) & ~(kPageBytes - 1)};
+}
+
+// PrefaultForWriting's pieces of `spans`, in order: each span cut at the 2 MiB boundaries that
+// leave pieces of at most `piece` bytes (a multiple of 2 MiB).
+inline std::vector<PageSpan> PrefaultPieces(const std::vector<PageSpan>& spans, uintptr_t piece) {
+  std::vector<PageSpan> pieces;
+  for (const PageSpan& span : spans) {
+    for (uintptr_t at = span.first; at < span.last;) {
+      const uintptr_t end = std::min(span.last, (at + piece) & ~(kHugePageBytes - 1));
+      pieces.push_back({at, end});
+      at = end;
+    }
+  }
+  return pieces;
 }
 
 // Faults in every page of `spans` at once (MADV_POPULATE_WRITE, Linux 5.14), for arrays about to
@@ -61,23 +77,6 @@ PageSpan PagesOf(const std::vector<T, A>& v) {
 // and 0.56 s where the guest still held the memory (bench/prefault_bench times this alone).
 // The pages are committed now, so only for capacities that will be used; where the kernel
 // refuses, the writes fault as before.
-inline void PrefaultForWriting(const std::vector<PageSpan>& spans, int num_threads);
-
-// PrefaultForWriting's pieces of `spans`, in order: each span cut at the 2 MiB boundaries that
-// leave pieces of at most `piece` bytes (a multiple of 2 MiB).
-inline std::vector<PageSpan> PrefaultPieces(const std::vector<PageSpan>& spans, uintptr_t piece) {
-  constexpr uintptr_t kHugePage = uintptr_t{2} << 20;
-  std::vector<PageSpan> pieces;
-  for (const PageSpan& span : spans) {
-    for (uintptr_t at = span.first; at < span.last;) {
-      const uintptr_t end = std::min(span.last, (at + piece) & ~(kHugePage - 1));
-      pieces.push_back({at, end});
-      at = end;
-    }
-  }
-  return pieces;
-}
-
 inline void PrefaultForWriting(const std::vector<PageSpan>& spans, int num_threads) {
 #if defined(__linux__) && defined(MADV_POPULATE_WRITE)
   const std::vector<PageSpan> pieces = PrefaultPieces(spans, uintptr_t{16} << 20);
