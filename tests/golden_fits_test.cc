@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "golden.h"
 #include "phongfit/core/synth.h"
 #include "phongfit/fit/fit.h"
 #include "phongfit/fit/fit_data.h"
@@ -33,47 +34,12 @@
 namespace phongfit {
 namespace {
 
+using testing::Canonical;
+using testing::Fnv1a;
+using testing::Hex;
+using testing::Kernel;
+
 const char* const kGoldenPath = PHONGFIT_SOURCE_DIR "/tests/data/golden_fits.json";
-
-std::string Hex(double x) {
-  uint64_t bits;
-  std::memcpy(&bits, &x, sizeof bits);
-  char text[32];
-  std::snprintf(text, sizeof text, "%016" PRIx64, bits);
-  return text;
-}
-
-// Every leaf of `j` under `path`, one "path=value" line each, in key order: doubles by their
-// bits, strings only as present (their wording may change; which keys exist may not).
-void Canonical(const nlohmann::json& j, const std::string& path, std::string* out) {
-  if (j.is_object()) {
-    for (auto it = j.begin(); it != j.end(); ++it) {
-      if (it.key() == "seconds" || it.key() == "options" || it.key() == "termination") continue;
-      Canonical(it.value(), path + "." + it.key(), out);
-    }
-  } else if (j.is_array()) {
-    for (size_t i = 0; i < j.size(); ++i)
-      Canonical(j[i], path + "[" + std::to_string(i) + "]", out);
-  } else if (j.is_number_float()) {
-    *out += path + "=" + Hex(j.get<double>()) + "\n";
-  } else if (j.is_number()) {
-    *out += path + "=" + std::to_string(j.get<int64_t>()) + "\n";
-  } else if (j.is_boolean()) {
-    *out += path + "=" + (j.get<bool>() ? "true" : "false") + "\n";
-  } else if (j.is_string()) {
-    *out += path + "=string\n";
-  } else {
-    *out += path + "=null\n";
-  }
-}
-
-std::string Fnv1a(const std::string& text) {
-  uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : text) h = (h ^ c) * 1099511628211ull;
-  char hex[32];
-  std::snprintf(hex, sizeof hex, "%016" PRIx64, h);
-  return hex;
-}
 
 struct Case {
   std::string name;
@@ -161,14 +127,6 @@ nlohmann::json Fingerprint(const FitResult& result) {
   return f;
 }
 
-std::string Kernel() {
-#if defined(__x86_64__) && defined(__GNUC__)
-  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") ? "avx2+fma" : "baseline";
-#else
-  return "baseline";
-#endif
-}
-
 // Every fit of the corpus, fingerprinted.
 nlohmann::json FitCorpus() {
   nlohmann::json cases;
@@ -183,39 +141,7 @@ nlohmann::json FitCorpus() {
 }
 
 TEST(GoldenFitsTest, EveryFitIsBitIdenticalToTheRecording) {
-  nlohmann::json now;
-  now["kernel"] = Kernel();
-  now["build"] = PHONGFIT_GOLDEN_BUILD;
-  if (std::getenv("PHONGFIT_GOLDEN_WRITE") != nullptr) {
-    now["cases"] = FitCorpus();
-    std::ofstream(kGoldenPath) << now.dump(1) << "\n";
-    GTEST_SKIP() << "recorded " << now["cases"].size() << " fits in " << kGoldenPath;
-  }
-  std::ifstream in(kGoldenPath);
-  ASSERT_TRUE(in) << "cannot read " << kGoldenPath;
-  const nlohmann::json golden = nlohmann::json::parse(in);
-  // Before fitting: a comparison that cannot be made costs nothing (40 s under the sanitizers).
-  if (golden["kernel"] != now["kernel"]) {
-    GTEST_SKIP() << "the recording is of the " << golden["kernel"] << " kernel; this processor "
-                 << "runs the " << now["kernel"] << " one, whose bits differ: no comparison";
-  }
-  if (golden["build"] != now["build"]) {
-    GTEST_SKIP() << "the recording is of a " << golden["build"] << " build; this one is "
-                 << now["build"] << ", whose bits differ (tests/CMakeLists.txt): no comparison";
-  }
-  now["cases"] = FitCorpus();
-  ASSERT_EQ(golden["cases"].size(), now["cases"].size());
-  int differ = 0;
-  for (auto it = golden["cases"].begin(); it != golden["cases"].end(); ++it) {
-    ASSERT_TRUE(now["cases"].contains(it.key())) << it.key();
-    const nlohmann::json& got = now["cases"][it.key()];
-    if (got != it.value()) {
-      ++differ;
-      ADD_FAILURE() << it.key() << ":\n  recorded " << it.value().dump() << "\n  now      "
-                    << got.dump();
-    }
-  }
-  std::printf("%d of %zu fits differ from the recording\n", differ, golden["cases"].size());
+  testing::ExpectMatchesRecording(kGoldenPath, PHONGFIT_GOLDEN_BUILD, FitCorpus);
 }
 
 }  // namespace
