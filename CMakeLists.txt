@@ -135,8 +135,17 @@ add_library(phongfit_fit
   fit/post_fit_checks.cc
   fit/sample_cost.cc
   fit/solve.cc
-  fit/varying_fit.cc
-  fit/varying_lobe.cc)
+  fit/varying/lobe.cc
+  fit/varying/maps.cc
+  fit/varying/pixel_choice.cc
+  fit/varying/pixel_data.cc
+  fit/varying/pixel_index.cc
+  fit/varying/projection.cc
+  fit/varying/report.cc
+  fit/varying/shared_errors.cc
+  fit/varying/shared_solve.cc
+  fit/varying/start.cc
+  fit/varying/varying_fit.cc)
 target_include_directories(phongfit_fit PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
 target_link_libraries(phongfit_fit PUBLIC phongfit_core PRIVATE phongfit_util Ceres::ceres)
 target_compile_options(phongfit_fit PRIVATE -Wall -Wextra -fopenmp-simd)

@@ -212,14 +212,11 @@ int RunFitVaryingScenes(const FitConfig& config, const FitPlan& plan) {
   std::vector<std::string> errors;
   if (!config.samples.empty()) errors.push_back("--vary fits the images; --samples has no pixels");
   if (!config.truth.empty()) errors.push_back("--truth is for a uniform material");
-  // CLI11 reads "nan" and "inf" as numbers: refused here, with negative ones.
-  if (!(config.shrink >= 0.0) || !std::isfinite(config.shrink)) {
-    errors.push_back("--shrink: expected a number of pseudo-samples >= 0, got " +
-                     FormatShort(config.shrink));
-  }
-  if (!errors.empty()) throw InputError(JoinErrors(errors));
   VaryingParameters vary = ParseVaryingParameters(config.vary, "--vary");
+  // CLI11 reads "nan" and "inf" as numbers: refused by the check, with negative ones.
   vary.shrink = config.shrink;
+  vary.Check(&errors, "--vary", "--shrink");
+  if (!errors.empty()) throw InputError(JoinErrors(errors));
   if (plan.batch) {
     BatchConfig batch = BatchOf(config, plan);
     batch.vary = vary;

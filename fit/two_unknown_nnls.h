@@ -1,5 +1,5 @@
 // The two-unknown non-negative least squares of a pixel's (kd, ks) per channel for fixed shared
-// parameters (varying_fit.cc): exact, in closed form.
+// parameters (varying/projection.cc): exact, in closed form.
 #ifndef PHONGFIT_FIT_TWO_UNKNOWN_NNLS_H_
 #define PHONGFIT_FIT_TWO_UNKNOWN_NNLS_H_
 

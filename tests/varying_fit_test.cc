@@ -670,7 +670,7 @@ TEST(VaryingFit, PixelKsErrorsMatchTheirStandardErrors) {
 
 // The shininess per pixel (--vary kd,ks,shininess).
 
-// A set whose pixels fit their own lobe where the rules let them (varying_fit.cc): a pixel that
+// A set whose pixels fit their own lobe where the rules let them (fit/varying/pixel_choice.h): a pixel that
 // shows its highlight in 3 samples at the shared s fits its own ks (a checker), and one of those
 // that shows its lobe in 4 samples at its own s its own s: a checker of 20 and 200 where the
 // pixel shows that lobe in 4 samples, the shared s elsewhere (which it then fits as its own

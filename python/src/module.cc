@@ -446,12 +446,9 @@ py::dict FitVarying(const py::object& scene_argument, const std::optional<std::s
   const FitOptions options = MakeFitOptions(fix, "none", 0.0, threads);
   // FitSceneVarying checks map_size's range.
   VaryingParameters vary = ParseVaryingParameters(vary_list, "vary");
-  // As the command line checks --shrink (NaN and infinities are numbers to Python too).
-  if (!(shrink >= 0.0) || !std::isfinite(shrink)) {
-    throw InputError("shrink: expected a number of pseudo-samples >= 0, got " +
-                     Printable(py::repr(py::float_(shrink)).cast<std::string>()));
-  }
-  vary.shrink = shrink;
+  vary.shrink = shrink;  // NaN and infinities are numbers to Python too: the check refuses them
+  std::vector<std::string> errors;
+  if (!vary.Check(&errors)) throw InputError(errors.front());
   const Scene scene = ReadSceneArgument(scene_argument, base_dir, scene_path);
   SceneVaryingFit fit;
   nlohmann::json json;

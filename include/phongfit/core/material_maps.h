@@ -28,6 +28,12 @@ struct VaryingParameters {
   // pseudo-samples (fit/varying_fit.h, `phongfit fit --shrink`): ≥ 0 and finite; 0 is off.
   double shrink = 0.0;
   bool Any() const { return kd || ks || shininess; }
+  // Appends every problem with these parameters to `errors`, each naming `vary_field` or
+  // `shrink_field` (kd must vary; ks only with kd; the shininess only with kd and ks; shrink
+  // finite, ≥ 0 and 0 with a varying shininess); false if there was any. The one check: the fit,
+  // the command line and Python call it.
+  bool Check(std::vector<std::string>* errors, const std::string& vary_field = "vary",
+             const std::string& shrink_field = "shrink") const;
 };
 
 // Parses a comma-separated list of parameter names ("kd", "kd,ks", "kd,ks,shininess"). Throws

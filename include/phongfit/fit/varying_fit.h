@@ -1,7 +1,7 @@
 // Fitting a material that varies over the surface: a diffuse colour kd per pixel of an image
 // scene's views (and, with VaryingParameters::ks, a specular colour ks per pixel where its samples
 // show its highlight; with VaryingParameters::shininess, a shininess s per pixel too where they
-// show its lobe: fit/varying_lobe.h), every other parameter (ka, s, a, b, c; ks and s elsewhere)
+// show its lobe: fit/varying/lobe.h), every other parameter (ka, s, a, b, c; ks and s elsewhere)
 // shared by the whole object.
 //
 // The problem has the structure of bundle adjustment: one kd per pixel and channel touches only
@@ -104,11 +104,11 @@ struct VaryingFitResult {
   size_t pixels = 0;         // pixels with samples
   size_t pixels_fitted = 0;  // pixels whose kd some sample determines (in at least one channel)
   // Pixels that fit their own ks (--vary kd,ks): kMinPixelHighlightSamples samples show their
-  // highlight and their kd and ks separate (fit/varying_fit.cc); the others keep the shared ks.
+  // highlight and their kd and ks separate (fit/varying/projection.h); the others keep the shared ks.
   size_t pixels_fitted_ks = 0;
   // Pixels that fit their own shininess (--vary kd,ks,shininess): of those with their own ks, the
   // ones whose lobe enough samples show at their own s and whose s is told from kd and ks
-  // (fit/varying_fit.cc, kMinLobeSamples, kMaxLobeInflation); the others keep the shared s.
+  // (fit/varying/projection.h: kMinLobeSamples, kMaxLobeInflation); the others keep the shared s.
   size_t pixels_fitted_shininess = 0;
   VaryingParameters vary;  // what varied
   // Shared parameters held, and why (the plan's rules: parameter_plan.h).
@@ -128,7 +128,7 @@ struct VaryingFitResult {
 
 // Fits kd per pixel (`vary` must name kd), ks per pixel where `vary` names it and a pixel's
 // samples determine it, the shininess per pixel (with ks: a 7-unknown block per pixel, its lobe
-// solved in log s, fit/varying_lobe.h) where `vary` names it and the pixel's samples determine
+// solved in log s, fit/varying/lobe.h) where `vary` names it and the pixel's samples determine
 // it, and the other parameters shared; with vary.shrink > 0 the maps shrunk
 // towards the shared material (above). Plain least squares only: a robust loss is refused
 // (InputError), as is FitOptions::fixed holding kd (or ks, or the shininess, where it varies), a

@@ -1,4 +1,4 @@
-// One pixel's own lobe for fixed shared parameters (--vary kd,ks,shininess, varying_fit.cc):
+// One pixel's own lobe for fixed shared parameters (--vary kd,ks,shininess, varying/projection.cc):
 // its kd and ks per channel and its shininess s_p, fitted as t = log s_p, to their optimum.
 //
 // For fixed t a pixel's (kd_c, ks_c) are the two-unknown non-negative least squares of each

@@ -1,7 +1,7 @@
 // A pixel's own lobe at fixed shared parameters: the 1-D projected cost in t = log s, its grid
 // and safeguarded Gauss-Newton minimisation, and the 13 × 13 block eliminated at the optimum
-// (varying_lobe.h).
-#include "varying_lobe.h"
+// (varying/lobe.h).
+#include "varying/lobe.h"
 
 #include <algorithm>
 #include <cmath>
@@ -160,17 +160,14 @@ Evaluation MinimiseLobe(const std::vector<LobeRow>& rows, const Rgb& fallback_kd
   return e;
 }
 
-}  // namespace
-
-LobeSolution SolveLobe(const FitData& data, const uint32_t* rows, size_t count, const double* theta,
-                       const Rgb& fallback_kd, const Rgb& fallback_ks, double highlight_lobe) {
-  thread_local std::vector<LobeRow> terms;
-  thread_local std::vector<double> spec_pow;
-  terms.resize(count);
+// Each row's colour-free terms at θ (and its value less the ambient term) into `terms`.
+void GatherLobeRows(const FitData& data, const uint32_t* rows, size_t count, const double* theta,
+                    std::vector<LobeRow>* terms) {
+  terms->resize(count);
   const double att_a = theta[kAttConstant], att_b = theta[kAttLinear], att_c = theta[kAttQuadratic];
   for (size_t k = 0; k < count; ++k) {
     const uint32_t i = rows[k];
-    LobeRow& t = terms[k];
+    LobeRow& t = (*terms)[k];
     t.w = data.Weight(i);
     t.directional = data.Directional(i);
     t.distance = t.directional ? 0.0 : data.distance[i];
@@ -184,38 +181,35 @@ LobeSolution SolveLobe(const FitData& data, const uint32_t* rows, size_t count, 
       t.target[c] = data.observed[i][c] - theta[kKa + c] * t.lighting->ambient[c];
     }
   }
-  const Evaluation e = MinimiseLobe(terms, fallback_kd, fallback_ks, &spec_pow);
-  // spec_pow holds the last evaluation's, not necessarily e's: the block below recomputes.
-  LobeSolution out;
-  out.kd = e.kd;
-  out.ks = e.ks;
-  out.log_shininess = e.t;
-  out.curvature = e.a_uu;
-  out.ks_curvature = e.a_vv;
-  out.interior = e.t > std::log(kMinShininess) && e.t < std::log(kMaxShininess);
-  out.inflation =
-      e.curvature > 0.0 ? e.h_tt / e.curvature : std::numeric_limits<double>::infinity();
+}
 
-  // The pixel's normal equations at the optimum over [own values (7), shared (6)]: per channel
-  // its residual touches kd_c, ks_c, t, ka_c, a, b, c.
-  constexpr int kSize = kLobeLocals + kLobeShared;
-  Eigen::Matrix<double, kSize, kSize> h = Eigen::Matrix<double, kSize, kSize>::Zero();
-  Eigen::Matrix<double, kSize, 1> g = Eigen::Matrix<double, kSize, 1>::Zero();
+// The pixel's normal equations at the optimum `e` over [own values (7), shared (6)]: per channel
+// its residual touches kd_c, ks_c, t, ka_c, a, b, c.
+constexpr int kLobeSize = kLobeLocals + kLobeShared;
+struct LobeNormals {
+  Eigen::Matrix<double, kLobeSize, kLobeSize> h =
+      Eigen::Matrix<double, kLobeSize, kLobeSize>::Zero();
+  Eigen::Matrix<double, kLobeSize, 1> g = Eigen::Matrix<double, kLobeSize, 1>::Zero();
+  double cost = 0.0;          // Σ w·r²
+  int highlight_samples = 0;  // rows whose lobe is ≥ highlight_lobe under a specular light
+};
+
+LobeNormals NormalsAt(const std::vector<LobeRow>& terms, const Evaluation& e,
+                      double highlight_lobe) {
+  LobeNormals n;
   const double s = std::exp(e.t);
-  double cost = 0.0;
-  for (size_t k = 0; k < count; ++k) {
-    const LobeRow& row = terms[k];
+  for (const LobeRow& row : terms) {
     const double spec = row.has_spec ? std::exp(s * row.log_spec) : 0.0;
     const double d_spec = spec * row.log_spec * s;
     const Rgb& specular = row.lighting->specular;
     if (spec >= highlight_lobe && specular[0] + specular[1] + specular[2] > 0.0) {
-      ++out.highlight_samples;
+      ++n.highlight_samples;
     }
     for (int c = 0; c < 3; ++c) {
       const double id = row.lighting->diffuse[c], is = specular[c];
       const double direct = e.kd[c] * id * row.lambert + e.ks[c] * is * spec;
       const double r = row.f_att * direct - row.target[c];
-      cost += row.w * r * r;
+      n.cost += row.w * r * r;
       const int index[7] = {
           c, 3 + c, kLobeT, kLobeLocals + c, kLobeLocals + 3, kLobeLocals + 4, kLobeLocals + 5};
       double d[7];
@@ -230,22 +224,25 @@ LobeSolution SolveLobe(const FitData& data, const uint32_t* rows, size_t count, 
       d[6] = d_f * row.distance * row.distance;
       for (int p = 0; p < 7; ++p) {
         const double wd = row.w * d[p];
-        g(index[p]) += wd * r;
-        for (int q = 0; q < 7; ++q) h(index[p], index[q]) += wd * d[q];
+        n.g(index[p]) += wd * r;
+        for (int q = 0; q < 7; ++q) n.h(index[p], index[q]) += wd * d[q];
       }
     }
   }
-  out.cost = 0.5 * cost;
-  for (int j = 0; j < kLobeLocals; ++j) out.h_diagonal[j] = h(j, j);
-  for (int c = 0; c < 3; ++c) {
-    out.eliminated[c] = e.free[c][0];
-    out.eliminated[3 + c] = e.free[c][1];
-  }
-  out.eliminated[kLobeT] = out.interior && e.curvature > 0.0;
+  return n;
+}
+
+// The own values marked in out->eliminated eliminated from `n` (the Schur complement) into
+// out's shared sums, coupling and H_ll⁻¹'s diagonal. Where kd, ks and t trade along a direction
+// the samples do not see (H_ll not positive definite), t is held where it is and the rest
+// eliminated (kd and ks alone always separate where SolveKdKs freed them both).
+void EliminateLobe(const LobeNormals& n, LobeSolution* out) {
+  const auto& h = n.h;
+  const auto& g = n.g;
   for (;;) {
     std::vector<int> local;
     for (int j = 0; j < kLobeLocals; ++j) {
-      if (out.eliminated[j]) local.push_back(j);
+      if (out->eliminated[j]) local.push_back(j);
     }
     const int m = static_cast<int>(local.size());
     Eigen::MatrixXd h_ll(m, m), h_sl(kLobeShared, m);
@@ -256,30 +253,56 @@ LobeSolution SolveLobe(const FitData& data, const uint32_t* rows, size_t count, 
       for (int k = 0; k < kLobeShared; ++k) h_sl(k, a) = h(kLobeLocals + k, local[a]);
     }
     const Eigen::LLT<Eigen::MatrixXd> llt(h_ll);
-    if (m > 0 && llt.info() != Eigen::Success) {
-      // kd, ks and t of the pixel trade along a direction its samples do not see: t is then
-      // held where it is (kd and ks alone always separate where SolveKdKs freed them both).
-      if (out.eliminated[kLobeT]) {
-        out.eliminated[kLobeT] = false;
-        continue;
-      }
+    if (m > 0 && llt.info() != Eigen::Success && out->eliminated[kLobeT]) {
+      out->eliminated[kLobeT] = false;
+      continue;
     }
     const Eigen::MatrixXd inverse =
         m > 0 ? Eigen::MatrixXd(llt.solve(Eigen::MatrixXd::Identity(m, m))) : Eigen::MatrixXd();
     const Eigen::MatrixXd coupling = m > 0 ? Eigen::MatrixXd(h_sl * inverse) : h_sl;
-    out.jtj = h.bottomRightCorner<kLobeShared, kLobeShared>();
-    out.jtr = g.tail<kLobeShared>();
+    out->jtj = h.bottomRightCorner<kLobeShared, kLobeShared>();
+    out->jtr = g.tail<kLobeShared>();
     if (m > 0) {
-      out.jtj -= coupling * h_sl.transpose();
-      out.jtr -= coupling * g_l;
+      out->jtj -= coupling * h_sl.transpose();
+      out->jtr -= coupling * g_l;
     }
     for (int a = 0; a < m; ++a) {
-      out.local_inverse[local[a]] = inverse(a, a);
-      out.coupling.col(local[a]) = coupling.col(a);
+      out->local_inverse[local[a]] = inverse(a, a);
+      out->coupling.col(local[a]) = coupling.col(a);
     }
-    out.eliminated_count = m;
-    break;
+    out->eliminated_count = m;
+    return;
   }
+}
+
+}  // namespace
+
+LobeSolution SolveLobe(const FitData& data, const uint32_t* rows, size_t count, const double* theta,
+                       const Rgb& fallback_kd, const Rgb& fallback_ks, double highlight_lobe) {
+  thread_local std::vector<LobeRow> terms;
+  thread_local std::vector<double> spec_pow;
+  GatherLobeRows(data, rows, count, theta, &terms);
+  const Evaluation e = MinimiseLobe(terms, fallback_kd, fallback_ks, &spec_pow);
+  LobeSolution out;
+  out.kd = e.kd;
+  out.ks = e.ks;
+  out.log_shininess = e.t;
+  out.curvature = e.a_uu;
+  out.ks_curvature = e.a_vv;
+  out.interior = e.t > std::log(kMinShininess) && e.t < std::log(kMaxShininess);
+  out.inflation =
+      e.curvature > 0.0 ? e.h_tt / e.curvature : std::numeric_limits<double>::infinity();
+  // spec_pow holds the last evaluation's, not necessarily e's: the normal equations recompute.
+  const LobeNormals n = NormalsAt(terms, e, highlight_lobe);
+  out.highlight_samples = n.highlight_samples;
+  out.cost = 0.5 * n.cost;
+  for (int j = 0; j < kLobeLocals; ++j) out.h_diagonal[j] = n.h(j, j);
+  for (int c = 0; c < 3; ++c) {
+    out.eliminated[c] = e.free[c][0];
+    out.eliminated[3 + c] = e.free[c][1];
+  }
+  out.eliminated[kLobeT] = out.interior && e.curvature > 0.0;
+  EliminateLobe(n, &out);
   return out;
 }
 
