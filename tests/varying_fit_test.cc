@@ -451,6 +451,71 @@ TEST(VaryingFit, UnlitPixelsAreNotInvented) {
   EXPECT_TRUE(warned);
 }
 
+// A pixel lit only by a light without a diffuse blue part has no kd.b of its own: it is not
+// called fitted (issue 28, item 9: such pixels were marked fitted with the shared kd.b and a
+// standard error of 0), and the fit counts them. Every pixel it calls fitted is exact.
+TEST(VaryingFit, AChannelNoLightReachesIsNotCalledFitted) {
+  // The +x side of the cap faces the yellow light alone (N·L of the white ones ≤ 0 there); the
+  // rest sees two white lights, which measure kd.b and ks.b.
+  const Scene scene = SphereScene(
+      {PointLight(6, 0, 3, {1.0, 1.0, 0.0}), PointLight(-6, 0, 3), PointLight(-4, 3, 4)});
+  const Material truth = MakeMaterial(20.0);
+  const PixelSet set = MakePixelSet(scene, truth, 24, 24, [](int x, int y) {
+    return Rgb{0.3 + 0.02 * x, 0.5, 0.9 - 0.01 * y};
+  });
+  const VaryingFitResult fit = Fit(scene, set);
+  ASSERT_TRUE(fit.usable) << fit.unusable_reason;
+  EXPECT_GT(fit.pixels_partly_lit, 0u);
+  EXPECT_EQ(fit.pixels_fitted + fit.pixels_partly_lit + fit.pixels_unlit + fit.pixels_lone_lit,
+            fit.pixels);
+  size_t fitted = 0;
+  for (size_t p = 0; p < set.kd.size(); ++p) {
+    if (!(fit.maps.fitted[p] & MaterialMaps::kFittedKd)) continue;
+    ++fitted;
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_LT(RelativeError(fit.maps.kd[p][c], set.kd[p][c]), 1e-6) << p << " " << c;
+    }
+  }
+  EXPECT_EQ(fitted, fit.pixels_fitted);
+  bool warned = false;
+  for (const std::string& w : fit.warnings) {
+    warned = warned || w.find(std::to_string(fit.pixels_partly_lit) +
+                              " pixels are lit in some channels only") != std::string::npos;
+  }
+  EXPECT_TRUE(warned);
+}
+
+// Where every pixel's kd rests on one lit sample and no highlight is measured (ks = 0, one light),
+// the fit says so and counts only the pixels without a lit sample as such (issue 28, item 14:
+// "64 pixels' kd rest on one lit sample" beside "64 of 64 pixels have no lit sample").
+TEST(VaryingFit, LoneLitPixelsAreNotCalledUnlit) {
+  const Scene scene = SphereScene({PointLight(6, 0, 1)});
+  Material truth = MakeMaterial(20.0);
+  truth.ks = {0.0, 0.0, 0.0};
+  const PixelSet set = MakePixelSet(scene, truth, 16, 16, Pattern);
+  const VaryingFitResult fit = Fit(scene, set);
+  // The pixels whose one sample the light does not reach.
+  size_t unlit = 0;
+  for (size_t i = 0; i < set.samples.size(); ++i) {
+    SampleGeometry g;
+    if (ComputeSampleGeometry(scene, set.samples, i, ShadingModel::kBlinnPhong, &g) &&
+        !(g.n_dot_l > 0.0)) {
+      ++unlit;
+    }
+  }
+  ASSERT_GT(unlit, 0u);
+  ASSERT_GT(fit.pixels_lone_lit, 0u);
+  EXPECT_EQ(fit.pixels_unlit, unlit);
+  EXPECT_EQ(fit.pixels_lone_lit + fit.pixels_unlit + fit.pixels_fitted + fit.pixels_partly_lit,
+            fit.pixels);
+  for (const std::string& w : fit.warnings) {
+    if (w.find("have no lit sample") == std::string::npos) continue;
+    EXPECT_EQ(w.rfind(std::to_string(unlit) + " of " + std::to_string(fit.pixels) + " pixels", 0),
+              0u)
+        << w;
+  }
+}
+
 // Lights K times brighter give kd and ks K times smaller, to rounding (the answer has no units).
 TEST(VaryingFit, ScalingTheLightsScalesTheMaps) {
   const Material truth = MakeMaterial(40.0);
@@ -670,10 +735,10 @@ TEST(VaryingFit, PixelKsErrorsMatchTheirStandardErrors) {
 
 // The shininess per pixel (--vary kd,ks,shininess).
 
-// A set whose pixels fit their own lobe where the rules let them (fit/varying/pixel_choice.h): a pixel that
-// shows its highlight in 3 samples at the shared s fits its own ks (a checker), and one of those
-// that shows its lobe in 4 samples at its own s its own s: a checker of 20 and 200 where the
-// pixel shows that lobe in 4 samples, the shared s elsewhere (which it then fits as its own
+// A set whose pixels fit their own lobe where the rules let them (fit/varying/pixel_choice.h): a
+// pixel that shows its highlight in 3 samples at the shared s fits its own ks (a checker), and one
+// of those that shows its lobe in 4 samples at its own s its own s: a checker of 20 and 200 where
+// the pixel shows that lobe in 4 samples, the shared s elsewhere (which it then fits as its own
 // where it shows that lobe in 4 samples). The others keep the shared ks and s of `truth`.
 // `own_s` (per pixel) says which pixels fit their own s, `patterned` which have the checker's.
 struct LobeSet {

@@ -168,6 +168,30 @@ TEST(VaryingRandomScenesTest, RegressionSeedsAreExactOrSayWhyNot) {
   }
 }
 
+// Where which pixels fit their own ks never settles (the choice at each solve's end differs from
+// the one the solve used, three times), the shared parameters are the optimum of a choice their
+// own solution does not make: the fit is not usable (issue 28, item 13: it said usable with a
+// warning). Trial 5000001 with 1% relative noise, --vary kd,ks: 409 iterations, the choice still
+// changing, called usable before.
+TEST(VaryingRandomScenesTest, AnUnsettledPixelChoiceIsNotUsable) {
+  PixelTrial t;
+  ASSERT_TRUE(MakePixelTrial(5000001, &t));
+  Random random(5000001);
+  for (Rgb& v : t.samples.value) {
+    for (double& x : v) x *= 1.0 + 0.01 * random.Normal();
+  }
+  const PixelFitData data = BuildPixelFitData(t.trial.scene, t.samples, t.pixel,
+                                              static_cast<int>(kPixels), 1, t.trial.truth.model, 1);
+  FitOptions options;
+  options.num_threads = 1;
+  VaryingParameters vary;
+  vary.kd = vary.ks = true;
+  const VaryingFitResult fit = FitVaryingMaterial(data, options, vary);
+  EXPECT_FALSE(fit.usable);
+  EXPECT_NE(fit.unusable_reason.find("still changed after 3 solves"), std::string::npos)
+      << fit.unusable_reason;
+}
+
 TEST(VaryingRandomScenesTest, NoConfidentWrongFits) {
   const uint64_t clock = static_cast<uint64_t>(
       std::chrono::system_clock::now().time_since_epoch().count() / 1000 % 1000000000);

@@ -23,7 +23,13 @@ void FillMaps(const PixelFitData& input, const PixelIndex& index,
     maps.shininess.assign(n, shared.shininess);
     maps.shininess_standard_error.assign(n, 0.0);
   }
-  size_t lone = 0;
+  // The channels some sample lights at any pixel: a channel no light's diffuse part reaches is
+  // not measured anywhere, and is not asked of a pixel (it keeps the shared kd there).
+  bool seen[3] = {false, false, false};
+  for (const PixelOutcome& o : outcomes) {
+    for (int c = 0; c < 3; ++c) seen[c] = seen[c] || o.curvature[c] > 0.0;
+  }
+  size_t& lone = result->pixels_lone_lit;
   for (size_t k = 0; k < index.size(); ++k) {
     const PixelOutcome& o = outcomes[k];
     const size_t pixel = static_cast<size_t>(index.pixel_id[k]);
@@ -31,19 +37,32 @@ void FillMaps(const PixelFitData& input, const PixelIndex& index,
       ++lone;
       continue;
     }
-    bool fitted = false;
+    // Fitted only where every channel that is measured anywhere is measured here: a pixel whose
+    // lights reach some of its channels only (a light without a diffuse blue, say) has kd values
+    // of its own there and the shared kd in the others, with standard error 0 — not a fitted kd.
+    bool lit = false, every_channel = true;
     for (int c = 0; c < 3; ++c) {
-      if (!(o.curvature[c] > 0.0)) continue;
-      fitted = true;
+      if (!(o.curvature[c] > 0.0)) {
+        every_channel = every_channel && !seen[c];
+        continue;
+      }
+      lit = true;
       maps.kd[pixel][c] = o.kd[c];
       maps.kd_standard_error[pixel][c] = o.kd_standard_error[c];
     }
-    if (fitted) {
-      maps.fitted[pixel] |= MaterialMaps::kFittedKd;
-      ++result->pixels_fitted;
+    if (!lit) {
+      ++result->pixels_unlit;
+      continue;
     }
+    if (!every_channel) {
+      ++result->pixels_partly_lit;
+      continue;
+    }
+    maps.fitted[pixel] |= MaterialMaps::kFittedKd;
+    ++result->pixels_fitted;
     // No highlight measured: no pixel's ks is either (it keeps the shared ks, itself
-    // unconstrained).
+    // unconstrained). A pixel fits its own ks only where every channel tells kd from ks
+    // (ChooseOwnKs), so each of its channels has both measured.
     if (!vary_ks || !o.own_ks || highlight_unmeasured) continue;
     maps.fitted[pixel] |= MaterialMaps::kFittedKs;
     ++result->pixels_fitted_ks;
@@ -64,6 +83,23 @@ void FillMaps(const PixelFitData& input, const PixelIndex& index,
         " pixels' kd rest on one lit sample that could show a highlight, and the fit measured "
         "none: a highlight there would be taken for kd, so they keep the shared kd (the fitted "
         "map marks them 0)");
+  }
+  const char* names[3] = {"r", "g", "b"};
+  std::string unseen;
+  for (int c = 0; c < 3; ++c) {
+    if (!seen[c]) unseen += std::string(unseen.empty() ? "" : ", ") + "kd." + names[c];
+  }
+  if (!unseen.empty() && result->pixels_unlit < index.size()) {
+    result->warnings.push_back(
+        "no light's diffuse part reaches any pixel in " + unseen +
+        ": no sample measures it, and every pixel keeps the shared value there");
+  }
+  if (result->pixels_partly_lit > 0) {
+    result->warnings.push_back(
+        std::to_string(result->pixels_partly_lit) +
+        " pixels are lit in some channels only (their lights have no diffuse part in the others): "
+        "their kd is not fitted (the maps keep the shared kd in the unlit channels, and the "
+        "fitted map marks them 0)");
   }
 }
 

@@ -92,6 +92,10 @@ nlohmann::json VaryingFitToJson(const VaryingFitResult& result,
   fit["samples"] = result.samples;
   fit["pixels"] = result.pixels;
   fit["pixels_fitted"] = result.pixels_fitted;
+  // The pixels not fitted, by why (varying_fit.h).
+  fit["pixels_unlit"] = result.pixels_unlit;
+  fit["pixels_partly_lit"] = result.pixels_partly_lit;
+  fit["pixels_lone_lit"] = result.pixels_lone_lit;
   if (result.vary.ks) fit["pixels_fitted_ks"] = result.pixels_fitted_ks;
   if (result.vary.shininess) fit["pixels_fitted_shininess"] = result.pixels_fitted_shininess;
   fit["converged"] = result.converged;

@@ -116,6 +116,8 @@ struct VaryingState {
   Projection projection;
   KsChoice choice;
   double total_weight = 0.0;  // Σ w over the samples
+  // Where the pixel choice did not settle (SolveShared), why the fit is not usable; else "".
+  std::string unsettled_reason;
 };
 
 // Stage "plan": what the scene and the options let the shared parameters show — the plan's rules
@@ -199,10 +201,13 @@ void SolveShared(const VaryingContext& fit, VaryingState* state, VaryingFitResul
         changed += next.own[k] != projection.own_ks[k] ||
                    (fit.vary.shininess && next.own_s[k] != projection.own_s[k]);
       }
-      result->warnings.push_back(
+      // The shared parameters are the optimum of a choice their own solution does not make: no
+      // fixed point of choice and solve was found, and nothing says the last one is near it.
+      state->unsettled_reason =
           std::string("which pixels fit their own ks") + (fit.vary.shininess ? " and s" : "") +
           " still changed after " + std::to_string(kMaxKsRounds) + " solves (" +
-          std::to_string(changed) + " pixels): the maps are those of the last solve's choice");
+          std::to_string(changed) + " pixels): the shared parameters are those of a choice " +
+          "their own solution does not make";
       break;
     }
     state->choice = std::move(next);
@@ -368,15 +373,23 @@ void Verdict(const VaryingState& state, VaryingFitResult* result) {
     // a bound or an undetermined direction (above)
   } else if (!result->converged) {
     result->unusable_reason = "the solver did not converge: " + result->termination;
+  } else if (!state.unsettled_reason.empty()) {
+    result->unusable_reason = state.unsettled_reason;
   } else if (result->pixels_fitted == 0) {
-    result->unusable_reason = "no sample lights any pixel: there is no kd to fit";
+    result->unusable_reason = result->pixels_unlit == result->pixels
+                                  ? "no sample lights any pixel: there is no kd to fit"
+                                  : "no pixel's kd is determined in every lit channel (" +
+                                        std::to_string(result->pixels_partly_lit) +
+                                        " pixels lit in some channels only, " +
+                                        std::to_string(result->pixels_lone_lit) +
+                                        " resting on one lit sample)";
   }
   result->usable = result->unusable_reason.empty();
   if (!result->usable) {
     result->warnings.push_back("the fit is not usable: " + result->unusable_reason);
   }
-  if (result->pixels_fitted < result->pixels) {
-    result->warnings.push_back(std::to_string(result->pixels - result->pixels_fitted) + " of " +
+  if (result->pixels_unlit > 0) {
+    result->warnings.push_back(std::to_string(result->pixels_unlit) + " of " +
                                std::to_string(result->pixels) +
                                " pixels have no lit sample: their kd is not fitted (the maps keep "
                                "the shared kd there, and the fitted map marks them 0)");

@@ -101,10 +101,18 @@ struct VaryingFitResult {
   std::string termination;
   double seconds = 0.0;
   size_t samples = 0;
-  size_t pixels = 0;         // pixels with samples
-  size_t pixels_fitted = 0;  // pixels whose kd some sample determines (in at least one channel)
+  size_t pixels = 0;  // pixels with samples
+  // Pixels whose kd the samples determine in every channel some sample lights anywhere (a channel
+  // no light's diffuse part reaches is measured nowhere and asked of no pixel).
+  size_t pixels_fitted = 0;
+  size_t pixels_unlit = 0;       // pixels with samples, none of them lit
+  size_t pixels_partly_lit = 0;  // pixels lit in some of those channels only: not fitted
+  // Pixels whose kd rests on one lit sample that could show a highlight the fit did not measure:
+  // not fitted (a highlight there would be taken for kd).
+  size_t pixels_lone_lit = 0;
   // Pixels that fit their own ks (--vary kd,ks): kMinPixelHighlightSamples samples show their
-  // highlight and their kd and ks separate (fit/varying/projection.h); the others keep the shared ks.
+  // highlight and their kd and ks separate (fit/varying/projection.h); the others keep the shared
+  // ks.
   size_t pixels_fitted_ks = 0;
   // Pixels that fit their own shininess (--vary kd,ks,shininess): of those with their own ks, the
   // ones whose lobe enough samples show at their own s and whose s is told from kd and ks
