@@ -5,6 +5,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <map>
 #include <numeric>
 #include <vector>
 
@@ -179,6 +180,34 @@ class LinearSolver {
     if (d.empty()) return 1.0;
     std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
     return d[d.size() / 2];
+  }
+
+  // The attenuation search's distance units: MedianPointDistance, then each point light's own
+  // median distance that lies more than a decade from every unit before it. Where the lights'
+  // distances span decades, b·d and c·d² at one light's distance say nothing of their size at
+  // another's, and a grid in one unit cannot start every light's fall-off near its value
+  // (measured: a light 1e6 away beside one 2.2 away, noise-free, started where the far light
+  // alone set the scale; b was held at 0 as inseparable there and kd came out 18% low, usable).
+  std::vector<double> DistanceUnits() const {
+    std::vector<double> units{MedianPointDistance()};
+    std::map<int32_t, std::vector<double>> per_light;
+    for (const Run& run : runs_) {
+      if (data_.light_directional[run.light] != 0) continue;
+      std::vector<double>& d = per_light[run.light];
+      d.insert(d.end(), distance_.begin() + run.begin, distance_.begin() + run.end);
+    }
+    // A decade: the grid's own spacing in b·d (kUnits, three points a decade) covers a factor
+    // of 10 either side of a unit, so a light within it is started as well as the median's.
+    constexpr double kDistinctUnits = 10.0;
+    for (auto& [light, d] : per_light) {
+      std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+      const double median = d[d.size() / 2];
+      const bool distinct = std::all_of(units.begin(), units.end(), [&](double u) {
+        return median > kDistinctUnits * u || median * kDistinctUnits < u;
+      });
+      if (distinct) units.push_back(median);
+    }
+    return units;
   }
 
  private:
@@ -372,14 +401,15 @@ namespace {
 
 // The search's grid. Shininess: four points a decade over 0.1 … 1e6, which covers published fits
 // of measured materials (about 1 to 1e5) with a margin. Attenuation: each free coefficient over
-// {0, 0.03 … 100} in units of the median distance `d_ref` (b·d̄, c·d̄² dimensionless), so the grid
-// is independent of the scene's scale. A parameter the plan holds has its held value alone.
+// {0, 0.03 … 100} in each of the distance `units` (LinearSolver::DistanceUnits: b·d̄, c·d̄²
+// dimensionless), so the grid is independent of the scene's scale; their union, ascending. A
+// parameter the plan holds has its held value alone.
 struct SearchGrid {
   std::vector<double> log_s;
   std::vector<double> att[3];
 };
 
-SearchGrid MakeGrid(const ParameterPlan& plan, double d_ref) {
+SearchGrid MakeGrid(const ParameterPlan& plan, const std::vector<double>& units) {
   SearchGrid grid;
   if (plan.free[kLogShininess]) {
     for (int k = -4; k <= 24; ++k) grid.log_s.push_back(std::log(10.0) * k / 4.0);
@@ -390,7 +420,13 @@ SearchGrid MakeGrid(const ParameterPlan& plan, double d_ref) {
   for (int k = 0; k < 3; ++k) {
     const int index = kAttConstant + k;
     if (plan.free[index]) {
-      for (double u : kUnits) grid.att[k].push_back(u / std::pow(d_ref, k));
+      std::vector<double>& values = grid.att[k];
+      for (double unit : units) {
+        for (double u : kUnits) values.push_back(u / std::pow(unit, k));
+      }
+      // One unit gives kUnits in its order; more, the union in order (0 once).
+      std::sort(values.begin(), values.end());
+      values.erase(std::unique(values.begin(), values.end()), values.end());
     } else {
       grid.att[k].push_back(plan.theta[index]);
     }
@@ -570,10 +606,10 @@ InitialGuess FindInitialGuess(const FitData& data, const ParameterPlan& plan) {
   // All samples up to 8192, else 2048 near a highlight and 2048 spread.
   size_t num_highlight;
   LinearSolver solver(data, plan, ChooseSubset(data, 2048, 2048, &num_highlight));
-  const double d_ref = solver.MedianPointDistance();
-  const SearchGrid grid = MakeGrid(plan, d_ref);
+  const std::vector<double> units = solver.DistanceUnits();
+  const SearchGrid grid = MakeGrid(plan, units);
   InitialGuess best;
-  const std::vector<double> profile = CoordinateSearch(plan, grid, d_ref, &solver, &best);
+  const std::vector<double> profile = CoordinateSearch(plan, grid, units[0], &solver, &best);
   if (plan.free[kLogShininess]) RefineShininess(data, plan, grid, profile, &best);
   return best;
 }

@@ -229,6 +229,38 @@ TEST(StressTest, DistanceScaleScalesAttenuationExactly) {
 
 // --- Geometry ------------------------------------------------------------------------------------
 
+// A far light beside a near one (issue 28, item 2: with the far one 1e4 or 1e6 away the start's
+// attenuation search, in units of the median distance alone, began in a wrong basin: kd 19% low
+// at z = −860, converged, on exact data). Each light as bright as its fall-off makes it at the
+// sphere, both lighting the cap; noise-free, so the fit is exact or not usable.
+class FarAndNearLights : public ::testing::TestWithParam<double> {};
+
+TEST_P(FarAndNearLights, AreFittedExactlyOrNotUsable) {
+  const Material truth = MakeMaterial(30.0);
+  const double far = GetParam();
+  const Attenuation& a = truth.attenuation;
+  const double far_intensity = a.constant + a.linear * far + a.quadratic * far * far;
+  const glm::dvec3 direction = glm::normalize(glm::dvec3(-1.0, 2.0, 3.0));
+  const Scene scene =
+      SphereScene({PointLight(2.0, 1.0, 2.2),
+                   PointLight(far * direction.x, far * direction.y, far * direction.z,
+                              {0.8 * far_intensity, 0.9 * far_intensity, far_intensity})});
+  const FitData data = testing::SynthFitData(scene, truth, 4000);
+  const FitResult fit = FitMaterial(data, FitOptions());
+  ExpectFinite(fit);
+  if (!fit.usable) return;
+  const auto fitted = MaterialToTheta(fit.material);
+  const auto expected = MaterialToTheta(truth);
+  for (int k = 0; k < kNumParameters; ++k) {
+    if (IsUnconstrained(fit, k)) continue;
+    EXPECT_LE(std::abs(fitted[k] - expected[k]), 1e-6 * std::max(1.0, std::abs(expected[k])))
+        << ParameterName(k) << " at a far light of " << far << ": " << fitted[k] << " against "
+        << expected[k];
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Distances, FarAndNearLights, ::testing::Values(1e2, 1e3, 1e4, 1e6));
+
 TEST(StressTest, GrazingLightAndViewAreFitted) {
   // N = z; light and viewer from elevations down to 1e-9 rad (N·L, N·V → 0), mixed with ordinary
   // samples: the grazing ones have tiny but exact terms; the fit stays exact.
