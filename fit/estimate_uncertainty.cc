@@ -265,7 +265,8 @@ class UncertaintyAnalysis {
   UncertaintyAnalysis(const FitData& data, const double* theta, const std::vector<int>& free,
                       const ceres::LossFunction* loss, std::string_view loss_name,
                       int residuals_per_sample, int num_threads, double null_direction_ratio,
-                      bool test_noise_model, const NormalEquations* sums_at_theta)
+                      bool test_noise_model, const NormalEquations* sums_at_theta,
+                      std::vector<int> unconditional)
       : data_(data),
         theta_(theta),
         free_(free),
@@ -275,7 +276,8 @@ class UncertaintyAnalysis {
         num_threads_(num_threads),
         null_direction_ratio_(null_direction_ratio),
         test_noise_model_(test_noise_model),
-        sums_at_theta_(sums_at_theta) {}
+        sums_at_theta_(sums_at_theta),
+        unconditional_(std::move(unconditional)) {}
 
   FitUncertainty Run() {
     out_.parameters = free_.size();
@@ -603,7 +605,55 @@ class UncertaintyAnalysis {
     return Eigen::MatrixXd((static_cast<double>(out_.residuals) / dof_) * p * b * p);
   }
 
-  // The covariance in scaled units, and the one conditional on the parameters at a bound.
+  // The covariance over the scaled block of `kept` (indices into the active parameters), with
+  // the null directions of that block left out as in AnalyseSpectrum, into `*covariance` (0
+  // outside the block), and the block's pseudo-inverse of S into `*inverse`.
+  void CovarianceOver(const std::vector<int>& kept, Eigen::MatrixXd* covariance,
+                      Eigen::MatrixXd* inverse) const {
+    const int r = static_cast<int>(kept.size());
+    Eigen::MatrixXd s_kept(r, r), b_kept = Eigen::MatrixXd::Zero(r, r);
+    for (int a = 0; a < r; ++a) {
+      for (int b = 0; b < r; ++b) {
+        s_kept(a, b) = s_(kept[a], kept[b]);
+        if (sandwich_) b_kept(a, b) = b_scaled_(kept[a], kept[b]);
+      }
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen_kept(s_kept);
+    const double kept_max =
+        std::max(eigen_kept.eigenvalues()(r - 1), std::numeric_limits<double>::min());
+    Eigen::MatrixXd p_kept = Eigen::MatrixXd::Zero(r, r);
+    for (int k = 0; k < r; ++k) {
+      const double lambda_k = eigen_kept.eigenvalues()(k);
+      if (lambda_k < null_direction_ratio_ * kept_max) continue;
+      p_kept += eigen_kept.eigenvectors().col(k) * eigen_kept.eigenvectors().col(k).transpose() /
+                lambda_k;
+    }
+    const Eigen::MatrixXd c_kept = CovarianceOf(p_kept, b_kept);
+    *covariance = Eigen::MatrixXd::Zero(q_, q_);
+    *inverse = Eigen::MatrixXd::Zero(q_, q_);
+    for (int a = 0; a < r; ++a) {
+      for (int b = 0; b < r; ++b) {
+        (*covariance)(kept[a], kept[b]) = c_kept(a, b);
+        (*inverse)(kept[a], kept[b]) = p_kept(a, b);
+      }
+    }
+  }
+
+  // Whether parameter j at a bound keeps its uncertainty in the others' covariance: those of
+  // `unconditional_` (EstimateUncertainty), and b and c. An attenuation coefficient at 0 is
+  // where the data put it, not a constraint of the model, and kd and ks trade with it through
+  // f_att: conditional on it held there their errors are too narrow where its truth is above 0
+  // (measured on random scenes of one or two point lights under 1% relative noise, with the
+  // holds' errors made unconditional: kd 13–92 standard errors off where b ended at 0, the
+  // intervals covering the truth 89% of the time). A reflectance on its bound is the model's
+  // constraint, and the others' errors stay conditional on it.
+  bool Unconditional(int j) const {
+    return j == kAttLinear || j == kAttQuadratic ||
+           std::find(unconditional_.begin(), unconditional_.end(), j) != unconditional_.end();
+  }
+
+  // The covariance in scaled units, and the one conditional on the parameters at a bound (but
+  // for the Unconditional ones, whose uncertainty the others' keep).
   void ComputeCovariance() {
     covariance_ = CovarianceOf(pseudo_inverse_, b_scaled_);  // in scaled units
     // With parameters at a bound, the others' covariance is the one with those held there: over
@@ -611,36 +661,19 @@ class UncertaintyAnalysis {
     // AnalyseSpectrum.
     conditional_ = covariance_;
     rest_inverse_ = pseudo_inverse_;
+    std::vector<int> kept;  // the rest, and the parameters at a bound that do not condition
     for (int a = 0; a < q_; ++a) {
       if (!at_bound_[a]) rest_.push_back(a);
+      if (!at_bound_[a] || Unconditional(active_[a])) kept.push_back(a);
     }
     if (out_.at_bound.empty() || rest_.empty()) return;
-    const int r = static_cast<int>(rest_.size());
-    Eigen::MatrixXd s_rest(r, r), b_rest = Eigen::MatrixXd::Zero(r, r);
-    for (int a = 0; a < r; ++a) {
-      for (int b = 0; b < r; ++b) {
-        s_rest(a, b) = s_(rest_[a], rest_[b]);
-        if (sandwich_) b_rest(a, b) = b_scaled_(rest_[a], rest_[b]);
-      }
-    }
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen_rest(s_rest);
-    const double rest_max =
-        std::max(eigen_rest.eigenvalues()(r - 1), std::numeric_limits<double>::min());
-    Eigen::MatrixXd p_rest = Eigen::MatrixXd::Zero(r, r);
-    for (int k = 0; k < r; ++k) {
-      const double lambda_k = eigen_rest.eigenvalues()(k);
-      if (lambda_k < null_direction_ratio_ * rest_max) continue;
-      p_rest += eigen_rest.eigenvectors().col(k) * eigen_rest.eigenvectors().col(k).transpose() /
-                lambda_k;
-    }
-    const Eigen::MatrixXd c_rest = CovarianceOf(p_rest, b_rest);
-    conditional_ = Eigen::MatrixXd::Zero(q_, q_);
-    rest_inverse_ = Eigen::MatrixXd::Zero(q_, q_);
-    for (int a = 0; a < r; ++a) {
-      for (int b = 0; b < r; ++b) {
-        conditional_(rest_[a], rest_[b]) = c_rest(a, b);
-        rest_inverse_(rest_[a], rest_[b]) = p_rest(a, b);
-      }
+    Eigen::MatrixXd unused;
+    CovarianceOver(rest_, &conditional_, &rest_inverse_);
+    if (kept.size() == rest_.size()) return;
+    if (static_cast<int>(kept.size()) == q_) {
+      conditional_ = covariance_;
+    } else {
+      CovarianceOver(kept, &conditional_, &unused);
     }
   }
 
@@ -813,7 +846,8 @@ class UncertaintyAnalysis {
   // bound; the positions in `active_` not at a bound.
   Eigen::MatrixXd covariance_, conditional_;
   std::vector<int> rest_;
-  Eigen::MatrixXd rest_inverse_;  // the pseudo-inverse of S over `rest_` (0 elsewhere)
+  Eigen::MatrixXd rest_inverse_;          // the pseudo-inverse of S over `rest_` (0 elsewhere)
+  const std::vector<int> unconditional_;  // θ indices (EstimateUncertainty)
 };
 
 }  // namespace
@@ -822,9 +856,10 @@ FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
                                    const std::vector<int>& free, const ceres::LossFunction* loss,
                                    std::string_view loss_name, int residuals_per_sample,
                                    int num_threads, double null_direction_ratio,
-                                   bool test_noise_model, const NormalEquations* sums_at_theta) {
+                                   bool test_noise_model, const NormalEquations* sums_at_theta,
+                                   const std::vector<int>& unconditional) {
   return UncertaintyAnalysis(data, theta, free, loss, loss_name, residuals_per_sample, num_threads,
-                             null_direction_ratio, test_noise_model, sums_at_theta)
+                             null_direction_ratio, test_noise_model, sums_at_theta, unconditional)
       .Run();
 }
 

@@ -106,13 +106,17 @@ constexpr double kOutlierShift = 3.0;
 // start's analysis, which asks only which directions are constrained: a pass over the samples
 // less). `sums_at_theta`, for plain least squares: Accumulate(data, theta, nullptr, true, …)'s
 // sums, where the caller has them (the solve's last pass: SumsAtTheta), in place of that pass.
+// A parameter of `unconditional` (θ indices) at a bound gets no standard error as any other, but
+// the others' covariance keeps its uncertainty rather than holding it there (the unconditional
+// covariance of a coefficient the fit held by a rule of the data: fit.cc UnconditionalErrors).
 FitUncertainty EstimateUncertainty(const FitData& data, const double* theta,
                                    const std::vector<int>& free, const ceres::LossFunction* loss,
                                    std::string_view loss_name, int residuals_per_sample,
                                    int num_threads,
                                    double null_direction_ratio = kNullDirectionRatio,
                                    bool test_noise_model = true,
-                                   const NormalEquations* sums_at_theta = nullptr);
+                                   const NormalEquations* sums_at_theta = nullptr,
+                                   const std::vector<int>& unconditional = {});
 
 }  // namespace phongfit
 

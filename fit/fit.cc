@@ -168,6 +168,7 @@ void SolveWithHolds(const FitContext& fit, const std::array<double, kNumParamete
         state->plan = before->plan;
         state->attenuation_boxed = before->attenuation_boxed;
         state->loss = MakeLoss(fit.options.loss, state->result.loss_scale);
+        state->data_holds.pop_back();
         break;
       }
     }
@@ -177,6 +178,7 @@ void SolveWithHolds(const FitContext& fit, const std::array<double, kNumParamete
     if (drop < 0 || pass >= 2) break;
     before = BeforeHold{state->result, state->theta, state->plan, state->attenuation_boxed};
     state->plan.Fix(drop, 0.0, why);
+    state->data_holds.push_back(drop);
     state->theta[drop] = 0.0;
     state->result.fixed = state->plan.fixed;
   }
@@ -214,6 +216,55 @@ void ReleaseStartHolds(const FitContext& fit, const std::vector<int>& holds, Fit
     state->attenuation_boxed = free_boxed;
     state->result.fixed = state->plan.fixed;
   }
+  for (int k : holds) {
+    if (!state->plan.free[k]) state->data_holds.push_back(k);
+  }
+}
+
+// A hold made by a rule of the data (FitState::data_holds) is a choice the data did not force: the
+// coefficient is told from 0 only weakly, and the errors of the parameters it trades with (kd, ks
+// through f_att) conditional on it held are too narrow (measured on random scenes of one or two
+// point lights under 1% relative noise: 95% intervals covered the truth 79% of the time, kd 7–80%
+// off at up to 136 standard errors where b was held at 0). The errors reported are those of the
+// covariance with the held coefficients free at the solution (their uncertainty kept, not their
+// bound: EstimateUncertainty's `unconditional`). Where the data do not determine a held
+// coefficient even so (a null direction), the intervals stay conditional, and say so.
+void UnconditionalErrors(const FitContext& fit, FitState* state) {
+  FitUncertainty& reported = state->result.uncertainty;
+  if (state->data_holds.empty() || !reported.available) return;
+  ParameterPlan released = state->plan;
+  for (int k : state->data_holds) released.Release(k);
+  const FitUncertainty freed = EstimateUncertainty(
+      fit.data, state->theta.data(), released.FreeIndices(), state->loss.get(),
+      ToString(fit.options.loss), fit.channels_fitted, fit.num_threads, kNullDirectionRatio,
+      /*test_noise_model=*/true, /*sums_at_theta=*/nullptr, state->data_holds);
+  std::string names;
+  for (int k : state->data_holds) names += (names.empty() ? "" : ", ") + ParameterName(k);
+  bool determined = freed.available;
+  for (const auto& [index, why] : freed.unconstrained) {
+    determined = determined && std::find(state->data_holds.begin(), state->data_holds.end(),
+                                         index) == state->data_holds.end();
+  }
+  if (!determined) {
+    reported.conditional_on = state->data_holds;
+    reported.note += std::string(reported.note.empty() ? "" : "; ") +
+                     "the standard errors are conditional on " + names +
+                     " held by the fit: the data do not determine it even so";
+    return;
+  }
+  for (auto& [index, se] : reported.standard_error) {
+    for (const auto& [j, freed_se] : freed.standard_error) {
+      // At least the conditional error: the freed covariance's block is no smaller, up to
+      // rounding.
+      if (j == index) se = std::max(se, freed_se);
+    }
+    if (index == kLogShininess) {
+      reported.shininess_standard_error = std::exp(state->theta[kLogShininess]) * se;
+    }
+  }
+  reported.note += std::string(reported.note.empty() ? "" : "; ") +
+                   "the standard errors include the uncertainty of " + names +
+                   ", held by the fit (the covariance with it free at the solution)";
 }
 
 }  // namespace
@@ -249,6 +300,7 @@ FitResult FitPrepared(const FitOptions& options, const Prepare& prepare) {
   pipeline::SolveWithHolds(fit, start.theta, &state);
   pipeline::ReleaseStartHolds(fit, start.holds, &state);
   pipeline::CheckSolution(fit, &state);
+  pipeline::UnconditionalErrors(fit, &state);
   return pipeline::Report(fit, prepared, options, start.theta, began, &state);
 }
 

@@ -209,6 +209,12 @@ nlohmann::json UncertaintyToJson(const FitResult& result) {
   nlohmann::json at_bound = nlohmann::json::object();
   for (const auto& [index, why] : u.at_bound) at_bound[ParameterName(index)] = why;
   out["at_bound"] = at_bound;
+  // Holds of the fit's own the intervals are conditional on (FitUncertainty::conditional_on).
+  if (!u.conditional_on.empty()) {
+    nlohmann::json conditional = nlohmann::json::array();
+    for (int index : u.conditional_on) conditional.push_back(ParameterName(index));
+    out["conditional_on"] = conditional;
+  }
   nlohmann::json limit = nlohmann::json::object();
   for (const auto& [index, value] : u.bound_limit) {
     limit[ParameterName(index)] = index == kLogShininess ? std::exp(value) : value;

@@ -89,6 +89,10 @@ struct FitState {
   // Whether the solve that gave θ kept a, b, c ≥ 0 by Ceres' box (Solve's attenuation_boxed):
   // only then is a coefficient on its bound refitted held (post_fit_checks.cc RefitOnBounds).
   bool attenuation_boxed = false;
+  // Attenuation coefficients held by a rule of the data (SolveWithHolds' InseparableAttenuation,
+  // the start's PlanAttenuationSeparability), not by the user or the gauge: the reported errors
+  // are made unconditional on them (fit.cc UnconditionalErrors).
+  std::vector<int> data_holds;
 };
 
 // The solve's sums where they are those at θ under the current loss (plain least squares), else

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <glm/geometric.hpp>
 #include <map>
 #include <string>
 #include <vector>
@@ -14,6 +15,7 @@
 #include "phongfit/core/synth.h"
 #include "phongfit/fit/fit.h"
 #include "phongfit/fit/fit_data.h"
+#include "random_trial.h"
 #include "test_util.h"
 
 namespace phongfit {
@@ -118,6 +120,70 @@ TEST(UncertaintyTest, IntervalsCoverUnderRelativeNoise) {
 
 TEST(UncertaintyTest, IntervalsCoverUnderAbsoluteNoise) {
   ExpectCoverage(NoiseMode::kAbsolute, 0.003, /*first_seed=*/6000);
+}
+
+// Coverage over random scenes of one or two point lights (issue 28, item 1): there the
+// attenuation's coefficients are often told apart only weakly, and the fit holds one at 0 where
+// the data cannot tell it from 0 (InseparableAttenuation). Intervals conditional on such a hold
+// leave out the kd–attenuation trade-off (measured before: 91.1% under 1% relative noise, kd 7–80%
+// off at 11–1670 standard errors). Every replicate a new scene: lights 1.5 … 8 away in the upper
+// hemisphere, reflectances, shininess and attenuation drawn (b, c each 0 a third of the time);
+// pooled coverage 92…98% per noise model, holds included. PHONGFIT_REPLICATES sets the count.
+void ExpectRandomSceneCoverage(NoiseMode mode, double noise, uint64_t first_seed) {
+  const char* replicates = std::getenv("PHONGFIT_REPLICATES");
+  const int num_replicates = replicates != nullptr ? std::atoi(replicates) : 300;
+  int covered = 0, seen = 0, held = 0;
+  std::map<int, std::pair<int, int>> per_parameter;  // θ index → (covered, seen)
+  for (int r = 0; r < num_replicates; ++r) {
+    const uint64_t seed = first_seed + r;
+    Random random(seed);
+    std::vector<Light> lights;
+    const int num_lights = random.Uniform() < 0.5 ? 1 : 2;
+    for (int l = 0; l < num_lights; ++l) {
+      const double distance = 1.5 + 6.5 * random.Uniform();
+      glm::dvec3 d = testing::RandomDirection(&random);
+      d.z = std::abs(d.z) + 0.3;
+      d = glm::normalize(d) * distance;
+      lights.push_back(PointLight(d.x, d.y, d.z, testing::RandomColour(&random, 0.5, 1.5)));
+    }
+    const Scene scene = SphereScene(lights, testing::RandomColour(&random, 0.05, 0.4));
+    Material truth = MakeMaterial(testing::LogUniform(&random, 5.0, 200.0));
+    truth.ka = testing::RandomColour(&random, 0.05, 0.5);
+    truth.kd = testing::RandomColour(&random, 0.05, 0.8);
+    truth.ks = testing::RandomColour(&random, 0.05, 0.8);
+    truth.attenuation.linear = random.Uniform() < 1.0 / 3.0 ? 0.0 : 0.5 * random.Uniform();
+    truth.attenuation.quadratic = random.Uniform() < 1.0 / 3.0 ? 0.0 : 0.3 * random.Uniform();
+    const FitData data = testing::SynthFitData(scene, truth, 2000, noise, seed, mode);
+    const FitResult result = FitMaterial(data, FitOptions());
+    if (!result.usable) continue;
+    held += result.fixed.size() > 1;  // more than the gauge
+    const auto fitted = MaterialToTheta(result.material);
+    const auto theta = MaterialToTheta(truth);
+    for (const auto& [index, se] : result.uncertainty.standard_error) {
+      const bool in = std::abs(fitted[index] - theta[index]) <= 1.96 * se;
+      covered += in;
+      ++seen;
+      per_parameter[index].first += in;
+      ++per_parameter[index].second;
+    }
+  }
+  const double pooled = seen > 0 ? static_cast<double>(covered) / seen : 0.0;
+  std::printf("seeds %llu … %llu: coverage pooled over %d intervals %.4f (%d fits with a hold)\n",
+              static_cast<unsigned long long>(first_seed),
+              static_cast<unsigned long long>(first_seed + num_replicates - 1), seen, pooled, held);
+  for (const auto& [index, count] : per_parameter) {
+    std::printf("  %-22s %d/%d\n", ParameterName(index).c_str(), count.first, count.second);
+  }
+  EXPECT_GE(pooled, 0.92);
+  EXPECT_LE(pooled, 0.98);
+}
+
+TEST(UncertaintyTest, RandomScenesIntervalsCoverUnderRelativeNoise) {
+  ExpectRandomSceneCoverage(NoiseMode::kRelative, 0.01, /*first_seed=*/71000);
+}
+
+TEST(UncertaintyTest, RandomScenesIntervalsCoverUnderAbsoluteNoise) {
+  ExpectRandomSceneCoverage(NoiseMode::kAbsolute, 0.003, /*first_seed=*/72000);
 }
 
 TEST(UncertaintyTest, StandardErrorScalesWithNoise) {

@@ -84,6 +84,11 @@ struct FitUncertainty {
   // wrong): a shininess at its bound, a robust fit past breakdown (kBreakdownFraction,
   // kOutlierShift).
   std::string untrustworthy;
+  // θ indices of coefficients the fit held by a rule of the data (not the user's holds or the
+  // gauge) on which the standard errors are conditional, because the data do not determine them
+  // even with the rest; empty where the errors include their uncertainty (or there is no such
+  // hold).
+  std::vector<int> conditional_on;
   // True if an unconstrained parameter changes the predictions (a trade-off between parameters, or
   // a shininess not measured): the values returned are then one of many equally good ones.
   bool ambiguous = false;
