@@ -2,10 +2,10 @@
 // benchmark's sphere at the multi-start's subset size, robust losses, user holds, Phong) is run
 // and each result is reduced to a fingerprint of every number, flag and parameter name in
 // FitResultToJson (the bits of each double; not the seconds, the message texts or the echoed
-// options). The fingerprints are held against tests/data/golden_fits.json, recorded before the
-// fit layer was restructured: a restructure must leave every bit as it was. A deliberate change of
-// the numerics rerecords the file (PHONGFIT_GOLDEN_WRITE=1 build/tests/golden_fits_test) and says
-// so in its commit.
+// options); the generic path (normalised Blinn-Phong) has cases of its own. The fingerprints are
+// held against tests/data/golden_fits.json, recorded before the fit layer was restructured: a
+// restructure must leave every bit as it was. A deliberate change of the numerics rerecords the
+// file (PHONGFIT_GOLDEN_WRITE=1 build/tests/golden_fits_test) and says so in its commit.
 //
 // The recorded bits are those of the kernel the processor ran (sample_cost.cc picks AVX2 + FMA or
 // the baseline at run time, and the two round differently) and of one compiler configuration (the
@@ -89,6 +89,55 @@ FitData AddNoise(FitData data, double relative, uint64_t seed) {
   return data;
 }
 
+// The generic path (fit/generic_fit.cc), on the normalised Blinn-Phong model, which has no
+// analytic kernel: noise-free and noisy, a robust loss, a user hold, and values and lights far
+// from unit scale.
+void AddGenericCases(const FitOptions& one_thread, std::vector<Case>* cases) {
+  const Scene three = testing::SphereScene({testing::PointLight(2.0, 3.0, 4.0),
+                                            testing::PointLight(-4.0, 1.0, 6.0, {0.9, 0.7, 0.5}),
+                                            testing::PointLight(1.0, -3.0, 2.5, {0.4, 0.6, 1.0})});
+  const Scene one = testing::SphereScene({testing::PointLight(2.0, 3.0, 4.0)});
+  const Material truth =
+      testing::MakeMaterial(40.0, {1.0, 0.1, 0.05}, ShadingModel::kNormalizedBlinnPhong);
+  cases->push_back({"normalized exact", testing::SynthFitData(three, truth, 6000), one_thread});
+  cases->push_back(
+      {"normalized 1% noise", testing::SynthFitData(one, truth, 5000, 0.01, 8), one_thread});
+  cases->push_back({"normalized absolute noise",
+                    testing::SynthFitData(three, truth, 5000, 0.01, 9, NoiseMode::kAbsolute),
+                    one_thread});
+  {
+    FitData outliers = testing::SynthFitData(one, truth, 5000, 0.01, 10);
+    for (size_t i = 0; i < outliers.size(); i += 37) {
+      for (double& x : outliers.observed[i]) x *= 3.0;
+    }
+    FitOptions huber = one_thread;
+    huber.loss = LossType::kHuber;
+    cases->push_back({"normalized outliers huber", std::move(outliers), huber});
+  }
+  {
+    FitOptions shininess = one_thread;
+    shininess.fixed[kLogShininess] = 30.0;
+    cases->push_back(
+        {"normalized holds s=30", testing::SynthFitData(one, truth, 5000, 0.01, 11), shininess});
+  }
+  // Far from unit scale (issue 28, items 6 to 8): the same rows' values ×1e-12 (ka, kd, ks
+  // then 1e-12 of the truth's), and the lights ×1e-8 (the reflectances 1e8 times the truth's).
+  {
+    FitData small = testing::SynthFitData(three, truth, 6000);
+    for (Rgb& v : small.observed) {
+      for (double& x : v) x *= 1e-12;
+    }
+    cases->push_back({"normalized values 1e-12", std::move(small), one_thread});
+    FitData dim = testing::SynthFitData(three, truth, 6000);
+    for (SampleLighting& l : dim.lighting) {
+      for (Rgb* rgb : {&l.ambient, &l.diffuse, &l.specular}) {
+        for (double& x : *rgb) x *= 1e-8;
+      }
+    }
+    cases->push_back({"normalized lights 1e-8", std::move(dim), one_thread});
+  }
+}
+
 std::vector<Case> Corpus() {
   std::vector<Case> cases;
   FitOptions one_thread;
@@ -145,6 +194,7 @@ std::vector<Case> Corpus() {
     cases.push_back(
         {"sphere 2 threads", testing::SynthFitData(scene, truth, 40000, 0.01, 7), threads});
   }
+  AddGenericCases(one_thread, &cases);
   return cases;
 }
 
