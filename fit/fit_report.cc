@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -11,7 +10,6 @@
 #include "phongfit/core/material_io.h"
 #include "phongfit/fit/fit.h"
 #include "solve.h"
-#include "util/format.h"
 
 namespace phongfit {
 
@@ -31,24 +29,13 @@ void ReportCosts(const FitContext& fit, const PreparedData& prepared,
   // in the data's units are value_scale times smaller, weights weight_scale times, costs
   // value_scale²·weight_scale times.
   const double value_scale = prepared.value_scale();
-  // In the input's units a cost can exceed the largest double where the data's cost does not
-  // (values of 1e155: squares of 1e310): multiplied factor by factor, left to right, so that only
-  // a cost truly beyond the doubles overflows, and such a cost is reported as the largest double,
-  // with a warning (never as null). The fit itself ran in the data's units and is not affected.
-  const double residual_scale = prepared.ResidualScale();
-  const auto to_input_units = [&](double cost) {
-    const double scaled = cost * residual_scale * residual_scale;
-    if (std::isfinite(scaled) || !std::isfinite(cost)) return scaled;
-    result.warnings.push_back("the cost in the values' units exceeds the largest double (" +
-                              FormatShort(cost) + " · " + FormatShort(residual_scale) +
-                              "²): reported as " + FormatShort(std::numeric_limits<double>::max()));
-    return std::numeric_limits<double>::max();
-  };
+  // Never Inf (DataUnits::CostInInputUnits): the fit itself ran in the data's units.
+  const DataUnits units = prepared.Units();
   const double channels = fit.channels_fitted == 1 ? 3.0 : 1.0;
-  result.initial_cost = to_input_units(channels * result.initial_cost);
+  result.initial_cost = units.CostInInputUnits(channels * result.initial_cost, &result.warnings);
   // From the solve's last pass where it was at this θ (CostAt).
   const double final_cost = CostAt(fit, *state, state->theta);
-  result.cost = to_input_units(channels * final_cost);
+  result.cost = units.CostInInputUnits(channels * final_cost, &result.warnings);
   // rmse from plain residuals, whatever the loss (for plain least squares, the cost's).
   double plain_cost = final_cost;
   if (state->loss != nullptr) {
@@ -89,12 +76,10 @@ void ReportInInputUnits(const PreparedData& prepared, FitState* state) {
     copy_channel(&uncertainty.at_bound);
   }
   // Back to the input's units.
-  prepared.Unscale(&state->theta);
-  for (auto* list : {&uncertainty.standard_error, &uncertainty.bound_limit}) {
-    for (auto& [index, value] : *list) value = prepared.UnscaleStandardError(index, value);
-  }
-  uncertainty.residual_sigma *= prepared.ResidualScale();
-  state->result.loss_scale *= prepared.ResidualScale();
+  const DataUnits units = prepared.Units();
+  units.Unscale(&state->theta);
+  UncertaintyToInputUnits(units, &uncertainty);
+  state->result.loss_scale *= units.ResidualScale();
 }
 
 // What the analysis found, as warnings a user reads before trusting the values.

@@ -9,10 +9,13 @@
 #include <limits>
 #include <memory>
 #include <numeric>
+#include <optional>
 #include <string>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
+#include "identifiability.h"
 #include "model_residual.h"
 #include "phongfit/core/error.h"
 #include "phongfit/core/shading_models.h"
@@ -533,19 +536,26 @@ FitUncertainty AnalyseGeneric(const FitData& data, const GenericPlan<Model>& pla
     const double se = std::sqrt(sigma2 * pseudo_inverse(i, i)) / scale(i);
     u.standard_error.emplace_back(k, se);
     if (k == kLogShininess) u.shininess_standard_error = std::exp(theta[k]) * se;
+    // As a ratio, which has no units (θ here is in the data's).
     if (!Model::kParameters[k].log_scaled && se > std::abs(theta[k])) {
-      u.warnings.push_back(ParameterName(k) + " is poorly determined: its standard error " +
-                           FormatShort(se) + " exceeds its value " + FormatShort(theta[k]));
+      u.warnings.push_back(ParameterName(k) + " is poorly determined: its standard error is " +
+                           FormatShort(se / std::abs(theta[k])) + " times its value");
     }
   }
   return u;
 }
 
+// The fit of `data` and `options` in `units` (ChooseDataUnits), reported in the input's units, with
+// the user's options (`input_options`).
 template <typename Model>
-FitResult FitWithDescriptor(const FitData& data, const FitOptions& options) {
+FitResult FitWithDescriptor(const FitData& data, const FitOptions& options,
+                            const FitOptions& input_options, const DataUnits& units) {
+  static_assert(std::is_base_of_v<PhongFamilyLayout, Model>,
+                "DataUnits (identifiability.h) converts the Phong family's θ; a model of another "
+                "layout needs its own units");
   const auto start = std::chrono::steady_clock::now();
   FitResult result;
-  result.options = options;
+  result.options = input_options;
   result.samples = data.size();
   result.dropped = data.dropped;
   GenericPlan<Model> plan = PlanGeneric<Model>(data, options);
@@ -571,8 +581,8 @@ FitResult FitWithDescriptor(const FitData& data, const FitOptions& options) {
       theta = candidate;
     }
   }
-  result.initial_cost = best.initial_cost;
-  result.cost = best.cost;
+  result.initial_cost = units.CostInInputUnits(best.initial_cost, &result.warnings);
+  result.cost = units.CostInInputUnits(best.cost, &result.warnings);
   result.converged = best.converged;
   result.termination = best.termination;
   result.brief_report = best.brief_report + " (generic fit of " + std::string(Model::kName) + ", " +
@@ -581,9 +591,12 @@ FitResult FitWithDescriptor(const FitData& data, const FitOptions& options) {
   double plain_cost = 0.0, total_weight = 0.0;
   NormalMatrix<Model>(data, theta, nullptr, 1, &plain_cost);
   for (size_t i = 0; i < data.size(); ++i) total_weight += data.Weight(i);
-  result.rmse = std::sqrt(2.0 * plain_cost / (3.0 * total_weight));
+  // Weights in the data's units cancel here; values are units.value times smaller.
+  result.rmse = units.value * std::sqrt(2.0 * plain_cost / (3.0 * total_weight));
 
   result.uncertainty = AnalyseGeneric<Model>(data, plan, theta, loss.get(), ToString(options.loss));
+  UncertaintyToInputUnits(units, &result.uncertainty);
+  result.loss_scale *= units.ResidualScale();
   result.unconstrained = result.uncertainty.unconstrained;
   for (const auto& [index, why] : result.unconstrained) {
     result.warnings.push_back(ParameterName(index) + " is not determined by the data: " + why);
@@ -604,6 +617,7 @@ FitResult FitWithDescriptor(const FitData& data, const FitOptions& options) {
     result.warnings.push_back("uncertainty: " + result.uncertainty.note);
   }
 
+  units.Unscale(&theta);
   result.material = Model::FromTheta(theta.data());
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!std::isfinite(result.cost) || !std::isfinite(result.rmse)) {
@@ -628,8 +642,22 @@ FitResult FitGeneric(const FitData& data, const FitOptions& options) {
     throw InputError(message);
   }
   CheckHasSamples(data);
+  // In the data's units, as the fast path (identifiability.h): values, distances, weights and
+  // light colours far from unit scale are rescaled by powers of 2 (exact), so that the answer
+  // does not depend on the input's units (measured before: values of 1e-12 gave kd 63% off,
+  // usable; of 1e-300 every column of J underflowed to 0 and every parameter was "held"; of 1e160
+  // the cost was Inf). Data near unit scale are fitted as they are, uncopied.
+  const DataUnits units = ChooseDataUnits(data);
+  std::optional<FitData> rescaled;
+  FitOptions in_units = options;
+  if (units.Rescaled()) {
+    rescaled = InDataUnits(data, units);
+    in_units = units.ScaledOptions(options);
+    in_units.loss_scale /= units.ResidualScale();  // the loss compares √w·r with it
+  }
   return VisitModel(data.model, [&](auto descriptor) {
-    return FitWithDescriptor<decltype(descriptor)>(data, options);
+    return FitWithDescriptor<decltype(descriptor)>(rescaled ? *rescaled : data, in_units, options,
+                                                   units);
   });
 }
 

@@ -2,6 +2,9 @@
 // for a model that has no analytic kernel (kHasFastKernel false). FitMaterial (fit.h) sends such
 // models here.
 //
+//  0. The units: the fit runs in the data's units (ChooseDataUnits, identifiability.h: values,
+//     distances, weights and light colours far from unit scale divided by powers of 2, so the
+//     change is exact), and the result is reported in the input's, as the fast path's is.
 //  1. What is fitted: every entry of θ less the user's holds (FitOptions::fixed), the gauge
 //     (Model::kGaugeParameter at kGaugeValue, unless the user holds one of kScaleParameters at a
 //     non-zero value) and the entries no sample's value depends on: a zero column of the Jacobian

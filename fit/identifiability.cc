@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "phongfit/core/error.h"
@@ -267,6 +268,32 @@ double DataUnits::Unscale(int index, double x) const {
   return x;
 }
 
+void DataUnits::Unscale(std::array<double, kNumParameters>* theta) const {
+  for (int k = 0; k < kNumParameters; ++k) (*theta)[k] = Unscale(k, (*theta)[k]);
+}
+
+double DataUnits::ResidualScale() const {
+  // Weighted residuals √w·r: w is `weight` times smaller (a power of 4, so its root is exact).
+  return value * std::sqrt(weight);
+}
+
+double DataUnits::CostInInputUnits(double cost, std::vector<std::string>* warnings) const {
+  const double residual_scale = ResidualScale();
+  const double scaled = cost * residual_scale * residual_scale;
+  if (std::isfinite(scaled) || !std::isfinite(cost)) return scaled;
+  warnings->push_back("the cost in the values' units exceeds the largest double (" +
+                      FormatShort(cost) + " · " + FormatShort(residual_scale) + "²): reported as " +
+                      FormatShort(std::numeric_limits<double>::max()));
+  return std::numeric_limits<double>::max();
+}
+
+void UncertaintyToInputUnits(const DataUnits& units, FitUncertainty* uncertainty) {
+  for (auto* list : {&uncertainty->standard_error, &uncertainty->bound_limit}) {
+    for (auto& [index, value] : *list) value = units.Unscale(index, value);
+  }
+  uncertainty->residual_sigma *= units.ResidualScale();
+}
+
 FitOptions DataUnits::ScaledOptions(const FitOptions& options) const {
   FitOptions scaled = options;
   for (auto& [index, x] : scaled.fixed) {
@@ -338,11 +365,6 @@ PreparedData PrepareFitData(FitData&& data, const FitOptions& options) {
   return PreparedData::Prepare(data, options, &data);
 }
 
-double PreparedData::ResidualScale() const {
-  // Weighted residuals √w·r: w is weight_scale times smaller (a power of 4, so its root is exact).
-  return value_scale_ * std::sqrt(weight_scale_);
-}
-
 DataUnits PreparedData::Units() const {
   DataUnits units;
   units.value = value_scale_;
@@ -357,14 +379,6 @@ FitOptions PreparedData::ScaledOptions(const FitOptions& options) const {
   // The loss compares w·r² with its scale²: in units of √w·r.
   scaled.loss_scale /= ResidualScale();
   return scaled;
-}
-
-double PreparedData::UnscaleStandardError(int index, double se) const {
-  return Units().Unscale(index, se);
-}
-
-void PreparedData::Unscale(std::array<double, kNumParameters>* theta) const {
-  for (int k = 0; k < kNumParameters; ++k) (*theta)[k] = UnscaleStandardError(k, (*theta)[k]);
 }
 
 }  // namespace phongfit

@@ -18,6 +18,7 @@
 
 #include "phongfit/fit/fit_data.h"
 #include "phongfit/fit/fit_options.h"
+#include "phongfit/fit/uncertainty.h"
 
 namespace phongfit {
 
@@ -39,9 +40,22 @@ struct DataUnits {
   // A θ entry (or its standard error) from the data's units back to the input's: reflectances ×
   // value / light, b ÷ distance, c ÷ distance²; a and log s have no units.
   double Unscale(int index, double x) const;
+  // Every entry of θ likewise.
+  void Unscale(std::array<double, kNumParameters>* theta) const;
   // The user's fixed values (FitOptions::fixed) in the data's units.
   FitOptions ScaledOptions(const FitOptions& options) const;
+  // The unit of the weighted residuals √w·r (σ̂, the loss scale): value·√weight (weight is a
+  // power of 4, so its root is exact).
+  double ResidualScale() const;
+  // A cost ½Σw·r² in the data's units in the input's: × ResidualScale()². Multiplied factor by
+  // factor, so that only a cost truly beyond the doubles overflows (values of 1e155: squares of
+  // 1e310, where the data's cost is finite); such a cost is the largest double, with a warning
+  // in `warnings`, never Inf (JSON's null).
+  double CostInInputUnits(double cost, std::vector<std::string>* warnings) const;
 };
+
+// The standard errors (and one-sided limits) and σ̂ of a fit in `units`, in the input's units.
+void UncertaintyToInputUnits(const DataUnits& units, FitUncertainty* uncertainty);
 
 // The data a fit runs on: the input itself, or a reduced copy where something was left out (or
 // the input, reduced in place, where the fit was given it to keep).
@@ -59,7 +73,7 @@ class PreparedData {
   // units are value_scale²·weight_scale times smaller.
   double weight_scale() const { return weight_scale_; }
   // The unit of the weighted residuals √w·r (σ̂, the loss scale): value_scale·√weight_scale.
-  double ResidualScale() const;
+  double ResidualScale() const { return Units().ResidualScale(); }
   // Light colours likewise, per θ index of the reflectance they multiply (La for ka, Id for kd,
   // Is for ks; per channel): colour_data = colour / light_scale, and so
   // reflectance_data = reflectance · light_scale / value_scale.
@@ -69,12 +83,11 @@ class PreparedData {
   // `options` in the data's units (fixed ka, kd, ks × light_scale / value_scale, the loss scale
   // / ResidualScale(), fixed b × distance_scale, c × distance_scale²).
   FitOptions ScaledOptions(const FitOptions& options) const;
-  // θ (and a standard error of θ) from the data's units back to the input's.
-  void Unscale(std::array<double, kNumParameters>* theta) const;
-  double UnscaleStandardError(int index, double se) const;
+  // θ from the data's units back to the input's.
+  void Unscale(std::array<double, kNumParameters>* theta) const { Units().Unscale(theta); }
+  DataUnits Units() const;  // the scales above as one value
 
  private:
-  DataUnits Units() const;  // the scales below as one value
   // PrepareFitData's work. `owned`, where given, is `data` itself, which the result then keeps
   // (changed in place); else the result refers to `data`, or holds a changed copy of it.
   static PreparedData Prepare(const FitData& data, const FitOptions& options, FitData* owned);

@@ -3,8 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "phongfit/core/error.h"
 #include "phongfit/core/synth.h"
@@ -138,6 +141,152 @@ TEST(GenericFitTest, NoisyFitWithinItsStandardErrors) {
     EXPECT_LE(std::abs(fitted[index] - expected[index]), 5.0 * se) << ParameterName(index);
   }
 }
+
+// Issue 28, items 6 to 8: the generic path fits in the data's units (identifiability.h), so that
+// its answer does not depend on the input's. Each case multiplies the values, the lights'
+// colours, the weights and the distances of one data set by its factors; the fit of the scaled
+// data must be the fit of the original with ka, kd, ks × values/lights, b ÷ distances and c ÷
+// distances² (s and a unchanged), within 1e-9 relative, and no number in its JSON null.
+struct UnitCase {
+  std::string name;
+  double values = 1.0, lights = 1.0, weights = 1.0, distances = 1.0;
+};
+
+FitData Scaled(FitData data, const UnitCase& f) {
+  for (Rgb& v : data.observed) {
+    for (double& x : v) x *= f.values;
+  }
+  for (SampleLighting& l : data.lighting) {
+    for (Rgb* rgb : {&l.ambient, &l.diffuse, &l.specular}) {
+      for (double& x : *rgb) x *= f.lights;
+    }
+  }
+  for (double& w : data.weight) w *= f.weights;
+  for (double& d : data.distance) d *= f.distances;
+  return data;
+}
+
+// θ of the original's fit as the scaled data's fit should give it.
+std::array<double, kNumParameters> ScaledTheta(const Material& m, const UnitCase& f) {
+  std::array<double, kNumParameters> theta = MaterialToTheta(m);
+  for (int k = 0; k < kLogShininess; ++k) theta[k] *= f.values / f.lights;
+  theta[kAttLinear] /= f.distances;
+  theta[kAttQuadratic] /= f.distances * f.distances;
+  return theta;
+}
+
+// Every null (a NaN or Inf replaced, fit_report.cc) in `j`, by path.
+void FindNulls(const nlohmann::json& j, const std::string& path, std::vector<std::string>* out) {
+  if (j.is_null()) out->push_back(path);
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it)
+      FindNulls(it.value(), path + "." + it.key(), out);
+  } else if (j.is_array()) {
+    for (size_t i = 0; i < j.size(); ++i)
+      FindNulls(j[i], path + "[" + std::to_string(i) + "]", out);
+  }
+}
+
+// Three point lights, normalised Blinn-Phong, noise-free, weights from 0.5 to 2 (so that their
+// scale is not 1 by construction).
+const FitData& UnitBase() {
+  static const FitData data = [] {
+    const Scene scene = SphereScene({PointLight(2, 3, 4), PointLight(-4, 1, 6, {0.9, 0.7, 0.5}),
+                                     PointLight(1, -3, 2.5, {0.4, 0.6, 1.0})});
+    const Material truth =
+        MakeMaterial(40.0, {1.0, 0.1, 0.05}, ShadingModel::kNormalizedBlinnPhong);
+    FitData d = SynthFitData(scene, truth, 4000);
+    d.weight.resize(d.size());
+    for (size_t i = 0; i < d.size(); ++i) d.weight[i] = 0.5 + 1.5 * ((i * 7919) % 101) / 100.0;
+    return d;
+  }();
+  return data;
+}
+
+FitResult FitOneThread(const FitData& data) {
+  FitOptions options;
+  options.num_threads = 1;  // one order of summation: the same bits every run
+  return FitMaterial(data, options);
+}
+
+class GenericUnits : public ::testing::TestWithParam<UnitCase> {};
+
+TEST_P(GenericUnits, FitScalesWithTheData) {
+  const UnitCase& f = GetParam();
+  static const FitResult base = FitOneThread(UnitBase());
+  ASSERT_TRUE(base.IsUsable()) << base.UnusableReason();
+  const FitResult scaled = FitOneThread(Scaled(UnitBase(), f));
+  EXPECT_EQ(scaled.IsUsable(), base.IsUsable()) << scaled.UnusableReason();
+  EXPECT_TRUE(scaled.converged) << scaled.termination;
+  const auto expected = ScaledTheta(base.material, f);
+  const auto got = MaterialToTheta(scaled.material);
+  for (int k = 0; k < kNumParameters; ++k) {
+    EXPECT_LE(RelativeError(got[k], expected[k]), 1e-9)
+        << ParameterName(k) << ": " << got[k] << " vs " << expected[k];
+  }
+  EXPECT_EQ(scaled.fixed.size(), base.fixed.size());
+  EXPECT_EQ(scaled.unconstrained.size(), base.unconstrained.size());
+  // Noise-free values of about 0.3 (× f.values): an rmse of their rounding.
+  EXPECT_LE(scaled.rmse, 1e-9 * f.values);
+  std::vector<std::string> nulls;
+  FindNulls(FitResultToJson(scaled), "", &nulls);
+  for (const std::string& path : nulls) ADD_FAILURE() << path << " is null";
+}
+
+// Factors that are powers of 2 change nothing but the exponents: two of them, both beyond
+// identifiability.h's kRescaleBeyond from 1, are fitted in the same data units, to the same
+// bits.
+TEST_P(GenericUnits, PowersOfTwoApartGiveTheSameBits) {
+  const UnitCase& f = GetParam();
+  const auto power_of_two = [](double x) {
+    int exponent = 0;
+    return std::frexp(x, &exponent) == 0.5;
+  };
+  if (!power_of_two(f.values) || !power_of_two(f.lights) || !power_of_two(f.weights) ||
+      !power_of_two(f.distances)) {
+    GTEST_SKIP() << "not powers of 2";
+  }
+  if (f.values == 1.0 && f.lights == 1.0 && f.weights == 1.0 && f.distances == 1.0) {
+    GTEST_SKIP() << "nothing scaled";
+  }
+  // 2^64 further from 1 in every factor that is not 1.
+  UnitCase g = f;
+  for (double* x : {&g.values, &g.lights, &g.weights, &g.distances}) {
+    if (*x != 1.0) *x = *x < 1.0 ? std::ldexp(*x, -64) : std::ldexp(*x, 64);
+  }
+  const FitResult a = FitOneThread(Scaled(UnitBase(), f));
+  const FitResult b = FitOneThread(Scaled(UnitBase(), g));
+  const auto theta_a = MaterialToTheta(a.material);
+  const auto theta_b = MaterialToTheta(b.material);
+  UnitCase ratio;
+  ratio.values = g.values / f.values;
+  ratio.lights = g.lights / f.lights;
+  ratio.distances = g.distances / f.distances;
+  const auto expected = ScaledTheta(a.material, ratio);
+  for (int k = 0; k < kNumParameters; ++k) {
+    EXPECT_EQ(theta_b[k], expected[k]) << ParameterName(k) << " (" << theta_a[k] << ")";
+  }
+  EXPECT_EQ(a.iterations, b.iterations);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Scales, GenericUnits,
+    ::testing::Values(UnitCase{"unchanged"}, UnitCase{"values_1e_12", 1e-12},
+                      UnitCase{"values_2_m40", std::ldexp(1.0, -40)},
+                      UnitCase{"values_1e_100", 1e-100}, UnitCase{"values_1e_300", 1e-300},
+                      UnitCase{"values_1e160", 1e160}, UnitCase{"values_1e300", 1e300},
+                      UnitCase{"lights_1e_8", 1.0, 1e-8}, UnitCase{"lights_2_30", 1.0, 0x1p30},
+                      UnitCase{"lights_1e_300", 1.0, 1e-300}, UnitCase{"lights_1e160", 1.0, 1e160},
+                      UnitCase{"weights_1e_300", 1.0, 1.0, 1e-300},
+                      UnitCase{"weights_2_50", 1.0, 1.0, 0x1p50},
+                      UnitCase{"weights_1e160", 1.0, 1.0, 1e160},
+                      UnitCase{"distances_1e_6", 1.0, 1.0, 1.0, 1e-6},
+                      UnitCase{"distances_2_20", 1.0, 1.0, 1.0, 0x1p20},
+                      UnitCase{"distances_1e6", 1.0, 1.0, 1.0, 1e6},
+                      UnitCase{"values_and_lights_1e_300", 1e-300, 1e-300},
+                      UnitCase{"values_1e160_weights_1e140", 1e160, 1.0, 1e140},
+                      UnitCase{"all_1e_8", 1e-8, 1e-8, 1e-8, 1e-8}),
+    [](const ::testing::TestParamInfo<UnitCase>& info) { return info.param.name; });
 
 TEST(GenericFitTest, NoSamplesIsAnInputError) {
   FitData data = testing::DirectionalLightData({0.1, 0.1, 0.1});
