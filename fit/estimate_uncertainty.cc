@@ -684,7 +684,14 @@ class UncertaintyAnalysis {
         const double se = std::sqrt(std::max(covariance_(a, a), 0.0)) / scale_(a);
         if (!std::isfinite(se)) continue;
         const bool upper = j == kLogShininess && theta_[j] >= std::log(kMaxShininess) - 1e-9;
-        out_.bound_limit.emplace_back(j, upper ? theta_[j] - 1.645 * se : theta_[j] + 1.645 * se);
+        double limit = upper ? theta_[j] - 1.645 * se : theta_[j] + 1.645 * se;
+        // A shininess limit beyond the fit's other bound excludes nothing the fit can give: that
+        // bound is the limit (unclamped, a flat lobe at 1e-2 gave limits up to e^709 and beyond:
+        // 1.4e147, or Inf, a JSON null).
+        if (j == kLogShininess) {
+          limit = std::clamp(limit, std::log(kMinShininess), std::log(kMaxShininess));
+        }
+        out_.bound_limit.emplace_back(j, limit);
         continue;
       }
       const double se = std::sqrt(std::max(conditional_(a, a), 0.0)) / scale_(a);

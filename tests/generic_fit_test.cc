@@ -175,18 +175,6 @@ std::array<double, kNumParameters> ScaledTheta(const Material& m, const UnitCase
   return theta;
 }
 
-// Every null (a NaN or Inf replaced, fit_report.cc) in `j`, by path.
-void FindNulls(const nlohmann::json& j, const std::string& path, std::vector<std::string>* out) {
-  if (j.is_null()) out->push_back(path);
-  if (j.is_object()) {
-    for (auto it = j.begin(); it != j.end(); ++it)
-      FindNulls(it.value(), path + "." + it.key(), out);
-  } else if (j.is_array()) {
-    for (size_t i = 0; i < j.size(); ++i)
-      FindNulls(j[i], path + "[" + std::to_string(i) + "]", out);
-  }
-}
-
 // Three point lights, normalised Blinn-Phong, noise-free, weights from 0.5 to 2 (so that their
 // scale is not 1 by construction).
 const FitData& UnitBase() {
@@ -228,9 +216,7 @@ TEST_P(GenericUnits, FitScalesWithTheData) {
   EXPECT_EQ(scaled.unconstrained.size(), base.unconstrained.size());
   // Noise-free values of about 0.3 (× f.values): an rmse of their rounding.
   EXPECT_LE(scaled.rmse, 1e-9 * f.values);
-  std::vector<std::string> nulls;
-  FindNulls(FitResultToJson(scaled), "", &nulls);
-  for (const std::string& path : nulls) ADD_FAILURE() << path << " is null";
+  testing::ExpectNoNull(FitResultToJson(scaled));
 }
 
 // Factors that are powers of 2 change nothing but the exponents: two of them, both beyond

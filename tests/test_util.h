@@ -11,6 +11,8 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <nlohmann/json.hpp>
+#include <string>
 #include <vector>
 
 #include "phongfit/core/model.h"
@@ -21,6 +23,26 @@
 #include "phongfit/image/image_io.h"
 
 namespace phongfit::testing {
+
+// The path of every null in `j` (a NaN or Inf the writer replaced, fit_report.cc): a result's
+// JSON should have none.
+inline void FindNulls(const nlohmann::json& j, const std::string& path,
+                      std::vector<std::string>* out) {
+  if (j.is_null()) out->push_back(path);
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it)
+      FindNulls(it.value(), path + "." + it.key(), out);
+  } else if (j.is_array()) {
+    for (size_t i = 0; i < j.size(); ++i)
+      FindNulls(j[i], path + "[" + std::to_string(i) + "]", out);
+  }
+}
+
+inline void ExpectNoNull(const nlohmann::json& j) {
+  std::vector<std::string> nulls;
+  FindNulls(j, "", &nulls);
+  for (const std::string& path : nulls) ADD_FAILURE() << path << " is null";
+}
 
 // Equal to the last bit (memcmp: -0 and 0 differ), as a round trip or a second path must be.
 template <typename T, typename A, typename B>

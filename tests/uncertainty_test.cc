@@ -309,7 +309,19 @@ void ExpectShininessOnItsBound(const FitData& data, double bound) {
   const nlohmann::json u = FitResultToJson(result)["fit"]["uncertainty"];
   EXPECT_FALSE(u["standard_error"].contains("shininess"));
   EXPECT_TRUE(u["at_bound"].contains("shininess"));
-  EXPECT_TRUE(u["one_sided_95"].contains("shininess"));
+  // Issue 28, item 4: a number, never null, and within the fit's range of s.
+  ASSERT_TRUE(u["one_sided_95"]["shininess"].is_number()) << u["one_sided_95"].dump();
+  const double limit = u["one_sided_95"]["shininess"].get<double>();
+  // (exp of log s: within rounding of the bounds.)
+  EXPECT_GE(limit, kMinShininess * (1.0 - 1e-15));
+  EXPECT_LE(limit, kMaxShininess * (1.0 + 1e-15));
+  // On the side away from the bound.
+  if (bound == kMinShininess) {
+    EXPECT_GT(limit, bound);
+  } else {
+    EXPECT_LT(limit, bound);
+  }
+  testing::ExpectNoNull(FitResultToJson(result));
 }
 
 TEST(UncertaintyTest, ShininessAtItsUpperBoundMakesTheFitUnusable) {
@@ -331,6 +343,22 @@ TEST(UncertaintyTest, ShininessAtItsLowerBoundMakesTheFitUnusable) {
       HandBuiltHighlight([](int i, double u) { return i % 3 == 0 ? 0.0 : 1e-3 + 0.999 * u; },
                          [](int, double spec) { return spec > 0.0; }),
       kMinShininess);
+}
+
+// Issue 28, item 4: the same flat "highlight" seen only where N·H > 0.99999, with 0.1% noise:
+// s on its lower bound, and the data barely tell s there from any other, so that log s's
+// one-sided limit θ̂ + 1.645·SE is beyond 709 and its exp Inf (measured before: null in the JSON;
+// with N·H > 0.999 and 1% noise the limit was 1.4e147, far beyond the fit's largest s). The limit
+// is then the fit's upper bound.
+TEST(UncertaintyTest, ShininessLimitAtTheLowerBoundIsWithinTheFitsRange) {
+  FitData data =
+      HandBuiltHighlight([](int i, double u) { return i % 3 == 0 ? 0.0 : 0.99999 + 1e-5 * u; },
+                         [](int, double spec) { return spec > 0.0; });
+  Random random(5);
+  for (Rgb& v : data.observed) {
+    for (double& x : v) x *= 1.0 + 1e-3 * random.Normal();
+  }
+  ExpectShininessOnItsBound(data, kMinShininess);
 }
 
 // Issue 11, item 7: samples of which `fraction` are gross outliers, each channel of the sample
