@@ -1,5 +1,7 @@
 #include "commands.h"
 
+#include <glog/logging.h>
+
 #include <filesystem>
 #include <system_error>
 
@@ -138,6 +140,12 @@ SceneFitInputs ReadSceneFitInputs(Scene* scene, const std::string& samples_overr
     out.data = builder.Finish();
   }
   return out;
+}
+
+void SetLibraryLogLevel(const CLI::App& command) {
+  const CLI::Option* quiet = command.get_option_no_throw("--quiet");
+  FLAGS_minloglevel =
+      quiet != nullptr && quiet->count() > 0 ? google::GLOG_FATAL : google::GLOG_ERROR;
 }
 
 }  // namespace phongfit

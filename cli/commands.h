@@ -32,6 +32,12 @@ struct Command {
   const FlagTable* flags = &CommonFlags();
 };
 
+// Ceres' own log lines, by the command's -q: glog's ERROR ones still print without it (Ceres writes
+// "Terminating: …" at ERROR whatever the solver's logging type; main() drops WARNING and below
+// always), and with -q only FATAL ones do (a failed check, just before the abort): every outcome
+// of a fit is in phongfit's own report, and -q means nothing but phongfit's errors.
+void SetLibraryLogLevel(const CLI::App& command);
+
 Command AddSynthCommand(CLI::App& parent);
 Command AddFitCommand(CLI::App& parent);
 Command AddRenderCommand(CLI::App& parent);

@@ -59,6 +59,7 @@ int Main(int argc, char** argv) {
   }
   for (const Command& command : commands) {
     if (!command.app->parsed()) continue;
+    SetLibraryLogLevel(*command.app);
     try {
       return command.run();
     } catch (const InputError& e) {
@@ -77,7 +78,8 @@ int main(int argc, char** argv) {
   phongfit::GuardInputs();  // no output of the run replaces one of its inputs (file_util.h)
   // Ceres' own log lines (glog warnings such as "Residual and Jacobian evaluation failed") are for
   // Ceres' developers: every outcome of a fit is reported by phongfit itself, in its result and
-  // its messages, and -q must mean quiet. Errors and fatal checks still print.
+  // its messages. Errors and fatal checks still print, and with a command's -q only fatal ones
+  // (SetLibraryLogLevel, once the command line is parsed).
   FLAGS_minloglevel = google::GLOG_ERROR;
   try {
     return phongfit::Main(argc, argv);

@@ -3,11 +3,13 @@
 // and --fix's parser.
 #include "cli_flags.h"
 
+#include <glog/logging.h>
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "commands.h"
 #include "phongfit/core/model.h"
 #include "phongfit/fit/fit_options.h"
 
@@ -139,6 +141,27 @@ TEST(ParseFixSpec, RefusesConflictingHolds) {
   ASSERT_TRUE(ParseFixSpec("ks.r=0.2", &channel_first, &error)) << error;
   EXPECT_FALSE(ParseFixSpec("ks=0.3", &channel_first, &error));
   EXPECT_EQ(channel_first.fixed.count(kKs + 1), 0u);
+}
+
+// Issue 28, item 5: under a command's -q, Ceres' ERROR lines (it writes "Terminating: …" at ERROR
+// whatever the solver's logging type) do not print; without it they do, as before.
+TEST(SetLibraryLogLevel, QuietLeavesOnlyFatalLines) {
+  const int before = FLAGS_minloglevel;
+  const auto logged = [](const std::vector<std::string>& args) {
+    CLI::App command{"fit"};
+    bool quiet = false;
+    command.add_flag("-q,--quiet", quiet);
+    std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 parses from the back
+    command.parse(reversed);
+    SetLibraryLogLevel(command);
+    ::testing::internal::CaptureStderr();
+    LOG(ERROR) << "Terminating: Number of consecutive invalid steps";
+    return ::testing::internal::GetCapturedStderr();
+  };
+  EXPECT_EQ(logged({"-q"}).find("Terminating"), std::string::npos);
+  EXPECT_EQ(logged({"--quiet"}).find("Terminating"), std::string::npos);
+  EXPECT_NE(logged({}).find("Terminating"), std::string::npos);
+  FLAGS_minloglevel = before;
 }
 
 }  // namespace
