@@ -138,9 +138,11 @@ FitPlan CheckFitConfig(const FitConfig& config) {
 }
 
 // The lines a person reads after one scene's fit: what the images gave, how the fit went, its
-// warnings and, with --truth, the errors of every parameter.
+// warnings (PrintFitWarnings: less what `verdict` will say) and, with --truth, the errors of every
+// parameter.
 void PrintFitReport(const std::string& scene_path, const SceneFit& fit,
-                    const std::optional<Material>& truth, const FlagTable& flags) {
+                    const std::optional<Material>& truth, const std::string& verdict,
+                    const FlagTable& flags) {
   const FitResult& result = fit.result;
   if (fit.image_stats) {
     const ImageLoadStats& s = *fit.image_stats;
@@ -158,9 +160,7 @@ void PrintFitReport(const std::string& scene_path, const SceneFit& fit,
   std::fprintf(stderr, "%s: %zu samples, %d iterations, %.3f s, rmse %.6g, %s\n",
                scene_path.c_str(), result.samples, result.iterations, result.seconds, result.rmse,
                result.converged ? "converged" : "NOT converged");
-  for (const std::string& warning : result.warnings) {
-    std::fprintf(stderr, "warning: %s\n", ToFlags(warning, flags).c_str());
-  }
+  PrintFitWarnings(result.warnings, verdict, flags);
   if (truth) PrintComparison(*truth, result);
 }
 
@@ -186,7 +186,7 @@ int RunFitOne(const FitConfig& config, const FitPlan& plan) {
   if (!config.quiet) {
     for (const std::string& line : written.export_warnings)
       std::fprintf(stderr, "%s\n", line.c_str());
-    PrintFitReport(scene_path, fit, truth, *plan.output.flags);
+    PrintFitReport(scene_path, fit, truth, written.message, *plan.output.flags);
   }
   if (written.exit_code != kExitOk) std::fprintf(stderr, "phongfit: %s\n", written.message.c_str());
   return written.exit_code;

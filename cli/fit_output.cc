@@ -1,6 +1,7 @@
 #include "fit_output.h"
 
 #include <cmath>
+#include <cstdio>
 
 #include "commands.h"
 #include "file_util.h"
@@ -48,6 +49,17 @@ void CheckExportPaths(const std::filesystem::path& output, const FitOutputOption
   for (ExportFormat format : options.exports) CheckNotAnInput(ExportPathFor(output, format));
 }
 
+void PrintFitWarnings(const std::vector<std::string>& warnings, const std::string& verdict,
+                      const FlagTable& flags) {
+  const std::string reason =
+      verdict.rfind(kNotUsable, 0) == 0 ? verdict.substr(kNotUsable.size()) : verdict;
+  for (const std::string& warning : warnings) {
+    const std::string line = ToFlags(warning, flags);
+    if (!reason.empty() && line.find(reason) != std::string::npos) continue;
+    std::fprintf(stderr, "warning: %s\n", line.c_str());
+  }
+}
+
 WrittenFit WriteSceneFit(const SceneFit& fit, const Scene& scene,
                          const std::filesystem::path& output, const FitOutputOptions& options,
                          const std::string& label) {
@@ -55,7 +67,7 @@ WrittenFit WriteSceneFit(const SceneFit& fit, const Scene& scene,
   WrittenFit out;
   if (!IsFinite(result.material)) {
     out.exit_code = kExitFitUnusable;
-    out.message = "the fit is not usable: it ended at non-finite parameters (" +
+    out.message = std::string(kNotUsable) + "it ended at non-finite parameters (" +
                   ToFlags(result.termination, *options.flags) + ")";
     return out;
   }
@@ -75,7 +87,7 @@ WrittenFit WriteSceneFit(const SceneFit& fit, const Scene& scene,
   out.written = true;
   if (!result.IsUsable()) {
     out.exit_code = kExitFitUnusable;
-    out.message = "the fit is not usable: " + ToFlags(result.UnusableReason(), *options.flags);
+    out.message = std::string(kNotUsable) + ToFlags(result.UnusableReason(), *options.flags);
   }
   return out;
 }

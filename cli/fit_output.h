@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "cli_flags.h"
@@ -20,10 +21,13 @@ struct FitOutputOptions {
   const FlagTable* flags = &FitFlags();  // the words of every message and of material.json
 };
 
+// The start of WrittenFit::message (and of the varying fit's).
+inline constexpr std::string_view kNotUsable = "the fit is not usable: ";
+
 struct WrittenFit {
   bool written = false;  // material.json (and the exports) written
   int exit_code = 0;     // kExitOk, or kExitFitUnusable (error.h)
-  std::string message;   // why the fit is not usable, as "the fit is not usable: …"; "" if it is
+  std::string message;   // why the fit is not usable, as kNotUsable + why; "" if it is
   std::vector<std::string> export_warnings;  // lines for standard error (AddExport)
 };
 
@@ -42,6 +46,12 @@ void CheckExportPaths(const std::filesystem::path& output, const FitOutputOption
 
 // material.json's text order: model, ka, kd, ks, shininess, attenuation, maps, then the rest (fit).
 nlohmann::ordered_json InReadingOrder(const nlohmann::json& json);
+
+// The "warning: …" lines a person reads after a fit, in the flags' words, less those that say
+// the fit's `verdict` (WrittenFit::message, "the fit is not usable: R", printed after them as the
+// command's last line, which -q keeps): a warning that contains R would say it twice.
+void PrintFitWarnings(const std::vector<std::string>& warnings, const std::string& verdict,
+                      const FlagTable& flags);
 
 // `output` with its extension replaced by the format's: out.json → out.mtl.
 std::filesystem::path ExportPathFor(const std::filesystem::path& output, ExportFormat format);

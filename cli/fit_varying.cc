@@ -18,7 +18,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-void PrintReport(const VaryingFitConfig& config, const SceneVaryingFit& fit) {
+void PrintReport(const VaryingFitConfig& config, const SceneVaryingFit& fit,
+                 const std::string& verdict) {
   const ImageLoadStats& s = fit.image_stats;
   const VaryingFitResult& r = fit.result;
   std::fprintf(stderr, "%s: %zu views, %zu samples from images, read in %.3f s\n",
@@ -43,9 +44,7 @@ void PrintReport(const VaryingFitConfig& config, const SceneVaryingFit& fit) {
                  "(%.6g without), the prior's %.6g\n",
                  config.scene.c_str(), r.vary.shrink, unit, r.cost, r.unshrunk_cost, r.prior_cost);
   }
-  for (const std::string& warning : r.warnings) {
-    std::fprintf(stderr, "warning: %s\n", ToFlags(warning, *config.flags).c_str());
-  }
+  PrintFitWarnings(r.warnings, verdict, *config.flags);
 }
 
 }  // namespace
@@ -106,7 +105,7 @@ WrittenVaryingFit FitAndWriteVarying(const VaryingFitConfig& config) {
   outputs.Commit();
   if (!result.usable) {
     out.exit_code = kExitFitUnusable;
-    out.message = "the fit is not usable: " + ToFlags(result.unusable_reason, *config.flags);
+    out.message = std::string(kNotUsable) + ToFlags(result.unusable_reason, *config.flags);
   }
   return out;
 }
@@ -130,7 +129,7 @@ FitResult SummaryOf(const VaryingFitResult& fit) {
 int RunFitVarying(const VaryingFitConfig& config) {
   const WrittenVaryingFit written = FitAndWriteVarying(config);
   if (!config.quiet) {
-    PrintReport(config, written.fit);
+    PrintReport(config, written.fit, written.message);
     for (const std::string& line : written.export_warnings) {
       std::fprintf(stderr, "%s\n", line.c_str());
     }

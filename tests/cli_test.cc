@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -246,6 +247,35 @@ TEST_F(CliTest, SceneIsPositionalOrFlagInEveryCommand) {
   const CommandRun two = Phongfit("check " + scene + " --scene " + other + samples);
   EXPECT_EQ(two.exit_code, 2);
   EXPECT_NE(two.err.find("two scenes"), std::string::npos) << two.err;
+}
+
+// Issue 28, item 5: a fit's reason for not being usable is said once, in the last line (the
+// one -q keeps), not also as a warning above it (measured before: "no scale is pinned" twice).
+TEST_F(CliTest, WhyAFitIsNotUsableIsSaidOnce) {
+  ASSERT_EQ(Phongfit("synth --scene " + Example("scene.json") + " -m " + Example("material.json") +
+                     " -n 2000 --seed 4 -o " + Path("samples.csv"))
+                .exit_code,
+            0);
+  const std::string fit =
+      "fit " + Example("scene.json") + " --samples " + Path("samples.csv") + " --fix a=0 -o ";
+  CommandRun run = Phongfit(fit + Path("fit.json"));
+  ASSERT_EQ(run.exit_code, 1) << run.err;
+  const std::string reason = "no scale is pinned";
+  size_t count = 0;
+  for (size_t at = run.err.find(reason); at != std::string::npos;
+       at = run.err.find(reason, at + 1)) {
+    ++count;
+  }
+  EXPECT_EQ(count, 1u) << run.err;
+  EXPECT_NE(run.err.find("phongfit: the fit is not usable: " + reason), std::string::npos)
+      << run.err;
+  // The other warnings stay.
+  EXPECT_NE(run.err.find("warning: kd.r is not determined"), std::string::npos) << run.err;
+  // -q: that line alone.
+  run = Phongfit(fit + Path("fit.json") + " -q");
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_EQ(run.err.rfind("phongfit: the fit is not usable: " + reason, 0), 0u) << run.err;
+  EXPECT_EQ(std::count(run.err.begin(), run.err.end(), '\n'), 1) << run.err;
 }
 
 TEST_F(CliTest, SynthCountHasItsOwnNameAndTheOldOneWarns) {
