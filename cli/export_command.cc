@@ -9,6 +9,7 @@
 #include "file_util.h"
 #include "phongfit/core/error.h"
 #include "phongfit/core/export.h"
+#include "phongfit/core/json_util.h"
 #include "phongfit/core/material_io.h"
 #include "phongfit/image/material_maps_io.h"
 #include "phongfit/image/mesh.h"
@@ -29,13 +30,28 @@ struct ExportConfig {
   ExportOptions options;
 };
 
+// Why the fit that made `material` (material.json as fit writes it) is not usable; nullopt where
+// it is, or where the file has no fit (a material written by hand). The reason is the file's
+// fit.unusable_reason; a file from before that key names where to look.
+std::optional<std::string> UnusableFit(const nlohmann::json& material) {
+  const auto fit = material.find("fit");
+  if (fit == material.end() || !fit->is_object()) return std::nullopt;
+  const auto usable = fit->find("usable");
+  if (usable == fit->end() || !usable->is_boolean() || usable->get<bool>()) return std::nullopt;
+  const auto reason = fit->find("unusable_reason");
+  if (reason != fit->end() && reason->is_string()) return reason->get<std::string>();
+  return std::string("see its fit.warnings");
+}
+
 int RunExport(const ExportConfig& config) {
   ExportOptions options = config.options;
   options.generator = std::string("phongfit ") + PHONGFIT_VERSION;
   std::vector<std::string> errors;
   options.Check(&errors);
   if (!errors.empty()) throw InputError(JoinErrors(errors));
-  const Material material = ReadMaterial(config.material);
+  const nlohmann::json json = ParseJsonFile(config.material);
+  const Material material = MaterialFromJson(json, config.material);
+  const std::optional<std::string> unusable = UnusableFit(json);
   // The maps it names (read here, so that they are inputs no texture may replace).
   const MaterialMaps maps = ReadMaterialMaps(config.material);
   // The mesh texture-space maps go on (their UVs are its).
@@ -57,6 +73,14 @@ int RunExport(const ExportConfig& config) {
                 config.material, ExportFlags(), &outputs, &maps, mesh ? &*mesh : nullptr);
   outputs.Commit();
   if (!config.quiet) {
+    // Exported as asked (the file is the user's), but not without a word: its values may be far
+    // from the material's.
+    if (unusable) {
+      std::fprintf(stderr,
+                   "phongfit: warning: %s: the fit that made this material is not usable (%s): "
+                   "its values may be far from the material's\n",
+                   config.material.c_str(), unusable->c_str());
+    }
     for (const std::string& line : warnings) std::fprintf(stderr, "%s\n", line.c_str());
   }
   return kExitOk;

@@ -172,6 +172,9 @@ SceneFit FitScene(const Scene& scene, const SampleView& samples, ShadingModel mo
 
 nlohmann::json SceneFitToJson(const SceneFit& fit, const Scene& scene) {
   nlohmann::json out = FitResultToJson(fit.result);
+  // Why, for whoever reads the file later (`phongfit export` says it), as the varying fit's JSON
+  // does. Here, not in FitResultToJson, whose fingerprints (golden_fits_test) stay as they are.
+  if (!fit.result.IsUsable()) out["fit"]["unusable_reason"] = fit.result.UnusableReason();
   if (fit.image_stats && scene.images) {
     out["fit"]["images"] = ImageLoadStatsToJson(*fit.image_stats, *scene.images);
   }

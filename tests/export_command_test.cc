@@ -48,6 +48,37 @@ TEST(ExportCommand, WritesWhatTheLibraryExports) {
   }
 }
 
+// Issue 28, item 5: a material whose fit is not usable is exported as asked, with a warning that
+// names the reason (measured before: nothing but the format's warnings).
+TEST(ExportCommand, SaysWhenTheFitIsNotUsable) {
+  ScratchDir dir;
+  const std::string scene = PHONGFIT_SOURCE_DIR "/data/example/scene.json";
+  auto run = RunPhongfitShell(dir.path(), "synth --scene " + scene +
+                                              " -m " PHONGFIT_SOURCE_DIR
+                                              "/data/example/material.json -n 2000 -o s.csv");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  run = RunPhongfitShell(dir.path(),
+                         "fit " + scene + " --samples s.csv --fix a=0 -o unusable.json -q");
+  ASSERT_EQ(run.exit_code, 1) << run.err;
+  run = RunPhongfitShell(dir.path(), "fit " + scene + " --samples s.csv -o usable.json -q");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+
+  run = RunPhongfitShell(dir.path(), "export unusable.json -f mtl -o unusable.mtl");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_TRUE(fs::exists(dir / "unusable.mtl"));
+  EXPECT_NE(run.err.find("phongfit: warning: unusable.json: the fit that made this material is "
+                         "not usable (no scale is pinned"),
+            std::string::npos)
+      << run.err;
+  run = RunPhongfitShell(dir.path(), "export usable.json -f mtl -o usable.mtl");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_EQ(run.err.find("not usable"), std::string::npos) << run.err;
+  // A material written by hand has no fit to judge.
+  WriteMaterial(dir / "m.json", testing::MakeMaterial(40.0));
+  run = RunPhongfitShell(dir.path(), "export m.json -f mtl -o m.mtl");
+  EXPECT_EQ(run.err.find("not usable"), std::string::npos) << run.err;
+}
+
 TEST(ExportCommand, StandardOutputByDefaultAndQuiet) {
   ScratchDir dir;
   WriteMaterial(dir / "m.json", testing::MakeMaterial(40.0));
