@@ -12,6 +12,7 @@
 #include "phongfit/core/error.h"
 #include "phongfit/core/synth.h"
 #include "phongfit/fit/fit_data.h"
+#include "random_trial.h"
 #include "test_util.h"
 
 namespace phongfit {
@@ -199,8 +200,8 @@ FitResult FitOneThread(const FitData& data) {
 
 class GenericUnits : public ::testing::TestWithParam<UnitCase> {};
 
-TEST_P(GenericUnits, FitScalesWithTheData) {
-  const UnitCase& f = GetParam();
+// The fit of the base data scaled by `f` against the base's fit, scaled.
+void ExpectFitScales(const UnitCase& f) {
   static const FitResult base = FitOneThread(UnitBase());
   ASSERT_TRUE(base.IsUsable()) << base.UnusableReason();
   const FitResult scaled = FitOneThread(Scaled(UnitBase(), f));
@@ -219,22 +220,37 @@ TEST_P(GenericUnits, FitScalesWithTheData) {
   testing::ExpectNoNull(FitResultToJson(scaled));
 }
 
+TEST_P(GenericUnits, FitScalesWithTheData) { ExpectFitScales(GetParam()); }
+
+// Random factors, fresh each run (the seed is printed): values and lights 10^U(−150, 150) (so
+// that the reflectances stay within the doubles), weights 10^U(−300, 300), distances
+// 10^U(−50, 50).
+TEST(GenericUnitsRandom, FitScalesWithRandomFactors) {
+  const uint64_t base = testing::BaseSeed("GenericUnitsRandom");
+  for (uint64_t seed = base; seed < base + 4; ++seed) {
+    Random random(seed);
+    const auto decades = [&](double range) {
+      return std::pow(10.0, range * (2.0 * random.Uniform() - 1.0));
+    };
+    UnitCase f{"seed " + std::to_string(seed)};
+    f.values = decades(150.0);
+    f.lights = decades(150.0);
+    f.weights = decades(300.0);
+    f.distances = decades(50.0);
+    SCOPED_TRACE(f.name + ": values ×" + std::to_string(f.values) + ", lights ×" +
+                 std::to_string(f.lights) + ", weights ×" + std::to_string(f.weights) +
+                 ", distances ×" + std::to_string(f.distances));
+    ExpectFitScales(f);
+  }
+}
+
 // Factors that are powers of 2 change nothing but the exponents: two of them, both beyond
 // identifiability.h's kRescaleBeyond from 1, are fitted in the same data units, to the same
 // bits.
-TEST_P(GenericUnits, PowersOfTwoApartGiveTheSameBits) {
+class GenericUnitsPowersOfTwo : public ::testing::TestWithParam<UnitCase> {};
+
+TEST_P(GenericUnitsPowersOfTwo, TwoToThe64ApartGiveTheSameBits) {
   const UnitCase& f = GetParam();
-  const auto power_of_two = [](double x) {
-    int exponent = 0;
-    return std::frexp(x, &exponent) == 0.5;
-  };
-  if (!power_of_two(f.values) || !power_of_two(f.lights) || !power_of_two(f.weights) ||
-      !power_of_two(f.distances)) {
-    GTEST_SKIP() << "not powers of 2";
-  }
-  if (f.values == 1.0 && f.lights == 1.0 && f.weights == 1.0 && f.distances == 1.0) {
-    GTEST_SKIP() << "nothing scaled";
-  }
   // 2^64 further from 1 in every factor that is not 1.
   UnitCase g = f;
   for (double* x : {&g.values, &g.lights, &g.weights, &g.distances}) {
@@ -254,6 +270,17 @@ TEST_P(GenericUnits, PowersOfTwoApartGiveTheSameBits) {
   }
   EXPECT_EQ(a.iterations, b.iterations);
 }
+
+void PrintTo(const UnitCase& f, std::ostream* out) { *out << f.name; }
+
+INSTANTIATE_TEST_SUITE_P(
+    Scales, GenericUnitsPowersOfTwo,
+    ::testing::Values(UnitCase{"values_2_m40", 0x1p-40}, UnitCase{"values_2_900", 0x1p900},
+                      UnitCase{"lights_2_30", 1.0, 0x1p30},
+                      UnitCase{"weights_2_50", 1.0, 1.0, 0x1p50},
+                      UnitCase{"distances_2_m20", 1.0, 1.0, 1.0, 0x1p-20},
+                      UnitCase{"all_2_m30", 0x1p-30, 0x1p-30, 0x1p-30, 0x1p-30}),
+    [](const ::testing::TestParamInfo<UnitCase>& info) { return info.param.name; });
 
 INSTANTIATE_TEST_SUITE_P(
     Scales, GenericUnits,
