@@ -6,18 +6,48 @@
 #ifndef PHONGFIT_TESTS_PIXEL_TRIAL_H_
 #define PHONGFIT_TESTS_PIXEL_TRIAL_H_
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <iomanip>
+#include <sstream>
+#include <string>
 #include <vector>
 
 #include "phongfit/core/samples.h"
 #include "phongfit/core/shading.h"
 #include "phongfit/core/synth.h"
+#include "phongfit/fit/varying_fit.h"
 #include "random_trial.h"
 
 namespace phongfit::testing {
 
 constexpr size_t kPixels = 300;  // the trial's first points, each a pixel under every light
+
+// What a pixel's rows say of an own ks: the columns of kd and ks in its least squares (the fit's u
+// and v) summed per channel, and how many rows show its highlight. Clear() where it clearly shows
+// it: 4 rows with the lobe ≥ 0.1 of its peak under a light with a specular part, and 1 − ρ² ≥ 0.01
+// for the kd and ks columns in every channel (ten times the fit's separation threshold, 1e-3, and
+// one row above its 3: fit/varying/projection.h). A test gives a pixel its own ks only there:
+// elsewhere a ks of its own would be data the model with a shared ks cannot explain, and between
+// the margins the truth is the shared ks, which either choice of the fit recovers.
+struct HighlightEvidence {
+  int highlights = 0;
+  Rgb uu{}, vv{}, uv{};
+
+  void Add(int c, double w, double u, double v) {
+    uu[c] += w * u * u;
+    vv[c] += w * v * v;
+    uv[c] += w * u * v;
+  }
+  bool Clear() const {
+    bool separate = highlights >= 4;
+    for (int c = 0; c < 3 && separate; ++c) {
+      separate = uv[c] * uv[c] <= (1.0 - 1e-2) * uu[c] * vv[c];
+    }
+    return separate;
+  }
+};
 
 struct PixelTrial {
   Trial trial;
@@ -58,13 +88,9 @@ inline bool MakePixelTrial(uint64_t seed, PixelTrial* out) {
   for (Rgb& kd : out->kd) {
     for (double& x : kd) x *= random.Uniform() < 0.05 ? 0.0 : 0.3 + 1.4 * random.Uniform();
   }
-  // Which pixels clearly show their highlight: 4 rows with the lobe ≥ 0.1 of its peak under a
-  // light with a specular part, and 1 − ρ² ≥ 0.01 for the kd and ks columns (ten times the fit's
-  // thresholds, 3 and 1e-3). Only those get a ks of their own: elsewhere a ks of its own would be
-  // data the model with a shared ks cannot explain, and between the margins the truth is the
-  // shared ks, which either choice of the fit recovers.
-  std::vector<int> highlights(kPixels, 0);
-  std::vector<Rgb> uu(kPixels, Rgb{}), vv(kPixels, Rgb{}), uv(kPixels, Rgb{});
+  // Which pixels clearly show their highlight (HighlightEvidence): only those get a ks of their
+  // own.
+  std::vector<HighlightEvidence> evidence(kPixels);
   SampleSet lambert = s, specular = s;
   for (size_t i = 0; i < s.size(); ++i) {
     SampleGeometry g;
@@ -83,21 +109,15 @@ inline bool MakePixelTrial(uint64_t seed, PixelTrial* out) {
       // The columns of kd and ks in the pixel's least squares (the fit's u and v).
       const double u = f_att * g.n_dot_l * lighting.diffuse[c];
       const double v = f_att * lobe * lighting.specular[c];
-      uu[p][c] += w * u * u;
-      vv[p][c] += w * v * v;
-      uv[p][c] += w * u * v;
+      evidence[p].Add(c, w, u, v);
       lit_specular = lit_specular || (lighting.specular[c] > 0.0 && m.ks[c] > 0.0);
     }
-    if (lit_specular && lobe >= 0.1) ++highlights[p];
+    if (lit_specular && lobe >= 0.1) ++evidence[p].highlights;
   }
   out->ks.assign(kPixels, m.ks);
   out->own_ks.assign(kPixels, 0);
   for (size_t p = 0; p < kPixels && out->vary_ks; ++p) {
-    bool separate = highlights[p] >= 4;
-    for (int c = 0; c < 3 && separate; ++c) {
-      separate = uv[p][c] * uv[p][c] <= (1.0 - 1e-2) * uu[p][c] * vv[p][c];
-    }
-    if (!separate) continue;
+    if (!evidence[p].Clear()) continue;
     out->own_ks[p] = 1;
     for (double& x : out->ks[p]) x *= 0.3 + 1.4 * random.Uniform();
   }
@@ -123,6 +143,65 @@ inline bool MakePixelTrial(uint64_t seed, PixelTrial* out) {
   }
   out->typical = trial.light_scale * std::sqrt(sum_sq / (3.0 * s.size()));
   return true;
+}
+
+// True where parameter `index` is named in fit.fixed (the plan left it out, with a reason) or
+// fit.unconstrained (the data do not determine it).
+inline bool NamedInFit(const VaryingFitResult& fit, int index) {
+  for (const auto* list : {&fit.fixed, &fit.unconstrained}) {
+    for (const auto& [i, why] : *list) {
+      if (i == index) return true;
+    }
+  }
+  return false;
+}
+
+// The shared parameters of a per-pixel fit (kd aside: the maps') off the truth's: each must be
+// within 1e-6 of it, or within 5 standard errors (determined only that well in double
+// precision), or named in fit.fixed or fit.unconstrained (then `*named` is set). A zero truth is
+// judged against the size of its group: reflectances against the largest of the material's, b
+// and c against what they add to a at distances of `unit`. "" where none is off.
+inline std::string SharedParametersOff(const VaryingFitResult& fit, const Material& truth_material,
+                                       double unit, bool* named) {
+  std::ostringstream wrong;
+  wrong << std::setprecision(9);
+  const auto fitted = MaterialToTheta(fit.material);
+  const auto truth = MaterialToTheta(truth_material);
+  double reflectance = 0.0;
+  for (int k = kKa; k < kLogShininess; ++k) reflectance = std::max(reflectance, truth[k]);
+  for (int k = 0; k < kNumParameters; ++k) {
+    if (k >= kKd && k < kKd + 3) continue;  // kd is the maps'
+    double f = fitted[k], x = truth[k];
+    if (k == kLogShininess) f = std::exp(f), x = std::exp(x);
+    double reference = std::abs(x);
+    if (k < kLogShininess) reference = std::max(reference, reflectance);
+    if (k == kAttLinear) reference = std::max(reference, 1.0 / unit);
+    if (k == kAttQuadratic) reference = std::max(reference, 1.0 / (unit * unit));
+    if (k == kAttConstant) reference = 1.0;
+    if (!(std::abs(f - x) / reference > 1e-6)) continue;
+    if (std::abs(f - x) <= 5.0 * fit.standard_error[k]) continue;
+    if (NamedInFit(fit, k)) {
+      *named = true;
+      continue;
+    }
+    wrong << " shared " << ParameterName(k) << " " << f << " (truth " << x << ", se "
+          << fit.standard_error[k] << ");";
+  }
+  return wrong.str();
+}
+
+// What a per-pixel fit says of itself, a line each: held and unconstrained parameters with their
+// reasons, and its warnings.
+inline std::string FitNotes(const VaryingFitResult& fit) {
+  std::string out;
+  for (const auto& [index, why] : fit.fixed) {
+    out += "\n  fixed: " + std::string(ParameterName(index)) + ": " + why;
+  }
+  for (const auto& [index, why] : fit.unconstrained) {
+    out += "\n  unconstrained: " + std::string(ParameterName(index)) + ": " + why;
+  }
+  for (const std::string& w : fit.warnings) out += "\n  warning: " + w;
+  return out;
 }
 
 }  // namespace phongfit::testing

@@ -67,6 +67,19 @@ inline uint64_t BaseSeed(const char* what) {
   return base;
 }
 
+// The first seed of a randomized test that CI runs on fixed seeds: `fixed` by default (CI must not
+// fail on a draw), PHONGFIT_RANDOM_SEED=S for S, and PHONGFIT_RANDOM_SEED=clock for a base drawn
+// from the clock (fresh scenes each run).
+inline uint64_t FixedOrChosenSeed(uint64_t fixed) {
+  const char* text = std::getenv("PHONGFIT_RANDOM_SEED");
+  if (text != nullptr && std::string(text) == "clock") {
+    return static_cast<uint64_t>(std::chrono::system_clock::now().time_since_epoch().count() /
+                                 1000 % 1000000000) *
+           1000;
+  }
+  return EnvOr("PHONGFIT_RANDOM_SEED", fixed);
+}
+
 // One random valid scene, material and `num_samples` noise-free samples. Returns false where the
 // scene turned out invalid (a light that lights no point the viewer sees): the caller draws
 // another.

@@ -15,7 +15,6 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -53,17 +52,6 @@ constexpr uint64_t kRegressionSeeds[] = {41742587004, 5000032, 5000014, 5000073,
                                          5000218,     5000120, 5000148, 5000167, 7000199, 8000129,
                                          9000047,     9000196, 7000021, 7000043};
 
-// True where parameter `index` is named in fit.fixed (the plan left it out, with a reason) or
-// fit.unconstrained (the data do not determine it).
-bool Named(const VaryingFitResult& fit, int index) {
-  for (const auto* list : {&fit.fixed, &fit.unconstrained}) {
-    for (const auto& [i, why] : *list) {
-      if (i == index) return true;
-    }
-  }
-  return false;
-}
-
 // "" where the fit is exact or not usable; else what is wrong. A zero truth is judged against
 // the size of its group: reflectances against the largest of the pixel's or the material's, b and
 // c against what they add to a at the scene's distances.
@@ -71,31 +59,13 @@ std::string Judge(const PixelTrial& t, const VaryingFitResult& fit) {
   std::ostringstream wrong;
   if (!std::isfinite(fit.cost) || !std::isfinite(fit.rmse)) wrong << " non-finite cost;";
   if (!fit.usable) return wrong.str();
-  const auto fitted = MaterialToTheta(fit.material);
-  const auto truth = MaterialToTheta(t.trial.truth);
   double reflectance = 0.0;
-  for (int k = kKa; k < kLogShininess; ++k) reflectance = std::max(reflectance, truth[k]);
-  const double unit = t.trial.distance_unit;
-  bool explained_by_plan = false;
-  for (int k = 0; k < kNumParameters; ++k) {
-    if (k >= kKd && k < kKd + 3) continue;  // kd is the maps'
-    double f = fitted[k], x = truth[k];
-    if (k == kLogShininess) f = std::exp(f), x = std::exp(x);
-    double reference = std::abs(x);
-    if (k < kLogShininess) reference = std::max(reference, reflectance);
-    if (k == kAttLinear) reference = std::max(reference, 1.0 / unit);
-    if (k == kAttQuadratic) reference = std::max(reference, 1.0 / (unit * unit));
-    if (k == kAttConstant) reference = 1.0;
-    if (!(std::abs(f - x) / reference > 1e-6)) continue;
-    // Within 5 standard errors: determined only that well in double precision.
-    if (std::abs(f - x) <= 5.0 * fit.standard_error[k]) continue;
-    if (Named(fit, k)) {
-      explained_by_plan = true;
-      continue;
-    }
-    wrong << " " << ParameterName(k) << " " << f << " (truth " << x << ", se "
-          << fit.standard_error[k] << ");";
+  for (int k = kKa; k < kLogShininess; ++k) {
+    reflectance = std::max(reflectance, MaterialToTheta(t.trial.truth)[k]);
   }
+  bool explained_by_plan = false;
+  wrong << testing::SharedParametersOff(fit, t.trial.truth, t.trial.distance_unit,
+                                        &explained_by_plan);
   size_t bad_kd = 0, bad_ks = 0;
   double worst_kd = 0.0, worst_ks = 0.0;
   for (size_t p = 0; p < kPixels; ++p) {
@@ -150,13 +120,7 @@ std::string RunTrial(uint64_t seed, bool* valid) {
   out << "seed " << seed << (t.vary_ks ? " (kd,ks)" : " (kd)") << ":" << wrong << "\n  "
       << t.trial.description << "\n  rmse " << fit.rmse << ", " << fit.iterations << " iterations, "
       << fit.termination;
-  for (const auto& [index, why] : fit.fixed) {
-    out << "\n  fixed: " << ParameterName(index) << ": " << why;
-  }
-  for (const auto& [index, why] : fit.unconstrained) {
-    out << "\n  unconstrained: " << ParameterName(index) << ": " << why;
-  }
-  for (const std::string& w : fit.warnings) out << "\n  warning: " << w;
+  out << testing::FitNotes(fit);
   return out.str();
 }
 
@@ -169,15 +133,11 @@ TEST(VaryingRandomScenesTest, RegressionSeedsAreExactOrSayWhyNot) {
 }
 
 TEST(VaryingRandomScenesTest, NoConfidentWrongFits) {
-  const uint64_t clock = static_cast<uint64_t>(
-      std::chrono::system_clock::now().time_since_epoch().count() / 1000 % 1000000000);
   // A fixed base by default, unlike random_scenes_test's clock: CI must not fail on a draw, and
   // the fit may still fail one (none of 1800 trials from the bases 5e6 … 9e6 and 1.1e7 did when
   // measured; 4 did before 7000199, 8000129, 9000047 and 9000196 were fixed).
   // PHONGFIT_RANDOM_SEED=clock draws from the clock.
-  const char* seed_text = std::getenv("PHONGFIT_RANDOM_SEED");
-  const bool from_clock = seed_text != nullptr && std::string(seed_text) == "clock";
-  const uint64_t base = from_clock ? clock * 1000 : EnvOr("PHONGFIT_RANDOM_SEED", 5000000);
+  const uint64_t base = testing::FixedOrChosenSeed(5000000);
   const uint64_t count = EnvOr("PHONGFIT_RANDOM_SCENES", 60);
   testing::RunTrials("varying random scenes", base, count, RunTrial);
 }
