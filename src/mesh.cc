@@ -65,6 +65,15 @@ size_t FirstNonFiniteLine(const fs::path& path) {
   throw InputError(where + " " + VectorText(value) + " (every coordinate must be a finite number)");
 }
 
+// A face's index that names no vertex: refused before any vertex is read through it (assimp's PLY
+// reader passes -1, read as 4294967295, and 7 of 3 vertices through).
+[[noreturn]] void FailIndex(const std::filesystem::path& file, size_t face, uint64_t index,
+                            size_t num_vertices) {
+  throw InputError(file.string() + ": face " + std::to_string(face) + " refers to vertex " +
+                   std::to_string(index) + ", and the mesh has " + std::to_string(num_vertices) +
+                   " (vertices count from 0)");
+}
+
 glm::dvec3 Transform(const aiMatrix4x4& m, const aiVector3D& v) {
   const aiVector3D t = m * v;
   return glm::dvec3(t.x, t.y, t.z);
@@ -99,6 +108,12 @@ void AppendNode(const aiScene& scene, const aiNode& node, const aiMatrix4x4& par
     for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
       const aiFace& face = mesh.mFaces[f];
       if (face.mNumIndices != 3) continue;  // a point or a line (polygons are triangulated)
+      // Checked here, before `base` is added: a sum past 2^32 would wrap into range.
+      for (unsigned k = 0; k < 3; ++k) {
+        if (face.mIndices[k] >= mesh.mNumVertices) {
+          FailIndex(out->file, out->triangle.size(), face.mIndices[k], mesh.mNumVertices);
+        }
+      }
       out->triangle.push_back(
           {base + face.mIndices[0], base + face.mIndices[1], base + face.mIndices[2]});
     }
@@ -145,26 +160,27 @@ void CheckFiniteValues(const TriangleMesh& mesh) {
   }
 }
 
+// Before anything reads a triangle's vertices (DropDegenerateTriangles does).
+void CheckIndices(const TriangleMesh& mesh) {
+  const size_t n = mesh.position.size();
+  // The ray tracer indexes with 32 bits.
+  if (n > UINT32_MAX) throw InputError(mesh.file.string() + ": more than 2^32 vertices");
+  for (size_t f = 0; f < mesh.triangle.size(); ++f) {
+    for (uint32_t index : mesh.triangle[f]) {
+      if (index >= n) FailIndex(mesh.file, f, index, n);
+    }
+  }
+}
+
 }  // namespace
 
 void CheckMesh(const TriangleMesh& mesh) {
   CheckFiniteValues(mesh);
-  const std::string name = mesh.file.string();
-  const size_t n = mesh.position.size();
+  CheckIndices(mesh);
   if (mesh.triangle.empty()) {
-    throw InputError(name +
+    throw InputError(mesh.file.string() +
                      ": the mesh has no faces (no triangle or polygon of non-zero area): a mesh "
                      "geometry needs a surface for the pixels' rays to meet");
-  }
-  // The ray tracer indexes with 32 bits.
-  if (n > UINT32_MAX) throw InputError(name + ": more than 2^32 vertices");
-  for (size_t f = 0; f < mesh.triangle.size(); ++f) {
-    for (uint32_t index : mesh.triangle[f]) {
-      if (index >= n) {
-        throw InputError(name + ": face " + std::to_string(f) + " refers to vertex " +
-                         std::to_string(index) + ", and the mesh has " + std::to_string(n));
-      }
-    }
   }
 }
 
@@ -204,7 +220,7 @@ TriangleMesh ReadMesh(const fs::path& path) {
     AppendNode(*scene, *scene->mRootNode, aiMatrix4x4(), &mesh, with_normals, with_uvs);
   }
   // Non-finite values first: a NaN vertex makes its triangles' areas NaN, and they would be
-  // dropped as degenerate without a word.
+  // dropped as degenerate without a word. The indices are in range: AppendNode checked them.
   CheckFiniteValues(mesh);
   DropDegenerateTriangles(&mesh);
   CheckMesh(mesh);

@@ -10,6 +10,8 @@
 #include <fstream>
 #include <glm/geometric.hpp>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "mesh_files.h"
 #include "phongfit/core/error.h"
@@ -144,6 +146,27 @@ TEST(ReadMeshTest, BadFilesNameTheFile) {
       << index_error;
   const std::string missing = ErrorOf([&] { ReadMesh(dir / "missing.obj"); });
   EXPECT_NE(missing.find("missing.obj: no such mesh file"), std::string::npos) << missing;
+}
+
+// A PLY face index that names no vertex is refused with the index, before any vertex is read
+// through it (it crashed the reader: the degenerate-triangle pass read the vertices first). ASCII
+// PLY, whose indices assimp passes through unchecked: -1 (read as 2^32 - 1) and 7 of 3.
+TEST(ReadMeshTest, PlyFaceIndexOutOfRangeIsRefusedNamingIt) {
+  const fs::path dir = TempDir("ply_index");
+  for (const auto& [index, read_as] :
+       std::vector<std::pair<std::string, std::string>>{{"-1", "4294967295"}, {"7", "7"}}) {
+    SCOPED_TRACE(index);
+    const fs::path path = dir / ("index_" + index + ".ply");
+    std::ofstream(path) << "ply\nformat ascii 1.0\nelement vertex 3\n"
+                        << "property float x\nproperty float y\nproperty float z\n"
+                        << "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+                        << "0 0 0\n1 0 0\n0 1 0\n3 0 1 " << index << "\n";
+    const std::string error = ErrorOf([&] { ReadMesh(path); });
+    EXPECT_NE(
+        error.find(path.string() + ": face 0 refers to vertex " + read_as + ", and the mesh has 3"),
+        std::string::npos)
+        << error;
+  }
 }
 
 TEST(CheckMeshTest, RefusesIndicesOutOfRangeAndMismatchedNormals) {
