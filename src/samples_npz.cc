@@ -159,17 +159,27 @@ std::vector<ZipEntry> ReadCentralDirectory(const ArchiveFile& file) {
     }
     e.name.assign(reinterpret_cast<const char*>(&directory[p + 46]), name_length);
     // The zip64 extra field holds, in this order, whichever of the three are 0xFFFFFFFF above.
-    for (size_t x = p + 46 + name_length; x + 4 <= p + 46 + name_length + extra_length;) {
+    // Every read stays inside the extra field (which the check above keeps inside the record and
+    // the directory): a field that claims more than the extra field holds is a damaged entry.
+    const size_t extra_end = p + 46 + name_length + extra_length;
+    for (size_t x = p + 46 + name_length; x + 4 <= extra_end;) {
       const uint64_t id = Le(&directory[x], 2), size = Le(&directory[x + 2], 2);
-      size_t field = x + 4;
+      const size_t field_end = x + 4 + size;
       if (id == 0x0001) {
+        if (field_end > extra_end) {
+          file.Fail("zip central directory is damaged (entry " + std::to_string(k) +
+                    "): its zip64 field claims " + std::to_string(size) +
+                    " bytes, and the extra field holds " + std::to_string(extra_end - x - 4) +
+                    " after its header");
+        }
+        size_t field = x + 4;
         for (uint64_t* value : {&e.uncompressed, &e.compressed, &e.local_offset}) {
-          if (*value != kSize32Max || field + 8 > x + 4 + size) continue;
+          if (*value != kSize32Max || field + 8 > field_end) continue;
           *value = Le(&directory[field], 8);
           field += 8;
         }
       }
-      x += 4 + size;
+      x = field_end;
     }
     out.push_back(e);
     p += 46 + name_length + extra_length + comment_length;

@@ -288,36 +288,44 @@ std::string F8(std::vector<double> values) {
   return std::string(reinterpret_cast<const char*>(values.data()), values.size() * 8);
 }
 
-std::string Zip(const std::vector<std::pair<std::string, std::string>>& members) {
+void Put(std::string* s, uint64_t x, int bytes) {
+  for (int k = 0; k < bytes; ++k) s->push_back(static_cast<char>((x >> (8 * k)) & 0xFF));
+}
+
+// With `last_extra`, the last member's central entry carries it as its extra field and gives both
+// sizes as 0xFFFFFFFF, for a zip64 field in it to hold.
+std::string Zip(const std::vector<std::pair<std::string, std::string>>& members,
+                const std::string& last_extra = "") {
   std::string out, directory;
-  auto put = [](std::string* s, uint64_t x, int bytes) {
-    for (int k = 0; k < bytes; ++k) s->push_back(static_cast<char>((x >> (8 * k)) & 0xFF));
-  };
   for (const auto& [name, data] : members) {
+    const bool last = &name == &members.back().first;
+    const std::string extra = last ? last_extra : "";
+    const uint64_t central_size = extra.empty() ? data.size() : 0xFFFFFFFF;
     const uint32_t crc =
         static_cast<uint32_t>(crc32(0, reinterpret_cast<const Bytef*>(data.data()), data.size()));
     const uint64_t offset = out.size();
-    put(&out, 0x04034b50, 4), put(&out, 20, 2), put(&out, 0, 2), put(&out, 0, 2);
-    put(&out, 0, 4), put(&out, crc, 4), put(&out, data.size(), 4), put(&out, data.size(), 4);
-    put(&out, name.size(), 2), put(&out, 0, 2);
+    Put(&out, 0x04034b50, 4), Put(&out, 20, 2), Put(&out, 0, 2), Put(&out, 0, 2);
+    Put(&out, 0, 4), Put(&out, crc, 4), Put(&out, data.size(), 4), Put(&out, data.size(), 4);
+    Put(&out, name.size(), 2), Put(&out, 0, 2);
     out += name + data;
-    put(&directory, 0x02014b50, 4), put(&directory, 20, 2), put(&directory, 20, 2);
-    put(&directory, 0, 2), put(&directory, 0, 2), put(&directory, 0, 4), put(&directory, crc, 4);
-    put(&directory, data.size(), 4), put(&directory, data.size(), 4);
-    put(&directory, name.size(), 2), put(&directory, 0, 2), put(&directory, 0, 2);
-    put(&directory, 0, 2), put(&directory, 0, 2), put(&directory, 0, 4), put(&directory, offset, 4);
-    directory += name;
+    Put(&directory, 0x02014b50, 4), Put(&directory, 20, 2), Put(&directory, 20, 2);
+    Put(&directory, 0, 2), Put(&directory, 0, 2), Put(&directory, 0, 4), Put(&directory, crc, 4);
+    Put(&directory, central_size, 4), Put(&directory, central_size, 4);
+    Put(&directory, name.size(), 2), Put(&directory, extra.size(), 2), Put(&directory, 0, 2);
+    Put(&directory, 0, 2), Put(&directory, 0, 2), Put(&directory, 0, 4), Put(&directory, offset, 4);
+    directory += name + extra;
   }
   const uint64_t directory_offset = out.size();
   out += directory;
-  put(&out, 0x06054b50, 4), put(&out, 0, 4), put(&out, members.size(), 2);
-  put(&out, members.size(), 2), put(&out, directory.size(), 4), put(&out, directory_offset, 4);
-  put(&out, 0, 2);
+  Put(&out, 0x06054b50, 4), Put(&out, 0, 4), Put(&out, members.size(), 2);
+  Put(&out, members.size(), 2), Put(&out, directory.size(), 4), Put(&out, directory_offset, 4);
+  Put(&out, 0, 2);
   return out;
 }
 
 // The ten required arrays of two rows, with `change` applied (name → member; "" removes it).
-std::string Archive(const std::vector<std::pair<std::string, std::string>>& change) {
+std::string Archive(const std::vector<std::pair<std::string, std::string>>& change,
+                    const std::string& last_extra = "") {
   std::vector<std::pair<std::string, std::string>> members;
   const std::vector<std::pair<std::string, std::vector<double>>> columns = {
       {"light", {0, 1}}, {"px", {0, 0.6}}, {"py", {0, 0}},    {"pz", {1, 0.8}},  {"nx", {0, 0.6}},
@@ -335,7 +343,7 @@ std::string Archive(const std::vector<std::pair<std::string, std::string>>& chan
     for (const auto& column : columns) known = known || column.first == changed;
     if (!known) members.emplace_back(changed + ".npy", replacement);
   }
-  return Zip(members);
+  return Zip(members, last_extra);
 }
 
 TEST(SamplesNpzTest, HandBuiltArchiveIsRead) {
@@ -387,6 +395,18 @@ std::vector<BadArchive> BadArchives() {
          return bytes;
        }(),
        "CRC mismatch"},
+      // A zip64 field (id 1) claiming 16 bytes, both sizes, in an extra field of 12 that holds
+      // one: the second size was read past the end of the central directory.
+      {"zip64_extra_overrun",
+       [] {
+         std::string extra;
+         Put(&extra, 0x0001, 2);
+         Put(&extra, 16, 2);
+         Put(&extra, Npy("<f8", "(2,)", F8({0.2, 0.3})).size(), 8);
+         return Archive({}, extra);
+       }(),
+       "zip central directory is damaged (entry 9): its zip64 field claims 16 bytes, and the "
+       "extra field holds 8 after its header"},
   };
 }
 
