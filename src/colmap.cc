@@ -1,5 +1,6 @@
 #include "phongfit/image/colmap.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <fstream>
@@ -204,9 +205,14 @@ std::vector<ColmapImage> ReadColmapImages(const fs::path& path,
       line.Fail("image " + std::to_string(image.id) + " (" + image.name + ") names camera " +
                 std::to_string(image.camera_id) + ", which cameras.txt does not list");
     }
+    // Divided by its largest component before it is normalised, so that the squares neither
+    // overflow (components of 1e160) nor underflow (1e-160): any quaternion but zero says a
+    // rotation.
+    const double largest =
+        std::max({std::abs(q[0]), std::abs(q[1]), std::abs(q[2]), std::abs(q[3])});
+    if (!(largest > 0.0)) line.Fail("the quaternion QW QX QY QZ has zero norm");
+    for (double& component : q) component /= largest;
     const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-    // A text file's quaternion is unit to its printed digits; one near zero says nothing.
-    if (!(norm > 1e-12)) line.Fail("the quaternion QW QX QY QZ has zero norm");
     const double w = q[0] / norm, x = q[1] / norm, y = q[2] / norm, z = q[3] / norm;
     image.camera = camera->second.camera;
     SetWorldToCamera({1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)},

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <glm/geometric.hpp>
 #include <string>
+#include <vector>
 
 #include "phongfit/core/error.h"
 #include "phongfit/core/material_io.h"
@@ -215,6 +216,30 @@ TEST(ColmapTest, BadInputNamesTheFileAndLine) {
     "views": {"a.exr": 0, "c.exr": 0}, "default": 0})";
   EXPECT_NE(ImportError(dir).find("lights.json: views.c.exr: no image of"), std::string::npos)
       << ImportError(dir);
+}
+
+// A quaternion is normalised by its largest component first: components of 1e160 (whose squares
+// overflow) or 1e-160 (whose squares underflow) give the rotation they say, as (0, 0, 1, 0) and
+// (√½, 0, √½, 0) do in ReadsTheCamerasTheModelSays. The first became the identity, the second
+// was refused as of zero norm.
+TEST(ColmapTest, AQuaternionOfAnyScaleGivesItsRotation) {
+  const ScratchDir scratch;
+  for (const std::string scale : {"e160", "e-160"}) {
+    SCOPED_TRACE(scale);
+    const fs::path dir = scratch / scale;
+    WriteModel(dir, kCameras,
+               "1 0 0 1" + scale + " 0 0 0 5 1 a.exr\n\n2 0.7071067811865476" + scale +
+                   " 0 0.7071067811865476" + scale + " 0 0 0 5 1 b.exr\n\n");
+    try {
+      const std::vector<ColmapImage> images =
+          ReadColmapImages(dir / "images.txt", ReadColmapCameras(dir / "cameras.txt"));
+      ASSERT_EQ(images.size(), 2u);
+      ExpectCamera(images[0].camera, {90, 95, 23.5, 19.5}, {0, 0, 5}, {-1, 0, 0}, {0, 0, -1});
+      ExpectCamera(images[1].camera, {90, 95, 23.5, 19.5}, {5, 0, 0}, {0, 0, 1}, {-1, 0, 0});
+    } catch (const InputError& e) {
+      ADD_FAILURE() << e.what();
+    }
+  }
 }
 
 TEST(ColmapTest, TheCommandLineTakesOneGeometryAndItsOwnOptions) {
