@@ -70,14 +70,16 @@ size_t ReadSceneSamples(Scene* scene, const std::string& override_path, bool qui
                         SampleSink* sink, int num_threads = 0);
 // Exports `material` to `output`, written when `outputs` commits; returns the format's warnings
 // as lines for standard error, each naming `label` (the file exported) and the format, in
-// `flags`' words. With `maps` (not empty) the textures and their mesh go beside `output`
-// (ExportWithMaps, image/material_maps_io.h: texture-space maps on `mesh` where given): standard
-// output and the OpenGL snippet are then refused (InputError).
+// `flags`' words. `role` names the export in OutputSet's refusal of two outputs of one file
+// ("mtl export (--export mtl)"; its textures and mesh are "kd texture of the …"). With `maps` (not
+// empty) the textures and their mesh go beside `output` (ExportWithMaps, image/material_maps_io.h:
+// texture-space maps on `mesh` where given): standard output and the OpenGL snippet are then
+// refused (InputError).
 std::vector<std::string> AddExport(const Material& material, ExportFormat format,
                                    const ExportOptions& options,
-                                   const std::filesystem::path& output, const std::string& label,
-                                   const FlagTable& flags, OutputSet* outputs,
-                                   const MaterialMaps* maps = nullptr,
+                                   const std::filesystem::path& output, const std::string& role,
+                                   const std::string& label, const FlagTable& flags,
+                                   OutputSet* outputs, const MaterialMaps* maps = nullptr,
                                    const TriangleMesh* mesh = nullptr);
 // Notes every file `scene` names as an input of the run (file_util.h: NoteInput), so that no
 // output replaces one whether it is read or not: the scene file, its samples CSV and, for an image

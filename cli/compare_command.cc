@@ -12,6 +12,7 @@
 #include "phongfit/core/material_io.h"
 #include "phongfit/core/prediction_error.h"
 #include "phongfit/image/error_map.h"
+#include "phongfit/image/image_io.h"
 #include "phongfit/image/image_render.h"
 #include "phongfit/image/material_maps_io.h"
 #include "progress.h"
@@ -81,6 +82,8 @@ int RunCompare(CompareConfig config) {
 
   ViewGeometry geometry;
   std::vector<ImageRgb> predicted_views;
+  // The pictures and the metrics land together or not at all, and no two of them on one file.
+  OutputSet outputs;
   if (!config.output.empty()) {
     geometry =
         ComputeViewGeometry(scene, images.stats.width, images.stats.height, config.num_threads);
@@ -108,7 +111,10 @@ int RunCompare(CompareConfig config) {
       const Comparison picture =
           ComposeComparison(observed, predicted_views[v], status, picture_options);
       const std::string path = ViewNamedPath(config.output, spec, v);
-      WriteIntegerImage(path, picture.image, 8);
+      const std::string bytes = EncodeIntegerImage(picture.image, 8, path);
+      outputs.Add(
+          path, [bytes](std::ostream& stream) { stream << bytes; },
+          "picture of view " + std::to_string(v) + " (-o)");
       entry["picture"] = path;
       entry["error_range"] = picture.error_range;
     }
@@ -116,8 +122,10 @@ int RunCompare(CompareConfig config) {
   }
   if (!config.metrics.empty()) {
     const std::string text = out.dump(2) + "\n";
-    WriteFileAtomically(config.metrics, [&](std::ostream& stream) { stream << text; });
+    outputs.Add(
+        config.metrics, [text](std::ostream& stream) { stream << text; }, "metrics (--metrics)");
   }
+  outputs.Commit();
   return kExitOk;
 }
 

@@ -53,7 +53,7 @@ int RunExport(const ExportConfig& config) {
   }
   OutputSet outputs;
   const std::vector<std::string> warnings =
-      AddExport(material, *ParseExportFormat(config.format), options, config.output,
+      AddExport(material, *ParseExportFormat(config.format), options, config.output, "export (-o)",
                 config.material, ExportFlags(), &outputs, &maps, mesh ? &*mesh : nullptr);
   outputs.Commit();
   if (!config.quiet) {
@@ -66,9 +66,10 @@ int RunExport(const ExportConfig& config) {
 
 std::vector<std::string> AddExport(const Material& material, ExportFormat format,
                                    const ExportOptions& options,
-                                   const std::filesystem::path& output, const std::string& label,
-                                   const FlagTable& flags, OutputSet* outputs,
-                                   const MaterialMaps* maps, const TriangleMesh* mesh) {
+                                   const std::filesystem::path& output, const std::string& role,
+                                   const std::string& label, const FlagTable& flags,
+                                   OutputSet* outputs, const MaterialMaps* maps,
+                                   const TriangleMesh* mesh) {
   ExportResult result;
   if (maps != nullptr && !maps->empty()) {
     if (output == "-") {
@@ -78,14 +79,17 @@ std::vector<std::string> AddExport(const Material& material, ExportFormat format
     }
     TexturedExport textured = ExportWithMaps(material, *maps, format, options, output, mesh);
     for (const MapFile& file : textured.files) {
-      outputs->Add(file.path, [&](std::ostream& out) { out << file.bytes; });
+      const std::string what = file.name == "obj" ? "preview mesh" : file.name + " texture";
+      outputs->Add(
+          file.path, [&](std::ostream& out) { out << file.bytes; }, what + " of the " + role);
     }
     result = std::move(textured.result);
   } else {
     result = ExportMaterial(material, format, options);
   }
   // By value: standard output ("-") is written at Commit, after this returns.
-  outputs->Add(output, [text = result.text](std::ostream& out) { out << text; });
+  outputs->Add(
+      output, [text = result.text](std::ostream& out) { out << text; }, role);
   std::vector<std::string> lines;
   for (const std::string& warning : result.warnings) {
     lines.push_back("phongfit: warning: " + label + ": " + std::string(ToString(format)) + ": " +

@@ -44,6 +44,11 @@ std::filesystem::path ExportPathFor(const std::filesystem::path& output, ExportF
   return path;
 }
 
+std::string ExportRole(ExportFormat format) {
+  const std::string name(ToString(format));
+  return name + " export (--export " + name + ")";
+}
+
 void CheckExportPaths(const std::filesystem::path& output, const FitOutputOptions& options) {
   for (ExportFormat format : options.exports) CheckNotAnInput(ExportPathFor(output, format));
 }
@@ -64,11 +69,12 @@ WrittenFit WriteSceneFit(const SceneFit& fit, const Scene& scene,
   const std::string text = InReadingOrder(json).dump(2) + "\n";
   // material.json and its exports land together or not at all.
   OutputSet outputs;
-  outputs.Add(output, [&](std::ostream& stream) { stream << text; });
+  outputs.Add(
+      output, [&](std::ostream& stream) { stream << text; }, "material (-o)");
   for (ExportFormat format : options.exports) {
     const std::vector<std::string> lines =
         AddExport(result.material, format, options.export_options, ExportPathFor(output, format),
-                  label, *options.flags, &outputs);
+                  ExportRole(format), label, *options.flags, &outputs);
     out.export_warnings.insert(out.export_warnings.end(), lines.begin(), lines.end());
   }
   outputs.Commit();

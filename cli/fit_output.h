@@ -45,6 +45,8 @@ nlohmann::ordered_json InReadingOrder(const nlohmann::json& json);
 
 // `output` with its extension replaced by the format's: out.json → out.mtl.
 std::filesystem::path ExportPathFor(const std::filesystem::path& output, ExportFormat format);
+// What fit calls that export in its messages (AddExport's role): "mtl export (--export mtl)".
+std::string ExportRole(ExportFormat format);
 
 }  // namespace phongfit
 

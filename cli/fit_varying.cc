@@ -87,9 +87,11 @@ WrittenVaryingFit FitAndWriteVarying(const VaryingFitConfig& config) {
   // material.json and its maps land together or not at all.
   OutputSet outputs;
   const std::string text = InReadingOrder(json).dump(2) + "\n";
-  outputs.Add(output, [&](std::ostream& stream) { stream << text; });
+  outputs.Add(
+      output, [&](std::ostream& stream) { stream << text; }, "material (-o)");
   for (const MapFile& map : maps) {
-    outputs.Add(map.path, [&](std::ostream& stream) { stream << map.bytes; });
+    outputs.Add(
+        map.path, [&](std::ostream& stream) { stream << map.bytes; }, map.name + " map");
   }
   // Texture-space maps are exported on the scene's mesh, whose UVs they are in.
   std::optional<TriangleMesh> mesh;
@@ -100,7 +102,8 @@ WrittenVaryingFit FitAndWriteVarying(const VaryingFitConfig& config) {
   for (ExportFormat format : config.exports) {
     const std::vector<std::string> lines =
         AddExport(result.material, format, config.export_options, ExportPathFor(output, format),
-                  config.scene, *config.flags, &outputs, &result.maps, mesh ? &*mesh : nullptr);
+                  ExportRole(format), config.scene, *config.flags, &outputs, &result.maps,
+                  mesh ? &*mesh : nullptr);
     out.export_warnings.insert(out.export_warnings.end(), lines.begin(), lines.end());
   }
   outputs.Commit();

@@ -190,8 +190,10 @@ void AtomicOutputPath::Commit() {
   SyncDirectory(target_);
 }
 
-void OutputSet::Add(const fs::path& path, const std::function<void(std::ostream&)>& write) {
+void OutputSet::Add(const fs::path& path, const std::function<void(std::ostream&)>& write,
+                    const std::string& role) {
   CheckOutputPath(path);
+  Claim(path, role);
   if (path == "-") {
     std::ostringstream text;
     write(text);
@@ -208,8 +210,10 @@ void OutputSet::Add(const fs::path& path, const std::function<void(std::ostream&
   files_.push_back(std::move(out));
 }
 
-AtomicOutputPath& OutputSet::AddPath(const fs::path& path) {
-  files_.push_back(std::make_unique<AtomicOutputPath>(path));
+AtomicOutputPath& OutputSet::AddPath(const fs::path& path, const std::string& role) {
+  auto out = std::make_unique<AtomicOutputPath>(path);  // held against the inputs first
+  Claim(path, role);
+  files_.push_back(std::move(out));
   return *files_.back();
 }
 
@@ -280,7 +284,29 @@ NotedInput Identify(const fs::path& path) {
   return noted;
 }
 
+// Whether `a` and `b` name one file: the same identity where both exist, else the same
+// normalised name.
+bool SameFile(const NotedInput& a, const NotedInput& b) {
+  const bool same_identity = a.exists && b.exists && a.device == b.device && a.inode == b.inode;
+  return same_identity || a.canonical == b.canonical;
+}
+
 }  // namespace
+
+void OutputSet::Claim(const fs::path& path, const std::string& role) {
+  // Written to in turn, never replaced (see WriteFileAtomically).
+  std::error_code ec;
+  if (path == "-" || (fs::exists(path, ec) && !fs::is_regular_file(path, ec))) return;
+  const NotedInput output = Identify(path);
+  for (const auto& [earlier, earlier_role] : claimed_) {
+    if (SameFile(output, Identify(earlier))) {
+      throw InputError(path.string() + ": the " + role + " would replace the " + earlier_role +
+                       ", written to " + earlier.string() +
+                       " by this run: give the outputs different names");
+    }
+  }
+  claimed_.emplace_back(path, role);
+}
 
 void GuardInputs() {
   InputRegistry& registry = Inputs();
@@ -312,9 +338,7 @@ void CheckNotAnInput(const fs::path& output) {
   }
   const NotedInput out = Identify(output);
   for (const NotedInput& in : inputs) {
-    const bool same_file =
-        out.exists && in.exists && out.device == in.device && out.inode == in.inode;
-    if (same_file || out.canonical == in.canonical) {
+    if (SameFile(out, in)) {
       throw InputError(output.string() + ": refusing to overwrite the input file " +
                        in.name.string());
     }

@@ -47,14 +47,26 @@ class AtomicOutputPath {
 // Several outputs of one command that land together or not at all: each is written to its
 // temporary when added (an error then leaves every target as it was), and Commit() renames them
 // into place only once all are complete. Standard output ("-") is written at Commit too.
+//
+// No two outputs of a set may be one file (the second would replace the first): Add and AddPath
+// throw InputError "PATH: the ROLE would replace the FIRST ROLE, written to FIRST PATH by this
+// run", recognising the file as CheckNotAnInput does (any spelling, a link). `role` says what the
+// output is, with the flag that names it: "material (-o)", "mtl export (--export mtl)".
+// Standard output and a device (/dev/null) take any number of outputs: they are written to, in
+// order, never replaced.
 class OutputSet {
  public:
-  void Add(const std::filesystem::path& path, const std::function<void(std::ostream&)>& write);
+  void Add(const std::filesystem::path& path, const std::function<void(std::ostream&)>& write,
+           const std::string& role = "output");
   // A temporary for writers that need a file name (image encoders), renamed at Commit().
-  AtomicOutputPath& AddPath(const std::filesystem::path& path);
+  AtomicOutputPath& AddPath(const std::filesystem::path& path, const std::string& role = "output");
   void Commit();
 
  private:
+  // Throws if `path` is the file of an output added before; notes it with its role.
+  void Claim(const std::filesystem::path& path, const std::string& role);
+
+  std::vector<std::pair<std::filesystem::path, std::string>> claimed_;  // path, role
   std::vector<std::unique_ptr<AtomicOutputPath>> files_;
   std::vector<std::pair<std::filesystem::path, std::function<void(std::ostream&)>>> devices_;
   std::string standard_output_;

@@ -204,5 +204,47 @@ TEST_F(FileUtilTest, AnOutputSetLandsWhollyOrNotAtAll) {
   EXPECT_EQ(NumFiles(), 2u);
 }
 
+// Two outputs of one set that are one file, by any spelling (another path to it, a link to its
+// folder, a hard link to it), are refused at the second, naming the file, and nothing lands: the
+// second replaced the first. Standard output and a device take any number of outputs.
+TEST_F(FileUtilTest, AnOutputSetRefusesTwoOutputsOfOneFile) {
+  const fs::path a = dir_ / "x.mtl";
+  fs::create_directories(dir_ / "sub");
+  fs::create_directory_symlink(dir_, dir_ / "folder_link");
+  const fs::path missing_spellings[] = {a, dir_ / "sub" / ".." / "x.mtl",
+                                        dir_ / "folder_link" / "x.mtl",
+                                        fs::relative(a, fs::current_path())};
+  for (const fs::path& again : missing_spellings) {
+    SCOPED_TRACE(again.string());
+    ASSERT_FALSE(fs::exists(a));
+    OutputSet set;
+    set.Add(a, [](std::ostream& out) { out << "material"; });
+    try {
+      set.Add(again, [](std::ostream& out) { out << "export"; });
+      ADD_FAILURE() << "no error";
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind(again.string() + ": ", 0), 0u) << e.what();
+      EXPECT_NE(std::string(e.what()).find(a.string()), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_FALSE(fs::exists(a));
+  EXPECT_EQ(NumFiles(), 2u);  // sub and folder_link: no temporary left
+  // An existing file and a hard link to it.
+  WriteFileAtomically(a, [](std::ostream& out) { out << "old"; });
+  fs::create_hard_link(a, dir_ / "hard.mtl");
+  {
+    OutputSet set;
+    set.Add(a, [](std::ostream& out) { out << "material"; });
+    EXPECT_THROW(set.Add(dir_ / "hard.mtl", [](std::ostream& out) { out << "export"; }),
+                 InputError);
+  }
+  EXPECT_EQ(Read(a), "old");
+  OutputSet set;
+  for (const char* shared : {"-", "-", "/dev/null", "/dev/null"}) {
+    set.Add(shared, [](std::ostream& out) { out << ""; });
+  }
+  set.Commit();
+}
+
 }  // namespace
 }  // namespace phongfit

@@ -55,15 +55,17 @@ class OverwriteInputTest : public ::testing::Test {
   // `input`, and the folder exactly as it was.
   void ExpectRefused(const std::vector<std::string>& args, const std::string& output,
                      const std::string& input) {
+    ExpectRefusedSaying(args, output + ": refusing to overwrite the input file " + input);
+  }
+  // Exit 2, `message` on standard error, the folder exactly as it was.
+  void ExpectRefusedSaying(const std::vector<std::string>& args, const std::string& message) {
     std::string command;
     for (const std::string& a : args) command += " " + a;
     SCOPED_TRACE(command);
     const auto before = testing::SnapshotFiles(dir_.path());
     const RunResult r = RunPhongfit(args, {dir_.path()});
     EXPECT_EQ(r.exit_code, 2) << r.err;
-    EXPECT_NE(r.err.find(output + ": refusing to overwrite the input file " + input),
-              std::string::npos)
-        << r.err;
+    EXPECT_NE(r.err.find(message), std::string::npos) << r.err;
     const auto after = testing::SnapshotFiles(dir_.path());
     EXPECT_EQ(after.size(), before.size()) << "files were added";
     for (const auto& [name, bytes] : before) {
@@ -138,6 +140,29 @@ TEST_F(OverwriteInputTest, ExportAndSynth) {
   fs::create_hard_link(dir_ / "scene.json", dir_ / "hard.json");
   ExpectRefused({"synth", "--scene", "scene.json", "-m", "material.json", "-o", "hard.json"},
                 "hard.json", "scene.json");
+}
+
+// Nor does one output of a run replace another (the second replaced the first, exit 0): refused
+// naming both and the file, nothing written. A material with maps for export, first.
+TEST_F(OverwriteInputTest, TwoOutputsOfOneRunAreNeverOneFile) {
+  ExpectRefusedSaying(
+      {"fit", "scene.json", "--samples", "samples.csv", "-q", "-o", "x.mtl", "--export", "mtl"},
+      "x.mtl: the mtl export (--export mtl) would replace the material (-o), "
+      "written to x.mtl by this run: give the outputs different names");
+  ExpectRefusedSaying(
+      {"fit", "images/scene.json", "--vary", "kd", "-q", "-o", "vm.obj", "--export", "mtl"},
+      "vm.obj: the preview mesh of the mtl export (--export mtl) would replace "
+      "the material (-o), written to vm.obj by this run");
+  ExpectRefusedSaying({"compare", "--scene", "images/scene.json", "-m", "material.json", "-q", "-o",
+                       "cmp.png", "--metrics", "./cmp_view_0.png"},
+                      "./cmp_view_0.png: the metrics (--metrics) would replace the picture of "
+                      "view 0 (-o), written to cmp_view_0.png by this run");
+  const RunResult vary = RunPhongfit(
+      {"fit", "images/scene.json", "--vary", "kd", "-q", "-o", "vm.json"}, {dir_.path()});
+  ASSERT_LE(vary.exit_code, 1) << vary.err;
+  ExpectRefusedSaying({"export", "vm.json", "-f", "mtl", "-o", "out.obj"},
+                      "out.obj: the export (-o) would replace the preview mesh of the export "
+                      "(-o), written to out.obj by this run");
 }
 
 TEST_F(OverwriteInputTest, AnOutputThatIsNoInputIsWritten) {
