@@ -190,10 +190,30 @@ void AtomicOutputPath::Commit() {
   SyncDirectory(target_);
 }
 
+namespace {
+
+[[noreturn]] void FailSameFile(const fs::path& path, const std::string& role,
+                               const fs::path& earlier, const std::string& earlier_role) {
+  throw InputError(path.string() + ": the " + role + " would replace the " + earlier_role +
+                   ", written to " + earlier.string() +
+                   " by this run: give the outputs different names");
+}
+
+// Whether `write` writes what the file `path` holds.
+bool WritesWhatIsIn(const fs::path& path, const std::function<void(std::ostream&)>& write) {
+  std::ostringstream text;
+  write(text);
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream held;
+  held << in.rdbuf();
+  return in && text.str() == held.str();
+}
+
+}  // namespace
+
 void OutputSet::Add(const fs::path& path, const std::function<void(std::ostream&)>& write,
                     const std::string& role) {
   CheckOutputPath(path);
-  Claim(path, role);
   if (path == "-") {
     std::ostringstream text;
     write(text);
@@ -205,14 +225,22 @@ void OutputSet::Add(const fs::path& path, const std::function<void(std::ostream&
     devices_.emplace_back(path, write);  // written at Commit (see WriteFileAtomically)
     return;
   }
+  if (const Claimed* earlier = FindClaimed(path)) {
+    if (!earlier->temporary.empty() && WritesWhatIsIn(earlier->temporary, write)) return;
+    FailSameFile(path, role, earlier->path, earlier->role);
+  }
   auto out = std::make_unique<AtomicOutputPath>(path);
   WriteStream(out->temporary(), path.string(), write);
+  claimed_.push_back({path, role, out->temporary()});
   files_.push_back(std::move(out));
 }
 
 AtomicOutputPath& OutputSet::AddPath(const fs::path& path, const std::string& role) {
   auto out = std::make_unique<AtomicOutputPath>(path);  // held against the inputs first
-  Claim(path, role);
+  if (const Claimed* earlier = FindClaimed(path)) {
+    FailSameFile(path, role, earlier->path, earlier->role);
+  }
+  claimed_.push_back({path, role, {}});
   files_.push_back(std::move(out));
   return *files_.back();
 }
@@ -293,19 +321,12 @@ bool SameFile(const NotedInput& a, const NotedInput& b) {
 
 }  // namespace
 
-void OutputSet::Claim(const fs::path& path, const std::string& role) {
-  // Written to in turn, never replaced (see WriteFileAtomically).
-  std::error_code ec;
-  if (path == "-" || (fs::exists(path, ec) && !fs::is_regular_file(path, ec))) return;
+const OutputSet::Claimed* OutputSet::FindClaimed(const fs::path& path) const {
   const NotedInput output = Identify(path);
-  for (const auto& [earlier, earlier_role] : claimed_) {
-    if (SameFile(output, Identify(earlier))) {
-      throw InputError(path.string() + ": the " + role + " would replace the " + earlier_role +
-                       ", written to " + earlier.string() +
-                       " by this run: give the outputs different names");
-    }
+  for (const Claimed& earlier : claimed_) {
+    if (SameFile(output, Identify(earlier.path))) return &earlier;
   }
-  claimed_.emplace_back(path, role);
+  return nullptr;
 }
 
 void GuardInputs() {

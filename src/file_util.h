@@ -51,9 +51,10 @@ class AtomicOutputPath {
 // No two outputs of a set may be one file (the second would replace the first): Add and AddPath
 // throw InputError "PATH: the ROLE would replace the FIRST ROLE, written to FIRST PATH by this
 // run", recognising the file as CheckNotAnInput does (any spelling, a link). `role` says what the
-// output is, with the flag that names it: "material (-o)", "mtl export (--export mtl)".
-// Standard output and a device (/dev/null) take any number of outputs: they are written to, in
-// order, never replaced.
+// output is, with the flag that names it: "material (-o)", "mtl export (--export mtl)". Two Adds
+// of the same bytes to one file lose nothing (the glTF and the MTL export of a material share its
+// textures): the second is not written again. Standard output and a device (/dev/null) take any
+// number of outputs: they are written to, in order, never replaced.
 class OutputSet {
  public:
   void Add(const std::filesystem::path& path, const std::function<void(std::ostream&)>& write,
@@ -63,10 +64,15 @@ class OutputSet {
   void Commit();
 
  private:
-  // Throws if `path` is the file of an output added before; notes it with its role.
-  void Claim(const std::filesystem::path& path, const std::string& role);
+  struct Claimed {
+    std::filesystem::path path;
+    std::string role;
+    std::filesystem::path temporary;  // what Add wrote; empty for AddPath's (written after)
+  };
+  // The output added before whose file `path` is, or null.
+  const Claimed* FindClaimed(const std::filesystem::path& path) const;
 
-  std::vector<std::pair<std::filesystem::path, std::string>> claimed_;  // path, role
+  std::vector<Claimed> claimed_;
   std::vector<std::unique_ptr<AtomicOutputPath>> files_;
   std::vector<std::pair<std::filesystem::path, std::function<void(std::ostream&)>>> devices_;
   std::string standard_output_;

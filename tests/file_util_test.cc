@@ -206,7 +206,7 @@ TEST_F(FileUtilTest, AnOutputSetLandsWhollyOrNotAtAll) {
 
 // Two outputs of one set that are one file, by any spelling (another path to it, a link to its
 // folder, a hard link to it), are refused at the second, naming the file, and nothing lands: the
-// second replaced the first. Standard output and a device take any number of outputs.
+// second replaced the first. The same bytes twice, standard output and a device are taken.
 TEST_F(FileUtilTest, AnOutputSetRefusesTwoOutputsOfOneFile) {
   const fs::path a = dir_ / "x.mtl";
   fs::create_directories(dir_ / "sub");
@@ -239,11 +239,15 @@ TEST_F(FileUtilTest, AnOutputSetRefusesTwoOutputsOfOneFile) {
                  InputError);
   }
   EXPECT_EQ(Read(a), "old");
+  // The same bytes twice (two exports' one texture) lose nothing: written once.
   OutputSet set;
+  set.Add(a, [](std::ostream& out) { out << "texture"; });
+  set.Add(dir_ / "sub" / ".." / "x.mtl", [](std::ostream& out) { out << "texture"; });
   for (const char* shared : {"-", "-", "/dev/null", "/dev/null"}) {
     set.Add(shared, [](std::ostream& out) { out << ""; });
   }
   set.Commit();
+  EXPECT_EQ(Read(a), "texture");
 }
 
 }  // namespace
