@@ -36,13 +36,19 @@ constexpr std::array<std::string_view, kNumColumns> kColumnNames = {
 constexpr int kNumRequired = kVx;  // light … b
 
 // What can be wrong with a row whose numbers are all finite.
-enum class RowProblem { kNone, kLight, kNormal, kNegativeWeight };
+enum class RowProblem { kNone, kLight, kNormal, kFarPosition, kFarViewer, kNegativeWeight };
 
 // Checks a row's numbers (`row` by Column; the optional columns read only where present) and
-// fills `out`: the light an index below num_lights, the normal normalised, the weight ≥ 0.
+// fills `out`: the light an index below num_lights, the normal normalised, the position and
+// viewer within ±kMaxCoordinate (util/normalize.h), the weight ≥ 0.
 // `viewer` receives the viewer position that out->viewer points to.
 RowProblem MakeSampleRow(const std::array<double, kNumColumns>& row, bool has_viewer,
                          bool has_weight, size_t num_lights, SampleRow* out, glm::dvec3* viewer);
+
+// A row's kFarPosition or kFarViewer problem, its three numbers as the reader shows them:
+// "position (X, Y, Z) is too far out: its coordinates must lie within ±1e150, …".
+std::string FarPointProblem(RowProblem problem, std::string_view x, std::string_view y,
+                            std::string_view z);
 
 // Whether a light column's value indexes one of `num_lights` lights (a whole number in range).
 inline bool IsLightIndex(double light, size_t num_lights) {

@@ -19,6 +19,7 @@
 #include "phongfit/core/error.h"
 #include "sample_columns.h"
 #include "util/format.h"
+#include "util/normalize.h"
 #include "util/parallel.h"
 
 namespace phongfit {
@@ -40,6 +41,13 @@ void SampleSet::Reserve(size_t n) {
   value.reserve(n);
 }
 
+std::string FarPointProblem(RowProblem problem, std::string_view x, std::string_view y,
+                            std::string_view z) {
+  return std::string(problem == RowProblem::kFarPosition ? "position (" : "viewer (") +
+         std::string(x) + ", " + std::string(y) + ", " + std::string(z) + ") is too far out: its " +
+         std::string(kCoordinateRange);
+}
+
 std::string LightIndexExpectation(size_t num_lights) {
   return num_lights == 0 ? "the scene has no lights"
                          : "expected a light index from 0 to " + std::to_string(num_lights - 1) +
@@ -51,6 +59,10 @@ RowProblem MakeSampleRow(const std::array<double, kNumColumns>& row, bool has_vi
   const double light = row[kLight];
   if (!IsLightIndex(light, num_lights)) return RowProblem::kLight;
   if (!NormalizeNormal({row[kNx], row[kNy], row[kNz]}, &out->normal)) return RowProblem::kNormal;
+  if (!IsWithinCoordinateRange(row[kPx], row[kPy], row[kPz])) return RowProblem::kFarPosition;
+  if (has_viewer && !IsWithinCoordinateRange(row[kVx], row[kVy], row[kVz])) {
+    return RowProblem::kFarViewer;
+  }
   // Observed values may be slightly negative (dark-frame subtraction, noise): least squares
   // takes them as they are.
   if (has_weight && row[kWeight] < 0.0) return RowProblem::kNegativeWeight;
@@ -434,7 +446,9 @@ void CheckRow(const std::array<double, kNumColumns>& row, size_t line_number,
               const CsvHeader& header, size_t num_lights, const CsvContext& context,
               const std::vector<std::string_view>& cells, SampleRow* out, glm::dvec3* viewer) {
   const std::array<int, kNumColumns>& position_of = header.position_of;
-  switch (MakeSampleRow(row, header.has_viewer, header.has_weight, num_lights, out, viewer)) {
+  const RowProblem problem =
+      MakeSampleRow(row, header.has_viewer, header.has_weight, num_lights, out, viewer);
+  switch (problem) {
     case RowProblem::kNone:
       return;
     case RowProblem::kLight:
@@ -445,6 +459,13 @@ void CheckRow(const std::array<double, kNumColumns>& row, size_t line_number,
                                     Printable(cells[position_of[kNy]], 30) + ", " +
                                     Printable(cells[position_of[kNz]], 30) + ") " +
                                     std::string(kNormalProblem));
+    case RowProblem::kFarPosition:
+    case RowProblem::kFarViewer: {
+      const int first = problem == RowProblem::kFarPosition ? kPx : kVx;
+      context.Fail(line_number, FarPointProblem(problem, Printable(cells[position_of[first]], 30),
+                                                Printable(cells[position_of[first + 1]], 30),
+                                                Printable(cells[position_of[first + 2]], 30)));
+    }
     case RowProblem::kNegativeWeight:
       context.FailCell(line_number, position_of[kWeight], "weight", std::string(kWeightProblem),
                        cells[position_of[kWeight]]);
@@ -721,6 +742,15 @@ void CheckSampleView(const SampleView& view, size_t num_lights) {
            FormatShortest(view.ny[i]) + ", " + FormatShortest(view.nz[i]) + ") " +
            std::string(kNormalProblem));
     }
+    const auto check_point = [&](const glm::dvec3& p, RowProblem problem) {
+      if (!IsWithinCoordinateRange(p.x, p.y, p.z)) {
+        fail("row " + std::to_string(i) + ": " +
+             FarPointProblem(problem, FormatShortest(p.x), FormatShortest(p.y),
+                             FormatShortest(p.z)));
+      }
+    };
+    check_point(view.Position(i), RowProblem::kFarPosition);
+    if (view.HasViewer()) check_point(view.ViewerAt(i), RowProblem::kFarViewer);
     if (view.Weight(i) < 0.0)
       fail_cell("weight", i, kWeightProblem, FormatShortest(view.Weight(i)));
   }

@@ -505,7 +505,9 @@ void FillBlock(const NpzColumns& in, uint64_t begin, size_t count, int fill_thre
       SampleRow& out = block->rows[k];
       glm::dvec3* viewer = in.has_viewer ? &block->viewers[k] : nullptr;
       const auto at = [&] { return ", row " + std::to_string(begin + k); };
-      switch (MakeSampleRow(row, in.has_viewer, in.has_weight, in.num_lights, &out, viewer)) {
+      const RowProblem problem =
+          MakeSampleRow(row, in.has_viewer, in.has_weight, in.num_lights, &out, viewer);
+      switch (problem) {
         case RowProblem::kNone:
           break;
         case RowProblem::kLight:
@@ -515,6 +517,15 @@ void FillBlock(const NpzColumns& in, uint64_t begin, size_t count, int fill_thre
           file.Fail("arrays nx, ny, nz" + at() + ": normal (" + FormatShort(row[kNx]) + ", " +
                     FormatShort(row[kNy]) + ", " + FormatShort(row[kNz]) +
                     ") cannot be normalised");
+        case RowProblem::kFarPosition:
+        case RowProblem::kFarViewer: {
+          const bool position = problem == RowProblem::kFarPosition;
+          const int first = position ? kPx : kVx;
+          file.Fail(std::string(position ? "arrays px, py, pz" : "arrays vx, vy, vz") + at() +
+                    ": " +
+                    FarPointProblem(problem, FormatShort(row[first]), FormatShort(row[first + 1]),
+                                    FormatShort(row[first + 2])));
+        }
         case RowProblem::kNegativeWeight:
           file.Fail("array 'weight'" + at() + ": expected a non-negative weight (got " +
                     FormatShort(row[kWeight]) + ")");

@@ -36,6 +36,9 @@ glm::dvec4 ReadHomogeneous(const JsonNode& node, bool is_viewer) {
         "the direction cannot be normalised in doubles (its squared length overflows or "
         "underflows): give it as a unit vector");
   }
+  if (p.w == 1.0 && !IsWithinCoordinateRange(p.x, p.y, p.z)) {
+    node.Fail("a point's " + std::string(kCoordinateRange));
+  }
   return p;
 }
 

@@ -167,6 +167,15 @@ const std::vector<BadCase>& Cases() {
       {"zero_normal.csv",
        CheckSamples(),
        {"zero_normal.csv:3: normal (0, 0, 0) cannot be normalised"}},
+      // A point 1e300 from its light: the distance was infinite, the fit's cost null.
+      {"far_position.csv",
+       {"fit", "../good/scene.json", "--samples", "{file}", "-o", "{tmp}/out.json"},
+       {"far_position.csv:3: position (1e300, 0, 0.8) is too far out: its coordinates must lie "
+        "within ±1e150"}},
+      {"far_viewer.csv",
+       CheckSamples(),
+       {"far_viewer.csv:3: viewer (0, -2e200, 5) is too far out: its coordinates must lie "
+        "within ±1e150"}},
       {"negative_weight.csv",
        CheckSamples(),
        {"negative_weight.csv:3:11 (column 'weight'): expected a non-negative weight (got '-0.5')"}},
@@ -211,6 +220,10 @@ const std::vector<BadCase>& Cases() {
        CheckScene(),
        {"scene_light_w.json: lights[1].position: w (the 4th number) must be 0 (directional) or 1 "
         "(point) (got [1,2,3,0.5])"}},
+      {"scene_far_light.json",
+       CheckScene(),
+       {"scene_far_light.json: lights[1].position: a point's coordinates must lie within ±1e150",
+        "(got [1e+300,3,4,1])"}},
       {"scene_zero_direction.json",
        CheckScene(),
        {"scene_zero_direction.json: lights[0].position: a directional light needs a non-zero "

@@ -380,6 +380,9 @@ std::vector<BadArchive> BadArchives() {
        "array 'px': holds 8 bytes of data"},
       {"not_finite", Archive({{"b", Npy("<f8", "(2,)", F8({0.2, NAN}))}}),
        "array 'b', row 1: expected a finite number"},
+      {"far_position", Archive({{"px", Npy("<f8", "(2,)", F8({0, 1e300}))}}),
+       "arrays px, py, pz, row 1: position (1e+300, 0, 0.8) is too far out: its coordinates "
+       "must lie within ±1e150"},
       {"light_fraction", Archive({{"light", Npy("<f8", "(2,)", F8({0, 0.5}))}}),
        "array 'light', row 1: expected a light index from 0 to 1"},
       {"truncated", good.substr(0, good.size() / 2), "no zip end record"},

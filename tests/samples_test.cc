@@ -486,6 +486,14 @@ TEST(SampleViewTest, ErrorsNameTheColumnRowAndValue) {
   }
   {
     ViewRows rows;
+    rows.Set(6, 1, -1e300);  // px: its distance to a light would be infinite
+    EXPECT_EQ(rows.ErrorOf(),
+              "samples: row 6: position (-1e+300, 0.5, 0.5) is too far out: its coordinates must "
+              "lie within ±1e150, for the distances between points and their squares to be "
+              "finite numbers");
+  }
+  {
+    ViewRows rows;
     rows.Set(5, 10, -0.5);
     EXPECT_EQ(rows.ErrorOf(),
               "samples: column 'weight', row 5: expected a non-negative weight (got -0.5)");
