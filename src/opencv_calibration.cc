@@ -7,6 +7,9 @@
 #include <glm/gtc/quaternion.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utils/logger.hpp>
+#include <string>
+#include <string_view>
+#include <vector>
 
 #include "file_util.h"
 #include "phongfit/core/error.h"
@@ -53,6 +56,116 @@ std::string Describe(double x) {
   return text;
 }
 
+// FileStorage's parsers (OpenCV 4.6) recurse once per level of nesting, so a file nested 100,000
+// deep (200 KB) overflows the stack, and loop forever on a base64 matrix whose header is blank:
+// the text is checked for both first. No calibration or poses file nests more than 4 levels; 64
+// is the limit scene.json has too.
+constexpr int kMaxNesting = 64;
+
+std::string NestingProblem(int line) {
+  return "line " + std::to_string(line) + ": nested deeper than " + std::to_string(kMaxNesting) +
+         " levels (no calibration or poses file nests more than 4)";
+}
+
+// Base64 data, which the parsers may never finish reading, are refused wherever they appear.
+std::string Base64Problem(std::string_view text, size_t at, int line) {
+  for (const std::string_view marker : {"!!binary", "$base64$"}) {
+    if (text.compare(at, marker.size(), marker) == 0) {
+      return "line " + std::to_string(line) + ": base64 data (" + std::string(marker) +
+             ") is not read: write the matrices as text (cv::FileStorage without its BASE64 flag)";
+    }
+  }
+  return "";
+}
+
+// XML: elements open at once (a tag opens one, its end tag or "/>" closes it).
+std::string XmlStructureProblem(std::string_view text) {
+  int depth = 0, line = 1;
+  for (size_t i = 0; i < text.size(); ++i) {
+    if (text[i] == '\n') ++line;
+    if (std::string problem = Base64Problem(text, i, line); !problem.empty()) return problem;
+    if (text[i] != '<' || i + 1 >= text.size()) continue;
+    const char next = text[i + 1];
+    const bool opens = next != '/' && next != '?' && next != '!';
+    if (next == '/') --depth;
+    // To the tag's end, quotes skipped (an attribute may hold '>').
+    char quote = 0;
+    size_t end = i + 1;
+    for (; end < text.size() && (quote != 0 || text[end] != '>'); ++end) {
+      if (text[end] == '\n') ++line;
+      if (quote == 0 && (text[end] == '"' || text[end] == '\'')) {
+        quote = text[end];
+      } else if (text[end] == quote) {
+        quote = 0;
+      }
+    }
+    if (opens && text[end - 1] != '/' && ++depth > kMaxNesting) return NestingProblem(line);
+    i = end;
+  }
+  return "";
+}
+
+// YAML and JSON: the block levels open at a line's start (one per deeper indentation, and one per
+// "- " or "? " that opens a compact one: "- - - a" is 3 deep) plus the flow levels ([ and {) open.
+// An upper bound (a bracket inside a block scalar counts too), as a limit needs.
+std::string YamlStructureProblem(std::string_view text) {
+  std::vector<size_t> indents;  // of the block levels open
+  int block = 0, flow = 0, line = 1;
+  char quote = 0;
+  bool line_start = true;
+  for (size_t i = 0; i < text.size(); ++i) {
+    if (line_start && quote == 0 && flow == 0) {
+      line_start = false;
+      size_t indent = 0;
+      while (i < text.size() && text[i] == ' ') ++i, ++indent;
+      if (i < text.size() && text[i] != '\n' && text[i] != '\r' && text[i] != '#') {
+        while (!indents.empty() && indents.back() > indent) indents.pop_back();
+        if (indents.empty() || indents.back() < indent) indents.push_back(indent);
+        block = static_cast<int>(indents.size());
+        while (i + 1 < text.size() && (text[i] == '-' || text[i] == '?') && text[i + 1] == ' ') {
+          if (++block > kMaxNesting) return NestingProblem(line);
+          i += 2;
+          while (i < text.size() && text[i] == ' ') ++i;
+        }
+        if (block > kMaxNesting) return NestingProblem(line);
+      }
+      if (i >= text.size()) break;
+    }
+    const char c = text[i];
+    if (std::string problem = Base64Problem(text, i, line); !problem.empty()) return problem;
+    if (c == '\n') {
+      ++line;
+      line_start = true;
+    } else if (quote != 0) {
+      if (c == '\\' && quote == '"') {
+        ++i;  // an escaped character (a line break is not one)
+        if (i < text.size() && text[i] == '\n') --i;
+      } else if (c == quote) {
+        quote = 0;
+      }
+    } else if ((c == '"' || c == '\'') &&
+               (i == 0 ||
+                std::string_view(" \t\n[{,:").find(text[i - 1]) != std::string_view::npos)) {
+      quote = c;  // only where a scalar may start: "don't" holds no quote
+    } else if (c == '#' &&
+               (i == 0 || std::string_view(" \t\n").find(text[i - 1]) != std::string_view::npos)) {
+      while (i + 1 < text.size() && text[i + 1] != '\n') ++i;  // a comment, to the line's end
+    } else if (c == '[' || c == '{') {
+      if (block + ++flow > kMaxNesting) return NestingProblem(line);
+    } else if ((c == ']' || c == '}') && flow > 0) {
+      --flow;
+    }
+  }
+  return "";
+}
+
+// The first reason FileStorage may not be given `text`, as "line N: …"; "" for none.
+std::string StructureProblem(std::string_view text) {
+  const size_t first = text.find_first_not_of(" \t\r\n");
+  if (first != std::string_view::npos && text[first] == '<') return XmlStructureProblem(text);
+  return YamlStructureProblem(text);
+}
+
 // A file read with cv::FileStorage, with what an error needs to say where: every error is
 // "<file>: <node>: <what>".
 class StorageFile {
@@ -61,6 +174,9 @@ class StorageFile {
     NoteInput(path);  // no output of the run may replace it (file_util.h)
     std::error_code ec;
     if (!fs::is_regular_file(path, ec)) Fail("cannot open the file: no such file");
+    if (const std::string problem = StructureProblem(ReadTextFile(path)); !problem.empty()) {
+      Fail(problem);
+    }
     const QuietOpenCvLog quiet;
     try {
       storage_.open(path.string(), cv::FileStorage::READ);

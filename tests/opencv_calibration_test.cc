@@ -256,6 +256,21 @@ TEST(OpenCvCalibrationTest, BadInputNamesTheFileAndNode) {
   };
   const std::string k = kCalibration, l = kImageList, p = kPoses;
   const std::string k_data = "data: [ 92., 0., 23., 0., 93., 21., 0., 0., 1. ]";
+  // Nested 100,000 deep (200 KB) in each of FileStorage's syntaxes: its parsers recursed until the
+  // stack overflowed (SIGSEGV).
+  const size_t deep = 100000;
+  const auto nested = [&](const std::string& open, const std::string& close) {
+    std::string text;
+    for (size_t i = 0; i < deep; ++i) text += open;
+    for (size_t i = 0; i < deep; ++i) text += close;
+    return text;
+  };
+  // A base64 matrix whose header (24 bytes naming the element type) is blank: FileStorage looped
+  // forever on it, in YAML (!!binary) and JSON ($base64$).
+  const std::string blank_base64 =
+      "ICAgICAgICAgICAgICAgICAgICAgICAgAAAAAAAAV0AAAAAAAAAAAAAAAAAAADdAAAAAAAAAAAAAAAAAAEBXQAAAAAAA"
+      "AD"
+      "VAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAPA/";
   const std::string d_data = "cols: 5\n   dt: d\n   data: [ -0.1, 0.02, 0.001, -0.002, 0.005 ]";
   const Case cases[] = {
       {"no_camera_matrix", With(k, "camera_matrix:", "camera_matrx:"), l, "", "calibration.yml",
@@ -310,6 +325,29 @@ TEST(OpenCvCalibrationTest, BadInputNamesTheFileAndNode) {
       {"binary", std::string("\x01\x02\x00garbage", 10), l, "", "calibration.yml",
        "cannot parse the file as OpenCV's YAML, XML or JSON"},
       {"no_images", k, "%YAML:1.0\n---\nimage: [ a.exr ]\n", "", "list.yml", "images: missing"},
+      {"deep_flow", k, "%YAML:1.0\n---\nimages: " + nested("[", "]") + "\n", "", "list.yml",
+       "line 3: nested deeper than 64 levels"},
+      {"deep_flow_map", k, "%YAML:1.0\n---\nimages: " + nested("{a: ", "}") + "\n", "", "list.yml",
+       "line 3: nested deeper than 64 levels"},
+      {"deep_block", k, "%YAML:1.0\n---\nimages:\n  " + nested("- ", "") + "a.exr\n", "",
+       "list.yml", "line 4: nested deeper than 64 levels"},
+      {"deep_json", k, "{\"images\": " + nested("[", "]") + "}\n", "", "list.yml",
+       "line 1: nested deeper than 64 levels"},
+      {"deep_xml", k,
+       "<?xml version=\"1.0\"?>\n<opencv_storage>\n<images>" + nested("<a>", "</a>") +
+           "</images></opencv_storage>\n",
+       "", "list.yml", "line 3: nested deeper than 64 levels"},
+      {"binary_yaml", With(k, k_data, "data: !!binary |\n      " + blank_base64), l, "",
+       "calibration.yml",
+       "line 9: base64 data (!!binary) is not read: write the matrices as text (cv::FileStorage "
+       "without its BASE64 flag)"},
+      {"binary_json", k,
+       "{\"images\": [\"a.exr\", \"b.exr\"],\n\"m\": {\"type_id\": \"opencv-matrix\", \"rows\": 3, "
+       "\"cols\": 3, \"dt\": \"d\", \"data\": \"$base64$" +
+           blank_base64 + "\"}}\n",
+       "", "list.yml",
+       "line 2: base64 data ($base64$) is not read: write the matrices as text (cv::FileStorage "
+       "without its BASE64 flag)"},
       {"image_not_a_name", k, "%YAML:1.0\n---\nimages: [ a.exr, 7 ]\n", "", "list.yml",
        "images[1]: expected a file name (a string; quote one that reads as a number), got 7"},
       {"poses_rvec_nan", k, l, With(p, "rvec: [ 0, 3.14159, 0 ]", "rvec: [ 0, .NaN, 0 ]"),
