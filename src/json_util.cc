@@ -140,15 +140,16 @@ glm::dvec4 JsonNode::Vec4() const {
   return {v[0], v[1], v[2], v[3]};
 }
 
+std::string JsonDepthProblem(const std::string& path) {
+  return Printable(path, 100) + ": nested deeper than " + std::to_string(kMaxJsonDepth) + " levels";
+}
+
 namespace {
 
 // Builds the DOM like json::parse, and also rejects what json::parse lets through: a key given
-// twice in one object (json::parse keeps the last silently) and nesting deeper than kMaxDepth
-// (deep values overflow the stack of every recursive walk over them, dump() included).
+// twice in one object (json::parse keeps the last silently) and nesting deeper than kMaxJsonDepth.
 class CheckedDomBuilder : public nlohmann::json_sax<json> {
  public:
-  static constexpr size_t kMaxDepth = 64;  // far beyond any scene or material file
-
   explicit CheckedDomBuilder(json* root) : root_(root) {}
 
   // Why parsing stopped, when it was this builder's check (empty for a syntax error).
@@ -219,10 +220,9 @@ class CheckedDomBuilder : public nlohmann::json_sax<json> {
     return true;
   }
   bool Open(json&& container) {
-    if (stack_.size() >= kMaxDepth) {
+    if (stack_.size() >= kMaxJsonDepth) {
       path_.push_back(Segment());
-      error_ =
-          Printable(Path(), 100) + ": nested deeper than " + std::to_string(kMaxDepth) + " levels";
+      error_ = JsonDepthProblem(Path());
       return false;
     }
     const std::string segment = Segment();

@@ -46,14 +46,22 @@ namespace {
 
 // `value` (dict, list, tuple, str, int, float, bool, None, NumPy scalars and arrays) as JSON;
 // `file` and `path` name it, as JsonNode's messages do, in the InputError for anything else
-// ("scene: lights[0].position[1]: expected a JSON value …").
-nlohmann::json ToJson(const py::handle& value, const std::string& file, const std::string& path) {
+// ("scene: lights[0].position[1]: expected a JSON value …"). `depth` containers hold it: past
+// kMaxJsonDepth, as a file's parser does, it is refused (a dict that contains itself, or is
+// nested 100,000 deep, overflowed the stack here).
+nlohmann::json ToJson(const py::handle& value, const std::string& file, const std::string& path,
+                      size_t depth = 0) {
   const std::string where = path.empty() ? file : file + ": " + path;
   if (value.is_none()) return nullptr;
   if (py::isinstance<py::bool_>(value)) return value.cast<bool>();
   if (py::isinstance<py::int_>(value)) return value.cast<int64_t>();
   if (py::isinstance<py::float_>(value)) return value.cast<double>();
   if (py::isinstance<py::str>(value)) return value.cast<std::string>();
+  const bool container = py::isinstance<py::dict>(value) || py::isinstance<py::list>(value) ||
+                         py::isinstance<py::tuple>(value) || py::isinstance<py::array>(value);
+  if (container && depth >= kMaxJsonDepth) {
+    throw InputError(file + ": " + JsonDepthProblem(path));
+  }
   if (py::isinstance<py::dict>(value)) {
     nlohmann::json out = nlohmann::json::object();
     for (const auto& [key, item] : value.cast<py::dict>()) {
@@ -62,7 +70,7 @@ nlohmann::json ToJson(const py::handle& value, const std::string& file, const st
                          Printable(py::repr(key).cast<std::string>()));
       }
       const std::string name = key.cast<std::string>();
-      out[name] = ToJson(item, file, path.empty() ? name : path + "." + name);
+      out[name] = ToJson(item, file, path.empty() ? name : path + "." + name, depth + 1);
     }
     return out;
   }
@@ -73,18 +81,18 @@ nlohmann::json ToJson(const py::handle& value, const std::string& file, const st
                                  ? value.attr("tolist")()
                                  : py::reinterpret_borrow<py::object>(value);
     if (!py::isinstance<py::list>(items) && !py::isinstance<py::tuple>(items)) {
-      return ToJson(items, file, path);  // a 0-d array's tolist() is its scalar
+      return ToJson(items, file, path, depth);  // a 0-d array's tolist() is its scalar
     }
     nlohmann::json out = nlohmann::json::array();
     size_t i = 0;
     for (const py::handle& item : items) {
-      out.push_back(ToJson(item, file, path + "[" + std::to_string(i++) + "]"));
+      out.push_back(ToJson(item, file, path + "[" + std::to_string(i++) + "]", depth + 1));
     }
     return out;
   }
   // NumPy's scalars (numpy.float32(1.5), numpy.int64(2)) by what they stand for.
   if (py::hasattr(value, "item") && py::hasattr(value, "dtype")) {
-    return ToJson(value.attr("item")(), file, path);
+    return ToJson(value.attr("item")(), file, path, depth);
   }
   throw InputError(where + ": expected a JSON value (dict, list, str, number, bool or None), got " +
                    Printable(py::repr(value.get_type()).cast<std::string>()));

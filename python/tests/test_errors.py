@@ -120,6 +120,22 @@ def test_bad_scene(scene, samples):
                  "expected a JSON value")
 
 
+def test_a_dict_that_contains_itself_or_nests_too_deep(scene, material, samples):
+    # Refused as a file nested deeper than 64 levels is: the conversion recursed until the
+    # interpreter's stack overflowed (SIGSEGV).
+    diffuse = scene["lights"][0]["diffuse"]
+    scene["lights"][0]["diffuse"] = scene
+    expect_error(lambda: phongfit.fit(scene, samples),
+                 "scene: lights[0].diffuse.lights[0].diffuse", "nested deeper than 64 levels")
+    scene["lights"][0]["diffuse"] = diffuse
+    deep = [1.0]
+    for _ in range(100000):
+        deep = [deep]
+    material["kd"] = deep
+    expect_error(lambda: phongfit.synth(scene, material, 10),
+                 "material: kd[0][0][0]", "nested deeper than 64 levels")
+
+
 def test_bad_scene_file(tmp_path, samples):
     expect_error(lambda: phongfit.fit(tmp_path / "missing.json", samples), "missing.json")
     (tmp_path / "scene.json").write_text('{"lights": [{"position": [0, 0, 1, 0]}], "x": 1}')

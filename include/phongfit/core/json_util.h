@@ -51,7 +51,17 @@ class JsonNode {
   std::string path_;
 };
 
-// Parses a JSON file; syntax errors name the file, line and column.
+// The deepest a JSON value may nest (far beyond any scene or material file, 4 at most): deeper
+// values overflow the stack of every recursive walk over them, dump() included. The parsers below
+// refuse them, and so must whatever builds a value another way (Python's dicts).
+constexpr size_t kMaxJsonDepth = 64;
+
+// Why a value is refused at `path` for nesting past kMaxJsonDepth: "PATH: nested deeper than 64
+// levels", the path cut to 100 characters.
+std::string JsonDepthProblem(const std::string& path);
+
+// Parses a JSON file; syntax errors name the file, line and column; nesting deeper than
+// kMaxJsonDepth is refused.
 nlohmann::json ParseJsonFile(const std::filesystem::path& path);
 nlohmann::json ParseJsonText(const std::string& text, const std::string& file);
 
