@@ -190,7 +190,29 @@ void AtomicOutputPath::Commit() {
   SyncDirectory(target_);
 }
 
-void OutputSet::Add(const fs::path& path, const std::function<void(std::ostream&)>& write) {
+namespace {
+
+[[noreturn]] void FailSameFile(const fs::path& path, const std::string& role,
+                               const fs::path& earlier, const std::string& earlier_role) {
+  throw InputError(path.string() + ": the " + role + " would replace the " + earlier_role +
+                   ", written to " + earlier.string() +
+                   " by this run: give the outputs different names");
+}
+
+// Whether `write` writes what the file `path` holds.
+bool WritesWhatIsIn(const fs::path& path, const std::function<void(std::ostream&)>& write) {
+  std::ostringstream text;
+  write(text);
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream held;
+  held << in.rdbuf();
+  return in && text.str() == held.str();
+}
+
+}  // namespace
+
+void OutputSet::Add(const fs::path& path, const std::function<void(std::ostream&)>& write,
+                    const std::string& role) {
   CheckOutputPath(path);
   if (path == "-") {
     std::ostringstream text;
@@ -203,13 +225,23 @@ void OutputSet::Add(const fs::path& path, const std::function<void(std::ostream&
     devices_.emplace_back(path, write);  // written at Commit (see WriteFileAtomically)
     return;
   }
+  if (const Claimed* earlier = FindClaimed(path)) {
+    if (!earlier->temporary.empty() && WritesWhatIsIn(earlier->temporary, write)) return;
+    FailSameFile(path, role, earlier->path, earlier->role);
+  }
   auto out = std::make_unique<AtomicOutputPath>(path);
   WriteStream(out->temporary(), path.string(), write);
+  claimed_.push_back({path, role, out->temporary()});
   files_.push_back(std::move(out));
 }
 
-AtomicOutputPath& OutputSet::AddPath(const fs::path& path) {
-  files_.push_back(std::make_unique<AtomicOutputPath>(path));
+AtomicOutputPath& OutputSet::AddPath(const fs::path& path, const std::string& role) {
+  auto out = std::make_unique<AtomicOutputPath>(path);  // held against the inputs first
+  if (const Claimed* earlier = FindClaimed(path)) {
+    FailSameFile(path, role, earlier->path, earlier->role);
+  }
+  claimed_.push_back({path, role, {}});
+  files_.push_back(std::move(out));
   return *files_.back();
 }
 
@@ -280,7 +312,22 @@ NotedInput Identify(const fs::path& path) {
   return noted;
 }
 
+// Whether `a` and `b` name one file: the same identity where both exist, else the same
+// normalised name.
+bool SameFile(const NotedInput& a, const NotedInput& b) {
+  const bool same_identity = a.exists && b.exists && a.device == b.device && a.inode == b.inode;
+  return same_identity || a.canonical == b.canonical;
+}
+
 }  // namespace
+
+const OutputSet::Claimed* OutputSet::FindClaimed(const fs::path& path) const {
+  const NotedInput output = Identify(path);
+  for (const Claimed& earlier : claimed_) {
+    if (SameFile(output, Identify(earlier.path))) return &earlier;
+  }
+  return nullptr;
+}
 
 void GuardInputs() {
   InputRegistry& registry = Inputs();
@@ -312,9 +359,7 @@ void CheckNotAnInput(const fs::path& output) {
   }
   const NotedInput out = Identify(output);
   for (const NotedInput& in : inputs) {
-    const bool same_file =
-        out.exists && in.exists && out.device == in.device && out.inode == in.inode;
-    if (same_file || out.canonical == in.canonical) {
+    if (SameFile(out, in)) {
       throw InputError(output.string() + ": refusing to overwrite the input file " +
                        in.name.string());
     }
