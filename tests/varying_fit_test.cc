@@ -21,6 +21,8 @@
 #include "phongfit/core/shading.h"
 #include "test_util.h"
 #include "two_unknown_nnls.h"
+#include "varying/pixel_index.h"
+#include "varying/projection.h"
 
 namespace phongfit {
 namespace {
@@ -1215,6 +1217,56 @@ TEST(TwoUnknownNnls, MeetsTheOptimalityConditions) {
     }
   }
   EXPECT_GT(faces, 500);
+}
+
+// The owl's --vary kd,ks solve (issue 28, item 12) tried s ≈ 2000–2700 on pixels that fit their
+// own ks from their highlights at s ≈ 12: there their lobe is 1e-155 to 1e-162 at every sample, so
+// Σw·v² underflows below the normal doubles (2e-310 with Σw·u² = 2.7, det = 4e-310, ks = 8e153):
+// the 2×2 block of (kd, ks) is singular in floating point. Its inverse had 1/det = inf, the Schur
+// complement NaN, and Ceres stopped on "Residual and Jacobian evaluation failed". Here every pixel
+// of a set rendered at s = 10 fits its own ks, and the projection runs at every shininess a solve
+// may try, 1 to 1e7 in steps of 2.5%: the cost and the normal equations are finite at each (before
+// the fix, 45 of the 645 were not, from s = 1097 on).
+TEST(VaryingProjection, NormalEquationsStayFiniteWhereALobeUnderflows) {
+  const Scene scene = RingLights();
+  const Material truth = MakeMaterial(10.0);
+  const int size = 16;
+  const PixelSet set = MakePixelSet(scene, truth, size, size, Pattern, [](int x, int y) {
+    return ((x / 3) + (y / 3)) % 2 == 1 ? Rgb{0.8, 0.6, 0.3} : Rgb{0.2, 0.35, 0.5};
+  });
+  const PixelFitData data =
+      BuildPixelFitData(scene, set.samples, set.pixel, size, size, ShadingModel::kBlinnPhong);
+  const varying::PixelIndex index = varying::IndexPixels(data);
+  varying::Projection projection;
+  projection.fallback = truth.kd;
+  projection.own_ks.assign(index.size(), 1);
+  std::array<double, kNumParameters> theta = MaterialToTheta(truth);
+  int failures = 0;
+  for (double log_s = 0.0; log_s <= std::log(1e7); log_s += 0.025) {
+    theta[kLogShininess] = log_s;
+    varying::ProjectedSums sums;
+    varying::ProjectAll(data, index, theta.data(), projection, 2, &sums, nullptr);
+    const bool finite = std::isfinite(sums.cost) && sums.jtj.allFinite() && sums.jtr.allFinite();
+    failures += !finite;
+    EXPECT_TRUE(finite) << "s = " << std::exp(log_s);
+  }
+  EXPECT_EQ(failures, 0);
+}
+
+// The same block alone, with the owl's sums at s = 2412 (red, one pixel of 6 samples): its
+// determinant is subnormal, so (kd, ks) is not solved in the interior (its inverse would be
+// infinite) but on its best face, kd alone, b_u/a_uu.
+TEST(TwoUnknownNnls, ASubnormalDeterminantTakesAFace) {
+  const double a_uu = 2.7015547724481834, a_uv = 1.1908671880946176e-155,
+               a_vv = 2.0024703812950619e-310, b_u = 1.1291057805102587,
+               b_v = 6.2197718726922443e-156;
+  double kd, ks;
+  bool free[2];
+  SolveKdKs(a_uu, a_uv, a_vv, b_u, b_v, -1.0, -1.0, &kd, &ks, free);
+  EXPECT_TRUE(free[0]);
+  EXPECT_FALSE(free[1]);
+  EXPECT_EQ(kd, b_u / a_uu);
+  EXPECT_EQ(ks, 0.0);
 }
 
 TEST(VaryingFit, RefusesWhatItCannotFit) {
