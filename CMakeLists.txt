@@ -145,7 +145,8 @@ add_library(phongfit_fit
   fit/varying/shared_errors.cc
   fit/varying/shared_solve.cc
   fit/varying/start.cc
-  fit/varying/varying_fit.cc)
+  fit/varying/varying_fit.cc
+  fit/varying/verdict.cc)
 target_include_directories(phongfit_fit PRIVATE ${PHONGFIT_INTERNAL_INCLUDE})
 target_link_libraries(phongfit_fit PUBLIC phongfit_core PRIVATE phongfit_util Ceres::ceres)
 target_compile_options(phongfit_fit PRIVATE -Wall -Wextra -fopenmp-simd)

@@ -133,14 +133,15 @@ TEST(VaryingRandomScenesTest, RegressionSeedsAreExactOrSayWhyNot) {
 }
 
 // Where which pixels fit their own ks never settles (the choice at each solve's end differs from
-// the one the solve used, three times), the shared parameters are the optimum of a choice their
-// own solution does not make: the fit is not usable (issue 28, item 13: it said usable with a
-// warning). Trial 5000001 with 1% relative noise, --vary kd,ks: 409 iterations, the choice still
-// changing, called usable before.
-TEST(VaryingRandomScenesTest, AnUnsettledPixelChoiceIsNotUsable) {
+// the one the solve used, three times) and the next choice's shared optimum lies beyond the
+// shared parameters' errors, the fit is not usable (issue 28, item 13: it said usable with a
+// warning); where it lies within them, the fit is usable and says so. Trials with 1% relative
+// noise, --vary kd,ks: of the 10 in 5000000 … 5000399 whose choice does not settle, 5000196 (20
+// pixels flip) moves 19.3 standard errors, 5000034 (one pixel) 0.25.
+VaryingFitResult FitNoisyKdKs(uint64_t seed) {
   PixelTrial t;
-  ASSERT_TRUE(MakePixelTrial(5000001, &t));
-  Random random(5000001);
+  EXPECT_TRUE(MakePixelTrial(seed, &t));
+  Random random(seed);
   for (Rgb& v : t.samples.value) {
     for (double& x : v) x *= 1.0 + 0.01 * random.Normal();
   }
@@ -150,10 +151,21 @@ TEST(VaryingRandomScenesTest, AnUnsettledPixelChoiceIsNotUsable) {
   options.num_threads = 1;
   VaryingParameters vary;
   vary.kd = vary.ks = true;
-  const VaryingFitResult fit = FitVaryingMaterial(data, options, vary);
+  return FitVaryingMaterial(data, options, vary);
+}
+
+TEST(VaryingRandomScenesTest, AnUnsettledPixelChoiceThatMovesTheFitIsNotUsable) {
+  const VaryingFitResult fit = FitNoisyKdKs(5000196);
   EXPECT_FALSE(fit.usable);
   EXPECT_NE(fit.unusable_reason.find("still changed after 3 solves"), std::string::npos)
       << fit.unusable_reason;
+  const VaryingFitResult settled = FitNoisyKdKs(5000034);
+  EXPECT_TRUE(settled.usable) << settled.unusable_reason;
+  bool warned = false;
+  for (const std::string& w : settled.warnings) {
+    warned = warned || w.find("still changed after 3 solves (1 pixels)") != std::string::npos;
+  }
+  EXPECT_TRUE(warned);
 }
 
 TEST(VaryingRandomScenesTest, NoConfidentWrongFits) {

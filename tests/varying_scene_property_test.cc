@@ -73,22 +73,24 @@ using testing::LogUniform;
 using testing::RandomColour;
 using testing::RandomDirection;
 
-// Seeds whose fit is confidently wrong today (measured 2026-12-25 on f97f92f, Release: 66 of the
-// 600 trials from the bases 28000000 and 28100000, 300 each), each with its class: the random test
-// skips them, saying so, and DISABLED_KnownFailuresAreExactOrSayWhyNot runs them. A fix moves its
-// seeds to kRegressionSeeds. The classes (PHONGFIT_EXACT_VALUES=1 refits the same rows with
-// double-precision values: 15 of the 66 fail there too, the others on the files' floats alone):
-// - item 9: a kd channel no diffuse light lights is marked fitted (one `fitted` byte per pixel)
-//   and keeps the shared value with standard error 0;
+// Seeds whose fit is confidently wrong today, each with the class it was found in: the random
+// test skips them, saying so, and DISABLED_KnownFailuresAreExactOrSayWhyNot runs them (and fails
+// on every one). A fix moves its seeds to kRegressionSeeds. Found on f97f92f (Release): 66 of the
+// 600 trials from the bases 28000000 and 28100000, 300 each; 32 of them fixed since (the item 9
+// and held-shared-s classes but a few, and the a, b, c run-away), 34 left. The classes as found
+// (PHONGFIT_EXACT_VALUES=1 refits the same rows with double-precision values: 15 of the 66 failed
+// there too, the others on the files' floats alone); a seed left may now fail otherwise (its
+// message says how):
+// - item 9: a kd channel no diffuse light lights marked fitted, with the shared value and
+//   standard error 0 (fixed: such pixels are not fitted);
 // - held shared s: --vary kd,ks,shininess with no pixel on the shared s's lobe holds s at the
-//   start's value (fit.fixed) and fits the shared ks conditional on it, its standard error
-//   conditional too; where the start's s is not the truth (on float data always a little, where
-//   no sample shows the highlight or one does, by far) ks is off and not named;
+//   start's value and fitted the shared ks conditional on it (fixed: ks is named unconstrained);
+//   the three left have pixels on the shared lobe whose kd takes up its tails;
 // - items 10/11: a wrong basin of the shared s, the pixels' own ks (and s) not taken, their kd
 //   marked fitted;
 // - a highlight taken for kd: the fit finds no highlight (s and ks named unconstrained) and the
 //   few pixels whose samples show the true one keep it in their kd, marked fitted;
-// - own lobes at a wrong minimum, a, b, c running away with kd (one seed each);
+// - own lobes at a wrong minimum (one seed);
 // - float storage: exact on double values, off by 1e-6 … 2e-4 on the files' floats at 5 … 3600
 //   of the reported standard errors, which take one σ̂ for every row while float rounding is
 //   relative (largest on the brightest rows, which fix ks, s, b and c).
@@ -97,36 +99,12 @@ struct KnownFailure {
   const char* why;
 };
 constexpr KnownFailure kKnownFailures[] = {
-    {28000003,
-     "--vary kd,ks,shininess: a, b, c ran away: b 52967.8798, c 53653.7854 (truth 0.0185, 0.168) "
-     "at 28 SE, kd up to 3.3e5 times its truth"},
-    {28000011,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.r 0.456215694 (truth 0.456223225, 41.9 SE)"},
-    {28000018,
-     "--vary kd,ks: item 9: a kd channel no diffuse light lights marked fitted (8 kd values off, "
-     "worst 0.12 of the pixel's reflectance (se 0))"},
-    {28000026,
-     "--vary kd,ks,shininess: held shared s: s held at the start's, ks conditional on it: shared "
-     "ks.r 0.518554494 (truth 58.5689478, 1.12e+06 SE)"},
-    {28000039,
-     "--vary kd,ks,shininess: held shared s: s held at the start's, ks conditional on it: shared "
-     "ks.r 0.000794348401 (truth 686.646887, 2.18e+06 SE)"},
-    {28000040,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.g 1.39935877 (truth 1.3960679, 15.3 SE)"},
     {28000064,
      "--vary kd: float storage: shared attenuation.linear 0.697676305 (truth 0.69763998, 8.36 SE); "
      "shared attenuation.quadratic 0.233884702 (truth 0.233887625, 8.69 SE)"},
     {28000068,
      "--vary kd,ks: float storage: 2 ks values off, worst 2.4e-06 of the pixel's reflectance (5.2 "
      "SE)"},
-    {28000070,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.r 12.5141118 (truth 12.5141329, 12.3 SE)"},
-    {28000072,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.g 0.00169179705 (truth 0.00169231989, 7.87 SE)"},
     {28000078,
      "--vary kd,ks,shininess: float storage: 3 ks values off, worst 1.5e-06 of the pixel's "
      "reflectance (7.6 SE)"},
@@ -140,18 +118,9 @@ constexpr KnownFailure kKnownFailures[] = {
     {28000140,
      "--vary kd,ks: float storage: 3 ks values off, worst 2.1e-06 of the pixel's reflectance (6 "
      "SE)"},
-    {28000158,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.r 0.00497677986 (truth 0.00914435352, 32.2 SE)"},
-    {28000169,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.r 1.82899194e-05 (truth 0, 7.77 SE)"},
     {28000171,
      "--vary kd,ks: float storage: 1 ks values off, worst 1.8e-06 of the pixel's reflectance (5.6 "
      "SE)"},
-    {28000191,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.r 0.0025002221 (truth 0.00249855036, 156 SE)"},
     {28000192,
      "--vary kd,ks,shininess: float storage: 1 s values off, worst 1.1e-06 relative (8.5 SE)"},
     {28000198,
@@ -163,18 +132,6 @@ constexpr KnownFailure kKnownFailures[] = {
     {28000207,
      "--vary kd,ks,shininess: float storage: 1 ks values off, worst 1.5e-06 of the pixel's "
      "reflectance (16 SE)"},
-    {28000218,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.r 38.8928384 (truth 38.8890233, 111 SE)"},
-    {28000219,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.r 12.3166183 (truth 12.3129873, 28.2 SE)"},
-    {28000220,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.g 0.00214507778 (truth 0.0021516425, 7.85 SE)"},
-    {28000224,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.r 134.509905 (truth 134.659521, 10.2 SE)"},
     {28000236,
      "--vary kd,ks,shininess: float storage: shared ks.r 0.0031226348 (truth 0.0031226268, 6.69 "
      "SE); 700 kd values off, worst 2.3e-06 of the pixel's reflectance (9.6 SE)"},
@@ -185,18 +142,12 @@ constexpr KnownFailure kKnownFailures[] = {
     {28000273,
      "--vary kd,ks,shininess: items 10/11: shared s 26.36 (truth 22.83), 12 SE; pixels' own ks not "
      "taken, 40 kd values off (worst 62%)"},
-    {28000288,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.r 1.06715531e-08 (truth 0.0278743255, 2.58e+05 SE)"},
     {28100008,
      "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
      "conditional on it: shared ks.r 0.382511989 (truth 0.382933298, 41.6 SE)"},
     {28100011,
      "--vary kd,ks,shininess: own lobes at a wrong minimum (float data only): 136 own s where the "
      "truth has 0 (5 s values off, worst 0.46 relative (5.1e+06 SE))"},
-    {28100012,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.r 0.17582779 (truth 0.175851808, 336 SE)"},
     {28100013,
      "--vary kd: float storage: shared shininess 571.568353 (truth 571.567355, 10.4 SE); 1 kd "
      "values off, worst 2.4e-06 of the pixel's reflectance (6.5 SE)"},
@@ -215,62 +166,24 @@ constexpr KnownFailure kKnownFailures[] = {
     {28100084,
      "--vary kd: highlight taken for kd (float data only): s, ks named unconstrained, 182 kd "
      "values off (182 kd values off, worst 0.39 of the pixel's reflectance (4.1e+08 SE))"},
-    {28100086,
-     "--vary kd,ks: float storage: shared attenuation.linear 1.288947e-05 (truth 0, 14.3 SE)"},
     {28100102,
      "--vary kd: float storage: shared attenuation.linear 0.551468485 (truth 0.551585443, 9.09 "
      "SE); 333 kd values off, worst 0.00017 of the pixel's reflectance (9.1 SE)"},
-    {28100103,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.r 628.871589 (truth 628.893768, 406 SE)"},
     {28100105,
      "--vary kd,ks: highlight taken for kd: s, ks named unconstrained (no highlight found), 5 "
      "pixels' kd hold it (5 kd values off, worst 1 of the pixel's reflectance (1.9e+08 SE))"},
-    {28100116,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.r 0.00682143306 (truth 0.00682128501, 35.6 SE)"},
-    {28100121,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.r 20.9961548 (truth 20.99622, 6.14 SE)"},
     {28100123,
      "--vary kd,ks: float storage: 1 kd values off, worst 1e-06 of the pixel's reflectance (5.8 "
      "SE)"},
-    {28100125,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.g 4.46435804 (truth 4.26023032, 8.08 SE)"},
     {28100127,
      "--vary kd,ks: float storage: shared attenuation.linear 0.795053672 (truth 0.795059866, 21.4 "
      "SE)"},
-    {28100130,
-     "--vary kd,ks: float storage: 2 kd values off, worst 1.8e-06 of the pixel's reflectance (7.6 "
-     "SE)"},
-    {28100131,
-     "--vary kd,ks: item 9: a kd channel no diffuse light lights marked fitted (66 kd values off, "
-     "worst 0.088 of the pixel's reflectance (se 0))"},
-    {28100159,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.r 0.0208346026 (truth 0.0208346893, 5.86 SE)"},
     {28100166,
      "--vary kd: float storage: 1 kd values off, worst 4.6e-06 of the pixel's reflectance (7.7 "
      "SE)"},
-    {28100167,
-     "--vary kd,ks,shininess: held shared s: s held at the start's, ks conditional on it: shared "
-     "ks.r 0.00209568948 (truth 0.00249070999, 5.25e+05 SE)"},
     {28100170,
      "--vary kd,ks: float storage: 2 kd values off, worst 4.5e-06 of the pixel's reflectance (6.6 "
      "SE)"},
-    {28100180,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.r 142.695249 (truth 142.665067, 451 SE)"},
-    {28100185,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.g 0.000926512067 (truth 0.000899902526, 24.9 SE)"},
-    {28100186,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.r 0.00152485766 (truth 0.00152485921, 8.09 SE)"},
-    {28100189,
-     "--vary kd,ks,shininess: held shared s (float data only): s held at the start's, ks "
-     "conditional on it: shared ks.b 0.00117319913 (truth 0.00117318765, 7.27 SE)"},
     {28100192,
      "--vary kd,ks: float storage: 2 ks values off, worst 3.3e-06 of the pixel's reflectance (7.4 "
      "SE)"},
@@ -280,15 +193,9 @@ constexpr KnownFailure kKnownFailures[] = {
     {28100224,
      "--vary kd,ks,shininess: float storage: 1 ks values off, worst 1.1e-06 of the pixel's "
      "reflectance (5.7 SE)"},
-    {28100226,
-     "--vary kd,ks,shininess: held shared s: s held at the start's, ks conditional on it: shared "
-     "ks.r 2.68272423e-06 (truth 0.687933337, 1.05e+05 SE)"},
     {28100240,
      "--vary kd: float storage: 2 kd values off, worst 1.3e-06 of the pixel's reflectance (7.4 "
      "SE)"},
-    {28100251,
-     "--vary kd,ks,shininess: held shared s: s held at the start's, ks conditional on it: shared "
-     "ks.r 0 (truth 0.709507411, 2.38e+06 SE)"},
     {28100278,
      "--vary kd,ks,shininess: float storage: 1 kd values off, worst 1e-06 of the pixel's "
      "reflectance (5.2 SE)"},
@@ -299,8 +206,16 @@ constexpr KnownFailure kKnownFailures[] = {
 // highlight seen by one pixel) and with saturated pixels, kd,ks,shininess in texture space
 // (plain, saturated pixels, a light with a zero channel) and one it rightly calls not usable (a
 // light with a zero channel).
-constexpr uint64_t kRegressionSeeds[] = {28000001, 28000010, 28000004, 28000052, 28000034,
-                                         28000005, 28000015, 28000019, 28000053};
+// The first nine pass since the test was written; the rest were known failures, fixed since: a kd
+// channel no diffuse light lights called fitted (28000018, 28100131), the shared ks fitted at a
+// shininess the pixel choice held and called determined (the rest but 28000003), a, b, c run away
+// with kd (28000003).
+constexpr uint64_t kRegressionSeeds[] = {
+    28000001, 28000010, 28000004, 28000052, 28000034, 28000005, 28000015, 28000019, 28000053,
+    28000003, 28000011, 28000018, 28000026, 28000039, 28000040, 28000070, 28000072, 28000158,
+    28000169, 28000191, 28000218, 28000219, 28000220, 28000224, 28000288, 28100012, 28100086,
+    28100103, 28100116, 28100121, 28100125, 28100130, 28100131, 28100159, 28100167, 28100180,
+    28100185, 28100186, 28100189, 28100226, 28100251};
 
 enum class Shape { kSphere, kPlane, kSphereMesh, kPlaneMesh };
 enum class Variant { kNone, kFewLights, kGrazing, kPlane, kZeroChannel, kSaturated, kOneHighlight };

@@ -33,16 +33,13 @@
 #include "varying/shared_errors.h"
 #include "varying/shared_solve.h"
 #include "varying/start.h"
+#include "varying/varying_stages.h"
 
 namespace phongfit {
 
 namespace varying {
 
 namespace {
-
-// Solves of the shared parameters at most, each after choosing the pixels that fit their own ks
-// at the last solve's θ (the choice depends on the lobe's width): it settles in one or two.
-constexpr int kMaxKsRounds = 3;
 
 // The per-pixel fit's own rules beside VaryingParameters::Check (every problem reported at once).
 void CheckVaryingOptions(const FitData& data, const FitOptions& options,
@@ -93,32 +90,6 @@ double TotalWeight(const FitData& data) {
 double WeightedRmse(double cost, double total_weight) {
   return total_weight > 0.0 ? std::sqrt(2.0 * cost / (3.0 * total_weight)) : 0.0;
 }
-
-// What every stage of a per-pixel fit reads and none changes: the data (in the data's units:
-// ChooseDataUnits), its pixel index, the options in the same units, what varies and the uniform
-// fit the fit starts from (its material in the same units).
-struct VaryingContext {
-  const PixelFitData& input;
-  const PixelIndex& index;
-  const FitOptions& options;
-  const VaryingParameters& vary;
-  const Material& uniform;
-  int num_threads;
-  pipeline::StageTrace& trace;
-};
-
-// What the stages from the plan on carry between them.
-struct VaryingState {
-  ParameterPlan plan;
-  std::array<double, kNumParameters> theta{};
-  std::vector<int> plan_free;  // the shared parameters the plan frees
-  std::vector<int> free;       // of those, the ones the pixel choice leaves to the solve
-  Projection projection;
-  KsChoice choice;
-  double total_weight = 0.0;  // Σ w over the samples
-  // Where the pixel choice did not settle (SolveShared), why the fit is not usable; else "".
-  std::string unsettled_reason;
-};
 
 // Stage "plan": what the scene and the options let the shared parameters show — the plan's rules
 // before any fit (the user's holds, the gauge, no ambient light, no point light, no highlight; see
@@ -175,6 +146,50 @@ void Choose(const VaryingContext& fit, VaryingState* state) {
   state->projection.own_s = state->choice.own_s;
 }
 
+// The most a pixel choice that has not settled may move the shared parameters, in their standard
+// errors, for the fit to be trusted: the rule kOutlierShift makes for a robust fit's trimmed step
+// (estimate_uncertainty.h), the same question (does what the fit cannot decide move the answer
+// beyond its intervals?). Measured: 1.04 on a 144-pixel set at σ = 0.5% of the values, where 8
+// pixels near the thresholds flip (its errors cover the truth as they should).
+constexpr double kMaxChoiceShift = 3.0;
+
+// Where the pixel choice has not settled: how far the shared parameters move, in their standard
+// errors at the state's θ, when solved again with the `next` choice (the largest over the free
+// shared parameters; infinite where an error is 0 and a parameter moves, or where σ̂ is not
+// known). Noise moves pixels near the choice's thresholds back and forth (measured: 8 of 144
+// pixels, σ = 0.5% of the values, --vary kd,ks,shininess); where that changes the shared
+// parameters by less than their errors, the choice is settled as far as the data can tell.
+double ChoiceShift(const VaryingContext& fit, const VaryingState& state, const KsChoice& next) {
+  ProjectedSums sums;
+  ProjectAll(fit.input, fit.index, state.theta.data(), state.projection, fit.num_threads, &sums,
+             nullptr);
+  const size_t residuals = 3 * fit.input.data.size();
+  const double dof = static_cast<double>(residuals) - static_cast<double>(state.free.size()) -
+                     static_cast<double>(sums.fitted_values);
+  if (!(dof > 0.0)) return INFINITY;
+  // σ̂ at least its rounding floor, as SharedCovariance takes it.
+  const double rounding =
+      RoundingSigma(std::sqrt(WeightedSquareSum(fit.input.data, fit.num_threads)), residuals);
+  const double sigma2 = std::max(2.0 * sums.cost / dof, rounding * rounding);
+  std::string undetermined;
+  const Eigen::MatrixXd covariance = CovarianceOf(sums, state.free, sigma2, &undetermined);
+  Projection projection = state.projection;
+  projection.own_ks = next.own;
+  projection.own_s = next.own_s;
+  std::array<double, kNumParameters> theta = state.theta;
+  SolveOutcome outcome;
+  SolveProjected(fit.input, fit.index, FreeForChoice(state.plan_free, next), projection,
+                 fit.options, fit.num_threads, true, &theta, &outcome);
+  double shift = 0.0;
+  for (int k : state.free) {
+    const double change = std::abs(theta[k] - state.theta[k]);
+    const double se = std::sqrt(std::max(covariance(k, k), 0.0));
+    if (change == 0.0) continue;
+    shift = std::max(shift, se > 0.0 ? change / se : INFINITY);
+  }
+  return shift;
+}
+
 // Stage "shared solve": the projected solve (shared_solve.h). With ks per pixel, which pixels fit
 // their own ks depends on the lobe (ChooseOwnKs): chosen at the start, then again at each solve's
 // end, and solved again until the choice holds (at most kMaxKsRounds solves). The shared ks is
@@ -201,13 +216,23 @@ void SolveShared(const VaryingContext& fit, VaryingState* state, VaryingFitResul
         changed += next.own[k] != projection.own_ks[k] ||
                    (fit.vary.shininess && next.own_s[k] != projection.own_s[k]);
       }
-      // The shared parameters are the optimum of a choice their own solution does not make: no
-      // fixed point of choice and solve was found, and nothing says the last one is near it.
-      state->unsettled_reason =
-          std::string("which pixels fit their own ks") + (fit.vary.shininess ? " and s" : "") +
-          " still changed after " + std::to_string(kMaxKsRounds) + " solves (" +
-          std::to_string(changed) + " pixels): the shared parameters are those of a choice " +
-          "their own solution does not make";
+      const std::string what = std::string("which pixels fit their own ks") +
+                               (fit.vary.shininess ? " and s" : "") + " still changed after " +
+                               std::to_string(kMaxKsRounds) + " solves (" +
+                               std::to_string(changed) + " pixels)";
+      const double moved = ChoiceShift(fit, *state, next);
+      if (moved <= kMaxChoiceShift) {
+        result->warnings.push_back(
+            what + ": the shared parameters solved with either choice differ by " +
+            FormatShort(moved) +
+            " standard errors at most; the maps are those of the last solve's choice");
+      } else {
+        // The shared parameters are the optimum of a choice their own solution does not make, and
+        // the other choice's optimum is beyond their errors: no fixed point was found, and
+        // nothing says the last solve is near one.
+        state->unsettled_reason = what + ": the shared parameters solved with the next choice " +
+                                  "move by " + FormatShort(moved) + " standard errors";
+      }
       break;
     }
     state->choice = std::move(next);
@@ -216,38 +241,6 @@ void SolveShared(const VaryingContext& fit, VaryingState* state, VaryingFitResul
     state->projection.own_s = state->choice.own_s;
   }
   fit.trace.Mark("projected solve");
-}
-
-// What the pixel choice left shared, and why, in the result's warnings and holds.
-void ReportChoice(const VaryingContext& fit, const VaryingState& state, VaryingFitResult* result) {
-  if (!fit.vary.ks) return;
-  const KsChoice& choice = state.choice;
-  if (fit.vary.shininess && !choice.SharedSDetermined() && state.plan.free[kLogShininess]) {
-    result->fixed.emplace_back(
-        kLogShininess,
-        "every pixel that shows its highlight fits its own shininess: the shared s, of the "
-        "pixels that do not, is held at the start's (fewer than " +
-            std::to_string(kMinPixelHighlightSamples) + " highlight samples show it)");
-  }
-  const size_t keep_s = choice.few_lobe + choice.lobe_inflated;
-  if (fit.vary.shininess && keep_s > 0) {
-    result->warnings.push_back(
-        std::to_string(keep_s) +
-        " pixels with their own ks keep the shared shininess (the fitted map's bit 4 is 0): " +
-        std::to_string(choice.few_lobe) + " show their lobe in fewer than " +
-        std::to_string(kMinLobeSamples) + " samples at their own s or end on its bound, " +
-        std::to_string(choice.lobe_inflated) + " cannot tell s from kd and ks (t's variance " +
-        "inflation above " + FormatShort(kMaxLobeInflation) + ")");
-  }
-  const size_t keep = choice.few_highlights + choice.inseparable;
-  if (keep > 0) {
-    result->warnings.push_back(
-        std::to_string(keep) + " lit pixels keep the shared ks (the fitted map's bit 2 is 0): " +
-        std::to_string(choice.few_highlights) + " show their highlight in fewer than " +
-        std::to_string(kMinPixelHighlightSamples) + " samples (lobe ≥ " +
-        FormatShort(kHighlightLobe) + " of its peak), " + std::to_string(choice.inseparable) +
-        " cannot tell kd from ks (1 − ρ² < " + FormatShort(kMinKsSeparation) + ")");
-  }
 }
 
 // Stage "errors": the final pass at the solution, its cost, what the data do not determine
@@ -265,6 +258,24 @@ Eigen::MatrixXd SharedErrorsAtSolution(const VaryingContext& fit, const VaryingS
   std::vector<int> determined = state.free;
   NameUnmeasuredHighlight(input, fit.index, state.theta, state.projection, fit.num_threads, sums,
                           value_norm, &determined, result);
+  if (SharedSHeldByChoice(fit, state)) {
+    // The shared ks is fitted at a width no sample chose (the held s), from the few highlight
+    // samples of the pixels that keep the shared lobe, if any: it is not measured, and its
+    // standard error, conditional on the held s, would claim what the data do not say (measured
+    // on random image scenes, --vary kd,ks,shininess: the shared ks.r 0.52 against a truth of
+    // 58.6 at 1.1e6 standard errors, ks 0 against 0.69 with an error of 1e-14). It is named and
+    // reported without an error, but stays in the covariance: what trades with it (c, ka through
+    // the shared lobe's tails) keeps its uncertainty, or is named with it where the trade is a
+    // null direction (measured: left out, c 4925 against a truth of 0.056 at 81 standard errors).
+    for (int k : determined) {
+      if (k >= kKs && k < kKs + 3) {
+        result->unconstrained.emplace_back(
+            k,
+            "the shared shininess is held (no pixel that keeps the shared lobe shows it): the "
+            "shared ks, fitted at a width the data did not choose, is not measured");
+      }
+    }
+  }
   const Eigen::MatrixXd covariance =
       SharedCovariance(sums, determined, 3 * input.data.size(), value_norm, result);
   // A stop farther from the minimum than the standard errors say it may be: not converged
@@ -343,57 +354,6 @@ void MakeMaps(const VaryingContext& fit, VaryingState* state, const Eigen::Matri
                   [](const auto& u) { return u.first == kLogShininess; });
   FillMaps(fit.input, fit.index, outcomes, result->material, fit.vary, highlight_unmeasured,
            result);
-}
-
-// Stage "verdict": shared parameters the solve left on a bound (Ceres' box constraints stop
-// exactly there), then usable or why not, and the pixels without a lit sample.
-void Verdict(const VaryingState& state, VaryingFitResult* result) {
-  const std::array<double, kNumParameters>& theta = state.theta;
-  for (int i : state.free) {
-    if (i == kLogShininess) {
-      const bool low = theta[i] <= std::log(kMinShininess),
-                 high = theta[i] >= std::log(kMaxShininess);
-      if (low || high) {
-        // As in the uniform fit: a lobe that broad is nearly constant (it trades with kd), one that
-        // narrow is seen by no sample; either way the width is not measured.
-        result->unusable_reason += std::string(result->unusable_reason.empty() ? "" : "; ") +
-                                   "the shininess is at its " + (low ? "lower" : "upper") +
-                                   " bound " + FormatShort(low ? kMinShininess : kMaxShininess);
-      }
-    } else if (theta[i] == 0.0) {
-      result->warnings.push_back(
-          ParameterName(i) + " is at its bound 0: its standard error is that of a fit held there");
-    }
-  }
-  bool finite = std::isfinite(result->cost);
-  for (double t : theta) finite = finite && std::isfinite(t);
-  if (!finite) {
-    result->unusable_reason = "it ended at non-finite parameters";
-  } else if (!result->unusable_reason.empty()) {
-    // a bound or an undetermined direction (above)
-  } else if (!result->converged) {
-    result->unusable_reason = "the solver did not converge: " + result->termination;
-  } else if (!state.unsettled_reason.empty()) {
-    result->unusable_reason = state.unsettled_reason;
-  } else if (result->pixels_fitted == 0) {
-    result->unusable_reason = result->pixels_unlit == result->pixels
-                                  ? "no sample lights any pixel: there is no kd to fit"
-                                  : "no pixel's kd is determined in every lit channel (" +
-                                        std::to_string(result->pixels_partly_lit) +
-                                        " pixels lit in some channels only, " +
-                                        std::to_string(result->pixels_lone_lit) +
-                                        " resting on one lit sample)";
-  }
-  result->usable = result->unusable_reason.empty();
-  if (!result->usable) {
-    result->warnings.push_back("the fit is not usable: " + result->unusable_reason);
-  }
-  if (result->pixels_unlit > 0) {
-    result->warnings.push_back(std::to_string(result->pixels_unlit) + " of " +
-                               std::to_string(result->pixels) +
-                               " pixels have no lit sample: their kd is not fitted (the maps keep "
-                               "the shared kd there, and the fitted map marks them 0)");
-  }
 }
 
 // The varying fit in the data's units, as a pipeline of the stages above:
