@@ -16,7 +16,8 @@
 // Parameters at a bound of the fit (ka, kd, ks, a, b, c at 0, s at kMinShininess or
 // kMaxShininess) get no standard error: the estimate's distribution is cut there, so θ̂ ± 1.96·SE
 // would claim a coverage it does not have. They are listed with a one-sided 95% limit, and the
-// other parameters' covariance is the one conditional on them held at the bound.
+// other parameters' covariance is the one conditional on a reflectance held at its bound (the
+// model's constraint); b and c at 0, where the data put them, keep their uncertainty in it.
 // Identifiability is read from the column-scaled matrix S = D⁻¹AD⁻¹, D = diag(√A_jj), whose
 // diagonal is 1 and whose eigenvalues λ measure how well each combination of parameters, in units
 // of its own effect on the predictions, is determined; the condition number is λ_max/λ_min.
@@ -58,7 +59,7 @@ struct FitUncertainty {
   std::string noise_model;
   double relative_sigma = 0.0;  // τ̂ where relative: the residuals' σ over the prediction
   // θ index → why it sits on a bound of the fit; no standard error is given for it, and the
-  // others' are conditional on it held there.
+  // others' are conditional on it held there where it is a reflectance (not b or c).
   std::vector<std::pair<int, std::string>> at_bound;
   // θ index → the one-sided 95% limit of a parameter at a bound, θ̂ + 1.645·SE at a lower bound
   // (an upper limit), θ̂ − 1.645·SE at an upper one, SE the unconditional standard error; in
