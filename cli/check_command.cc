@@ -11,6 +11,7 @@
 #include "phongfit/core/error.h"
 #include "phongfit/core/material_io.h"
 #include "phongfit/fit/fit_scene.h"
+#include "phongfit/image/material_maps_io.h"
 #include "progress.h"
 
 namespace phongfit {
@@ -27,7 +28,12 @@ struct CheckConfig {
 int RunCheck(const CheckConfig& config) {
   const auto start = std::chrono::steady_clock::now();
   Scene scene = ReadScene(config.scene);
-  if (!config.material.empty()) ReadMaterial(config.material);
+  // The material and its maps read as render reads them (pixel maps the size of the views).
+  if (!config.material.empty()) {
+    ReadMaterial(config.material);
+    const MaterialMaps maps = ReadMaterialMaps(config.material);
+    if (scene.images) CheckMapsFitViews(scene, maps, config.material);
+  }
   // The samples and the images (views, masks, geometry) read by fit's own code, so that check
   // finds whatever fit would, short of fitting; a scene that names neither is checked alone (a
   // scene for synth or render).

@@ -113,7 +113,11 @@ struct RenderImagesConfig {
   std::string output;       // OUT.exr or OUT.png: the views go to OUT_000.exr, OUT_001.exr, …
   bool into_scene = false;  // write each view to the file the scene names for it instead
   int bits = 8;             // bits per channel of PNG / TIFF files
+  std::string material = "the material";  // the material's file, named in errors about its maps
 };
+// InputError unless the material's pixel maps (if any) are the size of the image scene's views,
+// naming `material` (its file): render's check of the maps, which check -m makes too.
+void CheckMapsFitViews(const Scene& scene, const MaterialMaps& maps, const std::string& material);
 int RenderImageViews(const Scene& scene, const Material& material, const MaterialMaps& maps,
                      const RenderImagesConfig& config);
 // OUT_NNN.ext for view `index` of output path OUT.ext.

@@ -83,6 +83,7 @@ Command AddRenderCommand(CLI::App& parent) {
             RenderConfig& c = *config_ptr;
             c.scene = GivenScene(c.scene_argument);
             c.images.output = c.output;
+            c.images.material = c.material;
             if (c.output.empty() == !c.images.into_scene) {
               throw InputError("render: give exactly one of --output, --into-scene");
             }

@@ -36,6 +36,13 @@ std::string ViewNamedPath(const std::string& output, const ImageSetSpec& spec, s
   return named.string();
 }
 
+void CheckMapsFitViews(const Scene& scene, const MaterialMaps& maps, const std::string& material) {
+  if (maps.empty()) return;
+  int width = 0, height = 0;
+  ResolveImageSize(*scene.images, &width, &height);
+  CheckMapsSize(maps, width, height, material, scene.file.string() + "'s views");
+}
+
 int RenderImageViews(const Scene& scene, const Material& material, const MaterialMaps& maps,
                      const RenderImagesConfig& config) {
   const ImageSetSpec& spec = *scene.images;
@@ -52,10 +59,10 @@ int RenderImageViews(const Scene& scene, const Material& material, const Materia
                                       : fs::path(NumberedPath(config.output, v)));
     CheckNotAnInput(paths.back());
   }
+  CheckMapsFitViews(scene, maps, config.material);
   int width = 0, height = 0;
   ResolveImageSize(spec, &width, &height);
   const ViewGeometry geometry = ComputeViewGeometry(scene, width, height);
-  CheckMapsSize(maps, width, height, "the material", scene.file.string() + "'s views");
   const std::vector<ImageRgb> views = PredictViews(scene, geometry, material, maps);
   for (size_t v = 0; v < views.size(); ++v) {
     WriteViewImage(paths[v], views[v], spec, spec.views[v], config.bits);

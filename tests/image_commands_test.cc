@@ -1,14 +1,17 @@
 // Tests of the image commands (cli/render_images.cc, cli/compare_command.cc,
 // cli/import_command.cc, fit/fit_scene.cc) through the binary: render views, fit from them with
 // the exclusion counts in the output, compare, and the errors a user sees.
+#include <ImfFrameBuffer.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "image_bombs.h"
 #include "process_util.h"
@@ -171,6 +174,63 @@ TEST_F(ImageCommandsTest, ImagesThatWouldExhaustMemoryAreRefusedAtTheirHeader) {
         RunPhongfit({"check", scene_file.string(), "--max-pixels", "1000000000"}, limited);
     EXPECT_EQ(raised.exit_code, 2) << name << ": " << raised.err;
     EXPECT_EQ(raised.err.find("internal error"), std::string::npos) << raised.err;
+  }
+}
+
+// A size × size OpenEXR image of one value in every channel, NaN included (WriteExr would write
+// a NaN as 0: the tool never writes one, but a material's maps may come from anywhere).
+void WriteUniformExr(const fs::path& path, int size, float value) {
+  std::vector<float> rgb(3 * static_cast<size_t>(size) * size, value);
+  Imf::Header header(size, size);
+  const char* names[] = {"R", "G", "B"};
+  for (const char* name : names) header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+  Imf::OutputFile file(path.c_str(), header);
+  Imf::FrameBuffer frame_buffer;
+  for (int c = 0; c < 3; ++c) {
+    frame_buffer.insert(names[c], Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(rgb.data() + c),
+                                             3 * sizeof(float), 3 * sizeof(float) * size));
+  }
+  file.setFrameBuffer(frame_buffer);
+  file.writePixels(size);
+}
+
+// check -m reads the material's maps as render does (issue 31, item 14: it said "ok" for every
+// broken-map material): a missing map file, a NaN in a map and maps of another size than the
+// views are errors, exit 2, each named as render names it; good maps pass.
+TEST_F(ImageCommandsTest, CheckReadsTheMaterialsMapsAsRenderDoes) {
+  const std::string scene = (dir_ / "scene.json").string();
+  ASSERT_EQ(ExitCodeOf("render --scene " + scene + " -m " + material_ + " --into-scene"), 0);
+  struct Case {
+    std::string name;  // the map is <name>.kd.exr, not written where size is 0
+    int size;
+    float value;
+    std::string error;  // what the error says; "" for good maps
+  };
+  const std::vector<Case> cases = {
+      {"missing", 0, 0.0f, "missing.kd.exr"},
+      {"nan", 64, std::numeric_limits<float>::quiet_NaN(), "a reflectance must be finite"},
+      {"small", 32, 0.5f, "the maps are 32×32 pixels, but " + scene + "'s views are 64×64"},
+      {"good", 64, 0.5f, ""}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    nlohmann::json material = ReadJson(material_);
+    material["maps"] = {{"kd", c.name + ".kd.exr"}};
+    const fs::path material_file = dir_ / (c.name + ".json");
+    std::ofstream(material_file) << material.dump();
+    if (c.size > 0) WriteUniformExr(dir_ / (c.name + ".kd.exr"), c.size, c.value);
+    const std::string check = "check -q " + scene + " -m " + material_file.string();
+    const std::string render = "render --scene " + scene + " -m " + material_file.string() +
+                               " -o " + (dir_ / (c.name + "_out.exr")).string();
+    if (c.error.empty()) {
+      EXPECT_EQ(ExitCodeOf(check), 0) << last_err;
+      EXPECT_EQ(ExitCodeOf(render), 0) << last_err;
+      continue;
+    }
+    EXPECT_EQ(ExitCodeOf(check), 2) << last_err;
+    EXPECT_NE(last_err.find(c.error), std::string::npos) << last_err;
+    const std::string check_error = last_err;
+    EXPECT_EQ(ExitCodeOf(render), 2) << last_err;
+    EXPECT_EQ(last_err, check_error);  // the same error, by the same code
   }
 }
 
