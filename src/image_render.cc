@@ -1,13 +1,29 @@
 #include "phongfit/image/image_render.h"
 
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
 #include "phongfit/core/error.h"
+#include "util/format.h"
 
 namespace phongfit {
 
 namespace {
+
+// A float image holds the values: one past a float's range would become inf, which no file may
+// hold (OpenEXR's writer puts 0 there, integer files clip it). The message is made only here.
+bool FitsAFloat(double value) { return std::abs(value) <= std::numeric_limits<float>::max(); }
+
+[[noreturn]] void FailBeyondAFloat(double value, const std::filesystem::path& file, size_t pixel,
+                                   int width, int channel, const std::string& what) {
+  throw InputError(file.string() + ": pixel (" + std::to_string(pixel % width) + ", " +
+                   std::to_string(pixel / width) + "): the " + what + " " + "rgb"[channel] +
+                   " is " + FormatShort(value) + ", beyond the range of a float (" +
+                   FormatShort(std::numeric_limits<float>::max()) +
+                   "): are the material's or the light's values too large?");
+}
 
 // PredictViews, each view v seeing geometry_of(v) from its own camera.
 template <typename GeometryOf>
@@ -51,7 +67,13 @@ std::vector<ImageRgb> PredictViewsFrom(const Scene& scene, const GeometryOf& geo
       const Rgb rgb = Shade(maps.empty() ? material : maps.At(material, map_index), g,
                             shadowed[k] ? blocked : lighting);
       float* out = image.Pixel(geometry.pixel[k]);
-      for (int c = 0; c < 3; ++c) out[c] = static_cast<float>(rgb[c]);
+      for (int c = 0; c < 3; ++c) {
+        if (!FitsAFloat(rgb[c])) {
+          FailBeyondAFloat(rgb[c], spec.views[v].file, geometry.pixel[k], geometry.width, c,
+                           "predicted");
+        }
+        out[c] = static_cast<float>(rgb[c]);
+      }
     }
   }
   return views;
@@ -86,7 +108,13 @@ void WriteViewImage(const std::filesystem::path& path, const ImageRgb& predicted
     float* p = recorded.Pixel(i);
     for (int c = 0; c < 3; ++c) {
       // The scale is positive (image_spec.cc), so the division is defined.
-      p[c] = static_cast<float>(EncodeLinearValue(p[c] / view.scale[c], stored_bits, spec));
+      const double stored = EncodeLinearValue(p[c] / view.scale[c], stored_bits, spec);
+      // A small scale can take a value past a float's range.
+      if (!FitsAFloat(stored)) {
+        FailBeyondAFloat(stored, path, i, recorded.width, c,
+                         "stored value (the predicted over the view's scale) of");
+      }
+      p[c] = static_cast<float>(stored);
     }
   }
   if (stored_bits == 0) {

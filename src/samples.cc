@@ -790,18 +790,21 @@ SampleSet ReadSamplesCsv(const fs::path& path, size_t num_lights,
   return samples;
 }
 
-void CheckSamplesWritable(const fs::path& path, const SampleSet& samples) {
-  // No NaN or infinity leaves the tool: refuse before anything is written.
-  for (size_t i = 0; i < samples.size(); ++i) {
-    const Rgb& v = samples.value[i];
+void CheckValuesFinite(const std::string& what, const std::vector<Rgb>& values) {
+  for (size_t i = 0; i < values.size(); ++i) {
     for (int c = 0; c < 3; ++c) {
-      if (!std::isfinite(v[c])) {
-        throw InputError(path.string() + ": not written: sample " + std::to_string(i) + "'s " +
-                         std::string(kColumnNames[kR + c]) + " is " + std::to_string(v[c]) +
+      if (!std::isfinite(values[i][c])) {
+        throw InputError(what + ": sample " + std::to_string(i) + "'s " +
+                         std::string(kColumnNames[kR + c]) + " is " + std::to_string(values[i][c]) +
                          " (are the material's or the lights' values too large?)");
       }
     }
   }
+}
+
+void CheckSamplesWritable(const fs::path& path, const SampleSet& samples) {
+  // No NaN or infinity leaves the tool: refuse before anything is written.
+  CheckValuesFinite(path.string() + ": not written", samples.value);
 }
 
 void WriteSamplesCsv(const fs::path& path, const SampleSet& samples) {

@@ -234,4 +234,22 @@ TEST_F(ImageCommandsTest, CheckReadsTheMaterialsMapsAsRenderDoes) {
   }
 }
 
+// A prediction beyond a float's range is refused, naming the view and the value, rather than
+// written to OpenEXR as 0 (issue 31, item 15: a light of 1e40 rendered 1909 of 2502 lit pixels
+// black, exit 0); nothing is written.
+TEST_F(ImageCommandsTest, RenderRefusesValuesBeyondAFloatsRange) {
+  nlohmann::json scene = ReadJson(dir_ / "scene.json");
+  scene["lights"][0]["diffuse"] = {1e40, 1e40, 1e40};
+  const fs::path scene_file = dir_ / "bright.json";
+  std::ofstream(scene_file) << scene.dump();
+  EXPECT_EQ(ExitCodeOf("render --scene " + scene_file.string() + " -m " + material_ + " -o " +
+                       (dir_ / "out.exr").string()),
+            2)
+      << last_err;
+  EXPECT_NE(last_err.find("view_0.exr: pixel ("), std::string::npos) << last_err;
+  EXPECT_NE(last_err.find("e+"), std::string::npos) << last_err;  // the value, briefly
+  EXPECT_NE(last_err.find("beyond the range of a float"), std::string::npos) << last_err;
+  for (const char* name : {"out_000.exr", "out_001.exr"}) EXPECT_FALSE(fs::exists(dir_ / name));
+}
+
 }  // namespace

@@ -363,6 +363,7 @@ py::dict Synth(const py::object& scene_argument, const std::optional<std::string
     py::gil_scoped_release release;
     samples = Synthesize(scene, material, options);
   }
+  CheckValuesFinite("synth", samples.value);  // as phongfit synth refuses to write them
   return SampleSetToColumns(samples);
 }
 
@@ -382,6 +383,7 @@ py::array_t<double> Render(const py::object& scene_argument,
     py::gil_scoped_release release;
     *values = RenderSampleView(scene, material, view);
   }
+  CheckValuesFinite("render", *values);  // as phongfit render refuses to write them
   const auto n = static_cast<py::ssize_t>(values->size());
   return RgbArray(std::move(values), {n});
 }

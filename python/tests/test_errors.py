@@ -1,6 +1,7 @@
 """Every malformed input is a ValueError (phongfit.InputError) whose message names the field and
 the value, as the command line's does."""
 import json
+import subprocess
 
 import numpy as np
 import pytest
@@ -203,3 +204,29 @@ def test_image_scene_with_a_missing_view(repo, tmp_path):
 
 def test_load_samples_of_a_scene_without_images(scene):
     expect_error(lambda: phongfit.load_samples(scene), "no images block")
+
+
+def test_predictions_beyond_a_double_raise_as_the_command_line_refuses(binary, tmp_path, scene,
+                                                                        material, samples):
+    """A prediction past a double's range (lights near 1e308) raises rather than coming back as
+    inf (issue 31, item 15), with the message `phongfit synth` gives for it."""
+    bright = json.loads(json.dumps(scene))
+    bright["ambient"] = [1.7e308] * 3
+    for light in bright["lights"]:
+        light["diffuse"] = light["specular"] = [1.7e308] * 3
+    material.update(ka=[1, 1, 1], kd=[1, 1, 1],
+                    attenuation={"constant": 1, "linear": 0, "quadratic": 0})
+    expect_error(lambda: phongfit.render(bright, material, samples), "render: sample ", "is inf",
+                 "are the material's or the lights' values too large?")
+    message = expect_error(lambda: phongfit.synth(bright, material, 10, seed=3), "synth: sample ",
+                           "is inf", "are the material's or the lights' values too large?")
+    (tmp_path / "scene.json").write_text(json.dumps(bright))
+    (tmp_path / "material.json").write_text(json.dumps(material))
+    run = subprocess.run([binary, "synth", "--scene", tmp_path / "scene.json", "-m",
+                          tmp_path / "material.json", "-n", "10", "--seed", "3", "-o",
+                          tmp_path / "out.csv"], capture_output=True, text=True)
+    assert run.returncode == 2, run.stderr
+    # The same sample and words; the command line names the file it did not write.
+    assert "out.csv: not written: " + message.removeprefix("synth: ") in run.stderr, (
+        message, run.stderr)
+    assert not (tmp_path / "out.csv").exists()

@@ -82,6 +82,12 @@ struct SampleView {
 // InputError naming the view, the column, the row (counted from 0) and the value.
 void CheckSampleView(const SampleView& view, size_t num_lights);
 
+// InputError unless every channel of every value is finite (no NaN or infinity leaves the tool: a
+// light or material value near 1e308 overflows a double): "<what>: sample i's r is inf (are the
+// material's or the lights' values too large?)", i counted from 0. The sample writers refuse with
+// it before writing anything; Python's render() and synth() before returning.
+void CheckValuesFinite(const std::string& what, const std::vector<Rgb>& values);
+
 // One row of samples as a reader hands it on, checked: light a valid index, normal of unit length,
 // weight ≥ 0 (1 where the input has no weight column). `viewer` is null where the input has no
 // viewer columns. `row` counts the data rows from 0 (for messages).
