@@ -596,9 +596,9 @@ void CheckHasUvs(const Scene& scene, const RayTracer* mesh) {
   const ImageGeometry& g = scene.images->geometry;
   const std::string why = ": texture-space maps (--map-size) need each pixel's texture coordinate";
   if (g.type == ImageGeometry::Type::kMesh) {
-    if (!mesh->mesh().HasUvs()) {
-      throw InputError(g.mesh.string() + why + ", and the mesh has no UVs");
-    }
+    const TriangleMesh& m = mesh->mesh();
+    if (!m.HasUvs() && !m.uvs_missing.empty()) throw InputError(m.uvs_missing + why);
+    if (!m.HasUvs()) throw InputError(g.mesh.string() + why + ", and the mesh has no UVs");
   } else if (g.type == ImageGeometry::Type::kMaps) {
     if (!g.uv_map) {
       throw InputError(scene.file.string() + ": images.geometry.maps" + why +

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <assimp/Importer.hpp>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -72,6 +73,63 @@ size_t FirstNonFiniteLine(const fs::path& path) {
   throw InputError(file.string() + ": face " + std::to_string(face) + " refers to vertex " +
                    std::to_string(index) + ", and the mesh has " + std::to_string(num_vertices) +
                    " (vertices count from 0)");
+}
+
+bool IsObjPath(const fs::path& path) {
+  std::string ext = path.extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".obj";
+}
+
+// What assimp's OBJ reader does not say, from the file's text: a `vt` holding a number that is not
+// finite (assimp reads "nan" there as 0) is refused with its line; a face without texture
+// coordinates (no vt index) among faces with them, whose corners assimp puts at UV (0, 0), is
+// returned as the first such face's line and their count ("" where every face has them, or none).
+std::string CheckObjTextureCoordinates(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  size_t number = 0, faces = 0, without = 0, first_without = 0;
+  auto is_space = [](char c) { return c == ' ' || c == '\t' || c == '\r'; };
+  while (std::getline(in, line)) {
+    ++number;
+    size_t i = 0;
+    while (i < line.size() && is_space(line[i])) ++i;
+    const bool vt = line.compare(i, 2, "vt") == 0 && i + 2 < line.size() && is_space(line[i + 2]);
+    const bool face = line.compare(i, 1, "f") == 0 && i + 1 < line.size() && is_space(line[i + 1]);
+    if (!vt && !face) continue;
+    i += vt ? 2 : 1;
+    bool corner_without = false;
+    while (true) {
+      while (i < line.size() && is_space(line[i])) ++i;
+      if (i >= line.size() || line[i] == '#') break;
+      size_t end = i;
+      while (end < line.size() && !is_space(line[end])) ++end;
+      const std::string token = line.substr(i, end - i);
+      i = end;
+      if (vt) {
+        char* parsed = nullptr;
+        const double value = std::strtod(token.c_str(), &parsed);
+        if (parsed != token.c_str() && *parsed == '\0' && !std::isfinite(value)) {
+          throw InputError(path.string() + ":" + std::to_string(number) +
+                           ": a vertex has a non-finite UV \"" + token +
+                           "\" (every coordinate must be a finite number)");
+        }
+      } else {
+        // v, v/vt, v/vt/vn or v//vn: the texture coordinate is the second field.
+        const size_t slash = token.find('/');
+        corner_without = corner_without || slash == std::string::npos ||
+                         slash + 1 == token.size() || token[slash + 1] == '/';
+      }
+    }
+    if (face) {
+      ++faces;
+      if (corner_without && without++ == 0) first_without = number;
+    }
+  }
+  if (without == 0 || without == faces) return "";
+  return path.string() + ":" + std::to_string(first_without) +
+         ": a face has no texture coordinates (no vt index; " + std::to_string(without) + " of " +
+         std::to_string(faces) + " faces have none)";
 }
 
 glm::dvec3 Transform(const aiMatrix4x4& m, const aiVector3D& v) {
@@ -188,6 +246,7 @@ TriangleMesh ReadMesh(const fs::path& path) {
   if (!fs::is_regular_file(path)) {
     throw InputError(path.string() + ": no such mesh file (OBJ or PLY)");
   }
+  const std::string uvs_missing = IsObjPath(path) ? CheckObjTextureCoordinates(path) : "";
   Assimp::Importer importer;
   // No normals are generated: a file without them is flat-shaded with face normals, computed from
   // the triangle, which is what a polygon soup means.
@@ -218,6 +277,11 @@ TriangleMesh ReadMesh(const fs::path& path) {
   }
   if (scene->mRootNode != nullptr) {
     AppendNode(*scene, *scene->mRootNode, aiMatrix4x4(), &mesh, with_normals, with_uvs);
+  }
+  // Faces without UVs among faces with them: no UVs, rather than some at (0, 0), and why.
+  if (!uvs_missing.empty()) {
+    mesh.uv.clear();
+    mesh.uvs_missing = uvs_missing;
   }
   // Non-finite values first: a NaN vertex makes its triangles' areas NaN, and they would be
   // dropped as degenerate without a word. The indices are in range: AppendNode checked them.

@@ -148,6 +148,37 @@ TEST(ReadMeshTest, BadFilesNameTheFile) {
   EXPECT_NE(missing.find("missing.obj: no such mesh file"), std::string::npos) << missing;
 }
 
+// An OBJ face without texture coordinates (no vt index) among faces with them: assimp gives its
+// corners UV (0, 0), which the texture-space fit pooled into one texel (issue 31, item 18). The
+// mesh is read without UVs, and says which face lacks them; a `vt` holding a non-finite number
+// is refused with its line (assimp reads "nan" there as 0).
+TEST(ReadMeshTest, ObjFacesWithoutTextureCoordinatesLeaveTheMeshWithoutUvs) {
+  const fs::path dir = TempDir("partial_uv");
+  const fs::path partial = dir / "partial.obj";
+  std::ofstream(partial) << "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+                         << "vt 0 0\nvt 1 0\nvt 1 1\n"
+                         << "f 1/1 2/2 3/3\nf 1 3 4\n";
+  const TriangleMesh mesh = ReadMesh(partial);
+  EXPECT_EQ(mesh.NumTriangles(), 2u);
+  EXPECT_FALSE(mesh.HasUvs());
+  EXPECT_EQ(mesh.uvs_missing.rfind(partial.string() + ":9: ", 0), 0u) << mesh.uvs_missing;
+  EXPECT_NE(mesh.uvs_missing.find("1 of 2 faces"), std::string::npos) << mesh.uvs_missing;
+  // Every face with its texture coordinates: the UVs are read, and nothing is missing.
+  std::ofstream(dir / "full.obj") << "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\n"
+                                  << "f 1/1 2/2 3/3\n";
+  const TriangleMesh full = ReadMesh(dir / "full.obj");
+  EXPECT_TRUE(full.HasUvs());
+  EXPECT_EQ(full.uvs_missing, "");
+  for (const char* value : {"nan", "inf", "-inf", "1e999"}) {
+    SCOPED_TRACE(value);
+    const fs::path path = dir / "nan_uv.obj";
+    std::ofstream(path) << "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt " << value << " 0\nvt 0 1\n"
+                        << "f 1/1 2/2 3/3\n";
+    const std::string error = ErrorOf([&] { ReadMesh(path); });
+    EXPECT_EQ(error.rfind(path.string() + ":5: a vertex has a non-finite UV", 0), 0u) << error;
+  }
+}
+
 // A PLY face index that names no vertex is refused with the index, before any vertex is read
 // through it (it crashed the reader: the degenerate-triangle pass read the vertices first). ASCII
 // PLY, whose indices assimp passes through unchecked: -1 (read as 2^32 - 1) and 7 of 3.

@@ -15,6 +15,7 @@
 #include <glm/geometric.hpp>
 #include <iterator>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -330,6 +331,50 @@ TEST(TexelMapsTest, GeometryWithoutUvsIsRefused) {
     EXPECT_NE(std::string(e.what()).find("no UVs"), std::string::npos) << e.what();
   }
   // Rendering texture-space maps on it is refused as well.
+  EXPECT_THROW(PredictViews(scene, ComputeViewGeometry(scene, kImageSize, kImageSize),
+                            testing::MakeMaterial(25.0), TruthMaps()),
+               InputError);
+}
+
+// A mesh some of whose faces have no texture coordinates (OBJ faces without vt, whose corners
+// assimp puts at UV (0, 0), all in one texel: issue 31, item 18) is refused in texture space,
+// naming the file and the first such face's line; so is rendering texture-space maps on it.
+TEST(TexelMapsTest, MeshWithFacesWithoutUvsIsRefused) {
+  const fs::path dir = TempDir("partial_uv");
+  const Scene scene = ReadScene(WriteScene(dir, UvSphere({0, 0, 0}, 1.0, 12, 24)));
+  // The first half of the faces written without their vt indices: "f a/a/a" as "f a//a".
+  std::ifstream in(dir / "sphere.obj");
+  std::string text, line;
+  size_t faces = 0, first_face_line = 0, line_number = 0;
+  while (std::getline(in, line)) {
+    ++line_number;
+    if (line.rfind("f ", 0) == 0 && faces++ < 24 * 12 / 2) {
+      if (first_face_line == 0) first_face_line = line_number;
+      std::string stripped = "f";
+      std::istringstream corners(line.substr(2));
+      std::string corner;
+      while (corners >> corner) {
+        const size_t slash = corner.find('/');
+        stripped += " " + corner.substr(0, slash) + "/" + corner.substr(corner.rfind('/'));
+      }
+      line = stripped;
+    }
+    text += line + "\n";
+  }
+  in.close();
+  std::ofstream(dir / "sphere.obj") << text;
+  RenderViews(scene, testing::MakeMaterial(25.0), MaterialMaps());
+  VaryingParameters vary;
+  vary.kd = true;
+  try {
+    FitSceneVarying(scene, ShadingModel::kBlinnPhong, FitOptions(), vary, kMapSize);
+    ADD_FAILURE() << "a mesh with faces without UVs was fitted in texture space";
+  } catch (const InputError& e) {
+    const std::string where =
+        (dir / "sphere.obj").string() + ":" + std::to_string(first_face_line) + ": ";
+    EXPECT_NE(std::string(e.what()).find(where), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("no texture coordinates"), std::string::npos) << e.what();
+  }
   EXPECT_THROW(PredictViews(scene, ComputeViewGeometry(scene, kImageSize, kImageSize),
                             testing::MakeMaterial(25.0), TruthMaps()),
                InputError);

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
+#include <string>
 #include <vector>
 
 namespace phongfit {
@@ -21,6 +22,10 @@ struct TriangleMesh {
   // vertex is flat-shaded too.
   std::vector<glm::dvec3> normal;
   std::vector<glm::dvec2> uv;  // per vertex (the first UV channel), or empty where there is none
+  // Why a file with texture coordinates is read without UVs: some of its faces have none (an OBJ
+  // face without vt indices, which assimp puts at UV (0, 0)). "file:line: ..." naming the first
+  // such face, or empty.
+  std::string uvs_missing;
   std::vector<std::array<uint32_t, 3>> triangle;  // vertex indices, in the file's winding
 
   size_t NumTriangles() const { return triangle.size(); }
@@ -32,7 +37,8 @@ struct TriangleMesh {
 // file's node transforms applied; polygons are triangulated, points and lines dropped, and
 // zero-area triangles (no normal, never hit) dropped too. Throws InputError naming the file: for
 // one assimp cannot read (with assimp's message), one with no triangles, or a non-finite vertex
-// position, normal or UV (with the line of a text file where it is found).
+// position, normal or UV (with the line of a text file where it is found). An OBJ file some of
+// whose faces have texture coordinates and some not is read without UVs (uvs_missing says why).
 TriangleMesh ReadMesh(const std::filesystem::path& path);
 
 // Checks a mesh made in memory as ReadMesh checks a file's (`mesh.file` names it in messages):
