@@ -2,7 +2,10 @@
 
 #include <glog/logging.h>
 
+#include <charconv>
+#include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <system_error>
 
 #include "file_util.h"
@@ -53,7 +56,18 @@ void AddMaxPixelsOption(CLI::App* command) {
           },
           "pixels (width x height) an image may have; a larger one is refused before it is "
           "decoded")
-      ->check(CLI::PositiveNumber)
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            // Parsed here, whole: CLI::PositiveNumber's message quoted the range of a double
+            // (309 digits), and 2^64 passed it.
+            uint64_t value = 0;
+            const char* end = text.data() + text.size();
+            const auto [stop, error] = std::from_chars(text.data(), end, value);
+            if (error == std::errc() && stop == end && value >= 1) return "";
+            return "expected a whole number from 1 to " +
+                   std::to_string(std::numeric_limits<uint64_t>::max()) + ", got '" + text + "'";
+          },
+          "PIXELS"))
       ->default_str(std::to_string(ImageLimits().max_pixels));
 }
 

@@ -335,5 +335,25 @@ TEST_F(CliTest, MaterialJsonReadsInOrderAndTruthShowsStandardErrors) {
       << run.err;
 }
 
+// --max-pixels takes a whole number from 1 to 2^64 - 1, and a value outside says so in a line a
+// person reads (issue 31, item 20: 0 was said to be outside "0.000000 to 1797…", 309 digits, and
+// 2^64 was accepted).
+TEST_F(CliTest, MaxPixelsOutsideItsRangeIsRefusedReadably) {
+  for (const std::string value : {"0", "18446744073709551616", "1.5", "many"}) {
+    SCOPED_TRACE(value);
+    const CommandRun run = Phongfit("check " + Example("scene.json") + " --max-pixels " + value);
+    EXPECT_EQ(run.exit_code, 2) << run.err;
+    EXPECT_NE(run.err.find("--max-pixels"), std::string::npos) << run.err;
+    EXPECT_NE(run.err.find("a whole number from 1 to 18446744073709551615"), std::string::npos)
+        << run.err;
+    EXPECT_NE(run.err.find(value), std::string::npos) << run.err;
+    EXPECT_LT(run.err.size(), 300u) << run.err;
+  }
+  // The largest is taken (check goes on to the samples, which this folder lacks).
+  const CommandRun largest =
+      Phongfit("check -q " + Example("scene.json") + " --max-pixels 18446744073709551615");
+  EXPECT_EQ(largest.err.find("--max-pixels"), std::string::npos) << largest.err;
+}
+
 }  // namespace
 }  // namespace phongfit
