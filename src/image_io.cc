@@ -75,9 +75,17 @@ ImageRgb ReadExr(const fs::path& path) {
                      channels.findChannel("B") != nullptr;
     const bool grey = !rgb && channels.findChannel("Y") != nullptr;
     if (!rgb && !grey) {
+      // The first few names and how many there are: a header may list thousands (one of
+      // 10,000 channels made a 69 KB message).
+      constexpr size_t kNamesShown = 8;
+      size_t count = 0;
       std::string names;
-      for (auto it = channels.begin(); it != channels.end(); ++it) {
-        names += (names.empty() ? "" : ", ") + std::string(it.name());
+      for (auto it = channels.begin(); it != channels.end(); ++it, ++count) {
+        if (count < kNamesShown) names += (names.empty() ? "" : ", ") + std::string(it.name());
+      }
+      if (count > kNamesShown) {
+        names = std::to_string(count) + ": " + names + ", … and " +
+                std::to_string(count - kNamesShown) + " more";
       }
       throw InputError(path.string() + ": an OpenEXR image needs channels R, G, B or Y (has " +
                        (names.empty() ? "none" : names) + ")");

@@ -252,4 +252,26 @@ TEST_F(ImageCommandsTest, RenderRefusesValuesBeyondAFloatsRange) {
   for (const char* name : {"out_000.exr", "out_001.exr"}) EXPECT_FALSE(fs::exists(dir_ / name));
 }
 
+// An OpenEXR view with 10,000 channels and none of R, G, B or Y is refused in a line a person
+// reads: the first channels named and how many more (issue 31, item 20: the error listed all
+// 10,000, 69 KB).
+TEST_F(ImageCommandsTest, ManyChannelsAreListedBriefly) {
+  Imf::Header header(1, 1);
+  for (int c = 0; c < 10000; ++c) {
+    header.channels().insert("c" + std::to_string(c), Imf::Channel(Imf::FLOAT));
+  }
+  { Imf::OutputFile file((dir_ / "wide.exr").c_str(), header); }  // the header is what is read
+  nlohmann::json scene = ReadJson(dir_ / "scene.json");
+  scene["images"]["size"] = {1, 1};
+  scene["images"]["views"] = {{{"file", "wide.exr"}, {"light", 0}}};
+  std::ofstream(dir_ / "wide.json") << scene.dump();
+  EXPECT_EQ(ExitCodeOf("check -q " + (dir_ / "wide.json").string()), 2) << last_err;
+  EXPECT_NE(
+      last_err.find("wide.exr: an OpenEXR image needs channels R, G, B or Y (has 10000: c0, "),
+      std::string::npos)
+      << last_err.substr(0, 500);
+  EXPECT_NE(last_err.find(", … and 9992 more)"), std::string::npos) << last_err.substr(0, 500);
+  EXPECT_LT(last_err.size(), 1000u) << last_err.substr(0, 500);
+}
+
 }  // namespace
