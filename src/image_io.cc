@@ -101,6 +101,7 @@ ImageRgb ReadExr(const fs::path& path) {
     file.setFrameBuffer(frame_buffer);
     file.readPixels(data_window.min.y, data_window.max.y);
     if (grey) {
+      image.channels = 1;
       for (size_t i = 0; i < image.NumPixels(); ++i) {
         float* p = image.Pixel(i);
         p[1] = p[2] = p[0];
@@ -152,6 +153,7 @@ ImageRgb ReadWithOpenCv(const fs::path& path) {
                      std::to_string(channels));
   }
   ImageRgb image;
+  image.channels = channels == 1 ? 1 : 3;
   double scale = 1.0;
   switch (mat.depth()) {
     case CV_8U:

@@ -332,9 +332,19 @@ PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, const Camera& camer
         throw InputError(g.uv_map->string() +
                          ": a UV map must store floating-point values (OpenEXR: u in R, v in G)");
       }
+      if (uvs.channels != 3) {
+        throw InputError(g.uv_map->string() +
+                         ": a UV map needs u in R and v in G, and the file has one channel (grey)");
+      }
     }
     normals = ReadImage(g.normal_map);
     CheckSize(g.normal_map, normals, width, height);
+    // A grey file's one value would be x, y and z alike.
+    if (normals.channels != 3) {
+      throw InputError(g.normal_map.string() +
+                       ": a normal map needs three channels (x, y, z in R, G, B), and the file "
+                       "has one (grey)");
+    }
     if (g.position_map) {
       positions = ReadImage(*g.position_map);
       CheckSize(*g.position_map, positions, width, height);

@@ -15,6 +15,8 @@
 #include <filesystem>
 #include <glm/geometric.hpp>
 #include <limits>
+#include <string>
+#include <vector>
 
 #include "phongfit/core/error.h"
 #include "phongfit/fit/fit.h"
@@ -142,6 +144,35 @@ Scene PlaneScene(const fs::path& dir) {
     }
   })");
   return SceneFromJson(j, dir / "scene.json");
+}
+
+// A one-channel (grey) normal map is refused, naming the file (issue 31, item 20: it was read as
+// x = y = z, so a grey of 1/√3 gave every pixel the normal (1, 1, 1)/√3).
+TEST(PixelGeometryTest, OneChannelNormalMapIsRefused) {
+  const fs::path dir = TempDir("grey_normals");
+  std::vector<float> grey(3, static_cast<float>(1.0 / std::sqrt(3.0)));
+  {
+    Imf::Header header(3, 1);
+    header.channels().insert("Y", Imf::Channel(Imf::FLOAT));
+    Imf::OutputFile file((dir / "n.exr").c_str(), header);
+    Imf::FrameBuffer frame_buffer;
+    frame_buffer.insert("Y", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(grey.data()),
+                                        sizeof(float), 3 * sizeof(float)));
+    file.setFrameBuffer(frame_buffer);
+    file.writePixels(1);
+  }
+  ImageSetSpec spec;
+  spec.views.push_back({});
+  spec.geometry.type = ImageGeometry::Type::kMaps;
+  spec.geometry.normal_map = dir / "n.exr";
+  try {
+    ComputePixelGeometry(spec, 3, 1);
+    ADD_FAILURE() << "a one-channel normal map was read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find((dir / "n.exr").string() + ": a normal map needs"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(ImageSamplesTest, ExcludesAndCountsMaskedNanSaturatedAndDarkPixels) {

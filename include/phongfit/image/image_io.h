@@ -21,6 +21,8 @@ struct ImageRgb {
   // floating-point values (OpenEXR, float TIFF) and `rgb` holds them unchanged.
   int bits = 0;
   std::vector<float> rgb;  // 3 per pixel (R, G, B), row-major from the top row
+  // The file's colour channels: 3, or 1 for a grey file (its value in R, G and B alike).
+  int channels = 3;
 
   size_t NumPixels() const { return static_cast<size_t>(width) * static_cast<size_t>(height); }
   const float* Pixel(size_t index) const { return rgb.data() + 3 * index; }
