@@ -332,9 +332,19 @@ PixelGeometry ComputePixelGeometry(const ImageSetSpec& spec, const Camera& camer
         throw InputError(g.uv_map->string() +
                          ": a UV map must store floating-point values (OpenEXR: u in R, v in G)");
       }
+      if (uvs.channels != 3) {
+        throw InputError(g.uv_map->string() +
+                         ": a UV map needs u in R and v in G, and the file has one channel (grey)");
+      }
     }
     normals = ReadImage(g.normal_map);
     CheckSize(g.normal_map, normals, width, height);
+    // A grey file's one value would be x, y and z alike.
+    if (normals.channels != 3) {
+      throw InputError(g.normal_map.string() +
+                       ": a normal map needs three channels (x, y, z in R, G, B), and the file "
+                       "has one (grey)");
+    }
     if (g.position_map) {
       positions = ReadImage(*g.position_map);
       CheckSize(*g.position_map, positions, width, height);
@@ -596,9 +606,9 @@ void CheckHasUvs(const Scene& scene, const RayTracer* mesh) {
   const ImageGeometry& g = scene.images->geometry;
   const std::string why = ": texture-space maps (--map-size) need each pixel's texture coordinate";
   if (g.type == ImageGeometry::Type::kMesh) {
-    if (!mesh->mesh().HasUvs()) {
-      throw InputError(g.mesh.string() + why + ", and the mesh has no UVs");
-    }
+    const TriangleMesh& m = mesh->mesh();
+    if (!m.HasUvs() && !m.uvs_missing.empty()) throw InputError(m.uvs_missing + why);
+    if (!m.HasUvs()) throw InputError(g.mesh.string() + why + ", and the mesh has no UVs");
   } else if (g.type == ImageGeometry::Type::kMaps) {
     if (!g.uv_map) {
       throw InputError(scene.file.string() + ": images.geometry.maps" + why +
