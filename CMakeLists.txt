@@ -29,7 +29,7 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
 find_package(glm REQUIRED)
 find_package(Threads REQUIRED)
-# .npz samples: zlib inflates np.savez_compressed archives (src/samples_npz.cc).
+# .npz samples: zlib inflates np.savez_compressed archives (src/npz_zip.h).
 find_package(ZLIB REQUIRED)
 # Images: OpenEXR for .exr, OpenCV for PNG / JPEG / TIFF (see cmake/FindOpenCVSplit.cmake).
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
@@ -71,10 +71,13 @@ add_library(phongfit_core
   src/material_io.cc
   src/material_maps.cc
   src/model.cc
+  src/npy_array.cc
+  src/npz_zip.cc
   src/prediction_error.cc
   src/progress.cc
   src/samples.cc
   src/samples_npz.cc
+  src/samples_npz_read.cc
   src/scene.cc
   src/shading.cc
   src/synth.cc)

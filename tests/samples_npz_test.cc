@@ -1,6 +1,7 @@
-// Samples as a NumPy archive (src/samples_npz.cc): the .npz round trip is exact and gives the CSV
-// path's rows bit for bit; what NumPy writes (np.savez_compressed, mixed dtypes, either byte
-// order) is read; every malformed archive is a clear error naming the file and the array, exit 2.
+// Samples as a NumPy archive (src/samples_npz.cc, src/samples_npz_read.cc): the .npz round trip is
+// exact and gives the CSV path's rows bit for bit; what NumPy writes (np.savez_compressed, mixed
+// dtypes, either byte order) is read; every malformed archive is a clear error naming the file and
+// the array, exit 2.
 #include <gtest/gtest.h>
 #include <zlib.h>
 
@@ -78,7 +79,7 @@ TEST(SamplesNpzTest, RoundTripIsExactAndMatchesTheCsvPath) {
   }
 }
 
-// Rows a block of the reader (src/samples_npz.cc kBlockRows), in both ways of reading.
+// Rows a block of the reader (src/samples_npz_read.cc kBlockRows), in both ways of reading.
 constexpr size_t kBlockRows = 8192;
 
 // The rows of an archive of several blocks are the same on any number of threads, and of several
