@@ -76,6 +76,7 @@ add_library(phongfit_core
   src/prediction_error.cc
   src/progress.cc
   src/samples.cc
+  src/samples_csv.cc
   src/samples_npz.cc
   src/samples_npz_read.cc
   src/scene.cc

@@ -55,6 +55,11 @@ inline bool IsLightIndex(double light, size_t num_lights) {
   return light >= 0 && light == std::floor(light) && light < static_cast<double>(num_lights);
 }
 
+// What a cell's value should have been, in the CSV reader's and CheckSampleView's messages.
+constexpr std::string_view kFiniteProblem = "expected a finite number";
+constexpr std::string_view kWeightProblem = "expected a non-negative weight";
+constexpr std::string_view kNormalProblem = "cannot be normalised";
+
 // Why a light index is refused, for messages.
 std::string LightIndexExpectation(size_t num_lights);
 
