@@ -139,6 +139,9 @@ add_library(phongfit_fit
   fit/post_fit_checks.cc
   fit/sample_cost.cc
   fit/solve.cc
+  fit/uncertainty_covariance.cc
+  fit/uncertainty_curvature.cc
+  fit/uncertainty_sums.cc
   fit/varying/lobe.cc
   fit/varying/maps.cc
   fit/varying/pixel_choice.cc

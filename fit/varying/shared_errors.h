@@ -43,7 +43,7 @@ Eigen::MatrixXd SharedCovariance(const ProjectedSums& sums, const std::vector<in
 double StopDistance(const ProjectedSums& sums, const std::vector<int>& determined,
                     const std::array<double, kNumParameters>& theta, double sigma2);
 
-// Whether the lobe is measured, as the uniform fit judges it (estimate_uncertainty.cc:
+// Whether the lobe is measured, as the uniform fit judges it (uncertainty_curvature.cc:
 // FindActive, CheckHighlightSamples): kMinHighlightSamples rows must show the fitted highlight
 // above kVisibleHighlight of their value. Where none does (or the shininess's column is below
 // 1e-9 of the values' norm, ks ≈ 0), the shininess changes no value: it is named in

@@ -19,7 +19,7 @@
 namespace phongfit {
 
 // `requested` threads, or as many as the machine has where it is 0 (or less).
-// The chunk of the fit's sums over samples (fit/sample_cost.cc, fit/estimate_uncertainty.cc): large
+// The chunk of the fit's sums over samples (fit/sample_cost.cc, fit/uncertainty_sums.cc): large
 // enough that a thread's start-up is negligible, small enough that two cores get balanced work
 // from 1e5 samples up. One size for every such sum, so that chunk k is the same samples in each.
 constexpr size_t kSampleChunkSize = 16384;
