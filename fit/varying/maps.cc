@@ -4,6 +4,40 @@
 
 namespace phongfit::varying {
 
+namespace {
+
+// The warnings on the pixels FillMaps did not fit: lone-lit ones, channels no light reaches
+// anywhere (`seen` false), pixels lit in some channels only.
+void WarnOfPixelsNotFitted(const bool seen[3], size_t pixels, VaryingFitResult* result) {
+  const size_t lone = result->pixels_lone_lit;
+  if (lone > 0) {
+    result->warnings.push_back(
+        std::to_string(lone) +
+        " pixels' kd rest on one lit sample that could show a highlight, and the fit measured "
+        "none: a highlight there would be taken for kd, so they keep the shared kd (the fitted "
+        "map marks them 0)");
+  }
+  const char* names[3] = {"r", "g", "b"};
+  std::string unseen;
+  for (int c = 0; c < 3; ++c) {
+    if (!seen[c]) unseen += std::string(unseen.empty() ? "" : ", ") + "kd." + names[c];
+  }
+  if (!unseen.empty() && result->pixels_unlit < pixels) {
+    result->warnings.push_back(
+        "no light's diffuse part reaches any pixel in " + unseen +
+        ": no sample measures it, and every pixel keeps the shared value there");
+  }
+  if (result->pixels_partly_lit > 0) {
+    result->warnings.push_back(
+        std::to_string(result->pixels_partly_lit) +
+        " pixels are lit in some channels only (their lights have no diffuse part in the others): "
+        "their kd is not fitted (the maps keep the shared kd in the unlit channels, and the "
+        "fitted map marks them 0)");
+  }
+}
+
+}  // namespace
+
 void FillMaps(const PixelFitData& input, const PixelIndex& index,
               const std::vector<PixelOutcome>& outcomes, const Material& shared,
               const VaryingParameters& vary, bool highlight_unmeasured, VaryingFitResult* result) {
@@ -77,30 +111,7 @@ void FillMaps(const PixelFitData& input, const PixelIndex& index,
     maps.shininess[pixel] = std::exp(o.log_shininess);
     maps.shininess_standard_error[pixel] = o.shininess_standard_error;
   }
-  if (lone > 0) {
-    result->warnings.push_back(
-        std::to_string(lone) +
-        " pixels' kd rest on one lit sample that could show a highlight, and the fit measured "
-        "none: a highlight there would be taken for kd, so they keep the shared kd (the fitted "
-        "map marks them 0)");
-  }
-  const char* names[3] = {"r", "g", "b"};
-  std::string unseen;
-  for (int c = 0; c < 3; ++c) {
-    if (!seen[c]) unseen += std::string(unseen.empty() ? "" : ", ") + "kd." + names[c];
-  }
-  if (!unseen.empty() && result->pixels_unlit < index.size()) {
-    result->warnings.push_back(
-        "no light's diffuse part reaches any pixel in " + unseen +
-        ": no sample measures it, and every pixel keeps the shared value there");
-  }
-  if (result->pixels_partly_lit > 0) {
-    result->warnings.push_back(
-        std::to_string(result->pixels_partly_lit) +
-        " pixels are lit in some channels only (their lights have no diffuse part in the others): "
-        "their kd is not fitted (the maps keep the shared kd in the unlit channels, and the "
-        "fitted map marks them 0)");
-  }
+  WarnOfPixelsNotFitted(seen, index.size(), result);
 }
 
 Rgb MeanKd(const PixelIndex& index, const std::vector<PixelOutcome>& outcomes,
