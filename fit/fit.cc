@@ -234,10 +234,7 @@ void UnconditionalErrors(const FitContext& fit, FitState* state) {
   if (state->data_holds.empty() || !reported.available) return;
   ParameterPlan released = state->plan;
   for (int k : state->data_holds) released.Release(k);
-  const FitUncertainty freed = EstimateUncertainty(
-      fit.data, state->theta.data(), released.FreeIndices(), state->loss.get(),
-      ToString(fit.options.loss), fit.channels_fitted, fit.num_threads, kNullDirectionRatio,
-      /*test_noise_model=*/true, /*sums_at_theta=*/nullptr, state->data_holds);
+  const FitUncertainty freed = Uncertainty(fit, *state, released, state->theta, state->data_holds);
   std::string names;
   for (int k : state->data_holds) names += (names.empty() ? "" : ", ") + ParameterName(k);
   bool determined = freed.available;

@@ -103,12 +103,15 @@ inline const NormalEquations* SumsAt(const FitState& state,
 }
 
 // What the data determine at the solution (uncertainty.h), for `state` as it stands.
+// `unconditional` as EstimateUncertainty's.
 inline FitUncertainty Uncertainty(const FitContext& fit, const FitState& state,
                                   const ParameterPlan& plan,
-                                  const std::array<double, kNumParameters>& theta) {
+                                  const std::array<double, kNumParameters>& theta,
+                                  const std::vector<int>& unconditional = {}) {
   return EstimateUncertainty(fit.data, theta.data(), plan.FreeIndices(), state.loss.get(),
                              ToString(fit.options.loss), fit.channels_fitted, fit.num_threads,
-                             kNullDirectionRatio, /*test_noise_model=*/true, SumsAt(state, theta));
+                             kNullDirectionRatio, /*test_noise_model=*/true, SumsAt(state, theta),
+                             unconditional);
 }
 
 // The cost at θ under the current loss. (A pass with the Jacobian sums the cost as one without:

@@ -74,7 +74,7 @@ class UncertaintyAnalysis {
 
   // The covariance over the scaled block of `kept` (indices into the active parameters), with
   // the null directions of that block left out as in AnalyseSpectrum, into `*covariance` (0
-  // outside the block), and the block's pseudo-inverse of S into `*inverse`.
+  // outside the block), and the block's pseudo-inverse of S into `*inverse` (where not null).
   void CovarianceOver(const std::vector<int>& kept, Eigen::MatrixXd* covariance,
                       Eigen::MatrixXd* inverse) const;
 

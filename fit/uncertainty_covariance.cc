@@ -46,11 +46,11 @@ void UncertaintyAnalysis::CovarianceOver(const std::vector<int>& kept, Eigen::Ma
   }
   const Eigen::MatrixXd c_kept = CovarianceOf(p_kept, b_kept);
   *covariance = Eigen::MatrixXd::Zero(q_, q_);
-  *inverse = Eigen::MatrixXd::Zero(q_, q_);
+  if (inverse != nullptr) *inverse = Eigen::MatrixXd::Zero(q_, q_);
   for (int a = 0; a < r; ++a) {
     for (int b = 0; b < r; ++b) {
       (*covariance)(kept[a], kept[b]) = c_kept(a, b);
-      (*inverse)(kept[a], kept[b]) = p_kept(a, b);
+      if (inverse != nullptr) (*inverse)(kept[a], kept[b]) = p_kept(a, b);
     }
   }
 }
@@ -73,13 +73,12 @@ void UncertaintyAnalysis::ComputeCovariance() {
     if (!at_bound_[a] || Unconditional(active_[a])) kept.push_back(a);
   }
   if (out_.at_bound.empty() || rest_.empty()) return;
-  Eigen::MatrixXd unused;
   CovarianceOver(rest_, &conditional_, &rest_inverse_);
   if (kept.size() == rest_.size()) return;
   if (static_cast<int>(kept.size()) == q_) {
     conditional_ = covariance_;
   } else {
-    CovarianceOver(kept, &conditional_, &unused);
+    CovarianceOver(kept, &conditional_, nullptr);
   }
 }
 

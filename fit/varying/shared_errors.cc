@@ -135,16 +135,19 @@ Eigen::MatrixXd CovarianceOf(const ProjectedSums& sums, const std::vector<int>& 
   return covariance;
 }
 
-Eigen::MatrixXd SharedCovariance(const ProjectedSums& sums, const std::vector<int>& free,
-                                 size_t residuals, double value_norm, VaryingFitResult* result) {
-  const int p = static_cast<int>(free.size());
-  const double dof = static_cast<double>(residuals) - p - static_cast<double>(sums.fitted_values);
+double SharedSigma2(const ProjectedSums& sums, size_t free, size_t residuals, double value_norm) {
+  const double dof = static_cast<double>(residuals) - static_cast<double>(free) -
+                     static_cast<double>(sums.fitted_values);
   // σ̂ at least RoundingSigma: on exact data it would otherwise be the rounding of one pass's
   // sums, and the errors would claim digits double precision does not resolve. No degree of
   // freedom left (as many unknowns as values): σ̂ is unknown, reported as 0.
   const double rounding_sigma = RoundingSigma(value_norm, residuals);
-  const double sigma2 =
-      dof > 0.0 ? std::max(2.0 * sums.cost / dof, rounding_sigma * rounding_sigma) : 0.0;
+  return dof > 0.0 ? std::max(2.0 * sums.cost / dof, rounding_sigma * rounding_sigma) : 0.0;
+}
+
+Eigen::MatrixXd SharedCovariance(const ProjectedSums& sums, const std::vector<int>& free,
+                                 size_t residuals, double value_norm, VaryingFitResult* result) {
+  const double sigma2 = SharedSigma2(sums, free.size(), residuals, value_norm);
   result->residual_sigma = std::sqrt(sigma2);
   std::string undetermined;
   Eigen::MatrixXd covariance = CovarianceOf(sums, free, sigma2, &undetermined);

@@ -24,6 +24,11 @@ namespace phongfit::varying {
 Eigen::MatrixXd CovarianceOf(const ProjectedSums& sums, const std::vector<int>& free, double sigma2,
                              std::string* undetermined_out);
 
+// σ̂² of a pass over the pixels with `free` shared parameters: 2·cost over the degrees of freedom
+// left by them and the pixels' own values, at least the rounding floor; 0 where none is left.
+// `value_norm` is √(Σ w·|y|²).
+double SharedSigma2(const ProjectedSums& sums, size_t free, size_t residuals, double value_norm);
+
 // σ̂ and CovarianceOf the solve's final pass; a free shared direction the data do not determine
 // makes the fit not usable and is named.
 // `value_norm` is √(Σ w·|y|²).

@@ -163,14 +163,9 @@ double ChoiceShift(const VaryingContext& fit, const VaryingState& state, const K
   ProjectedSums sums;
   ProjectAll(fit.input, fit.index, state.theta.data(), state.projection, fit.num_threads, &sums,
              nullptr);
-  const size_t residuals = 3 * fit.input.data.size();
-  const double dof = static_cast<double>(residuals) - static_cast<double>(state.free.size()) -
-                     static_cast<double>(sums.fitted_values);
-  if (!(dof > 0.0)) return INFINITY;
-  // σ̂ at least its rounding floor, as SharedCovariance takes it.
-  const double rounding =
-      RoundingSigma(std::sqrt(WeightedSquareSum(fit.input.data, fit.num_threads)), residuals);
-  const double sigma2 = std::max(2.0 * sums.cost / dof, rounding * rounding);
+  const double sigma2 = SharedSigma2(sums, state.free.size(), 3 * fit.input.data.size(),
+                                     std::sqrt(WeightedSquareSum(fit.input.data, fit.num_threads)));
+  if (!(sigma2 > 0.0)) return INFINITY;  // no degree of freedom left: σ̂ is not known
   std::string undetermined;
   const Eigen::MatrixXd covariance = CovarianceOf(sums, state.free, sigma2, &undetermined);
   Projection projection = state.projection;
